@@ -1,0 +1,1 @@
+//! Shared set-up for the criterion benchmarks (`cargo bench` from the workspace root).

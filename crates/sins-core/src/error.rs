@@ -1,0 +1,87 @@
+//! The error type of the attitude mathematics (frames, two-vector method, error model).
+
+use core::fmt;
+
+/// What went wrong in the frame and attitude mathematics. Every variant names the offending input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// An input contains NaN or infinity.
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+    },
+    /// A vector that must have a direction is zero (or below the smallest normal magnitude).
+    ZeroVector {
+        /// Which input.
+        what: &'static str,
+    },
+    /// The specific force and the angular rate are too close to parallel to define a frame
+    /// (at the poles, or with garbage input).
+    NearlyParallel {
+        /// The angle between the two vectors [rad] (0 ≤ angle ≤ π/2 taken as the acute angle).
+        angle_rad: f64,
+        /// The smallest acute angle accepted [rad] ([`crate::two_vector::TwoVectorConfig`]).
+        min_angle_rad: f64,
+    },
+    /// The horizontal Earth rate vanishes (or nearly) at this latitude: no azimuth reference.
+    PolarLatitude {
+        /// The latitude [rad].
+        latitude_rad: f64,
+        /// The largest |latitude| accepted [rad].
+        max_latitude_rad: f64,
+    },
+    /// A latitude outside [−π/2, π/2] or a height outside ±100 km.
+    InvalidSite {
+        /// Which input.
+        what: &'static str,
+        /// Its value (SI).
+        value: f64,
+    },
+    /// A matrix that must be a rotation (orthonormal, determinant +1) is not.
+    NotRotation {
+        /// Which input.
+        what: &'static str,
+        /// ‖MᵀM − I‖_max, or |det − 1| for a reflection.
+        deviation: f64,
+    },
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Error::NonFinite { what } => write!(f, "{what} contains NaN or infinity"),
+            Error::ZeroVector { what } => write!(f, "{what} is a zero vector"),
+            Error::NearlyParallel { angle_rad, min_angle_rad } => write!(
+                f,
+                "specific force and angular rate are nearly parallel: {:.6} deg apart, need at least {:.6} deg",
+                angle_rad.to_degrees(),
+                min_angle_rad.to_degrees()
+            ),
+            Error::PolarLatitude { latitude_rad, max_latitude_rad } => write!(
+                f,
+                "latitude {:.6} deg is too close to a pole: the horizontal Earth rate vanishes (limit ±{:.6} deg)",
+                latitude_rad.to_degrees(),
+                max_latitude_rad.to_degrees()
+            ),
+            Error::InvalidSite { what, value } => write!(f, "invalid site: {what} = {value}"),
+            Error::NotRotation { what, deviation } => {
+                write!(f, "{what} is not a rotation matrix (deviation {deviation:.3e})")
+            }
+        }
+    }
+}
+
+impl core::error::Error for Error {}
+
+/// `Err(NonFinite)` unless every element is finite.
+pub(crate) fn check_finite<const R: usize, const C: usize>(
+    m: &nalgebra::SMatrix<f64, R, C>,
+    what: &'static str,
+) -> Result<(), Error> {
+    if m.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { what })
+    }
+}

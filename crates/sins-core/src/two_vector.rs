@@ -1,0 +1,136 @@
+//! The two-vector method of initial alignment (paper eq. 1) and its first-order error model
+//! (eq. 2).
+//!
+//! From one specific-force vector `f_s` (the accelerometer reading on a fixed base, pointing up)
+//! and one angular-rate vector `ω_s` (the gyro reading, the Earth rate), both in sensor axes:
+//!
+//! ```text
+//! δ_H = f / |f|,   δ_E = (ω × f) / |ω × f|,   δ_N = (f × (ω × f)) / |f × (ω × f)|
+//! Ĉ = (δ_N, δ_H, δ_E)   (columns; ONHE → sensor)
+//! ```
+//!
+//! No latitude enters the method; it enters only its error model.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::attitude::{Attitude, AttitudeError, Euler};
+use crate::error::{check_finite, Error};
+use crate::frame::{LocalFrame, Site};
+use crate::math;
+
+/// Options of [`two_vector`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct TwoVectorConfig {
+    /// The smallest accepted acute angle between `f_s` and `ω_s` [rad]. On a fixed base the angle
+    /// is 90° − |φ|, so the default (0.5°) accepts latitudes up to 89.5°.
+    pub min_angle_rad: f64,
+}
+
+impl Default for TwoVectorConfig {
+    fn default() -> Self {
+        TwoVectorConfig {
+            min_angle_rad: 0.5 * crate::units::DEG,
+        }
+    }
+}
+
+/// Two-vector alignment (eq. 1): the attitude `C` (`x_s = C x_n`) in `frame` from a specific
+/// force `f_s` [m/s²] and an angular rate `w_s` [rad/s], both in sensor axes.
+///
+/// Errors: [`Error::NonFinite`], [`Error::ZeroVector`], [`Error::NearlyParallel`] (with the
+/// angle between the vectors). The result is always an orthonormal right-handed DCM.
+pub fn two_vector(
+    f_s: &Vector3<f64>,
+    w_s: &Vector3<f64>,
+    frame: LocalFrame,
+    cfg: &TwoVectorConfig,
+) -> Result<Attitude, Error> {
+    check_finite(f_s, "specific force f_s")?;
+    check_finite(w_s, "angular rate w_s")?;
+    let nf = f_s.norm();
+    let nw = w_s.norm();
+    if !(nf > f64::MIN_POSITIVE) {
+        return Err(Error::ZeroVector {
+            what: "specific force f_s",
+        });
+    }
+    if !(nw > f64::MIN_POSITIVE) {
+        return Err(Error::ZeroVector {
+            what: "angular rate w_s",
+        });
+    }
+    // Normalise first so the products below neither overflow nor underflow.
+    let h = f_s / nf;
+    let w = w_s / nw;
+    let e = w.cross(&h);
+    let sin_angle = e.norm();
+    // The acute angle between the lines of f and ω.
+    let angle = math::atan2(sin_angle, w.dot(&h).abs());
+    if !(angle >= cfg.min_angle_rad) || !(sin_angle > 0.0) {
+        return Err(Error::NearlyParallel {
+            angle_rad: angle,
+            min_angle_rad: cfg.min_angle_rad,
+        });
+    }
+    let e = e / sin_angle;
+    // h and e are orthonormal, so h × e is already a unit vector (δ_N of eq. 1).
+    let n = h.cross(&e);
+    let c_onhe = Matrix3::from_columns(&[n, h, e]);
+    Ok(Attitude::from_dcm_unchecked(
+        frame,
+        c_onhe * frame.to_onhe(),
+    ))
+}
+
+/// The first-order errors of [`two_vector`] (eq. 2) caused by sensor biases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwoVectorErrors {
+    /// Predicted attitude error Φ (ONHE components) of the estimate.
+    pub phi: AttitudeError,
+    /// Predicted Euler-angle errors, estimated − true (eq. 2).
+    pub euler: Euler,
+}
+
+/// The first-order error model of the two-vector method (eq. 2, generalised to any attitude):
+/// the attitude error of [`two_vector`] applied to `C_true g_n + δa` and `C_true ω_n + δω`.
+///
+/// With the biases projected on the geographic axes (δa_N, δa_E, δω_E = components of
+/// `C_trueᵀ δa`, `C_trueᵀ δω`):
+///
+/// ```text
+/// Φ_N = −δa_E / g,   Φ_E = δa_N / g,   Φ_H = δω_E / (Ω cos φ) − (δa_E / g) tan φ
+/// ```
+///
+/// and for a level attitude with heading 0 the Euler errors are (eq. 2 as corrected in
+/// method.md §7): `δψ = −Φ_H = (δa_E/g) tan φ − δω_E/(Ω cos φ)`, `δϑ = δa_N/g`,
+/// `δγ = −δa_E/g`. For other attitudes the Euler errors come from
+/// [`AttitudeError::euler_error`].
+///
+/// `accel_bias_s` [m/s²] and `gyro_bias_s` [rad/s] are in sensor axes. Errors:
+/// [`Error::PolarLatitude`] where `cos φ` is below `sin(min_angle_rad)` (no horizontal Earth
+/// rate), [`Error::NonFinite`].
+pub fn two_vector_error_model(
+    truth: &Attitude,
+    site: &Site,
+    accel_bias_s: &Vector3<f64>,
+    gyro_bias_s: &Vector3<f64>,
+    cfg: &TwoVectorConfig,
+) -> Result<TwoVectorErrors, Error> {
+    check_finite(accel_bias_s, "accelerometer bias")?;
+    check_finite(gyro_bias_s, "gyro bias")?;
+    let max_lat = core::f64::consts::FRAC_PI_2 - cfg.min_angle_rad;
+    site.check_alignable(max_lat)?;
+    let c_onhe = truth.in_frame(LocalFrame::Onhe).dcm();
+    let da = c_onhe.transpose() * accel_bias_s;
+    let dw = c_onhe.transpose() * gyro_bias_s;
+    let g = site.gravity_m_s2;
+    let (s, c) = (math::sin(site.latitude_rad), math::cos(site.latitude_rad));
+    let omega_h = site.horizontal_earth_rate();
+    let phi = Vector3::new(-da.z / g, dw.z / omega_h - (da.z / g) * (s / c), da.x / g);
+    let phi = AttitudeError { phi_onhe_rad: phi };
+    Ok(TwoVectorErrors {
+        phi,
+        euler: phi.euler_error(truth),
+    })
+}

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The whole test suite: Rust (all crates, doc-tests), the no_std build, the Python tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo fmt --all -- --check
+cargo build -p sins-core --no-default-features --features libm --target thumbv7em-none-eabihf
+cargo test --workspace --all-features
+if python3 -c "import sins_py" 2>/dev/null; then
+  python3 -m pytest -q tests
+else
+  echo "sins_py is not installed: run 'pip install .' first" >&2
+  exit 1
+fi
