@@ -1,0 +1,240 @@
+//! One-sided Jacobi (Hestenes) SVD of fixed-size matrices, without allocation.
+//!
+//! Jacobi is slower than bidiagonalisation for big matrices but for the 15×8 and 8×8 matrices
+//! of the calibration it is fast, simple, and accurate to high relative precision in the small
+//! singular values, which is what the rank decision rests on. It also keeps the generic bounds of
+//! nalgebra's own SVD (`DimMin`, `DimSub`) out of this module's signatures.
+
+use nalgebra::{SMatrix, SVector};
+
+use super::LsqError;
+use crate::math;
+
+/// Sweeps after which the iteration is declared not to converge; 6–10 are typical.
+const MAX_SWEEPS: usize = 60;
+
+/// A thin singular value decomposition `A = U diag(σ) Vᵀ` of an M×N matrix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Svd<const M: usize, const N: usize> {
+    /// Left singular vectors (M×N); the column of a zero singular value is zero.
+    pub u: SMatrix<f64, M, N>,
+    /// Singular values σ₁ ≥ … ≥ σ_N ≥ 0 (when M < N the last N − M are zero).
+    pub singular_values: SVector<f64, N>,
+    /// Right singular vectors (N×N, orthogonal), each column signed so that its
+    /// largest-magnitude entry is positive.
+    pub v: SMatrix<f64, N, N>,
+}
+
+impl<const M: usize, const N: usize> Svd<M, N> {
+    /// The number of singular values above `rtol·σ₁`.
+    pub fn rank(&self, rtol: f64) -> usize {
+        let s = &self.singular_values;
+        let s_max = if N > 0 { s[0] } else { 0.0 };
+        s.iter()
+            .filter(|&&sj| sj > 0.0 && sj > rtol * s_max)
+            .count()
+    }
+
+    /// The pseudo-inverse `V diag(1/σ) Uᵀ` over the singular values above `rtol·σ₁`.
+    pub fn pseudo_inverse(&self, rtol: f64) -> SMatrix<f64, N, M> {
+        let mut p = SMatrix::<f64, N, M>::zeros();
+        for j in 0..self.rank(rtol) {
+            p.ger(
+                1.0 / self.singular_values[j],
+                &self.v.column(j),
+                &self.u.column(j),
+                1.0,
+            );
+        }
+        p
+    }
+}
+
+/// The SVD of `a` by one-sided Jacobi rotations.
+///
+/// Errors: [`LsqError::NonFinite`] for NaN/∞ in `a`, [`LsqError::NoConvergence`] (not expected
+/// for finite input).
+pub fn svd<const M: usize, const N: usize>(a: &SMatrix<f64, M, N>) -> Result<Svd<M, N>, LsqError> {
+    let (mut u, singular_values, v) = jacobi(a)?;
+    for j in 0..N {
+        let s = singular_values[j];
+        if s > 0.0 {
+            u.column_mut(j).unscale_mut(s);
+        } else {
+            u.column_mut(j).fill(0.0);
+        }
+    }
+    Ok(Svd {
+        u,
+        singular_values,
+        v,
+    })
+}
+
+/// `(W, σ, V)` of [`jacobi`].
+pub(crate) type JacobiParts<const M: usize, const N: usize> =
+    (SMatrix<f64, M, N>, SVector<f64, N>, SMatrix<f64, N, N>);
+
+/// Hestenes' iteration: rotates the columns of `a` pairwise until they are orthogonal,
+/// `a V = W`. Returns `(W, σ, V)` with `σ_j = ‖w_j‖`, sorted descending, so `W = U diag(σ)`.
+pub(crate) fn jacobi<const M: usize, const N: usize>(
+    a: &SMatrix<f64, M, N>,
+) -> Result<JacobiParts<M, N>, LsqError> {
+    if let Some(idx) = a.iter().position(|x| !x.is_finite()) {
+        // Column-major storage: element idx is in row idx % M.
+        return Err(LsqError::NonFinite {
+            what: "matrix",
+            row: idx % M,
+        });
+    }
+    let mut v = SMatrix::<f64, N, N>::identity();
+    // Scaling by the largest entry keeps the squared norms clear of overflow and underflow.
+    let scale = a.amax();
+    if scale == 0.0 {
+        return Ok((SMatrix::zeros(), SVector::zeros(), v));
+    }
+    let mut w = a.unscale(scale);
+    // Orthogonality is declared when |w_pᵀw_q| ≤ √M·ε·‖w_p‖‖w_q‖ (rounding level of a dot
+    // product of length M).
+    let tol = math::sqrt(M as f64) * f64::EPSILON;
+    // Columns shorter than M·N·ε·‖A‖_F are rounding noise (the backward error of the rotations):
+    // they are not rotated, else the N − M noise columns of a wide matrix, which cannot all be
+    // orthogonal in M dimensions, would keep the iteration going for ever.
+    let frob2: f64 = w.iter().map(|x| x * x).sum();
+    let negligible = {
+        let e = (M * N) as f64 * f64::EPSILON;
+        e * e * frob2
+    };
+
+    let mut converged = false;
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for p in 0..N {
+            for q in p + 1..N {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for i in 0..M {
+                    let (x, y) = (w[(i, p)], w[(i, q)]);
+                    alpha += x * x;
+                    beta += y * y;
+                    gamma += x * y;
+                }
+                if gamma == 0.0
+                    || alpha <= negligible
+                    || beta <= negligible
+                    || gamma.abs() <= tol * math::sqrt(alpha) * math::sqrt(beta)
+                {
+                    continue;
+                }
+                rotated = true;
+                // The smaller root of t² + 2ζt − 1 = 0 zeroes the new inner product.
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + math::hypot(1.0, zeta));
+                let c = 1.0 / math::hypot(1.0, t);
+                let s = c * t;
+                rotate_columns(&mut w, p, q, c, s);
+                rotate_columns(&mut v, p, q, c, s);
+            }
+        }
+        if !rotated {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(LsqError::NoConvergence { what: "Jacobi SVD" });
+    }
+
+    let mut sigma = SVector::<f64, N>::from_fn(|j, _| {
+        let c = w.column(j);
+        math::sqrt(c.dot(&c))
+    });
+    // Selection sort, descending: N is small.
+    for j in 0..N {
+        let mut best = j;
+        for k in j + 1..N {
+            if sigma[k] > sigma[best] {
+                best = k;
+            }
+        }
+        if best != j {
+            sigma.swap_rows(j, best);
+            w.swap_columns(j, best);
+            v.swap_columns(j, best);
+        }
+    }
+    // Deterministic signs: largest-magnitude entry of each v_j positive.
+    for j in 0..N {
+        let mut imax = 0;
+        for i in 1..N {
+            if v[(i, j)].abs() > v[(imax, j)].abs() {
+                imax = i;
+            }
+        }
+        if v[(imax, j)] < 0.0 {
+            v.column_mut(j).neg_mut();
+            w.column_mut(j).neg_mut();
+        }
+    }
+    Ok((w * scale, sigma * scale, v))
+}
+
+fn rotate_columns<const R: usize, const C: usize>(
+    m: &mut SMatrix<f64, R, C>,
+    p: usize,
+    q: usize,
+    c: f64,
+    s: f64,
+) {
+    for i in 0..R {
+        let (x, y) = (m[(i, p)], m[(i, q)]);
+        m[(i, p)] = c * x - s * y;
+        m[(i, q)] = s * x + c * y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reconstructs_and_orders() {
+        let a = SMatrix::<f64, 4, 3>::from_row_slice(&[
+            1.0, 2.0, 3.0, //
+            4.0, 5.0, 6.0, //
+            7.0, 8.0, 10.0, //
+            -1.0, 0.5, 2.0,
+        ]);
+        let d = svd(&a).unwrap();
+        let rec = d.u * SMatrix::<f64, 3, 3>::from_diagonal(&d.singular_values) * d.v.transpose();
+        assert!((rec - a).amax() < 1e-13);
+        assert!(d.singular_values[0] >= d.singular_values[1]);
+        assert!(d.singular_values[1] >= d.singular_values[2]);
+        assert!((d.v.transpose() * d.v - SMatrix::<f64, 3, 3>::identity()).amax() < 1e-14);
+        assert!((d.u.transpose() * d.u - SMatrix::<f64, 3, 3>::identity()).amax() < 1e-14);
+    }
+
+    #[test]
+    fn wide_and_zero() {
+        let a = SMatrix::<f64, 2, 3>::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0);
+        let d = svd(&a).unwrap();
+        assert_eq!(d.rank(1e-12), 1);
+        assert!(d.singular_values[2] == 0.0 || d.singular_values[2] < 1e-15);
+        let z = svd(&SMatrix::<f64, 3, 2>::zeros()).unwrap();
+        assert_eq!(z.rank(0.0), 0);
+        assert_eq!(z.pseudo_inverse(0.0), SMatrix::<f64, 2, 3>::zeros());
+    }
+
+    #[test]
+    fn rejects_nan() {
+        let mut a = SMatrix::<f64, 3, 2>::zeros();
+        a[(2, 1)] = f64::NAN;
+        assert_eq!(
+            svd(&a),
+            Err(LsqError::NonFinite {
+                what: "matrix",
+                row: 2
+            })
+        );
+    }
+}
