@@ -40,7 +40,7 @@
 //! - `std` (default): the standard library.
 //! - `libm`: float maths through `libm`, for `no_std` targets (use `default-features = false,
 //!   features = ["libm"]`).
-//! - `faer`: the dynamic-size least-squares path ([`lsq::dynamic`]) through faer; implies `std`.
+//! - `faer`: the dynamic-size least-squares path (`lsq::dynamic`) through faer; implies `std`.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![cfg_attr(docsrs, feature(doc_cfg))]
 
@@ -50,8 +50,11 @@ compile_error!("sins-core needs either the `std` or the `libm` feature for float
 pub mod attitude;
 pub mod earth;
 pub mod error;
+pub mod filters;
 pub mod frame;
+pub mod lsq;
 pub(crate) mod math;
+pub mod procedure;
 pub mod two_vector;
 pub mod units;
 

@@ -1,0 +1,917 @@
+//! The autocalibration + alignment procedure of the paper (method.md §4) as a small state
+//! machine fed position by position.
+//!
+//! 1. **Series 1** — n turns by δ about the platform axis OZ (vertical), starting with OX near
+//!    west: gyro calibration (eqs. 3–8).
+//! 2. **Series 2** — n turns by δ about OX (horizontal, near north), after a repositioning:
+//!    accelerometer calibration (eqs. 9–14).
+//! 3. Optional **series 3** — n turns by δ about OZ, horizontal after series 2: the accelerometer
+//!    that series 2 cannot reach (the one on the OX turn axis).
+//! 4. **Final alignment** — the two-vector method (eq. 1) on the readings of the last position,
+//!    corrected with the calibration.
+//!
+//! The caller (a turntable controller, a log reader, the simulator) feeds one
+//! [`PositionReading`] per static position with [`Procedure::feed`], in order, and calls
+//! [`Procedure::finish`]. The procedure stores the readings in a fixed array (at most
+//! [`MAX_POSITIONS`] per series) and allocates nothing.
+//!
+//! # Observation models
+//! - [`ObservationModel::Paper`]: exactly eqs. (7) and (13), each series solved on its own with
+//!   Greville's pseudo-inverse (eqs. 8, 14); series 3, which the paper only mentions, with the
+//!   form of eq. (13).
+//! - [`ObservationModel::Consistent`]: keeps what the paper drops (method.md §6). All positions
+//!   of all series go into one weighted square-root least-squares problem with the unknowns
+//!   `Δω (3), Δa (3), d (3), Φ₁ (3), Φ₂ (3), Φ₃ (3)` — the full small-angle error Φ_s of the
+//!   initial two-vector estimate of every series (tilts included), with gyro *and*
+//!   accelerometer rows at every position — relinearised a few times (Gauss–Newton).
+//!
+//! # Units of the unknowns and rank decisions
+//! Unknowns are solved for in units of their expected size ([`ParameterScales`]) and rows are
+//! weighted by the inverse variance of the reading (its standard error, with a floor), so that a
+//! rank decision compares like with like: a direction of parameter space is *unobservable* when
+//! the data determine it worse than its expected size (`Consistent`: singular value of the
+//! scaled, weighted problem below 1), or when its singular value is below [`ProcedureConfig::paper_rank_rtol`]
+//! of the largest (`Paper`). An unobservable parameter is reported with
+//! `value: None` and is not used to correct the readings.
+//!
+//! # Sign conventions
+//! `C_true = C_est (I + [Φ×])`, Φ = (Φ_N, Φ_H, Φ_E) in ONHE (the paper's ΔL of eq. 6 with
+//! Φ = (Δγ, Δψ, Δϑ)); the turn matrices ΔC of eqs. (5) and (11) are passive right-handed
+//! rotations of the platform axes, `C_{i+1} = ΔC C_i`.
+
+mod consistent;
+mod paper;
+
+use core::fmt;
+
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+use crate::attitude::{Attitude, AttitudeError, Euler};
+use crate::error::Error as AttitudeMathError;
+use crate::filters::{MeasuredTurn, PositionReading};
+use crate::frame::{LocalFrame, Site};
+use crate::lsq::LsqError;
+use crate::math;
+use crate::two_vector::{two_vector, two_vector_error_model, TwoVectorConfig};
+use crate::units::{DEG_PER_HOUR, G0};
+
+/// The largest number of turns per series.
+pub const MAX_TURNS: usize = 16;
+/// The largest number of positions per series (`MAX_TURNS + 1`).
+pub const MAX_POSITIONS: usize = MAX_TURNS + 1;
+
+/// A series of turns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Series {
+    /// Series 1: turns about OZ (vertical), gyro calibration.
+    One,
+    /// Series 2: turns about OX (horizontal), accelerometer calibration.
+    Two,
+    /// Series 3: turns about OZ, horizontal after series 2.
+    Three,
+}
+
+impl Series {
+    /// 0, 1, 2.
+    pub fn index(self) -> usize {
+        match self {
+            Series::One => 0,
+            Series::Two => 1,
+            Series::Three => 2,
+        }
+    }
+
+    /// The series with index 0, 1 or 2.
+    pub fn from_index(i: usize) -> Option<Series> {
+        match i {
+            0 => Some(Series::One),
+            1 => Some(Series::Two),
+            2 => Some(Series::Three),
+            _ => None,
+        }
+    }
+
+    /// The platform axis the series turns about: 2 (OZ) for series 1 and 3, 0 (OX) for series 2.
+    pub fn turn_axis(self) -> usize {
+        match self {
+            Series::One | Series::Three => 2,
+            Series::Two => 0,
+        }
+    }
+
+    /// 1, 2 or 3 (as in the paper).
+    pub fn number(self) -> u8 {
+        self.index() as u8 + 1
+    }
+}
+
+/// Which position a reading belongs to: the series and the position in it (0 = before the
+/// first turn).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct PositionTag {
+    /// The series.
+    pub series: Series,
+    /// 0..=n.
+    pub index: usize,
+}
+
+impl PositionTag {
+    /// `PositionTag { series, index }`.
+    pub fn new(series: Series, index: usize) -> Self {
+        PositionTag { series, index }
+    }
+}
+
+impl fmt::Display for PositionTag {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "series {} position {}", self.series.number(), self.index)
+    }
+}
+
+/// The observation model of the calibration series.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum ObservationModel {
+    /// Exactly eqs. (7) and (13), solved with Greville's pseudo-inverse (eqs. 8, 14).
+    Paper,
+    /// All series in one problem with the full attitude error Φ of every series (the tilt terms
+    /// the paper drops, method.md §6), relinearised.
+    #[default]
+    Consistent,
+}
+
+/// The expected size of each unknown: the unit in which it is solved for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParameterScales {
+    /// Gyro bias [rad/s]. Default 0.01 deg/h (the paper's case).
+    pub gyro_bias_rad_s: f64,
+    /// Accelerometer bias [m/s²]. Default 2·10⁻⁴ g.
+    pub accel_bias_m_s2: f64,
+    /// Accelerometer scale-factor error [1]. Default 10⁻⁵.
+    pub accel_scale: f64,
+    /// Attitude error of an initial two-vector estimate [rad]. Default 1 mrad.
+    pub attitude_rad: f64,
+}
+
+impl Default for ParameterScales {
+    fn default() -> Self {
+        ParameterScales {
+            gyro_bias_rad_s: 0.01 * DEG_PER_HOUR,
+            accel_bias_m_s2: 2e-4 * G0,
+            accel_scale: 1e-5,
+            attitude_rad: 1e-3,
+        }
+    }
+}
+
+/// Where the attitude change between the positions of a series comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum TurnSource {
+    /// The commanded turn ΔC (eq. 5): exact only for a perfect turntable.
+    #[default]
+    Commanded,
+    /// The turn the gyros measured ([`crate::filters::MeasuredTurn`], given with
+    /// [`Procedure::feed_with_turn`]), with the Earth's rotation over the turn taken out: the
+    /// turntable's angle errors drop out (method.md §6).
+    Measured,
+}
+
+/// Options of the procedure. The defaults are the paper's (δ = π/8, n = 4, Q = E3, 60° N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProcedureConfig {
+    /// Where the rig stands (latitude, gravity).
+    pub site: Site,
+    /// The observation model.
+    pub model: ObservationModel,
+    /// Turn angle δ of every turn [rad]. Default π/8.
+    pub delta_rad: f64,
+    /// Turns per series n (1..=[`MAX_TURNS`]). Default 4.
+    pub n_turns: usize,
+    /// Mount matrix Q, platform → sensor: `x_s = Q x_p`. Default identity.
+    pub q_sensor_from_platform: Matrix3<f64>,
+    /// Whether series 3 is run. Default `false` (the paper's two series).
+    pub series3: bool,
+    /// Where the attitude change between positions comes from. Default commanded (the paper).
+    pub turns: TurnSource,
+    /// The local-level frame of the reported attitude. Default ONHE.
+    pub output_frame: LocalFrame,
+    /// Options of the two-vector method.
+    pub two_vector: TwoVectorConfig,
+    /// The units the unknowns are solved in.
+    pub scales: ParameterScales,
+    /// Smallest standard error assumed for a mean gyro reading [rad/s] (the accuracy of the
+    /// first-order model and of the readings on a noise-free record). Default 10⁻⁵ deg/h.
+    pub gyro_floor_rad_s: f64,
+    /// Smallest standard error assumed for a mean accelerometer reading [m/s²]. Default 10⁻⁷ g.
+    pub accel_floor_m_s2: f64,
+    /// `Paper` model: relative rank tolerance of the SVD of the scaled H (singular values below
+    /// this fraction of the largest are zero). Default 10⁻⁸: the exact degeneracies of eq. (13)
+    /// sit at 10⁻¹⁶, the weakest physical direction (d₂₂ − d₃₃) at 10⁻³.
+    pub paper_rank_rtol: f64,
+    /// A parameter is reported unobservable when more than this share of its unit vector lies in
+    /// the directions the data do not determine ([`crate::lsq::LsqSolution::null_space_share`]).
+    /// Default 0.1: a parameter that leans by less on a weak direction is biased by at most a
+    /// tenth of that direction's (unknown) size. Exact zeros of the design (a series not run)
+    /// give shares of exactly 0 or 1.
+    pub observability_tol: f64,
+    /// `Consistent` model: Gauss–Newton relinearisations. Default 3.
+    pub iterations: usize,
+    /// Relative tolerance of the check that every turn happened: the turn angle measured from
+    /// the readings (the rotation of the specific force, or of the horizontal Earth rate for a
+    /// vertical turn axis) must be within this fraction of δ. `None` skips the check (for
+    /// sensors whose gyro bias is not small against the Earth rate). Default `Some(0.3)`.
+    pub turn_check_rtol: Option<f64>,
+}
+
+impl Default for ProcedureConfig {
+    fn default() -> Self {
+        ProcedureConfig {
+            site: Site::with_gravity(
+                60.0 * crate::units::DEG,
+                0.0,
+                crate::earth::normal_gravity(60.0 * crate::units::DEG, 0.0),
+            )
+            .unwrap_or(Site {
+                latitude_rad: 1.0471975511965976,
+                height_m: 0.0,
+                gravity_m_s2: 9.819,
+            }),
+            model: ObservationModel::default(),
+            delta_rad: core::f64::consts::FRAC_PI_8,
+            n_turns: 4,
+            q_sensor_from_platform: Matrix3::identity(),
+            series3: false,
+            turns: TurnSource::Commanded,
+            output_frame: LocalFrame::Onhe,
+            two_vector: TwoVectorConfig::default(),
+            scales: ParameterScales::default(),
+            gyro_floor_rad_s: 1e-5 * DEG_PER_HOUR,
+            accel_floor_m_s2: 1e-7 * G0,
+            paper_rank_rtol: 1e-8,
+            observability_tol: 0.1,
+            iterations: 3,
+            turn_check_rtol: Some(0.3),
+        }
+    }
+}
+
+/// What went wrong in the procedure. Every variant names the position or the setting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum ProcedureError {
+    /// A configuration value is out of range.
+    InvalidConfig {
+        /// Which field.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A reading came for another position than the next one expected.
+    OutOfOrder {
+        /// The position expected next (`None`: every position has been fed).
+        expected: Option<PositionTag>,
+        /// The position given.
+        got: PositionTag,
+    },
+    /// A reading contains NaN or infinity.
+    NonFinite {
+        /// The position.
+        position: PositionTag,
+    },
+    /// The readings show that a commanded turn did not happen (or went elsewhere).
+    TurnNotDetected {
+        /// The position after the turn.
+        position: PositionTag,
+        /// The commanded turn δ [rad].
+        expected_rad: f64,
+        /// The turn measured from the readings [rad].
+        measured_rad: f64,
+    },
+    /// [`TurnSource::Measured`] is configured but no measured turn came with the reading.
+    MissingTurn {
+        /// The position after the turn.
+        position: PositionTag,
+    },
+    /// [`Procedure::finish`] was called before every position had been fed.
+    Incomplete {
+        /// The first position missing.
+        missing: PositionTag,
+    },
+    /// The two-vector method failed at a position.
+    Alignment {
+        /// The position.
+        position: PositionTag,
+        /// Why.
+        source: AttitudeMathError,
+    },
+    /// The least-squares solve failed.
+    LeastSquares {
+        /// The series (`None` for the joint solve of the consistent model).
+        series: Option<Series>,
+        /// Why.
+        source: LsqError,
+    },
+}
+
+impl fmt::Display for ProcedureError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ProcedureError::InvalidConfig { what, value } => {
+                write!(f, "invalid procedure configuration: {what} = {value}")
+            }
+            ProcedureError::OutOfOrder { expected: Some(e), got } => {
+                write!(f, "reading for {got} out of order: expected {e}")
+            }
+            ProcedureError::OutOfOrder { expected: None, got } => {
+                write!(f, "reading for {got} after the last position")
+            }
+            ProcedureError::NonFinite { position } => {
+                write!(f, "the reading of {position} contains NaN or infinity")
+            }
+            ProcedureError::TurnNotDetected { position, expected_rad, measured_rad } => write!(
+                f,
+                "the turn before {position} did not happen as commanded: expected {:.4} deg, measured {:.4} deg",
+                expected_rad.to_degrees(),
+                measured_rad.to_degrees()
+            ),
+            ProcedureError::MissingTurn { position } => {
+                write!(f, "no measured turn came with the reading of {position} (turns = Measured)")
+            }
+            ProcedureError::Incomplete { missing } => {
+                write!(f, "the procedure is incomplete: no reading for {missing}")
+            }
+            ProcedureError::Alignment { position, source } => {
+                write!(f, "two-vector alignment failed at {position}: {source}")
+            }
+            ProcedureError::LeastSquares { series: Some(s), source } => {
+                write!(f, "least squares of series {} failed: {source}", s.number())
+            }
+            ProcedureError::LeastSquares { series: None, source } => {
+                write!(f, "least squares failed: {source}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ProcedureError {}
+
+/// One calibrated parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The estimate (SI); `None` when the data cannot determine it.
+    pub value: Option<f64>,
+    /// Its standard deviation (SI) from the standard errors of the readings (with the floors of
+    /// [`ProcedureConfig`]); infinite when unobservable.
+    pub std_dev: f64,
+    /// Whether the data determine it.
+    pub observable: bool,
+}
+
+impl Estimate {
+    /// An unobservable parameter.
+    pub const UNOBSERVABLE: Estimate = Estimate {
+        value: None,
+        std_dev: f64::INFINITY,
+        observable: false,
+    };
+
+    /// The value used to correct the readings: the estimate, or 0 when unobservable.
+    pub fn correction(&self) -> f64 {
+        self.value.unwrap_or(0.0)
+    }
+}
+
+/// Diagnostics of one series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeriesDiagnostics {
+    /// The series.
+    pub series: Series,
+    /// Positions used.
+    pub positions: usize,
+    /// Numerical rank of the solve the series went into.
+    pub rank: usize,
+    /// Unknowns of that solve.
+    pub unknowns: usize,
+    /// Condition number of the scaled (weighted) design matrix of that solve.
+    pub condition_number: f64,
+    /// RMS of the gyro residuals `y − H x` of the series [rad/s] (`Paper` series 2/3: of the
+    /// model-free gyro readings minus the calibrated prediction is not part of the model: 0).
+    pub gyro_residual_rms_rad_s: f64,
+    /// RMS of the accelerometer residuals of the series [m/s²] (`Paper` series 1: 0).
+    pub accel_residual_rms_m_s2: f64,
+    /// The estimated error Φ of the initial two-vector attitude of the series (components not
+    /// in the model are 0: the `Paper` model estimates Φ_H in series 1 and Φ_N, Φ_E in series 2).
+    pub initial_attitude_error: AttitudeError,
+    /// The largest |measured − commanded| turn angle of the series from the readings [rad]
+    /// (NaN-free: 0 when the turn check is off).
+    pub max_turn_deviation_rad: f64,
+}
+
+/// The result of the procedure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibration {
+    /// The model used.
+    pub model: ObservationModel,
+    /// Gyro biases Δω in sensor axes [rad/s].
+    pub gyro_bias_rad_s: [Estimate; 3],
+    /// Accelerometer biases Δa in sensor axes [m/s²].
+    pub accel_bias_m_s2: [Estimate; 3],
+    /// Accelerometer scale-factor errors d11, d22, d33 [1].
+    pub accel_scale: [Estimate; 3],
+    /// The final attitude: two-vector method on the corrected readings of the last position,
+    /// in [`ProcedureConfig::output_frame`].
+    pub attitude: Attitude,
+    /// Heading, pitch, roll of [`Calibration::attitude`].
+    pub euler: Euler,
+    /// Predicted 1σ errors of heading, pitch, roll from the uncertainty of the calibration
+    /// (eq. 2 applied to the residual sensor errors; unobservable parameters count with their
+    /// expected size, [`ProcedureConfig::scales`]) [rad].
+    pub predicted_error_std: Euler,
+    /// The two-vector attitude from the uncorrected readings of the same position (the known
+    /// method, for comparison).
+    pub two_vector_attitude: Attitude,
+    /// Diagnostics per series (`None` for a series not run).
+    pub series: [Option<SeriesDiagnostics>; 3],
+}
+
+/// Stored readings and two-vector estimates of the series.
+#[derive(Debug, Clone, Copy)]
+struct SeriesData {
+    readings: [PositionReading; MAX_POSITIONS],
+    /// The measured turn before each position (index 0 unused).
+    turns: [Option<MeasuredTurn>; MAX_POSITIONS],
+    fed: usize,
+    max_turn_deviation_rad: f64,
+}
+
+impl SeriesData {
+    fn empty() -> Self {
+        SeriesData {
+            readings: [PositionReading::from_means(Vector3::zeros(), Vector3::zeros(), 0.0);
+                MAX_POSITIONS],
+            turns: [None; MAX_POSITIONS],
+            fed: 0,
+            max_turn_deviation_rad: 0.0,
+        }
+    }
+}
+
+/// The procedure: feed it the readings of every position in order, then [`finish`](Self::finish).
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use sins_core::prelude::*;
+/// use sins_core::procedure::{turn_matrix, PositionTag, Procedure, ProcedureConfig, Series};
+///
+/// let cfg = ProcedureConfig::default();
+/// let (g_n, w_n) = (cfg.site.specific_force(LocalFrame::Onhe), cfg.site.earth_rate(LocalFrame::Onhe));
+/// // The true platform attitude at the start of series 1: OX west, OZ up (heading 270°).
+/// let mut c = Attitude::from_euler(LocalFrame::Onhe, Euler::new(-90.0 * DEG, 0.0, 0.0)).dcm();
+/// let bias_w = Vector3::new(0.01, -0.01, 0.01) * DEG_PER_HOUR;
+/// let bias_a = Vector3::new(2e-4, 2e-4, -2e-4) * G0;
+/// let mut p = Procedure::new(cfg).unwrap();
+/// for series in [Series::One, Series::Two] {
+///     if series == Series::Two {
+///         c = turn_matrix(2, core::f64::consts::PI) * c; // repositioning: OX to the north
+///     }
+///     for i in 0..=cfg.n_turns {
+///         if i > 0 {
+///             c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+///         }
+///         let r = PositionReading::from_means(c * w_n + bias_w, c * g_n + bias_a, 60.0);
+///         p.feed(PositionTag::new(series, i), &r).unwrap();
+///     }
+/// }
+/// let cal = p.finish().unwrap();
+/// let err = cal.gyro_bias_rad_s[2].value.unwrap() - bias_w.z;
+/// assert!(err.abs() < 1e-4 * DEG_PER_HOUR);
+/// let truth = Attitude::from_dcm(LocalFrame::Onhe, c).unwrap();
+/// assert!(cal.attitude.error_to(&truth).vertical_rad().abs() < 0.5 * ARCMIN);
+/// # use sins_core::filters::PositionReading;
+/// ```
+#[derive(Debug, Clone)]
+pub struct Procedure {
+    cfg: ProcedureConfig,
+    data: [SeriesData; 3],
+    next: Option<PositionTag>,
+}
+
+/// The passive turn matrix ΔC of eqs. (5) and (11) for a turn by `angle_rad` about platform
+/// axis `axis` (0 = OX, 1 = OY, 2 = OZ): `C_after = ΔC C_before`.
+pub fn turn_matrix(axis: usize, angle_rad: f64) -> Matrix3<f64> {
+    let (s, c) = (math::sin(angle_rad), math::cos(angle_rad));
+    match axis {
+        0 => Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c),
+        1 => Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c),
+        _ => Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0),
+    }
+}
+
+impl Procedure {
+    /// A procedure with the given options. Errors: [`ProcedureError::InvalidConfig`].
+    pub fn new(cfg: ProcedureConfig) -> Result<Self, ProcedureError> {
+        let bad = |what, value: f64| Err(ProcedureError::InvalidConfig { what, value });
+        if !(cfg.delta_rad.is_finite()
+            && cfg.delta_rad.abs() > 1e-6
+            && cfg.delta_rad.abs() < core::f64::consts::PI)
+        {
+            return bad("delta_rad", cfg.delta_rad);
+        }
+        if cfg.n_turns == 0 || cfg.n_turns > MAX_TURNS {
+            return bad("n_turns", cfg.n_turns as f64);
+        }
+        let q = cfg.q_sensor_from_platform;
+        if !q.iter().all(|x| x.is_finite()) {
+            return bad("q_sensor_from_platform", f64::NAN);
+        }
+        let dev = (q.transpose() * q - Matrix3::identity())
+            .abs()
+            .max()
+            .max((q.determinant() - 1.0).abs());
+        if dev > 1e-9 {
+            return bad("q_sensor_from_platform (not a rotation)", dev);
+        }
+        let s = &cfg.scales;
+        for (what, v) in [
+            ("scales.gyro_bias_rad_s", s.gyro_bias_rad_s),
+            ("scales.accel_bias_m_s2", s.accel_bias_m_s2),
+            ("scales.accel_scale", s.accel_scale),
+            ("scales.attitude_rad", s.attitude_rad),
+            ("gyro_floor_rad_s", cfg.gyro_floor_rad_s),
+            ("accel_floor_m_s2", cfg.accel_floor_m_s2),
+            ("paper_rank_rtol", cfg.paper_rank_rtol),
+            ("observability_tol", cfg.observability_tol),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(what, v);
+            }
+        }
+        if let Some(t) = cfg.turn_check_rtol {
+            if !(t.is_finite() && t > 0.0) {
+                return bad("turn_check_rtol", t);
+            }
+        }
+        if cfg.iterations == 0 || cfg.iterations > 20 {
+            return bad("iterations", cfg.iterations as f64);
+        }
+        cfg.site
+            .check_alignable(core::f64::consts::FRAC_PI_2 - cfg.two_vector.min_angle_rad)
+            .map_err(|_| ProcedureError::InvalidConfig {
+                what: "site.latitude_rad",
+                value: cfg.site.latitude_rad,
+            })?;
+        Ok(Procedure {
+            cfg,
+            data: [SeriesData::empty(); 3],
+            next: Some(PositionTag::new(Series::One, 0)),
+        })
+    }
+
+    /// The options.
+    pub fn config(&self) -> &ProcedureConfig {
+        &self.cfg
+    }
+
+    /// The position expected next (`None` when every position has been fed).
+    pub fn expected(&self) -> Option<PositionTag> {
+        self.next
+    }
+
+    /// Forgets every reading fed so far.
+    pub fn reset(&mut self) {
+        self.data = [SeriesData::empty(); 3];
+        self.next = Some(PositionTag::new(Series::One, 0));
+    }
+
+    /// Feeds the averaged readings of one static position.
+    ///
+    /// Errors (the reading is not stored): [`ProcedureError::OutOfOrder`],
+    /// [`ProcedureError::NonFinite`], [`ProcedureError::TurnNotDetected`],
+    /// [`ProcedureError::MissingTurn`] (with [`TurnSource::Measured`]).
+    pub fn feed(
+        &mut self,
+        tag: PositionTag,
+        reading: &PositionReading,
+    ) -> Result<(), ProcedureError> {
+        self.feed_with_turn(tag, reading, None)
+    }
+
+    /// Feeds the readings of one static position with the turn the gyros measured since the
+    /// previous position of the series (`None` for position 0).
+    ///
+    /// Errors: as [`feed`](Self::feed); a measured turn whose angle differs from δ by more than
+    /// [`ProcedureConfig::turn_check_rtol`] is [`ProcedureError::TurnNotDetected`].
+    pub fn feed_with_turn(
+        &mut self,
+        tag: PositionTag,
+        reading: &PositionReading,
+        turn: Option<&MeasuredTurn>,
+    ) -> Result<(), ProcedureError> {
+        if self.next != Some(tag) {
+            return Err(ProcedureError::OutOfOrder {
+                expected: self.next,
+                got: tag,
+            });
+        }
+        if !reading.is_finite()
+            || turn.is_some_and(|t| {
+                !t.duration_s.is_finite() || !t.rotation.iter().all(|x| x.is_finite())
+            })
+        {
+            return Err(ProcedureError::NonFinite { position: tag });
+        }
+        if tag.index > 0 && turn.is_none() && self.cfg.turns == TurnSource::Measured {
+            return Err(ProcedureError::MissingTurn { position: tag });
+        }
+        let k = tag.series.index();
+        let mut deviation = 0.0;
+        if tag.index > 0 {
+            if let Some(rtol) = self.cfg.turn_check_rtol {
+                let prev = &self.data[k].readings[tag.index - 1];
+                let measured = match turn {
+                    Some(t) => Some(self.gyro_turn_angle(tag.series, t)),
+                    None => self.measured_turn(tag.series, prev, reading),
+                };
+                if let Some(measured) = measured {
+                    deviation = (measured - self.cfg.delta_rad).abs();
+                    if deviation > rtol * self.cfg.delta_rad.abs() {
+                        return Err(ProcedureError::TurnNotDetected {
+                            position: tag,
+                            expected_rad: self.cfg.delta_rad,
+                            measured_rad: measured,
+                        });
+                    }
+                }
+            }
+        }
+        let d = &mut self.data[k];
+        d.max_turn_deviation_rad = d.max_turn_deviation_rad.max(deviation);
+        d.readings[tag.index] = *reading;
+        d.turns[tag.index] = if tag.index > 0 { turn.copied() } else { None };
+        d.fed = tag.index + 1;
+        self.next = if tag.index < self.cfg.n_turns {
+            Some(PositionTag::new(tag.series, tag.index + 1))
+        } else {
+            match tag.series {
+                Series::One => Some(PositionTag::new(Series::Two, 0)),
+                Series::Two if self.cfg.series3 => Some(PositionTag::new(Series::Three, 0)),
+                _ => None,
+            }
+        };
+        Ok(())
+    }
+
+    /// The signed angle of a gyro-measured turn about the series' axis, with the Earth's
+    /// rotation taken out.
+    fn gyro_turn_angle(&self, series: Series, t: &MeasuredTurn) -> f64 {
+        let q = self.cfg.q_sensor_from_platform;
+        // The platform-axes turn: ΔC = Qᵀ G Q (Earth rotation over T is below 1e-3 rad and
+        // about another axis; it does not bias the angle about the turn axis to first order).
+        let dc = q.transpose() * t.rotation * q;
+        let r = crate::attitude::log_so3(&dc.transpose());
+        r[series.turn_axis()]
+    }
+
+    /// The signed turn angle about the series' axis between two readings, from the vector that
+    /// turns with the platform: the specific force for a horizontal axis, the Earth rate for a
+    /// vertical one. `None` when that vector's component across the axis is too small or too
+    /// noisy to measure δ.
+    fn measured_turn(
+        &self,
+        series: Series,
+        a: &PositionReading,
+        b: &PositionReading,
+    ) -> Option<f64> {
+        let axis_p = Vector3::ith(series.turn_axis(), 1.0);
+        let axis_s = self.cfg.q_sensor_from_platform * axis_p;
+        let g = self.cfg.site.gravity_m_s2;
+        let f_along = a.specific_force_m_s2.normalize().dot(&axis_s).abs();
+        let (va, vb, ea, eb) = if f_along < 0.7 {
+            (
+                a.specific_force_m_s2,
+                b.specific_force_m_s2,
+                a.specific_force_std_err_m_s2,
+                b.specific_force_std_err_m_s2,
+            )
+        } else {
+            (
+                a.rate_rad_s,
+                b.rate_rad_s,
+                a.rate_std_err_rad_s,
+                b.rate_std_err_rad_s,
+            )
+        };
+        let pa = va - axis_s * axis_s.dot(&va);
+        let pb = vb - axis_s * axis_s.dot(&vb);
+        let (na, nb) = (pa.norm(), pb.norm());
+        let scale = if f_along < 0.7 {
+            0.05 * g
+        } else {
+            0.2 * self.cfg.site.horizontal_earth_rate()
+        };
+        if na < scale || nb < scale {
+            return None;
+        }
+        // 1σ of the angle from the standard errors; too noisy to judge δ → no verdict.
+        let sigma = math::sqrt((ea.norm_squared()) / (na * na) + eb.norm_squared() / (nb * nb));
+        if sigma > 0.1 * self.cfg.delta_rad.abs() {
+            return None;
+        }
+        // Passive turn by +δ: the fixed vector appears to turn by −δ in platform (sensor) axes.
+        let sin = axis_s.dot(&pb.cross(&pa));
+        let cos = pa.dot(&pb);
+        Some(math::atan2(sin, cos))
+    }
+
+    /// Runs the calibration and the final alignment on the readings fed.
+    ///
+    /// Errors: [`ProcedureError::Incomplete`] (naming the first missing position),
+    /// [`ProcedureError::Alignment`], [`ProcedureError::LeastSquares`].
+    pub fn finish(&self) -> Result<Calibration, ProcedureError> {
+        if let Some(missing) = self.next {
+            return Err(ProcedureError::Incomplete { missing });
+        }
+        let out = match self.cfg.model {
+            ObservationModel::Paper => paper::solve(self)?,
+            ObservationModel::Consistent => consistent::solve(self)?,
+        };
+        self.final_alignment(out)
+    }
+
+    /// The series run, in order.
+    fn series_run(&self) -> impl Iterator<Item = Series> + '_ {
+        [Series::One, Series::Two, Series::Three]
+            .into_iter()
+            .filter(move |s| *s != Series::Three || self.cfg.series3)
+    }
+
+    fn reading(&self, series: Series, i: usize) -> &PositionReading {
+        &self.data[series.index()].readings[i]
+    }
+
+    /// The two-vector attitude (ONHE → sensor) from the readings of a position.
+    fn two_vector_at(
+        &self,
+        tag: PositionTag,
+        r: &PositionReading,
+    ) -> Result<Matrix3<f64>, ProcedureError> {
+        two_vector(
+            &r.specific_force_m_s2,
+            &r.rate_rad_s,
+            LocalFrame::Onhe,
+            &self.cfg.two_vector,
+        )
+        .map(|a| a.dcm())
+        .map_err(|source| ProcedureError::Alignment {
+            position: tag,
+            source,
+        })
+    }
+
+    /// The predicted attitudes Ĉ_i (ONHE → sensor) of the positions of a series from the
+    /// estimate Ĉ_0 at its position 0, and the accumulated Earth rotation E_i since position 0
+    /// (identity for commanded turns).
+    ///
+    /// Commanded (eq. 5): `Ĉ_i = Q ΔC Qᵀ Ĉ_{i−1}`. Measured: `Ĉ_i = G_i Ĉ_{i−1} exp([ω_n×] T_i)`,
+    /// where an initial error Φ becomes `E_iᵀ Φ` at position i.
+    fn predicted_chain(
+        &self,
+        series: Series,
+        c0: &Matrix3<f64>,
+    ) -> ([Matrix3<f64>; MAX_POSITIONS], [Matrix3<f64>; MAX_POSITIONS]) {
+        let q = self.cfg.q_sensor_from_platform;
+        let step = q * turn_matrix(series.turn_axis(), self.cfg.delta_rad) * q.transpose();
+        let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
+        let mut c = [*c0; MAX_POSITIONS];
+        let mut e = [Matrix3::identity(); MAX_POSITIONS];
+        for i in 1..=self.cfg.n_turns {
+            match (self.cfg.turns, self.data[series.index()].turns[i]) {
+                (TurnSource::Measured, Some(t)) => {
+                    let ei = crate::attitude::exp_so3(&(w_n * t.duration_s));
+                    c[i] = t.rotation * c[i - 1] * ei;
+                    e[i] = e[i - 1] * ei;
+                }
+                _ => {
+                    c[i] = step * c[i - 1];
+                    e[i] = e[i - 1];
+                }
+            }
+        }
+        (c, e)
+    }
+
+    /// Standard errors of a reading with the floors: (gyro, accel) per axis.
+    fn row_sigmas(&self, r: &PositionReading) -> (Vector3<f64>, Vector3<f64>) {
+        let fg = self.cfg.gyro_floor_rad_s;
+        let fa = self.cfg.accel_floor_m_s2;
+        (
+            r.rate_std_err_rad_s.map(|s| math::sqrt(s * s + fg * fg)),
+            r.specific_force_std_err_m_s2
+                .map(|s| math::sqrt(s * s + fa * fa)),
+        )
+    }
+
+    fn final_alignment(&self, out: SolveOutput) -> Result<Calibration, ProcedureError> {
+        let last = self.series_run().last().unwrap_or(Series::Two);
+        let tag = PositionTag::new(last, self.cfg.n_turns);
+        let r = self.reading(last, self.cfg.n_turns);
+        let mut w = r.rate_rad_s;
+        let mut f = r.specific_force_m_s2;
+        for j in 0..3 {
+            w[j] -= out.gyro_bias[j].correction();
+            f[j] =
+                (f[j] - out.accel_bias[j].correction()) / (1.0 + out.accel_scale[j].correction());
+        }
+        let frame = self.cfg.output_frame;
+        let tv = &self.cfg.two_vector;
+        let attitude =
+            two_vector(&f, &w, frame, tv).map_err(|source| ProcedureError::Alignment {
+                position: tag,
+                source,
+            })?;
+        let raw =
+            two_vector(&r.specific_force_m_s2, &r.rate_rad_s, frame, tv).map_err(|source| {
+                ProcedureError::Alignment {
+                    position: tag,
+                    source,
+                }
+            })?;
+        let predicted_error_std = self.predicted_error(&attitude, &out, &f)?;
+        Ok(Calibration {
+            model: self.cfg.model,
+            gyro_bias_rad_s: out.gyro_bias,
+            accel_bias_m_s2: out.accel_bias,
+            accel_scale: out.accel_scale,
+            euler: attitude.euler(),
+            attitude,
+            predicted_error_std,
+            two_vector_attitude: raw,
+            series: out.series,
+        })
+    }
+
+    /// 1σ Euler errors of the final alignment: eq. (2) applied to the residual errors of the
+    /// corrected readings, `δω = Δω − Δω̂`, `δa = Δa − Δâ + diag(C g) (d − d̂)`.
+    fn predicted_error(
+        &self,
+        att: &Attitude,
+        out: &SolveOutput,
+        f_s: &Vector3<f64>,
+    ) -> Result<Euler, ProcedureError> {
+        let s = &self.cfg.scales;
+        // Covariance of (Δω, Δa, d), unobservable parameters with their expected size.
+        let mut p = out.covariance;
+        let ests = [out.gyro_bias, out.accel_bias, out.accel_scale];
+        let sizes = [s.gyro_bias_rad_s, s.accel_bias_m_s2, s.accel_scale];
+        for (b, (e, size)) in ests.iter().zip(sizes).enumerate() {
+            for j in 0..3 {
+                if !e[j].observable {
+                    let k = 3 * b + j;
+                    for m in 0..9 {
+                        p[(k, m)] = 0.0;
+                        p[(m, k)] = 0.0;
+                    }
+                    p[(k, k)] = size * size;
+                }
+            }
+        }
+        // L: (Δω, Δa, d) → (δω, δa) at the last position.
+        let mut l = SMatrix::<f64, 6, 9>::zeros();
+        for j in 0..3 {
+            l[(j, j)] = 1.0;
+            l[(3 + j, 3 + j)] = 1.0;
+            l[(3 + j, 6 + j)] = f_s[j];
+        }
+        // E: (δa, δω) → Euler errors, from the linear error model of eq. (2).
+        let mut e = SMatrix::<f64, 3, 6>::zeros();
+        let z = Vector3::zeros();
+        for j in 0..6 {
+            let mut v = Vector3::zeros();
+            v[j % 3] = 1.0;
+            let (dw, da) = if j < 3 { (v, z) } else { (z, v) };
+            let m = two_vector_error_model(att, &self.cfg.site, &da, &dw, &self.cfg.two_vector)
+                .map_err(|source| ProcedureError::Alignment {
+                    position: PositionTag::new(Series::One, 0),
+                    source,
+                })?;
+            e.set_column(j, &m.euler.to_vector());
+        }
+        let el = e * l;
+        let pe = el * p * el.transpose();
+        Ok(Euler::new(
+            math::sqrt(pe[(0, 0)].max(0.0)),
+            math::sqrt(pe[(1, 1)].max(0.0)),
+            math::sqrt(pe[(2, 2)].max(0.0)),
+        ))
+    }
+}
+
+/// What a model hands to the final alignment.
+#[derive(Debug, Clone, Copy)]
+struct SolveOutput {
+    gyro_bias: [Estimate; 3],
+    accel_bias: [Estimate; 3],
+    accel_scale: [Estimate; 3],
+    /// Covariance of (Δω, Δa, d) [SI²] (entries of unobservable parameters meaningless).
+    covariance: SMatrix<f64, 9, 9>,
+    series: [Option<SeriesDiagnostics>; 3],
+}
