@@ -1,4 +1,75 @@
-//! `sins-rig`: the world around a strapdown IMU on a rotary rig.
+//! # sins-rig
 //!
-//! Turntable, IMU error model, schedules and a streaming simulator that produce the samples a
-//! real IMU would, so that real and simulated data take the same path through `sins-core`.
+//! The world around a strapdown IMU on a rotary rig: the data a real IMU on a real turntable
+//! would produce, so every algorithm can be exercised and measured before hardware is at hand,
+//! and real and simulated data take the same path through `sins-core`.
+//!
+//! - [`imu`]: the IMU error model (bias, scale factor, misalignment, g-sensitivity, white
+//!   noise, Gauss–Markov bias instability, random walk, quantization) and grade presets.
+//! - [`turntable`]: the platform, the mount matrix Q, the turn profile and the table's errors.
+//! - [`schedule`]: turns and dwells as data (TOML / JSON), the paper's schedule, two-position.
+//! - [`sim`]: the scenario and the streaming simulator with its truth.
+//! - [`allan`]: Allan deviation, to check noise against datasheets.
+//!
+//! ## Notation
+//! | symbol | meaning | code |
+//! |---|---|---|
+//! | ONHE | geographic frame: north, up, east | truth attitudes are in ONHE |
+//! | OXYZ | platform frame of the turntable | suffix `_p`, [`schedule::PlatformAxis`] |
+//! | OX1Y1Z1 | sensor frame | suffix `_s` |
+//! | Q | platform → sensor, `x_s = Q x_p` | `q_sensor_from_platform` |
+//! | P | ONHE → platform, `x_p = P x_n` | `InitialPlatform`, turned by ΔC (eq. 5, 11) |
+//! | C | ONHE → sensor, `C = Q P` | [`sim::Truth::attitude`] |
+//! | g_n, ω_n | apparent acceleration (0, g, 0), Earth rate (Ω cos φ, Ω sin φ, 0) | `sins_core::frame::Site` |
+//!
+//! ## Example: the paper's schedule, static readings equal C·g_n
+//! ```
+//! use sins_rig::prelude::*;
+//! let sc = Scenario::paper(ImuErrors::none(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
+//! let dwells = Simulator::dwells(&sc).unwrap();
+//! let first = dwells[0];
+//! let (mut dv, mut dt) = (nalgebra::Vector3::zeros(), 0.0);
+//! for (s, truth) in Simulator::new(&sc).unwrap() {
+//!     if truth.step_index == first.step_index && !truth.moving {
+//!         dv += s.dv_m_s;
+//!         dt += s.dt_s;
+//!     }
+//! }
+//! let f = dv / dt;
+//! assert!((f - first.specific_force_s).norm() < 1e-12 * f.norm());
+//! // Series 1 starts with OX (sensor x, Q = I) to the west: C's row 0 is OX in ONHE.
+//! let c = first.attitude.dcm();
+//! assert!((c[(0, 2)] + 1.0).abs() < 1e-12);
+//! ```
+
+pub mod allan;
+pub mod error;
+pub mod imu;
+pub mod schedule;
+pub(crate) mod serde_util;
+pub mod sim;
+pub mod turntable;
+pub mod units;
+
+pub use error::RigError;
+
+/// The items most programs need, for `use sins_rig::prelude::*`.
+pub mod prelude {
+    pub use crate::error::RigError;
+    pub use crate::imu::{GaussMarkov, ImuErrors, TriadErrors};
+    pub use crate::schedule::{PaperSchedule, PlatformAxis, Schedule, SeriesTag, Step};
+    pub use crate::sim::{
+        seed_for_trial, DwellTruth, ImuSample, Scenario, SiteConfig, Simulator, Truth,
+    };
+    pub use crate::turntable::{
+        InitialPlatform, TurnErrorRealisation, TurnProfile, Turntable, TurntableErrors,
+    };
+}
+
+/// Read a text file; also says whether its extension is `.json`.
+pub(crate) fn read_text(path: &std::path::Path) -> Result<(String, bool), RigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| RigError::Io { path: path.display().to_string(), message: e.to_string() })?;
+    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    Ok((text, is_json))
+}

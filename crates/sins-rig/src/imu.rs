@@ -1,0 +1,627 @@
+//! The IMU error model: biases, scale factors, misalignment, g-sensitivity, white noise,
+//! Gauss–Markov bias instability, random walk and quantization, per triad.
+//!
+//! # Measurement model
+//! With `ω`, `f` the true inertial rate and specific force in sensor axes,
+//! `K = I + diag(scale_factor) + misalignment_rad` (per triad) and `G` the gyro g-sensitivity:
+//!
+//! ```text
+//! ω̃ = K_g ω + b_g + G f + η_g        (the paper's eq. 3, with K_g = I, G = 0)
+//! f̃ = K_a f + b_a + η_a              (the paper's eq. 9: (E3 + ΔD) C g + Δa)
+//! ```
+//!
+//! where `b = bias + Gauss–Markov term + random-walk term` and `η` is white noise. The
+//! simulator applies the model to increments over a sample of length `dt`: `Δθ̃ = K_g Δθ +
+//! b_g dt + G Δv + N_g √dt n`, with the time-varying bias parts held over the sample, then
+//! quantizes the result with the remainder carried to the next sample.
+//!
+//! # Units
+//! A [`TriadErrors`] serves both triads, so its fields name their unit per triad: gyros in
+//! rad/s (bias), rad/√s (noise density, = rad/s/√Hz), rad/s/√s (random walk) and rad (quantum);
+//! accelerometers in m/s², m/s/√s (= m/s²/√Hz), m/s²/√s and m/s. The builders on [`ImuErrors`]
+//! take datasheet units (deg/h, deg/√h, µg, µg/√Hz, m/s/√h, ppm) and say so in their names.
+//!
+//! # Fixed and random constant errors
+//! `bias`, `scale_factor` and `misalignment_rad` are fixed values; `bias_sigma`,
+//! `scale_factor_sigma` and `misalignment_sigma_rad` add a random turn-on part drawn once per
+//! Monte Carlo trial ([`ImuErrors::realise`]). [`ImuErrors::apply_mean`] uses the fixed values
+//! only, so call it on a realised model (as [`crate::sim::Simulator::imu`] returns).
+
+use nalgebra::{Matrix3, Vector3};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{finite_all, non_negative, RigError};
+use crate::serde_util::mat3_rows;
+use crate::units::*;
+
+/// A first-order Gauss–Markov process `ḃ = −b/τ + w`, stationary with standard deviation σ:
+/// the usual model of bias instability. Off when `sigma` is 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GaussMarkov {
+    /// Stationary standard deviation σ [rad/s for gyros, m/s² for accelerometers].
+    pub sigma: f64,
+    /// Correlation time τ [s] (the autocorrelation is σ² e^(−|t|/τ)).
+    pub tau_s: f64,
+}
+
+impl GaussMarkov {
+    /// A process with σ and τ.
+    pub fn new(sigma: f64, tau_s: f64) -> Self {
+        GaussMarkov { sigma, tau_s }
+    }
+
+    /// Whether the term is on (σ > 0).
+    pub fn is_on(&self) -> bool {
+        self.sigma > 0.0
+    }
+
+    /// The theoretical Allan deviation of this process at averaging time `t_s` [s]
+    /// (IEEE Std 952 form: `σ_A² = (2σ²τ/T)(1 − τ/(2T)(3 − 4e^(−T/τ) + e^(−2T/τ)))`).
+    pub fn allan_deviation(&self, t_s: f64) -> f64 {
+        let (q, tau) = (self.sigma, self.tau_s);
+        let x = t_s / tau;
+        let v = 2.0 * q * q * tau / t_s
+            * (1.0 - (3.0 - 4.0 * (-x).exp() + (-2.0 * x).exp()) / (2.0 * x));
+        v.max(0.0).sqrt()
+    }
+}
+
+/// The errors of one sensor triad (three gyros or three accelerometers). `Default` is error-free.
+///
+/// Units: see the [module docs](self#units) — the first unit is the gyros', the second the
+/// accelerometers'.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TriadErrors {
+    /// Fixed bias in sensor axes [rad/s | m/s²].
+    pub bias: Vector3<f64>,
+    /// Standard deviation of a random turn-on bias drawn per trial, per axis [rad/s | m/s²].
+    pub bias_sigma: f64,
+    /// Fixed scale-factor errors (the diagonal of ΔD) [1].
+    pub scale_factor: Vector3<f64>,
+    /// Standard deviation of random scale-factor errors drawn per trial, per axis [1].
+    pub scale_factor_sigma: f64,
+    /// Fixed misalignment / non-orthogonality matrix `M` (added to `I + diag(scale_factor)`;
+    /// normally off-diagonal, a full matrix is allowed) [rad].
+    #[serde(with = "mat3_rows")]
+    pub misalignment_rad: Matrix3<f64>,
+    /// Standard deviation of random off-diagonal misalignments drawn per trial [rad].
+    pub misalignment_sigma_rad: f64,
+    /// White-noise density: angle random walk [rad/√s] | velocity random walk [m/s/√s].
+    /// The per-sample increment noise is `density·√dt`, the mean-rate noise `density/√dt`.
+    pub noise_density: f64,
+    /// Bias instability as a first-order Gauss–Markov process.
+    pub gauss_markov: GaussMarkov,
+    /// Rate random walk [rad/s/√s] | acceleration random walk [m/s²/√s]: the bias performs a
+    /// random walk starting at 0 with increments of standard deviation `random_walk·√dt`.
+    pub random_walk: f64,
+    /// Quantum of the output increment [rad | m/s]; 0 = no quantization. The remainder is
+    /// carried to the next sample so no angle or velocity is lost.
+    pub quantization_lsb: f64,
+}
+
+impl Default for TriadErrors {
+    fn default() -> Self {
+        TriadErrors {
+            bias: Vector3::zeros(),
+            bias_sigma: 0.0,
+            scale_factor: Vector3::zeros(),
+            scale_factor_sigma: 0.0,
+            misalignment_rad: Matrix3::zeros(),
+            misalignment_sigma_rad: 0.0,
+            noise_density: 0.0,
+            gauss_markov: GaussMarkov::default(),
+            random_walk: 0.0,
+            quantization_lsb: 0.0,
+        }
+    }
+}
+
+impl TriadErrors {
+    /// The matrix `K = I + diag(scale_factor) + misalignment_rad` of the fixed terms.
+    pub fn k_matrix(&self) -> Matrix3<f64> {
+        Matrix3::identity() + Matrix3::from_diagonal(&self.scale_factor) + self.misalignment_rad
+    }
+
+    /// Whether any random per-trial constant is to be drawn.
+    pub fn has_random_constants(&self) -> bool {
+        self.bias_sigma > 0.0 || self.scale_factor_sigma > 0.0 || self.misalignment_sigma_rad > 0.0
+    }
+
+    /// Checks every field (finite; standard deviations, densities and quanta ≥ 0; τ > 0 when
+    /// the Gauss–Markov term is on). `name` is `"gyro"` or `"accel"`, for the messages.
+    pub fn validate(&self, name: &str) -> Result<(), RigError> {
+        finite_all(self.bias.iter(), || format!("{name}.bias"))?;
+        finite_all(self.scale_factor.iter(), || format!("{name}.scale_factor"))?;
+        finite_all(self.misalignment_rad.iter(), || {
+            format!("{name}.misalignment_rad")
+        })?;
+        non_negative(self.bias_sigma, || format!("{name}.bias_sigma"))?;
+        non_negative(self.scale_factor_sigma, || {
+            format!("{name}.scale_factor_sigma")
+        })?;
+        non_negative(self.misalignment_sigma_rad, || {
+            format!("{name}.misalignment_sigma_rad")
+        })?;
+        non_negative(self.noise_density, || format!("{name}.noise_density"))?;
+        non_negative(self.gauss_markov.sigma, || {
+            format!("{name}.gauss_markov.sigma")
+        })?;
+        non_negative(self.random_walk, || format!("{name}.random_walk"))?;
+        non_negative(self.quantization_lsb, || format!("{name}.quantization_lsb"))?;
+        if self.gauss_markov.is_on() {
+            let tau = self.gauss_markov.tau_s;
+            non_negative(tau, || format!("{name}.gauss_markov.tau_s"))?;
+            if tau == 0.0 {
+                return Err(RigError::Invalid {
+                    what: format!("{name}.gauss_markov.tau_s"),
+                    reason: "must be > 0 when sigma > 0".into(),
+                });
+            }
+        } else {
+            crate::error::finite(self.gauss_markov.tau_s, || {
+                format!("{name}.gauss_markov.tau_s")
+            })?;
+        }
+        Ok(())
+    }
+
+    /// This triad with the random turn-on parts drawn from `rng` and added to the fixed values
+    /// (the sigmas are then 0). Draws nine normals whatever is on, so the stream of a trial does
+    /// not depend on which terms are enabled.
+    pub fn realise<R: Rng + ?Sized>(&self, rng: &mut R) -> TriadErrors {
+        let mut n = || -> f64 { rng.sample(StandardNormal) };
+        let mut out = self.clone();
+        for i in 0..3 {
+            out.bias[i] += self.bias_sigma * n();
+        }
+        for i in 0..3 {
+            out.scale_factor[i] += self.scale_factor_sigma * n();
+        }
+        for (i, j) in [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)] {
+            out.misalignment_rad[(i, j)] += self.misalignment_sigma_rad * n();
+        }
+        out.bias_sigma = 0.0;
+        out.scale_factor_sigma = 0.0;
+        out.misalignment_sigma_rad = 0.0;
+        out
+    }
+}
+
+/// The errors of a whole IMU. `Default` is a perfect IMU. All fields SI.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImuErrors {
+    /// Gyro triad errors (rad/s, rad/√s, rad/s/√s, rad).
+    pub gyro: TriadErrors,
+    /// Accelerometer triad errors (m/s², m/s/√s, m/s²/√s, m/s).
+    pub accel: TriadErrors,
+    /// Gyro g-sensitivity `G` (rate error per specific force, sensor axes) [rad/s per m/s²].
+    #[serde(with = "mat3_rows")]
+    pub gyro_g_sensitivity_rad_s_per_m_s2: Matrix3<f64>,
+}
+
+impl ImuErrors {
+    /// A perfect IMU (the same as `Default`).
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Checks both triads and the g-sensitivity.
+    pub fn validate(&self) -> Result<(), RigError> {
+        self.gyro.validate("imu.gyro")?;
+        self.accel.validate("imu.accel")?;
+        finite_all(self.gyro_g_sensitivity_rad_s_per_m_s2.iter(), || {
+            "imu.gyro_g_sensitivity_rad_s_per_m_s2".into()
+        })
+    }
+
+    /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` [rad/s] and specific force
+    /// `f_s` [m/s²] in sensor axes, with the constant terms only (fixed bias, scale factor,
+    /// misalignment, g-sensitivity): `ω̃ = K_g ω + b_g + G f`, `f̃ = K_a f + b_a`.
+    ///
+    /// The random turn-on parts (`*_sigma`) are not included: call this on a realised model.
+    /// Gauss–Markov and random-walk terms have zero mean and are not included either.
+    pub fn apply_mean(
+        &self,
+        w_s: &Vector3<f64>,
+        f_s: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let w = self.gyro.k_matrix() * w_s
+            + self.gyro.bias
+            + self.gyro_g_sensitivity_rad_s_per_m_s2 * f_s;
+        let f = self.accel.k_matrix() * f_s + self.accel.bias;
+        (w, f)
+    }
+
+    /// This model with the random turn-on parts of both triads drawn from `rng`.
+    pub fn realise<R: Rng + ?Sized>(&self, rng: &mut R) -> ImuErrors {
+        ImuErrors {
+            gyro: self.gyro.realise(rng),
+            accel: self.accel.realise(rng),
+            gyro_g_sensitivity_rad_s_per_m_s2: self.gyro_g_sensitivity_rad_s_per_m_s2,
+        }
+    }
+
+    /// Whether any noise term (white, Gauss–Markov, random walk) is on.
+    pub fn has_noise(&self) -> bool {
+        [&self.gyro, &self.accel]
+            .iter()
+            .any(|t| t.noise_density > 0.0 || t.gauss_markov.is_on() || t.random_walk > 0.0)
+    }
+
+    /// The same model with every noise term (white, Gauss–Markov, random walk) off.
+    pub fn without_noise(&self) -> ImuErrors {
+        let mut out = self.clone();
+        for t in [&mut out.gyro, &mut out.accel] {
+            t.noise_density = 0.0;
+            t.gauss_markov = GaussMarkov::default();
+            t.random_walk = 0.0;
+        }
+        out
+    }
+
+    // ---- presets ----
+
+    /// The paper's case (§5 of the method): gyro biases ±0.01 deg/h, accelerometer biases
+    /// ±2·10⁻⁴ g (g = [`G0`]), accelerometer scale-factor errors ±10⁻⁵, no noise, no other terms.
+    ///
+    /// `signs` are the signs of (b_g1, b_g2, b_g3, b_a1, b_a2, b_a3, d11, d22, d33); any value's
+    /// sign is used (`signum`, so 0 switches that term off).
+    pub fn paper(signs: [i8; 9]) -> Self {
+        let s = |i: usize| f64::from(signs[i].signum());
+        let mut e = ImuErrors::default();
+        e.gyro.bias = Vector3::new(s(0), s(1), s(2)) * (0.01 * DEG_PER_HOUR);
+        e.accel.bias = Vector3::new(s(3), s(4), s(5)) * (2e-4 * G0);
+        e.accel.scale_factor = Vector3::new(s(6), s(7), s(8)) * 1e-5;
+        e
+    }
+
+    /// Navigation grade (ring-laser / high-end fibre-optic gyros, quartz pendulous
+    /// accelerometers), typical datasheet figures: gyro bias 0.01 deg/h (turn-on, 1σ), bias
+    /// instability 0.003 deg/h (τ = 1 h), ARW 0.002 deg/√h, scale factor 5 ppm, misalignment
+    /// 10 µrad, quantum 1 arcsec; accelerometer bias 25 µg, bias instability 5 µg (τ = 1 h),
+    /// VRW 5 µg/√Hz, scale factor 20 ppm, misalignment 10 µrad, quantum 10 µm/s.
+    pub fn navigation_grade() -> Self {
+        ImuErrors::default()
+            .gyro_bias_sigma_deg_h(0.01)
+            .gyro_bias_instability_deg_h(0.003, HOUR)
+            .gyro_arw_deg_sqrt_h(0.002)
+            .gyro_scale_factor_sigma_ppm(5.0)
+            .gyro_misalignment_sigma_rad(10.0 * URAD)
+            .gyro_quantization_rad(ARCSEC)
+            .accel_bias_sigma_ug(25.0)
+            .accel_bias_instability_ug(5.0, HOUR)
+            .accel_vrw_ug_sqrt_hz(5.0)
+            .accel_scale_factor_sigma_ppm(20.0)
+            .accel_misalignment_sigma_rad(10.0 * URAD)
+            .accel_quantization_m_s(1e-5)
+    }
+
+    /// Tactical grade (fibre-optic or the best MEMS gyros, HG1700-class): gyro bias 1 deg/h,
+    /// bias instability 0.3 deg/h (τ = 300 s), ARW 0.125 deg/√h, rate random walk
+    /// 0.01 deg/h/√h, scale factor 150 ppm, misalignment 0.1 mrad, g-sensitivity 1 deg/h/g,
+    /// quantum 2 µrad; accelerometer bias 1 mg, bias instability 50 µg (τ = 300 s), VRW
+    /// 0.065 m/s/√h, scale factor 300 ppm, misalignment 0.1 mrad, quantum 0.1 mm/s.
+    pub fn tactical_grade() -> Self {
+        ImuErrors::default()
+            .gyro_bias_sigma_deg_h(1.0)
+            .gyro_bias_instability_deg_h(0.3, 300.0)
+            .gyro_arw_deg_sqrt_h(0.125)
+            .gyro_rrw_deg_h_sqrt_h(0.01)
+            .gyro_scale_factor_sigma_ppm(150.0)
+            .gyro_misalignment_sigma_rad(0.1 * MRAD)
+            .gyro_g_sensitivity_deg_h_per_g(Matrix3::identity() * 1.0)
+            .gyro_quantization_rad(2.0 * URAD)
+            .accel_bias_sigma_ug(1000.0)
+            .accel_bias_instability_ug(50.0, 300.0)
+            .accel_vrw_m_s_sqrt_h(0.065)
+            .accel_scale_factor_sigma_ppm(300.0)
+            .accel_misalignment_sigma_rad(0.1 * MRAD)
+            .accel_quantization_m_s(1e-4)
+    }
+
+    /// Industrial MEMS (ADIS1649x-class): gyro bias 0.05 deg/s, bias instability 0.8 deg/h
+    /// (τ = 100 s), ARW 0.12 deg/√h, rate random walk 0.1 deg/h/√h, scale factor 0.25 %,
+    /// misalignment 1 mrad, g-sensitivity 0.009 deg/s/g, quantum 0.1 µrad; accelerometer bias
+    /// 3 mg, bias instability 3.2 µg (τ = 100 s), VRW 0.008 m/s/√h, scale factor 0.1 %,
+    /// misalignment 0.6 mrad, quantum 1 µm/s.
+    pub fn industrial_mems() -> Self {
+        ImuErrors::default()
+            .gyro_bias_sigma_deg_h(0.05 * 3600.0)
+            .gyro_bias_instability_deg_h(0.8, 100.0)
+            .gyro_arw_deg_sqrt_h(0.12)
+            .gyro_rrw_deg_h_sqrt_h(0.1)
+            .gyro_scale_factor_sigma_ppm(2500.0)
+            .gyro_misalignment_sigma_rad(1.0 * MRAD)
+            .gyro_g_sensitivity_deg_h_per_g(Matrix3::identity() * (0.009 * 3600.0))
+            .gyro_quantization_rad(0.1 * URAD)
+            .accel_bias_sigma_ug(3000.0)
+            .accel_bias_instability_ug(3.2, 100.0)
+            .accel_vrw_m_s_sqrt_h(0.008)
+            .accel_scale_factor_sigma_ppm(1000.0)
+            .accel_misalignment_sigma_rad(0.6 * MRAD)
+            .accel_quantization_m_s(1e-6)
+    }
+
+    /// Consumer MEMS (phone / MPU- and BMI-class): gyro bias 1 deg/s, bias instability
+    /// 10 deg/h (τ = 50 s), noise 0.007 deg/s/√Hz, rate random walk 5 deg/h/√h, scale factor
+    /// 1 %, cross-axis 1 % (10 mrad), g-sensitivity 0.1 deg/s/g, quantum 3 µrad; accelerometer
+    /// bias 40 mg, bias instability 0.1 mg (τ = 50 s), noise 180 µg/√Hz, scale factor 1 %,
+    /// cross-axis 1 %, quantum 10 µm/s.
+    pub fn consumer_mems() -> Self {
+        ImuErrors::default()
+            .gyro_bias_sigma_deg_h(3600.0)
+            .gyro_bias_instability_deg_h(10.0, 50.0)
+            .gyro_noise_deg_s_sqrt_hz(0.007)
+            .gyro_rrw_deg_h_sqrt_h(5.0)
+            .gyro_scale_factor_sigma_ppm(1e4)
+            .gyro_misalignment_sigma_rad(10.0 * MRAD)
+            .gyro_g_sensitivity_deg_h_per_g(Matrix3::identity() * 360.0)
+            .gyro_quantization_rad(3.0 * URAD)
+            .accel_bias_sigma_ug(40_000.0)
+            .accel_bias_instability_ug(100.0, 50.0)
+            .accel_vrw_ug_sqrt_hz(180.0)
+            .accel_scale_factor_sigma_ppm(1e4)
+            .accel_misalignment_sigma_rad(10.0 * MRAD)
+            .accel_quantization_m_s(1e-5)
+    }
+
+    // ---- builders in datasheet units ----
+
+    /// Fixed gyro bias [deg/h] in sensor axes.
+    pub fn gyro_bias_deg_h(mut self, b: Vector3<f64>) -> Self {
+        self.gyro.bias = b * DEG_PER_HOUR;
+        self
+    }
+    /// Random turn-on gyro bias, 1σ per axis [deg/h].
+    pub fn gyro_bias_sigma_deg_h(mut self, sigma: f64) -> Self {
+        self.gyro.bias_sigma = sigma * DEG_PER_HOUR;
+        self
+    }
+    /// Fixed gyro scale-factor errors [ppm].
+    pub fn gyro_scale_factor_ppm(mut self, sf: Vector3<f64>) -> Self {
+        self.gyro.scale_factor = sf * PPM;
+        self
+    }
+    /// Random gyro scale-factor errors, 1σ per axis [ppm].
+    pub fn gyro_scale_factor_sigma_ppm(mut self, sigma: f64) -> Self {
+        self.gyro.scale_factor_sigma = sigma * PPM;
+        self
+    }
+    /// Fixed gyro misalignment matrix [rad].
+    pub fn gyro_misalignment_rad(mut self, m: Matrix3<f64>) -> Self {
+        self.gyro.misalignment_rad = m;
+        self
+    }
+    /// Random gyro off-diagonal misalignments, 1σ [rad].
+    pub fn gyro_misalignment_sigma_rad(mut self, sigma: f64) -> Self {
+        self.gyro.misalignment_sigma_rad = sigma;
+        self
+    }
+    /// Gyro angle random walk [deg/√h].
+    pub fn gyro_arw_deg_sqrt_h(mut self, arw: f64) -> Self {
+        self.gyro.noise_density = arw * DEG_PER_SQRT_HOUR;
+        self
+    }
+    /// Gyro rate-noise density [deg/s/√Hz] (the same physical term as the ARW).
+    pub fn gyro_noise_deg_s_sqrt_hz(mut self, nd: f64) -> Self {
+        self.gyro.noise_density = nd * DEG_PER_S_PER_SQRT_HZ;
+        self
+    }
+    /// Gyro bias instability as a Gauss–Markov process with σ [deg/h] and τ [s].
+    pub fn gyro_bias_instability_deg_h(mut self, sigma: f64, tau_s: f64) -> Self {
+        self.gyro.gauss_markov = GaussMarkov::new(sigma * DEG_PER_HOUR, tau_s);
+        self
+    }
+    /// Gyro rate random walk [deg/h/√h].
+    pub fn gyro_rrw_deg_h_sqrt_h(mut self, rrw: f64) -> Self {
+        self.gyro.random_walk = rrw * DEG_PER_HOUR_PER_SQRT_HOUR;
+        self
+    }
+    /// Quantum of the gyro angle increment [rad].
+    pub fn gyro_quantization_rad(mut self, lsb: f64) -> Self {
+        self.gyro.quantization_lsb = lsb;
+        self
+    }
+    /// Gyro g-sensitivity matrix [deg/h per g] (g = [`G0`]).
+    pub fn gyro_g_sensitivity_deg_h_per_g(mut self, g: Matrix3<f64>) -> Self {
+        self.gyro_g_sensitivity_rad_s_per_m_s2 = g * (DEG_PER_HOUR / G0);
+        self
+    }
+    /// Fixed accelerometer bias [µg] in sensor axes.
+    pub fn accel_bias_ug(mut self, b: Vector3<f64>) -> Self {
+        self.accel.bias = b * MICRO_G;
+        self
+    }
+    /// Random turn-on accelerometer bias, 1σ per axis [µg].
+    pub fn accel_bias_sigma_ug(mut self, sigma: f64) -> Self {
+        self.accel.bias_sigma = sigma * MICRO_G;
+        self
+    }
+    /// Fixed accelerometer scale-factor errors [ppm].
+    pub fn accel_scale_factor_ppm(mut self, sf: Vector3<f64>) -> Self {
+        self.accel.scale_factor = sf * PPM;
+        self
+    }
+    /// Random accelerometer scale-factor errors, 1σ per axis [ppm].
+    pub fn accel_scale_factor_sigma_ppm(mut self, sigma: f64) -> Self {
+        self.accel.scale_factor_sigma = sigma * PPM;
+        self
+    }
+    /// Fixed accelerometer misalignment matrix [rad].
+    pub fn accel_misalignment_rad(mut self, m: Matrix3<f64>) -> Self {
+        self.accel.misalignment_rad = m;
+        self
+    }
+    /// Random accelerometer off-diagonal misalignments, 1σ [rad].
+    pub fn accel_misalignment_sigma_rad(mut self, sigma: f64) -> Self {
+        self.accel.misalignment_sigma_rad = sigma;
+        self
+    }
+    /// Accelerometer velocity random walk [µg/√Hz].
+    pub fn accel_vrw_ug_sqrt_hz(mut self, vrw: f64) -> Self {
+        self.accel.noise_density = vrw * MICRO_G_PER_SQRT_HZ;
+        self
+    }
+    /// Accelerometer velocity random walk [m/s/√h].
+    pub fn accel_vrw_m_s_sqrt_h(mut self, vrw: f64) -> Self {
+        self.accel.noise_density = vrw * M_S_PER_SQRT_HOUR;
+        self
+    }
+    /// Accelerometer bias instability as a Gauss–Markov process with σ [µg] and τ [s].
+    pub fn accel_bias_instability_ug(mut self, sigma: f64, tau_s: f64) -> Self {
+        self.accel.gauss_markov = GaussMarkov::new(sigma * MICRO_G, tau_s);
+        self
+    }
+    /// Accelerometer acceleration random walk [µg/√h].
+    pub fn accel_arw_ug_sqrt_h(mut self, arw: f64) -> Self {
+        self.accel.random_walk = arw * MICRO_G_PER_SQRT_HOUR;
+        self
+    }
+    /// Quantum of the accelerometer velocity increment [m/s].
+    pub fn accel_quantization_m_s(mut self, lsb: f64) -> Self {
+        self.accel.quantization_lsb = lsb;
+        self
+    }
+}
+
+/// Per-trial running state of one triad's time-varying errors, and the constants to apply them
+/// fast: everything a sample needs, precomputed for `dt`.
+#[derive(Debug, Clone)]
+pub(crate) struct TriadState {
+    k: Matrix3<f64>,
+    bias: Vector3<f64>,
+    /// White increment noise σ per sample: `density·√dt`.
+    white_sigma: f64,
+    gm_phi: f64,
+    gm_drive: f64,
+    pub(crate) gm: Vector3<f64>,
+    rw_step: f64,
+    pub(crate) rw: Vector3<f64>,
+    lsb: f64,
+    inv_lsb: f64,
+    pub(crate) remainder: Vector3<f64>,
+}
+
+impl TriadState {
+    /// Set up for sample interval `dt`; the Gauss–Markov state starts stationary (drawn from
+    /// `rng`), the random walk at 0.
+    pub(crate) fn new<R: Rng + ?Sized>(t: &TriadErrors, dt: f64, rng: &mut R) -> Self {
+        let (gm_phi, gm_drive, gm) = if t.gauss_markov.is_on() {
+            let phi = (-dt / t.gauss_markov.tau_s).exp();
+            let s = t.gauss_markov.sigma;
+            let g0 = Vector3::from_fn(|_, _| s * rng.sample::<f64, _>(StandardNormal));
+            (phi, s * (1.0 - phi * phi).sqrt(), g0)
+        } else {
+            (0.0, 0.0, Vector3::zeros())
+        };
+        TriadState {
+            k: t.k_matrix(),
+            bias: t.bias,
+            white_sigma: t.noise_density * dt.sqrt(),
+            gm_phi,
+            gm_drive,
+            gm,
+            rw_step: t.random_walk * dt.sqrt(),
+            rw: Vector3::zeros(),
+            lsb: t.quantization_lsb,
+            inv_lsb: if t.quantization_lsb > 0.0 {
+                1.0 / t.quantization_lsb
+            } else {
+                0.0
+            },
+            remainder: Vector3::zeros(),
+        }
+    }
+
+    /// The bias in force during the current sample (fixed + Gauss–Markov + random walk).
+    #[inline]
+    pub(crate) fn current_bias(&self) -> Vector3<f64> {
+        self.bias + self.gm + self.rw
+    }
+
+    /// The erroneous increment for a true increment `x` over `dt` (`extra` is added before the
+    /// noise, e.g. the g-sensitivity term), then the time-varying states advance one sample.
+    #[inline(always)]
+    pub(crate) fn apply<R: Rng + ?Sized>(
+        &mut self,
+        x: &Vector3<f64>,
+        extra: &Vector3<f64>,
+        dt: f64,
+        rng: &mut R,
+    ) -> Vector3<f64> {
+        let mut y = self.k * x + self.current_bias() * dt + extra;
+        if self.white_sigma > 0.0 {
+            y += normal3(rng) * self.white_sigma;
+        }
+        if self.gm_drive > 0.0 {
+            self.gm = self.gm * self.gm_phi + normal3(rng) * self.gm_drive;
+        }
+        if self.rw_step > 0.0 {
+            self.rw += normal3(rng) * self.rw_step;
+        }
+        if self.lsb > 0.0 {
+            let v = y + self.remainder;
+            let q = (v * self.inv_lsb).map(f64::round) * self.lsb;
+            self.remainder = v - q;
+            y = q;
+        }
+        y
+    }
+}
+
+#[inline(always)]
+fn normal3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+    Vector3::new(
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+        rng.sample(StandardNormal),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn paper_preset_values() {
+        let e = ImuErrors::paper([1, -1, 1, -1, 1, -1, 1, 1, -1]);
+        assert!((e.gyro.bias.y / DEG_PER_HOUR + 0.01).abs() < 1e-15);
+        assert!((e.accel.bias.x / G0 + 2e-4).abs() < 1e-15);
+        assert!((e.accel.scale_factor.z + 1e-5).abs() < 1e-20);
+        assert!(!e.has_noise());
+        e.validate().unwrap();
+    }
+
+    #[test]
+    fn presets_validate_and_realise() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for p in [
+            ImuErrors::navigation_grade(),
+            ImuErrors::tactical_grade(),
+            ImuErrors::industrial_mems(),
+            ImuErrors::consumer_mems(),
+        ] {
+            p.validate().unwrap();
+            let r = p.realise(&mut rng);
+            assert!(!r.gyro.has_random_constants() && !r.accel.has_random_constants());
+            assert!(r.gyro.bias.norm() > 0.0);
+            r.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn gauss_markov_allan_limits() {
+        let gm = GaussMarkov::new(1.0, 10.0);
+        // short T: rate-random-walk slope σ_A² ≈ 2σ²T/(3τ); long T: white, 2σ²τ/T
+        let t = 0.01;
+        assert!((gm.allan_deviation(t) / (2.0 * t / 30.0f64).sqrt() - 1.0).abs() < 1e-2);
+        let t = 1e5;
+        assert!((gm.allan_deviation(t) / (20.0 / t).sqrt() - 1.0).abs() < 1e-3);
+    }
+}
