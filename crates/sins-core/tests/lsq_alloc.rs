@@ -3,64 +3,16 @@
 //! the count of the calling thread.
 #![allow(unsafe_code)] // a global allocator cannot be written without it
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod common;
 
+use common::counting_alloc::{allocations_of, Counting};
 use nalgebra::{SMatrix, SVector};
 use sins_core::lsq::{
     default_tolerance, greville, greville_pinv, solve_batch, svd, LsqConfig, SqrtInfoAccumulator,
 };
 
-/// Counts allocations per thread, so that the test harness's other threads do not interfere.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn bump() {
-    // `try_with`: the thread-local may already be gone while a thread is being torn down.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator; counting has no effect on
-// the memory handed out.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
-
-/// Runs `f` once to warm up, then again, and returns the number of allocations of the second run.
-fn allocations_of<T>(mut f: impl FnMut() -> T) -> usize {
-    std::hint::black_box(f());
-    let before = allocations();
-    std::hint::black_box(f());
-    allocations() - before
-}
 
 fn h15x8() -> SMatrix<f64, 15, 8> {
     SMatrix::from_fn(|i, j| ((i * 8 + j) as f64 * 0.731).sin() + if i == j { 2.0 } else { 0.0 })
