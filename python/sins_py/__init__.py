@@ -1,8 +1,150 @@
 """sins_py: autonomous SINS alignment and rotary-rig autocalibration from Python.
 
+The Rust crates ``sins-core`` (mathematics) and ``sins-rig`` (the rig around the IMU) with numpy
+arrays in and out. SI units everywhere (rad, s, m/s², rad/s); multiply by the unit constants
+(``DEG``, ``DEG_PER_HOUR``, ``MICRO_G``, …) to convert from datasheet units, divide to convert
+back.
+
+Conventions (see the project README):
+
+- ``C`` is the DCM from the local-level frame to the sensor frame, ``x_s = C x_n``.
+- Local-level frames: ``"ONHE"`` (north, up, east: the paper's), ``"NED"``, ``"ENU"``.
+- Heading/pitch/roll describe the sensor axes read as (forward, left, up): heading clockwise
+  from north, pitch nose-up, roll right-side-down; the same physical angles in every frame.
+- Attitude error Φ (eq. 6): ``C_true = C_est (I + [Φ×])``, components about north, up, east.
+- Quaternions are scalar first, (w, x, y, z).
+
+Errors are subclasses of :class:`SinsError`, itself a :class:`ValueError`.
+
 The native module ``sins_py._sins_py`` is private; everything public is re-exported here.
+``sins_py.plots`` (matplotlib, the ``plots`` extra) is imported on demand.
 """
 
-from ._sins_py import __version__
+from ._sins_py import (
+    __version__,
+    # exceptions
+    SinsError,
+    ShapeError,
+    DTypeError,
+    NonFiniteError,
+    DegenerateGeometryError,
+    NotRotationError,
+    RankDeficientError,
+    ConfigError,
+    ConvergenceError,
+    LogError,
+    # units
+    DEG,
+    ARCMIN,
+    ARCSEC,
+    MRAD,
+    URAD,
+    HOUR,
+    DEG_PER_HOUR,
+    DEG_PER_S,
+    DEG_PER_SQRT_HOUR,
+    DEG_PER_HOUR_PER_SQRT_HOUR,
+    G0,
+    MILLI_G,
+    MICRO_G,
+    MICRO_G_PER_SQRT_HZ,
+    M_S_PER_SQRT_HOUR,
+    PPM,
+    # the Earth
+    WGS84_A_M,
+    WGS84_F,
+    WGS84_B_M,
+    WGS84_E2,
+    WGS84_GM_M3_S2,
+    EARTH_RATE_RAD_S,
+    WGS84_GAMMA_E_M_S2,
+    WGS84_GAMMA_P_M_S2,
+    normal_gravity,
+    # frames and the site
+    LocalFrame,
+    Site,
+    # attitude
+    Attitude,
+    AttitudeError,
+    euler_to_dcm,
+    dcm_to_euler,
+    dcm_to_quaternion,
+    quaternion_to_dcm,
+    skew,
+    exp_so3,
+    log_so3,
+    wrap_pi,
+    # the two-vector method
+    two_vector,
+    two_vector_error_model,
+    TwoVectorErrors,
+    # least squares
+    greville_pinv,
+    greville,
+    greville_default_tolerance,
+    lsq_solve,
+    LsqConfig,
+    LsqSolution,
+    SqrtInfoAccumulator,
+)
 
-__all__ = ["__version__"]
+__all__ = [
+    "__version__",
+    "SinsError",
+    "ShapeError",
+    "DTypeError",
+    "NonFiniteError",
+    "DegenerateGeometryError",
+    "NotRotationError",
+    "RankDeficientError",
+    "ConfigError",
+    "ConvergenceError",
+    "LogError",
+    "DEG",
+    "ARCMIN",
+    "ARCSEC",
+    "MRAD",
+    "URAD",
+    "HOUR",
+    "DEG_PER_HOUR",
+    "DEG_PER_S",
+    "DEG_PER_SQRT_HOUR",
+    "DEG_PER_HOUR_PER_SQRT_HOUR",
+    "G0",
+    "MILLI_G",
+    "MICRO_G",
+    "MICRO_G_PER_SQRT_HZ",
+    "M_S_PER_SQRT_HOUR",
+    "PPM",
+    "WGS84_A_M",
+    "WGS84_F",
+    "WGS84_B_M",
+    "WGS84_E2",
+    "WGS84_GM_M3_S2",
+    "EARTH_RATE_RAD_S",
+    "WGS84_GAMMA_E_M_S2",
+    "WGS84_GAMMA_P_M_S2",
+    "normal_gravity",
+    "LocalFrame",
+    "Site",
+    "Attitude",
+    "AttitudeError",
+    "euler_to_dcm",
+    "dcm_to_euler",
+    "dcm_to_quaternion",
+    "quaternion_to_dcm",
+    "skew",
+    "exp_so3",
+    "log_so3",
+    "wrap_pi",
+    "two_vector",
+    "two_vector_error_model",
+    "TwoVectorErrors",
+    "greville_pinv",
+    "greville",
+    "greville_default_tolerance",
+    "lsq_solve",
+    "LsqConfig",
+    "LsqSolution",
+    "SqrtInfoAccumulator",
+]

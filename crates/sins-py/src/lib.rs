@@ -1,9 +1,51 @@
-//! Python bindings for `sins-core` and `sins-rig` (the private native module `sins_py._sins_py`).
+//! Python bindings for `sins-core` and `sins-rig`: the private native module `sins_py._sins_py`,
+//! re-exported by `python/sins_py/__init__.py`.
+//!
+//! Thin wrappers only: every computation is a call into the Rust crates. Arrays come in as any
+//! real numpy array (or sequence), are shape-checked with messages that name the argument and
+//! copied into Rust buffers; long computations run with the GIL released (`Python::detach`).
+//! Rust errors map to subclasses of `sins_py.SinsError` (a `ValueError`), see [`errors`].
+
+mod array;
+mod attitude;
+mod errors;
+mod frame;
+mod lsq;
+mod two_vector;
+
 use pyo3::prelude::*;
 
 /// The native module; `python/sins_py/__init__.py` re-exports it.
 #[pymodule]
 fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    frame::register_constants(m)?;
+    m.add_function(wrap_pyfunction!(frame::normal_gravity, m)?)?;
+    m.add_class::<frame::PyLocalFrame>()?;
+    m.add_class::<frame::PySite>()?;
+
+    m.add_class::<attitude::PyAttitude>()?;
+    m.add_class::<attitude::PyAttitudeError>()?;
+    m.add_function(wrap_pyfunction!(attitude::euler_to_dcm, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::dcm_to_euler, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::dcm_to_quaternion, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::quaternion_to_dcm, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::skew, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::exp_so3, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::log_so3, m)?)?;
+    m.add_function(wrap_pyfunction!(attitude::wrap_pi, m)?)?;
+
+    m.add_function(wrap_pyfunction!(two_vector::two_vector, m)?)?;
+    m.add_function(wrap_pyfunction!(two_vector::two_vector_error_model, m)?)?;
+    m.add_class::<two_vector::PyTwoVectorErrors>()?;
+
+    m.add_function(wrap_pyfunction!(lsq::greville_pinv, m)?)?;
+    m.add_function(wrap_pyfunction!(lsq::py_greville, m)?)?;
+    m.add_function(wrap_pyfunction!(lsq::greville_default_tolerance, m)?)?;
+    m.add_function(wrap_pyfunction!(lsq::lsq_solve, m)?)?;
+    m.add_class::<lsq::PyLsqConfig>()?;
+    m.add_class::<lsq::PyLsqSolution>()?;
+    m.add_class::<lsq::PySqrtInfoAccumulator>()?;
     Ok(())
 }

@@ -1,0 +1,148 @@
+//! numpy in and out: real arrays of any numeric dtype are taken (converted to float64), their
+//! shapes checked with messages that name the argument; results go back as new float64 arrays.
+//!
+//! Inputs are copied into Rust-owned buffers before any computation, so that the GIL can be
+//! released without another Python thread mutating the data under Rust's feet.
+
+use nalgebra::{Matrix3, Vector3};
+use numpy::prelude::*;
+use numpy::{PyArray1, PyArrayDyn, PyUntypedArray};
+use pyo3::prelude::*;
+
+use crate::errors::{shape, DTypeError, Error, NonFiniteError, Result};
+
+/// A float64 array copied out of Python: row-major data and its shape.
+pub struct Arr {
+    /// The elements in row-major (C) order.
+    pub data: Vec<f64>,
+    /// The shape.
+    pub shape: Vec<usize>,
+}
+
+impl Arr {
+    /// Number of dimensions.
+    pub fn ndim(&self) -> usize {
+        self.shape.len()
+    }
+}
+
+/// Copies `obj` (a numpy array, a sequence or a number) into an [`Arr`]; `name` is the argument.
+///
+/// Booleans, integers and floats are converted to float64; other dtypes raise `DTypeError`.
+pub fn to_arr(obj: &Bound<'_, PyAny>, name: &str) -> Result<Arr> {
+    let py = obj.py();
+    let a = if obj.is_instance_of::<PyUntypedArray>() {
+        obj.clone()
+    } else {
+        py.import("numpy")?
+            .call_method1("asarray", (obj,))
+            .map_err(|e| {
+                Error::from(DTypeError::new_err(format!(
+                    "{name}: cannot be read as a numeric array ({e})"
+                )))
+            })?
+    };
+    let ua = a.cast::<PyUntypedArray>().map_err(PyErr::from)?;
+    let dt = ua.dtype();
+    let kind = dt.kind();
+    if !matches!(kind, b'b' | b'i' | b'u' | b'f') {
+        return Err(Error::from(DTypeError::new_err(format!(
+            "{name}: expected a real (bool, integer or float) array, got dtype {}",
+            dt.str()?
+        ))));
+    }
+    let a = if a.is_instance_of::<PyArrayDyn<f64>>() {
+        a
+    } else {
+        a.call_method1("astype", ("float64",))?
+    };
+    let arr = a.cast::<PyArrayDyn<f64>>().map_err(PyErr::from)?.readonly();
+    let shape = arr.shape().to_vec();
+    let data = arr.as_array().iter().copied().collect();
+    Ok(Arr { data, shape })
+}
+
+/// `"(3,)"`-style text of a shape.
+pub fn shape_str(s: &[usize]) -> String {
+    match s.len() {
+        1 => format!("({},)", s[0]),
+        _ => format!(
+            "({})",
+            s.iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// `Err(ShapeError)` unless the shape is `want` (`None` = any size).
+pub fn expect_shape(a: &Arr, name: &str, want: &[Option<usize>]) -> Result<()> {
+    let ok = a.shape.len() == want.len()
+        && a.shape
+            .iter()
+            .zip(want)
+            .all(|(s, w)| w.is_none_or(|w| *s == w));
+    if ok {
+        Ok(())
+    } else {
+        let w: Vec<String> = want
+            .iter()
+            .map(|w| w.map_or("N".to_string(), |w| w.to_string()))
+            .collect();
+        let w = if w.len() == 1 {
+            format!("({},)", w[0])
+        } else {
+            format!("({})", w.join(", "))
+        };
+        Err(shape(format!(
+            "{name}: expected shape {w}, got {}",
+            shape_str(&a.shape)
+        )))
+    }
+}
+
+/// `Err(NonFiniteError)` naming the argument unless every element is finite.
+pub fn expect_finite(a: &Arr, name: &str) -> Result<()> {
+    match a.data.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::from(NonFiniteError::new_err(format!(
+            "{name} contains NaN or infinity (flat index {i})"
+        )))),
+    }
+}
+
+/// A (3,) argument as a vector.
+pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> Result<Vector3<f64>> {
+    let a = to_arr(obj, name)?;
+    expect_shape(&a, name, &[Some(3)])?;
+    Ok(Vector3::from_column_slice(&a.data))
+}
+
+/// A (3, 3) argument as a matrix.
+pub fn mat3(obj: &Bound<'_, PyAny>, name: &str) -> Result<Matrix3<f64>> {
+    let a = to_arr(obj, name)?;
+    expect_shape(&a, name, &[Some(3), Some(3)])?;
+    Ok(Matrix3::from_row_slice(&a.data))
+}
+
+/// A flat row-major buffer as a numpy array of the given shape.
+pub fn out<'py>(py: Python<'py>, data: Vec<f64>, shape: &[usize]) -> Result<Bound<'py, PyAny>> {
+    let a = PyArray1::from_vec(py, data);
+    Ok(a.reshape(shape.to_vec())?.into_any())
+}
+
+/// A vector as a (3,) array.
+pub fn out_vec3<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_vec(py, v.iter().copied().collect())
+}
+
+/// Row-major elements of a 3×3 matrix.
+pub fn rows3(m: &Matrix3<f64>) -> [f64; 9] {
+    std::array::from_fn(|k| m[(k / 3, k % 3)])
+}
+
+/// A matrix as a (3, 3) array.
+pub fn out_mat3<'py>(py: Python<'py>, m: &Matrix3<f64>) -> Result<Bound<'py, PyAny>> {
+    out(py, rows3(m).to_vec(), &[3, 3])
+}

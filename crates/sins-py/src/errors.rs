@@ -1,0 +1,168 @@
+//! The Python exception hierarchy and the mapping of the Rust error enums onto it.
+//!
+//! Every exception is a subclass of `SinsError`, itself a `ValueError`, so `except ValueError`
+//! keeps working for callers who do not care which input was wrong. The Rust message is kept
+//! verbatim (it names the offending input).
+//!
+//! The orphan rule forbids `impl From<sins_core::Error> for PyErr` outside pyo3, so the
+//! conversions go through [`Error`], a newtype around [`PyErr`] that every binding returns:
+//! `?` on a `sins_core`/`sins_rig` result picks the right Python class on the way.
+
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use sins_core::lsq::LsqError;
+
+create_exception!(
+    sins_py,
+    SinsError,
+    PyValueError,
+    "Base class of every error raised by sins_py (a ValueError)."
+);
+create_exception!(
+    sins_py,
+    ShapeError,
+    SinsError,
+    "An array argument has the wrong shape, or two arguments do not fit together."
+);
+create_exception!(
+    sins_py,
+    DTypeError,
+    SinsError,
+    "An array argument is not real-valued (complex, object, string, ... dtypes are refused)."
+);
+create_exception!(
+    sins_py,
+    NonFiniteError,
+    SinsError,
+    "An input contains NaN or infinity."
+);
+create_exception!(
+    sins_py,
+    DegenerateGeometryError,
+    SinsError,
+    "The geometry defines no attitude: a zero vector, specific force and angular rate nearly \
+     parallel, or a latitude too close to a pole."
+);
+create_exception!(
+    sins_py,
+    NotRotationError,
+    SinsError,
+    "A matrix that must be a rotation (orthonormal, determinant +1) is not."
+);
+create_exception!(
+    sins_py,
+    RankDeficientError,
+    SinsError,
+    "The observations do not determine every parameter (or there are none)."
+);
+create_exception!(
+    sins_py,
+    ConfigError,
+    SinsError,
+    "A configuration value (site, tolerance, weight, scenario, schedule, ...) is out of range."
+);
+create_exception!(
+    sins_py,
+    ConvergenceError,
+    SinsError,
+    "An iterative decomposition did not converge (not expected for finite input)."
+);
+create_exception!(
+    sins_py,
+    LogError,
+    SinsError,
+    "A session log or configuration file could not be read, parsed or written."
+);
+
+/// A Python exception on its way out of a binding; see the module docs.
+#[derive(Debug)]
+pub struct Error(PyErr);
+
+/// The result type of the bindings.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl From<Error> for PyErr {
+    fn from(e: Error) -> PyErr {
+        e.0
+    }
+}
+
+impl From<PyErr> for Error {
+    fn from(e: PyErr) -> Self {
+        Error(e)
+    }
+}
+
+impl From<sins_core::Error> for Error {
+    fn from(e: sins_core::Error) -> Self {
+        Error(core_err(&e, ""))
+    }
+}
+
+impl From<LsqError> for Error {
+    fn from(e: LsqError) -> Self {
+        Error(lsq_err(&e))
+    }
+}
+
+/// The Python exception of a `sins_core` error, its message prefixed by `prefix` (e.g. the index
+/// of a reading in a batch).
+pub fn core_err(e: &sins_core::Error, prefix: &str) -> PyErr {
+    use sins_core::Error as E;
+    let msg = format!("{prefix}{e}");
+    match e {
+        E::NonFinite { .. } => NonFiniteError::new_err(msg),
+        E::ZeroVector { .. } | E::NearlyParallel { .. } | E::PolarLatitude { .. } => {
+            DegenerateGeometryError::new_err(msg)
+        }
+        E::InvalidSite { .. } => ConfigError::new_err(msg),
+        E::NotRotation { .. } => NotRotationError::new_err(msg),
+        // `sins_core::Error` is non-exhaustive: a future variant still reaches Python as a
+        // SinsError with its message rather than a panic.
+        _ => SinsError::new_err(msg),
+    }
+}
+
+fn lsq_err(e: &LsqError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        LsqError::NonFinite { .. } => NonFiniteError::new_err(msg),
+        LsqError::NegativeWeight { .. }
+        | LsqError::InvalidStdDev { .. }
+        | LsqError::InvalidConfig { .. } => ConfigError::new_err(msg),
+        LsqError::DimensionMismatch { .. } => ShapeError::new_err(msg),
+        LsqError::NoObservations => RankDeficientError::new_err(msg),
+        LsqError::NoConvergence { .. } => ConvergenceError::new_err(msg),
+        _ => SinsError::new_err(msg),
+    }
+}
+
+/// A [`ShapeError`] with the message `msg`.
+pub fn shape(msg: impl Into<String>) -> Error {
+    Error(ShapeError::new_err(msg.into()))
+}
+
+/// A [`ConfigError`] with the message `msg`.
+pub fn config(msg: impl Into<String>) -> Error {
+    Error(ConfigError::new_err(msg.into()))
+}
+
+/// Adds the exception classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("SinsError", py.get_type::<SinsError>())?;
+    m.add("ShapeError", py.get_type::<ShapeError>())?;
+    m.add("DTypeError", py.get_type::<DTypeError>())?;
+    m.add("NonFiniteError", py.get_type::<NonFiniteError>())?;
+    m.add(
+        "DegenerateGeometryError",
+        py.get_type::<DegenerateGeometryError>(),
+    )?;
+    m.add("NotRotationError", py.get_type::<NotRotationError>())?;
+    m.add("RankDeficientError", py.get_type::<RankDeficientError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
+    m.add("LogError", py.get_type::<LogError>())?;
+    Ok(())
+}

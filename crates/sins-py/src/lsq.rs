@@ -1,0 +1,565 @@
+//! Least squares: Greville's pseudo-inverse (eq. 8, 14) and the rank-revealing solve with its
+//! diagnostics (rank, singular values, observability, covariance, residual RMS).
+
+use faer::{Mat, MatRef};
+use nalgebra::SMatrix;
+use pyo3::prelude::*;
+use pyo3::types::PyType;
+use sins_core::lsq::dynamic::{self, DynLsqSolution, DynSqrtInfoAccumulator};
+use sins_core::lsq::{default_tolerance, greville, LsqConfig, LsqError};
+
+use crate::array::{expect_finite, expect_shape, out, to_arr, Arr};
+use crate::errors::{config, shape, Error, RankDeficientError, Result};
+
+/// The largest matrix [`greville_pinv`] takes: the fixed-size Rust routine is instantiated for a
+/// few padded sizes up to this.
+const GREVILLE_MAX_ROWS: usize = 32;
+const GREVILLE_MAX_COLS: usize = 16;
+
+/// `default_tolerance::<M, N>()` for sizes known at run time. It is documented as
+/// `10⁴·max(M, N)·ε`, a function of max(M, N) only, so the square instance of that size gives it.
+fn default_tol(m: usize, n: usize) -> f64 {
+    macro_rules! by_max {
+        ($k:expr; $($K:literal)*) => {
+            match $k { $($K => default_tolerance::<$K, $K>(),)* _ => f64::NAN }
+        };
+    }
+    by_max!(m.max(n); 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32)
+}
+
+/// Greville on the m×n matrix `a` (row-major) zero-padded to M×N.
+///
+/// Padding is exact: a zero column is dependent with `d_k = 0`, so it adds a zero row to A⁺ and
+/// changes nothing else; zero rows stay zero in every residual `c_k`, so they add zero columns;
+/// the rank threshold `tol·‖A‖_F` and the scale `max|a_ij|` are unchanged.
+fn greville_padded<const M: usize, const N: usize>(
+    a: &[f64],
+    m: usize,
+    n: usize,
+    tol: f64,
+) -> std::result::Result<(Vec<f64>, usize, Vec<bool>), LsqError> {
+    let mut p = SMatrix::<f64, M, N>::zeros();
+    for i in 0..m {
+        for j in 0..n {
+            p[(i, j)] = a[i * n + j];
+        }
+    }
+    let g = greville(&p, tol)?;
+    let mut pinv = Vec::with_capacity(n * m);
+    for i in 0..n {
+        for j in 0..m {
+            pinv.push(g.pinv[(i, j)]);
+        }
+    }
+    Ok((pinv, g.rank, g.dependent[..n].to_vec()))
+}
+
+fn greville_dyn(a: &Arr, name: &str, tol: Option<f64>) -> Result<(Vec<f64>, usize, Vec<bool>)> {
+    expect_shape(a, name, &[None, None])?;
+    expect_finite(a, name)?;
+    let (m, n) = (a.shape[0], a.shape[1]);
+    if m == 0 || n == 0 {
+        return Err(shape(format!("{name}: an empty matrix, shape ({m}, {n})")));
+    }
+    if m > GREVILLE_MAX_ROWS || n > GREVILLE_MAX_COLS {
+        return Err(shape(format!(
+            "{name}: greville_pinv takes matrices up to {GREVILLE_MAX_ROWS}×{GREVILLE_MAX_COLS} \
+             (the fixed-size Rust routine), got ({m}, {n}); use lsq_solve or numpy.linalg.pinv"
+        )));
+    }
+    let tol = match tol {
+        Some(t) => t,
+        None => default_tol(m, n),
+    };
+    macro_rules! dispatch {
+        ($(($M:literal, $N:literal))*) => {
+            $(if m <= $M && n <= $N {
+                return Ok(greville_padded::<$M, $N>(&a.data, m, n, tol)?);
+            })*
+        };
+    }
+    // Smallest first; 15 rows are the paper's stacked series (15×4 and 15×8).
+    dispatch!((4, 4)(8, 4)(8, 8)(15, 4)(15, 8)(16, 4)(16, 8)(16, 16)(
+        32, 4
+    )(32, 8)(32, 16));
+    Err(shape(format!("{name}: unsupported shape ({m}, {n})")))
+}
+
+/// The Moore–Penrose pseudo-inverse by Greville's recursive method (the paper's ⁺ in eq. 8 and
+/// 14), column by column.
+///
+/// Column k counts as dependent on the columns before it when its component orthogonal to them
+/// is at most `tol·‖A‖_F`.
+///
+/// Args:
+///     a: (M, N) real matrix, M ≤ 32, N ≤ 16 (the sizes the fixed-size Rust routine is built for).
+///     tol: relative rank tolerance (≥ 0); `10⁴·max(M, N)·ε` when None.
+///
+/// Returns:
+///     A⁺ of shape (N, M).
+///
+/// Raises:
+///     ShapeError: not 2-D, empty, or larger than 32×16.
+///     NonFiniteError: NaN or infinity in `a`.
+///     ConfigError: a negative or non-finite `tol`.
+#[pyfunction]
+#[pyo3(signature = (a, tol = None))]
+pub fn greville_pinv<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    tol: Option<f64>,
+) -> Result<Bound<'py, PyAny>> {
+    let arr = to_arr(a, "a")?;
+    let (p, _, _) = greville_dyn(&arr, "a", tol)?;
+    out(py, p, &[arr.shape[1], arr.shape[0]])
+}
+
+/// Greville's pseudo-inverse with what the recursion found: `(pinv, rank, dependent)`.
+///
+/// Args:
+///     a: (M, N) real matrix, M ≤ 32, N ≤ 16.
+///     tol: relative rank tolerance; `10⁴·max(M, N)·ε` when None.
+///
+/// Returns:
+///     A tuple `(pinv (N, M), rank: int, dependent (N,) bool)`: `dependent[k]` is True when
+///     column k was taken to lie in the span of the columns before it.
+#[pyfunction]
+#[pyo3(name = "greville", signature = (a, tol = None))]
+pub fn py_greville<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    tol: Option<f64>,
+) -> Result<(Bound<'py, PyAny>, usize, Bound<'py, PyAny>)> {
+    let arr = to_arr(a, "a")?;
+    let (p, rank, dep) = greville_dyn(&arr, "a", tol)?;
+    let pinv = out(py, p, &[arr.shape[1], arr.shape[0]])?;
+    let dep = numpy::PyArray1::from_vec(py, dep).into_any();
+    Ok((pinv, rank, dep))
+}
+
+/// The default relative tolerance of `greville_pinv` for an (m, n) matrix, `10⁴·max(m, n)·ε`.
+#[pyfunction]
+pub fn greville_default_tolerance(m: usize, n: usize) -> Result<f64> {
+    if m == 0 || n == 0 || m > GREVILLE_MAX_ROWS || n > GREVILLE_MAX_COLS {
+        return Err(shape(format!(
+            "greville takes sizes 1..={GREVILLE_MAX_ROWS} × 1..={GREVILLE_MAX_COLS}, got ({m}, {n})"
+        )));
+    }
+    Ok(default_tol(m, n))
+}
+
+/// Options of the rank-revealing solve.
+///
+/// Args:
+///     rank_rtol: singular values ≤ rank_rtol·σ₁ count as zero (default 1e-12).
+///     observability_tol: a parameter is unobservable when the length of its unit vector's
+///         projection on the null space exceeds this (default 1e-6).
+///     noise_sigma: standard deviation of an observation of unit weight; the covariance is
+///         noise_sigma²·(HᵀWH)⁺ (default 1: weights are already 1/σ²).
+///
+/// Raises:
+///     ConfigError: a negative or non-finite tolerance, a non-positive noise.
+#[pyclass(name = "LsqConfig", module = "sins_py", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyLsqConfig(pub LsqConfig);
+
+#[pymethods]
+impl PyLsqConfig {
+    #[new]
+    #[pyo3(signature = (rank_rtol = None, observability_tol = None, noise_sigma = None))]
+    fn new(
+        rank_rtol: Option<f64>,
+        observability_tol: Option<f64>,
+        noise_sigma: Option<f64>,
+    ) -> Result<Self> {
+        let d = LsqConfig::new();
+        let c = LsqConfig::new()
+            .with_rank_rtol(rank_rtol.unwrap_or(d.rank_rtol))
+            .with_observability_tol(observability_tol.unwrap_or(d.observability_tol))
+            .with_noise_sigma(noise_sigma.unwrap_or(d.noise_sigma));
+        c.validate()?;
+        Ok(PyLsqConfig(c))
+    }
+
+    /// Relative rank tolerance.
+    #[getter]
+    fn rank_rtol(&self) -> f64 {
+        self.0.rank_rtol
+    }
+    /// Observability tolerance on the null-space share.
+    #[getter]
+    fn observability_tol(&self) -> f64 {
+        self.0.observability_tol
+    }
+    /// Standard deviation of a unit-weight observation.
+    #[getter]
+    fn noise_sigma(&self) -> f64 {
+        self.0.noise_sigma
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "LsqConfig(rank_rtol={:?}, observability_tol={:?}, noise_sigma={:?})",
+            self.0.rank_rtol, self.0.observability_tol, self.0.noise_sigma
+        )
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.extract::<PyLsqConfig>().is_ok_and(|o| o.0 == self.0)
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> (Bound<'py, PyType>, (f64, f64, f64)) {
+        (
+            py.get_type::<PyLsqConfig>(),
+            (
+                self.0.rank_rtol,
+                self.0.observability_tol,
+                self.0.noise_sigma,
+            ),
+        )
+    }
+}
+
+/// The result of a rank-revealing least-squares solve of `H x ≈ y` with K unknowns.
+#[pyclass(name = "LsqSolution", module = "sins_py", frozen)]
+pub struct PyLsqSolution(pub DynLsqSolution);
+
+fn mat_rows(m: &Mat<f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
+}
+
+#[pymethods]
+impl PyLsqSolution {
+    /// The minimum-norm least-squares estimate x = H⁺y (eq. 8, 14), shape (K,).
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        out(py, self.0.x.clone(), &[self.0.x.len()])
+    }
+    /// Numerical rank.
+    #[getter]
+    fn rank(&self) -> usize {
+        self.0.rank
+    }
+    /// Number of unknowns K.
+    #[getter]
+    fn unknowns(&self) -> usize {
+        self.0.unknowns()
+    }
+    /// K − rank.
+    #[getter]
+    fn nullity(&self) -> usize {
+        self.0.nullity()
+    }
+    /// True when every parameter is determined.
+    #[getter]
+    fn is_full_rank(&self) -> bool {
+        self.0.is_full_rank()
+    }
+    /// Singular values σ₁ ≥ … ≥ σ_K ≥ 0 of the weighted design matrix, shape (K,).
+    #[getter]
+    fn singular_values<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        out(
+            py,
+            self.0.singular_values.clone(),
+            &[self.0.singular_values.len()],
+        )
+    }
+    /// σ₁/σ_K (inf when σ_K = 0).
+    #[getter]
+    fn condition_number(&self) -> f64 {
+        self.0.condition_number
+    }
+    /// Right singular vectors (K, K); columns rank..K span the null space.
+    #[getter]
+    fn v<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        let k = self.0.unknowns();
+        out(py, mat_rows(&self.0.v), &[k, k])
+    }
+    /// The null-space basis (K, K − rank): the parameter combinations the data cannot see.
+    #[getter]
+    fn null_space<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        let k = self.0.unknowns();
+        let r = self.0.rank;
+        let mut v = Vec::with_capacity(k * (k - r));
+        for i in 0..k {
+            for j in r..k {
+                v.push(self.0.v[(i, j)]);
+            }
+        }
+        out(py, v, &[k, k - r])
+    }
+    /// Per parameter, the length of its unit vector's projection on the null space, (K,).
+    #[getter]
+    fn null_space_share<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        out(
+            py,
+            self.0.null_space_share.clone(),
+            &[self.0.null_space_share.len()],
+        )
+    }
+    /// Per parameter, whether the data determine it, (K,) bool.
+    #[getter]
+    fn observable<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        numpy::PyArray1::from_vec(py, self.0.observable.clone()).into_any()
+    }
+    /// Covariance of x, noise_sigma²·(HᵀWH)⁺ (K, K), meaningful in the observable subspace.
+    #[getter]
+    fn covariance<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        let k = self.0.unknowns();
+        out(py, mat_rows(&self.0.covariance), &[k, k])
+    }
+    /// Standard deviation per parameter, inf when unobservable, (K,).
+    #[getter]
+    fn std_dev<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        out(py, self.0.std_dev.clone(), &[self.0.std_dev.len()])
+    }
+    /// Weighted residual sum of squares.
+    #[getter]
+    fn rss(&self) -> f64 {
+        self.0.rss
+    }
+    /// √(rss / rows).
+    #[getter]
+    fn residual_rms(&self) -> f64 {
+        self.0.residual_rms
+    }
+    /// Rows with a positive weight that went into the solve.
+    #[getter]
+    fn rows(&self) -> usize {
+        self.0.rows
+    }
+    /// The noise_sigma the covariance was computed with.
+    #[getter]
+    fn noise_sigma(&self) -> f64 {
+        self.0.noise_sigma
+    }
+    /// The a-posteriori noise of a unit-weight observation √(rss/(rows − rank)); None without
+    /// redundancy.
+    #[getter]
+    fn a_posteriori_sigma(&self) -> Option<f64> {
+        self.0.a_posteriori_sigma()
+    }
+    /// The covariance (K, K) for another noise level `sigma` of a unit-weight observation.
+    fn covariance_with_sigma<'py>(&self, py: Python<'py>, sigma: f64) -> Result<Bound<'py, PyAny>> {
+        let k = self.0.unknowns();
+        out(py, mat_rows(&self.0.covariance_with_sigma(sigma)), &[k, k])
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "LsqSolution(unknowns={}, rank={}, rows={}, condition_number={:.3e}, residual_rms={:.3e}, observable={:?})",
+            self.0.unknowns(),
+            self.0.rank,
+            self.0.rows,
+            self.0.condition_number,
+            self.0.residual_rms,
+            py_bools(&self.0.observable)
+        )
+    }
+}
+
+/// `[True, False]`: a bool list as Python writes it.
+fn py_bools(b: &[bool]) -> String {
+    let v: Vec<&str> = b
+        .iter()
+        .map(|&x| if x { "True" } else { "False" })
+        .collect();
+    format!("[{}]", v.join(", "))
+}
+
+fn unobservable(s: &DynLsqSolution) -> Vec<usize> {
+    (0..s.unknowns()).filter(|&i| !s.observable[i]).collect()
+}
+
+fn check_rank(s: DynLsqSolution, require_full_rank: bool) -> Result<PyLsqSolution> {
+    if require_full_rank && !s.is_full_rank() {
+        return Err(Error::from(RankDeficientError::new_err(format!(
+            "rank {} of {} unknowns; unobservable parameters: {:?}",
+            s.rank,
+            s.unknowns(),
+            unobservable(&s)
+        ))));
+    }
+    Ok(PyLsqSolution(s))
+}
+
+fn h_y_w(
+    h: &Bound<'_, PyAny>,
+    y: &Bound<'_, PyAny>,
+    weights: Option<&Bound<'_, PyAny>>,
+) -> Result<(Arr, Arr, Option<Arr>)> {
+    let h = to_arr(h, "h")?;
+    expect_shape(&h, "h", &[None, None])?;
+    let m = h.shape[0];
+    let y = to_arr(y, "y")?;
+    expect_shape(&y, "y", &[Some(m)])?;
+    let w = match weights {
+        Some(w) => {
+            let w = to_arr(w, "weights")?;
+            expect_shape(&w, "weights", &[Some(m)])?;
+            Some(w)
+        }
+        None => None,
+    };
+    expect_finite(&h, "h")?;
+    expect_finite(&y, "y")?;
+    if let Some(w) = &w {
+        expect_finite(w, "weights")?;
+    }
+    Ok((h, y, w))
+}
+
+/// Rank-revealing weighted least squares of `H x ≈ y` (the batch form of eq. 8 and 14) by an
+/// SVD of the weighted H; reports what the data cannot determine instead of returning
+/// noise-amplified numbers.
+///
+/// Args:
+///     h: design matrix (M, K).
+///     y: observations (M,).
+///     weights: per-row weights 1/σ² (≥ 0, zero drops the row), shape (M,); unit weights when None.
+///     config: LsqConfig; the defaults when None.
+///     require_full_rank: raise RankDeficientError instead of returning a rank-deficient solution.
+///
+/// Returns:
+///     LsqSolution.
+///
+/// Raises:
+///     ShapeError, NonFiniteError, ConfigError (negative weight), RankDeficientError (no row with
+///     a positive weight; or rank < K with require_full_rank).
+#[pyfunction]
+#[pyo3(signature = (h, y, weights = None, config = None, require_full_rank = false))]
+pub fn lsq_solve(
+    py: Python<'_>,
+    h: &Bound<'_, PyAny>,
+    y: &Bound<'_, PyAny>,
+    weights: Option<&Bound<'_, PyAny>>,
+    config: Option<&PyLsqConfig>,
+    require_full_rank: bool,
+) -> Result<PyLsqSolution> {
+    let (h, y, w) = h_y_w(h, y, weights)?;
+    let cfg = config.map_or_else(LsqConfig::new, |c| c.0);
+    let (m, k) = (h.shape[0], h.shape[1]);
+    if k == 0 {
+        return Err(shape("h: no columns (no unknowns)"));
+    }
+    let sol = py.detach(|| {
+        let hm = MatRef::from_row_major_slice(&h.data, m, k);
+        dynamic::solve_batch(hm, &y.data, w.as_ref().map(|w| w.data.as_slice()), &cfg)
+    })?;
+    check_rank(sol, require_full_rank)
+}
+
+/// A square-root information accumulator: rows (or blocks, or priors) of `H x ≈ y` fed one at
+/// a time, memory independent of their number, then a rank-revealing solve.
+///
+/// Args:
+///     unknowns: the number of parameters K (≥ 1).
+#[pyclass(name = "SqrtInfoAccumulator", module = "sins_py")]
+pub struct PySqrtInfoAccumulator(DynSqrtInfoAccumulator);
+
+#[pymethods]
+impl PySqrtInfoAccumulator {
+    #[new]
+    fn new(unknowns: usize) -> Result<Self> {
+        if unknowns == 0 {
+            return Err(config("unknowns must be at least 1"));
+        }
+        Ok(Self(DynSqrtInfoAccumulator::new(unknowns)))
+    }
+
+    /// The number of unknowns K.
+    #[getter]
+    fn unknowns(&self) -> usize {
+        self.0.unknowns()
+    }
+
+    /// Rows with a positive weight added so far.
+    #[getter]
+    fn rows(&self) -> usize {
+        self.0.rows()
+    }
+
+    /// The upper-triangular factor R (K, K), RᵀR = HᵀWH.
+    #[getter]
+    fn r<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        let r = self.0.r();
+        let k = r.nrows();
+        let mut v = Vec::with_capacity(k * k);
+        for i in 0..k {
+            for j in 0..k {
+                v.push(r[(i, j)]);
+            }
+        }
+        out(py, v, &[k, k])
+    }
+
+    /// The rotated right-hand side z (K,), Rᵀz = HᵀWy.
+    #[getter]
+    fn z<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        out(py, self.0.z().to_vec(), &[self.0.unknowns()])
+    }
+
+    /// Adds one observation `y ≈ hᵀx` with weight 1/σ² (h of shape (K,)).
+    #[pyo3(signature = (h, y, weight = 1.0))]
+    fn add_row(&mut self, h: &Bound<'_, PyAny>, y: f64, weight: f64) -> Result<()> {
+        let h = to_arr(h, "h")?;
+        expect_shape(&h, "h", &[Some(self.0.unknowns())])?;
+        Ok(self.0.add_row(&h.data, y, weight)?)
+    }
+
+    /// Adds a block `y ≈ H x` (H of shape (M, K), y (M,)) with optional weights (M,).
+    #[pyo3(signature = (h, y, weights = None))]
+    fn add_rows(
+        &mut self,
+        h: &Bound<'_, PyAny>,
+        y: &Bound<'_, PyAny>,
+        weights: Option<&Bound<'_, PyAny>>,
+    ) -> Result<()> {
+        let (h, y, w) = h_y_w(h, y, weights)?;
+        let hm = MatRef::from_row_major_slice(&h.data, h.shape[0], h.shape[1]);
+        Ok(self
+            .0
+            .add_rows(hm, &y.data, w.as_ref().map(|w| w.data.as_slice()))?)
+    }
+
+    /// Adds an independent Gaussian prior x_i ~ N(mean_i, std_dev_i²) (both of shape (K,);
+    /// an infinite std_dev means no prior on that parameter).
+    fn add_prior(&mut self, mean: &Bound<'_, PyAny>, std_dev: &Bound<'_, PyAny>) -> Result<()> {
+        let k = self.0.unknowns();
+        let mean = to_arr(mean, "mean")?;
+        expect_shape(&mean, "mean", &[Some(k)])?;
+        let sd = to_arr(std_dev, "std_dev")?;
+        expect_shape(&sd, "std_dev", &[Some(k)])?;
+        Ok(self.0.add_prior(&mean.data, &sd.data)?)
+    }
+
+    /// Forgets everything (keeps K).
+    fn reset(&mut self) {
+        self.0.reset();
+    }
+
+    /// The rank-revealing solve of what was added; see `lsq_solve`.
+    #[pyo3(signature = (config = None, require_full_rank = false))]
+    fn solve(
+        &self,
+        config: Option<&PyLsqConfig>,
+        require_full_rank: bool,
+    ) -> Result<PyLsqSolution> {
+        let cfg = config.map_or_else(LsqConfig::new, |c| c.0);
+        check_rank(self.0.solve(&cfg)?, require_full_rank)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "SqrtInfoAccumulator(unknowns={}, rows={})",
+            self.0.unknowns(),
+            self.0.rows()
+        )
+    }
+}

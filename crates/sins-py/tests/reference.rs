@@ -1,0 +1,185 @@
+//! Reference outputs of the Rust crates for fixed inputs, written as JSON for the Python tests
+//! (`tests/test_reference.py`): they call the bindings on the same inputs and must get the same
+//! numbers. The inputs come from a seeded generator and are written next to the outputs, so the
+//! Python side needs no generator of its own and nothing is copied from an earlier run.
+//!
+//! The file goes to `$CARGO_TARGET_TMPDIR/sins-py-reference/core.json` (under the target
+//! directory; the Python test asks `cargo metadata` where that is).
+
+use std::path::PathBuf;
+
+use faer::MatRef;
+use nalgebra::{SMatrix, SVector, Vector3};
+use serde_json::{json, Value};
+use sins_core::attitude::{Attitude, Euler};
+use sins_core::frame::{LocalFrame, Site};
+use sins_core::lsq::{default_tolerance, dynamic, greville, LsqConfig};
+use sins_core::two_vector::{two_vector, two_vector_error_model, TwoVectorConfig};
+use sins_core::units::{DEG, DEG_PER_HOUR, MICRO_G};
+
+/// SplitMix64: a tiny seeded generator, enough for test inputs.
+struct Gen(u64);
+
+impl Gen {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [lo, hi).
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    fn vec3(&mut self, s: f64) -> Vector3<f64> {
+        Vector3::new(
+            self.uniform(-s, s),
+            self.uniform(-s, s),
+            self.uniform(-s, s),
+        )
+    }
+}
+
+fn v3(v: &Vector3<f64>) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Value {
+    let r: Vec<Vec<f64>> = (0..R)
+        .map(|i| (0..C).map(|j| m[(i, j)]).collect())
+        .collect();
+    json!(r)
+}
+
+/// Infinity has no JSON form: written as the string "inf".
+fn num(x: f64) -> Value {
+    if x.is_infinite() {
+        json!(if x > 0.0 { "inf" } else { "-inf" })
+    } else {
+        json!(x)
+    }
+}
+
+fn two_vector_cases(g: &mut Gen) -> Value {
+    let cfg = TwoVectorConfig::default();
+    let mut cases = Vec::new();
+    for frame in LocalFrame::ALL {
+        let site = Site::new(g.uniform(-80.0, 80.0) * DEG, g.uniform(0.0, 2000.0)).unwrap();
+        let mut f_s = Vec::new();
+        let mut w_s = Vec::new();
+        let mut dcm = Vec::new();
+        let mut model = Vec::new();
+        for _ in 0..20 {
+            let e = Euler::new(
+                g.uniform(-180.0, 180.0) * DEG,
+                g.uniform(-80.0, 80.0) * DEG,
+                g.uniform(-180.0, 180.0) * DEG,
+            );
+            let truth = Attitude::from_euler(frame, e);
+            let da = g.vec3(200.0 * MICRO_G);
+            let dw = g.vec3(0.01 * DEG_PER_HOUR);
+            let f = truth.dcm() * site.specific_force(frame) + da;
+            let w = truth.dcm() * site.earth_rate(frame) + dw;
+            let est = two_vector(&f, &w, frame, &cfg).unwrap();
+            let m = two_vector_error_model(&truth, &site, &da, &dw, &cfg).unwrap();
+            let q = est.quaternion();
+            f_s.push(v3(&f));
+            w_s.push(v3(&w));
+            dcm.push(rows(&est.dcm()));
+            model.push(json!({
+                "euler_true": [e.heading_rad, e.pitch_rad, e.roll_rad],
+                "truth_dcm": rows(&truth.dcm()),
+                "accel_bias_s": v3(&da),
+                "gyro_bias_s": v3(&dw),
+                "phi_onhe_rad": v3(&m.phi.phi_onhe_rad),
+                "euler_error_rad": v3(&m.euler.to_vector()),
+                "estimate_euler": v3(&est.euler().to_vector()),
+                "estimate_quaternion_wxyz": [q.w, q.i, q.j, q.k],
+                "error_to_truth": v3(&est.error_to(&truth).phi_onhe_rad),
+            }));
+        }
+        cases.push(json!({
+            "frame": frame.name(),
+            "site": [site.latitude_rad, site.height_m, site.gravity_m_s2],
+            "f_s": f_s, "w_s": w_s, "dcm": dcm, "model": model,
+        }));
+    }
+    json!(cases)
+}
+
+fn greville_case<const M: usize, const N: usize>(a: SMatrix<f64, M, N>) -> Value {
+    let gr = greville(&a, default_tolerance::<M, N>()).unwrap();
+    json!({
+        "a": rows(&a),
+        "pinv": rows(&gr.pinv),
+        "rank": gr.rank,
+        "dependent": gr.dependent.to_vec(),
+        "tol": default_tolerance::<M, N>(),
+    })
+}
+
+fn random<const M: usize, const N: usize>(g: &mut Gen) -> SMatrix<f64, M, N> {
+    SMatrix::from_fn(|_, _| g.uniform(-1.0, 1.0))
+}
+
+fn lsq_case(g: &mut Gen) -> Value {
+    // A series-2-like design: 15 rows, 8 unknowns, columns 6 and 7 copies of 0 and 1 scaled, so
+    // rank 6; per-row weights.
+    let mut h: SMatrix<f64, 15, 8> = random(g);
+    for i in 0..15 {
+        h[(i, 6)] = 2.0 * h[(i, 0)];
+        h[(i, 7)] = -0.5 * h[(i, 1)];
+    }
+    let y = SVector::<f64, 15>::from_fn(|_, _| g.uniform(-1.0, 1.0));
+    let w = SVector::<f64, 15>::from_fn(|_, _| g.uniform(0.5, 2.0));
+    let hr: Vec<f64> = (0..15)
+        .flat_map(|i| (0..8).map(move |j| (i, j)))
+        .map(|(i, j)| h[(i, j)])
+        .collect();
+    let cfg = LsqConfig::new().with_noise_sigma(0.3);
+    let s = dynamic::solve_batch(
+        MatRef::from_row_major_slice(&hr, 15, 8),
+        y.as_slice(),
+        Some(w.as_slice()),
+        &cfg,
+    )
+    .unwrap();
+    json!({
+        "h": rows(&h), "y": y.as_slice(), "weights": w.as_slice(), "noise_sigma": 0.3,
+        "x": s.x, "rank": s.rank, "singular_values": s.singular_values,
+        "observable": s.observable, "std_dev": s.std_dev.iter().map(|&x| num(x)).collect::<Vec<_>>(),
+        "null_space_share": s.null_space_share,
+        "covariance": (0..8).map(|i| (0..8).map(|j| s.covariance[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "rss": s.rss, "residual_rms": s.residual_rms, "rows": s.rows,
+        "condition_number": num(s.condition_number),
+    })
+}
+
+#[test]
+fn write_core_reference() {
+    let mut g = Gen(20180601);
+    let mut dup: SMatrix<f64, 15, 8> = random(&mut g);
+    for i in 0..15 {
+        dup[(i, 5)] = dup[(i, 2)] - dup[(i, 3)];
+    }
+    let doc = json!({
+        "two_vector": two_vector_cases(&mut g),
+        "greville": [
+            greville_case(random::<15, 4>(&mut g)),
+            greville_case(random::<15, 8>(&mut g)),
+            greville_case(random::<6, 3>(&mut g)),
+            greville_case(random::<3, 7>(&mut g)),
+            greville_case(dup),
+        ],
+        "lsq": lsq_case(&mut g),
+    });
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sins-py-reference");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("core.json");
+    std::fs::write(&path, serde_json::to_string(&doc).unwrap()).unwrap();
+    // Read back: the file is complete and parses.
+    let back: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(back["greville"].as_array().unwrap().len(), 5);
+    assert_eq!(back["greville"][4]["rank"], 7);
+}
