@@ -66,10 +66,7 @@ fn run_with(
                 let dc = turn_matrix(s.turn_axis(), cfg.delta_rad + turn_error(k));
                 c = dc * c;
                 k += 1;
-                turn = Some(MeasuredTurn {
-                    rotation: dc,
-                    duration_s: 0.0,
-                });
+                turn = Some(MeasuredTurn::exact(dc, 0.0));
             }
             let f = (Matrix3::identity() + Matrix3::from_diagonal(&e.accel_scale)) * (c * g_n)
                 + e.accel_bias;

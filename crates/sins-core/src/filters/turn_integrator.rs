@@ -20,9 +20,28 @@ pub struct MeasuredTurn {
     pub rotation: Matrix3<f64>,
     /// The length of the interval T [s] (for the Earth-rotation term).
     pub duration_s: f64,
+    /// M = ∫ A(t)ᵀ dt [s], A(t) the rotation from the start: a constant gyro bias b (sensor
+    /// axes) makes the measured rotation `G_meas = G_true (I − [(M b)×])`, so a bias estimate
+    /// corrects it with [`MeasuredTurn::corrected`].
+    pub bias_sensitivity_s: Matrix3<f64>,
 }
 
 impl MeasuredTurn {
+    /// An exactly known turn (no bias sensitivity): rotation G over `duration_s`.
+    pub fn exact(rotation: Matrix3<f64>, duration_s: f64) -> Self {
+        MeasuredTurn {
+            rotation,
+            duration_s,
+            bias_sensitivity_s: Matrix3::zeros(),
+        }
+    }
+
+    /// The rotation with the effect of a gyro bias `gyro_bias_rad_s` (sensor axes) taken out:
+    /// `G_meas exp([(M b)×])`.
+    pub fn corrected(&self, gyro_bias_rad_s: &Vector3<f64>) -> Matrix3<f64> {
+        self.rotation * exp_so3(&(self.bias_sensitivity_s * gyro_bias_rad_s))
+    }
+
     /// The attitude (local-level → sensor) at the end of the interval from the one at its start,
     /// given the Earth rate `w_n` [rad/s] in the local-level frame: `C_end = G C_start exp([ω_n×] T)`.
     pub fn propagate(&self, c_start: &Matrix3<f64>, w_n: &Vector3<f64>) -> Matrix3<f64> {
@@ -30,12 +49,15 @@ impl MeasuredTurn {
     }
 }
 
-/// Integrates gyro increments into the rotation of the sensor axes (one exponential per
-/// sample; the increments of a rate-integrating gyro over a sample with a fixed rotation axis
-/// make this exact, and a turntable turns about a fixed axis).
+/// Integrates gyro increments into the rotation of the sensor axes: one rotation vector per
+/// sample with the two-sample coning correction `φ_k = Δθ_k + (1/12) Δθ_{k−1} × Δθ_k`
+/// (Savage). The Earth rate seen from turning axes is a slow coning motion; without the
+/// correction it leaves errors of order |Δθ_turn × Δθ_earth| per sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TurnIntegrator {
     g: Matrix3<f64>,
+    m: Matrix3<f64>,
+    prev: Vector3<f64>,
     t_s: f64,
     samples: u64,
 }
@@ -44,6 +66,8 @@ impl Default for TurnIntegrator {
     fn default() -> Self {
         TurnIntegrator {
             g: Matrix3::identity(),
+            m: Matrix3::zeros(),
+            prev: Vector3::zeros(),
             t_s: 0.0,
             samples: 0,
         }
@@ -56,9 +80,13 @@ impl TurnIntegrator {
         Self::default()
     }
 
-    /// Starts again.
+    /// Starts again (the last increment is kept for the coning correction of the next one:
+    /// the stream of samples goes on).
     pub fn reset(&mut self) {
-        *self = Self::default();
+        *self = TurnIntegrator {
+            prev: self.prev,
+            ..Self::default()
+        };
     }
 
     /// Adds one gyro increment `dtheta_rad` (sensor axes) over `dt_s`.
@@ -76,8 +104,13 @@ impl TurnIntegrator {
                 sample: self.samples,
             });
         }
-        // Passive: a body rotation by Δθ turns fixed vectors by −Δθ in body axes.
-        self.g = exp_so3(&(-dtheta_rad)) * self.g;
+        let phi = dtheta_rad + self.prev.cross(dtheta_rad) / 12.0;
+        self.prev = *dtheta_rad;
+        // Passive: a body rotation by φ turns fixed vectors by −φ in body axes.
+        let g_next = exp_so3(&(-phi)) * self.g;
+        // M += ∫ Aᵀ dt over the sample (trapezoid).
+        self.m += (self.g.transpose() + g_next.transpose()) * (0.5 * dt_s);
+        self.g = g_next;
         self.t_s += dt_s;
         self.samples += 1;
         Ok(())
@@ -91,6 +124,7 @@ impl TurnIntegrator {
         MeasuredTurn {
             rotation: r.into_inner(),
             duration_s: self.t_s,
+            bias_sensitivity_s: self.m,
         }
     }
 }

@@ -104,10 +104,11 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     }
     let c_start = c0;
     let mut sol = None;
+    let mut bias = Vector3::zeros();
     for _ in 0..cfg.iterations {
         let mut acc = SqrtInfoAccumulator::<K>::new();
         for s in p.series_run() {
-            let (chain, earth) = p.predicted_chain(s, &c0[s.index()]);
+            let (chain, earth) = p.predicted_chain(s, &c0[s.index()], &bias);
             for i in 0..=n {
                 let r = p.reading(s, i);
                 let (h, w_pred, f_pred) = position_rows(s, &chain[i], &earth[i], &d, &w_n, &g_n);
@@ -134,6 +135,7 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
             let phi = Vector3::new(x.x[k] * d[k], x.x[k + 1] * d[k + 1], x.x[k + 2] * d[k + 2]);
             c0[s.index()] = c0[s.index()] * exp_so3(&phi);
         }
+        bias = Vector3::new(x.x[0] * d[0], x.x[1] * d[1], x.x[2] * d[2]);
         sol = Some(x);
     }
     let Some(sol) = sol else {
@@ -173,7 +175,7 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     let unknowns = 9 + 3 * runs.iter().filter(|r| **r).count();
     for s in p.series_run() {
         let (mut sw2, mut sa2) = (0.0, 0.0);
-        let (chain, earth) = p.predicted_chain(s, &c0[s.index()]);
+        let (chain, earth) = p.predicted_chain(s, &c0[s.index()], &bias);
         for i in 0..=n {
             let r = p.reading(s, i);
             let (h, w_pred, f_pred) = position_rows(s, &chain[i], &earth[i], &d, &w_n, &g_n);

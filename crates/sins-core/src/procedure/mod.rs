@@ -773,10 +773,12 @@ impl Procedure {
     ///
     /// Commanded (eq. 5): `Ĉ_i = Q ΔC Qᵀ Ĉ_{i−1}`. Measured: `Ĉ_i = G_i Ĉ_{i−1} exp([ω_n×] T_i)`,
     /// where an initial error Φ becomes `E_iᵀ Φ` at position i.
+    /// `gyro_bias_rad_s`: the current estimate of the gyro bias, taken out of measured turns.
     fn predicted_chain(
         &self,
         series: Series,
         c0: &Matrix3<f64>,
+        gyro_bias_rad_s: &Vector3<f64>,
     ) -> ([Matrix3<f64>; MAX_POSITIONS], [Matrix3<f64>; MAX_POSITIONS]) {
         let q = self.cfg.q_sensor_from_platform;
         let step = q * turn_matrix(series.turn_axis(), self.cfg.delta_rad) * q.transpose();
@@ -787,7 +789,7 @@ impl Procedure {
             match (self.cfg.turns, self.data[series.index()].turns[i]) {
                 (TurnSource::Measured, Some(t)) => {
                     let ei = crate::attitude::exp_so3(&(w_n * t.duration_s));
-                    c[i] = t.rotation * c[i - 1] * ei;
+                    c[i] = t.corrected(gyro_bias_rad_s) * c[i - 1] * ei;
                     e[i] = e[i - 1] * ei;
                 }
                 _ => {

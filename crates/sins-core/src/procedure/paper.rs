@@ -114,7 +114,7 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     let mut h = SMatrix::<f64, ROWS, 4>::zeros();
     let mut y = SVector::<f64, ROWS>::zeros();
     let mut sig = SVector::<f64, ROWS>::zeros();
-    let (chain, _) = p.predicted_chain(Series::One, &c0);
+    let (chain, _) = p.predicted_chain(Series::One, &c0, &Vector3::zeros());
     for i in 0..=n {
         let r = p.reading(Series::One, i);
         let ci = chain[i];
@@ -172,7 +172,9 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
         let mut h = SMatrix::<f64, ROWS, 8>::zeros();
         let mut y = SVector::<f64, ROWS>::zeros();
         let mut sig = SVector::<f64, ROWS>::zeros();
-        let (chain, _) = p.predicted_chain(series, &c0);
+        // The gyro bias of series 1 takes its effect out of measured turns.
+        let bias = Vector3::new(s1.x[0], s1.x[1], s1.x[2]);
+        let (chain, _) = p.predicted_chain(series, &c0, &bias);
         for i in 0..=n {
             let r = p.reading(series, i);
             let ci = chain[i];
