@@ -44,7 +44,9 @@
 
 pub mod allan;
 pub mod error;
+pub mod experiment;
 pub mod imu;
+pub mod pipeline;
 pub mod schedule;
 pub(crate) mod serde_util;
 pub mod sim;
