@@ -417,6 +417,15 @@ pub fn run(c: &PaperConditions) -> Result<PaperReport, PipelineError> {
     Ok(PaperReport { schema: "sins.paper/1", conditions: *c, paper_two_vector, paper_proposed, results, samples_simulated: samples })
 }
 
+/// Fixed-point above 10⁻³, scientific below (the consistent model reaches rounding level).
+fn fmt_num(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.1e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
 fn fmt_opt(v: Option<f64>, prec: usize, sci: bool) -> String {
     match v {
         None => "—".into(),
@@ -458,13 +467,13 @@ impl PaperReport {
         for r in &self.results {
             for m in &r.methods {
                 s += &format!(
-                    "{:<12} {:<24} {:>9.4} {:>9.4} {:>10.4} {:>10.4} {:>9} {:>9} {:>9} {:>9}\n",
+                    "{:<12} {:<24} {:>9} {:>9} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}\n",
                     r.table_errors.name(),
                     m.method.name(),
-                    m.worst.azimuth_arcmin,
-                    m.rms.azimuth_arcmin,
-                    m.worst.vertical_arcmin,
-                    m.rms.vertical_arcmin,
+                    fmt_num(m.worst.azimuth_arcmin),
+                    fmt_num(m.rms.azimuth_arcmin),
+                    fmt_num(m.worst.vertical_arcmin),
+                    fmt_num(m.rms.vertical_arcmin),
                     fmt_opt(m.worst.gyro_bias_deg_h, 1, true),
                     fmt_opt(m.rms.gyro_bias_deg_h, 1, true),
                     fmt_opt(m.worst.accel_bias_g, 1, true),
