@@ -43,9 +43,11 @@
 //! ```
 
 pub mod allan;
+pub mod cli;
 pub mod error;
 pub mod experiment;
 pub mod imu;
+pub mod log;
 pub mod pipeline;
 pub mod schedule;
 pub(crate) mod serde_util;

@@ -1,0 +1,187 @@
+//! The error type of session logs: every variant says what is wrong and where (byte offset,
+//! record index, message index, topic or line).
+
+use std::fmt;
+
+/// What went wrong reading or writing a session log or a PSINS file.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum LogError {
+    /// The file could not be opened, read or written.
+    Io {
+        /// The path (or `"<memory>"`).
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+    /// The file is empty (0 bytes).
+    Empty,
+    /// The file does not start (or end) with the MCAP magic bytes.
+    BadMagic {
+        /// Byte offset of the bytes that should be the magic.
+        offset: u64,
+    },
+    /// The file ends inside a record or before the footer: a truncated or unfinished file.
+    Truncated {
+        /// Byte offset where the incomplete part starts.
+        offset: u64,
+        /// What was being read there.
+        what: String,
+    },
+    /// A record declares a length larger than what is left of the file (or of its chunk).
+    RecordTooLong {
+        /// Byte offset of the record (in the file, or in the decompressed chunk if `chunk` is set).
+        offset: u64,
+        /// Index of the record in the file (0 = the header), counting chunk records separately.
+        record: u64,
+        /// The record's opcode.
+        opcode: u8,
+        /// The declared length [bytes].
+        length: u64,
+        /// The bytes actually available.
+        available: u64,
+        /// Byte offset of the enclosing chunk record, when the record is inside a chunk.
+        chunk: Option<u64>,
+    },
+    /// A record (or decompressed chunk) is larger than the reader's memory limit.
+    TooLarge {
+        /// Byte offset of the record.
+        offset: u64,
+        /// Its declared size [bytes].
+        size: u64,
+        /// The limit [bytes].
+        limit: u64,
+    },
+    /// A record's body is malformed (a field runs past its end, bad UTF-8, bad CRC, ...).
+    BadRecord {
+        /// Byte offset of the record (file offset, or offset inside the decompressed chunk).
+        offset: u64,
+        /// Index of the record.
+        record: u64,
+        /// The record's opcode.
+        opcode: u8,
+        /// Byte offset of the enclosing chunk record, when inside a chunk.
+        chunk: Option<u64>,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The records are not in an order the MCAP specification allows.
+    BadStructure {
+        /// Byte offset of the offending record.
+        offset: u64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// No channel carries IMU data, or several do and none was named.
+    NoImuTopic {
+        /// Why no topic could be chosen (with the candidate topics).
+        reason: String,
+    },
+    /// The named topic is missing or does not carry a supported IMU schema.
+    WrongSchema {
+        /// The topic.
+        topic: String,
+        /// Its schema name and encoding, or `"missing"`.
+        found: String,
+    },
+    /// A message could not be decoded with its schema.
+    BadMessage {
+        /// The topic.
+        topic: String,
+        /// Index of the message on that topic (0-based).
+        message: u64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// IMU timestamps do not strictly increase.
+    TimeNotIncreasing {
+        /// The topic.
+        topic: String,
+        /// Index of the offending message on that topic (0-based).
+        message: u64,
+        /// The previous message's time [s].
+        previous_s: f64,
+        /// This message's time [s].
+        t_s: f64,
+    },
+    /// A line of a text file (PSINS) could not be parsed.
+    BadLine {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The writer was given something it cannot store.
+    Write {
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl fmt::Display for LogError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let chunk_note = |c: &Option<u64>| match c {
+            Some(c) => format!(" inside the chunk at byte {c}"),
+            None => String::new(),
+        };
+        match self {
+            LogError::Io { path, message } => write!(f, "{path}: {message}"),
+            LogError::Empty => write!(f, "the file is empty"),
+            LogError::BadMagic { offset } => {
+                write!(f, "not an MCAP file: no MCAP magic bytes at byte {offset}")
+            }
+            LogError::Truncated { offset, what } => {
+                write!(f, "truncated file: it ends inside {what} starting at byte {offset}")
+            }
+            LogError::RecordTooLong { offset, record, opcode, length, available, chunk } => write!(
+                f,
+                "record {record} (opcode {opcode:#04x}) at byte {offset}{} declares {length} bytes \
+                 but only {available} are left",
+                chunk_note(chunk)
+            ),
+            LogError::TooLarge { offset, size, limit } => write!(
+                f,
+                "record at byte {offset} needs {size} bytes, more than the reader's limit of {limit}"
+            ),
+            LogError::BadRecord { offset, record, opcode, chunk, reason } => write!(
+                f,
+                "record {record} (opcode {opcode:#04x}) at byte {offset}{}: {reason}",
+                chunk_note(chunk)
+            ),
+            LogError::BadStructure { offset, reason } => write!(f, "at byte {offset}: {reason}"),
+            LogError::NoImuTopic { reason } => write!(f, "no IMU topic: {reason}"),
+            LogError::WrongSchema { topic, found } => write!(
+                f,
+                "topic {topic:?} does not carry sensor_msgs/msg/Imu or sins_msgs/msg/ImuIncrement \
+                 (found {found})"
+            ),
+            LogError::BadMessage { topic, message, reason } => {
+                write!(f, "message {message} on {topic:?}: {reason}")
+            }
+            LogError::TimeNotIncreasing { topic, message, previous_s, t_s } => write!(
+                f,
+                "message {message} on {topic:?}: time {t_s} s does not follow the previous \
+                 message's {previous_s} s (timestamps must increase)"
+            ),
+            LogError::BadLine { line, reason } => write!(f, "line {line}: {reason}"),
+            LogError::Write { reason } => write!(f, "cannot write the log: {reason}"),
+        }
+    }
+}
+
+impl std::error::Error for LogError {}
+
+impl LogError {
+    pub(crate) fn io(path: &std::path::Path, e: &std::io::Error) -> Self {
+        LogError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    }
+
+    pub(crate) fn write(e: impl fmt::Display) -> Self {
+        LogError::Write {
+            reason: e.to_string(),
+        }
+    }
+}
