@@ -104,9 +104,23 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     }
     let c_start = c0;
     let mut sol = None;
+    let mut structure: Option<LsqSolution<K>> = None;
     let mut bias = Vector3::zeros();
+    let (fg, fa) = (cfg.gyro_floor_rad_s, cfg.accel_floor_m_s2);
     for _ in 0..cfg.iterations {
+        // `acc`: rows weighted by the standard errors of the readings (the estimate and its
+        // covariance); `acc_geometry`: the same rows weighted by the floors alone, i.e. by the
+        // accuracy of the model — which parameters the schedule can determine at all, whatever
+        // the noise of this record (built once: the geometry does not change between
+        // relinearisations).
         let mut acc = SqrtInfoAccumulator::<K>::new();
+        let mut acc_geometry = SqrtInfoAccumulator::<K>::new();
+        let lsq = |s| {
+            move |source| ProcedureError::LeastSquares {
+                series: Some(s),
+                source,
+            }
+        };
         for s in p.series_run() {
             let (chain, earth) = p.predicted_chain(s, &c0[s.index()], &bias);
             for i in 0..=n {
@@ -115,20 +129,47 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
                 let (sw, sa) = p.row_sigmas(r);
                 let mut y = SVector::<f64, 6>::zeros();
                 let mut wt = SVector::<f64, 6>::zeros();
+                let mut wg = SVector::<f64, 6>::zeros();
                 for j in 0..3 {
                     y[j] = r.rate_rad_s[j] - w_pred[j];
                     y[3 + j] = r.specific_force_m_s2[j] - f_pred[j];
                     wt[j] = 1.0 / (sw[j] * sw[j]);
                     wt[3 + j] = 1.0 / (sa[j] * sa[j]);
+                    wg[j] = 1.0 / (fg * fg);
+                    wg[3 + j] = 1.0 / (fa * fa);
                 }
-                acc.add_rows(&h, &y, Some(&wt))
-                    .map_err(|source| ProcedureError::LeastSquares {
-                        series: Some(s),
-                        source,
-                    })?;
+                acc.add_rows(&h, &y, Some(&wt)).map_err(lsq(s))?;
+                if structure.is_none() {
+                    acc_geometry.add_rows(&h, &y, Some(&wg)).map_err(lsq(s))?;
+                }
             }
         }
-        let x = solve_thresholded(&acc, cfg.observability_tol)?;
+        if structure.is_none() {
+            structure = Some(solve_thresholded(&acc_geometry, cfg.observability_tol)?);
+        }
+        let Some(geometry) = structure.as_ref() else {
+            break;
+        };
+        // The directions the geometry cannot determine are held at zero (the minimum-norm
+        // choice) by heavy pseudo-observations, far above any information in the data.
+        let heavy = 1e8 * acc.r().norm_squared().max(f64::MIN_POSITIVE);
+        for v in geometry.null_space() {
+            acc.add_row(&v, 0.0, heavy)
+                .map_err(|source| ProcedureError::LeastSquares {
+                    series: None,
+                    source,
+                })?;
+        }
+        let x = acc
+            .solve(
+                &LsqConfig::default()
+                    .with_rank_rtol(1e-14)
+                    .with_observability_tol(cfg.observability_tol),
+            )
+            .map_err(|source| ProcedureError::LeastSquares {
+                series: None,
+                source,
+            })?;
         // Relinearise: Ĉ_s ← Ĉ_s exp([Φ_s×]) (C_true = C_est (I + [Φ×])).
         for s in p.series_run() {
             let k = 9 + 3 * s.index();
@@ -138,12 +179,17 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
         bias = Vector3::new(x.x[0] * d[0], x.x[1] * d[1], x.x[2] * d[2]);
         sol = Some(x);
     }
-    let Some(sol) = sol else {
+    let (Some(mut sol), Some(geometry)) = (sol, structure) else {
         return Err(ProcedureError::InvalidConfig {
             what: "iterations",
             value: 0.0,
         });
     };
+    // Observability is the geometry's; rank and condition too (the data solve is full rank by
+    // construction).
+    sol.observable = geometry.observable;
+    sol.rank = geometry.rank;
+    sol.condition_number = geometry.condition_number;
 
     let est = |j: usize| -> Estimate {
         if sol.observable[j] {
