@@ -1,53 +1,45 @@
 //! The `sins` command-line tool.
 //!
-//! Its default run is the project's main job. Until the procedure lands it aligns a built-in
-//! example by the two-vector method (paper eq. 1) and prints the predicted errors (eq. 2).
+//! Its default run is the project's main job, `sins paper`: the paper's experiment on the
+//! simulated rig, beside the paper's figures.
 
-use nalgebra::Vector3;
-use sins_core::prelude::*;
+use clap::{Parser, Subcommand};
+use sins_rig::cli::{calibrate, convert, info, paper, simulate};
+
+/// Autonomous SINS alignment and rotary-rig autocalibration.
+#[derive(Debug, Parser)]
+#[command(name = "sins", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Reproduce the paper's experiment on the simulated rig (the default run).
+    Paper(paper::PaperArgs),
+    /// Run the autocalibration and alignment procedure on a session log.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Simulate a rig session and record it as an MCAP file.
+    Simulate(simulate::SimulateArgs),
+    /// Convert a PSINS .imu recording to an MCAP file.
+    Convert(convert::ConvertArgs),
+    /// Show what an MCAP file holds: channels, counts, time span, sample rate, metadata.
+    Info(info::InfoArgs),
+}
 
 fn main() {
-    let site = match Site::new(60.0 * DEG, 0.0) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("sins: {e}");
-            std::process::exit(2);
-        }
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        None => paper::run(&paper::PaperArgs::default()),
+        Some(Command::Paper(a)) => paper::run(a),
+        Some(Command::Calibrate(a)) => calibrate::run(a),
+        Some(Command::Simulate(a)) => simulate::run(a),
+        Some(Command::Convert(a)) => convert::run(a),
+        Some(Command::Info(a)) => info::run(a),
     };
-    let frame = LocalFrame::Onhe;
-    // The paper's series-1 start: OX to the west, OZ up (heading 270°).
-    let truth = Attitude::from_euler(frame, Euler::new(-90.0 * DEG, 0.5 * DEG, -0.3 * DEG));
-    let da = Vector3::new(2e-4, -2e-4, 2e-4) * G0;
-    let dw = Vector3::new(0.01, 0.01, -0.01) * DEG_PER_HOUR;
-    let f_s = truth.dcm() * site.specific_force(frame) + da;
-    let w_s = truth.dcm() * site.earth_rate(frame) + dw;
-    let cfg = TwoVectorConfig::default();
-    let result = two_vector(&f_s, &w_s, frame, &cfg)
-        .and_then(|est| Ok((est, two_vector_error_model(&truth, &site, &da, &dw, &cfg)?)));
-    match result {
-        Ok((est, model)) => {
-            let actual = est.euler().wrapped_sub(&truth.euler());
-            println!("two-vector alignment at 60° N, biases 2e-4 g and 0.01 deg/h");
-            println!("              actual [arcmin]   eq. (2) [arcmin]");
-            println!(
-                "heading  {:>16.4} {:>18.4}",
-                actual.heading_rad / ARCMIN,
-                model.euler.heading_rad / ARCMIN
-            );
-            println!(
-                "pitch    {:>16.4} {:>18.4}",
-                actual.pitch_rad / ARCMIN,
-                model.euler.pitch_rad / ARCMIN
-            );
-            println!(
-                "roll     {:>16.4} {:>18.4}",
-                actual.roll_rad / ARCMIN,
-                model.euler.roll_rad / ARCMIN
-            );
-        }
-        Err(e) => {
-            eprintln!("sins: {e}");
-            std::process::exit(1);
-        }
+    if let Err(e) = result {
+        eprintln!("sins: {e}");
+        std::process::exit(1);
     }
 }

@@ -1,8 +1,10 @@
 //! The subcommands of the `sins` tool that handle session logs; `main.rs` wires them into its
 //! command line. Each takes its clap `Args` struct and returns an error to print.
 
+pub mod calibrate;
 pub mod convert;
 pub mod info;
+pub mod paper;
 pub mod simulate;
 
 use indicatif::{ProgressBar, ProgressStyle};
