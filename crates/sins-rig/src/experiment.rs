@@ -100,8 +100,12 @@ pub enum TableErrorModel {
 
 impl TableErrorModel {
     /// All four.
-    pub const ALL: [TableErrorModel; 4] =
-        [TableErrorModel::None, TableErrorModel::PerTurn, TableErrorModel::Encoder, TableErrorModel::Systematic];
+    pub const ALL: [TableErrorModel; 4] = [
+        TableErrorModel::None,
+        TableErrorModel::PerTurn,
+        TableErrorModel::Encoder,
+        TableErrorModel::Systematic,
+    ];
 
     /// A short name.
     pub fn name(self) -> &'static str {
@@ -130,7 +134,12 @@ pub enum Method {
 
 impl Method {
     /// All four.
-    pub const ALL: [Method; 4] = [Method::TwoVector, Method::Paper, Method::Consistent, Method::ConsistentGyroTurns];
+    pub const ALL: [Method; 4] = [
+        Method::TwoVector,
+        Method::Paper,
+        Method::Consistent,
+        Method::ConsistentGyroTurns,
+    ];
 
     /// A short name.
     pub fn name(self) -> &'static str {
@@ -144,11 +153,19 @@ impl Method {
 
     fn procedure(self, base: &ProcedureConfig) -> ProcedureConfig {
         match self {
-            Method::TwoVector | Method::Paper => ProcedureConfig { model: ObservationModel::Paper, ..*base },
-            Method::Consistent => ProcedureConfig { model: ObservationModel::Consistent, ..*base },
-            Method::ConsistentGyroTurns => {
-                ProcedureConfig { model: ObservationModel::Consistent, turns: TurnSource::Measured, ..*base }
-            }
+            Method::TwoVector | Method::Paper => ProcedureConfig {
+                model: ObservationModel::Paper,
+                ..*base
+            },
+            Method::Consistent => ProcedureConfig {
+                model: ObservationModel::Consistent,
+                ..*base
+            },
+            Method::ConsistentGyroTurns => ProcedureConfig {
+                model: ObservationModel::Consistent,
+                turns: TurnSource::Measured,
+                ..*base
+            },
         }
     }
 }
@@ -208,8 +225,18 @@ pub struct PaperReport {
 /// The paper's §5 figures.
 pub fn paper_claims() -> (Errors, Errors) {
     (
-        Errors { azimuth_arcmin: 5.0, vertical_arcmin: 1.0, gyro_bias_deg_h: None, accel_bias_g: None },
-        Errors { azimuth_arcmin: 0.46, vertical_arcmin: 0.6, gyro_bias_deg_h: Some(0.0008), accel_bias_g: Some(1e-6) },
+        Errors {
+            azimuth_arcmin: 5.0,
+            vertical_arcmin: 1.0,
+            gyro_bias_deg_h: None,
+            accel_bias_g: None,
+        },
+        Errors {
+            azimuth_arcmin: 0.46,
+            vertical_arcmin: 0.6,
+            gyro_bias_deg_h: Some(0.0008),
+            accel_bias_g: Some(1e-6),
+        },
     )
 }
 
@@ -256,7 +283,12 @@ impl SensorDraw {
 }
 
 /// The turntable errors of a run: a worst-case pattern (`rng = None`) or a random draw.
-fn table_errors<R: Rng>(c: &PaperConditions, model: TableErrorModel, steps: &[Step], rng: Option<&mut R>) -> TurntableErrors {
+fn table_errors<R: Rng>(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    steps: &[Step],
+    rng: Option<&mut R>,
+) -> TurntableErrors {
     let e = c.turn_error_mrad * MRAD;
     let mut rng = rng;
     let mut draw = |k: usize| match rng.as_deref_mut() {
@@ -271,9 +303,10 @@ fn table_errors<R: Rng>(c: &PaperConditions, model: TableErrorModel, steps: &[St
     };
     match model {
         TableErrorModel::None => TurntableErrors::default(),
-        TableErrorModel::Systematic => {
-            TurntableErrors { scale_error: draw(0) / (PI / 8.0), ..Default::default() }
-        }
+        TableErrorModel::Systematic => TurntableErrors {
+            scale_error: draw(0) / (PI / 8.0),
+            ..Default::default()
+        },
         TableErrorModel::PerTurn => {
             let n = steps.iter().filter(|s| !s.is_dwell()).count();
             TurntableErrors::fixed((0..n).map(&mut draw).collect())
@@ -298,24 +331,39 @@ fn table_errors<R: Rng>(c: &PaperConditions, model: TableErrorModel, steps: &[St
 }
 
 fn scenario(c: &PaperConditions, sensors: &SensorDraw, table: TurntableErrors) -> Scenario {
-    let p = PaperSchedule { dwell_s: c.dwell_s, ..Default::default() };
+    let p = PaperSchedule {
+        dwell_s: c.dwell_s,
+        ..Default::default()
+    };
     let mut sc = Scenario::paper(sensors.imu(), p);
     sc.site = crate::sim::SiteConfig::new(c.latitude_deg * DEG, 0.0);
     sc.sample_rate_hz = c.sample_rate_hz;
-    sc.turntable = Turntable { errors: table, ..Turntable::ideal() };
+    sc.turntable = Turntable {
+        errors: table,
+        ..Turntable::ideal()
+    };
     sc
 }
 
 /// Runs every method on one scenario; returns the errors per method and the samples used.
-pub fn run_methods(c: &PaperConditions, sc: &Scenario, sensors: &SensorDraw) -> Result<([Errors; 4], u64), PipelineError> {
+pub fn run_methods(
+    c: &PaperConditions,
+    sc: &Scenario,
+    sensors: &SensorDraw,
+) -> Result<([Errors; 4], u64), PipelineError> {
     let site = sc.site.site()?;
-    let base = ProcedureConfig { site, ..Default::default() };
+    let base = ProcedureConfig {
+        site,
+        ..Default::default()
+    };
     let truth = Simulator::dwells(sc)?
         .last()
         .map(|d| d.attitude)
         .ok_or_else(|| PipelineError::Schedule("the schedule has no dwell".into()))?;
     let samples: Vec<_> = match c.mode {
-        Mode::Samples => Simulator::new(sc)?.map(|(s, t)| (s, TableState::from(&t))).collect(),
+        Mode::Samples => Simulator::new(sc)?
+            .map(|(s, t)| (s, TableState::from(&t)))
+            .collect(),
         Mode::Readings => Vec::new(),
     };
     let mut out = [Errors::default(); 4];
@@ -323,7 +371,10 @@ pub fn run_methods(c: &PaperConditions, sc: &Scenario, sensors: &SensorDraw) -> 
         let cfg = m.procedure(&base);
         let cal = match c.mode {
             Mode::Samples => {
-                let pc = PipelineConfig { procedure: cfg, ..Default::default() };
+                let pc = PipelineConfig {
+                    procedure: cfg,
+                    ..Default::default()
+                };
                 calibrate_with_table(samples.iter().copied(), &sc.schedule, &pc)?
             }
             Mode::Readings => calibrate_readings_level(sc, &cfg)?,
@@ -335,7 +386,11 @@ pub fn run_methods(c: &PaperConditions, sc: &Scenario, sensors: &SensorDraw) -> 
 
 /// The errors of a calibration against the truth.
 pub fn errors_of(method: Method, cal: &Calibration, truth: &Attitude, s: &SensorDraw) -> Errors {
-    let att = if method == Method::TwoVector { &cal.two_vector_attitude } else { &cal.attitude };
+    let att = if method == Method::TwoVector {
+        &cal.two_vector_attitude
+    } else {
+        &cal.attitude
+    };
     let d = att.euler().wrapped_sub(&truth.euler());
     let mut e = Errors {
         azimuth_arcmin: d.heading_rad.abs() / ARCMIN,
@@ -345,10 +400,18 @@ pub fn errors_of(method: Method, cal: &Calibration, truth: &Attitude, s: &Sensor
     };
     if method != Method::TwoVector {
         let g = (0..3)
-            .map(|j| cal.gyro_bias_rad_s[j].value.map_or(f64::INFINITY, |v| (v - s.gyro_bias_rad_s[j]).abs()))
+            .map(|j| {
+                cal.gyro_bias_rad_s[j]
+                    .value
+                    .map_or(f64::INFINITY, |v| (v - s.gyro_bias_rad_s[j]).abs())
+            })
             .fold(0.0, f64::max);
         let a = (1..3)
-            .map(|j| cal.accel_bias_m_s2[j].value.map_or(f64::INFINITY, |v| (v - s.accel_bias_m_s2[j]).abs()))
+            .map(|j| {
+                cal.accel_bias_m_s2[j]
+                    .value
+                    .map_or(f64::INFINITY, |v| (v - s.accel_bias_m_s2[j]).abs())
+            })
             .fold(0.0, f64::max);
         e.gyro_bias_deg_h = Some(g / DEG_PER_HOUR);
         e.accel_bias_g = Some(a / G0);
@@ -380,7 +443,11 @@ fn rms(v: &[f64]) -> f64 {
 /// Runs the experiment: worst case over the 512 sign combinations and a Monte Carlo run, for
 /// every turntable-error model, in parallel.
 pub fn run(c: &PaperConditions) -> Result<PaperReport, PipelineError> {
-    let steps = crate::schedule::Schedule::paper(PaperSchedule { dwell_s: c.dwell_s, ..Default::default() }).steps;
+    let steps = crate::schedule::Schedule::paper(PaperSchedule {
+        dwell_s: c.dwell_s,
+        ..Default::default()
+    })
+    .steps;
     let mut results = Vec::new();
     let mut samples = 0u64;
     for (mi, &model) in TableErrorModel::ALL.iter().enumerate() {
@@ -388,14 +455,22 @@ pub fn run(c: &PaperConditions) -> Result<PaperReport, PipelineError> {
             .into_par_iter()
             .map(|signs| {
                 let s = SensorDraw::corner(c, signs);
-                let sc = scenario(c, &s, table_errors::<rand_chacha::ChaCha8Rng>(c, model, &steps, None));
+                let sc = scenario(
+                    c,
+                    &s,
+                    table_errors::<rand_chacha::ChaCha8Rng>(c, model, &steps, None),
+                );
                 run_methods(c, &sc, &s)
             })
             .collect::<Result<_, _>>()?;
         let mc: Vec<([Errors; 4], u64)> = (0..c.monte_carlo_trials as u64)
             .into_par_iter()
             .map(|trial| {
-                let mut rng = trial_rng(c.seed, trial + 1_000_000 * mi as u64, RngStream::ImuConstants);
+                let mut rng = trial_rng(
+                    c.seed,
+                    trial + 1_000_000 * mi as u64,
+                    RngStream::ImuConstants,
+                );
                 let s = SensorDraw::uniform(c, &mut rng);
                 let sc = scenario(c, &s, table_errors(c, model, &steps, Some(&mut rng)));
                 run_methods(c, &sc, &s)
@@ -408,13 +483,27 @@ pub fn run(c: &PaperConditions) -> Result<PaperReport, PipelineError> {
             .map(|(k, &method)| {
                 let w: Vec<Errors> = worst.iter().map(|r| r.0[k]).collect();
                 let m: Vec<Errors> = mc.iter().map(|r| r.0[k]).collect();
-                MethodResult { method, worst: combine(&w, max), rms: combine(&m, rms) }
+                MethodResult {
+                    method,
+                    worst: combine(&w, max),
+                    rms: combine(&m, rms),
+                }
             })
             .collect();
-        results.push(TableResult { table_errors: model, methods });
+        results.push(TableResult {
+            table_errors: model,
+            methods,
+        });
     }
     let (paper_two_vector, paper_proposed) = paper_claims();
-    Ok(PaperReport { schema: "sins.paper/1", conditions: *c, paper_two_vector, paper_proposed, results, samples_simulated: samples })
+    Ok(PaperReport {
+        schema: "sins.paper/1",
+        conditions: *c,
+        paper_two_vector,
+        paper_proposed,
+        results,
+        samples_simulated: samples,
+    })
 }
 
 /// Fixed-point above 10⁻³, scientific below (the consistent model reaches rounding level).
@@ -449,7 +538,16 @@ impl PaperReport {
         );
         let head = format!(
             "{:<12} {:<24} {:>9} {:>9} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}\n",
-            "table", "method", "az worst'", "az rms'", "vert wst'", "vert rms'", "gyro w°/h", "gyro rms", "acc w [g]", "acc rms"
+            "table",
+            "method",
+            "az worst'",
+            "az rms'",
+            "vert wst'",
+            "vert rms'",
+            "gyro w°/h",
+            "gyro rms",
+            "acc w [g]",
+            "acc rms"
         );
         s += &head;
         s += &"-".repeat(head.chars().count() - 1);
@@ -457,12 +555,29 @@ impl PaperReport {
         let (pt, pp) = (&self.paper_two_vector, &self.paper_proposed);
         s += &format!(
             "{:<12} {:<24} {:>9.3} {:>9} {:>10.3} {:>10} {:>9} {:>9} {:>9} {:>9}\n",
-            "paper §5", "two-vector", pt.azimuth_arcmin, "", pt.vertical_arcmin, "", "—", "", "—", ""
+            "paper §5",
+            "two-vector",
+            pt.azimuth_arcmin,
+            "",
+            pt.vertical_arcmin,
+            "",
+            "—",
+            "",
+            "—",
+            ""
         );
         s += &format!(
             "{:<12} {:<24} {:>9.3} {:>9} {:>10.3} {:>10} {:>9} {:>9} {:>9} {:>9}\n",
-            "paper §5", "proposed", pp.azimuth_arcmin, "", pp.vertical_arcmin, "",
-            fmt_opt(pp.gyro_bias_deg_h, 1, true), "", fmt_opt(pp.accel_bias_g, 0, true), ""
+            "paper §5",
+            "proposed",
+            pp.azimuth_arcmin,
+            "",
+            pp.vertical_arcmin,
+            "",
+            fmt_opt(pp.gyro_bias_deg_h, 1, true),
+            "",
+            fmt_opt(pp.accel_bias_g, 0, true),
+            ""
         );
         for r in &self.results {
             for m in &r.methods {

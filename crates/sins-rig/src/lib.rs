@@ -63,7 +63,7 @@ pub mod prelude {
     pub use crate::imu::{GaussMarkov, ImuErrors, TriadErrors};
     pub use crate::schedule::{PaperSchedule, PlatformAxis, Schedule, SeriesTag, Step};
     pub use crate::sim::{
-        seed_for_trial, DwellTruth, ImuSample, Scenario, SiteConfig, Simulator, Truth,
+        seed_for_trial, DwellTruth, ImuSample, Scenario, Simulator, SiteConfig, Truth,
     };
     pub use crate::turntable::{
         InitialPlatform, TurnErrorRealisation, TurnProfile, Turntable, TurntableErrors,
@@ -72,8 +72,12 @@ pub mod prelude {
 
 /// Read a text file; also says whether its extension is `.json`.
 pub(crate) fn read_text(path: &std::path::Path) -> Result<(String, bool), RigError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| RigError::Io { path: path.display().to_string(), message: e.to_string() })?;
-    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let text = std::fs::read_to_string(path).map_err(|e| RigError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     Ok((text, is_json))
 }

@@ -39,7 +39,10 @@ pub struct TableState {
 
 impl From<&Truth> for TableState {
     fn from(t: &Truth) -> Self {
-        TableState { step_index: t.step_index, moving: t.moving }
+        TableState {
+            step_index: t.step_index,
+            moving: t.moving,
+        }
     }
 }
 
@@ -77,7 +80,9 @@ impl fmt::Display for PipelineError {
             PipelineError::Sample { index, source } => write!(f, "sample {index}: {source}"),
             PipelineError::Procedure(e) => write!(f, "{e}"),
             PipelineError::Schedule(m) => write!(f, "schedule does not fit the procedure: {m}"),
-            PipelineError::NoStaticIntervals => write!(f, "no static interval found in the samples"),
+            PipelineError::NoStaticIntervals => {
+                write!(f, "no static interval found in the samples")
+            }
             PipelineError::TooFewPositions { found, needed } => write!(
                 f,
                 "only {found} static intervals found, the procedure needs {needed}"
@@ -104,7 +109,10 @@ impl From<RigError> for PipelineError {
 /// The procedure position of every step of a schedule: `Some` for the dwells of series 1, 2
 /// and 3 (numbered in order within their series), `None` for turns and for dwells outside a
 /// series. Errors when a series has another number of dwells than `n_turns + 1`.
-pub fn position_tags(schedule: &Schedule, cfg: &ProcedureConfig) -> Result<Vec<Option<PositionTag>>, PipelineError> {
+pub fn position_tags(
+    schedule: &Schedule,
+    cfg: &ProcedureConfig,
+) -> Result<Vec<Option<PositionTag>>, PipelineError> {
     let mut count = [0usize; 3];
     let mut tags = Vec::with_capacity(schedule.steps.len());
     for step in &schedule.steps {
@@ -165,7 +173,11 @@ struct OpenPosition {
 /// Runs the procedure on samples that come with the turntable's state: every sample of a dwell
 /// of series 1–3 (after `settle_s`) goes into that position's average, every other sample into
 /// the integration of the turn to the next position.
-pub fn calibrate_with_table<I>(samples: I, schedule: &Schedule, cfg: &PipelineConfig) -> Result<Calibration, PipelineError>
+pub fn calibrate_with_table<I>(
+    samples: I,
+    schedule: &Schedule,
+    cfg: &PipelineConfig,
+) -> Result<Calibration, PipelineError>
 where
     I: IntoIterator<Item = (ImuSample, TableState)>,
 {
@@ -188,11 +200,17 @@ where
                     if let Some(o) = open.take() {
                         feed(&mut proc, &o)?;
                     }
-                    open = Some(OpenPosition { tag, averager: PositionAverager::new(), turn: turn.turn() });
+                    open = Some(OpenPosition {
+                        tag,
+                        averager: PositionAverager::new(),
+                        turn: turn.turn(),
+                    });
                     turn.reset();
                 }
                 if let Some(o) = open.as_mut() {
-                    o.averager.push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s).map_err(bad)?;
+                    o.averager
+                        .push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+                        .map_err(bad)?;
                 }
             }
             None => {
@@ -210,7 +228,10 @@ where
 }
 
 fn feed(proc: &mut Procedure, o: &OpenPosition) -> Result<(), PipelineError> {
-    let r = o.averager.reading().map_err(|source| PipelineError::Sample { index: 0, source })?;
+    let r = o
+        .averager
+        .reading()
+        .map_err(|source| PipelineError::Sample { index: 0, source })?;
     let turn = (o.tag.index > 0).then_some(&o.turn);
     proc.feed_with_turn(o.tag, &r, turn)?;
     Ok(())
@@ -220,14 +241,21 @@ fn feed(proc: &mut Procedure, o: &OpenPosition) -> Result<(), PipelineError> {
 /// one position, in the order the procedure expects them (series 1, 2, and 3 if configured;
 /// with series 3 the last interval of series 2 is also the first of series 3, since the table
 /// does not move between them). The turns between intervals are integrated from the gyros.
-pub fn calibrate_detected(samples: &[ImuSample], cfg: &PipelineConfig) -> Result<Calibration, PipelineError> {
+pub fn calibrate_detected(
+    samples: &[ImuSample],
+    cfg: &PipelineConfig,
+) -> Result<Calibration, PipelineError> {
     // Pass 1: where the static intervals are.
-    let mut det = StaticDetector::new(cfg.detector).map_err(|source| PipelineError::Sample { index: 0, source })?;
+    let mut det = StaticDetector::new(cfg.detector)
+        .map_err(|source| PipelineError::Sample { index: 0, source })?;
     let mut intervals = Vec::new();
     for (index, s) in samples.iter().enumerate() {
         let r = det
             .push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s)
-            .map_err(|source| PipelineError::Sample { index: index as u64, source })?;
+            .map_err(|source| PipelineError::Sample {
+                index: index as u64,
+                source,
+            })?;
         intervals.extend(r.map(|r| (r.t_start_s, r.t_end_s)));
     }
     intervals.extend(det.finish().map(|r| (r.t_start_s, r.t_end_s)));
@@ -236,9 +264,16 @@ pub fn calibrate_detected(samples: &[ImuSample], cfg: &PipelineConfig) -> Result
     }
     let pc = &cfg.procedure;
     let per_series = pc.n_turns + 1;
-    let needed = if pc.series3 { 3 * per_series - 1 } else { 2 * per_series };
+    let needed = if pc.series3 {
+        3 * per_series - 1
+    } else {
+        2 * per_series
+    };
     if intervals.len() < needed {
-        return Err(PipelineError::TooFewPositions { found: intervals.len(), needed });
+        return Err(PipelineError::TooFewPositions {
+            found: intervals.len(),
+            needed,
+        });
     }
     // Pass 2: average each interval, integrate the gyros between them.
     let mut proc = Procedure::new(*pc)?;
@@ -251,7 +286,10 @@ pub fn calibrate_detected(samples: &[ImuSample], cfg: &PipelineConfig) -> Result
         if k >= intervals.len() || proc.expected().is_none() {
             break;
         }
-        let bad = |source| PipelineError::Sample { index: index as u64, source };
+        let bad = |source| PipelineError::Sample {
+            index: index as u64,
+            source,
+        };
         let (t0, t1) = intervals[k];
         if s.t_s < t0 - 1e-9 {
             turn.push(s.dt_s, &s.dtheta_rad).map_err(bad)?;
@@ -261,7 +299,8 @@ pub fn calibrate_detected(samples: &[ImuSample], cfg: &PipelineConfig) -> Result
             pending_turn = turn.turn();
             turn.reset();
         }
-        avg.push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s).map_err(bad)?;
+        avg.push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+            .map_err(bad)?;
         if s.t_s >= t1 - 1e-9 {
             let r = avg.reading().map_err(bad)?;
             feed_detected(&mut proc, &r, &pending_turn, &mut last)?;
@@ -298,7 +337,10 @@ fn feed_detected(
 /// realised turntable and IMU errors of the scenario's trial, applied to the true attitude of
 /// each dwell; measured turns are the exact attitude changes between dwells with the Earth's
 /// rotation (a perfect gyro integration).
-pub fn calibrate_readings_level(sc: &Scenario, cfg: &ProcedureConfig) -> Result<Calibration, PipelineError> {
+pub fn calibrate_readings_level(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+) -> Result<Calibration, PipelineError> {
     let tags = position_tags(&sc.schedule, cfg)?;
     let sim = Simulator::new(sc)?;
     let imu = sim.imu();
@@ -307,7 +349,9 @@ pub fn calibrate_readings_level(sc: &Scenario, cfg: &ProcedureConfig) -> Result<
     let mut proc = Procedure::new(*cfg)?;
     let mut prev: Option<(nalgebra::Matrix3<f64>, f64)> = None;
     for d in Simulator::dwells(sc)? {
-        let Some(tag) = tags.get(d.step_index).copied().flatten() else { continue };
+        let Some(tag) = tags.get(d.step_index).copied().flatten() else {
+            continue;
+        };
         let (w, f) = imu.apply_mean(&d.rate_s, &d.specific_force_s);
         let r = PositionReading {
             t_start_s: d.start_s,
@@ -318,7 +362,10 @@ pub fn calibrate_readings_level(sc: &Scenario, cfg: &ProcedureConfig) -> Result<
         // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ.
         let turn = prev.map(|(c_prev, t_prev)| {
             let t = d.start_s - t_prev;
-            MeasuredTurn::exact(c * sins_core::attitude::exp_so3(&(-w_n * t)) * c_prev.transpose(), t)
+            MeasuredTurn::exact(
+                c * sins_core::attitude::exp_so3(&(-w_n * t)) * c_prev.transpose(),
+                t,
+            )
         });
         proc.feed_with_turn(tag, &r, turn.as_ref().filter(|_| tag.index > 0))?;
         prev = Some((c, d.end_s));

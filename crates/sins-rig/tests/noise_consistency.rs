@@ -11,18 +11,48 @@ use sins_rig::prelude::*;
 /// reported standard deviation, over `trials` trials.
 fn spread(model: ObservationModel, turns: TurnSource, trials: u64) -> Vec<(f64, f64)> {
     // Paper biases plus navigation-grade white noise (ARW 0.002 deg/√h, VRW 5 µg/√Hz); dwell 30 s.
-    let imu = ImuErrors::paper([1, -1, 1, -1, 1, 1, -1, 1, -1]).gyro_arw_deg_sqrt_h(0.002).accel_vrw_ug_sqrt_hz(5.0);
-    let base = Scenario::paper(imu.clone(), PaperSchedule { dwell_s: 30.0, ..Default::default() });
+    let imu = ImuErrors::paper([1, -1, 1, -1, 1, 1, -1, 1, -1])
+        .gyro_arw_deg_sqrt_h(0.002)
+        .accel_vrw_ug_sqrt_hz(5.0);
+    let base = Scenario::paper(
+        imu.clone(),
+        PaperSchedule {
+            dwell_s: 30.0,
+            ..Default::default()
+        },
+    );
     let site = base.site.site().unwrap();
-    let cfg = PipelineConfig { procedure: ProcedureConfig { site, model, turns, ..Default::default() }, ..Default::default() };
-    let truth = [imu.gyro.bias[0], imu.gyro.bias[1], imu.gyro.bias[2], imu.accel.bias[1], imu.accel.bias[2]];
+    let cfg = PipelineConfig {
+        procedure: ProcedureConfig {
+            site,
+            model,
+            turns,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let truth = [
+        imu.gyro.bias[0],
+        imu.gyro.bias[1],
+        imu.gyro.bias[2],
+        imu.accel.bias[1],
+        imu.accel.bias[2],
+    ];
     let mut err = vec![Vec::new(); 5];
     let mut sd = vec![Vec::new(); 5];
     for trial in 0..trials {
         let sc = base.with_trial(trial);
-        let sim = Simulator::new(&sc).unwrap().map(|(s, t)| (s, TableState::from(&t)));
+        let sim = Simulator::new(&sc)
+            .unwrap()
+            .map(|(s, t)| (s, TableState::from(&t)));
         let cal = calibrate_with_table(sim, &sc.schedule, &cfg).unwrap();
-        let est = [cal.gyro_bias_rad_s[0], cal.gyro_bias_rad_s[1], cal.gyro_bias_rad_s[2], cal.accel_bias_m_s2[1], cal.accel_bias_m_s2[2]];
+        let est = [
+            cal.gyro_bias_rad_s[0],
+            cal.gyro_bias_rad_s[1],
+            cal.gyro_bias_rad_s[2],
+            cal.accel_bias_m_s2[1],
+            cal.accel_bias_m_s2[2],
+        ];
         for k in 0..5 {
             err[k].push(est[k].value.unwrap() - truth[k]);
             sd[k].push(est[k].std_dev);
@@ -49,13 +79,25 @@ fn spread(model: ObservationModel, turns: TurnSource, trials: u64) -> Vec<(f64, 
 #[test]
 fn reported_std_dev_is_the_monte_carlo_spread() {
     let trials = 60;
-    for (k, (rms, sd)) in spread(ObservationModel::Consistent, TurnSource::Commanded, trials).into_iter().enumerate() {
+    for (k, (rms, sd)) in spread(ObservationModel::Consistent, TurnSource::Commanded, trials)
+        .into_iter()
+        .enumerate()
+    {
         let ratio = rms / sd;
         println!("commanded turns, parameter {k}: MC rms {rms:.3e}, reported σ {sd:.3e}, ratio {ratio:.3}");
-        assert!((0.65..1.35).contains(&ratio), "parameter {k}: ratio {ratio}");
+        assert!(
+            (0.65..1.35).contains(&ratio),
+            "parameter {k}: ratio {ratio}"
+        );
     }
-    for (k, (rms, sd)) in spread(ObservationModel::Consistent, TurnSource::Measured, trials).into_iter().enumerate() {
-        println!("measured turns, parameter {k}: MC rms {rms:.3e}, reported σ {sd:.3e}, ratio {:.3}", rms / sd);
+    for (k, (rms, sd)) in spread(ObservationModel::Consistent, TurnSource::Measured, trials)
+        .into_iter()
+        .enumerate()
+    {
+        println!(
+            "measured turns, parameter {k}: MC rms {rms:.3e}, reported σ {sd:.3e}, ratio {:.3}",
+            rms / sd
+        );
         // The estimates stay unbiased and of the size of the noise.
         assert!(rms < 3.0 * sd, "parameter {k}: {rms} vs {sd}");
     }
