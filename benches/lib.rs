@@ -1,1 +1,163 @@
-//! Shared set-up for the criterion benchmarks (`cargo bench` from the workspace root).
+//! Shared set-up for the criterion benchmarks (`cargo bench` from the workspace root) and for
+//! the example programs that `benches/compare.py` and `tests/test_numpy_baseline.py` run.
+//!
+//! Everything here builds inputs outside the timed region: seeded scenarios of the paper's
+//! experiment, the per-position readings a trial produces (readings level: exact dwell means,
+//! as [`sins_rig::pipeline::calibrate_readings_level`] computes them) and a Monte Carlo driver
+//! for single-thread and all-core trial rates.
+
+use nalgebra::Matrix3;
+use sins_core::attitude::exp_so3;
+use sins_core::filters::{MeasuredTurn, PositionReading};
+use sins_core::frame::LocalFrame;
+use sins_core::procedure::{
+    Calibration, ObservationModel, PositionTag, Procedure, ProcedureConfig, ProcedureError,
+    TurnSource,
+};
+use sins_core::units::MRAD;
+use sins_rig::experiment::{PaperConditions, SensorDraw};
+use sins_rig::pipeline::{calibrate_readings_level, position_tags, PipelineError};
+use sins_rig::prelude::*;
+use sins_rig::sim::{trial_rng, RngStream};
+
+/// One position fed to the procedure: its tag, its reading and the turn measured since the
+/// previous position of the series (`None` at position 0).
+pub type Fed = (PositionTag, PositionReading, Option<MeasuredTurn>);
+
+/// The paper's conditions (method.md §5): φ = 60°, the paper's schedule and error bounds.
+pub fn conditions() -> PaperConditions {
+    PaperConditions::default()
+}
+
+/// Monte Carlo trial `trial` of the paper's experiment: sensor errors uniform within the
+/// paper's bounds (seeded per trial), turntable per-turn errors with the standard deviation of
+/// a uniform ±0.1 mrad draw. Returns the scenario and the draw.
+pub fn paper_trial(seed: u64, trial: u64) -> (Scenario, SensorDraw) {
+    let c = conditions();
+    let draw = SensorDraw::uniform(&c, &mut trial_rng(seed, trial, RngStream::ImuConstants));
+    let mut imu = ImuErrors::default();
+    imu.gyro.bias = draw.gyro_bias_rad_s.into();
+    imu.accel.bias = draw.accel_bias_m_s2.into();
+    imu.accel.scale_factor = draw.accel_scale.into();
+    let mut sc = Scenario::paper(
+        imu,
+        PaperSchedule {
+            dwell_s: c.dwell_s,
+            ..Default::default()
+        },
+    );
+    sc.site = SiteConfig::new(c.latitude_deg.to_radians(), 0.0);
+    sc.turntable = Turntable {
+        errors: TurntableErrors {
+            per_turn_sigma_rad: c.turn_error_mrad * MRAD / 3f64.sqrt(),
+            ..Default::default()
+        },
+        ..Turntable::ideal()
+    };
+    sc.seed = seed;
+    sc.trial = trial;
+    (sc, draw)
+}
+
+/// The procedure options of the paper's site for a model (commanded turns; `measured` for the
+/// consistent model with gyro-measured turns).
+pub fn procedure_config(
+    sc: &Scenario,
+    model: ObservationModel,
+    measured: bool,
+) -> Result<ProcedureConfig, PipelineError> {
+    Ok(ProcedureConfig {
+        site: sc.site.site()?,
+        model,
+        turns: if measured {
+            TurnSource::Measured
+        } else {
+            TurnSource::Commanded
+        },
+        ..Default::default()
+    })
+}
+
+/// The readings of every position of a scenario at the readings level, in feeding order: the
+/// exact dwell means with the realised IMU errors, and the exact turns between dwells (the same
+/// construction as [`calibrate_readings_level`]).
+pub fn readings(sc: &Scenario, cfg: &ProcedureConfig) -> Result<Vec<Fed>, PipelineError> {
+    let tags = position_tags(&sc.schedule, cfg)?;
+    let sim = Simulator::new(sc)?;
+    let imu = sim.imu();
+    let w_n = sc.site.site()?.earth_rate(LocalFrame::Onhe);
+    let mut out = Vec::new();
+    let mut prev: Option<(Matrix3<f64>, f64)> = None;
+    for d in Simulator::dwells(sc)? {
+        let Some(tag) = tags.get(d.step_index).copied().flatten() else {
+            continue;
+        };
+        let (w, f) = imu.apply_mean(&d.rate_s, &d.specific_force_s);
+        let r = PositionReading {
+            t_start_s: d.start_s,
+            t_end_s: d.end_s,
+            ..PositionReading::from_means(w, f, d.end_s - d.start_s)
+        };
+        let c = d.attitude.dcm();
+        let turn = prev.map(|(c_prev, t_prev)| {
+            let t = d.start_s - t_prev;
+            MeasuredTurn::exact(c * exp_so3(&(-w_n * t)) * c_prev.transpose(), t)
+        });
+        out.push((tag, r, turn.filter(|_| tag.index > 0)));
+        prev = Some((c, d.end_s));
+    }
+    Ok(out)
+}
+
+/// The procedure from per-position readings: construct, feed every position, finish.
+pub fn run_procedure(cfg: &ProcedureConfig, fed: &[Fed]) -> Result<Calibration, ProcedureError> {
+    let mut p = Procedure::new(*cfg)?;
+    for (tag, r, turn) in fed {
+        p.feed_with_turn(*tag, r, turn.as_ref())?;
+    }
+    p.finish()
+}
+
+/// One Monte Carlo trial at the readings level: draw the trial, run the procedure with `model`
+/// from the scenario's readings ([`calibrate_readings_level`]); returns the azimuth of the
+/// result (so that the work cannot be optimised away).
+pub fn mc_trial(seed: u64, trial: u64, model: ObservationModel) -> Result<f64, PipelineError> {
+    let (sc, _) = paper_trial(seed, trial);
+    let cfg = procedure_config(&sc, model, false)?;
+    Ok(calibrate_readings_level(&sc, &cfg)?.euler.heading_rad)
+}
+
+/// `trials` Monte Carlo trials on `threads` threads (contiguous blocks of trial numbers, scoped
+/// threads: no pool to warm up); returns the sum of the azimuths.
+pub fn mc_run(
+    seed: u64,
+    trials: u64,
+    threads: usize,
+    model: ObservationModel,
+) -> Result<f64, PipelineError> {
+    let threads = threads.max(1) as u64;
+    let per = trials.div_ceil(threads);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|k| {
+                s.spawn(move || {
+                    let mut acc = 0.0;
+                    for t in k * per..((k + 1) * per).min(trials) {
+                        acc += mc_trial(seed, t, model)?;
+                    }
+                    Ok::<f64, PipelineError>(acc)
+                })
+            })
+            .collect();
+        let mut acc = 0.0;
+        for h in handles {
+            acc += h.join().expect("a Monte Carlo thread panicked")?;
+        }
+        Ok(acc)
+    })
+}
+
+/// The number of threads `std` sees.
+pub fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}

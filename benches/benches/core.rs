@@ -1,0 +1,220 @@
+//! sins-core kernels at the paper's sizes: two-vector alignment, Greville's pseudo-inverse,
+//! the rank-revealing solves (Jacobi SVD, square-root accumulator, faer), the filters' per-sample
+//! steps and the whole procedure from per-position readings (both models).
+//!
+//! `cargo bench -p sins-benches --bench core`
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use faer::Mat;
+use nalgebra::{SMatrix, SVector, Vector3};
+use sins_benches::{paper_trial, procedure_config, readings, run_procedure, Fed};
+use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
+use sins_core::frame::LocalFrame;
+use sins_core::lsq::{
+    default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
+};
+use sins_core::procedure::{ObservationModel, ProcedureConfig, Series};
+use sins_core::two_vector::{two_vector, TwoVectorConfig};
+
+/// The readings of trial 0 of the paper's Monte Carlo and the options of a model.
+fn trial0(model: ObservationModel, measured: bool) -> (ProcedureConfig, Vec<Fed>) {
+    let (sc, _) = paper_trial(2018, 0);
+    let cfg = procedure_config(&sc, model, measured).unwrap();
+    let fed = readings(&sc, &cfg).unwrap();
+    (cfg, fed)
+}
+
+/// The design matrices of eqs. (7) and (13) for trial 0 (15×4 and 15×8, the paper's sizes),
+/// with their observations, built from the readings as the Paper model builds them
+/// (unknowns in SI units).
+fn paper_h() -> (
+    SMatrix<f64, 15, 4>,
+    SMatrix<f64, 15, 8>,
+    SVector<f64, 15>,
+    SVector<f64, 15>,
+) {
+    let (cfg, fed) = trial0(ObservationModel::Paper, false);
+    let site = cfg.site;
+    let w_n = site.earth_rate(LocalFrame::Onhe);
+    let g_n = site.specific_force(LocalFrame::Onhe);
+    let g = site.gravity_m_s2;
+    let oc = site.horizontal_earth_rate();
+    let tv = TwoVectorConfig::default();
+    let mut h1 = SMatrix::<f64, 15, 4>::zeros();
+    let mut h2 = SMatrix::<f64, 15, 8>::zeros();
+    let (mut y1, mut y2) = (SVector::<f64, 15>::zeros(), SVector::<f64, 15>::zeros());
+    for (series, axis) in [(Series::One, 2), (Series::Two, 0)] {
+        let pos: Vec<_> = fed.iter().filter(|f| f.0.series == series).collect();
+        let r0 = &pos[0].1;
+        let mut c = two_vector(
+            &r0.specific_force_m_s2,
+            &r0.rate_rad_s,
+            LocalFrame::Onhe,
+            &tv,
+        )
+        .unwrap()
+        .dcm();
+        let step = sins_core::procedure::turn_matrix(axis, cfg.delta_rad);
+        for (i, (_, r, _)) in pos.iter().enumerate() {
+            for j in 0..3 {
+                let row = 3 * i + j;
+                if series == Series::One {
+                    h1[(row, j)] = 1.0;
+                    h1[(row, 3)] = -oc * c[(j, 2)];
+                    y1[row] = (r.rate_rad_s - c * w_n)[j];
+                } else {
+                    h2[(row, j)] = 1.0;
+                    h2[(row, 3)] = -g * c[(j, 0)];
+                    h2[(row, 4)] = g * c[(j, 2)];
+                    h2[(row, 5 + j)] = g * c[(j, 1)];
+                    y2[row] = (r.specific_force_m_s2 - c * g_n)[j];
+                }
+            }
+            c = step * c;
+        }
+    }
+    (h1, h2, y1, y2)
+}
+
+fn bench_two_vector(c: &mut Criterion) {
+    let (_, fed) = trial0(ObservationModel::Paper, false);
+    let r = fed[0].1;
+    let tv = TwoVectorConfig::default();
+    c.bench_function("two_vector/f64", |b| {
+        b.iter(|| {
+            two_vector(
+                black_box(&r.specific_force_m_s2),
+                black_box(&r.rate_rad_s),
+                LocalFrame::Onhe,
+                &tv,
+            )
+        })
+    });
+}
+
+fn bench_lsq(c: &mut Criterion) {
+    let (h1, h2, y1, y2) = paper_h();
+    let mut g = c.benchmark_group("lsq");
+    g.bench_function("greville/15x4", |b| {
+        b.iter(|| greville(black_box(&h1), default_tolerance::<15, 4>()))
+    });
+    g.bench_function("greville/15x8", |b| {
+        b.iter(|| greville(black_box(&h2), default_tolerance::<15, 8>()))
+    });
+    let cfg = LsqConfig::default();
+    g.bench_function("jacobi_solve/15x4", |b| {
+        b.iter(|| solve_batch(black_box(&h1), black_box(&y1), None, &cfg))
+    });
+    g.bench_function("jacobi_solve/15x8", |b| {
+        b.iter(|| solve_batch(black_box(&h2), black_box(&y2), None, &cfg))
+    });
+    // Square-root accumulator: 15 rows rotated in (5 blocks of 3, as positions arrive), solved.
+    g.bench_function("sqrt_info/15x8_accumulate", |b| {
+        b.iter(|| {
+            let mut acc = SqrtInfoAccumulator::<8>::new();
+            for i in 0..5 {
+                let hb: SMatrix<f64, 3, 8> = h2.fixed_rows::<3>(3 * i).into_owned();
+                let yb: SVector<f64, 3> = y2.fixed_rows::<3>(3 * i).into_owned();
+                acc.add_rows(black_box(&hb), &yb, None).unwrap();
+            }
+            acc
+        })
+    });
+    let mut acc = SqrtInfoAccumulator::<8>::new();
+    acc.add_rows(&h2, &y2, None).unwrap();
+    g.bench_function("sqrt_info/8_solve", |b| {
+        b.iter(|| black_box(&acc).solve(&cfg))
+    });
+    // The faer path (run-time sizes, allocates) at the same sizes.
+    let f1 = Mat::from_fn(15, 4, |i, j| h1[(i, j)]);
+    let f2 = Mat::from_fn(15, 8, |i, j| h2[(i, j)]);
+    let (v1, v2): (Vec<f64>, Vec<f64>) =
+        (y1.iter().copied().collect(), y2.iter().copied().collect());
+    g.bench_function("faer_solve/15x4", |b| {
+        b.iter(|| dynamic::solve_batch(black_box(f1.as_ref()), &v1, None, &cfg))
+    });
+    g.bench_function("faer_solve/15x8", |b| {
+        b.iter(|| dynamic::solve_batch(black_box(f2.as_ref()), &v2, None, &cfg))
+    });
+    g.finish();
+}
+
+fn bench_filters(c: &mut Criterion) {
+    let mut g = c.benchmark_group("filters");
+    let dt = 0.01;
+    let dth = Vector3::new(1e-7, 6e-7, 2e-7);
+    let dv = Vector3::new(0.01, 0.098, -0.002);
+    const N: u64 = 1000;
+    g.throughput(Throughput::Elements(N));
+    g.bench_function("averager_push/1000", |b| {
+        b.iter_batched(
+            PositionAverager::new,
+            |mut a| {
+                for k in 0..N {
+                    a.push(k as f64 * dt, dt, black_box(&dth), &dv).unwrap();
+                }
+                a
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.bench_function("static_detector_push/1000", |b| {
+        b.iter_batched(
+            || StaticDetector::new(StaticDetectorConfig::default()).unwrap(),
+            |mut d| {
+                for k in 0..N {
+                    black_box(d.push(k as f64 * dt, dt, black_box(&dth), &dv).unwrap());
+                }
+                d
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.bench_function("turn_integrator_push/1000", |b| {
+        b.iter_batched(
+            TurnIntegrator::new,
+            |mut t| {
+                for _ in 0..N {
+                    t.push(dt, black_box(&dth)).unwrap();
+                }
+                t
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+fn bench_procedure(c: &mut Criterion) {
+    let mut g = c.benchmark_group("procedure");
+    for (id, model, measured) in [
+        ("paper_model/from_readings", ObservationModel::Paper, false),
+        (
+            "consistent_model/from_readings",
+            ObservationModel::Consistent,
+            false,
+        ),
+        (
+            "consistent_gyro_turns/from_readings",
+            ObservationModel::Consistent,
+            true,
+        ),
+    ] {
+        let (cfg, fed) = trial0(model, measured);
+        g.bench_function(id, |b| {
+            b.iter(|| run_procedure(black_box(&cfg), black_box(&fed)))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_two_vector,
+    bench_lsq,
+    bench_filters,
+    bench_procedure
+);
+criterion_main!(benches);
