@@ -1,0 +1,35 @@
+//! Runs the procedure from per-position readings many times, for profiling:
+//! `valgrind --tool=callgrind target/release/examples/profile_procedure paper 200`.
+//!
+//! Arguments: `paper` | `consistent` | `gyro_turns`, and the number of runs (default 1000).
+
+use std::hint::black_box;
+
+use sins_benches::{paper_trial, procedure_config, readings, run_procedure};
+use sins_core::procedure::ObservationModel;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let (model, measured) = match args.get(1).map(String::as_str) {
+        Some("consistent") => (ObservationModel::Consistent, false),
+        Some("gyro_turns") => (ObservationModel::Consistent, true),
+        _ => (ObservationModel::Paper, false),
+    };
+    let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let (sc, _) = paper_trial(2018, 0);
+    let cfg = procedure_config(&sc, model, measured).expect("paper site");
+    let fed = readings(&sc, &cfg).expect("readings");
+    let t = std::time::Instant::now();
+    let mut acc = 0.0;
+    for _ in 0..runs {
+        acc += run_procedure(black_box(&cfg), black_box(&fed))
+            .expect("procedure")
+            .euler
+            .heading_rad;
+    }
+    let dt = t.elapsed().as_secs_f64();
+    println!(
+        "{runs} runs, {:.2} us per run (checksum {acc:.6e})",
+        dt / runs as f64 * 1e6
+    );
+}
