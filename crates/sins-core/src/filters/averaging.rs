@@ -60,21 +60,84 @@ impl PositionReading {
     }
 }
 
-/// Running mean and variance (Welford) of rate and specific force over one static position.
-///
-/// The means are ratios of sums of increments (`Σ Δθ / Σ dt`), so no angle is lost whatever the
-/// sample intervals; the variances are those of the per-sample rates `Δθ/dt`, from which the
-/// standard errors of the means follow.
+/// Length of the batches whose means give the standard errors [s].
+pub const BATCH_S: f64 = 1.0;
+
+/// Batches needed before the standard errors come from batch means rather than from samples.
+pub const MIN_BATCHES: u64 = 10;
+
+/// Running mean and variance (Welford, merged by Chan's formula) of pairs of vectors.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PositionAverager {
+struct Moments {
     n: u64,
-    sum_dtheta: Vector3<f64>,
-    sum_dv: Vector3<f64>,
-    sum_dt: f64,
     mean_w: Vector3<f64>,
     m2_w: Vector3<f64>,
     mean_f: Vector3<f64>,
     m2_f: Vector3<f64>,
+}
+
+impl Moments {
+    fn push(&mut self, w: &Vector3<f64>, f: &Vector3<f64>) {
+        self.n += 1;
+        let inv_n = 1.0 / self.n as f64;
+        let dw = w - self.mean_w;
+        self.mean_w += dw * inv_n;
+        self.m2_w += dw.component_mul(&(w - self.mean_w));
+        let df = f - self.mean_f;
+        self.mean_f += df * inv_n;
+        self.m2_f += df.component_mul(&(f - self.mean_f));
+    }
+
+    fn merge(&mut self, other: &Moments) {
+        if other.n == 0 {
+            return;
+        }
+        if self.n == 0 {
+            *self = *other;
+            return;
+        }
+        let (na, nb) = (self.n as f64, other.n as f64);
+        let n = na + nb;
+        let dw = other.mean_w - self.mean_w;
+        let df = other.mean_f - self.mean_f;
+        self.m2_w += other.m2_w + dw.component_mul(&dw) * (na * nb / n);
+        self.m2_f += other.m2_f + df.component_mul(&df) * (na * nb / n);
+        self.mean_w += dw * (nb / n);
+        self.mean_f += df * (nb / n);
+        self.n += other.n;
+    }
+
+    /// Standard errors of the means: sample standard deviation / √n.
+    fn std_err(&self) -> (Vector3<f64>, Vector3<f64>) {
+        if self.n < 2 {
+            return (Vector3::zeros(), Vector3::zeros());
+        }
+        let n = self.n as f64;
+        let se = |m2: &Vector3<f64>| m2.map(|v| math::sqrt(v.max(0.0) / ((n - 1.0) * n)));
+        (se(&self.m2_w), se(&self.m2_f))
+    }
+}
+
+/// Running means of rate and specific force over one static position, with their standard
+/// errors.
+///
+/// The means are ratios of sums of increments (`Σ Δθ / Σ dt`), so no angle is lost whatever the
+/// sample intervals. The standard errors come from the spread of the means of consecutive
+/// batches of [`BATCH_S`] (the method of batch means) once there are [`MIN_BATCHES`] of them,
+/// else from the spread of the samples. Batch means are right for white noise and, unlike the
+/// per-sample spread, stay honest for quantized increments (whose per-sample spread is a whole
+/// LSB/dt although the carried remainder keeps the mean to LSB/T) and for noise correlated over
+/// less than a batch.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PositionAverager {
+    sum_dtheta: Vector3<f64>,
+    sum_dv: Vector3<f64>,
+    sum_dt: f64,
+    samples: Moments,
+    batches: Moments,
+    batch_dtheta: Vector3<f64>,
+    batch_dv: Vector3<f64>,
+    batch_dt: f64,
     t_start_s: f64,
     t_end_s: f64,
 }
@@ -92,7 +155,7 @@ impl PositionAverager {
 
     /// Number of samples added.
     pub fn samples(&self) -> u64 {
-        self.n
+        self.samples.n
     }
 
     /// Σ dt of the samples added [s].
@@ -111,57 +174,60 @@ impl PositionAverager {
         dtheta_rad: &Vector3<f64>,
         dv_m_s: &Vector3<f64>,
     ) -> Result<(), FilterError> {
+        let n = self.samples.n;
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(FilterError::BadInterval {
-                sample: self.n,
-                dt_s,
-            });
+            return Err(FilterError::BadInterval { sample: n, dt_s });
         }
         if !(t_s.is_finite()
             && dtheta_rad.iter().all(|x| x.is_finite())
             && dv_m_s.iter().all(|x| x.is_finite()))
         {
-            return Err(FilterError::NonFinite { sample: self.n });
+            return Err(FilterError::NonFinite { sample: n });
         }
-        if self.n == 0 {
+        if n == 0 {
             self.t_start_s = t_s;
         }
         self.t_end_s = t_s;
-        self.n += 1;
         self.sum_dtheta += dtheta_rad;
         self.sum_dv += dv_m_s;
         self.sum_dt += dt_s;
-        let inv_n = 1.0 / self.n as f64;
-        let w = dtheta_rad / dt_s;
-        let f = dv_m_s / dt_s;
-        let dw = w - self.mean_w;
-        self.mean_w += dw * inv_n;
-        self.m2_w += dw.component_mul(&(w - self.mean_w));
-        let df = f - self.mean_f;
-        self.mean_f += df * inv_n;
-        self.m2_f += df.component_mul(&(f - self.mean_f));
+        self.samples.push(&(dtheta_rad / dt_s), &(dv_m_s / dt_s));
+        self.batch_dtheta += dtheta_rad;
+        self.batch_dv += dv_m_s;
+        self.batch_dt += dt_s;
+        if self.batch_dt >= BATCH_S * (1.0 - 1e-9) {
+            self.end_batch();
+        }
         Ok(())
     }
 
-    /// Merges another averager (Chan's parallel formula) as if its samples had been pushed after
-    /// those of `self`.
+    fn end_batch(&mut self) {
+        let t = self.batch_dt;
+        self.batches
+            .push(&(self.batch_dtheta / t), &(self.batch_dv / t));
+        self.batch_dtheta = Vector3::zeros();
+        self.batch_dv = Vector3::zeros();
+        self.batch_dt = 0.0;
+    }
+
+    /// Merges another averager as if its samples had been pushed after those of `self` (the
+    /// open batch of `self` is closed first, that of `other` continues).
     pub fn merge(&mut self, other: &PositionAverager) {
-        if other.n == 0 {
+        if other.samples.n == 0 {
             return;
         }
-        if self.n == 0 {
+        if self.samples.n == 0 {
             *self = *other;
             return;
         }
-        let (na, nb) = (self.n as f64, other.n as f64);
-        let n = na + nb;
-        let dw = other.mean_w - self.mean_w;
-        let df = other.mean_f - self.mean_f;
-        self.m2_w += other.m2_w + dw.component_mul(&dw) * (na * nb / n);
-        self.m2_f += other.m2_f + df.component_mul(&df) * (na * nb / n);
-        self.mean_w += dw * (nb / n);
-        self.mean_f += df * (nb / n);
-        self.n += other.n;
+        if self.batch_dt > 0.0 {
+            self.end_batch();
+        }
+        self.samples.merge(&other.samples);
+        self.batches.merge(&other.batches);
+        self.batch_dtheta = other.batch_dtheta;
+        self.batch_dv = other.batch_dv;
+        self.batch_dt = other.batch_dt;
         self.sum_dtheta += other.sum_dtheta;
         self.sum_dv += other.sum_dv;
         self.sum_dt += other.sum_dt;
@@ -170,24 +236,21 @@ impl PositionAverager {
 
     /// The reading so far. Errors: [`FilterError::Empty`] before the first sample.
     pub fn reading(&self) -> Result<PositionReading, FilterError> {
-        if self.n == 0 {
+        if self.samples.n == 0 {
             return Err(FilterError::Empty);
         }
-        let n = self.n as f64;
-        let se = |m2: &Vector3<f64>| {
-            if self.n < 2 {
-                Vector3::zeros()
-            } else {
-                m2.map(|v| math::sqrt(v.max(0.0) / ((n - 1.0) * n)))
-            }
+        let (rate_se, force_se) = if self.batches.n >= MIN_BATCHES {
+            self.batches.std_err()
+        } else {
+            self.samples.std_err()
         };
         Ok(PositionReading {
             rate_rad_s: self.sum_dtheta / self.sum_dt,
             specific_force_m_s2: self.sum_dv / self.sum_dt,
-            rate_std_err_rad_s: se(&self.m2_w),
-            specific_force_std_err_m_s2: se(&self.m2_f),
+            rate_std_err_rad_s: rate_se,
+            specific_force_std_err_m_s2: force_se,
             duration_s: self.sum_dt,
-            samples: self.n,
+            samples: self.samples.n,
             t_start_s: self.t_start_s,
             t_end_s: self.t_end_s,
         })
@@ -198,14 +261,18 @@ impl PositionAverager {
 mod tests {
     use super::*;
 
+    /// Fewer than MIN_BATCHES batches: standard errors from the samples, checked against a
+    /// two-pass computation; merging equals pushing in order.
     #[test]
     fn mean_variance_and_merge() {
         let mut a = PositionAverager::new();
         let mut b = PositionAverager::new();
         let mut whole = PositionAverager::new();
         let dt = 0.01;
-        for k in 0..1000u32 {
-            let x = f64::from(k % 7) - 3.0; // deterministic spread, mean 0 over whole periods
+        let mut xs = Vec::new();
+        for k in 0..900u32 {
+            let x = f64::from(k % 7) - 3.0;
+            xs.push(x);
             let dth = Vector3::new(1e-6 + 1e-7 * x, -2e-6, 3e-6 * x) * dt;
             let dv = Vector3::new(0.01 * x, 9.8, -0.02 * x) * dt;
             let t = f64::from(k + 1) * dt;
@@ -221,14 +288,45 @@ mod tests {
         assert!((r1.rate_rad_s - r2.rate_rad_s).norm() < 1e-18);
         assert!((r1.rate_std_err_rad_s - r2.rate_std_err_rad_s).norm() < 1e-15);
         assert!((r1.specific_force_m_s2.y - 9.8).abs() < 1e-12);
-        assert!((r1.duration_s - 10.0).abs() < 1e-9);
-        // population variance of x over the cycle (−3..3) is 4; sample std err ≈ √(4·0.01²·1000/999/1000)
-        let expect = (4.0f64 * 1e-4 * 1000.0 / 999.0).sqrt() / 1000f64.sqrt();
+        assert!((r1.duration_s - 9.0).abs() < 1e-9);
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+        let expect = 0.01 * (var / n).sqrt();
+        let got = r1.specific_force_std_err_m_s2.x;
+        assert!((got - expect).abs() / expect < 1e-9, "{got} vs {expect}");
+    }
+
+    /// Quantized increments with the remainder carried: the per-sample spread is an LSB per
+    /// sample although the mean is good to LSB/T. Batch means of 1 s shrink the reported error
+    /// by about √(1 s/dt) = 10 at 100 Hz (they still over-state it: each batch mean is good to
+    /// LSB/1 s only).
+    #[test]
+    fn batch_means_for_quantized_increments() {
+        let (lsb, dt, rate): (f64, f64, f64) = (4.848e-6, 0.01, 7.3e-5 * 0.5);
+        let mut avg = PositionAverager::new();
+        let mut carried: f64 = 0.0;
+        let mut per_sample = Moments::default();
+        for k in 0..6000u32 {
+            let want = rate * dt + carried;
+            let q = (want / lsb).round() * lsb;
+            carried = want - q;
+            let v = Vector3::new(q, 0.0, 0.0);
+            per_sample.push(&(v / dt), &Vector3::zeros());
+            avg.push(f64::from(k + 1) * dt, dt, &v, &Vector3::zeros())
+                .unwrap();
+        }
+        let r = avg.reading().unwrap();
+        let err = (r.rate_rad_s.x - rate).abs();
+        let (sample_se, _) = per_sample.std_err();
+        assert!(err <= lsb / 60.0, "{err}");
         assert!(
-            (r1.specific_force_std_err_m_s2.x - expect).abs() / expect < 0.01,
-            "{}",
-            r1.specific_force_std_err_m_s2.x
+            r.rate_std_err_rad_s.x < 0.25 * sample_se.x,
+            "{} vs {}",
+            r.rate_std_err_rad_s.x,
+            sample_se.x
         );
+        assert!(err < 3.0 * r.rate_std_err_rad_s.x + 1e-12);
     }
 
     #[test]
