@@ -1,0 +1,77 @@
+//! Monte Carlo trials per second of the paper's experiment at the readings level
+//! (`calibrate_readings_level`: trial draw, dwell truth, readings, procedure), single thread and
+//! all cores, and the Rust time of the two-vector batch that `compare.py` calls from Python.
+//! Prints one JSON object.
+//!
+//! `cargo run --release -p sins-benches --example mc_rate -- [trials] [batch]`
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use sins_benches::{all_cores, mc_run};
+use sins_core::frame::LocalFrame;
+use sins_core::procedure::ObservationModel;
+use sins_core::two_vector::{two_vector, TwoVectorConfig};
+
+fn rate(trials: u64, threads: usize, model: ObservationModel) -> f64 {
+    mc_run(7, trials.min(50), threads, model).expect("warm-up");
+    let t = Instant::now();
+    black_box(mc_run(2018, trials, threads, model).expect("Monte Carlo"));
+    trials as f64 / t.elapsed().as_secs_f64()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let trials: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(4000);
+    let batch: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let cores = all_cores();
+    let mut fields = vec![
+        format!("\"trials\": {trials}"),
+        format!("\"cores\": {cores}"),
+    ];
+    for (name, model) in [
+        ("paper", ObservationModel::Paper),
+        ("consistent", ObservationModel::Consistent),
+    ] {
+        let n = if model == ObservationModel::Paper {
+            trials
+        } else {
+            trials / 4
+        };
+        fields.push(format!(
+            "\"{name}_trials_per_s_1\": {:.1}",
+            rate(n, 1, model)
+        ));
+        fields.push(format!(
+            "\"{name}_trials_per_s_all\": {:.1}",
+            rate(n, cores, model)
+        ));
+    }
+    // The same inputs compare.py gives sins_py.two_vector: f = (1e-3 k, 9.8, 0), w = (3.6e-5,
+    // 6.3e-5, 1e-6 k) for k = 0..batch (mod 100).
+    let f: Vec<Vector3<f64>> = (0..batch)
+        .map(|k| Vector3::new(1e-3 * (k % 100) as f64, 9.8, 0.0))
+        .collect();
+    let w: Vec<Vector3<f64>> = (0..batch)
+        .map(|k| Vector3::new(3.6e-5, 6.3e-5, 1e-6 * (k % 100) as f64))
+        .collect();
+    let cfg = TwoVectorConfig::default();
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let mut out = Vec::with_capacity(batch);
+        for k in 0..batch {
+            out.push(
+                two_vector(&f[k], &w[k], LocalFrame::Onhe, &cfg)
+                    .expect("two-vector")
+                    .dcm(),
+            );
+        }
+        black_box(&out);
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    fields.push(format!("\"two_vector_batch\": {batch}"));
+    fields.push(format!("\"two_vector_batch_rust_s\": {best:.6e}"));
+    println!("{{{}}}", fields.join(", "));
+}
