@@ -110,3 +110,15 @@ def test_lsq_solve_equals_rust(ref):
     np.testing.assert_array_equal(sol.covariance, c["covariance"])
     assert sol.rss == c["rss"] and sol.residual_rms == c["residual_rms"]
     assert sol.condition_number == _num(c["condition_number"])
+
+
+def test_simulator_equals_rust_same_seed(ref):
+    c = ref["simulator"]
+    sc = sp.Scenario.from_json(c["scenario_json"])
+    assert (sc.seed, sc.trial) == (7, 3)
+    d = sp.simulate(sc, max_samples=len(c["t_s"]))
+    for key in ("t_s", "dtheta_rad", "dv_m_s", "dcm", "gyro_bias_rad_s"):
+        np.testing.assert_array_equal(d[key], np.array(c[key]), err_msg=key)
+    # and the stream is deterministic across calls and pickling
+    again = sp.simulate(__import__("pickle").loads(__import__("pickle").dumps(sc)), max_samples=len(c["t_s"]))
+    np.testing.assert_array_equal(again["dtheta_rad"], d["dtheta_rad"])

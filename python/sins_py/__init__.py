@@ -86,6 +86,13 @@ from ._sins_py import (
     LsqConfig,
     LsqSolution,
     SqrtInfoAccumulator,
+    # the rig
+    ImuErrors,
+    Turntable,
+    PaperSchedule,
+    Schedule,
+    Scenario,
+    simulate,
 )
 
 __all__ = [
@@ -147,4 +154,10 @@ __all__ = [
     "LsqConfig",
     "LsqSolution",
     "SqrtInfoAccumulator",
+    "ImuErrors",
+    "Turntable",
+    "PaperSchedule",
+    "Schedule",
+    "Scenario",
+    "simulate",
 ]

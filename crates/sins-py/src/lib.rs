@@ -11,6 +11,7 @@ mod attitude;
 mod errors;
 mod frame;
 mod lsq;
+mod rig;
 mod two_vector;
 
 use pyo3::prelude::*;
@@ -47,5 +48,6 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lsq::PyLsqConfig>()?;
     m.add_class::<lsq::PyLsqSolution>()?;
     m.add_class::<lsq::PySqrtInfoAccumulator>()?;
+    rig::register(m)?;
     Ok(())
 }

@@ -156,6 +156,36 @@ fn lsq_case(g: &mut Gen) -> Value {
     })
 }
 
+fn simulator_case() -> Value {
+    use sins_rig::imu::ImuErrors;
+    use sins_rig::schedule::PaperSchedule;
+    use sins_rig::sim::{Scenario, Simulator};
+    // Noise, bias instability and random constants on: the seeds matter.
+    let p = PaperSchedule {
+        dwell_s: 2.0,
+        ..Default::default()
+    };
+    let mut sc = Scenario::paper(ImuErrors::navigation_grade(), p);
+    sc.seed = 7;
+    sc.trial = 3;
+    let mut t = Vec::new();
+    let mut dtheta = Vec::new();
+    let mut dv = Vec::new();
+    let mut dcm = Vec::new();
+    let mut gyro_bias = Vec::new();
+    for (s, tr) in Simulator::new(&sc).unwrap().take(700) {
+        t.push(s.t_s);
+        dtheta.push(v3(&s.dtheta_rad));
+        dv.push(v3(&s.dv_m_s));
+        dcm.push(rows(&tr.attitude.dcm()));
+        gyro_bias.push(v3(&tr.gyro_bias_rad_s));
+    }
+    json!({
+        "scenario_json": sc.to_json_string().unwrap(),
+        "t_s": t, "dtheta_rad": dtheta, "dv_m_s": dv, "dcm": dcm, "gyro_bias_rad_s": gyro_bias,
+    })
+}
+
 #[test]
 fn write_core_reference() {
     let mut g = Gen(20180601);
@@ -173,6 +203,7 @@ fn write_core_reference() {
             greville_case(dup),
         ],
         "lsq": lsq_case(&mut g),
+        "simulator": simulator_case(),
     });
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sins-py-reference");
     std::fs::create_dir_all(&dir).unwrap();
