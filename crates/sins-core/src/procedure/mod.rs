@@ -203,6 +203,12 @@ pub struct ProcedureConfig {
     pub gyro_floor_rad_s: f64,
     /// Smallest standard error assumed for a mean accelerometer reading [m/s²]. Default 10⁻⁷ g.
     pub accel_floor_m_s2: f64,
+    /// Quantum (LSB) of the gyro increments [rad], 0 if unknown. With the remainder carried
+    /// the mean rate over T is off by (r_end − r_start)/T, r uniform within ±LSB/2: an error of
+    /// `LSB/(T√6)` that the spread of the readings does not show, added to the row's variance.
+    pub gyro_quantization_rad: f64,
+    /// Quantum (LSB) of the velocity increments [m/s], 0 if unknown (as for the gyros).
+    pub accel_quantization_m_s: f64,
     /// `Paper` model: relative rank tolerance of the SVD of the scaled H (singular values below
     /// this fraction of the largest are zero). Default 10⁻⁸: the exact degeneracies of eq. (13)
     /// sit at 10⁻¹⁶, the weakest physical direction (d₂₂ − d₃₃) at 10⁻³.
@@ -246,6 +252,8 @@ impl Default for ProcedureConfig {
             scales: ParameterScales::default(),
             gyro_floor_rad_s: 1e-5 * DEG_PER_HOUR,
             accel_floor_m_s2: 1e-7 * G0,
+            gyro_quantization_rad: 0.0,
+            accel_quantization_m_s: 0.0,
             paper_rank_rtol: 1e-8,
             observability_tol: 0.1,
             iterations: 3,
@@ -545,6 +553,14 @@ impl Procedure {
                 return bad(what, v);
             }
         }
+        for (what, v) in [
+            ("gyro_quantization_rad", cfg.gyro_quantization_rad),
+            ("accel_quantization_m_s", cfg.accel_quantization_m_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(what, v);
+            }
+        }
         if let Some(t) = cfg.turn_check_rtol {
             if !(t.is_finite() && t > 0.0) {
                 return bad("turn_check_rtol", t);
@@ -801,14 +817,19 @@ impl Procedure {
         (c, e)
     }
 
-    /// Standard errors of a reading with the floors: (gyro, accel) per axis.
+    /// Standard errors of a reading with the floors and the quantization of the means:
+    /// (gyro, accel) per axis.
     fn row_sigmas(&self, r: &PositionReading) -> (Vector3<f64>, Vector3<f64>) {
-        let fg = self.cfg.gyro_floor_rad_s;
-        let fa = self.cfg.accel_floor_m_s2;
+        // √6 = 2.449…
+        let t = r.duration_s.max(f64::MIN_POSITIVE) * 2.449_489_742_783_178;
+        let qg = self.cfg.gyro_quantization_rad / t;
+        let qa = self.cfg.accel_quantization_m_s / t;
+        let fg2 = self.cfg.gyro_floor_rad_s * self.cfg.gyro_floor_rad_s + qg * qg;
+        let fa2 = self.cfg.accel_floor_m_s2 * self.cfg.accel_floor_m_s2 + qa * qa;
         (
-            r.rate_std_err_rad_s.map(|s| math::sqrt(s * s + fg * fg)),
+            r.rate_std_err_rad_s.map(|s| math::sqrt(s * s + fg2)),
             r.specific_force_std_err_m_s2
-                .map(|s| math::sqrt(s * s + fa * fa)),
+                .map(|s| math::sqrt(s * s + fa2)),
         )
     }
 

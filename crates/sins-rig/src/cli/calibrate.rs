@@ -250,6 +250,8 @@ pub fn procedure_config(
     cfg.site = site;
     if let Some(sc) = scenario {
         cfg.q_sensor_from_platform = sc.turntable.q_sensor_from_platform;
+        cfg.gyro_quantization_rad = sc.imu.gyro.quantization_lsb;
+        cfg.accel_quantization_m_s = sc.imu.accel.quantization_lsb;
         // δ, n and series 3 from the schedule: the turns of series 1 and whether a series 3 exists.
         let turns1: Vec<f64> = sc
             .schedule
