@@ -4,31 +4,16 @@
 //! The data lives outside the repository: `$SINS_DATA_DIR` (default `../shared/data` from the
 //! repository root). Without it the test notes that and passes, unless `CI=true`.
 
-use std::path::PathBuf;
+mod common;
 
 use sins_rig::log::psins::read_psins;
 use sins_rig::units::{DEG, DEG_PER_HOUR};
 
-fn data_file() -> Option<PathBuf> {
-    let dir = std::env::var("SINS_DATA_DIR")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data").into());
-    let p = PathBuf::from(dir).join("psins-lasergyro/lasergyro.imu");
-    if p.exists() {
-        return Some(p);
-    }
-    if std::env::var("CI").as_deref() == Ok("true") {
-        panic!("{} is missing (CI=true)", p.display());
-    }
-    eprintln!(
-        "note: {} not found; set SINS_DATA_DIR to run this test",
-        p.display()
-    );
-    None
-}
-
 #[test]
 fn lasergyro_has_the_readme_counts_and_magnitudes() {
-    let Some(p) = data_file() else { return };
+    let Some(p) = common::lasergyro_file() else {
+        return;
+    };
     let rec = read_psins(&p).unwrap();
     let h = &rec.header;
     assert_eq!(rec.samples.len(), 184_718);

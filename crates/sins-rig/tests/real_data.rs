@@ -5,35 +5,18 @@
 //! The data lives outside the repository: `$SINS_DATA_DIR` (default `../shared/data` from the
 //! repository root). Without it the test notes that and passes, unless `CI=true`.
 
-use std::path::PathBuf;
+mod common;
 
 use nalgebra::Matrix3;
 use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig};
 use sins_core::prelude::*;
 use sins_rig::log::psins::read_psins;
 
-fn data_file() -> Option<PathBuf> {
-    let dir = std::env::var("SINS_DATA_DIR")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data").into());
-    let p = PathBuf::from(dir).join("psins-lasergyro/lasergyro.imu");
-    if p.exists() {
-        return Some(p);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "{} is missing (CI=true)",
-        p.display()
-    );
-    eprintln!(
-        "note: {} not found; set SINS_DATA_DIR to run this test",
-        p.display()
-    );
-    None
-}
-
 #[test]
 fn lasergyro_static_alignment() {
-    let Some(p) = data_file() else { return };
+    let Some(p) = common::lasergyro_file() else {
+        return;
+    };
     let rec = read_psins(&p).unwrap();
     let total_s: f64 = rec.samples.iter().map(|s| s.dt_s).sum();
     // Static detection on the disturbed base: the quiet intervals cover most of the record.
