@@ -333,42 +333,66 @@ fn feed_detected(
     Ok(())
 }
 
-/// The procedure on the exact mean readings of every dwell (no samples, no noise): the
-/// realised turntable and IMU errors of the scenario's trial, applied to the true attitude of
-/// each dwell; measured turns are the exact attitude changes between dwells with the Earth's
-/// rotation (a perfect gyro integration).
-pub fn calibrate_readings_level(
+/// One position of the readings-level path: what the procedure is fed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LevelReading {
+    /// The position.
+    pub tag: PositionTag,
+    /// The exact mean readings of its dwell.
+    pub reading: PositionReading,
+    /// The exact turn from the previous position of the series (`None` at position 0).
+    pub turn: Option<MeasuredTurn>,
+}
+
+/// The exact mean readings of every dwell of the scenario's trial (no samples, no noise): the
+/// realised turntable and IMU errors applied to the true attitude of each dwell, with the exact
+/// attitude change between dwells including the Earth's rotation (a perfect gyro integration).
+pub fn readings_level(
     sc: &Scenario,
     cfg: &ProcedureConfig,
-) -> Result<Calibration, PipelineError> {
+) -> Result<Vec<LevelReading>, PipelineError> {
     let tags = position_tags(&sc.schedule, cfg)?;
     let sim = Simulator::new(sc)?;
     let imu = sim.imu();
-    let site = sc.site.site()?;
-    let w_n = site.earth_rate(LocalFrame::Onhe);
-    let mut proc = Procedure::new(*cfg)?;
+    let w_n = sc.site.site()?.earth_rate(LocalFrame::Onhe);
+    let mut out = Vec::new();
     let mut prev: Option<(nalgebra::Matrix3<f64>, f64)> = None;
     for d in Simulator::dwells(sc)? {
         let Some(tag) = tags.get(d.step_index).copied().flatten() else {
             continue;
         };
         let (w, f) = imu.apply_mean(&d.rate_s, &d.specific_force_s);
-        let r = PositionReading {
+        let reading = PositionReading {
             t_start_s: d.start_s,
             t_end_s: d.end_s,
             ..PositionReading::from_means(w, f, d.end_s - d.start_s)
         };
         let c = d.attitude.dcm();
         // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ.
-        let turn = prev.map(|(c_prev, t_prev)| {
-            let t = d.start_s - t_prev;
-            MeasuredTurn::exact(
-                c * sins_core::attitude::exp_so3(&(-w_n * t)) * c_prev.transpose(),
-                t,
-            )
-        });
-        proc.feed_with_turn(tag, &r, turn.as_ref().filter(|_| tag.index > 0))?;
+        let turn = prev
+            .map(|(c_prev, t_prev)| {
+                let t = d.start_s - t_prev;
+                MeasuredTurn::exact(
+                    c * sins_core::attitude::exp_so3(&(-w_n * t)) * c_prev.transpose(),
+                    t,
+                )
+            })
+            .filter(|_| tag.index > 0);
+        out.push(LevelReading { tag, reading, turn });
         prev = Some((c, d.end_s));
+    }
+    Ok(out)
+}
+
+/// The procedure on [`readings_level`]: the fast path for Monte Carlo, with the numbers of the
+/// sample path on a noise-free scenario (tested).
+pub fn calibrate_readings_level(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+) -> Result<Calibration, PipelineError> {
+    let mut proc = Procedure::new(*cfg)?;
+    for r in readings_level(sc, cfg)? {
+        proc.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
     }
     Ok(proc.finish()?)
 }
