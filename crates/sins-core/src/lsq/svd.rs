@@ -81,6 +81,18 @@ pub(crate) type JacobiParts<const M: usize, const N: usize> =
 pub(crate) fn jacobi<const M: usize, const N: usize>(
     a: &SMatrix<f64, M, N>,
 ) -> Result<JacobiParts<M, N>, LsqError> {
+    jacobi_rows(a, M)
+}
+
+/// [`jacobi`] of a matrix whose rows `live..M` are zero (stacked positions not run): the
+/// rotations and inner products skip those rows, which contribute exact zeros, so the result
+/// is the same to the bit; the tolerances stay those of the M-row matrix.
+pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
+    a: &SMatrix<f64, M, N>,
+    live: usize,
+) -> Result<JacobiParts<M, N>, LsqError> {
+    let live = live.min(M);
+    debug_assert!((live..M).all(|i| a.row(i).iter().all(|x| *x == 0.0)));
     if let Some(idx) = a.iter().position(|x| !x.is_finite()) {
         // Column-major storage: element idx is in row idx % M.
         return Err(LsqError::NonFinite {
@@ -113,7 +125,7 @@ pub(crate) fn jacobi<const M: usize, const N: usize>(
         for p in 0..N {
             for q in p + 1..N {
                 let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                for i in 0..M {
+                for i in 0..live {
                     let (x, y) = (w[(i, p)], w[(i, q)]);
                     alpha += x * x;
                     beta += y * y;
@@ -132,8 +144,8 @@ pub(crate) fn jacobi<const M: usize, const N: usize>(
                 let t = zeta.signum() / (zeta.abs() + math::hypot(1.0, zeta));
                 let c = 1.0 / math::hypot(1.0, t);
                 let s = c * t;
-                rotate_columns(&mut w, p, q, c, s);
-                rotate_columns(&mut v, p, q, c, s);
+                rotate_columns(&mut w, live, p, q, c, s);
+                rotate_columns(&mut v, N, p, q, c, s);
             }
         }
         if !rotated {
@@ -179,14 +191,16 @@ pub(crate) fn jacobi<const M: usize, const N: usize>(
     Ok((w * scale, sigma * scale, v))
 }
 
+/// Rotates columns p, q of the first `rows` rows of `m`.
 fn rotate_columns<const R: usize, const C: usize>(
     m: &mut SMatrix<f64, R, C>,
+    rows: usize,
     p: usize,
     q: usize,
     c: f64,
     s: f64,
 ) {
-    for i in 0..R {
+    for i in 0..rows {
         let (x, y) = (m[(i, p)], m[(i, q)]);
         m[(i, p)] = c * x - s * y;
         m[(i, q)] = s * x + c * y;

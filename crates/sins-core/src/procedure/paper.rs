@@ -14,7 +14,7 @@ use super::{
 };
 use crate::attitude::AttitudeError;
 use crate::frame::LocalFrame;
-use crate::lsq::{default_tolerance, greville, solve_batch, LsqConfig};
+use crate::lsq::{default_tolerance, greville, solve_batch_rows, LsqConfig};
 use crate::math;
 
 const ROWS: usize = 3 * MAX_POSITIONS;
@@ -51,7 +51,8 @@ fn solve_series<const N: usize>(
     let cfg = LsqConfig::default()
         .with_rank_rtol(p.cfg.paper_rank_rtol)
         .with_observability_tol(p.cfg.observability_tol);
-    let svd = solve_batch(&hs, y, None, &cfg).map_err(lsq_err)?;
+    // Rows past `rows` are zero (positions not run): the SVD skips them.
+    let svd = solve_batch_rows(&hs, y, None, &cfg, rows).map_err(lsq_err)?;
     // Greville's recursion (eqs. 8, 14) on the whole H, with a rank tolerance at rounding level
     // so that the exact degeneracies are taken as such and H⁺ is the Moore–Penrose inverse.
     let g = greville(&hs, default_tolerance::<ROWS, N>()).map_err(lsq_err)?;
