@@ -374,9 +374,12 @@ mod tests {
             linear_acceleration_covariance: [0.0; 9],
         };
         let b = encode(&msg).unwrap();
-        // encapsulation, stamp, "imu\0" with its length, pad to 8, 4 + 9 + 3 + 9 + 3 + 9 doubles.
+        // Encapsulation, stamp, "imu\0" with its length, then 4 + 9 + 3 + 9 + 3 + 9 doubles. CDR
+        // aligns from the end of the encapsulation header: the doubles start at offset 16 of
+        // the payload, already 8-aligned, so there is no padding (the layout the Python
+        // mcap-ros2 decoder reads in tests/test_mcap_interop.py).
         assert_eq!(&b[..4], &[0, 1, 0, 0]);
-        assert_eq!(b.len(), 4 + 8 + 4 + 4 + 4 + 37 * 8);
+        assert_eq!(b.len(), 4 + 8 + 4 + 4 + 37 * 8);
         let back: ImuMsg = decode_with_header(&b).unwrap();
         assert_eq!(back, msg);
     }
