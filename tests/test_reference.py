@@ -35,7 +35,8 @@ def ref():
             pytest.fail("cargo is needed for the Rust reference outputs")
         pytest.skip("cargo not available: no Rust reference outputs")
     path = _target_dir() / "tmp" / "sins-py-reference" / "core.json"
-    if not path.exists():
+    # A file written by an older version of the Rust test lacks the newer cases: rewrite it.
+    if not path.exists() or not {"procedure", "pipeline"} <= json.loads(path.read_text()).keys():
         subprocess.run(
             ["cargo", "test", "-p", "sins-py", "--test", "reference"],
             cwd=ROOT, check=True, capture_output=True,
@@ -122,3 +123,43 @@ def test_simulator_equals_rust_same_seed(ref):
     # and the stream is deterministic across calls and pickling
     again = sp.simulate(__import__("pickle").loads(__import__("pickle").dumps(sc)), max_samples=len(c["t_s"]))
     np.testing.assert_array_equal(again["dtheta_rad"], d["dtheta_rad"])
+
+
+def _cal_equal(got, want):
+    """A Calibration.to_dict() against the Rust reference layout, bit for bit."""
+    for name in ("gyro_bias_rad_s", "accel_bias_m_s2", "accel_scale"):
+        for g, w in zip(got[name], want[name]):
+            assert g["value"] == w["value"] and g["observable"] == w["observable"], name
+            assert g["std_dev"] == _num(w["std_dev"]), name
+    assert got["frame"] == want["frame"]
+    for key in ("dcm", "euler_rad", "predicted_error_std_rad", "two_vector_dcm"):
+        np.testing.assert_array_equal(np.array(got[key]), np.array(want[key]), err_msg=key)
+    assert len(got["series"]) == len(want["series"])
+    for g, w in zip(got["series"], want["series"]):
+        w = dict(w, condition_number=_num(w["condition_number"]))
+        assert g == w
+
+
+def test_procedure_equals_rust(ref):
+    for case in ref["procedure"]:
+        cfg = sp.ProcedureConfig(model=case["model"], series3=case["series3"])
+        readings = np.array(case["readings"])
+        cal = sp.calibrate_readings(readings, cfg, duration_s=case["duration_s"])
+        _cal_equal(cal.to_dict(), case["calibration"])
+        # and fed one position at a time
+        p = sp.Procedure(cfg)
+        for r in readings:
+            s, i = p.expected
+            p.feed(s, i, r[0], r[1], case["duration_s"])
+        _cal_equal(p.finish().to_dict(), case["calibration"])
+
+
+def test_sample_path_equals_rust(ref):
+    c = ref["pipeline"]
+    sc = sp.Scenario.from_json(c["scenario_json"])
+    d = sp.simulate(sc)
+    for case in c["cases"]:
+        cal = sp.calibrate_samples(d["t_s"], d["dt_s"], d["dtheta_rad"], d["dv_m_s"],
+                                   sp.ProcedureConfig(model=case["model"]), step_index=d["step_index"],
+                                   moving=d["moving"], schedule=sc.schedule)
+        _cal_equal(cal.to_dict(), case["calibration"])

@@ -33,6 +33,7 @@ from ._sins_py import (
     ConfigError,
     ConvergenceError,
     LogError,
+    ProcedureError,
     # units
     DEG,
     ARCMIN,
@@ -93,6 +94,21 @@ from ._sins_py import (
     Schedule,
     Scenario,
     simulate,
+    # the procedure
+    ProcedureConfig,
+    Procedure,
+    Estimate,
+    SeriesDiagnostics,
+    Calibration,
+    calibrate_readings,
+    calibrate_samples,
+    # the paper's experiment
+    monte_carlo,
+    paper_experiment,
+    # session logs
+    read_mcap,
+    write_mcap,
+    read_psins,
 )
 
 __all__ = [
@@ -107,6 +123,7 @@ __all__ = [
     "ConfigError",
     "ConvergenceError",
     "LogError",
+    "ProcedureError",
     "DEG",
     "ARCMIN",
     "ARCSEC",
@@ -160,4 +177,27 @@ __all__ = [
     "Schedule",
     "Scenario",
     "simulate",
+    "ProcedureConfig",
+    "Procedure",
+    "Estimate",
+    "SeriesDiagnostics",
+    "Calibration",
+    "calibrate_readings",
+    "calibrate_samples",
+    "monte_carlo",
+    "paper_experiment",
+    "read_mcap",
+    "write_mcap",
+    "read_psins",
+    "plots",
 ]
+
+
+def __getattr__(name):
+    # ``sins_py.plots`` needs matplotlib only when one of its functions is called; importing
+    # it on attribute access keeps ``import sins_py`` free of it.
+    if name == "plots":
+        import importlib
+
+        return importlib.import_module(".plots", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -22,6 +22,7 @@ class RankDeficientError(SinsError): ...
 class ConfigError(SinsError): ...
 class ConvergenceError(SinsError): ...
 class LogError(SinsError): ...
+class ProcedureError(SinsError): ...
 
 DEG: float
 ARCMIN: float
@@ -249,3 +250,112 @@ class Scenario(_SerdeConfig):
     turntable: Turntable
 
 def simulate(scenario: Scenario, max_samples: Optional[int] = None) -> dict[str, npt.NDArray[Any]]: ...
+
+# the procedure
+
+Turn = Union[Tuple[ArrayLike, float], Tuple[ArrayLike, float, ArrayLike]]
+
+class ProcedureConfig:
+    """Every field a keyword argument; the defaults are the paper's."""
+    def __init__(self, *, site: Union[Site, dict[str, float]] = ..., model: str = "consistent",
+                 delta_rad: float = ..., n_turns: int = 4, q_sensor_from_platform: ArrayLike = ...,
+                 series3: bool = False, turns: str = "commanded", output_frame: Frame = "ONHE",
+                 two_vector_min_angle_rad: float = ..., scales: dict[str, float] = ...,
+                 gyro_floor_rad_s: float = ..., accel_floor_m_s2: float = ...,
+                 gyro_quantization_rad: float = 0.0, accel_quantization_m_s: float = 0.0,
+                 paper_rank_rtol: float = 1e-8, observability_tol: float = 0.1, iterations: int = 3,
+                 turn_check_rtol: Optional[float] = 0.3) -> None: ...
+    def replace(self, **kwargs: Any) -> ProcedureConfig: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ProcedureConfig: ...
+    site: Site
+    model: str
+    delta_rad: float
+    n_turns: int
+    q_sensor_from_platform: F64
+    series3: bool
+    turns: str
+    output_frame: LocalFrame
+    two_vector_min_angle_rad: float
+    scales: dict[str, float]
+    gyro_floor_rad_s: float
+    accel_floor_m_s2: float
+    gyro_quantization_rad: float
+    accel_quantization_m_s: float
+    paper_rank_rtol: float
+    observability_tol: float
+    iterations: int
+    turn_check_rtol: Optional[float]
+    positions: int
+
+class Estimate:
+    value: Optional[float]
+    std_dev: float
+    observable: bool
+
+class SeriesDiagnostics:
+    series: int
+    positions: int
+    rank: int
+    unknowns: int
+    condition_number: float
+    gyro_residual_rms_rad_s: float
+    accel_residual_rms_m_s2: float
+    initial_attitude_error: AttitudeError
+    max_turn_deviation_rad: float
+    def to_dict(self) -> dict[str, Any]: ...
+
+class Calibration:
+    model: str
+    gyro_bias_rad_s: Tuple[Estimate, Estimate, Estimate]
+    accel_bias_m_s2: Tuple[Estimate, Estimate, Estimate]
+    accel_scale: Tuple[Estimate, Estimate, Estimate]
+    values: dict[str, F64]
+    """NaN where unobservable."""
+    observable: dict[str, npt.NDArray[np.bool_]]
+    std_dev: dict[str, F64]
+    """inf where unobservable."""
+    attitude: Attitude
+    euler: F64
+    predicted_error_std: F64
+    two_vector_attitude: Attitude
+    series: list[SeriesDiagnostics]
+    def to_dict(self) -> dict[str, Any]: ...
+
+class Procedure:
+    def __init__(self, config: Optional[ProcedureConfig] = None) -> None: ...
+    def feed(self, series: int, index: int, rate_rad_s: ArrayLike, specific_force_m_s2: ArrayLike,
+             duration_s: float, rate_std_err: Optional[ArrayLike] = None,
+             force_std_err: Optional[ArrayLike] = None, turn: Optional[Turn] = None) -> None: ...
+    @property
+    def expected(self) -> Optional[Tuple[int, int]]: ...
+    @property
+    def config(self) -> ProcedureConfig: ...
+    def reset(self) -> None: ...
+    def finish(self) -> Calibration: ...
+
+def calibrate_readings(readings: ArrayLike, config: Optional[ProcedureConfig] = None,
+                       duration_s: Optional[ArrayLike] = None, std_err: Optional[ArrayLike] = None,
+                       turns: Optional[Sequence[Optional[Turn]]] = None) -> Calibration: ...
+def calibrate_samples(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
+                      config: Optional[ProcedureConfig] = None, step_index: Optional[ArrayLike] = None,
+                      moving: Optional[ArrayLike] = None, schedule: Optional[Schedule] = None,
+                      settle_s: float = 0.0) -> Calibration: ...
+
+# the paper's experiment
+
+def monte_carlo(trials: int = 100, seed: int = 2018, table_errors: str = "none", mode: str = "readings",
+                threads: Optional[int] = None, latitude_deg: Optional[float] = None,
+                gyro_bias_deg_h: Optional[float] = None, accel_bias_g: Optional[float] = None,
+                accel_scale: Optional[float] = None, turn_error_mrad: Optional[float] = None,
+                dwell_s: Optional[float] = None, sample_rate_hz: Optional[float] = None) -> dict[str, Any]: ...
+def paper_experiment(trials: int = 100, seed: int = 2018, fast: bool = True, latitude_deg: Optional[float] = None,
+                     turn_error_mrad: Optional[float] = None, threads: Optional[int] = None) -> dict[str, Any]: ...
+
+# session logs
+
+def read_mcap(path: Union[str, PathLike], topic: Optional[str] = None) -> dict[str, F64]: ...
+def write_mcap(path: Union[str, PathLike], t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
+               scenario: Optional[Scenario] = None) -> None: ...
+def read_psins(path: Union[str, PathLike]) -> dict[str, Any]: ...

@@ -70,6 +70,14 @@ create_exception!(
 );
 create_exception!(
     sins_py,
+    ProcedureError,
+    SinsError,
+    "The procedure cannot use the readings as given: a reading out of order, a turn that did not \
+     happen as commanded, a measured turn missing, positions missing at finish, or too few \
+     static intervals in the samples. The message names the position."
+);
+create_exception!(
+    sins_py,
     LogError,
     SinsError,
     "A session log or configuration file could not be read, parsed or written."
@@ -124,8 +132,32 @@ pub fn core_err(e: &sins_core::Error, prefix: &str) -> PyErr {
     }
 }
 
-fn lsq_err(e: &LsqError) -> PyErr {
+/// The Python exception of a procedure error (the Rust message, which names the position).
+pub fn procedure_err(e: &sins_core::procedure::ProcedureError) -> PyErr {
+    use sins_core::procedure::ProcedureError as E;
     let msg = e.to_string();
+    match e {
+        E::InvalidConfig { .. } => ConfigError::new_err(msg),
+        E::NonFinite { .. } => NonFiniteError::new_err(msg),
+        E::Alignment { .. } => DegenerateGeometryError::new_err(msg),
+        // The class of the least-squares failure, the procedure's message (it names the series).
+        E::LeastSquares { source, .. } => lsq_err_msg(source, msg),
+        _ => ProcedureError::new_err(msg),
+    }
+}
+
+impl From<sins_core::procedure::ProcedureError> for Error {
+    fn from(e: sins_core::procedure::ProcedureError) -> Self {
+        Error(procedure_err(&e))
+    }
+}
+
+fn lsq_err(e: &LsqError) -> PyErr {
+    lsq_err_msg(e, e.to_string())
+}
+
+/// The Python class of a least-squares error with the message `msg`.
+fn lsq_err_msg(e: &LsqError, msg: String) -> PyErr {
     match e {
         LsqError::NonFinite { .. } => NonFiniteError::new_err(msg),
         LsqError::NegativeWeight { .. }
@@ -164,5 +196,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", py.get_type::<ConfigError>())?;
     m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
     m.add("LogError", py.get_type::<LogError>())?;
+    m.add("ProcedureError", py.get_type::<ProcedureError>())?;
     Ok(())
 }

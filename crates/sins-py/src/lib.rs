@@ -9,8 +9,11 @@
 mod array;
 mod attitude;
 mod errors;
+mod experiment;
 mod frame;
+mod log;
 mod lsq;
+mod procedure;
 mod rig;
 mod two_vector;
 
@@ -49,5 +52,8 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lsq::PyLsqSolution>()?;
     m.add_class::<lsq::PySqrtInfoAccumulator>()?;
     rig::register(m)?;
+    procedure::register(m)?;
+    experiment::register(m)?;
+    log::register(m)?;
     Ok(())
 }

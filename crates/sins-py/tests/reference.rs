@@ -186,6 +186,143 @@ fn simulator_case() -> Value {
     })
 }
 
+fn estimate(e: &sins_core::procedure::Estimate) -> Value {
+    json!({"value": e.value, "std_dev": num(e.std_dev), "observable": e.observable})
+}
+
+/// A calibration in the layout of `Calibration.to_dict()` on the Python side.
+fn calibration(c: &sins_core::procedure::Calibration) -> Value {
+    let est = |t: &[sins_core::procedure::Estimate; 3]| t.iter().map(estimate).collect::<Vec<_>>();
+    let e3 = |e: &Euler| json!([e.heading_rad, e.pitch_rad, e.roll_rad]);
+    let series: Vec<Value> = c
+        .series
+        .iter()
+        .flatten()
+        .map(|s| {
+            json!({
+                "series": s.series.number(), "positions": s.positions, "rank": s.rank,
+                "unknowns": s.unknowns, "condition_number": num(s.condition_number),
+                "gyro_residual_rms_rad_s": s.gyro_residual_rms_rad_s,
+                "accel_residual_rms_m_s2": s.accel_residual_rms_m_s2,
+                "initial_attitude_error_onhe_rad": v3(&s.initial_attitude_error.phi_onhe_rad),
+                "max_turn_deviation_rad": s.max_turn_deviation_rad,
+            })
+        })
+        .collect();
+    json!({
+        "gyro_bias_rad_s": est(&c.gyro_bias_rad_s),
+        "accel_bias_m_s2": est(&c.accel_bias_m_s2),
+        "accel_scale": est(&c.accel_scale),
+        "frame": c.attitude.frame().name(),
+        "dcm": rows(&c.attitude.dcm()),
+        "euler_rad": e3(&c.euler),
+        "predicted_error_std_rad": e3(&c.predicted_error_std),
+        "two_vector_dcm": rows(&c.two_vector_attitude.dcm()),
+        "series": series,
+    })
+}
+
+/// The procedure on exact readings (the true attitudes of the paper's schedule with random
+/// biases and scale-factor errors), for both models and with series 3.
+fn procedure_cases(g: &mut Gen) -> Value {
+    use sins_core::filters::PositionReading;
+    use sins_core::procedure::{turn_matrix, ObservationModel, PositionTag, Procedure};
+    use sins_core::procedure::{ProcedureConfig, Series};
+    use sins_core::units::G0;
+    let mut cases = Vec::new();
+    for (model, series3) in [
+        (ObservationModel::Paper, false),
+        (ObservationModel::Consistent, false),
+        (ObservationModel::Consistent, true),
+    ] {
+        let cfg = ProcedureConfig {
+            model,
+            series3,
+            ..Default::default()
+        };
+        let g_n = cfg.site.specific_force(LocalFrame::Onhe);
+        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+        let bias_w = g.vec3(0.01 * DEG_PER_HOUR);
+        let bias_a = g.vec3(2e-4 * G0);
+        let scale = g.vec3(1e-5);
+        let start = Euler::new(
+            -90.0 * DEG + g.uniform(-0.5, 0.5) * DEG,
+            g.uniform(-0.5, 0.5) * DEG,
+            g.uniform(-0.5, 0.5) * DEG,
+        );
+        let mut c = Attitude::from_euler(LocalFrame::Onhe, start).dcm();
+        let mut p = Procedure::new(cfg).unwrap();
+        let mut readings = Vec::new();
+        let series: &[Series] = if series3 {
+            &[Series::One, Series::Two, Series::Three]
+        } else {
+            &[Series::One, Series::Two]
+        };
+        for &s in series {
+            if s == Series::Two {
+                c = turn_matrix(2, std::f64::consts::PI) * c;
+            }
+            for i in 0..=cfg.n_turns {
+                // Series 3 starts where series 2 ended: the table does not move in between.
+                if i > 0 {
+                    c = turn_matrix(s.turn_axis(), cfg.delta_rad) * c;
+                }
+                let w = c * w_n + bias_w;
+                let f = (c * g_n).component_mul(&(Vector3::repeat(1.0) + scale)) + bias_a;
+                p.feed(
+                    PositionTag::new(s, i),
+                    &PositionReading::from_means(w, f, 60.0),
+                )
+                .unwrap();
+                readings.push(json!([v3(&w), v3(&f)]));
+            }
+        }
+        let cal = p.finish().unwrap();
+        cases.push(json!({
+            "model": if model == ObservationModel::Paper { "paper" } else { "consistent" },
+            "series3": series3,
+            "duration_s": 60.0,
+            "readings": readings,
+            "calibration": calibration(&cal),
+        }));
+    }
+    json!(cases)
+}
+
+/// The sample path with table state on a simulated noise-free run (paper errors, 2 s dwells).
+fn pipeline_case() -> Value {
+    use sins_core::procedure::{ObservationModel, ProcedureConfig};
+    use sins_rig::imu::ImuErrors;
+    use sins_rig::pipeline::{calibrate_with_table, PipelineConfig, TableState};
+    use sins_rig::schedule::PaperSchedule;
+    use sins_rig::sim::{Scenario, Simulator};
+    let p = PaperSchedule {
+        dwell_s: 2.0,
+        ..Default::default()
+    };
+    let sc = Scenario::paper(ImuErrors::paper([1, -1, 1, 1, -1, -1, 1, 1, -1]), p);
+    let samples: Vec<_> = Simulator::new(&sc)
+        .unwrap()
+        .map(|(s, t)| (s, TableState::from(&t)))
+        .collect();
+    let mut out = Vec::new();
+    for model in [ObservationModel::Paper, ObservationModel::Consistent] {
+        let pc = PipelineConfig {
+            procedure: ProcedureConfig {
+                model,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let cal = calibrate_with_table(samples.iter().copied(), &sc.schedule, &pc).unwrap();
+        out.push(json!({
+            "model": if model == ObservationModel::Paper { "paper" } else { "consistent" },
+            "calibration": calibration(&cal),
+        }));
+    }
+    json!({"scenario_json": sc.to_json_string().unwrap(), "cases": out})
+}
+
 #[test]
 fn write_core_reference() {
     let mut g = Gen(20180601);
@@ -204,6 +341,8 @@ fn write_core_reference() {
         ],
         "lsq": lsq_case(&mut g),
         "simulator": simulator_case(),
+        "procedure": procedure_cases(&mut g),
+        "pipeline": pipeline_case(),
     });
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sins-py-reference");
     std::fs::create_dir_all(&dir).unwrap();

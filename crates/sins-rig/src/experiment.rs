@@ -440,6 +440,43 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
+/// Monte Carlo trial `trial` of the experiment under `model`: the scenario and the sensor
+/// errors drawn for it, exactly as [`run`] draws them (so [`run_methods`] on the result gives
+/// the numbers behind the report's RMS).
+pub fn trial_scenario(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    trial: u64,
+) -> (Scenario, SensorDraw) {
+    let steps = crate::schedule::Schedule::paper(PaperSchedule {
+        dwell_s: c.dwell_s,
+        ..Default::default()
+    })
+    .steps;
+    let mi = TableErrorModel::ALL
+        .iter()
+        .position(|m| *m == model)
+        .unwrap_or(0);
+    trial_scenario_in(c, model, mi, &steps, trial)
+}
+
+fn trial_scenario_in(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    mi: usize,
+    steps: &[Step],
+    trial: u64,
+) -> (Scenario, SensorDraw) {
+    let mut rng = trial_rng(
+        c.seed,
+        trial + 1_000_000 * mi as u64,
+        RngStream::ImuConstants,
+    );
+    let s = SensorDraw::uniform(c, &mut rng);
+    let sc = scenario(c, &s, table_errors(c, model, steps, Some(&mut rng)));
+    (sc, s)
+}
+
 /// Runs the experiment: worst case over the 512 sign combinations and a Monte Carlo run, for
 /// every turntable-error model, in parallel.
 pub fn run(c: &PaperConditions) -> Result<PaperReport, PipelineError> {
@@ -466,13 +503,7 @@ pub fn run(c: &PaperConditions) -> Result<PaperReport, PipelineError> {
         let mc: Vec<([Errors; 4], u64)> = (0..c.monte_carlo_trials as u64)
             .into_par_iter()
             .map(|trial| {
-                let mut rng = trial_rng(
-                    c.seed,
-                    trial + 1_000_000 * mi as u64,
-                    RngStream::ImuConstants,
-                );
-                let s = SensorDraw::uniform(c, &mut rng);
-                let sc = scenario(c, &s, table_errors(c, model, &steps, Some(&mut rng)));
+                let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial);
                 run_methods(c, &sc, &s)
             })
             .collect::<Result<_, _>>()?;

@@ -1,0 +1,140 @@
+//! Session logs (`sins_rig::log`): MCAP read and write of IMU samples, the PSINS text format.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sins_rig::log::{psins, read_imu, SessionWriter};
+
+use crate::array::out_vec3;
+use crate::errors::{Error, LogError, NonFiniteError, Result};
+use crate::procedure::{samples_arg, samples_dict};
+use crate::rig::PyScenario;
+
+impl From<sins_rig::log::LogError> for Error {
+    fn from(e: sins_rig::log::LogError) -> Self {
+        Error::from(LogError::new_err(e.to_string()))
+    }
+}
+
+/// Reads the IMU samples of an MCAP file (a session log of this project, or any MCAP with a
+/// ``sensor_msgs/msg/Imu`` topic). The project's own logs come back bit for bit (from their
+/// increments channel); a plain Imu topic gives Δθ = ω dt, Δv = a dt. Runs with the GIL
+/// released.
+///
+/// Args:
+///     path: the file.
+///     topic: the Imu topic; the only one in the file when None.
+///
+/// Returns:
+///     dict with ``t_s`` (N,) [s], ``dt_s`` (N,) [s], ``dtheta_rad`` (N, 3) [rad] and
+///     ``dv_m_s`` (N, 3) [m/s], sensor axes.
+///
+/// Raises:
+///     LogError: the file cannot be read, is truncated or malformed, or the topic is not
+///         there (the message says what and where).
+#[pyfunction]
+#[pyo3(signature = (path, topic = None))]
+pub fn read_mcap<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    topic: Option<String>,
+) -> Result<Bound<'py, PyDict>> {
+    let samples = py.detach(move || read_imu(&path, topic.as_deref()))?;
+    samples_dict(py, &samples)
+}
+
+/// Writes IMU samples as a session log (MCAP: ``/imu/data`` sensor_msgs/msg/Imu and the exact
+/// increments on ``/imu/increments``), with the scenario as metadata when given. Runs with
+/// the GIL released.
+///
+/// Args:
+///     path: the file (created or overwritten).
+///     t_s: (N,) end of every sample interval [s], strictly increasing.
+///     dt_s: (N,) sample intervals [s], positive.
+///     dtheta: (N, 3) angle increments in sensor axes [rad].
+///     dv: (N, 3) velocity increments in sensor axes [m/s].
+///     scenario: the Scenario that produced the samples, stored so the file reproduces the
+///         run.
+///
+/// Raises:
+///     ShapeError: arrays of the wrong or mismatched shapes.
+///     NonFiniteError: NaN or infinity in the increments.
+///     LogError: the file cannot be written, times not increasing, a non-positive interval.
+#[pyfunction]
+#[pyo3(signature = (path, t_s, dt_s, dtheta, dv, scenario = None))]
+pub fn write_mcap(
+    py: Python<'_>,
+    path: std::path::PathBuf,
+    t_s: &Bound<'_, PyAny>,
+    dt_s: &Bound<'_, PyAny>,
+    dtheta: &Bound<'_, PyAny>,
+    dv: &Bound<'_, PyAny>,
+    scenario: Option<&PyScenario>,
+) -> Result<()> {
+    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    if let Some(k) = samples.iter().position(|s| {
+        !(s.dtheta_rad
+            .iter()
+            .chain(s.dv_m_s.iter())
+            .all(|x| x.is_finite()))
+    }) {
+        return Err(Error::from(NonFiniteError::new_err(format!(
+            "sample {k}: the increments contain NaN or infinity"
+        ))));
+    }
+    let sc = scenario.map(|s| s.0.clone());
+    py.detach(
+        move || -> std::result::Result<(), sins_rig::log::LogError> {
+            let mut w = SessionWriter::create(&path)?;
+            if let Some(sc) = &sc {
+                w.set_scenario(sc, None)?;
+            }
+            for s in &samples {
+                w.write_sample(s)?;
+            }
+            w.finish()?;
+            Ok(())
+        },
+    )?;
+    Ok(())
+}
+
+/// Reads a PSINS ``.imu`` text recording.
+///
+/// Args:
+///     path: the file.
+///
+/// Returns:
+///     dict with the samples as ``read_mcap`` gives them (the file's sensor axes: X right,
+///     Y forward, Z up) and ``header``: a dict with ``pitch_roll_yaw0_rad`` (3,),
+///     ``velocity0_enu_m_s`` (3,), ``latitude_rad``, ``longitude_rad``, ``height_m``,
+///     ``t0_s``, ``ts_s``, ``g_m_s2``, ``gyro_lsb_rad`` (3,), ``accel_lsb_m_s`` (3,).
+///
+/// Raises:
+///     LogError: the file cannot be read or a line is malformed (the message gives the line).
+#[pyfunction]
+pub fn read_psins<'py>(py: Python<'py>, path: std::path::PathBuf) -> Result<Bound<'py, PyDict>> {
+    let rec = py.detach(move || psins::read_psins(&path))?;
+    let d = samples_dict(py, &rec.samples)?;
+    let h = &rec.header;
+    let hd = PyDict::new(py);
+    hd.set_item("pitch_roll_yaw0_rad", out_vec3(py, &h.pitch_roll_yaw0_rad))?;
+    hd.set_item("velocity0_enu_m_s", out_vec3(py, &h.velocity0_enu_m_s))?;
+    hd.set_item("latitude_rad", h.latitude_rad)?;
+    hd.set_item("longitude_rad", h.longitude_rad)?;
+    hd.set_item("height_m", h.height_m)?;
+    hd.set_item("t0_s", h.t0_s)?;
+    hd.set_item("ts_s", h.ts_s)?;
+    hd.set_item("g_m_s2", h.g_m_s2)?;
+    hd.set_item("gyro_lsb_rad", out_vec3(py, &h.gyro_lsb_rad))?;
+    hd.set_item("accel_lsb_m_s", out_vec3(py, &h.accel_lsb_m_s))?;
+    d.set_item("header", hd)?;
+    Ok(d)
+}
+
+/// Adds the log functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(write_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(read_psins, m)?)?;
+    Ok(())
+}

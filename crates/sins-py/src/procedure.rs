@@ -1,0 +1,1171 @@
+//! The autocalibration + alignment procedure (`sins_core::procedure`) and the data path from
+//! samples (`sins_rig::pipeline`): `ProcedureConfig`, `Procedure` (fed position by position),
+//! the `Calibration` result, `calibrate_readings` and `calibrate_samples`.
+//!
+//! `ProcedureConfig` has no serde form (sins-core is `no_std`): it is built from keyword
+//! arguments over the Rust defaults and pickles through `to_dict` / `from_dict`.
+
+use nalgebra::Vector3;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple, PyType};
+use sins_core::filters::{FilterError, MeasuredTurn, PositionReading, StaticDetectorConfig};
+use sins_core::procedure::{
+    Calibration, Estimate, ObservationModel, PositionTag, Procedure, ProcedureConfig, Series,
+    SeriesDiagnostics, TurnSource,
+};
+use sins_rig::pipeline::{
+    calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
+};
+use sins_rig::sim::ImuSample;
+
+use crate::array::{expect_shape, mat3, out, out_mat3, out_vec3, rows3, to_arr, vec3, Arr};
+use crate::attitude::{PyAttitude, PyAttitudeError};
+use crate::errors::{
+    config, core_err, procedure_err, shape, ConfigError, Error, NonFiniteError, ProcedureError,
+    Result, SinsError,
+};
+use crate::frame::{frame_arg, PyLocalFrame, PySite};
+use crate::rig::PySchedule;
+
+impl From<PipelineError> for Error {
+    fn from(e: PipelineError) -> Self {
+        let msg = e.to_string();
+        Error::from(match &e {
+            PipelineError::Sample { source, .. } => match source {
+                FilterError::NonFinite { .. } => NonFiniteError::new_err(msg),
+                FilterError::InvalidConfig { .. } => ConfigError::new_err(msg),
+                _ => ProcedureError::new_err(msg),
+            },
+            PipelineError::Procedure(p) => procedure_err(p),
+            PipelineError::Schedule(_) => ConfigError::new_err(msg),
+            PipelineError::NoStaticIntervals | PipelineError::TooFewPositions { .. } => {
+                ProcedureError::new_err(msg)
+            }
+            PipelineError::Rig(r) => return Error::from(r.clone()),
+            _ => SinsError::new_err(msg),
+        })
+    }
+}
+
+fn model_name(m: ObservationModel) -> &'static str {
+    match m {
+        ObservationModel::Paper => "paper",
+        ObservationModel::Consistent => "consistent",
+    }
+}
+
+fn turns_name(t: TurnSource) -> &'static str {
+    match t {
+        TurnSource::Commanded => "commanded",
+        TurnSource::Measured => "measured",
+    }
+}
+
+/// `v.extract()` with a `ConfigError` naming the field.
+fn field<'py, T: FromPyObjectOwned<'py>>(
+    v: &Bound<'py, PyAny>,
+    key: &str,
+    what: &str,
+) -> Result<T> {
+    v.extract::<T>().map_err(|_| {
+        config(format!(
+            "ProcedureConfig.{key}: expected {what}, got {}",
+            repr(v)
+        ))
+    })
+}
+
+fn repr(v: &Bound<'_, PyAny>) -> String {
+    v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+}
+
+const FIELDS: [&str; 18] = [
+    "site",
+    "model",
+    "delta_rad",
+    "n_turns",
+    "q_sensor_from_platform",
+    "series3",
+    "turns",
+    "output_frame",
+    "two_vector_min_angle_rad",
+    "scales",
+    "gyro_floor_rad_s",
+    "accel_floor_m_s2",
+    "gyro_quantization_rad",
+    "accel_quantization_m_s",
+    "paper_rank_rtol",
+    "observability_tol",
+    "iterations",
+    "turn_check_rtol",
+];
+
+/// Sets one field of `cfg` from a Python value.
+fn set_field(cfg: &mut ProcedureConfig, key: &str, v: &Bound<'_, PyAny>) -> Result<()> {
+    match key {
+        "site" => {
+            cfg.site = if let Ok(s) = v.extract::<PySite>() {
+                s.0
+            } else if let Ok(d) = v.cast::<PyDict>() {
+                let lat: f64 = match d.get_item("latitude_rad")? {
+                    Some(x) => field(&x, "site", "a float latitude_rad")?,
+                    None => return Err(config("ProcedureConfig.site: latitude_rad missing")),
+                };
+                let h: f64 = match d.get_item("height_m")? {
+                    Some(x) => field(&x, "site", "a float height_m")?,
+                    None => 0.0,
+                };
+                let g: Option<f64> = match d.get_item("gravity_m_s2")? {
+                    Some(x) => field(&x, "site", "a float gravity_m_s2")?,
+                    None => None,
+                };
+                match g {
+                    Some(g) => sins_core::frame::Site::with_gravity(lat, h, g),
+                    None => sins_core::frame::Site::new(lat, h),
+                }
+                .map_err(|e| Error::from(core_err(&e, "ProcedureConfig.site: ")))?
+            } else {
+                return Err(config(format!(
+                    "ProcedureConfig.site: expected a Site or a dict, got {}",
+                    repr(v)
+                )));
+            }
+        }
+        "model" => {
+            let s: String = field(v, key, "'paper' or 'consistent'")?;
+            cfg.model = match s.to_ascii_lowercase().as_str() {
+                "paper" => ObservationModel::Paper,
+                "consistent" => ObservationModel::Consistent,
+                _ => {
+                    return Err(config(format!(
+                        "ProcedureConfig.model: expected 'paper' or 'consistent', got {s:?}"
+                    )))
+                }
+            }
+        }
+        "turns" => {
+            let s: String = field(v, key, "'commanded' or 'measured'")?;
+            cfg.turns = match s.to_ascii_lowercase().as_str() {
+                "commanded" => TurnSource::Commanded,
+                "measured" => TurnSource::Measured,
+                _ => {
+                    return Err(config(format!(
+                        "ProcedureConfig.turns: expected 'commanded' or 'measured', got {s:?}"
+                    )))
+                }
+            }
+        }
+        "delta_rad" => cfg.delta_rad = field(v, key, "a float")?,
+        "n_turns" => cfg.n_turns = field(v, key, "a non-negative int")?,
+        "q_sensor_from_platform" => cfg.q_sensor_from_platform = mat3(v, key)?,
+        "series3" => cfg.series3 = field(v, key, "a bool")?,
+        "output_frame" => cfg.output_frame = frame_arg(v)?,
+        "two_vector_min_angle_rad" => cfg.two_vector.min_angle_rad = field(v, key, "a float")?,
+        "scales" => {
+            let d = v.cast::<PyDict>().map_err(|_| {
+                config(format!(
+                    "ProcedureConfig.scales: expected a dict, got {}",
+                    repr(v)
+                ))
+            })?;
+            for (k, x) in d.iter() {
+                let k: String = field(&k, key, "str keys")?;
+                let x: f64 = field(&x, key, "float values")?;
+                let s = &mut cfg.scales;
+                match k.as_str() {
+                    "gyro_bias_rad_s" => s.gyro_bias_rad_s = x,
+                    "accel_bias_m_s2" => s.accel_bias_m_s2 = x,
+                    "accel_scale" => s.accel_scale = x,
+                    "attitude_rad" => s.attitude_rad = x,
+                    _ => {
+                        return Err(config(format!(
+                            "ProcedureConfig.scales: unknown key {k:?} (gyro_bias_rad_s, \
+                         accel_bias_m_s2, accel_scale, attitude_rad)"
+                        )))
+                    }
+                }
+            }
+        }
+        "gyro_floor_rad_s" => cfg.gyro_floor_rad_s = field(v, key, "a float")?,
+        "accel_floor_m_s2" => cfg.accel_floor_m_s2 = field(v, key, "a float")?,
+        "gyro_quantization_rad" => cfg.gyro_quantization_rad = field(v, key, "a float")?,
+        "accel_quantization_m_s" => cfg.accel_quantization_m_s = field(v, key, "a float")?,
+        "paper_rank_rtol" => cfg.paper_rank_rtol = field(v, key, "a float")?,
+        "observability_tol" => cfg.observability_tol = field(v, key, "a float")?,
+        "iterations" => cfg.iterations = field(v, key, "a non-negative int")?,
+        "turn_check_rtol" => cfg.turn_check_rtol = field(v, key, "a float or None")?,
+        _ => {
+            return Err(config(format!(
+                "ProcedureConfig: unknown field {key:?}; the fields are {}",
+                FIELDS.join(", ")
+            )))
+        }
+    }
+    Ok(())
+}
+
+/// Applies keyword arguments over `cfg` and validates the result (as `Procedure` does).
+fn with_kwargs(
+    mut cfg: ProcedureConfig,
+    kwargs: Option<&Bound<'_, PyDict>>,
+) -> Result<ProcedureConfig> {
+    if let Some(kw) = kwargs {
+        for (k, v) in kw.iter() {
+            let k: String = k.extract()?;
+            set_field(&mut cfg, &k, &v)?;
+        }
+    }
+    Procedure::new(cfg)?;
+    Ok(cfg)
+}
+
+/// Options of the procedure; every field a keyword argument, the defaults the paper's
+/// (δ = π/8, n = 4, Q = I, φ = 60°, the consistent model, commanded turns, ONHE).
+///
+/// Args:
+///     site: Site (or a dict with latitude_rad [rad], height_m [m], gravity_m_s2 [m/s²]).
+///     model: "paper" (eqs. 7, 13 with Greville's pseudo-inverse) or "consistent" (all series
+///         in one problem with the full attitude error of every series).
+///     delta_rad: turn angle δ of every turn [rad].
+///     n_turns: turns per series n (1..16).
+///     q_sensor_from_platform: mount matrix Q (3, 3), platform → sensor, ``x_s = Q x_p``.
+///     series3: whether series 3 (turns about OZ after series 2) is run.
+///     turns: "commanded" (ΔC of eq. 5) or "measured" (the gyros' turn, given to ``feed``).
+///     output_frame: local-level frame of the reported attitude (LocalFrame or its name).
+///     two_vector_min_angle_rad: smallest accepted angle between f and ω [rad].
+///     scales: dict of the expected sizes the unknowns are solved in: gyro_bias_rad_s [rad/s],
+///         accel_bias_m_s2 [m/s²], accel_scale [1], attitude_rad [rad] (missing keys keep
+///         their defaults).
+///     gyro_floor_rad_s: smallest standard error of a mean gyro reading [rad/s].
+///     accel_floor_m_s2: smallest standard error of a mean accelerometer reading [m/s²].
+///     gyro_quantization_rad: LSB of the angle increments [rad], 0 if unknown.
+///     accel_quantization_m_s: LSB of the velocity increments [m/s], 0 if unknown.
+///     paper_rank_rtol: relative rank tolerance of the Paper model's SVD.
+///     observability_tol: share of a parameter in the undetermined directions above which it
+///         is reported unobservable.
+///     iterations: Gauss–Newton relinearisations of the consistent model (1..20).
+///     turn_check_rtol: relative tolerance of the check that every turn happened; None skips
+///         the check.
+///
+/// Raises:
+///     ConfigError: an unknown field, a value of the wrong type or out of range.
+#[pyclass(name = "ProcedureConfig", module = "sins_py", frozen, from_py_object)]
+#[derive(Clone, Copy)]
+pub struct PyProcedureConfig(pub ProcedureConfig);
+
+impl PyProcedureConfig {
+    fn dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        let c = &self.0;
+        let d = PyDict::new(py);
+        let site = PyDict::new(py);
+        site.set_item("latitude_rad", c.site.latitude_rad)?;
+        site.set_item("height_m", c.site.height_m)?;
+        site.set_item("gravity_m_s2", c.site.gravity_m_s2)?;
+        d.set_item("site", site)?;
+        d.set_item("model", model_name(c.model))?;
+        d.set_item("delta_rad", c.delta_rad)?;
+        d.set_item("n_turns", c.n_turns)?;
+        let q = rows3(&c.q_sensor_from_platform);
+        d.set_item(
+            "q_sensor_from_platform",
+            vec![q[0..3].to_vec(), q[3..6].to_vec(), q[6..9].to_vec()],
+        )?;
+        d.set_item("series3", c.series3)?;
+        d.set_item("turns", turns_name(c.turns))?;
+        d.set_item("output_frame", c.output_frame.name())?;
+        d.set_item("two_vector_min_angle_rad", c.two_vector.min_angle_rad)?;
+        let s = PyDict::new(py);
+        s.set_item("gyro_bias_rad_s", c.scales.gyro_bias_rad_s)?;
+        s.set_item("accel_bias_m_s2", c.scales.accel_bias_m_s2)?;
+        s.set_item("accel_scale", c.scales.accel_scale)?;
+        s.set_item("attitude_rad", c.scales.attitude_rad)?;
+        d.set_item("scales", s)?;
+        d.set_item("gyro_floor_rad_s", c.gyro_floor_rad_s)?;
+        d.set_item("accel_floor_m_s2", c.accel_floor_m_s2)?;
+        d.set_item("gyro_quantization_rad", c.gyro_quantization_rad)?;
+        d.set_item("accel_quantization_m_s", c.accel_quantization_m_s)?;
+        d.set_item("paper_rank_rtol", c.paper_rank_rtol)?;
+        d.set_item("observability_tol", c.observability_tol)?;
+        d.set_item("iterations", c.iterations)?;
+        d.set_item("turn_check_rtol", c.turn_check_rtol)?;
+        Ok(d)
+    }
+}
+
+#[pymethods]
+impl PyProcedureConfig {
+    #[new]
+    #[pyo3(signature = (**kwargs))]
+    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        Ok(PyProcedureConfig(with_kwargs(
+            ProcedureConfig::default(),
+            kwargs,
+        )?))
+    }
+
+    /// A copy with the given fields changed (validated).
+    #[pyo3(signature = (**kwargs))]
+    fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+        Ok(PyProcedureConfig(with_kwargs(self.0, kwargs)?))
+    }
+
+    /// Every field as a plain dict (site and scales as dicts, Q as a list of rows, enums and the
+    /// frame as strings): ``ProcedureConfig.from_dict(c.to_dict()) == c``.
+    fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        self.dict(py)
+    }
+
+    /// From a dict of fields (as ``to_dict`` gives; missing fields keep their defaults).
+    #[classmethod]
+    fn from_dict(_cls: &Bound<'_, PyType>, d: &Bound<'_, PyDict>) -> Result<Self> {
+        Self::new(Some(d))
+    }
+
+    /// Where the rig stands.
+    #[getter]
+    fn site(&self) -> PySite {
+        PySite(self.0.site)
+    }
+    /// "paper" or "consistent".
+    #[getter]
+    fn model(&self) -> &'static str {
+        model_name(self.0.model)
+    }
+    /// Turn angle δ [rad].
+    #[getter]
+    fn delta_rad(&self) -> f64 {
+        self.0.delta_rad
+    }
+    /// Turns per series n.
+    #[getter]
+    fn n_turns(&self) -> usize {
+        self.0.n_turns
+    }
+    /// Mount matrix Q (3, 3), ``x_s = Q x_p``.
+    #[getter]
+    fn q_sensor_from_platform<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        out_mat3(py, &self.0.q_sensor_from_platform)
+    }
+    /// Whether series 3 is run.
+    #[getter]
+    fn series3(&self) -> bool {
+        self.0.series3
+    }
+    /// "commanded" or "measured".
+    #[getter]
+    fn turns(&self) -> &'static str {
+        turns_name(self.0.turns)
+    }
+    /// The local-level frame of the reported attitude.
+    #[getter]
+    fn output_frame(&self) -> PyLocalFrame {
+        self.0.output_frame.into()
+    }
+    /// Smallest accepted angle between f and ω of the two-vector method [rad].
+    #[getter]
+    fn two_vector_min_angle_rad(&self) -> f64 {
+        self.0.two_vector.min_angle_rad
+    }
+    /// The expected sizes of the unknowns (dict, SI).
+    #[getter]
+    fn scales<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        Ok(self.dict(py)?.as_any().get_item("scales")?)
+    }
+    /// Smallest standard error of a mean gyro reading [rad/s].
+    #[getter]
+    fn gyro_floor_rad_s(&self) -> f64 {
+        self.0.gyro_floor_rad_s
+    }
+    /// Smallest standard error of a mean accelerometer reading [m/s²].
+    #[getter]
+    fn accel_floor_m_s2(&self) -> f64 {
+        self.0.accel_floor_m_s2
+    }
+    /// LSB of the angle increments [rad].
+    #[getter]
+    fn gyro_quantization_rad(&self) -> f64 {
+        self.0.gyro_quantization_rad
+    }
+    /// LSB of the velocity increments [m/s].
+    #[getter]
+    fn accel_quantization_m_s(&self) -> f64 {
+        self.0.accel_quantization_m_s
+    }
+    /// Relative rank tolerance of the Paper model.
+    #[getter]
+    fn paper_rank_rtol(&self) -> f64 {
+        self.0.paper_rank_rtol
+    }
+    /// Observability threshold on the null-space share.
+    #[getter]
+    fn observability_tol(&self) -> f64 {
+        self.0.observability_tol
+    }
+    /// Gauss–Newton relinearisations (consistent model).
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.0.iterations
+    }
+    /// Relative tolerance of the turn check (None: off).
+    #[getter]
+    fn turn_check_rtol(&self) -> Option<f64> {
+        self.0.turn_check_rtol
+    }
+    /// Positions the procedure needs: (n + 1) per series run.
+    #[getter]
+    fn positions(&self) -> usize {
+        positions(&self.0)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> Result<String> {
+        let d = self.dict(py)?;
+        let mut parts = Vec::new();
+        for (k, v) in d.iter() {
+            let k: String = k.extract()?;
+            let r = if k == "site" {
+                let s = &self.0.site;
+                format!(
+                    "Site(latitude_rad={:?}, height_m={:?}, gravity_m_s2={:?})",
+                    s.latitude_rad, s.height_m, s.gravity_m_s2
+                )
+            } else {
+                v.repr()?.to_string()
+            };
+            parts.push(format!("{k}={r}"));
+        }
+        Ok(format!("ProcedureConfig({})", parts.join(", ")))
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .extract::<PyProcedureConfig>()
+            .is_ok_and(|o| o.0 == self.0)
+    }
+
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Result<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+        let f = py.get_type::<PyProcedureConfig>().getattr("from_dict")?;
+        Ok((f, (self.dict(py)?,)))
+    }
+}
+
+fn positions(c: &ProcedureConfig) -> usize {
+    (c.n_turns + 1) * if c.series3 { 3 } else { 2 }
+}
+
+fn opt_config(config: Option<&PyProcedureConfig>) -> ProcedureConfig {
+    config.map_or_else(ProcedureConfig::default, |c| c.0)
+}
+
+/// A measured turn from `(rotation (3, 3), duration_s)` or
+/// `(rotation, duration_s, bias_sensitivity_s (3, 3))`.
+fn turn_arg(obj: &Bound<'_, PyAny>, name: &str) -> Result<MeasuredTurn> {
+    let t = obj.cast::<PyTuple>().map_err(|_| {
+        config(format!(
+            "{name}: expected (rotation, duration_s[, bias_sensitivity_s]) or None, got {}",
+            repr(obj)
+        ))
+    })?;
+    if !(2..=3).contains(&t.len()) {
+        return Err(config(format!(
+            "{name}: expected (rotation, duration_s[, bias_sensitivity_s]), got {} items",
+            t.len()
+        )));
+    }
+    let rotation = mat3(&t.get_item(0)?, &format!("{name}[0] (rotation)"))?;
+    let duration_s: f64 = t
+        .get_item(1)?
+        .extract()
+        .map_err(|_| config(format!("{name}[1] (duration_s): expected a float")))?;
+    let mut turn = MeasuredTurn::exact(rotation, duration_s);
+    if t.len() == 3 {
+        turn.bias_sensitivity_s =
+            mat3(&t.get_item(2)?, &format!("{name}[2] (bias_sensitivity_s)"))?;
+    }
+    Ok(turn)
+}
+
+fn series_arg(series: u8) -> Result<Series> {
+    match series {
+        1..=3 => Ok(Series::from_index(usize::from(series) - 1).unwrap_or(Series::One)),
+        _ => Err(config(format!("series: expected 1, 2 or 3, got {series}"))),
+    }
+}
+
+/// The procedure as a state machine: feed the averaged readings of every static position in
+/// order (series 1 positions 0..n, series 2, then series 3 if configured), then ``finish``.
+///
+/// Args:
+///     config: ProcedureConfig (the paper's defaults when None).
+///
+/// Raises:
+///     ConfigError: an invalid configuration.
+#[pyclass(name = "Procedure", module = "sins_py")]
+pub struct PyProcedure(Procedure);
+
+#[pymethods]
+impl PyProcedure {
+    #[new]
+    #[pyo3(signature = (config = None))]
+    fn new(config: Option<&PyProcedureConfig>) -> Result<Self> {
+        Ok(PyProcedure(Procedure::new(opt_config(config))?))
+    }
+
+    /// Feeds the readings of one static position.
+    ///
+    /// Args:
+    ///     series: 1, 2 or 3 (the paper's numbering).
+    ///     index: position in the series, 0 (before the first turn) .. n.
+    ///     rate_rad_s: mean angular rate (3,) in sensor axes [rad/s].
+    ///     specific_force_m_s2: mean specific force (3,) in sensor axes [m/s²].
+    ///     duration_s: length of the averaging interval [s].
+    ///     rate_std_err: standard error of the mean rate (3,) [rad/s]; 0 when None.
+    ///     force_std_err: standard error of the mean specific force (3,) [m/s²]; 0 when None.
+    ///     turn: the turn the gyros measured since the previous position of the series,
+    ///         ``(rotation (3, 3), duration_s)`` or ``(rotation, duration_s,
+    ///         bias_sensitivity_s (3, 3))``; needed with ``turns="measured"`` for index > 0.
+    ///
+    /// Raises:
+    ///     ProcedureError: out of order, a turn not detected, a measured turn missing.
+    ///     NonFiniteError: NaN or infinity in the reading.
+    ///     ShapeError: a vector of the wrong shape.
+    #[pyo3(signature = (series, index, rate_rad_s, specific_force_m_s2, duration_s,
+        rate_std_err = None, force_std_err = None, turn = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn feed(
+        &mut self,
+        series: u8,
+        index: usize,
+        rate_rad_s: &Bound<'_, PyAny>,
+        specific_force_m_s2: &Bound<'_, PyAny>,
+        duration_s: f64,
+        rate_std_err: Option<&Bound<'_, PyAny>>,
+        force_std_err: Option<&Bound<'_, PyAny>>,
+        turn: Option<&Bound<'_, PyAny>>,
+    ) -> Result<()> {
+        let mut r = PositionReading::from_means(
+            vec3(rate_rad_s, "rate_rad_s")?,
+            vec3(specific_force_m_s2, "specific_force_m_s2")?,
+            duration_s,
+        );
+        if let Some(e) = rate_std_err {
+            r.rate_std_err_rad_s = vec3(e, "rate_std_err")?;
+        }
+        if let Some(e) = force_std_err {
+            r.specific_force_std_err_m_s2 = vec3(e, "force_std_err")?;
+        }
+        let turn = turn
+            .filter(|t| !t.is_none())
+            .map(|t| turn_arg(t, "turn"))
+            .transpose()?;
+        let tag = PositionTag::new(series_arg(series)?, index);
+        Ok(self.0.feed_with_turn(tag, &r, turn.as_ref())?)
+    }
+
+    /// The position expected next as ``(series, index)``, None when every position is fed.
+    #[getter]
+    fn expected(&self) -> Option<(u8, usize)> {
+        self.0.expected().map(|t| (t.series.number(), t.index))
+    }
+
+    /// The configuration.
+    #[getter]
+    fn config(&self) -> PyProcedureConfig {
+        PyProcedureConfig(*self.0.config())
+    }
+
+    /// Forgets every reading fed so far.
+    fn reset(&mut self) {
+        self.0.reset()
+    }
+
+    /// Runs the calibration and the final alignment on the readings fed.
+    ///
+    /// Returns:
+    ///     Calibration.
+    ///
+    /// Raises:
+    ///     ProcedureError: positions missing (the first is named).
+    ///     DegenerateGeometryError: the two-vector method failed at a position.
+    ///     RankDeficientError, ConvergenceError: the least-squares solve failed.
+    fn finish(&self, py: Python<'_>) -> Result<PyCalibration> {
+        let p = self.0.clone();
+        Ok(PyCalibration(py.detach(move || p.finish())?))
+    }
+
+    fn __repr__(&self) -> String {
+        match self.0.expected() {
+            Some(t) => format!("<Procedure: next {t}>"),
+            None => "<Procedure: complete>".into(),
+        }
+    }
+}
+
+/// One calibrated parameter: ``value`` (SI, None when the data cannot determine it),
+/// ``std_dev`` (SI, inf when unobservable) and ``observable``.
+#[pyclass(name = "Estimate", module = "sins_py", frozen)]
+#[derive(Clone, Copy)]
+pub struct PyEstimate(pub Estimate);
+
+#[pymethods]
+impl PyEstimate {
+    /// The estimate (SI), None when unobservable.
+    #[getter]
+    fn value(&self) -> Option<f64> {
+        self.0.value
+    }
+    /// Its standard deviation (SI), inf when unobservable.
+    #[getter]
+    fn std_dev(&self) -> f64 {
+        self.0.std_dev
+    }
+    /// Whether the data determine it.
+    #[getter]
+    fn observable(&self) -> bool {
+        self.0.observable
+    }
+    fn __repr__(&self) -> String {
+        match self.0.value {
+            Some(v) => format!("Estimate(value={v:?}, std_dev={:?})", self.0.std_dev),
+            None => "Estimate(unobservable)".into(),
+        }
+    }
+}
+
+/// Diagnostics of one series of the procedure.
+#[pyclass(name = "SeriesDiagnostics", module = "sins_py", frozen)]
+#[derive(Clone, Copy)]
+pub struct PySeriesDiagnostics(pub SeriesDiagnostics);
+
+#[pymethods]
+impl PySeriesDiagnostics {
+    /// 1, 2 or 3.
+    #[getter]
+    fn series(&self) -> u8 {
+        self.0.series.number()
+    }
+    /// Positions used.
+    #[getter]
+    fn positions(&self) -> usize {
+        self.0.positions
+    }
+    /// Numerical rank of the solve the series went into.
+    #[getter]
+    fn rank(&self) -> usize {
+        self.0.rank
+    }
+    /// Unknowns of that solve.
+    #[getter]
+    fn unknowns(&self) -> usize {
+        self.0.unknowns
+    }
+    /// Condition number of the scaled, weighted design matrix.
+    #[getter]
+    fn condition_number(&self) -> f64 {
+        self.0.condition_number
+    }
+    /// RMS of the gyro residuals of the series [rad/s].
+    #[getter]
+    fn gyro_residual_rms_rad_s(&self) -> f64 {
+        self.0.gyro_residual_rms_rad_s
+    }
+    /// RMS of the accelerometer residuals of the series [m/s²].
+    #[getter]
+    fn accel_residual_rms_m_s2(&self) -> f64 {
+        self.0.accel_residual_rms_m_s2
+    }
+    /// Estimated error Φ (ONHE) of the series' initial two-vector attitude.
+    #[getter]
+    fn initial_attitude_error(&self) -> PyAttitudeError {
+        PyAttitudeError(self.0.initial_attitude_error)
+    }
+    /// Largest |measured − commanded| turn angle of the series [rad].
+    #[getter]
+    fn max_turn_deviation_rad(&self) -> f64 {
+        self.0.max_turn_deviation_rad
+    }
+    /// As a plain dict (Φ as ``initial_attitude_error_onhe_rad``, a list of 3).
+    fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        let s = &self.0;
+        let d = PyDict::new(py);
+        d.set_item("series", s.series.number())?;
+        d.set_item("positions", s.positions)?;
+        d.set_item("rank", s.rank)?;
+        d.set_item("unknowns", s.unknowns)?;
+        d.set_item("condition_number", s.condition_number)?;
+        d.set_item("gyro_residual_rms_rad_s", s.gyro_residual_rms_rad_s)?;
+        d.set_item("accel_residual_rms_m_s2", s.accel_residual_rms_m_s2)?;
+        d.set_item(
+            "initial_attitude_error_onhe_rad",
+            s.initial_attitude_error
+                .phi_onhe_rad
+                .iter()
+                .copied()
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item("max_turn_deviation_rad", s.max_turn_deviation_rad)?;
+        Ok(d)
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "<SeriesDiagnostics series {}: {} positions, rank {}/{}>",
+            self.0.series.number(),
+            self.0.positions,
+            self.0.rank,
+            self.0.unknowns
+        )
+    }
+}
+
+const PARAMS: [&str; 3] = ["gyro_bias_rad_s", "accel_bias_m_s2", "accel_scale"];
+
+/// The result of the procedure: the calibration (per-parameter estimates with their
+/// observability and standard deviation) and the final alignment.
+///
+/// The parameters come two ways: as ``Estimate`` objects (``gyro_bias_rad_s`` etc., a tuple of
+/// three, ``value`` None when unobservable), and as arrays keyed by parameter name in
+/// ``values`` (NaN where unobservable), ``observable`` (bool) and ``std_dev`` (inf where
+/// unobservable). Sensor axes; gyro biases [rad/s], accelerometer biases [m/s²], scale-factor
+/// errors d11, d22, d33 [1].
+#[pyclass(name = "Calibration", module = "sins_py", frozen)]
+#[derive(Clone, Copy)]
+pub struct PyCalibration(pub Calibration);
+
+impl PyCalibration {
+    fn triads(&self) -> [&[Estimate; 3]; 3] {
+        let c = &self.0;
+        [&c.gyro_bias_rad_s, &c.accel_bias_m_s2, &c.accel_scale]
+    }
+
+    fn per_param<'py, F>(&self, py: Python<'py>, f: F) -> Result<Bound<'py, PyDict>>
+    where
+        F: Fn(&[Estimate; 3]) -> Bound<'py, PyAny>,
+    {
+        let d = PyDict::new(py);
+        for (name, t) in PARAMS.iter().zip(self.triads()) {
+            d.set_item(name, f(t))?;
+        }
+        Ok(d)
+    }
+}
+
+fn estimates(py: Python<'_>, e: &[Estimate; 3]) -> Result<Py<PyTuple>> {
+    Ok(PyTuple::new(py, e.iter().map(|e| PyEstimate(*e)))?.unbind())
+}
+
+#[pymethods]
+impl PyCalibration {
+    /// "paper" or "consistent".
+    #[getter]
+    fn model(&self) -> &'static str {
+        model_name(self.0.model)
+    }
+    /// Gyro biases Δω in sensor axes [rad/s]: a tuple of three Estimate.
+    #[getter]
+    fn gyro_bias_rad_s(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.gyro_bias_rad_s)
+    }
+    /// Accelerometer biases Δa in sensor axes [m/s²]: a tuple of three Estimate.
+    #[getter]
+    fn accel_bias_m_s2(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.accel_bias_m_s2)
+    }
+    /// Accelerometer scale-factor errors d11, d22, d33 [1]: a tuple of three Estimate.
+    #[getter]
+    fn accel_scale(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.accel_scale)
+    }
+    /// Dict parameter name → (3,) float array of the estimates, NaN where unobservable.
+    #[getter]
+    fn values<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        self.per_param(py, |t| {
+            PyArray1::from_vec(py, t.iter().map(|e| e.value.unwrap_or(f64::NAN)).collect())
+                .into_any()
+        })
+    }
+    /// Dict parameter name → (3,) bool array: whether the data determine each parameter.
+    #[getter]
+    fn observable<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        self.per_param(py, |t| {
+            PyArray1::from_vec(py, t.iter().map(|e| e.observable).collect()).into_any()
+        })
+    }
+    /// Dict parameter name → (3,) float array of standard deviations (SI), inf where
+    /// unobservable.
+    #[getter]
+    fn std_dev<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        self.per_param(py, |t| {
+            PyArray1::from_vec(py, t.iter().map(|e| e.std_dev).collect()).into_any()
+        })
+    }
+    /// The final attitude: two-vector method on the corrected readings of the last position,
+    /// in the configured output frame.
+    #[getter]
+    fn attitude(&self) -> PyAttitude {
+        PyAttitude(self.0.attitude)
+    }
+    /// (heading, pitch, roll) of ``attitude`` [rad], shape (3,).
+    #[getter]
+    fn euler<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        out_vec3(py, &self.0.euler.to_vector()).into_any()
+    }
+    /// Predicted 1σ errors of (heading, pitch, roll) from the calibration's uncertainty [rad],
+    /// shape (3,).
+    #[getter]
+    fn predicted_error_std<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        out_vec3(py, &self.0.predicted_error_std.to_vector()).into_any()
+    }
+    /// The two-vector attitude from the uncorrected readings of the same position (the known
+    /// method, for comparison).
+    #[getter]
+    fn two_vector_attitude(&self) -> PyAttitude {
+        PyAttitude(self.0.two_vector_attitude)
+    }
+    /// Diagnostics of the series run, in order: a list of SeriesDiagnostics.
+    #[getter]
+    fn series(&self) -> Vec<PySeriesDiagnostics> {
+        self.0
+            .series
+            .iter()
+            .flatten()
+            .map(|s| PySeriesDiagnostics(*s))
+            .collect()
+    }
+
+    /// Everything as plain Python values: per parameter a list of three dicts (value: float or
+    /// None, std_dev, observable), ``dcm`` and ``two_vector_dcm`` (lists of rows),
+    /// ``euler_rad``, ``predicted_error_std_rad``, ``frame`` and ``series`` (list of dicts).
+    fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        let c = &self.0;
+        let d = PyDict::new(py);
+        d.set_item("model", model_name(c.model))?;
+        for (name, t) in PARAMS.iter().zip(self.triads()) {
+            let l = PyList::empty(py);
+            for e in t {
+                let x = PyDict::new(py);
+                x.set_item("value", e.value)?;
+                x.set_item("std_dev", e.std_dev)?;
+                x.set_item("observable", e.observable)?;
+                l.append(x)?;
+            }
+            d.set_item(name, l)?;
+        }
+        let m = |a: &sins_core::attitude::Attitude| {
+            let r = rows3(&a.dcm());
+            vec![r[0..3].to_vec(), r[3..6].to_vec(), r[6..9].to_vec()]
+        };
+        d.set_item("frame", c.attitude.frame().name())?;
+        d.set_item("dcm", m(&c.attitude))?;
+        d.set_item(
+            "euler_rad",
+            c.euler.to_vector().iter().copied().collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "predicted_error_std_rad",
+            c.predicted_error_std
+                .to_vector()
+                .iter()
+                .copied()
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item("two_vector_dcm", m(&c.two_vector_attitude))?;
+        let l = PyList::empty(py);
+        for s in self.series() {
+            l.append(s.to_dict(py)?)?;
+        }
+        d.set_item("series", l)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let e = self.0.euler;
+        format!(
+            "<Calibration ({}): heading {:.6} deg, pitch {:.6} deg, roll {:.6} deg>",
+            model_name(self.0.model),
+            e.heading_rad.to_degrees(),
+            e.pitch_rad.to_degrees(),
+            e.roll_rad.to_degrees()
+        )
+    }
+}
+
+/// Runs the procedure on per-position mean readings, in the order the procedure expects
+/// them (series 1 positions 0..n, series 2 positions 0..n, then series 3 if configured).
+///
+/// Args:
+///     readings: (N, 2, 3) array: ``readings[k, 0]`` the mean angular rate [rad/s] and
+///         ``readings[k, 1]`` the mean specific force [m/s²] of position k, sensor axes;
+///         N = (n + 1) × (number of series).
+///     config: ProcedureConfig (the paper's defaults when None).
+///     duration_s: averaging interval of every position [s], a float or an (N,) array (it
+///         matters only with quantization set in the config).
+///     std_err: (N, 2, 3) standard errors of the means in the same layout, 0 when None.
+///     turns: with ``turns="measured"``: a sequence of N measured turns (None for position 0
+///         of each series), each as ``Procedure.feed`` takes it.
+///
+/// Returns:
+///     Calibration.
+///
+/// Raises:
+///     ShapeError: arrays of the wrong shape or N not the number of positions.
+///     NonFiniteError, ProcedureError, DegenerateGeometryError: as ``Procedure.feed`` /
+///         ``finish`` (the message names the position).
+#[pyfunction]
+#[pyo3(signature = (readings, config = None, duration_s = None, std_err = None, turns = None))]
+pub fn calibrate_readings(
+    py: Python<'_>,
+    readings: &Bound<'_, PyAny>,
+    config: Option<&PyProcedureConfig>,
+    duration_s: Option<&Bound<'_, PyAny>>,
+    std_err: Option<&Bound<'_, PyAny>>,
+    turns: Option<&Bound<'_, PyAny>>,
+) -> Result<PyCalibration> {
+    let cfg = opt_config(config);
+    let n = positions(&cfg);
+    let r = to_arr(readings, "readings")?;
+    expect_shape(&r, "readings", &[None, Some(2), Some(3)])?;
+    if r.shape[0] != n {
+        return Err(shape(format!(
+            "readings: the procedure (n = {}, series3 = {}) needs {n} positions, got {}",
+            cfg.n_turns, cfg.series3, r.shape[0]
+        )));
+    }
+    let durations = match duration_s {
+        None => vec![1.0; n],
+        Some(d) => {
+            let a = to_arr(d, "duration_s")?;
+            match a.ndim() {
+                0 => vec![a.data[0]; n],
+                _ => {
+                    expect_shape(&a, "duration_s", &[Some(n)])?;
+                    a.data
+                }
+            }
+        }
+    };
+    let se = std_err
+        .map(|s| -> Result<Arr> {
+            let a = to_arr(s, "std_err")?;
+            expect_shape(&a, "std_err", &[Some(n), Some(2), Some(3)])?;
+            Ok(a)
+        })
+        .transpose()?;
+    let mut measured: Vec<Option<MeasuredTurn>> = vec![None; n];
+    if let Some(t) = turns.filter(|t| !t.is_none()) {
+        let items: Vec<Bound<'_, PyAny>> = t
+            .try_iter()
+            .map_err(|_| config_err_turns())?
+            .collect::<PyResult<_>>()?;
+        if items.len() != n {
+            return Err(shape(format!(
+                "turns: expected {n} entries (None for position 0), got {}",
+                items.len()
+            )));
+        }
+        for (k, it) in items.iter().enumerate() {
+            if !it.is_none() {
+                measured[k] = Some(turn_arg(it, &format!("turns[{k}]"))?);
+            }
+        }
+    }
+    let v = |a: &Arr, k: usize, j: usize| Vector3::from_column_slice(&a.data[6 * k + 3 * j..][..3]);
+    let mut items = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut reading = PositionReading::from_means(v(&r, k, 0), v(&r, k, 1), durations[k]);
+        if let Some(s) = &se {
+            reading.rate_std_err_rad_s = v(s, k, 0);
+            reading.specific_force_std_err_m_s2 = v(s, k, 1);
+        }
+        items.push((reading, measured[k]));
+    }
+    let cal = py.detach(
+        move || -> std::result::Result<Calibration, sins_core::procedure::ProcedureError> {
+            let mut p = Procedure::new(cfg)?;
+            for (reading, turn) in &items {
+                // The tags come from the procedure itself: the readings are in its order.
+                if let Some(tag) = p.expected() {
+                    let turn = turn.as_ref().filter(|_| tag.index > 0);
+                    p.feed_with_turn(tag, reading, turn)?;
+                }
+            }
+            p.finish()
+        },
+    )?;
+    Ok(PyCalibration(cal))
+}
+
+fn config_err_turns() -> Error {
+    config("turns: expected a sequence of measured turns (or None)")
+}
+
+/// Non-negative integers from a float array (as `to_arr` gives them).
+fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
+    a.data
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            if x.is_finite() && x >= 0.0 && x.fract() == 0.0 {
+                Ok(x as usize)
+            } else {
+                Err(config(format!(
+                    "{name}[{i}]: expected a non-negative integer, got {x}"
+                )))
+            }
+        })
+        .collect()
+}
+
+/// Runs the whole data path on IMU samples: averaging of every static position, the turns
+/// integrated between them, the procedure. With the turntable state (``step_index``,
+/// ``moving`` and the ``schedule`` they refer to) the positions are the schedule's dwells
+/// (``sins_rig::pipeline::calibrate_with_table``); without, static intervals are detected
+/// (``calibrate_detected``). Runs with the GIL released.
+///
+/// Args:
+///     t_s: (N,) end of every sample interval [s].
+///     dt_s: (N,) sample intervals [s].
+///     dtheta: (N, 3) angle increments in sensor axes [rad].
+///     dv: (N, 3) velocity increments in sensor axes [m/s].
+///     config: ProcedureConfig (the paper's defaults when None).
+///     step_index: (N,) schedule step in force at every sample (as ``simulate`` gives).
+///     moving: (N,) bool, whether the table moved during the sample.
+///     schedule: the Schedule the step indices refer to.
+///     settle_s: seconds skipped at the start of every dwell before averaging (table state
+///         only).
+///
+/// Returns:
+///     Calibration.
+///
+/// Raises:
+///     ShapeError: arrays of the wrong or mismatched shapes.
+///     ConfigError: only some of step_index / moving / schedule given; a schedule that does
+///         not fit the procedure.
+///     NonFiniteError: a sample with NaN or infinity (the message gives its index).
+///     ProcedureError: too few static intervals, a turn not detected, positions missing.
+#[pyfunction]
+#[pyo3(signature = (t_s, dt_s, dtheta, dv, config = None, step_index = None, moving = None,
+    schedule = None, settle_s = 0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn calibrate_samples(
+    py: Python<'_>,
+    t_s: &Bound<'_, PyAny>,
+    dt_s: &Bound<'_, PyAny>,
+    dtheta: &Bound<'_, PyAny>,
+    dv: &Bound<'_, PyAny>,
+    config: Option<&PyProcedureConfig>,
+    step_index: Option<&Bound<'_, PyAny>>,
+    moving: Option<&Bound<'_, PyAny>>,
+    schedule: Option<&PySchedule>,
+    settle_s: f64,
+) -> Result<PyCalibration> {
+    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    let n = samples.len();
+    let pc = PipelineConfig {
+        procedure: opt_config(config),
+        settle_s,
+        detector: StaticDetectorConfig::default(),
+    };
+    if !(settle_s.is_finite() && settle_s >= 0.0) {
+        return Err(config_settle(settle_s));
+    }
+    let cal = match (step_index, moving, schedule) {
+        (Some(si), Some(mv), Some(sch)) => {
+            let si = to_arr(si, "step_index")?;
+            expect_shape(&si, "step_index", &[Some(n)])?;
+            let mv = to_arr(mv, "moving")?;
+            expect_shape(&mv, "moving", &[Some(n)])?;
+            let steps = indices(&si, "step_index")?;
+            let states: Vec<TableState> = steps
+                .iter()
+                .zip(&mv.data)
+                .map(|(&step_index, &m)| TableState {
+                    step_index,
+                    moving: m != 0.0,
+                })
+                .collect();
+            let sch = sch.0.clone();
+            py.detach(move || calibrate_with_table(samples.into_iter().zip(states), &sch, &pc))?
+        }
+        (None, None, None) => py.detach(move || calibrate_detected(&samples, &pc))?,
+        _ => {
+            return Err(crate::errors::config(
+                "step_index, moving and schedule go together: give all three (table state) or \
+                 none (static detection)",
+            ))
+        }
+    };
+    Ok(PyCalibration(cal))
+}
+
+fn config_settle(v: f64) -> Error {
+    config(format!("settle_s: expected a finite value >= 0, got {v}"))
+}
+
+/// IMU samples from column arrays, shapes checked.
+pub fn samples_arg(
+    t_s: &Bound<'_, PyAny>,
+    dt_s: &Bound<'_, PyAny>,
+    dtheta: &Bound<'_, PyAny>,
+    dv: &Bound<'_, PyAny>,
+) -> Result<Vec<ImuSample>> {
+    let t = to_arr(t_s, "t_s")?;
+    expect_shape(&t, "t_s", &[None])?;
+    let n = t.shape[0];
+    let dt = to_arr(dt_s, "dt_s")?;
+    expect_shape(&dt, "dt_s", &[Some(n)])?;
+    let th = to_arr(dtheta, "dtheta")?;
+    expect_shape(&th, "dtheta", &[Some(n), Some(3)])?;
+    let v = to_arr(dv, "dv")?;
+    expect_shape(&v, "dv", &[Some(n), Some(3)])?;
+    Ok((0..n)
+        .map(|k| ImuSample {
+            t_s: t.data[k],
+            dt_s: dt.data[k],
+            dtheta_rad: Vector3::from_column_slice(&th.data[3 * k..3 * k + 3]),
+            dv_m_s: Vector3::from_column_slice(&v.data[3 * k..3 * k + 3]),
+        })
+        .collect())
+}
+
+/// Column arrays of samples: dict with ``t_s`` (N,), ``dt_s`` (N,), ``dtheta_rad`` (N, 3),
+/// ``dv_m_s`` (N, 3).
+pub fn samples_dict<'py>(py: Python<'py>, s: &[ImuSample]) -> Result<Bound<'py, PyDict>> {
+    let n = s.len();
+    let d = PyDict::new(py);
+    d.set_item("t_s", out(py, s.iter().map(|s| s.t_s).collect(), &[n])?)?;
+    d.set_item("dt_s", out(py, s.iter().map(|s| s.dt_s).collect(), &[n])?)?;
+    d.set_item(
+        "dtheta_rad",
+        out(
+            py,
+            s.iter()
+                .flat_map(|s| s.dtheta_rad.iter().copied())
+                .collect(),
+            &[n, 3],
+        )?,
+    )?;
+    d.set_item(
+        "dv_m_s",
+        out(
+            py,
+            s.iter().flat_map(|s| s.dv_m_s.iter().copied()).collect(),
+            &[n, 3],
+        )?,
+    )?;
+    Ok(d)
+}
+
+/// Adds the procedure classes and functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyProcedureConfig>()?;
+    m.add_class::<PyProcedure>()?;
+    m.add_class::<PyEstimate>()?;
+    m.add_class::<PySeriesDiagnostics>()?;
+    m.add_class::<PyCalibration>()?;
+    m.add_function(wrap_pyfunction!(calibrate_readings, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate_samples, m)?)?;
+    Ok(())
+}

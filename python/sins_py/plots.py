@@ -1,0 +1,141 @@
+"""Plotting helpers for the paper's experiment and for calibration results.
+
+matplotlib (the ``plots`` extra) is imported inside each function, so ``import sins_py.plots``
+works without it; every function returns the matplotlib ``Figure`` (drawn on ``ax`` when one is
+given) and leaves showing or saving it to the caller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals"]
+
+#: The proposed method's variants as ``monte_carlo`` names them, with their labels.
+PROPOSED = {
+    "paper": "proposed, paper model",
+    "consistent": "proposed, consistent model",
+    "consistent_gyro_turns": "consistent + gyro turns",
+}
+
+
+def _pyplot():
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _rms(x) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x * x))) if x.size else float("nan")
+
+
+def error_histograms(mc_result: dict, ax=None, proposed: str = "consistent", bins: int = 20):
+    """Histograms of the alignment errors of the two-vector method against the proposed one.
+
+    Args:
+        mc_result: what :func:`sins_py.monte_carlo` returns.
+        ax: two matplotlib Axes (azimuth, vertical); a new figure with two panels when None.
+        proposed: which variant of the proposed method: "paper", "consistent" or
+            "consistent_gyro_turns".
+        bins: histogram bins.
+
+    Returns:
+        matplotlib.figure.Figure: azimuth error [arcmin] on the left, vertical error (the larger
+        of pitch and roll) [arcmin] on the right.
+    """
+    if proposed not in PROPOSED:
+        raise ValueError(f"proposed: expected one of {sorted(PROPOSED)}, got {proposed!r}")
+    plt = _pyplot()
+    if ax is None:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    else:
+        axes = list(ax)
+        if len(axes) != 2:
+            raise ValueError("ax: expected two Axes (azimuth, vertical)")
+        fig = axes[0].figure
+    for a, key, title in zip(axes, ("azimuth_arcmin", "vertical_arcmin"), ("azimuth", "vertical")):
+        tv = np.asarray(mc_result["two_vector"][key], dtype=float)
+        pr = np.asarray(mc_result[proposed][key], dtype=float)
+        hi = max(float(np.max(tv, initial=0.0)), float(np.max(pr, initial=0.0))) or 1.0
+        edges = np.linspace(0.0, hi, bins + 1)
+        a.hist(tv, bins=edges, alpha=0.6, label=f"two-vector (RMS {_rms(tv):.3g}')")
+        a.hist(pr, bins=edges, alpha=0.6, label=f"{PROPOSED[proposed]} (RMS {_rms(pr):.3g}')")
+        a.set_xlabel(f"{title} error [arcmin]")
+        a.set_ylabel("trials")
+        a.legend(fontsize="small")
+    fig.suptitle(f"Alignment errors over {len(mc_result['two_vector']['azimuth_arcmin'])} trials")
+    return fig
+
+
+def error_vs_latitude(latitudes_deg, trials: int = 50, seed: int = 2018, table_errors: str = "none",
+                      ax=None, threads=None, **conditions):
+    """RMS alignment errors against latitude: :func:`sins_py.monte_carlo` at every latitude.
+
+    Args:
+        latitudes_deg: latitudes [deg] (within ±89°).
+        trials: Monte Carlo trials per latitude.
+        seed: seed of the draws (the same at every latitude).
+        table_errors: turntable-error model, as ``monte_carlo`` takes it.
+        ax: two matplotlib Axes (azimuth, vertical); a new figure when None.
+        threads: worker threads of ``monte_carlo``.
+        **conditions: further keyword arguments of ``monte_carlo`` (bounds, mode, ...).
+
+    Returns:
+        matplotlib.figure.Figure: RMS azimuth and vertical errors [arcmin] of every method
+        against latitude [deg].
+    """
+    from . import monte_carlo
+
+    lat = np.asarray(latitudes_deg, dtype=float).ravel()
+    runs = [monte_carlo(trials=trials, seed=seed, table_errors=table_errors, latitude_deg=float(p),
+                        threads=threads, **conditions) for p in lat]
+    plt = _pyplot()
+    if ax is None:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    else:
+        axes = list(ax)
+        fig = axes[0].figure
+    labels = {"two_vector": "two-vector", **PROPOSED}
+    for a, key, title in zip(axes, ("azimuth_arcmin", "vertical_arcmin"), ("azimuth", "vertical")):
+        for method, label in labels.items():
+            a.plot(lat, [_rms(r[method][key]) for r in runs], marker="o", label=label)
+        a.set_xlabel("latitude [deg]")
+        a.set_ylabel(f"RMS {title} error [arcmin]")
+        a.set_yscale("symlog", linthresh=1e-3)
+        a.legend(fontsize="small")
+    fig.suptitle(f"RMS alignment errors, {trials} trials per latitude, table errors: {table_errors}")
+    return fig
+
+
+def calibration_residuals(calibration, ax=None):
+    """Bar plot of the residual RMS of every series of a calibration.
+
+    Args:
+        calibration: a :class:`sins_py.Calibration`.
+        ax: a matplotlib Axes; a new figure when None.
+
+    Returns:
+        matplotlib.figure.Figure: per series, the RMS of the gyro residuals [deg/h] and of the
+        accelerometer residuals [µg] (two bars, the accelerometer on a twin axis).
+    """
+    from . import DEG_PER_HOUR, MICRO_G
+
+    series = calibration.series
+    plt = _pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6, 4))
+    else:
+        fig = ax.figure
+    x = np.arange(len(series))
+    gyro = [s.gyro_residual_rms_rad_s / DEG_PER_HOUR for s in series]
+    accel = [s.accel_residual_rms_m_s2 / MICRO_G for s in series]
+    ax.bar(x - 0.2, gyro, width=0.4, color="C0", label="gyro [deg/h]")
+    ax.set_ylabel("gyro residual RMS [deg/h]", color="C0")
+    twin = ax.twinx()
+    twin.bar(x + 0.2, accel, width=0.4, color="C1", label="accelerometer [µg]")
+    twin.set_ylabel("accelerometer residual RMS [µg]", color="C1")
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"series {s.series}" for s in series])
+    ax.set_title(f"Residuals of the {calibration.model} model")
+    return fig

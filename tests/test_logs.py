@@ -1,0 +1,79 @@
+"""Session logs from Python: MCAP write → read bit for bit (with the scenario stored), the
+readers' errors, and the PSINS text format."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+import sins_py as sp
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_mcap_round_trip_is_bit_exact(tmp_path):
+    sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade(), sp.PaperSchedule(dwell_s=1.0))
+    d = sp.simulate(sc, max_samples=500)
+    path = tmp_path / "session.mcap"
+    sp.write_mcap(path, d["t_s"], d["dt_s"], d["dtheta_rad"], d["dv_m_s"], scenario=sc)
+    back = sp.read_mcap(str(path))
+    for key in ("t_s", "dt_s", "dtheta_rad", "dv_m_s"):
+        np.testing.assert_array_equal(back[key], d[key], err_msg=key)
+        assert back[key].dtype == np.float64
+    # the topic can be named
+    np.testing.assert_array_equal(sp.read_mcap(path, topic="/imu/data")["dv_m_s"], d["dv_m_s"])
+    # the scenario went in as metadata (read here with the reference mcap reader when present)
+    mcap = pytest.importorskip("mcap.reader")
+    with open(path, "rb") as f:
+        meta = {m.name: m.metadata for m in mcap.make_reader(f).iter_metadata()}
+    assert sp.Scenario.from_json(meta["sins.scenario"]["scenario"]) == sc
+
+
+def test_log_errors(tmp_path):
+    t = np.arange(1, 6) * 0.01
+    dt = np.full(5, 0.01)
+    z = np.zeros((5, 3))
+    with pytest.raises(sp.LogError):
+        sp.read_mcap(tmp_path / "missing.mcap")
+    (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
+    with pytest.raises(sp.LogError):
+        sp.read_mcap(tmp_path / "junk.mcap")
+    with pytest.raises(sp.LogError, match="does not follow"):
+        sp.write_mcap(tmp_path / "a.mcap", t[::-1], dt, z, z)
+    with pytest.raises(sp.LogError):
+        sp.write_mcap(tmp_path / "b.mcap", t, -dt, z, z)
+    with pytest.raises(sp.ShapeError, match="dv"):
+        sp.write_mcap(tmp_path / "c.mcap", t, dt, z, z[:, :2])
+    bad = z.copy()
+    bad[2, 0] = np.nan
+    with pytest.raises(sp.NonFiniteError, match="sample 2"):
+        sp.write_mcap(tmp_path / "d.mcap", t, dt, bad, z)
+    with pytest.raises(sp.LogError):
+        sp.write_mcap(tmp_path / "no" / "such" / "dir.mcap", t, dt, z, z)
+    sp.write_mcap(tmp_path / "e.mcap", t, dt, z, z)
+    with pytest.raises(sp.LogError):
+        sp.read_mcap(tmp_path / "e.mcap", topic="/nope")
+
+
+def test_read_psins(tmp_path):
+    src = ROOT / "fuzz" / "corpus" / "read_psins" / "head.imu"
+    if not src.exists():
+        pytest.skip("no PSINS sample in the repository")
+    # The fuzz seed is the head of the real recording, cut inside its last row: drop that row.
+    lines = src.read_text().splitlines()[:-1]
+    path = tmp_path / "head.imu"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(sp.LogError, match="line 69"):
+        sp.read_psins(src)
+    rec = sp.read_psins(path)
+    h = rec["header"]
+    n = len(rec["t_s"])
+    assert n > 0 and rec["dtheta_rad"].shape == (n, 3) and rec["dv_m_s"].shape == (n, 3)
+    np.testing.assert_allclose(rec["dt_s"], h["ts_s"])
+    np.testing.assert_allclose(rec["t_s"], h["t0_s"] + h["ts_s"] * np.arange(1, n + 1), rtol=1e-12)
+    assert h["pitch_roll_yaw0_rad"][2] == pytest.approx(np.radians(-90.6))
+    # the increments are integer multiples of the LSBs
+    k = rec["dtheta_rad"] / h["gyro_lsb_rad"]
+    np.testing.assert_allclose(k, np.round(k), atol=1e-6)
+    with pytest.raises(sp.LogError):
+        sp.read_psins(ROOT / "README.md")

@@ -1,0 +1,40 @@
+"""The plotting helpers draw from small runs and save PNG files; importing sins_py.plots does
+not import matplotlib."""
+
+import subprocess
+import sys
+
+import pytest
+
+import sins_py as sp
+
+
+def test_import_is_lazy():
+    code = "import sys, sins_py, sins_py.plots; assert 'matplotlib' not in sys.modules, 'imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def _png(fig, path):
+    fig.savefig(path)
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 1000
+
+
+def test_plots_write_png(tmp_path):
+    mpl = pytest.importorskip("matplotlib")
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt
+
+    mc = sp.monte_carlo(trials=6, seed=1, table_errors="per_turn")
+    _png(sp.plots.error_histograms(mc), tmp_path / "hist.png")
+    fig, ax = plt.subplots(1, 2)
+    assert sp.plots.error_histograms(mc, ax=ax, proposed="paper") is fig
+    _png(sp.plots.error_vs_latitude([30.0, 60.0], trials=3), tmp_path / "lat.png")
+    sc = sp.Scenario.paper(sp.ImuErrors.paper(), sp.PaperSchedule(dwell_s=2.0))
+    d = sp.simulate(sc)
+    cal = sp.calibrate_samples(d["t_s"], d["dt_s"], d["dtheta_rad"], d["dv_m_s"], step_index=d["step_index"],
+                               moving=d["moving"], schedule=sc.schedule)
+    _png(sp.plots.calibration_residuals(cal), tmp_path / "res.png")
+    plt.close("all")
+    with pytest.raises(ValueError, match="proposed"):
+        sp.plots.error_histograms(mc, proposed="best")
