@@ -360,7 +360,7 @@ fn finish(
     let s_max = s.first().copied().unwrap_or(0.0);
     let rank = s
         .iter()
-        .filter(|&&sj| sj > 0.0 && sj > cfg.rank_rtol * s_max)
+        .filter(|&&sj| sj > 0.0 && sj > cfg.rank_rtol * s_max && sj > cfg.rank_atol)
         .count();
     let noise2 = cfg.noise_sigma * cfg.noise_sigma;
     let mut x = vec![0.0; k];

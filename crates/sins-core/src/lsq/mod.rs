@@ -174,6 +174,11 @@ pub struct LsqConfig {
     /// The singular values depend on the units of the parameters; raise this to declare
     /// weakly observable directions unobservable.
     pub rank_rtol: f64,
+    /// Absolute rank tolerance: singular values σ_j ≤ `rank_atol` count as zero too (in the
+    /// units of the weighted design matrix). Default 0. With weights 1/σ² and parameters in
+    /// units of their expected size, `rank_atol = 1` declares unobservable what the data
+    /// determine worse than that size.
+    pub rank_atol: f64,
     /// A parameter is flagged unobservable when the length of its unit vector's projection on the
     /// numerical null space, [`LsqSolution::null_space_share`], exceeds this. Default 1e-6:
     /// the computed null space is accurate to about ε·σ₁/σ_r (σ_r the smallest retained singular
@@ -195,6 +200,7 @@ impl LsqConfig {
     pub const fn new() -> Self {
         Self {
             rank_rtol: 1e-12,
+            rank_atol: 0.0,
             observability_tol: 1e-6,
             noise_sigma: 1.0,
         }
@@ -204,6 +210,13 @@ impl LsqConfig {
     #[must_use]
     pub const fn with_rank_rtol(mut self, rank_rtol: f64) -> Self {
         self.rank_rtol = rank_rtol;
+        self
+    }
+
+    /// With another [`rank_atol`](Self::rank_atol).
+    #[must_use]
+    pub const fn with_rank_atol(mut self, rank_atol: f64) -> Self {
+        self.rank_atol = rank_atol;
         self
     }
 
@@ -227,6 +240,9 @@ impl LsqConfig {
         let bad = |what, value: f64| Err(LsqError::InvalidConfig { what, value });
         if !(self.rank_rtol.is_finite() && self.rank_rtol >= 0.0) {
             return bad("rank_rtol", self.rank_rtol);
+        }
+        if !(self.rank_atol.is_finite() && self.rank_atol >= 0.0) {
+            return bad("rank_atol", self.rank_atol);
         }
         if !(self.observability_tol.is_finite() && self.observability_tol >= 0.0) {
             return bad("observability_tol", self.observability_tol);
@@ -412,7 +428,7 @@ fn finish_rows<const M: usize, const K: usize>(
     let (w, s, v) = svd::jacobi_rows(a, live)?;
     let s_max = if K > 0 { s[0] } else { 0.0 };
     let rank = (0..K)
-        .filter(|&j| s[j] > 0.0 && s[j] > cfg.rank_rtol * s_max)
+        .filter(|&j| s[j] > 0.0 && s[j] > cfg.rank_rtol * s_max && s[j] > cfg.rank_atol)
         .count();
 
     // x = Σ_{j<r} v_j (u_jᵀ b)/σ_j, with u_j σ_j = w_j the Jacobi-rotated columns.

@@ -76,17 +76,15 @@ fn solve_thresholded(
     acc: &SqrtInfoAccumulator<K>,
     observability_tol: f64,
 ) -> Result<LsqSolution<K>, ProcedureError> {
-    let err = |source| ProcedureError::LeastSquares {
-        series: None,
-        source,
-    };
-    let base = LsqConfig::default().with_observability_tol(observability_tol);
-    let probe = acc.solve(&base.with_rank_rtol(1e-15)).map_err(err)?;
-    let s1 = probe.singular_values[0];
-    if !(s1 > 1.0) {
-        return Ok(probe);
-    }
-    acc.solve(&base.with_rank_rtol(1.0 / s1)).map_err(err)
+    let cfg = LsqConfig::default()
+        .with_rank_rtol(1e-15)
+        .with_rank_atol(1.0)
+        .with_observability_tol(observability_tol);
+    acc.solve(&cfg)
+        .map_err(|source| ProcedureError::LeastSquares {
+            series: None,
+            source,
+        })
 }
 
 pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {

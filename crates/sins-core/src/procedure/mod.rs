@@ -219,7 +219,8 @@ pub struct ProcedureConfig {
     /// tenth of that direction's (unknown) size. Exact zeros of the design (a series not run)
     /// give shares of exactly 0 or 1.
     pub observability_tol: f64,
-    /// `Consistent` model: Gauss–Newton relinearisations. Default 3.
+    /// `Consistent` model: Gauss–Newton relinearisations. Default 2: the two-vector start is
+    /// within |Φ| ≈ 10⁻³ rad, so the second pass leaves a linearisation error of |Φ|⁴ ≈ 10⁻¹².
     pub iterations: usize,
     /// Relative tolerance of the check that every turn happened: the turn angle measured from
     /// the readings (the rotation of the specific force, or of the horizontal Earth rate for a
@@ -256,7 +257,7 @@ impl Default for ProcedureConfig {
             accel_quantization_m_s: 0.0,
             paper_rank_rtol: 1e-8,
             observability_tol: 0.1,
-            iterations: 3,
+            iterations: 2,
             turn_check_rtol: Some(0.3),
         }
     }
