@@ -120,17 +120,24 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
     };
 
     let mut converged = false;
+    let mut norms = SVector::<f64, N>::zeros();
     for _ in 0..MAX_SWEEPS {
         let mut rotated = false;
+        // Column norms are recomputed once a sweep and updated exactly after each rotation
+        // (α' = α − tγ, β' = β + tγ), which saves two of the three dot products of a pair.
+        for j in 0..N {
+            norms[j] = w.column(j).iter().take(live).map(|x| x * x).sum();
+        }
         for p in 0..N {
             for q in p + 1..N {
-                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                for i in 0..live {
-                    let (x, y) = (w[(i, p)], w[(i, q)]);
-                    alpha += x * x;
-                    beta += y * y;
-                    gamma += x * y;
-                }
+                let (alpha, beta) = (norms[p], norms[q]);
+                let gamma: f64 = w
+                    .column(p)
+                    .iter()
+                    .zip(w.column(q).iter())
+                    .take(live)
+                    .map(|(x, y)| x * y)
+                    .sum();
                 if gamma == 0.0
                     || alpha <= negligible
                     || beta <= negligible
@@ -139,13 +146,14 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
                     continue;
                 }
                 rotated = true;
-                // The smaller root of t² + 2ζt − 1 = 0 zeroes the new inner product.
                 let zeta = (beta - alpha) / (2.0 * gamma);
                 let t = zeta.signum() / (zeta.abs() + math::hypot(1.0, zeta));
                 let c = 1.0 / math::hypot(1.0, t);
                 let s = c * t;
                 rotate_columns(&mut w, live, p, q, c, s);
                 rotate_columns(&mut v, N, p, q, c, s);
+                norms[p] = alpha - t * gamma;
+                norms[q] = beta + t * gamma;
             }
         }
         if !rotated {
@@ -200,10 +208,11 @@ fn rotate_columns<const R: usize, const C: usize>(
     c: f64,
     s: f64,
 ) {
-    for i in 0..rows {
-        let (x, y) = (m[(i, p)], m[(i, q)]);
-        m[(i, p)] = c * x - s * y;
-        m[(i, q)] = s * x + c * y;
+    let (mut cp, mut cq) = m.columns_range_pair_mut(p, q);
+    for (x, y) in cp.iter_mut().zip(cq.iter_mut()).take(rows) {
+        let (a, b) = (*x, *y);
+        *x = c * a - s * b;
+        *y = s * a + c * b;
     }
 }
 
