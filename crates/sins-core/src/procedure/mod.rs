@@ -219,8 +219,9 @@ pub struct ProcedureConfig {
     /// tenth of that direction's (unknown) size. Exact zeros of the design (a series not run)
     /// give shares of exactly 0 or 1.
     pub observability_tol: f64,
-    /// `Consistent` model: Gauss–Newton relinearisations. Default 2: the two-vector start is
-    /// within |Φ| ≈ 10⁻³ rad, so the second pass leaves a linearisation error of |Φ|⁴ ≈ 10⁻¹².
+    /// `Consistent` model: Gauss–Newton relinearisations. Default 3: from the two-vector start
+    /// (|Φ| ≈ 10⁻³ rad) the second pass leaves ~10⁻⁹ deg/h in the gyro biases, the third
+    /// reaches rounding level, so that the sample path and the readings level agree to it.
     pub iterations: usize,
     /// Relative tolerance of the check that every turn happened: the turn angle measured from
     /// the readings (the rotation of the specific force, or of the horizontal Earth rate for a
@@ -257,7 +258,7 @@ impl Default for ProcedureConfig {
             accel_quantization_m_s: 0.0,
             paper_rank_rtol: 1e-8,
             observability_tol: 0.1,
-            iterations: 2,
+            iterations: 3,
             turn_check_rtol: Some(0.3),
         }
     }
