@@ -55,16 +55,29 @@ def test_log_errors(tmp_path):
         sp.read_mcap(tmp_path / "e.mcap", topic="/nope")
 
 
+def _shared_psins():
+    """The shared real recording (``$SINS_DATA_DIR``, default ``../shared/data``); under
+    ``CI=true`` a missing file is a failure."""
+    import os
+
+    data = pathlib.Path(os.environ.get("SINS_DATA_DIR", ROOT.parent / "shared" / "data"))
+    path = data / "psins-lasergyro" / "lasergyro.imu"
+    if not path.exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{path} is missing (CI=true)")
+        pytest.skip(f"{path} not found; set SINS_DATA_DIR")
+    return path
+
+
 def test_read_psins(tmp_path):
-    src = ROOT / "fuzz" / "corpus" / "read_psins" / "head.imu"
-    if not src.exists():
-        pytest.skip("no PSINS sample in the repository")
-    # The fuzz seed is the head of the real recording, cut inside its last row: drop that row.
-    lines = src.read_text().splitlines()[:-1]
+    # The head of the real recording (header and the first rows), and the same cut inside a row.
+    lines = _shared_psins().read_text().splitlines()[:80]
     path = tmp_path / "head.imu"
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(sp.LogError, match="line 69"):
-        sp.read_psins(src)
+    cut = tmp_path / "cut.imu"
+    cut.write_text("\n".join(lines[:-1] + [lines[-1].rsplit(" ", 2)[0]]) + "\n")
+    with pytest.raises(sp.LogError, match="line 80"):
+        sp.read_psins(cut)
     rec = sp.read_psins(path)
     h = rec["header"]
     n = len(rec["t_s"])
