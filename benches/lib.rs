@@ -6,17 +6,14 @@
 //! as [`sins_rig::pipeline::calibrate_readings_level`] computes them) and a Monte Carlo driver
 //! for single-thread and all-core trial rates.
 
-use nalgebra::Matrix3;
-use sins_core::attitude::exp_so3;
 use sins_core::filters::{MeasuredTurn, PositionReading};
-use sins_core::frame::LocalFrame;
 use sins_core::procedure::{
     Calibration, ObservationModel, PositionTag, Procedure, ProcedureConfig, ProcedureError,
     TurnSource,
 };
 use sins_core::units::MRAD;
 use sins_rig::experiment::{PaperConditions, SensorDraw};
-use sins_rig::pipeline::{calibrate_readings_level, position_tags, PipelineError};
+use sins_rig::pipeline::{calibrate_readings_level, readings_level, PipelineError};
 use sins_rig::prelude::*;
 use sins_rig::sim::{trial_rng, RngStream};
 
@@ -78,35 +75,14 @@ pub fn procedure_config(
     })
 }
 
-/// The readings of every position of a scenario at the readings level, in feeding order: the
-/// exact dwell means with the realised IMU errors, and the exact turns between dwells (the same
-/// construction as [`calibrate_readings_level`]).
+/// The readings of every position of a scenario at the readings level, in feeding order
+/// ([`sins_rig::pipeline::readings_level`]: the exact dwell means with the realised IMU errors,
+/// and the exact turns between dwells).
 pub fn readings(sc: &Scenario, cfg: &ProcedureConfig) -> Result<Vec<Fed>, PipelineError> {
-    let tags = position_tags(&sc.schedule, cfg)?;
-    let sim = Simulator::new(sc)?;
-    let imu = sim.imu();
-    let w_n = sc.site.site()?.earth_rate(LocalFrame::Onhe);
-    let mut out = Vec::new();
-    let mut prev: Option<(Matrix3<f64>, f64)> = None;
-    for d in Simulator::dwells(sc)? {
-        let Some(tag) = tags.get(d.step_index).copied().flatten() else {
-            continue;
-        };
-        let (w, f) = imu.apply_mean(&d.rate_s, &d.specific_force_s);
-        let r = PositionReading {
-            t_start_s: d.start_s,
-            t_end_s: d.end_s,
-            ..PositionReading::from_means(w, f, d.end_s - d.start_s)
-        };
-        let c = d.attitude.dcm();
-        let turn = prev.map(|(c_prev, t_prev)| {
-            let t = d.start_s - t_prev;
-            MeasuredTurn::exact(c * exp_so3(&(-w_n * t)) * c_prev.transpose(), t)
-        });
-        out.push((tag, r, turn.filter(|_| tag.index > 0)));
-        prev = Some((c, d.end_s));
-    }
-    Ok(out)
+    Ok(readings_level(sc, cfg)?
+        .into_iter()
+        .map(|r| (r.tag, r.reading, r.turn))
+        .collect())
 }
 
 /// The procedure from per-position readings: construct, feed every position, finish.
