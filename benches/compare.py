@@ -3,8 +3,9 @@ Monte Carlo at the readings level, and the Python call overhead of sins_py.
 
     python benches/compare.py [--trials N] [--numpy-trials N] [--batch N]
 
-The Rust figures come from ``cargo run --release -p sins-benches --example mc_rate`` (sins_py
-does not expose a Monte Carlo entry point yet; when it does, time it here instead). A numpy
+The Rust figures come from ``cargo run --release -p sins-benches --example mc_rate`` (the Paper
+model alone, like the baseline); ``sins_py.monte_carlo`` is timed too, which runs all four methods
+of the paper experiment per trial (two-vector, Paper, Consistent, Consistent with gyro turns). A numpy
 trial, like a Rust one, is the draw of the sensor and turn errors, the exact mean readings of
 the ten positions and the procedure; the procedure alone is timed too.
 """
@@ -55,6 +56,29 @@ def rust_rates(trials: int, batch: int) -> dict:
     return json.loads(out)
 
 
+def _sins_py():
+    try:
+        import sins_py as sp
+    except ImportError:
+        sys.path.insert(0, str(ROOT / "python"))
+        try:
+            import sins_py as sp
+        except ImportError:
+            return None
+    return sp
+
+
+def sins_py_rates(trials: int) -> dict | None:
+    """Trials/s of ``sins_py.monte_carlo`` (readings level, all four methods per trial)."""
+    sp = _sins_py()
+    if sp is None:
+        return None
+    sp.monte_carlo(trials=4, threads=1)
+    one = _best(lambda: sp.monte_carlo(trials=trials, threads=1), repeat=3)
+    allc = _best(lambda: sp.monte_carlo(trials=trials), repeat=3)
+    return {"one": trials / one, "all": trials / allc}
+
+
 def python_overhead(batch: int) -> dict | None:
     try:
         import sins_py as sp
@@ -92,8 +116,10 @@ def main() -> None:
                        ("consistent_trials_per_s_1", "sins Consistent model, 1 thread"),
                        ("consistent_trials_per_s_all", "sins Consistent model, all cores")]:
         print(f"{label:38s}{r[key]:12.0f}{r[key] / np_full:10.1f}")
-    print("(sins_py has no Monte Carlo entry point yet: the sins rows are the Rust example"
-          " mc_rate, run by this script)")
+    spr = sins_py_rates(max(a.numpy_trials, 50))
+    if spr is not None:
+        print(f"{'sins_py.monte_carlo (4 methods), 1 thread':38s}{spr['one']:12.0f}{spr['one'] / np_full:10.1f}")
+        print(f"{'sins_py.monte_carlo (4 methods), all':38s}{spr['all']:12.0f}{spr['all'] / np_full:10.1f}")
     ov = python_overhead(a.batch)
     n = r["two_vector_batch"]
     rust_s = r["two_vector_batch_rust_s"]
