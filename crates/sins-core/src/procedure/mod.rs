@@ -233,16 +233,13 @@ pub struct ProcedureConfig {
 impl Default for ProcedureConfig {
     fn default() -> Self {
         ProcedureConfig {
-            site: Site::with_gravity(
-                60.0 * crate::units::DEG,
-                0.0,
-                crate::earth::normal_gravity(60.0 * crate::units::DEG, 0.0),
-            )
-            .unwrap_or(Site {
-                latitude_rad: 1.0471975511965976,
+            // The paper's site, 60° N at sea level, with normal gravity (a valid site by
+            // construction, so no check is needed).
+            site: Site {
+                latitude_rad: 60.0 * crate::units::DEG,
                 height_m: 0.0,
-                gravity_m_s2: 9.819,
-            }),
+                gravity_m_s2: crate::earth::normal_gravity(60.0 * crate::units::DEG, 0.0),
+            },
             model: ObservationModel::default(),
             delta_rad: core::f64::consts::FRAC_PI_8,
             n_turns: 4,
@@ -403,8 +400,8 @@ pub struct SeriesDiagnostics {
     pub unknowns: usize,
     /// Condition number of the scaled (weighted) design matrix of that solve.
     pub condition_number: f64,
-    /// RMS of the gyro residuals `y − H x` of the series [rad/s] (`Paper` series 2/3: of the
-    /// model-free gyro readings minus the calibrated prediction is not part of the model: 0).
+    /// RMS of the gyro residuals `y − H x` of the series [rad/s] (0 for `Paper` series 2 and 3,
+    /// whose model has no gyro rows).
     pub gyro_residual_rms_rad_s: f64,
     /// RMS of the accelerometer residuals of the series [m/s²] (`Paper` series 1: 0).
     pub accel_residual_rms_m_s2: f64,
