@@ -230,26 +230,7 @@ impl DynSqrtInfoAccumulator {
         let k = self.unknowns();
         check_len("prior mean", k, mean.len())?;
         check_len("prior std_dev", k, std_dev.len())?;
-        for i in 0..k {
-            if !mean[i].is_finite() {
-                return Err(LsqError::NonFinite {
-                    what: "prior mean",
-                    row: i,
-                });
-            }
-            if std_dev[i].is_nan() {
-                return Err(LsqError::NonFinite {
-                    what: "prior std_dev",
-                    row: i,
-                });
-            }
-            if std_dev[i] <= 0.0 {
-                return Err(LsqError::InvalidStdDev {
-                    row: i,
-                    std_dev: std_dev[i],
-                });
-            }
-        }
+        super::check_prior(mean, std_dev)?;
         for i in 0..k {
             self.scratch.fill(0.0);
             self.scratch[i] = 1.0;

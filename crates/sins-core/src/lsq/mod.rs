@@ -164,6 +164,29 @@ impl fmt::Display for LsqError {
 
 impl core::error::Error for LsqError {}
 
+/// Checks a prior for the accumulators' `add_prior`: finite means, standard deviations > 0
+/// (∞ allowed: no information), the index of the first bad entry in the error.
+pub(crate) fn check_prior(mean: &[f64], std_dev: &[f64]) -> Result<(), LsqError> {
+    for (i, (&m, &s)) in mean.iter().zip(std_dev).enumerate() {
+        if !m.is_finite() {
+            return Err(LsqError::NonFinite {
+                what: "prior mean",
+                row: i,
+            });
+        }
+        if s.is_nan() {
+            return Err(LsqError::NonFinite {
+                what: "prior std_dev",
+                row: i,
+            });
+        }
+        if s <= 0.0 {
+            return Err(LsqError::InvalidStdDev { row: i, std_dev: s });
+        }
+    }
+    Ok(())
+}
+
 /// Options of the rank-revealing solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]

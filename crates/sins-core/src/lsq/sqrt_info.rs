@@ -128,26 +128,7 @@ impl<const K: usize> SqrtInfoAccumulator<K> {
         mean: &SVector<f64, K>,
         std_dev: &SVector<f64, K>,
     ) -> Result<(), LsqError> {
-        for i in 0..K {
-            if !mean[i].is_finite() {
-                return Err(LsqError::NonFinite {
-                    what: "prior mean",
-                    row: i,
-                });
-            }
-            if std_dev[i].is_nan() {
-                return Err(LsqError::NonFinite {
-                    what: "prior std_dev",
-                    row: i,
-                });
-            }
-            if std_dev[i] <= 0.0 {
-                return Err(LsqError::InvalidStdDev {
-                    row: i,
-                    std_dev: std_dev[i],
-                });
-            }
-        }
+        super::check_prior(mean.as_slice(), std_dev.as_slice())?;
         for i in 0..K {
             let w = 1.0 / (std_dev[i] * std_dev[i]);
             let mut e = SVector::<f64, K>::zeros();
