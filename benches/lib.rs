@@ -94,6 +94,15 @@ pub fn run_procedure(cfg: &ProcedureConfig, fed: &[Fed]) -> Result<Calibration, 
     p.finish()
 }
 
+/// [`run_procedure`] on a procedure that already exists: [`Procedure::reset`], feed, finish.
+pub fn rerun_procedure(p: &mut Procedure, fed: &[Fed]) -> Result<Calibration, ProcedureError> {
+    p.reset();
+    for (tag, r, turn) in fed {
+        p.feed_with_turn(*tag, r, turn.as_ref())?;
+    }
+    p.finish()
+}
+
 /// One Monte Carlo trial at the readings level: draw the trial, run the procedure with `model`
 /// from the scenario's readings ([`calibrate_readings_level`]); returns the azimuth of the
 /// result (so that the work cannot be optimised away).

@@ -9,13 +9,13 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use faer::Mat;
 use nalgebra::{SMatrix, SVector, Vector3};
-use sins_benches::{paper_trial, procedure_config, readings, run_procedure, Fed};
+use sins_benches::{paper_trial, procedure_config, readings, rerun_procedure, run_procedure, Fed};
 use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
 use sins_core::lsq::{
     default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
 };
-use sins_core::procedure::{ObservationModel, ProcedureConfig, Series};
+use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, Series};
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
 
 /// The readings of trial 0 of the paper's Monte Carlo and the options of a model.
@@ -205,6 +205,12 @@ fn bench_procedure(c: &mut Criterion) {
         let (cfg, fed) = trial0(model, measured);
         g.bench_function(id, |b| {
             b.iter(|| run_procedure(black_box(&cfg), black_box(&fed)))
+        });
+        // The same on one reused `Procedure` (`reset`, feed, finish): what a Monte Carlo loop
+        // or flight software that aligns more than once pays per alignment.
+        let mut p = Procedure::new(cfg).unwrap();
+        g.bench_function(id.replace("from_readings", "reused"), |b| {
+            b.iter(|| rerun_procedure(&mut p, black_box(&fed)))
         });
     }
     g.finish();

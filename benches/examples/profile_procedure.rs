@@ -1,12 +1,13 @@
 //! Runs the procedure from per-position readings many times, for profiling:
 //! `valgrind --tool=callgrind target/release/examples/profile_procedure paper 200`.
 //!
-//! Arguments: `paper` | `consistent` | `gyro_turns`, and the number of runs (default 1000).
+//! Arguments: `paper` | `consistent` | `gyro_turns`, the number of runs (default 1000), and
+//! `reuse` to run one `Procedure` with `reset` instead of constructing one per run.
 
 use std::hint::black_box;
 
-use sins_benches::{paper_trial, procedure_config, readings, run_procedure};
-use sins_core::procedure::ObservationModel;
+use sins_benches::{paper_trial, procedure_config, readings, rerun_procedure, run_procedure};
+use sins_core::procedure::{ObservationModel, Procedure};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -19,13 +20,17 @@ fn main() {
     let (sc, _) = paper_trial(2018, 0);
     let cfg = procedure_config(&sc, model, measured).expect("paper site");
     let fed = readings(&sc, &cfg).expect("readings");
+    let reuse = args.get(3).map(String::as_str) == Some("reuse");
+    let mut p = Procedure::new(cfg).expect("procedure");
     let t = std::time::Instant::now();
     let mut acc = 0.0;
     for _ in 0..runs {
-        acc += run_procedure(black_box(&cfg), black_box(&fed))
-            .expect("procedure")
-            .euler
-            .heading_rad;
+        let cal = if reuse {
+            rerun_procedure(&mut p, black_box(&fed))
+        } else {
+            run_procedure(black_box(&cfg), black_box(&fed))
+        };
+        acc += cal.expect("procedure").euler.heading_rad;
     }
     let dt = t.elapsed().as_secs_f64();
     println!(

@@ -96,11 +96,24 @@ fn check_greville<const M: usize, const N: usize>(
             (p - reference).amax()
         );
     }
-    let own = svd(a).unwrap().pseudo_inverse(1e-8);
+    let own_svd = svd(a).unwrap();
+    let own = own_svd.pseudo_inverse(1e-8);
     prop_assert!(
         close(p.iter(), own.iter(), tol),
         "Greville = Jacobi SVD pinv"
     );
+    // The null-space share from A⁺A against the one from the SVD's null-space basis.
+    for j in 0..N {
+        let share2: f64 = (rank..N).map(|c| own_svd.v[(j, c)].powi(2)).sum();
+        // Compared squared: 1 − (A⁺A)_jj is what carries the rounding error (~ε·κ²).
+        prop_assert!(
+            (g.null_space_share[j].powi(2) - share2).abs() <= 1e-9,
+            "null-space share of unknown {}: Greville {} vs SVD {}",
+            j,
+            g.null_space_share[j],
+            share2.sqrt()
+        );
+    }
     Ok(())
 }
 

@@ -42,6 +42,21 @@ fn run_with(
     turn_error: impl Fn(usize) -> f64,
     measured: bool,
 ) -> (Calibration, Matrix3<f64>) {
+    let mut p = Procedure::new(cfg).unwrap();
+    let c = feed_all(&mut p, e, turn_error, measured, usize::MAX);
+    (p.finish().unwrap(), c)
+}
+
+/// Feeds the first `limit` positions of the schedule of [`run_with`] into `p`; returns the true
+/// DCM of the last position fed.
+fn feed_all(
+    p: &mut Procedure,
+    e: &Errors,
+    turn_error: impl Fn(usize) -> f64,
+    measured: bool,
+    limit: usize,
+) -> Matrix3<f64> {
+    let cfg = *p.config();
     let g_n = cfg.site.specific_force(LocalFrame::Onhe);
     let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
     let mut c = Attitude::from_euler(
@@ -49,8 +64,8 @@ fn run_with(
         Euler::new(-88.0 * DEG, 0.3 * DEG, -0.2 * DEG),
     )
     .dcm();
-    let mut p = Procedure::new(cfg).unwrap();
     let mut k = 0;
+    let mut fed = 0;
     let series: &[Series] = if cfg.series3 {
         &[Series::One, Series::Two, Series::Three]
     } else {
@@ -61,6 +76,10 @@ fn run_with(
             c = turn_matrix(2, std::f64::consts::PI) * c;
         }
         for i in 0..=cfg.n_turns {
+            if fed == limit {
+                return c;
+            }
+            fed += 1;
             let mut turn = None;
             if i > 0 {
                 let dc = turn_matrix(s.turn_axis(), cfg.delta_rad + turn_error(k));
@@ -80,7 +99,43 @@ fn run_with(
             .unwrap();
         }
     }
-    (p.finish().unwrap(), c)
+    c
+}
+
+#[test]
+fn reset_is_as_new() {
+    // A procedure reused after `reset` gives the result of a new one to the bit, whatever was
+    // fed before (a whole run with other errors and turn errors, then part of another).
+    for model in [ObservationModel::Paper, ObservationModel::Consistent] {
+        for measured in [false, true] {
+            let cfg = ProcedureConfig {
+                model,
+                series3: true,
+                turns: if measured {
+                    TurnSource::Measured
+                } else {
+                    TurnSource::Commanded
+                },
+                ..ProcedureConfig::default()
+            };
+            let e = paper_errors(0b1_0110_1001);
+            let fresh = run_with(cfg, &e, |_| 0.0, measured).0;
+
+            let mut p = Procedure::new(cfg).unwrap();
+            let other = paper_errors(0b0_1001_0110);
+            let te = |k: usize| 1e-4 * (k as f64 - 3.0);
+            feed_all(&mut p, &other, te, measured, usize::MAX);
+            let first = p.finish().unwrap();
+            assert_ne!(first, fresh);
+            p.reset();
+            assert_eq!(p.expected(), Some(PositionTag::new(Series::One, 0)));
+            feed_all(&mut p, &other, te, measured, 7);
+            p.reset();
+            assert!(matches!(p.finish(), Err(ProcedureError::Incomplete { .. })));
+            feed_all(&mut p, &e, |_| 0.0, measured, usize::MAX);
+            assert_eq!(p.finish().unwrap(), fresh, "{model:?}, measured {measured}");
+        }
+    }
 }
 
 struct Worst {

@@ -241,7 +241,7 @@ fn with_kwargs(
 ///     accel_floor_m_s2: smallest standard error of a mean accelerometer reading [m/s²].
 ///     gyro_quantization_rad: LSB of the angle increments [rad], 0 if unknown.
 ///     accel_quantization_m_s: LSB of the velocity increments [m/s], 0 if unknown.
-///     paper_rank_rtol: relative rank tolerance of the Paper model's SVD.
+///     paper_rank_rtol: rank tolerance of the Paper model's Greville recursion (relative to ‖H‖_F).
 ///     observability_tol: share of a parameter in the undetermined directions above which it
 ///         is reported unobservable.
 ///     iterations: Gauss–Newton relinearisations of the consistent model (1..20).

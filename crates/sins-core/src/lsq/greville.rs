@@ -26,6 +26,11 @@ pub struct Greville<const N: usize, const M: usize> {
     pub rank: usize,
     /// Per column, `true` when it was taken to lie in the span of the columns before it.
     pub dependent: [bool; N],
+    /// Per unknown j, `‖(I − A⁺A) e_j‖ = √(1 − (A⁺A)_jj)`: the length of the projection of its
+    /// unit vector on the null space of A (A⁺A is the orthogonal projector on the row space),
+    /// 0 for an unknown the data determine, 1 for one they do not touch — the same quantity as
+    /// [`LsqSolution::null_space_share`](super::LsqSolution::null_space_share), without an SVD.
+    pub null_space_share: SVector<f64, N>,
 }
 
 /// The default relative tolerance of [`greville`] for an M×N matrix: `10⁴·max(M, N)·ε`
@@ -67,7 +72,18 @@ pub fn greville_pinv<const M: usize, const N: usize>(
 /// 1/ε-sized entries; a column that is legitimately small but independent (the
 /// `−Ω cos φ Ĉ_i(:,3)` column of eq. 7, ~10⁻⁵ of the bias columns) is kept as long as
 /// `tol` is below its relative size. `tol` is relative; [`default_tolerance`] is the default.
-/// The residual is re-orthogonalised once ("twice is enough") to keep `c_k` accurate.
+/// The residual is re-orthogonalised once ("twice is enough") when the first pass cancelled
+/// more than half of the column's norm², which keeps `c_k` accurate.
+///
+/// ```
+/// use nalgebra::SMatrix;
+/// use sins_core::lsq::{default_tolerance, greville};
+/// // The second column repeats the first: rank 1, and neither unknown is determined alone.
+/// let a = SMatrix::<f64, 3, 2>::new(1.0, 1.0, 2.0, 2.0, 0.0, 0.0);
+/// let g = greville(&a, default_tolerance::<3, 2>()).unwrap();
+/// assert_eq!((g.rank, g.dependent), (1, [false, true]));
+/// assert!((g.null_space_share[0] - 0.5f64.sqrt()).abs() < 1e-15);
+/// ```
 ///
 /// Errors: [`LsqError::NonFinite`] for NaN/∞ entries, [`LsqError::InvalidConfig`] when `tol` is
 /// negative or not finite. No allocation; O(M·N²) operations.
@@ -75,59 +91,141 @@ pub fn greville<const M: usize, const N: usize>(
     a: &SMatrix<f64, M, N>,
     tol: f64,
 ) -> Result<Greville<N, M>, LsqError> {
+    greville_rows(a, tol, M)
+}
+
+/// [`greville`] of the first `live` rows of `a` (the rows past them are taken as zero and their
+/// columns of A⁺ are zero): the fixed-size matrices of the procedure are sized for the longest
+/// schedule, and the rows of positions not run would only cost time.
+pub(crate) fn greville_rows<const M: usize, const N: usize>(
+    a: &SMatrix<f64, M, N>,
+    tol: f64,
+    live: usize,
+) -> Result<Greville<N, M>, LsqError> {
     if !(tol.is_finite() && tol >= 0.0) {
         return Err(LsqError::InvalidConfig {
             what: "greville tol",
             value: tol,
         });
     }
-    if let Some(idx) = a.iter().position(|x| !x.is_finite()) {
-        return Err(LsqError::NonFinite {
-            what: "matrix",
-            row: idx % M,
-        });
+    let live = live.min(M);
+    let mut scale = 0.0f64;
+    for col in a.column_iter() {
+        for (i, x) in col.iter().enumerate().take(live) {
+            if !x.is_finite() {
+                return Err(LsqError::NonFinite {
+                    what: "matrix",
+                    row: i,
+                });
+            }
+            scale = scale.max(x.abs());
+        }
     }
-    let mut dependent = [true; N];
-    let scale = a.amax();
+    debug_assert!(a.rows_range(live..).iter().all(|x| *x == 0.0));
+    let mut out = Greville {
+        pinv: SMatrix::zeros(),
+        rank: 0,
+        dependent: [true; N],
+        null_space_share: SVector::repeat(1.0),
+    };
     if scale == 0.0 {
-        return Ok(Greville {
-            pinv: SMatrix::zeros(),
-            rank: 0,
-            dependent,
-        });
+        return Ok(out);
     }
     // pinv(A) = pinv(A/s)/s; the scaled matrix has entries ≤ 1, so no norm overflows.
-    let a = a.unscale(scale);
-    let threshold = tol * math::sqrt(a.iter().map(|x| x * x).sum::<f64>());
-
-    // Rows k.. of `p` stay zero until column k is processed, so p·a_k is A_{k−1}⁺ a_k and
-    // A·d equals A_{k−1} d (d has no entries past k−1).
-    let mut p = SMatrix::<f64, N, M>::zeros();
-    let mut rank = 0;
-    for (k, dependent_k) in dependent.iter_mut().enumerate() {
-        let ak: SVector<f64, M> = a.column(k).into_owned();
-        let mut d: SVector<f64, N> = p * ak;
-        let mut c = ak - a * d;
-        let d2: SVector<f64, N> = p * c;
-        c -= a * d2;
-        d += d2;
-        let c_norm2 = c.dot(&c);
-
-        let b: SVector<f64, M> = if math::sqrt(c_norm2) > threshold {
-            *dependent_k = false;
-            rank += 1;
-            c / c_norm2
-        } else {
-            p.tr_mul(&d) / (1.0 + d.dot(&d))
-        };
-        p.ger(-1.0, &d, &b, 1.0);
-        p.set_row(k, &b.transpose());
+    // `rows[i]` is row i of A/s and `p[i]` column i of (A/s)⁺ (both N-vectors): the loops run
+    // over the live rows with fixed-length N-vector operations inside, which the compiler
+    // unrolls and vectorises (the entries j ≥ k of `d` are zero, and the columns k.. of
+    // A_{k−1}⁺ are zero, so the full-length products equal the truncated ones).
+    let mut rows = [[0.0f64; N]; M];
+    let mut norm2 = 0.0;
+    for (i, row) in rows.iter_mut().enumerate().take(live) {
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = a[(i, j)] / scale;
+            norm2 += *x * *x;
+        }
     }
-    Ok(Greville {
-        pinv: p.unscale(scale),
-        rank,
-        dependent,
-    })
+    let threshold = tol * math::sqrt(norm2);
+    let rows = &rows[..live];
+    let mut p = [[0.0f64; N]; M];
+    let p = &mut p[..live];
+    let mut c = [0.0f64; M];
+    let c = &mut c[..live];
+    for k in 0..N {
+        // d = A_{k−1}⁺ a_k, c = a_k − A_{k−1} d.
+        let mut d = [0.0f64; N];
+        let mut ak2 = 0.0;
+        for (pi, ri) in p.iter().zip(rows) {
+            axpy(ri[k], pi, &mut d);
+            ak2 += ri[k] * ri[k];
+        }
+        let mut c_norm2 = 0.0;
+        for (ci, ri) in c.iter_mut().zip(rows) {
+            *ci = ri[k] - dot(ri, &d);
+            c_norm2 += *ci * *ci;
+        }
+        // Re-orthogonalise when the first pass cancelled more than half of ‖a_k‖²: the
+        // Daniel–Gragg–Kaufman–Stewart criterion; without such cancellation one pass is as
+        // accurate as two.
+        if k > 0 && c_norm2 < 0.5 * ak2 {
+            let mut d2 = [0.0f64; N];
+            for (pi, ci) in p.iter().zip(c.iter()) {
+                axpy(*ci, pi, &mut d2);
+            }
+            c_norm2 = 0.0;
+            for (ci, ri) in c.iter_mut().zip(rows) {
+                *ci -= dot(ri, &d2);
+                c_norm2 += *ci * *ci;
+            }
+            for (dj, d2j) in d.iter_mut().zip(&d2) {
+                *dj += d2j;
+            }
+        }
+
+        // b (row k of A_k⁺) into `c`, then A_k⁺ = [A_{k−1}⁺ − d bᵀ; bᵀ].
+        if math::sqrt(c_norm2) > threshold {
+            out.dependent[k] = false;
+            out.rank += 1;
+            for ci in c.iter_mut() {
+                *ci /= c_norm2;
+            }
+        } else {
+            let dd = 1.0 + dot(&d, &d);
+            for (ci, pi) in c.iter_mut().zip(p.iter()) {
+                *ci = dot(pi, &d) / dd;
+            }
+        }
+        for (pi, bi) in p.iter_mut().zip(c.iter()) {
+            axpy(-bi, &d, pi);
+            pi[k] = *bi;
+        }
+    }
+    for j in 0..N {
+        // (A⁺A)_jj = (row j of A⁺)·(column j of A); the scales cancel.
+        let pjj: f64 = p.iter().zip(rows).map(|(pi, ri)| pi[j] * ri[j]).sum();
+        out.null_space_share[j] = math::sqrt((1.0 - pjj).max(0.0));
+        for (i, pi) in p.iter().enumerate() {
+            out.pinv[(j, i)] = pi[j] / scale;
+        }
+    }
+    Ok(out)
+}
+
+/// `Σ x_j y_j` over fixed-length vectors.
+#[inline(always)]
+fn dot<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
+    let mut s = 0.0;
+    for j in 0..N {
+        s += x[j] * y[j];
+    }
+    s
+}
+
+/// `y += α x` over fixed-length vectors.
+#[inline(always)]
+fn axpy<const N: usize>(alpha: f64, x: &[f64; N], y: &mut [f64; N]) {
+    for j in 0..N {
+        y[j] += alpha * x[j];
+    }
 }
 
 #[cfg(test)]
@@ -165,6 +263,31 @@ mod tests {
         let g = greville(&a, default_tolerance::<4, 2>()).unwrap();
         assert_eq!(g.rank, 1);
         assert!(g.pinv.amax() < 1.0);
+    }
+
+    #[test]
+    fn live_rows_equal_the_whole_matrix() {
+        // Rows past `live` are zero: the result is the full matrix's up to rounding, and the
+        // pseudo-inverse's columns of those rows are exactly zero.
+        let mut a = SMatrix::<f64, 9, 3>::zeros();
+        for i in 0..5 {
+            for j in 0..3 {
+                a[(i, j)] = ((i * 7 + j * 3) % 5) as f64 - 1.5 + (j as f64) * 0.25;
+            }
+        }
+        a.set_column(2, &(a.column(0) * 2.0 - a.column(1)));
+        let whole = greville(&a, 1e-10).unwrap();
+        let live = greville_rows(&a, 1e-10, 5).unwrap();
+        assert_eq!((live.rank, live.dependent), (2, [false, false, true]));
+        assert_eq!((whole.rank, whole.dependent), (live.rank, live.dependent));
+        assert!((whole.pinv - live.pinv).amax() < 1e-14);
+        assert!((whole.null_space_share - live.null_space_share).amax() < 1e-12);
+        assert!(live.pinv.columns(5, 4).iter().all(|x| *x == 0.0));
+        // The null vector ∝ (2, −1, −1)/√6: shares √(1 − (1 − v_j²)) = |v_j|.
+        let v = [2.0, -1.0, -1.0].map(|x: f64| x.abs() / 6f64.sqrt());
+        for j in 0..3 {
+            assert!((live.null_space_share[j] - v[j]).abs() < 1e-7);
+        }
     }
 
     #[test]

@@ -78,6 +78,7 @@ mod svd;
 #[cfg_attr(docsrs, doc(cfg(feature = "faer")))]
 pub mod dynamic;
 
+pub(crate) use greville::greville_rows;
 pub use greville::{default_tolerance, greville, greville_pinv, Greville};
 pub use sqrt_info::SqrtInfoAccumulator;
 pub use svd::{svd, Svd};

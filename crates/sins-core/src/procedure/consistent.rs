@@ -187,7 +187,11 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     // construction).
     sol.observable = geometry.observable;
     sol.rank = geometry.rank;
-    sol.condition_number = geometry.condition_number;
+    // The diagnostics' condition number ‖A‖_F‖A⁺‖_F over the determined directions (the null
+    // space of a series not run would make σ₁/σ_K infinite).
+    let sv = &geometry.singular_values;
+    let inv2: f64 = (0..geometry.rank).map(|j| 1.0 / (sv[j] * sv[j])).sum();
+    sol.condition_number = sv.norm() * math::sqrt(inv2);
 
     let est = |j: usize| -> Estimate {
         if sol.observable[j] {

@@ -30,8 +30,8 @@
 //! weighted by the inverse variance of the reading (its standard error, with a floor), so that a
 //! rank decision compares like with like: a direction of parameter space is *unobservable* when
 //! the data determine it worse than its expected size (`Consistent`: singular value of the
-//! scaled, weighted problem below 1), or when its singular value is below [`ProcedureConfig::paper_rank_rtol`]
-//! of the largest (`Paper`). An unobservable parameter is reported with
+//! scaled, weighted problem below 1), or when Greville's recursion finds its column's
+//! residual below [`ProcedureConfig::paper_rank_rtol`] of the matrix norm (`Paper`). An unobservable parameter is reported with
 //! `value: None` and is not used to correct the readings.
 //!
 //! # Sign conventions
@@ -209,9 +209,10 @@ pub struct ProcedureConfig {
     pub gyro_quantization_rad: f64,
     /// Quantum (LSB) of the velocity increments [m/s], 0 if unknown (as for the gyros).
     pub accel_quantization_m_s: f64,
-    /// `Paper` model: relative rank tolerance of the SVD of the scaled H (singular values below
-    /// this fraction of the largest are zero). Default 10⁻⁸: the exact degeneracies of eq. (13)
-    /// sit at 10⁻¹⁶, the weakest physical direction (d₂₂ − d₃₃) at 10⁻³.
+    /// `Paper` model: the rank tolerance of Greville's recursion on the scaled H — a column whose
+    /// component outside the span of the previous ones is below this fraction of ‖H‖_F is taken
+    /// as dependent ([`crate::lsq::greville`]). Default 10⁻⁸: the exact degeneracies of eq. (13)
+    /// leave residuals at 10⁻¹⁶, the weakest physical direction (d₂₂ − d₃₃) is at 10⁻³.
     pub paper_rank_rtol: f64,
     /// A parameter is reported unobservable when more than this share of its unit vector lies in
     /// the directions the data do not determine ([`crate::lsq::LsqSolution::null_space_share`]).
@@ -398,7 +399,9 @@ pub struct SeriesDiagnostics {
     pub rank: usize,
     /// Unknowns of that solve.
     pub unknowns: usize,
-    /// Condition number of the scaled (weighted) design matrix of that solve.
+    /// Condition number `‖A‖_F·‖A⁺‖_F` of the scaled (weighted) design matrix A of that solve
+    /// over the directions it determines (Frobenius norms; between σ₁/σ_r and r·σ₁/σ_r for rank
+    /// r). Finite whatever the null space: the unobservable directions are left out.
     pub condition_number: f64,
     /// RMS of the gyro residuals `y − H x` of the series [rad/s] (0 for `Paper` series 2 and 3,
     /// whose model has no gyro rows).
@@ -451,6 +454,7 @@ struct SeriesData {
 }
 
 impl SeriesData {
+    #[inline]
     fn empty() -> Self {
         SeriesData {
             readings: [PositionReading::from_means(Vector3::zeros(), Vector3::zeros(), 0.0);
@@ -515,6 +519,7 @@ pub fn turn_matrix(axis: usize, angle_rad: f64) -> Matrix3<f64> {
 
 impl Procedure {
     /// A procedure with the given options. Errors: [`ProcedureError::InvalidConfig`].
+    #[inline]
     pub fn new(cfg: ProcedureConfig) -> Result<Self, ProcedureError> {
         let bad = |what, value: f64| Err(ProcedureError::InvalidConfig { what, value });
         if !(cfg.delta_rad.is_finite()
@@ -591,9 +596,17 @@ impl Procedure {
         self.next
     }
 
-    /// Forgets every reading fed so far.
+    /// Forgets every reading fed so far: the procedure is as new, with the same options.
+    ///
+    /// O(1): the stored readings past each series' count are never read (a position is only
+    /// read after it has been fed again), so only the counts are cleared. Reusing one
+    /// `Procedure` this way (e.g. per Monte Carlo trial, or per alignment in flight software)
+    /// avoids constructing and moving its ~15 kB of fixed-size storage.
     pub fn reset(&mut self) {
-        self.data = [SeriesData::empty(); 3];
+        for d in &mut self.data {
+            d.fed = 0;
+            d.max_turn_deviation_rad = 0.0;
+        }
         self.next = Some(PositionTag::new(Series::One, 0));
     }
 

@@ -2,9 +2,9 @@
 //! its own with Greville's pseudo-inverse (eqs. 8 and 14).
 //!
 //! The matrices are stacked into fixed-size arrays of `MAX_POSITIONS` positions; the rows of
-//! positions not run are zero, which leaves `H⁺ y` unchanged. The unknowns are expressed in
-//! units of their expected size before the recursion (a change of units only, so that the rank
-//! tolerance compares like with like); their observability comes from an SVD of the same matrix.
+//! positions not run are zero and skipped. The unknowns are expressed in units of their expected
+//! size before the recursion (a change of units only, so that the rank tolerance compares like
+//! with like); their observability comes from the projector H⁺H of the same recursion.
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -14,7 +14,7 @@ use super::{
 };
 use crate::attitude::AttitudeError;
 use crate::frame::LocalFrame;
-use crate::lsq::{default_tolerance, greville, solve_batch_rows, LsqConfig};
+use crate::lsq::greville_rows;
 use crate::math;
 
 const ROWS: usize = 3 * MAX_POSITIONS;
@@ -30,11 +30,12 @@ struct PaperSeries<const N: usize> {
     residual_rms: f64,
 }
 
-/// `x = D (H D)⁺ y` by Greville, with observability and the covariance `H⁺ Σ H⁺ᵀ`.
+/// `x = D (H D)⁺ y` by Greville (eqs. 8, 14), with observability and the covariance
+/// `H⁺ Σ H⁺ᵀ`, from the scaled `hs = H D`; only its first `rows` rows are live.
 fn solve_series<const N: usize>(
     p: &Procedure,
     series: Series,
-    h: &SMatrix<f64, ROWS, N>,
+    hs: &SMatrix<f64, ROWS, N>,
     y: &SVector<f64, ROWS>,
     sigma: &SVector<f64, ROWS>,
     scale: &SVector<f64, N>,
@@ -44,47 +45,48 @@ fn solve_series<const N: usize>(
         series: Some(series),
         source,
     };
-    let hs = h * SMatrix::<f64, N, N>::from_diagonal(scale);
-    // Which parameters the data determine: the null space of the scaled H by SVD (the exact
-    // degeneracies of eq. 13 — Δa₁, Δϑ₀ and d₁₁ all enter only the constant X rows — have
-    // singular values at rounding level, far below any physical one).
-    let cfg = LsqConfig::default()
-        .with_rank_rtol(p.cfg.paper_rank_rtol)
-        .with_observability_tol(p.cfg.observability_tol);
-    // Rows past `rows` are zero (positions not run): the SVD skips them.
-    let svd = solve_batch_rows(&hs, y, None, &cfg, rows).map_err(lsq_err)?;
-    // Greville's recursion (eqs. 8, 14) on the whole H, with a rank tolerance at rounding level
-    // so that the exact degeneracies are taken as such and H⁺ is the Moore–Penrose inverse.
-    let g = greville(&hs, default_tolerance::<ROWS, N>()).map_err(lsq_err)?;
+    // Greville's recursion on the scaled H with the configured rank tolerance: the exact
+    // degeneracies of eq. (13) — Δa₁, Δϑ₀ and d₁₁ all enter only the constant X rows — leave
+    // residuals at rounding level, far below any physical direction, and are taken as
+    // dependent columns. Which parameters the data determine follows from the same H⁺: the
+    // null-space share √(1 − (H⁺H)_jj) of each unit vector.
+    let g = greville_rows(hs, p.cfg.paper_rank_rtol, rows).map_err(lsq_err)?;
     let z = g.pinv * y;
     let x = z.component_mul(scale);
     // Covariance of the Greville estimate itself: H⁺ Σ H⁺ᵀ, in SI units.
-    let mut ps_half = g.pinv;
-    for (k, mut col) in ps_half.column_iter_mut().enumerate() {
-        col *= sigma[k];
+    let mut cov = SMatrix::<f64, N, N>::zeros();
+    for (k, sk) in sigma.iter().enumerate().take(rows) {
+        let ck = g.pinv.column(k) * *sk;
+        cov.ger(1.0, &ck, &ck, 1.0);
     }
-    let ps = ps_half * ps_half.transpose();
-    let d = SMatrix::<f64, N, N>::from_diagonal(scale);
-    let cov = d * ps * d;
+    for a in 0..N {
+        for b in 0..N {
+            cov[(a, b)] *= scale[a] * scale[b];
+        }
+    }
     let mut std = SVector::<f64, N>::zeros();
     let mut observable = [false; N];
     for j in 0..N {
-        observable[j] = svd.observable[j];
+        observable[j] = g.null_space_share[j] <= p.cfg.observability_tol;
         std[j] = if observable[j] {
             math::sqrt(cov[(j, j)].max(0.0))
         } else {
             f64::INFINITY
         };
     }
-    let r = y - h * x;
+    let mut rss = 0.0;
+    for i in 0..rows {
+        let ri = y[i] - hs.row(i).transpose().dot(&z);
+        rss += ri * ri;
+    }
     Ok(PaperSeries {
         x,
         std,
         observable,
         cov,
         rank: g.rank,
-        condition: svd.condition_number,
-        residual_rms: math::sqrt(r.norm_squared() / rows as f64),
+        condition: hs.norm() * g.pinv.norm(),
+        residual_rms: math::sqrt(rss / rows as f64),
     })
 }
 
@@ -110,7 +112,14 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     let omega_cos = cfg.site.horizontal_earth_rate();
     let s = &cfg.scales;
 
-    // Series 1, eq. (7): y_ωi = ω̃_i − Ĉ_i ω_n = [E3 | −Ω cos φ Ĉ_i(:,3)] (Δω, Δψ₀).
+    let scale1 = SVector::<f64, 4>::new(
+        s.gyro_bias_rad_s,
+        s.gyro_bias_rad_s,
+        s.gyro_bias_rad_s,
+        s.attitude_rad,
+    );
+    // Series 1, eq. (7): y_ωi = ω̃_i − Ĉ_i ω_n = [E3 | −Ω cos φ Ĉ_i(:,3)] (Δω, Δψ₀); `h` holds
+    // H D, the columns in the units of `scale1`.
     let c0 = p.two_vector_at(PositionTag::new(Series::One, 0), p.reading(Series::One, 0))?;
     let mut h = SMatrix::<f64, ROWS, 4>::zeros();
     let mut y = SVector::<f64, ROWS>::zeros();
@@ -123,18 +132,12 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
         let (sw, _) = p.row_sigmas(r);
         for j in 0..3 {
             let row = 3 * i + j;
-            h[(row, j)] = 1.0;
-            h[(row, 3)] = -omega_cos * ci[(j, 2)];
+            h[(row, j)] = scale1[j];
+            h[(row, 3)] = -omega_cos * ci[(j, 2)] * scale1[3];
             y[row] = yi[j];
             sig[row] = sw[j];
         }
     }
-    let scale1 = SVector::<f64, 4>::new(
-        s.gyro_bias_rad_s,
-        s.gyro_bias_rad_s,
-        s.gyro_bias_rad_s,
-        s.attitude_rad,
-    );
     let s1 = solve_series(p, Series::One, &h, &y, &sig, &scale1, rows)?;
     let gyro_bias = [0, 1, 2].map(|j| estimate(s1.x[j], s1.std[j], s1.observable[j]));
     let diag1 = SeriesDiagnostics {
@@ -183,10 +186,10 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
             let (_, sa) = p.row_sigmas(r);
             for j in 0..3 {
                 let row = 3 * i + j;
-                h[(row, j)] = 1.0;
-                h[(row, 3)] = -g * ci[(j, 0)];
-                h[(row, 4)] = g * ci[(j, 2)];
-                h[(row, 5 + j)] = g * ci[(j, 1)];
+                h[(row, j)] = scale2[j];
+                h[(row, 3)] = -g * ci[(j, 0)] * scale2[3];
+                h[(row, 4)] = g * ci[(j, 2)] * scale2[4];
+                h[(row, 5 + j)] = g * ci[(j, 1)] * scale2[5 + j];
                 y[row] = yi[j];
                 sig[row] = sa[j];
             }
