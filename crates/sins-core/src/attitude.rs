@@ -130,6 +130,24 @@ pub struct Attitude {
 }
 
 impl Attitude {
+    /// The linear map of [`AttitudeError::euler_error`] at this attitude: Euler-angle errors
+    /// (δψ, δϑ, δγ) [rad] per attitude error Φ (ONHE components) [rad], `M⁻¹` of the Euler
+    /// kinematics `Φ = δψ ∂Φ/∂ψ + δϑ ∂Φ/∂ϑ + δγ ∂Φ/∂γ`. `None` at pitch ±90° (gimbal lock),
+    /// where the kinematics are singular.
+    pub fn euler_error_jacobian(&self) -> Option<Matrix3<f64>> {
+        let e = self.euler();
+        // Body-to-NED DCM of the FRD body axes.
+        let c_ned_frd = (FRD_FROM_FLU * self.dcm * LocalFrame::Ned.to(self.frame)).transpose();
+        let (sp, cp) = (math::sin(e.heading_rad), math::cos(e.heading_rad));
+        // Axes of the Euler rotations in NED: down, the rotated y (east after heading), body x.
+        let ax_psi = Vector3::new(0.0, 0.0, 1.0);
+        let ax_theta = Vector3::new(-sp, cp, 0.0);
+        let ax_gamma = c_ned_frd.column(0).into_owned();
+        let m = Matrix3::from_columns(&[ax_psi, ax_theta, ax_gamma]);
+        // C_est = C_true (I − [Φ×]) means the estimated body axes are the true ones rotated by +Φ
+        // about the local-level axes; Euler increments follow from the kinematics d = M⁻¹ Φ.
+        m.try_inverse().map(|mi| mi * LocalFrame::Ned.from_onhe())
+    }
     /// The attitude from a DCM `C` (`x_s = C x_n`), checked to be a rotation to 1e-9.
     pub fn from_dcm(frame: LocalFrame, dcm: Matrix3<f64>) -> Result<Self, Error> {
         check_finite(&dcm, "attitude DCM")?;
@@ -277,21 +295,9 @@ impl AttitudeError {
     /// At pitch ±90° (gimbal lock) the kinematics are singular; then it returns the exact
     /// difference of the Euler angles of `est` and the truth it implies.
     pub fn euler_error(&self, est: &Attitude) -> Euler {
-        let e = est.euler();
-        // Body-to-NED DCM of the FRD body axes.
-        let c_ned_frd = (FRD_FROM_FLU * est.dcm * LocalFrame::Ned.to(est.frame)).transpose();
-        let (sp, cp) = (math::sin(e.heading_rad), math::cos(e.heading_rad));
-        // Axes of the Euler rotations in NED: down, the rotated y (east after heading), body x.
-        let ax_psi = Vector3::new(0.0, 0.0, 1.0);
-        let ax_theta = Vector3::new(-sp, cp, 0.0);
-        let ax_gamma = c_ned_frd.column(0).into_owned();
-        let m = Matrix3::from_columns(&[ax_psi, ax_theta, ax_gamma]);
-        // C_est = C_true (I − [Φ×]) means the estimated body axes are the true ones rotated by +Φ
-        // about the local-level axes; Euler increments follow from the kinematics d = M⁻¹ Φ.
-        let phi_ned = LocalFrame::Ned.from_onhe() * self.phi_onhe_rad;
-        match m.try_inverse() {
-            Some(mi) => {
-                let d = mi * phi_ned;
+        match est.euler_error_jacobian() {
+            Some(k) => {
+                let d = k * self.phi_onhe_rad;
                 Euler::new(d.x, d.y, d.z)
             }
             None => est

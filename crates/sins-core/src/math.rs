@@ -58,3 +58,42 @@ mod imp {
 }
 
 pub use imp::*;
+
+/// `√(x² + y²)` with one square root when the squares can neither overflow nor lose the
+/// result to underflow (the larger magnitude within 10^±150), [`hypot`] otherwise: the libm
+/// call is several times slower, and only its range safety is needed in the rotations.
+#[inline]
+pub fn hypot_fast(x: f64, y: f64) -> f64 {
+    let m = x.abs().max(y.abs());
+    if m < 1e150 && m > 1e-150 {
+        sqrt(x * x + y * y)
+    } else {
+        hypot(x, y)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hypot_fast_over_the_whole_range() {
+        for (x, y) in [
+            (3.0, 4.0),
+            (1e-200, 0.0),
+            (3e200, 4e200),
+            (3e-200, 4e-200),
+            (1e140, 1e-140),
+            (0.0, 0.0),
+            (-5.0, 12.0),
+        ] {
+            let (f, h) = (hypot_fast(x, y), hypot(x, y));
+            assert!(
+                (f - h).abs() <= 2.0 * f64::EPSILON * h,
+                "{x} {y}: {f} vs {h}"
+            );
+        }
+        assert!(hypot_fast(f64::NAN, 1.0).is_nan());
+        assert_eq!(hypot_fast(f64::INFINITY, 1.0), f64::INFINITY);
+    }
+}

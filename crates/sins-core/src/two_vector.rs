@@ -11,7 +11,7 @@
 //!
 //! No latitude enters the method; it enters only its error model.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::attitude::{Attitude, AttitudeError, Euler};
 use crate::error::{check_finite, Error};
@@ -132,4 +132,47 @@ pub fn two_vector_error_model(
         phi,
         euler: phi.euler_error(truth),
     })
+}
+
+/// The linear map of [`two_vector_error_model`]: the attitude error Φ (ONHE components) [rad]
+/// per sensor-axes accelerometer bias (columns 0..3, per m/s²) and gyro bias (columns 3..6, per
+/// rad/s), at the attitude `truth`: `Φ = J (δa_s, δω_s)`.
+///
+/// Errors as [`two_vector_error_model`] ([`Error::PolarLatitude`]).
+///
+/// ```
+/// use nalgebra::{SVector, Vector3};
+/// use sins_core::prelude::*;
+/// use sins_core::two_vector::{two_vector_error_jacobian, two_vector_error_model, TwoVectorConfig};
+/// let site = Site::new(60.0 * DEG, 0.0).unwrap();
+/// let truth = Attitude::from_euler(LocalFrame::Onhe, Euler::new(0.3, 0.01, -0.02));
+/// let (da, dw) = (Vector3::new(1e-3, -2e-3, 5e-4), Vector3::new(1e-7, 3e-8, -2e-7));
+/// let cfg = TwoVectorConfig::default();
+/// let j = two_vector_error_jacobian(&truth, &site, &cfg).unwrap();
+/// let phi = j * SVector::<f64, 6>::from_iterator(da.iter().chain(dw.iter()).copied());
+/// let m = two_vector_error_model(&truth, &site, &da, &dw, &cfg).unwrap();
+/// assert!((phi - m.phi.phi_onhe_rad).norm() < 1e-15);
+/// ```
+pub fn two_vector_error_jacobian(
+    truth: &Attitude,
+    site: &Site,
+    cfg: &TwoVectorConfig,
+) -> Result<SMatrix<f64, 3, 6>, Error> {
+    let max_lat = core::f64::consts::FRAC_PI_2 - cfg.min_angle_rad;
+    site.check_alignable(max_lat)?;
+    let c_onhe = truth.in_frame(LocalFrame::Onhe).dcm();
+    let g = site.gravity_m_s2;
+    let (s, c) = (math::sin(site.latitude_rad), math::cos(site.latitude_rad));
+    let omega_h = site.horizontal_earth_rate();
+    // δa_N = C(:,1)·δa_s, δa_E = C(:,3)·δa_s, δω_E = C(:,3)·δω_s (x_s = C x_n).
+    let north = c_onhe.column(0);
+    let east = c_onhe.column(2);
+    let mut j = SMatrix::<f64, 3, 6>::zeros();
+    for k in 0..3 {
+        j[(0, k)] = -east[k] / g;
+        j[(1, k)] = -(east[k] / g) * (s / c);
+        j[(1, 3 + k)] = east[k] / omega_h;
+        j[(2, k)] = north[k] / g;
+    }
+    Ok(j)
 }

@@ -162,6 +162,37 @@ impl<const K: usize> SqrtInfoAccumulator<K> {
         finish(&self.r, &self.z, self.rss, self.rows, cfg)
     }
 
+    /// The solution `x = R⁻¹ z` and its covariance `σ² R⁻¹R⁻ᵀ` by back substitution, for a
+    /// regular R: every pivot finite and above `10⁻¹⁰·max|r_ii|` — `None` otherwise, and then
+    /// the rank-revealing [`solve`](Self::solve) is the way. O(K³/3) instead of the SVD's
+    /// sweeps; for a problem that is full rank by construction (the `Consistent` model with its
+    /// null space pinned by pseudo-observations) it is the same least-squares solution.
+    pub(crate) fn solve_regular(
+        &self,
+        noise_sigma: f64,
+    ) -> Option<(SVector<f64, K>, SMatrix<f64, K, K>)> {
+        let d_max = (0..K).map(|i| self.r[(i, i)].abs()).fold(0.0, f64::max);
+        if !(d_max.is_finite() && d_max > 0.0)
+            || (0..K).any(|i| !(self.r[(i, i)].abs() > 1e-10 * d_max))
+        {
+            return None;
+        }
+        // X = R⁻¹ (upper triangular), column by column: R X_j = e_j.
+        let mut x_inv = SMatrix::<f64, K, K>::zeros();
+        for j in 0..K {
+            for i in (0..=j).rev() {
+                let mut s = if i == j { 1.0 } else { 0.0 };
+                for k in i + 1..=j {
+                    s -= self.r[(i, k)] * x_inv[(k, j)];
+                }
+                x_inv[(i, j)] = s / self.r[(i, i)];
+            }
+        }
+        let x = x_inv * self.z;
+        let cov = (x_inv * x_inv.transpose()) * (noise_sigma * noise_sigma);
+        (x.iter().chain(cov.iter()).all(|v| v.is_finite())).then_some((x, cov))
+    }
+
     /// Rotates `√w·(hᵀ, y)` into `(R, z)` with Givens rotations, one per nonzero entry.
     fn rotate_in(&mut self, h: &SVector<f64, K>, y: f64, w: f64) {
         if w == 0.0 {
@@ -176,7 +207,7 @@ impl<const K: usize> SqrtInfoAccumulator<K> {
                 continue;
             }
             let rjj = self.r[(j, j)];
-            let rho = math::hypot(rjj, hj);
+            let rho = math::hypot_fast(rjj, hj);
             let (c, s) = (rjj / rho, hj / rho);
             self.r[(j, j)] = rho;
             h[j] = 0.0;
@@ -197,6 +228,27 @@ impl<const K: usize> SqrtInfoAccumulator<K> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn regular_solve_equals_the_svd_solve() {
+        let mut acc = SqrtInfoAccumulator::<3>::new();
+        let h = SMatrix::<f64, 4, 3>::new(
+            1.0, 0.5, -0.2, 0.3, 2.0, 0.1, -1.0, 0.4, 3.0, 0.7, -0.6, 1.5,
+        );
+        let y = SVector::<f64, 4>::new(1.0, -2.0, 0.5, 3.0);
+        acc.add_rows(&h, &y, None).unwrap();
+        let (x, cov) = acc.solve_regular(0.5).unwrap();
+        let svd = acc
+            .solve(&LsqConfig::default().with_noise_sigma(0.5))
+            .unwrap();
+        assert!((x - svd.x).amax() < 1e-13);
+        assert!((cov - svd.covariance).amax() < 1e-13);
+        // A singular R (a parameter no row touches) is left to the SVD.
+        let mut acc = SqrtInfoAccumulator::<2>::new();
+        acc.add_row(&SVector::<f64, 2>::new(1.0, 0.0), 1.0, 1.0)
+            .unwrap();
+        assert_eq!(acc.solve_regular(1.0), None);
+    }
 
     #[test]
     fn triangular_and_consistent() {

@@ -126,18 +126,14 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
         // Column norms are recomputed once a sweep and updated exactly after each rotation
         // (α' = α − tγ, β' = β + tγ), which saves two of the three dot products of a pair.
         for j in 0..N {
-            norms[j] = w.column(j).iter().take(live).map(|x| x * x).sum();
+            let c = &w.as_slice()[j * M..j * M + live];
+            norms[j] = dot(c, c);
         }
         for p in 0..N {
             for q in p + 1..N {
                 let (alpha, beta) = (norms[p], norms[q]);
-                let gamma: f64 = w
-                    .column(p)
-                    .iter()
-                    .zip(w.column(q).iter())
-                    .take(live)
-                    .map(|(x, y)| x * y)
-                    .sum();
+                let ws = w.as_slice();
+                let gamma = dot(&ws[p * M..p * M + live], &ws[q * M..q * M + live]);
                 if gamma == 0.0
                     || alpha <= negligible
                     || beta <= negligible
@@ -147,8 +143,16 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
                 }
                 rotated = true;
                 let zeta = (beta - alpha) / (2.0 * gamma);
-                let t = zeta.signum() / (zeta.abs() + math::hypot(1.0, zeta));
-                let c = 1.0 / math::hypot(1.0, t);
+                // √(1 + ζ²) without `hypot` (a slow libm call at this rate): ζ² only
+                // overflows past 1e154, where √(1 + ζ²) = |ζ| to the last bit; |t| ≤ 1.
+                let az = zeta.abs();
+                let root = if az < 1e150 {
+                    math::sqrt(1.0 + az * az)
+                } else {
+                    az
+                };
+                let t = zeta.signum() / (az + root);
+                let c = 1.0 / math::sqrt(1.0 + t * t);
                 let s = c * t;
                 rotate_columns(&mut w, live, p, q, c, s);
                 rotate_columns(&mut v, N, p, q, c, s);
@@ -199,7 +203,27 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
     Ok((w * scale, sigma * scale, v))
 }
 
-/// Rotates columns p, q of the first `rows` rows of `m`.
+/// `Σ x_i y_i` in four interleaved partial sums (a single running sum is bound by the latency
+/// of the additions).
+#[inline]
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for l in 0..4 {
+            s[l] += a[l] * b[l];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+/// Rotates columns p < q of the first `rows` rows of `m`.
 fn rotate_columns<const R: usize, const C: usize>(
     m: &mut SMatrix<f64, R, C>,
     rows: usize,
@@ -208,8 +232,10 @@ fn rotate_columns<const R: usize, const C: usize>(
     c: f64,
     s: f64,
 ) {
-    let (mut cp, mut cq) = m.columns_range_pair_mut(p, q);
-    for (x, y) in cp.iter_mut().zip(cq.iter_mut()).take(rows) {
+    debug_assert!(p < q);
+    let (lo, hi) = m.as_mut_slice().split_at_mut(q * R);
+    let (cp, cq) = (&mut lo[p * R..p * R + rows], &mut hi[..rows]);
+    for (x, y) in cp.iter_mut().zip(cq.iter_mut()) {
         let (a, b) = (*x, *y);
         *x = c * a - s * b;
         *y = s * a + c * b;

@@ -158,26 +158,31 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
                     source,
                 })?;
         }
-        let x = acc
-            .solve(
-                &LsqConfig::default()
-                    .with_rank_rtol(1e-14)
-                    .with_observability_tol(cfg.observability_tol),
-            )
-            .map_err(|source| ProcedureError::LeastSquares {
-                series: None,
-                source,
-            })?;
+        // Full rank by construction: back substitution. The SVD only for a pathological R.
+        let (x, cov) = match acc.solve_regular(1.0) {
+            Some(s) => s,
+            None => acc
+                .solve(
+                    &LsqConfig::default()
+                        .with_rank_rtol(1e-14)
+                        .with_observability_tol(cfg.observability_tol),
+                )
+                .map(|s| (s.x, s.covariance))
+                .map_err(|source| ProcedureError::LeastSquares {
+                    series: None,
+                    source,
+                })?,
+        };
         // Relinearise: Ĉ_s ← Ĉ_s exp([Φ_s×]) (C_true = C_est (I + [Φ×])).
         for s in p.series_run() {
             let k = 9 + 3 * s.index();
-            let phi = Vector3::new(x.x[k] * d[k], x.x[k + 1] * d[k + 1], x.x[k + 2] * d[k + 2]);
+            let phi = Vector3::new(x[k] * d[k], x[k + 1] * d[k + 1], x[k + 2] * d[k + 2]);
             c0[s.index()] = c0[s.index()] * exp_so3(&phi);
         }
-        bias = Vector3::new(x.x[0] * d[0], x.x[1] * d[1], x.x[2] * d[2]);
-        sol = Some(x);
+        bias = Vector3::new(x[0] * d[0], x[1] * d[1], x[2] * d[2]);
+        sol = Some((x, cov));
     }
-    let (Some(mut sol), Some(geometry)) = (sol, structure) else {
+    let (Some((x, cov)), Some(geometry)) = (sol, structure) else {
         return Err(ProcedureError::InvalidConfig {
             what: "iterations",
             value: 0.0,
@@ -185,19 +190,19 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     };
     // Observability is the geometry's; rank and condition too (the data solve is full rank by
     // construction).
-    sol.observable = geometry.observable;
-    sol.rank = geometry.rank;
+    let observable = geometry.observable;
+    let rank = geometry.rank;
     // The diagnostics' condition number ‖A‖_F‖A⁺‖_F over the determined directions (the null
     // space of a series not run would make σ₁/σ_K infinite).
     let sv = &geometry.singular_values;
     let inv2: f64 = (0..geometry.rank).map(|j| 1.0 / (sv[j] * sv[j])).sum();
-    sol.condition_number = sv.norm() * math::sqrt(inv2);
+    let condition_number = sv.norm() * math::sqrt(inv2);
 
     let est = |j: usize| -> Estimate {
-        if sol.observable[j] {
+        if observable[j] {
             Estimate {
-                value: Some(sol.x[j] * d[j]),
-                std_dev: sol.std_dev[j] * d[j],
+                value: Some(x[j] * d[j]),
+                std_dev: math::sqrt(cov[(j, j)].max(0.0)) * d[j],
                 observable: true,
             }
         } else {
@@ -210,14 +215,14 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     let mut covariance = nalgebra::SMatrix::<f64, 9, 9>::zeros();
     for a in 0..9 {
         for b in 0..9 {
-            covariance[(a, b)] = sol.covariance[(a, b)] * d[a] * d[b];
+            covariance[(a, b)] = cov[(a, b)] * d[a] * d[b];
         }
     }
 
     // Residuals per series after the last relinearisation, with the final estimates.
     let mut x_si = SVector::<f64, K>::zeros();
     for j in 0..9 {
-        x_si[j] = if sol.observable[j] { sol.x[j] } else { 0.0 };
+        x_si[j] = if observable[j] { x[j] } else { 0.0 };
     }
     let mut series = [None; 3];
     let unknowns = 9 + 3 * runs.iter().filter(|r| **r).count();
@@ -239,9 +244,9 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
         series[s.index()] = Some(SeriesDiagnostics {
             series: s,
             positions: n + 1,
-            rank: sol.rank,
+            rank,
             unknowns,
-            condition_number: sol.condition_number,
+            condition_number,
             gyro_residual_rms_rad_s: math::sqrt(sw2 / m),
             accel_residual_rms_m_s2: math::sqrt(sa2 / m),
             initial_attitude_error: AttitudeError {

@@ -52,7 +52,9 @@ use crate::filters::{MeasuredTurn, PositionReading};
 use crate::frame::{LocalFrame, Site};
 use crate::lsq::LsqError;
 use crate::math;
-use crate::two_vector::{two_vector, two_vector_error_model, TwoVectorConfig};
+use crate::two_vector::{
+    two_vector, two_vector_error_jacobian, two_vector_error_model, TwoVectorConfig,
+};
 use crate::units::{DEG_PER_HOUR, G0};
 
 /// The largest number of turns per series.
@@ -918,17 +920,30 @@ impl Procedure {
         }
         // E: (δa, δω) → Euler errors, from the linear error model of eq. (2).
         let mut e = SMatrix::<f64, 3, 6>::zeros();
-        let z = Vector3::zeros();
-        for j in 0..6 {
-            let mut v = Vector3::zeros();
-            v[j % 3] = 1.0;
-            let (dw, da) = if j < 3 { (v, z) } else { (z, v) };
-            let m = two_vector_error_model(att, &self.cfg.site, &da, &dw, &self.cfg.two_vector)
-                .map_err(|source| ProcedureError::Alignment {
-                    position: PositionTag::new(Series::One, 0),
-                    source,
-                })?;
-            e.set_column(j, &m.euler.to_vector());
+        let alignment = |source| ProcedureError::Alignment {
+            position: PositionTag::new(Series::One, 0),
+            source,
+        };
+        if let Some(k) = att.euler_error_jacobian() {
+            let j = two_vector_error_jacobian(att, &self.cfg.site, &self.cfg.two_vector)
+                .map_err(alignment)?;
+            let kj = k * j;
+            // Columns of `kj`: (δa, δω); of `e`: (δω, δa).
+            e.fixed_columns_mut::<3>(0)
+                .copy_from(&kj.fixed_columns::<3>(3));
+            e.fixed_columns_mut::<3>(3)
+                .copy_from(&kj.fixed_columns::<3>(0));
+        } else {
+            // At gimbal lock the Euler errors are not linear in Φ: eq. (2) column by column.
+            let z = Vector3::zeros();
+            for j in 0..6 {
+                let mut v = Vector3::zeros();
+                v[j % 3] = 1.0;
+                let (dw, da) = if j < 3 { (v, z) } else { (z, v) };
+                let m = two_vector_error_model(att, &self.cfg.site, &da, &dw, &self.cfg.two_vector)
+                    .map_err(alignment)?;
+                e.set_column(j, &m.euler.to_vector());
+            }
         }
         let el = e * l;
         let pe = el * p * el.transpose();
