@@ -33,6 +33,7 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{finite_all, non_negative, RigError};
+use crate::noise::{round, NoiseRng};
 use crate::serde_util::mat3_rows;
 use crate::units::*;
 
@@ -495,6 +496,8 @@ impl ImuErrors {
 pub(crate) struct TriadState {
     k: Matrix3<f64>,
     bias: Vector3<f64>,
+    /// Whether a Gauss–Markov or random-walk term is on (the bias varies).
+    varying: bool,
     /// White increment noise σ per sample: `density·√dt`.
     white_sigma: f64,
     gm_phi: f64,
@@ -510,23 +513,25 @@ pub(crate) struct TriadState {
 impl TriadState {
     /// Set up for sample interval `dt`; the Gauss–Markov state starts stationary (drawn from
     /// `rng`), the random walk at 0.
-    pub(crate) fn new<R: Rng + ?Sized>(t: &TriadErrors, dt: f64, rng: &mut R) -> Self {
+    pub(crate) fn new(t: &TriadErrors, dt: f64, rng: &mut NoiseRng) -> Self {
         let (gm_phi, gm_drive, gm) = if t.gauss_markov.is_on() {
             let phi = (-dt / t.gauss_markov.tau_s).exp();
             let s = t.gauss_markov.sigma;
-            let g0 = Vector3::from_fn(|_, _| s * rng.sample::<f64, _>(StandardNormal));
+            let g0 = rng.normal3() * s;
             (phi, s * (1.0 - phi * phi).sqrt(), g0)
         } else {
             (0.0, 0.0, Vector3::zeros())
         };
+        let rw_step = t.random_walk * dt.sqrt();
         TriadState {
             k: t.k_matrix(),
             bias: t.bias,
+            varying: gm_drive > 0.0 || rw_step > 0.0,
             white_sigma: t.noise_density * dt.sqrt(),
             gm_phi,
             gm_drive,
             gm,
-            rw_step: t.random_walk * dt.sqrt(),
+            rw_step,
             rw: Vector3::zeros(),
             lsb: t.quantization_lsb,
             inv_lsb: if t.quantization_lsb > 0.0 {
@@ -544,43 +549,51 @@ impl TriadState {
         self.bias + self.gm + self.rw
     }
 
-    /// The erroneous increment for a true increment `x` over `dt` (`extra` is added before the
-    /// noise, e.g. the g-sensitivity term), then the time-varying states advance one sample.
-    #[inline(always)]
-    pub(crate) fn apply<R: Rng + ?Sized>(
-        &mut self,
+    /// The constant part of the erroneous increment for a true increment `x` over `dt`:
+    /// `K x + b dt + extra` (`extra` e.g. the g-sensitivity term). While the table dwells it is
+    /// the same for every sample, so the simulator computes it once per dwell.
+    #[inline]
+    pub(crate) fn constant_part(
+        &self,
         x: &Vector3<f64>,
         extra: &Vector3<f64>,
         dt: f64,
-        rng: &mut R,
     ) -> Vector3<f64> {
-        let mut y = self.k * x + self.current_bias() * dt + extra;
+        self.k * x + self.bias * dt + extra
+    }
+
+    /// The output increment from its constant part `y0` ([`Self::constant_part`]): the
+    /// time-varying bias and the white noise added, quantized; then the time-varying states
+    /// advance one sample. Draws 3 normals per noise term that is on (white, Gauss–Markov,
+    /// random walk, in that order).
+    #[inline(always)]
+    pub(crate) fn finish(
+        &mut self,
+        y0: &Vector3<f64>,
+        dt: f64,
+        rng: &mut NoiseRng,
+    ) -> Vector3<f64> {
+        let mut y = *y0;
+        if self.varying {
+            y += (self.gm + self.rw) * dt;
+        }
         if self.white_sigma > 0.0 {
-            y += normal3(rng) * self.white_sigma;
+            y += rng.normal3() * self.white_sigma;
         }
         if self.gm_drive > 0.0 {
-            self.gm = self.gm * self.gm_phi + normal3(rng) * self.gm_drive;
+            self.gm = self.gm * self.gm_phi + rng.normal3() * self.gm_drive;
         }
         if self.rw_step > 0.0 {
-            self.rw += normal3(rng) * self.rw_step;
+            self.rw += rng.normal3() * self.rw_step;
         }
         if self.lsb > 0.0 {
             let v = y + self.remainder;
-            let q = (v * self.inv_lsb).map(f64::round) * self.lsb;
+            let q = (v * self.inv_lsb).map(round) * self.lsb;
             self.remainder = v - q;
             y = q;
         }
         y
     }
-}
-
-#[inline(always)]
-fn normal3<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
-    Vector3::new(
-        rng.sample(StandardNormal),
-        rng.sample(StandardNormal),
-        rng.sample(StandardNormal),
-    )
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@
 //! - [`turntable`]: the platform, the mount matrix Q, the turn profile and the table's errors.
 //! - [`schedule`]: turns and dwells as data (TOML / JSON), the paper's schedule, two-position.
 //! - [`sim`]: the scenario and the streaming simulator with its truth.
+//! - [`noise`]: the simulator's random numbers (xoshiro256++, exact ziggurat normals).
 //! - [`allan`]: Allan deviation, to check noise against datasheets.
 //!
 //! ## Notation
@@ -48,6 +49,7 @@ pub mod error;
 pub mod experiment;
 pub mod imu;
 pub mod log;
+pub mod noise;
 pub mod pipeline;
 pub mod schedule;
 pub(crate) mod serde_util;

@@ -18,7 +18,14 @@
 //! duration (it holds one entry per schedule step). A trial's random numbers come from
 //! ChaCha8 keyed by [`seed_for_trial`]`(seed, trial)`, with separate streams for the turntable
 //! errors, the IMU's turn-on constants and the noise, so [`Simulator::dwells`] reproduces the
-//! simulator's attitudes without generating samples, and trials are independent.
+//! simulator's attitudes without generating samples, and trials are independent. The noise
+//! itself is drawn from xoshiro256++ keyed by the noise stream ([`noise_rng`], [`crate::noise`]).
+//!
+//! # Cost per sample
+//! Inside a dwell a sample costs its noise draws and the quantizer: the true increments and
+//! the constant error terms (`K Δθ + b dt + G Δv`) are computed once per dwell. A sample in a
+//! turn evaluates the turn at 5 quadrature nodes, each one `sin_cos` and a few vector
+//! products ([`TurnFast`]).
 
 use std::path::Path;
 
@@ -31,6 +38,7 @@ use sins_core::frame::{LocalFrame, Site};
 
 use crate::error::{finite, non_negative, RigError};
 use crate::imu::{ImuErrors, TriadState};
+use crate::noise::NoiseRng;
 use crate::schedule::{PaperSchedule, Schedule, SeriesTag, Step};
 use crate::turntable::{InitialPlatform, TurnErrorRealisation, TurnProfile, Turntable};
 
@@ -278,6 +286,13 @@ pub fn trial_rng(seed: u64, trial: u64, stream: RngStream) -> ChaCha8Rng {
     rng
 }
 
+/// The noise generator of trial `trial` of a run seeded with `seed`: xoshiro256++ keyed by
+/// the trial's ChaCha8 [`RngStream::Noise`] stream (ChaCha8 is too slow for 18 normals per
+/// sample; it still derives the key, so trials are independent streams).
+pub fn noise_rng(seed: u64, trial: u64) -> NoiseRng {
+    NoiseRng::from_rng(&mut trial_rng(seed, trial, RngStream::Noise))
+}
+
 /// One IMU output sample: increments over `[t_s − dt_s, t_s]` in sensor axes.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ImuSample {
@@ -370,6 +385,77 @@ impl Wobble {
     }
 }
 
+/// The constants of a wobbling turn that make one evaluation of the turn's state cost one
+/// `sin_cos`: |ε(φ)| is the amplitude for every φ (e_b ⟂ e_c), so the coefficients of
+/// `exp(−[ε×])` and of the left Jacobian are constant, and `sincos(φ₀ + θ)` follows from
+/// `sincos θ` by the addition theorem.
+#[derive(Debug, Clone)]
+struct WobbleFast {
+    amp: f64,
+    eb: Vector3<f64>,
+    ec: Vector3<f64>,
+    sin_phi0: f64,
+    cos_phi0: f64,
+    /// `exp(−[ε×]) = I − α[ε×] + β[ε×]²` (exp_so3's coefficients at |ε|).
+    alpha: f64,
+    beta: f64,
+    /// `J_l(−ε) = I − b[ε×] + c[ε×]²` (left_jacobian's coefficients at |ε|).
+    jb: f64,
+    jc: f64,
+}
+
+impl WobbleFast {
+    fn new(wb: &Wobble) -> Self {
+        let t2 = wb.amp * wb.amp;
+        let (alpha, beta) = if t2 < 1e-12 {
+            (
+                1.0 - t2 / 6.0 + t2 * t2 / 120.0,
+                0.5 - t2 / 24.0 + t2 * t2 / 720.0,
+            )
+        } else {
+            (wb.amp.sin() / wb.amp, (1.0 - wb.amp.cos()) / t2)
+        };
+        let (jb, jc) = left_jacobian_coefficients(t2);
+        let (sin_phi0, cos_phi0) = wb.phi0.sin_cos();
+        WobbleFast {
+            amp: wb.amp,
+            eb: wb.eb,
+            ec: wb.ec,
+            sin_phi0,
+            cos_phi0,
+            alpha,
+            beta,
+            jb,
+            jc,
+        }
+    }
+
+    /// ε, ε̇/θ̇ and the maps `exp(−[ε×])`, `J_l(−ε)` at the bearing φ₀ + θ given `sincos θ`.
+    #[inline(always)]
+    fn at(&self, s: f64, c: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let sp = self.sin_phi0 * c + self.cos_phi0 * s;
+        let cp = self.cos_phi0 * c - self.sin_phi0 * s;
+        (
+            self.amp * (self.eb * cp + self.ec * sp),
+            self.amp * (self.ec * cp - self.eb * sp),
+        )
+    }
+
+    /// `exp(−[ε×]) x`.
+    #[inline(always)]
+    fn rotate(&self, eps: &Vector3<f64>, x: &Vector3<f64>) -> Vector3<f64> {
+        let ex = eps.cross(x);
+        x - ex * self.alpha + eps.cross(&ex) * self.beta
+    }
+
+    /// `J_l(−ε) d`.
+    #[inline(always)]
+    fn jacobian(&self, eps: &Vector3<f64>, d: &Vector3<f64>) -> Vector3<f64> {
+        let ed = eps.cross(d);
+        d - ed * self.jb + eps.cross(&ed) * self.jc
+    }
+}
+
 #[derive(Debug, Clone)]
 struct TurnSeg {
     axis: usize,
@@ -382,13 +468,51 @@ struct TurnSeg {
     /// Sign of the commanded angle.
     sign: f64,
     wobble: Option<Wobble>,
+    fast: TurnFast,
+}
+
+/// Per-turn constants of the fast evaluation (quadrature nodes and the truth during turns):
+/// `P(θ) = A(θ) R(θ) M₀` with `R(θ) = exp(−θ[u×]) = cos θ I − sin θ [u×] + (1 − cos θ) u uᵀ`,
+/// `M₀ = exp([ε(φ₀)×]) P_start` and `A = exp(−[ε(φ₀+θ)×])` (I without wobble), so the
+/// integrands `P ω_n`, `P g_n` need `R` only on the two constant vectors `M₀ ω_n`, `M₀ g_n`.
+#[derive(Debug, Clone)]
+struct TurnFast {
+    m0: Matrix3<f64>,
+    /// `[u×] M₀` and `u uᵀ M₀`.
+    k_m0: Matrix3<f64>,
+    uu_m0: Matrix3<f64>,
+    /// `M₀ ω_n`, `u × M₀ ω_n`, `u (u · M₀ ω_n)`; the same for `g_n`.
+    vw: [Vector3<f64>; 3],
+    vg: [Vector3<f64>; 3],
+    wobble: Option<WobbleFast>,
+}
+
+impl TurnFast {
+    fn new(
+        u: &Vector3<f64>,
+        p0: &Matrix3<f64>,
+        wobble: Option<&Wobble>,
+        w_n: &Vector3<f64>,
+        g_n: &Vector3<f64>,
+    ) -> Self {
+        let m0 = wobble.map_or(*p0, |wb| wb.a0_inv * p0);
+        let split = |v: Vector3<f64>| [v, u.cross(&v), u * u.dot(&v)];
+        TurnFast {
+            m0,
+            k_m0: skew(u) * m0,
+            uu_m0: (u * u.transpose()) * m0,
+            vw: split(m0 * w_n),
+            vg: split(m0 * g_n),
+            wobble: wobble.map(WobbleFast::new),
+        }
+    }
 }
 
 impl TurnSeg {
     /// Platform attitude `P` and platform rate relative to ONHE (platform axes) at `t` s into
-    /// the turn.
-    #[inline]
-    fn state(&self, t: f64) -> (Matrix3<f64>, Vector3<f64>, f64) {
+    /// the turn, from the definitions (`exp_so3`, left Jacobian). The timeline takes the end
+    /// attitude of every turn from here, so the dwells' truth does not depend on the fast path.
+    fn state_exact(&self, t: f64) -> (Matrix3<f64>, Vector3<f64>, f64) {
         let (th_p, w_p) = self.profile.at(t);
         let th = self.scale * th_p;
         let thd = self.scale * w_p;
@@ -405,17 +529,67 @@ impl TurnSeg {
             }
         }
     }
+
+    /// [`Self::state_exact`] with the per-turn constants of [`TurnFast`] (one `sin_cos`; equal
+    /// to rounding).
+    #[inline]
+    fn state(&self, t: f64) -> (Matrix3<f64>, Vector3<f64>, f64) {
+        let (th_p, w_p) = self.profile.at(t);
+        let th = self.scale * th_p;
+        let thd = self.scale * w_p;
+        let (s, c) = th.sin_cos();
+        let f = &self.fast;
+        let rm0 = f.m0 * c - f.k_m0 * s + f.uu_m0 * (1.0 - c);
+        match &f.wobble {
+            None => (rm0, self.u * thd, th),
+            Some(wb) => {
+                let (eps, deps) = wb.at(s, c);
+                let p = Matrix3::from_columns(&[
+                    wb.rotate(&eps, &rm0.column(0).into_owned()),
+                    wb.rotate(&eps, &rm0.column(1).into_owned()),
+                    wb.rotate(&eps, &rm0.column(2).into_owned()),
+                ]);
+                let w = (wb.rotate(&eps, &self.u) + wb.jacobian(&eps, &deps)) * thd;
+                (p, w, th)
+            }
+        }
+    }
+
+    /// The integrands at `t` s into the turn, platform axes: the sensed rate `ω_p + P ω_n`
+    /// and specific force `P g_n` (the mount Q is applied to the integrals).
+    #[inline(always)]
+    fn integrand(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let (th_p, w_p) = self.profile.at(t);
+        let th = self.scale * th_p;
+        let thd = self.scale * w_p;
+        let (s, c) = th.sin_cos();
+        let f = &self.fast;
+        let rot = |v: &[Vector3<f64>; 3]| v[0] * c - v[1] * s + v[2] * (1.0 - c);
+        let (rw, rg) = (rot(&f.vw), rot(&f.vg));
+        match &f.wobble {
+            None => (self.u * thd + rw, rg),
+            Some(wb) => {
+                let (eps, deps) = wb.at(s, c);
+                let wp = (wb.rotate(&eps, &self.u) + wb.jacobian(&eps, &deps)) * thd;
+                (wp + wb.rotate(&eps, &rw), wb.rotate(&eps, &rg))
+            }
+        }
+    }
 }
 
-/// The left Jacobian of SO(3): `d/dt exp([a×]) = [(J_l(a) ȧ)×] exp([a×])`.
-fn left_jacobian(a: &Vector3<f64>) -> Matrix3<f64> {
-    let t2 = a.norm_squared();
-    let (b, c) = if t2 < 1e-8 {
+/// The coefficients `(b, c)` of the left Jacobian `I + b[a×] + c[a×]²` at `|a|² = t2`.
+fn left_jacobian_coefficients(t2: f64) -> (f64, f64) {
+    if t2 < 1e-8 {
         (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
     } else {
         let t = t2.sqrt();
         ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
-    };
+    }
+}
+
+/// The left Jacobian of SO(3): `d/dt exp([a×]) = [(J_l(a) ȧ)×] exp([a×])`.
+fn left_jacobian(a: &Vector3<f64>) -> Matrix3<f64> {
+    let (b, c) = left_jacobian_coefficients(a.norm_squared());
     let k = skew(a);
     Matrix3::identity() + k * b + k * k * c
 }
@@ -426,8 +600,11 @@ enum SegKind {
         c: Matrix3<f64>,
         w_s: Vector3<f64>,
         f_s: Vector3<f64>,
-        w_dt: Vector3<f64>,
-        f_dt: Vector3<f64>,
+        /// The constant parts of the gyro and accelerometer outputs of one sample
+        /// ([`TriadState::constant_part`] of `C ω_n dt`, `C g_n dt`): the same for every
+        /// sample of the dwell.
+        gyro_dt: Vector3<f64>,
+        accel_dt: Vector3<f64>,
     },
     Turn(Box<TurnSeg>),
 }
@@ -481,8 +658,8 @@ fn build_timeline(
             c,
             w_s: c * w_n,
             f_s: c * g_n,
-            w_dt: Vector3::zeros(),
-            f_dt: Vector3::zeros(),
+            gyro_dt: Vector3::zeros(),
+            accel_dt: Vector3::zeros(),
         }
     };
     for (i, step) in sc.schedule.steps.iter().enumerate() {
@@ -540,6 +717,7 @@ fn build_timeline(
                     wb.a0_inv = exp_so3(&wb.eps(wb.phi0).0);
                     wb
                 });
+                let fast = TurnFast::new(&u, &p, wobble.as_ref(), w_n, g_n);
                 let seg = TurnSeg {
                     axis: a,
                     u,
@@ -548,9 +726,10 @@ fn build_timeline(
                     scale: (angle_rad + err) / profile.angle_rad,
                     sign: angle_rad.signum(),
                     wobble,
+                    fast,
                 };
                 let dur = profile.duration_s();
-                let (p_end, _, _) = seg.state(dur);
+                let (p_end, _, _) = seg.state_exact(dur);
                 segments.push(Segment {
                     t0: t,
                     t1: t + dur,
@@ -611,7 +790,7 @@ pub struct Simulator {
     gyro: TriadState,
     accel: TriadState,
     g_sens: Option<Matrix3<f64>>,
-    rng: ChaCha8Rng,
+    rng: NoiseRng,
     turntable: TurnErrorRealisation,
 }
 
@@ -632,25 +811,28 @@ impl Simulator {
             .realise(&mut trial_rng(sc.seed, sc.trial, RngStream::ImuConstants));
         let mut tl = build_timeline(sc, &q, &w_n, &g_n, &tt)?;
         let dt = 1.0 / sc.sample_rate_hz;
+        let mut rng = noise_rng(sc.seed, sc.trial);
+        let gyro = TriadState::new(&imu.gyro, dt, &mut rng);
+        let accel = TriadState::new(&imu.accel, dt, &mut rng);
+        let g = imu.gyro_g_sensitivity_rad_s_per_m_s2;
+        let g_sens = (g != Matrix3::zeros()).then_some(g);
         for s in &mut tl.segments {
             if let SegKind::Dwell {
                 w_s,
                 f_s,
-                w_dt,
-                f_dt,
+                gyro_dt,
+                accel_dt,
                 ..
             } = &mut s.kind
             {
-                *w_dt = *w_s * dt;
-                *f_dt = *f_s * dt;
+                let (w_dt, f_dt) = (*w_s * dt, *f_s * dt);
+                *gyro_dt =
+                    gyro.constant_part(&w_dt, &g_sens.map_or(Vector3::zeros(), |g| g * f_dt), dt);
+                *accel_dt = accel.constant_part(&f_dt, &Vector3::zeros(), dt);
             }
         }
         finite(tl.duration_s, || "schedule duration".into())?;
         let n_samples = (tl.duration_s * sc.sample_rate_hz - 1e-6).ceil().max(0.0) as u64;
-        let mut rng = trial_rng(sc.seed, sc.trial, RngStream::Noise);
-        let gyro = TriadState::new(&imu.gyro, dt, &mut rng);
-        let accel = TriadState::new(&imu.accel, dt, &mut rng);
-        let g = imu.gyro_g_sensitivity_rad_s_per_m_s2;
         Ok(Simulator {
             dt,
             n_samples,
@@ -661,7 +843,7 @@ impl Simulator {
             segments: tl.segments,
             seg: 0,
             duration_s: tl.duration_s,
-            g_sens: (g != Matrix3::zeros()).then_some(g),
+            g_sens,
             imu,
             gyro,
             accel,
@@ -727,6 +909,7 @@ impl Simulator {
         a: f64,
         b: f64,
     ) -> (Vector3<f64>, Vector3<f64>) {
+        // Sums in platform axes; the constant mount Q is applied once at the end.
         let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
         let (la, lb) = (a - seg.t0, b - seg.t0);
         let [k1, k2] = ts.profile.breakpoints();
@@ -743,30 +926,19 @@ impl Simulator {
             for j in 0..m {
                 let mid = x0 + (j as f64 + 0.5) * h;
                 for &(x, wgt) in &GL5 {
-                    let t = mid + 0.5 * h * x;
-                    let (p, wp, _) = ts.state(t);
-                    let c = self.q * p;
+                    let (wi, fi) = ts.integrand(mid + 0.5 * h * x);
                     let wq = 0.5 * h * wgt;
-                    dth += (self.q * wp + c * self.w_n) * wq;
-                    dv += (c * self.g_n) * wq;
+                    dth += wi * wq;
+                    dv += fi * wq;
                 }
             }
         }
-        (dth, dv)
+        (self.q * dth, self.q * dv)
     }
 
-    /// The true increments over `[a, b]`, the truth at `b` and whether anything moved.
-    #[inline]
-    fn true_increments(&mut self, a: f64, b: f64) -> (Vector3<f64>, Vector3<f64>, bool) {
-        while self.segments[self.seg].t1 <= a && self.seg + 1 < self.segments.len() {
-            self.seg += 1;
-        }
-        let s = &self.segments[self.seg];
-        if let SegKind::Dwell { w_dt, f_dt, .. } = &s.kind {
-            if b <= s.t1 {
-                return (*w_dt, *f_dt, false);
-            }
-        }
+    /// The true increments over `[a, b]` that straddle segments or lie in a turn, and whether
+    /// anything moved (the caller has handled a sample inside one dwell).
+    fn true_increments(&self, a: f64, b: f64) -> (Vector3<f64>, Vector3<f64>, bool) {
         let (mut dth, mut dv, mut moving) = (Vector3::zeros(), Vector3::zeros(), false);
         let mut j = self.seg;
         while j < self.segments.len() && self.segments[j].t0 < b {
@@ -837,15 +1009,30 @@ impl Simulator {
         let a = self.k as f64 * self.dt;
         self.k += 1;
         let b = self.k as f64 * self.dt;
-        let (dth, dv, moving) = self.true_increments(a, b);
-        let extra = match &self.g_sens {
-            Some(g) => g * dv,
-            None => Vector3::zeros(),
+        while self.segments[self.seg].t1 <= a && self.seg + 1 < self.segments.len() {
+            self.seg += 1;
+        }
+        let s = &self.segments[self.seg];
+        let (y_gyro, y_accel, moving) = match &s.kind {
+            // Inside one dwell the constant parts are the dwell's.
+            SegKind::Dwell {
+                gyro_dt, accel_dt, ..
+            } if b <= s.t1 => (*gyro_dt, *accel_dt, false),
+            _ => {
+                let (dth, dv, moving) = self.true_increments(a, b);
+                let extra = match &self.g_sens {
+                    Some(g) => g * dv,
+                    None => Vector3::zeros(),
+                };
+                (
+                    self.gyro.constant_part(&dth, &extra, self.dt),
+                    self.accel.constant_part(&dv, &Vector3::zeros(), self.dt),
+                    moving,
+                )
+            }
         };
-        let dtheta = self.gyro.apply(&dth, &extra, self.dt, &mut self.rng);
-        let dvm = self
-            .accel
-            .apply(&dv, &Vector3::zeros(), self.dt, &mut self.rng);
+        let dtheta = self.gyro.finish(&y_gyro, self.dt, &mut self.rng);
+        let dvm = self.accel.finish(&y_accel, self.dt, &mut self.rng);
         Some((
             ImuSample {
                 t_s: b,
@@ -932,9 +1119,9 @@ mod tests {
         };
         for t in [0.3, 1.2, 2.0, 2.9] {
             let h = 1e-5;
-            let (p1, _, _) = ts.state(t - h);
-            let (p2, _, _) = ts.state(t + h);
-            let (p, w, _) = ts.state(t);
+            let (p1, _, _) = ts.state_exact(t - h);
+            let (p2, _, _) = ts.state_exact(t + h);
+            let (p, w, _) = ts.state_exact(t);
             // Ṗ = −[ω×] P
             let om = -(p2 - p1) / (2.0 * h) * p.transpose();
             let w_fd = Vector3::new(om[(2, 1)], om[(0, 2)], om[(1, 0)]);
@@ -942,6 +1129,38 @@ mod tests {
                 (w_fd - w).norm() < 1e-9 * w.norm().max(1e-3),
                 "{t}: {w_fd} vs {w}"
             );
+        }
+    }
+
+    /// The fast evaluation of a turn (one `sin_cos`, per-turn constants) equals the definition
+    /// to rounding, with and without wobble.
+    #[test]
+    fn fast_turn_state_equals_exact() {
+        for wobble in [0.0, 1e-3, 0.05] {
+            let mut sc = Scenario::paper(ImuErrors::none(), PaperSchedule::default());
+            sc.turntable.errors = TurntableErrors {
+                wobble_amplitude_rad: wobble,
+                axis_misalignment_rad: [[1e-3, -2e-3], [0.0, 0.0], [3e-3, 1e-3]],
+                per_turn_sigma_rad: 1e-4,
+                ..Default::default()
+            };
+            let sim = Simulator::new(&sc).unwrap();
+            for seg in &sim.segments {
+                let SegKind::Turn(ts) = &seg.kind else {
+                    continue;
+                };
+                for k in 0..=20 {
+                    let t = ts.profile.duration_s() * k as f64 / 20.0;
+                    let (p, w, th) = ts.state_exact(t);
+                    let (pf, wf, thf) = ts.state(t);
+                    assert_eq!(th, thf);
+                    assert!((p - pf).abs().max() < 1e-15, "{wobble} {t}: {}", p - pf);
+                    assert!((w - wf).norm() < 1e-15 * w.norm().max(1e-3), "{w} {wf}");
+                    let (wi, fi) = ts.integrand(t);
+                    assert!((wi - (w + p * sim.w_n)).norm() < 1e-15 * wi.norm(), "{wi}");
+                    assert!((fi - p * sim.g_n).norm() < 1e-15 * fi.norm(), "{fi}");
+                }
+            }
         }
     }
 
