@@ -32,12 +32,12 @@ struct PaperSeries<const N: usize> {
 
 /// `x = D (H D)⁺ y` by Greville (eqs. 8, 14), with observability and the covariance
 /// `H⁺ Σ H⁺ᵀ`, from the scaled `hs = H D`; only its first `rows` rows are live.
-fn solve_series<const N: usize>(
+fn solve_series<const R: usize, const N: usize>(
     p: &Procedure,
     series: Series,
-    hs: &SMatrix<f64, ROWS, N>,
-    y: &SVector<f64, ROWS>,
-    sigma: &SVector<f64, ROWS>,
+    hs: &SMatrix<f64, R, N>,
+    y: &SVector<f64, R>,
+    sigma: &SVector<f64, R>,
     scale: &SVector<f64, N>,
     rows: usize,
 ) -> Result<PaperSeries<N>, ProcedureError> {
@@ -103,6 +103,17 @@ fn estimate(value: f64, std: f64, observable: bool) -> Estimate {
 }
 
 pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
+    // The matrices are sized for the schedule's rows, 3(n + 1): the paper's n = 4 fills 15,
+    // and every product of the solve costs in proportion to the rows it is sized for.
+    match 3 * (p.cfg.n_turns + 1) {
+        r if r <= 15 => solve_rows::<15>(p),
+        r if r <= 27 => solve_rows::<27>(p),
+        _ => solve_rows::<ROWS>(p),
+    }
+}
+
+/// [`solve`] with `R ≥ 3(n + 1)` rows in the fixed-size matrices.
+fn solve_rows<const R: usize>(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     let cfg = &p.cfg;
     let n = cfg.n_turns;
     let rows = 3 * (n + 1);
@@ -121,9 +132,9 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
     // Series 1, eq. (7): y_ωi = ω̃_i − Ĉ_i ω_n = [E3 | −Ω cos φ Ĉ_i(:,3)] (Δω, Δψ₀); `h` holds
     // H D, the columns in the units of `scale1`.
     let c0 = p.two_vector_at(PositionTag::new(Series::One, 0), p.reading(Series::One, 0))?;
-    let mut h = SMatrix::<f64, ROWS, 4>::zeros();
-    let mut y = SVector::<f64, ROWS>::zeros();
-    let mut sig = SVector::<f64, ROWS>::zeros();
+    let mut h = SMatrix::<f64, R, 4>::zeros();
+    let mut y = SVector::<f64, R>::zeros();
+    let mut sig = SVector::<f64, R>::zeros();
     let (chain, _) = p.predicted_chain(Series::One, &c0, &Vector3::zeros());
     for i in 0..=n {
         let r = p.reading(Series::One, i);
@@ -173,9 +184,9 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
             continue;
         }
         let c0 = p.two_vector_at(PositionTag::new(series, 0), p.reading(series, 0))?;
-        let mut h = SMatrix::<f64, ROWS, 8>::zeros();
-        let mut y = SVector::<f64, ROWS>::zeros();
-        let mut sig = SVector::<f64, ROWS>::zeros();
+        let mut h = SMatrix::<f64, R, 8>::zeros();
+        let mut y = SVector::<f64, R>::zeros();
+        let mut sig = SVector::<f64, R>::zeros();
         // The gyro bias of series 1 takes its effect out of measured turns.
         let bias = Vector3::new(s1.x[0], s1.x[1], s1.x[2]);
         let (chain, _) = p.predicted_chain(series, &c0, &bias);
