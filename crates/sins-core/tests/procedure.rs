@@ -384,3 +384,37 @@ fn turntable_errors_and_measured_turns() {
         Err(ProcedureError::MissingTurn { .. })
     ));
 }
+
+#[test]
+fn longer_schedules() {
+    // Every row count the Paper model sizes its matrices for (15, 27 and 51 rows): the gyro
+    // biases within the tilt-term error of eq. (7), the azimuth better than the two-vector
+    // method's; the Consistent model exact.
+    for n in [2, 4, 6, 8, 12, 16] {
+        let paper = ProcedureConfig {
+            model: ObservationModel::Paper,
+            n_turns: n,
+            ..Default::default()
+        };
+        let w = worst_case(paper, |_| 0.0);
+        assert!(
+            w.gyro < 0.01 * DEG_PER_HOUR,
+            "n = {n}: {}",
+            w.gyro / DEG_PER_HOUR
+        );
+        assert!(w.azimuth < 0.5 * w.two_vector_azimuth, "n = {n}");
+        if n % 8 == 0 {
+            let consistent = ProcedureConfig {
+                model: ObservationModel::Consistent,
+                ..paper
+            };
+            let w = worst_case(consistent, |_| 0.0);
+            assert!(
+                w.gyro < 1e-6 * DEG_PER_HOUR,
+                "n = {n}: {}",
+                w.gyro / DEG_PER_HOUR
+            );
+            assert!(w.azimuth < 1e-3 * ARCMIN, "n = {n}: {}", w.azimuth / ARCMIN);
+        }
+    }
+}
