@@ -100,7 +100,8 @@ def test_python_runs_while_monte_carlo_runs():
 
     def work():
         started.set()
-        sp.monte_carlo(trials=40, table_errors="per_turn", threads=1)
+        # Sized to last far longer than the 10 ms below on any machine (~0.1 ms a trial).
+        sp.monte_carlo(trials=3000, table_errors="per_turn", threads=1)
 
     t = threading.Thread(target=work)
     t.start()

@@ -110,7 +110,9 @@ def test_python_runs_while_simulate_runs():
     """The GIL release without needing a free core: while one thread is inside simulate, the
     main thread keeps executing Python bytecode (with the GIL held it would be frozen until the
     call returned)."""
-    sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade(), sp.PaperSchedule(dwell_s=60.0))
+    # ~0.3 M samples with their truth (~60 MB): several times the 10 ms below even at
+    # 10⁷ samples/s.
+    sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade(), sp.PaperSchedule(dwell_s=300.0))
     started = threading.Event()
 
     def work():
