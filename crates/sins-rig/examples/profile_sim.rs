@@ -1,15 +1,17 @@
 //! A fixed workload for instruction counts (`valgrind --tool=callgrind`): the simulator bench's
 //! scenario (`all` / `off`) for one full run, or `trials` readings-level trials of the paper's
-//! Monte Carlo set-up without the procedure.
+//! Monte Carlo set-up without the procedure (`trials`), or with it (`mc`).
 //!
 //! `cargo build --release -p sins-rig --example profile_sim`
 //! `valgrind --tool=callgrind target/release/examples/profile_sim all`
 
 use std::hint::black_box;
 
-use sins_core::procedure::ProcedureConfig;
-use sins_rig::pipeline::readings_level;
+use sins_core::procedure::{ObservationModel, ProcedureConfig};
+use sins_rig::experiment::{PaperConditions, SensorDraw};
+use sins_rig::pipeline::{calibrate_readings_level, readings_level};
 use sins_rig::prelude::*;
+use sins_rig::sim::{trial_rng, RngStream};
 
 /// The scenario of `benches/benches/simulator.rs` (`all_errors`).
 fn all_errors(rate_hz: f64) -> Scenario {
@@ -69,6 +71,34 @@ fn main() {
             }
             println!("{n} trials, {acc}");
         }
-        _ => eprintln!("usage: profile_sim all|off|trials [n]"),
+        "mc" => {
+            // One Monte Carlo trial as `sins_benches::mc_trial` runs it: the paper's trial
+            // scenario built, the procedure (Paper model) on its readings.
+            let c = PaperConditions::default();
+            let mut acc = 0.0;
+            for t in 0..n {
+                let draw =
+                    SensorDraw::uniform(&c, &mut trial_rng(2018, t, RngStream::ImuConstants));
+                let mut imu = ImuErrors::default();
+                imu.gyro.bias = draw.gyro_bias_rad_s.into();
+                imu.accel.bias = draw.accel_bias_m_s2.into();
+                imu.accel.scale_factor = draw.accel_scale.into();
+                let mut sc = Scenario::paper(imu, PaperSchedule::default());
+                sc.turntable.errors.per_turn_sigma_rad = 1e-4 / 3f64.sqrt();
+                sc.seed = 2018;
+                sc.trial = t;
+                let cfg = ProcedureConfig {
+                    site: sc.site.site().expect("site"),
+                    model: ObservationModel::Paper,
+                    ..Default::default()
+                };
+                acc += calibrate_readings_level(black_box(&sc), &cfg)
+                    .expect("trial")
+                    .euler
+                    .heading_rad;
+            }
+            println!("{n} trials, {acc}");
+        }
+        _ => eprintln!("usage: profile_sim all|off|trials|mc [n]"),
     }
 }

@@ -21,15 +21,15 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 use sins_core::attitude::Attitude;
-use sins_core::procedure::{Calibration, ObservationModel, ProcedureConfig, TurnSource};
+use sins_core::procedure::{Calibration, ObservationModel, Procedure, ProcedureConfig, TurnSource};
 use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, MRAD};
 
 use crate::imu::ImuErrors;
 use crate::pipeline::{
-    calibrate_readings_level, calibrate_with_table, PipelineConfig, PipelineError, TableState,
+    calibrate_with_table, readings_level, PipelineConfig, PipelineError, TableState,
 };
 use crate::schedule::{PaperSchedule, Step};
-use crate::sim::{trial_rng, RngStream, Scenario, Simulator};
+use crate::sim::{for_each_dwell, trial_rng, RngStream, Scenario, Simulator};
 use crate::turntable::{Turntable, TurntableErrors};
 
 /// How a run gets its readings.
@@ -356,15 +356,22 @@ pub fn run_methods(
         site,
         ..Default::default()
     };
-    let truth = Simulator::dwells(sc)?
-        .last()
-        .map(|d| d.attitude)
-        .ok_or_else(|| PipelineError::Schedule("the schedule has no dwell".into()))?;
+    let mut truth = None;
+    for_each_dwell(sc, |d| {
+        truth = Some(d.attitude);
+        Ok::<(), PipelineError>(())
+    })?;
+    let truth = truth.ok_or_else(|| PipelineError::Schedule("the schedule has no dwell".into()))?;
     let samples: Vec<_> = match c.mode {
         Mode::Samples => Simulator::new(sc)?
             .map(|(s, t)| (s, TableState::from(&t)))
             .collect(),
         Mode::Readings => Vec::new(),
+    };
+    // The readings do not depend on the method: computed once for all four.
+    let level = match c.mode {
+        Mode::Samples => Vec::new(),
+        Mode::Readings => readings_level(sc, &base)?,
     };
     let mut out = [Errors::default(); 4];
     for (k, m) in Method::ALL.iter().enumerate() {
@@ -377,7 +384,13 @@ pub fn run_methods(
                 };
                 calibrate_with_table(samples.iter().copied(), &sc.schedule, &pc)?
             }
-            Mode::Readings => calibrate_readings_level(sc, &cfg)?,
+            Mode::Readings => {
+                let mut p = Procedure::new(cfg)?;
+                for r in &level {
+                    p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+                }
+                p.finish()?
+            }
         };
         out[k] = errors_of(*m, &cal, &truth, sensors);
     }

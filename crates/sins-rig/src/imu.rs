@@ -175,6 +175,11 @@ impl TriadErrors {
     /// not depend on which terms are enabled.
     pub fn realise<R: Rng + ?Sized>(&self, rng: &mut R) -> TriadErrors {
         let mut n = || -> f64 { rng.sample(StandardNormal) };
+        self.realise_with(&mut n)
+    }
+
+    /// [`Self::realise`] with the normals from `n`.
+    fn realise_with(&self, n: &mut impl FnMut() -> f64) -> TriadErrors {
         let mut out = self.clone();
         for i in 0..3 {
             out.bias[i] += self.bias_sigma * n();
@@ -238,11 +243,33 @@ impl ImuErrors {
         (w, f)
     }
 
-    /// This model with the random turn-on parts of both triads drawn from `rng`.
+    /// [`Self::apply_mean`] with its matrices formed once, for many readings of one model.
+    pub fn mean_model(&self) -> MeanModel {
+        MeanModel {
+            k_gyro: self.gyro.k_matrix(),
+            gyro_bias: self.gyro.bias,
+            g_sensitivity: self.gyro_g_sensitivity_rad_s_per_m_s2,
+            k_accel: self.accel.k_matrix(),
+            accel_bias: self.accel.bias,
+        }
+    }
+
+    /// This model with the random turn-on parts of both triads drawn from `rng` (18 normals,
+    /// gyro first). A model without random constants draws nothing: the draws would be
+    /// multiplied by 0 and nothing else uses this stream of a trial, so the result is the same
+    /// (the trial set-up of a Monte Carlo run with fixed sensor errors skips them).
     pub fn realise<R: Rng + ?Sized>(&self, rng: &mut R) -> ImuErrors {
+        let random = self.gyro.has_random_constants() || self.accel.has_random_constants();
+        let mut n = || -> f64 {
+            if random {
+                rng.sample(StandardNormal)
+            } else {
+                0.0
+            }
+        };
         ImuErrors {
-            gyro: self.gyro.realise(rng),
-            accel: self.accel.realise(rng),
+            gyro: self.gyro.realise_with(&mut n),
+            accel: self.accel.realise_with(&mut n),
             gyro_g_sensitivity_rad_s_per_m_s2: self.gyro_g_sensitivity_rad_s_per_m_s2,
         }
     }
@@ -487,6 +514,33 @@ impl ImuErrors {
     pub fn accel_quantization_m_s(mut self, lsb: f64) -> Self {
         self.accel.quantization_lsb = lsb;
         self
+    }
+}
+
+/// The constant terms of an [`ImuErrors`] ([`ImuErrors::mean_model`]): `ω̃ = K_g ω + b_g + G f`,
+/// `f̃ = K_a f + b_a`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeanModel {
+    /// `K_g = I + diag(scale_factor) + misalignment` of the gyros [1].
+    pub k_gyro: Matrix3<f64>,
+    /// Gyro bias [rad/s].
+    pub gyro_bias: Vector3<f64>,
+    /// Gyro g-sensitivity [rad/s per m/s²].
+    pub g_sensitivity: Matrix3<f64>,
+    /// `K_a` of the accelerometers [1].
+    pub k_accel: Matrix3<f64>,
+    /// Accelerometer bias [m/s²].
+    pub accel_bias: Vector3<f64>,
+}
+
+impl MeanModel {
+    /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` [rad/s] and specific
+    /// force `f_s` [m/s²] in sensor axes: the numbers of [`ImuErrors::apply_mean`], bit for bit.
+    #[inline]
+    pub fn apply(&self, w_s: &Vector3<f64>, f_s: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let w = self.k_gyro * w_s + self.gyro_bias + self.g_sensitivity * f_s;
+        let f = self.k_accel * f_s + self.accel_bias;
+        (w, f)
     }
 }
 

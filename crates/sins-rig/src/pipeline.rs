@@ -15,6 +15,7 @@
 
 use std::fmt;
 
+use sins_core::attitude::exp_so3;
 use sins_core::filters::{
     FilterError, MeasuredTurn, PositionAverager, PositionReading, StaticDetector,
     StaticDetectorConfig, TurnIntegrator,
@@ -26,7 +27,7 @@ use sins_core::procedure::{
 
 use crate::error::RigError;
 use crate::schedule::{Schedule, Step};
-use crate::sim::{ImuSample, Scenario, Simulator, Truth};
+use crate::sim::{for_each_dwell, trial_rng, ImuSample, RngStream, Scenario, Truth};
 
 /// What the turntable was doing during a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,19 +114,33 @@ pub fn position_tags(
     schedule: &Schedule,
     cfg: &ProcedureConfig,
 ) -> Result<Vec<Option<PositionTag>>, PipelineError> {
+    check_positions(schedule, cfg)?;
     let mut count = [0usize; 3];
-    let mut tags = Vec::with_capacity(schedule.steps.len());
+    Ok(schedule
+        .steps
+        .iter()
+        .map(|s| next_tag(s, &mut count))
+        .collect())
+}
+
+/// The tag of `step` given the dwells of each series seen so far (`count`, advanced).
+fn next_tag(step: &Step, count: &mut [usize; 3]) -> Option<PositionTag> {
+    match *step {
+        Step::Dwell { series, .. } if (1..=3).contains(&series) => {
+            let s = Series::from_index(usize::from(series) - 1).unwrap_or(Series::One);
+            let i = count[s.index()];
+            count[s.index()] += 1;
+            Some(PositionTag::new(s, i))
+        }
+        _ => None,
+    }
+}
+
+/// Checks that every series the procedure needs has `n_turns + 1` dwells.
+fn check_positions(schedule: &Schedule, cfg: &ProcedureConfig) -> Result<(), PipelineError> {
+    let mut count = [0usize; 3];
     for step in &schedule.steps {
-        let tag = match *step {
-            Step::Dwell { series, .. } if (1..=3).contains(&series) => {
-                let s = Series::from_index(usize::from(series) - 1).unwrap_or(Series::One);
-                let i = count[s.index()];
-                count[s.index()] += 1;
-                Some(PositionTag::new(s, i))
-            }
-            _ => None,
-        };
-        tags.push(tag);
+        next_tag(step, &mut count);
     }
     let want = cfg.n_turns + 1;
     for (k, &c) in count.iter().enumerate() {
@@ -138,7 +153,7 @@ pub fn position_tags(
             )));
         }
     }
-    Ok(tags)
+    Ok(())
 }
 
 /// Options of the sample path.
@@ -347,41 +362,64 @@ pub struct LevelReading {
 /// The exact mean readings of every dwell of the scenario's trial (no samples, no noise): the
 /// realised turntable and IMU errors applied to the true attitude of each dwell, with the exact
 /// attitude change between dwells including the Earth's rotation (a perfect gyro integration).
+/// [`for_each_level_reading`] gives the same without the `Vec`.
 pub fn readings_level(
     sc: &Scenario,
     cfg: &ProcedureConfig,
 ) -> Result<Vec<LevelReading>, PipelineError> {
-    let tags = position_tags(&sc.schedule, cfg)?;
-    let sim = Simulator::new(sc)?;
-    let imu = sim.imu();
+    let mut out = Vec::with_capacity(3 * (cfg.n_turns + 1));
+    for_each_level_reading(sc, cfg, |r| {
+        out.push(*r);
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Calls `f` with every reading of [`readings_level`], in feeding order, without allocating
+/// and without building a [`Simulator`](crate::sim::Simulator): the trial's IMU constants are drawn, the dwells come
+/// from [`for_each_dwell`]. This is the whole set-up of a readings-level Monte Carlo trial.
+/// Stops at the first error of `f`.
+pub fn for_each_level_reading(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+    mut f: impl FnMut(&LevelReading) -> Result<(), PipelineError>,
+) -> Result<(), PipelineError> {
+    check_positions(&sc.schedule, cfg)?;
+    // An invalid site or model is reported by for_each_dwell's validation before `f` runs.
     let w_n = sc.site.site()?.earth_rate(LocalFrame::Onhe);
-    let mut out = Vec::new();
+    let imu = sc
+        .imu
+        .realise(&mut trial_rng(sc.seed, sc.trial, RngStream::ImuConstants));
+    let mut count = [0usize; 3];
     let mut prev: Option<(nalgebra::Matrix3<f64>, f64)> = None;
-    for d in Simulator::dwells(sc)? {
-        let Some(tag) = tags.get(d.step_index).copied().flatten() else {
-            continue;
+    let mut earth = (f64::NAN, nalgebra::Matrix3::identity());
+    let mean = imu.mean_model();
+    for_each_dwell(sc, |d| {
+        let Some(tag) = next_tag(&sc.schedule.steps[d.step_index], &mut count) else {
+            return Ok(());
         };
-        let (w, f) = imu.apply_mean(&d.rate_s, &d.specific_force_s);
+        let (w, fs) = mean.apply(&d.rate_s, &d.specific_force_s);
         let reading = PositionReading {
             t_start_s: d.start_s,
             t_end_s: d.end_s,
-            ..PositionReading::from_means(w, f, d.end_s - d.start_s)
+            ..PositionReading::from_means(w, fs, d.end_s - d.start_s)
         };
         let c = d.attitude.dcm();
-        // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ.
-        let turn = prev
-            .map(|(c_prev, t_prev)| {
+        // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ. The turns of a
+        // series mostly take the same time: the Earth's rotation over it is kept.
+        let turn = match prev {
+            Some((c_prev, t_prev)) if tag.index > 0 => {
                 let t = d.start_s - t_prev;
-                MeasuredTurn::exact(
-                    c * sins_core::attitude::exp_so3(&(-w_n * t)) * c_prev.transpose(),
-                    t,
-                )
-            })
-            .filter(|_| tag.index > 0);
-        out.push(LevelReading { tag, reading, turn });
+                if earth.0 != t {
+                    earth = (t, exp_so3(&(-w_n * t)));
+                }
+                Some(MeasuredTurn::exact(c * earth.1 * c_prev.transpose(), t))
+            }
+            _ => None,
+        };
         prev = Some((c, d.end_s));
-    }
-    Ok(out)
+        f(&LevelReading { tag, reading, turn })
+    })
 }
 
 /// The procedure on [`readings_level`]: the fast path for Monte Carlo, with the numbers of the
@@ -390,9 +428,16 @@ pub fn calibrate_readings_level(
     sc: &Scenario,
     cfg: &ProcedureConfig,
 ) -> Result<Calibration, PipelineError> {
-    let mut proc = Procedure::new(*cfg)?;
-    for r in readings_level(sc, cfg)? {
+    // Used where it was built: a Procedure is ~10 kB, and moving it out of the Result
+    // would copy it once per Monte Carlo trial.
+    let mut built = Procedure::new(*cfg);
+    let proc = match &mut built {
+        Ok(p) => p,
+        Err(e) => return Err(PipelineError::Procedure(e.clone())),
+    };
+    for_each_level_reading(sc, cfg, |r| {
         proc.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
-    }
+        Ok(())
+    })?;
     Ok(proc.finish()?)
 }

@@ -169,11 +169,17 @@ impl Scenario {
 
     /// Checks everything (the simulator's constructor calls this).
     pub fn validate(&self) -> Result<(), RigError> {
-        self.site.site()?;
+        self.checked().map(|_| ())
+    }
+
+    /// [`Self::validate`], returning what the checks computed: the site and the realised
+    /// initial platform attitude (so a trial's set-up computes them once).
+    fn checked(&self) -> Result<(Site, Matrix3<f64>), RigError> {
+        let site = self.site.site()?;
         self.imu.validate()?;
         self.turntable.validate()?;
         self.schedule.validate()?;
-        self.turntable.initial_platform(&self.initial_platform)?;
+        let p0 = self.turntable.initial_platform(&self.initial_platform)?;
         non_negative(self.sample_rate_hz, || "sample_rate_hz".into())?;
         if !(self.sample_rate_hz > 0.0 && self.sample_rate_hz <= MAX_SAMPLE_RATE_HZ) {
             return Err(RigError::OutOfRange {
@@ -183,7 +189,7 @@ impl Scenario {
                 max: MAX_SAMPLE_RATE_HZ,
             });
         }
-        Ok(())
+        Ok((site, p0))
     }
 
     /// The duration of the schedule [s].
@@ -516,15 +522,12 @@ impl TurnSeg {
         let (th_p, w_p) = self.profile.at(t);
         let th = self.scale * th_p;
         let thd = self.scale * w_p;
-        let r = exp_so3(&(self.u * -th));
+        let p = turn_attitude(&self.u, &self.p0, self.wobble.as_ref(), th);
         match &self.wobble {
-            None => (r * self.p0, self.u * thd, th),
+            None => (p, self.u * thd, th),
             Some(wb) => {
-                let phi = wb.phi0 + th;
-                let (eps, deps) = wb.eps(phi);
-                let a = exp_so3(&-eps);
-                let p = a * r * wb.a0_inv * self.p0;
-                let w = (a * self.u + left_jacobian(&-eps) * deps) * thd;
+                let (eps, deps) = wb.eps(wb.phi0 + th);
+                let w = (exp_so3(&-eps) * self.u + left_jacobian(&-eps) * deps) * thd;
                 (p, w, th)
             }
         }
@@ -575,6 +578,47 @@ impl TurnSeg {
             }
         }
     }
+}
+
+/// The platform attitude `θ` into a turn about the realised axis `u` that started at `p0`
+/// (module docs of [`crate::turntable`]): `exp(−θ[u×]) P₀`, with wobble
+/// `exp(−[ε(φ₀+θ)×]) exp(−θ[u×]) exp([ε(φ₀)×]) P₀`. The timeline and [`for_each_dwell`] take
+/// every turn's end from here, so their dwell attitudes are the same bit for bit.
+fn turn_attitude(
+    u: &Vector3<f64>,
+    p0: &Matrix3<f64>,
+    wobble: Option<&Wobble>,
+    th: f64,
+) -> Matrix3<f64> {
+    let r = exp_so3(&(u * -th));
+    match wobble {
+        None => r * p0,
+        Some(wb) => {
+            let (eps, _) = wb.eps(wb.phi0 + th);
+            exp_so3(&-eps) * r * wb.a0_inv * p0
+        }
+    }
+}
+
+/// The wobble of a turn about platform axis `a` (realised unit axis `u`) that starts at the
+/// axis's realised bearing `phi0`; `None` for a table without wobble.
+fn wobble_of(u: &Vector3<f64>, a: usize, amp: f64, phi0: f64) -> Option<Wobble> {
+    (amp > 0.0).then(|| {
+        // Two unit vectors perpendicular to the realised axis.
+        let mut b = Vector3::zeros();
+        b[(a + 1) % 3] = 1.0;
+        let eb = (b - u * u.dot(&b)).normalize();
+        let ec = u.cross(&eb);
+        let mut wb = Wobble {
+            amp,
+            eb,
+            ec,
+            phi0,
+            a0_inv: Matrix3::identity(),
+        };
+        wb.a0_inv = exp_so3(&wb.eps(wb.phi0).0);
+        wb
+    })
 }
 
 /// The coefficients `(b, c)` of the left Jacobian `I + b[a×] + c[a×]²` at `|a|² = t2`.
@@ -634,7 +678,6 @@ const MAX_PIECE_ANGLE_RAD: f64 = 0.2;
 
 struct Timeline {
     segments: Vec<Segment>,
-    dwells: Vec<DwellTruth>,
     duration_s: f64,
 }
 
@@ -650,7 +693,6 @@ fn build_timeline(
     let mut cmd = Vector3::zeros();
     let mut act = Vector3::zeros();
     let mut segments = Vec::with_capacity(sc.schedule.steps.len() + 1);
-    let mut dwells = Vec::new();
     let mut k_turn = 0usize;
     let dwell_kind = |p: &Matrix3<f64>| {
         let c = q * p;
@@ -665,16 +707,6 @@ fn build_timeline(
     for (i, step) in sc.schedule.steps.iter().enumerate() {
         match *step {
             Step::Dwell { duration_s, series } => {
-                let c = q * p;
-                dwells.push(DwellTruth {
-                    step_index: i,
-                    series,
-                    start_s: t,
-                    end_s: t + duration_s,
-                    attitude: Attitude::from_dcm_unchecked(LocalFrame::Onhe, c),
-                    rate_s: c * w_n,
-                    specific_force_s: c * g_n,
-                });
                 if duration_s > 0.0 {
                     segments.push(Segment {
                         t0: t,
@@ -701,22 +733,7 @@ fn build_timeline(
                 let a = axis.index();
                 let u = tt.axes_platform[a];
                 let profile = sc.turntable.profile(angle_rad);
-                let wobble = (tt.wobble_amplitude_rad > 0.0).then(|| {
-                    // Two unit vectors perpendicular to the realised axis.
-                    let mut b = Vector3::zeros();
-                    b[(a + 1) % 3] = 1.0;
-                    let eb = (b - u * u.dot(&b)).normalize();
-                    let ec = u.cross(&eb);
-                    let mut wb = Wobble {
-                        amp: tt.wobble_amplitude_rad,
-                        eb,
-                        ec,
-                        phi0: act[a],
-                        a0_inv: Matrix3::identity(),
-                    };
-                    wb.a0_inv = exp_so3(&wb.eps(wb.phi0).0);
-                    wb
-                });
+                let wobble = wobble_of(&u, a, tt.wobble_amplitude_rad, act[a]);
                 let fast = TurnFast::new(&u, &p, wobble.as_ref(), w_n, g_n);
                 let seg = TurnSeg {
                     axis: a,
@@ -759,9 +776,64 @@ fn build_timeline(
     });
     Ok(Timeline {
         segments,
-        dwells,
         duration_s: t,
     })
+}
+
+/// Calls `f` with the truth of every dwell of the scenario's trial, in schedule order, without
+/// generating samples or allocating: the schedule is walked with the trial's turntable errors
+/// drawn as the turns come (the draws and the attitudes of [`Simulator::new`], bit for bit).
+/// This is the set-up of a readings-level Monte Carlo trial, so it builds no timeline. Stops at
+/// the first error of `f`.
+pub fn for_each_dwell<E: From<RigError>>(
+    sc: &Scenario,
+    mut f: impl FnMut(&DwellTruth) -> Result<(), E>,
+) -> Result<(), E> {
+    let (site, mut p) = sc.checked()?;
+    let w_n = site.earth_rate(LocalFrame::Onhe);
+    let g_n = site.specific_force(LocalFrame::Onhe);
+    let q = sc.turntable.q_sensor_from_platform;
+    let errors = &sc.turntable.errors;
+    let axes = errors.axes_platform();
+    let mut rng = trial_rng(sc.seed, sc.trial, RngStream::Turntable);
+    let mut turn_errors = errors.turn_errors(&sc.schedule.steps, &mut rng);
+    let mut t = 0.0f64;
+    let mut act = Vector3::<f64>::zeros();
+    for (i, step) in sc.schedule.steps.iter().enumerate() {
+        match *step {
+            Step::Dwell { duration_s, series } => {
+                let c = q * p;
+                f(&DwellTruth {
+                    step_index: i,
+                    series,
+                    start_s: t,
+                    end_s: t + duration_s,
+                    attitude: Attitude::from_dcm_unchecked(LocalFrame::Onhe, c),
+                    rate_s: c * w_n,
+                    specific_force_s: c * g_n,
+                })?;
+                t += duration_s;
+            }
+            Step::Turn {
+                axis, angle_rad, ..
+            } => {
+                let err = turn_errors.next().unwrap_or(0.0);
+                if angle_rad == 0.0 {
+                    continue;
+                }
+                let a = axis.index();
+                let profile = sc.turntable.profile(angle_rad);
+                let wobble = wobble_of(&axes[a], a, errors.wobble_amplitude_rad, act[a]);
+                // As TurnSeg::state_exact at the turn's end.
+                let dur = profile.duration_s();
+                let th = (angle_rad + err) / profile.angle_rad * profile.at(dur).0;
+                p = turn_attitude(&axes[a], &p, wobble.as_ref(), th);
+                act[a] += angle_rad + err;
+                t += dur;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The streaming simulator: an iterator of `(ImuSample, Truth)`, deterministic for a given
@@ -853,22 +925,15 @@ impl Simulator {
     }
 
     /// Every dwell of the scenario's schedule with its true attitude, without generating
-    /// samples (the same realisation of the turntable errors as [`Simulator::new`]).
+    /// samples (the same realisation of the turntable errors as [`Simulator::new`]; see
+    /// [`for_each_dwell`] for the same without the `Vec`).
     pub fn dwells(sc: &Scenario) -> Result<Vec<DwellTruth>, RigError> {
-        sc.validate()?;
-        let site = sc.site.site()?;
-        let tt = sc.turntable.errors.realise(
-            &sc.schedule,
-            &mut trial_rng(sc.seed, sc.trial, RngStream::Turntable),
-        );
-        let tl = build_timeline(
-            sc,
-            &sc.turntable.q_sensor_from_platform,
-            &site.earth_rate(LocalFrame::Onhe),
-            &site.specific_force(LocalFrame::Onhe),
-            &tt,
-        )?;
-        Ok(tl.dwells)
+        let mut out = Vec::with_capacity(sc.schedule.steps.len());
+        for_each_dwell(sc, |d| {
+            out.push(*d);
+            Ok::<(), RigError>(())
+        })?;
+        Ok(out)
     }
 
     /// The sample interval [s].
@@ -1161,6 +1226,43 @@ mod tests {
                     assert!((fi - p * sim.g_n).norm() < 1e-15 * fi.norm(), "{fi}");
                 }
             }
+        }
+    }
+
+    /// The allocation-free dwell walk gives the simulator's dwell attitudes bit for bit (the
+    /// readings level and the sample path start from the same truth).
+    #[test]
+    fn for_each_dwell_equals_the_timeline() {
+        let mut sc = Scenario::paper(
+            ImuErrors::none(),
+            PaperSchedule {
+                series3: true,
+                ..Default::default()
+            },
+        );
+        sc.turntable.errors = TurntableErrors {
+            per_turn_sigma_rad: 1e-4,
+            encoder_sigma_rad: 2e-5,
+            scale_error: 1e-4,
+            fixed_turn_errors_rad: vec![1e-4; 5],
+            axis_misalignment_rad: [[1e-4, -1e-4], [5e-5, 0.0], [-1e-4, 2e-4]],
+            wobble_amplitude_rad: 1e-5,
+        };
+        sc.seed = 3;
+        let sim = Simulator::new(&sc).unwrap();
+        let timeline: Vec<(usize, Matrix3<f64>, f64)> = sim
+            .segments
+            .iter()
+            .filter_map(|s| match &s.kind {
+                SegKind::Dwell { c, .. } if s.t1.is_finite() => Some((s.step_index, *c, s.t0)),
+                _ => None,
+            })
+            .collect();
+        let dwells = Simulator::dwells(&sc).unwrap();
+        assert_eq!(dwells.len(), timeline.len());
+        for (d, (i, c, t0)) in dwells.iter().zip(&timeline) {
+            assert_eq!((d.step_index, d.start_s), (*i, *t0));
+            assert_eq!(d.attitude.dcm(), *c);
         }
     }
 

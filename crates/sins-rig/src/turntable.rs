@@ -179,44 +179,62 @@ impl TurntableErrors {
         schedule: &Schedule,
         rng: &mut R,
     ) -> TurnErrorRealisation {
+        TurnErrorRealisation {
+            angle_error_rad: self.turn_errors(&schedule.steps, rng).collect(),
+            axes_platform: self.axes_platform(),
+            wobble_amplitude_rad: self.wobble_amplitude_rad,
+        }
+    }
+
+    /// The angle errors of [`Self::realise`], one per turn step of `steps` in order, drawn as
+    /// they are taken: the readings-level path walks the schedule with them without storing
+    /// them. A table without random terms draws nothing (the draws would be multiplied by 0;
+    /// nothing else uses this stream, so the result is the same).
+    pub fn turn_errors<'a, R: Rng + ?Sized>(
+        &'a self,
+        steps: &'a [Step],
+        rng: &'a mut R,
+    ) -> impl Iterator<Item = f64> + 'a {
         let mut encoder_now = [0.0f64; 3];
-        let mut angle_error_rad = Vec::with_capacity(schedule.n_turns());
         let mut k = 0usize;
-        for s in &schedule.steps {
-            if let Step::Turn {
+        let random = self.per_turn_sigma_rad != 0.0 || self.encoder_sigma_rad != 0.0;
+        steps.iter().filter_map(move |s| {
+            let Step::Turn {
                 axis, angle_rad, ..
             } = *s
-            {
-                let n1: f64 = rng.sample(StandardNormal);
-                let n2: f64 = rng.sample(StandardNormal);
-                let fixed = self.fixed_turn_errors_rad.get(k).copied().unwrap_or(0.0);
-                k += 1;
-                if angle_rad == 0.0 {
-                    angle_error_rad.push(0.0);
-                    continue;
-                }
-                let a = axis.index();
-                let enc = self.encoder_sigma_rad * n2;
-                let e = self.scale_error * angle_rad
-                    + self.per_turn_sigma_rad * n1
-                    + fixed
-                    + (enc - encoder_now[a]);
-                encoder_now[a] = enc;
-                angle_error_rad.push(e);
+            else {
+                return None;
+            };
+            let (n1, n2): (f64, f64) = if random {
+                (rng.sample(StandardNormal), rng.sample(StandardNormal))
+            } else {
+                (0.0, 0.0)
+            };
+            let fixed = self.fixed_turn_errors_rad.get(k).copied().unwrap_or(0.0);
+            k += 1;
+            if angle_rad == 0.0 {
+                return Some(0.0);
             }
-        }
-        let axes_platform = std::array::from_fn(|i| {
+            let a = axis.index();
+            let enc = self.encoder_sigma_rad * n2;
+            let e = self.scale_error * angle_rad
+                + self.per_turn_sigma_rad * n1
+                + fixed
+                + (enc - encoder_now[a]);
+            encoder_now[a] = enc;
+            Some(e)
+        })
+    }
+
+    /// The realised unit axes of platform X, Y, Z in platform axes (the axis misalignment).
+    pub fn axes_platform(&self) -> [Vector3<f64>; 3] {
+        std::array::from_fn(|i| {
             let mut u = Vector3::zeros();
             u[i] = 1.0;
             u[(i + 1) % 3] = self.axis_misalignment_rad[i][0];
             u[(i + 2) % 3] = self.axis_misalignment_rad[i][1];
             u.normalize()
-        });
-        TurnErrorRealisation {
-            angle_error_rad,
-            axes_platform,
-            wobble_amplitude_rad: self.wobble_amplitude_rad,
-        }
+        })
     }
 }
 
