@@ -6,8 +6,9 @@
 //! `Δθ = ∫ (Q ω_p(τ) + C(τ) ω_n) dτ`, `Δv = ∫ C(τ) g_n dτ`, where ω_p is the platform's rate from
 //! the analytic turn profile ([`crate::turntable`]). While the table dwells `C` is constant and the
 //! integrals are `C ω_n dt` and `C g_n dt`, precomputed once per dwell; across turns they are
-//! computed by 5-point Gauss–Legendre quadrature on pieces split at the profile's kinks and at
-//! most 0.2 rad long, which is exact to rounding. The increments are the raw integrals a real
+//! computed by Gauss–Legendre quadrature on pieces split at the profile's kinks and at most
+//! 0.2 rad long, 5 points per piece, 3 on pieces shorter than 0.02 rad, which is exact to
+//! rounding. The increments are the raw integrals a real
 //! IMU outputs: coning and sculling are in them, their compensation is the consumer's. The
 //! sensor is at the centre of rotation (no lever arm).
 //!
@@ -24,8 +25,8 @@
 //! # Cost per sample
 //! Inside a dwell a sample costs its noise draws and the quantizer: the true increments and
 //! the constant error terms (`K Δθ + b dt + G Δv`) are computed once per dwell. A sample in a
-//! turn evaluates the turn at 5 quadrature nodes, each one `sin_cos` and a few vector
-//! products ([`TurnFast`]).
+//! turn evaluates the turn at 3 quadrature nodes (at ordinary rates), each one `sin_cos` and a
+//! few vector products ([`TurnFast`]).
 
 use std::path::Path;
 
@@ -673,8 +674,21 @@ const GL5: [(f64, f64); 5] = [
     (0.906_179_845_938_664, 0.236_926_885_056_189_08),
 ];
 
+/// Gauss–Legendre nodes and weights on [−1, 1], 3 points.
+const GL3: [(f64, f64); 3] = [
+    (0.0, 0.888_888_888_888_888_9),
+    (-0.774_596_669_241_483_4, 0.555_555_555_555_555_6),
+    (0.774_596_669_241_483_4, 0.555_555_555_555_555_6),
+];
+
 /// The longest angle a quadrature piece may span [rad].
 const MAX_PIECE_ANGLE_RAD: f64 = 0.2;
+
+/// The longest angle a piece may span for the 3-point rule [rad]. Its relative error is about
+/// `θ⁶/2·10⁶` (the 6th derivative of a rotation by θ over the piece, and the rule's error
+/// constant `h⁷(3!)⁴/(7·(6!)³)`): 3·10⁻¹⁷ at 0.02 rad, below rounding, as the 5-point rule
+/// is up to 0.2 rad. A 100 Hz sample of a 10 deg/s turn spans 1.7 mrad.
+const MAX_PIECE_ANGLE_GL3_RAD: f64 = 0.02;
 
 struct Timeline {
     segments: Vec<Segment>,
@@ -988,9 +1002,14 @@ impl Simulator {
             }
             let m = ((x1 - x0) * max_rate / MAX_PIECE_ANGLE_RAD).ceil().max(1.0) as usize;
             let h = (x1 - x0) / m as f64;
+            let rule: &[(f64, f64)] = if h * max_rate <= MAX_PIECE_ANGLE_GL3_RAD {
+                &GL3
+            } else {
+                &GL5
+            };
             for j in 0..m {
                 let mid = x0 + (j as f64 + 0.5) * h;
-                for &(x, wgt) in &GL5 {
+                for &(x, wgt) in rule {
                     let (wi, fi) = ts.integrand(mid + 0.5 * h * x);
                     let wq = 0.5 * h * wgt;
                     dth += wi * wq;
@@ -1096,8 +1115,11 @@ impl Simulator {
                 )
             }
         };
-        let dtheta = self.gyro.finish(&y_gyro, self.dt, &mut self.rng);
-        let dvm = self.accel.finish(&y_accel, self.dt, &mut self.rng);
+        // A local copy of the generator stays in registers for the sample's 18 draws.
+        let mut rng = self.rng.clone();
+        let dtheta = self.gyro.finish(&y_gyro, self.dt, &mut rng);
+        let dvm = self.accel.finish(&y_accel, self.dt, &mut rng);
+        self.rng = rng;
         Some((
             ImuSample {
                 t_s: b,

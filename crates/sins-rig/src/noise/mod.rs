@@ -84,13 +84,23 @@ impl NoiseRng {
         if x.abs() < ZIG_NORM_X[i + 1] {
             return x;
         }
-        self.normal_slow(i, u, x)
+        // The state goes by value, so that a caller's copy of the generator can stay in
+        // registers: no reference to it escapes into the out-of-line slow path.
+        let (s, x) = Self::normal_slow(self.clone(), i, u, x);
+        *self = s;
+        x
     }
 
-    /// The rare cases of the ziggurat: the base layer's tail and the wedges.
+    /// The rare cases of the ziggurat: the base layer's tail and the wedges. Returns the
+    /// advanced generator and the draw.
     #[cold]
     #[inline(never)]
-    fn normal_slow(&mut self, mut i: usize, mut u: f64, mut x: f64) -> f64 {
+    fn normal_slow(mut r: NoiseRng, i: usize, u: f64, x: f64) -> (NoiseRng, f64) {
+        let x = r.normal_rejection(i, u, x);
+        (r, x)
+    }
+
+    fn normal_rejection(&mut self, mut i: usize, mut u: f64, mut x: f64) -> f64 {
         loop {
             if i == 0 {
                 // Marsaglia's exact tail beyond R.
