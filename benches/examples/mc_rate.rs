@@ -1,6 +1,8 @@
 //! Monte Carlo trials per second of the paper's experiment at the readings level
 //! (`calibrate_readings_level`: trial draw, dwell truth, readings, procedure), single thread and
-//! all cores, and the Rust time of the two-vector batch that `compare.py` calls from Python.
+//! all cores, the trial set-up alone (`readings_only_trials_per_s_1`: the readings of built
+//! trial scenarios, no procedure), and the Rust time of the two-vector batch that `compare.py`
+//! calls from Python.
 //! Prints one JSON object.
 //!
 //! `cargo run --release -p sins-benches --example mc_rate -- [trials] [batch]`
@@ -9,10 +11,11 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use sins_benches::{all_cores, mc_run};
+use sins_benches::{all_cores, mc_run, paper_trial, procedure_config};
 use sins_core::frame::LocalFrame;
 use sins_core::procedure::ObservationModel;
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
+use sins_rig::pipeline::for_each_level_reading;
 
 fn rate(trials: u64, threads: usize, model: ObservationModel) -> f64 {
     mc_run(7, trials.min(50), threads, model).expect("warm-up");
@@ -48,6 +51,23 @@ fn main() {
             rate(n, cores, model)
         ));
     }
+    // The trial set-up alone: the readings of built trial scenarios, no procedure.
+    let scenarios: Vec<_> = (0..trials).map(|t| paper_trial(2018, t).0).collect();
+    let cfg = procedure_config(&scenarios[0], ObservationModel::Paper, false).expect("config");
+    let t = Instant::now();
+    let mut acc = 0.0;
+    for sc in &scenarios {
+        for_each_level_reading(sc, &cfg, |r| {
+            acc += r.reading.rate_rad_s.x;
+            Ok(())
+        })
+        .expect("readings");
+    }
+    black_box(acc);
+    fields.push(format!(
+        "\"readings_only_trials_per_s_1\": {:.1}",
+        trials as f64 / t.elapsed().as_secs_f64()
+    ));
     // The same inputs compare.py gives sins_py.two_vector: f = (1e-3 k, 9.8, 0), w = (3.6e-5,
     // 6.3e-5, 1e-6 k) for k = 0..batch (mod 100).
     let f: Vec<Vector3<f64>> = (0..batch)

@@ -433,7 +433,7 @@ pub fn calibrate_readings_level(
     let mut built = Procedure::new(*cfg);
     let proc = match &mut built {
         Ok(p) => p,
-        Err(e) => return Err(PipelineError::Procedure(e.clone())),
+        Err(e) => return Err(PipelineError::Procedure(*e)),
     };
     for_each_level_reading(sc, cfg, |r| {
         proc.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;

@@ -8,6 +8,9 @@
 //! would depend on the platform's `exp` and `ln`. `super::tests` checks them against the
 //! defining recurrence.
 
+// 18 digits as generated: more than f64 holds, so every entry rounds correctly.
+#![allow(clippy::excessive_precision)]
+
 /// The start of the tail, R.
 pub(super) const ZIG_NORM_R: f64 = 3.654152885361008796;
 /// The layer edges X.
