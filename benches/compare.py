@@ -4,8 +4,9 @@ Monte Carlo at the readings level, and the Python call overhead of sins_py.
     python benches/compare.py [--trials N] [--numpy-trials N] [--batch N]
 
 The Rust figures come from ``cargo run --release -p sins-benches --example mc_rate`` (the Paper
-model alone, like the baseline); ``sins_py.monte_carlo`` is timed too, which runs all four methods
-of the paper experiment per trial (two-vector, Paper, Consistent, Consistent with gyro turns). A numpy
+model alone, like the baseline); ``sins_py.monte_carlo`` is timed with ``methods=["paper"]`` (the
+baseline's work) and with all four methods of the paper experiment per trial (two-vector, Paper,
+Consistent, Consistent with gyro turns). A numpy
 trial, like a Rust one, is the draw of the sensor and turn errors, the exact mean readings of
 the ten positions and the procedure; the procedure alone is timed too.
 """
@@ -69,14 +70,18 @@ def _sins_py():
 
 
 def sins_py_rates(trials: int) -> dict | None:
-    """Trials/s of ``sins_py.monte_carlo`` (readings level, all four methods per trial)."""
+    """Trials/s of ``sins_py.monte_carlo`` at the readings level: the Paper model alone (the
+    baseline's work) and all four methods per trial, one thread and all cores."""
     sp = _sins_py()
     if sp is None:
         return None
     sp.monte_carlo(trials=4, threads=1)
-    one = _best(lambda: sp.monte_carlo(trials=trials, threads=1), repeat=3)
-    allc = _best(lambda: sp.monte_carlo(trials=trials), repeat=3)
-    return {"one": trials / one, "all": trials / allc}
+    out = {}
+    for key, methods, n in [("paper", ["paper"], 20 * trials), ("all4", None, trials)]:
+        one = _best(lambda: sp.monte_carlo(trials=n, threads=1, methods=methods), repeat=3)
+        allc = _best(lambda: sp.monte_carlo(trials=n, methods=methods), repeat=3)
+        out[key] = (n / one, n / allc)
+    return out
 
 
 def python_overhead(batch: int) -> dict | None:
@@ -108,18 +113,23 @@ def main() -> None:
     np_full, np_proc = numpy_rates(a.numpy_trials)
     r = rust_rates(a.trials, a.batch)
     print(f"Monte Carlo of the paper's procedure, readings level ({r['cores']} cores)")
-    print(f"{'':38s}{'trials/s':>12s}{'× numpy':>10s}")
-    print(f"{'numpy baseline (draw + readings + proc)':38s}{np_full:12.0f}{1.0:10.1f}")
-    print(f"{'numpy baseline (procedure only)':38s}{np_proc:12.0f}{np_proc / np_full:10.1f}")
+    print(f"{'':46s}{'trials/s':>12s}{'× numpy':>10s}")
+    print(f"{'numpy baseline (draw + readings + proc)':46s}{np_full:12.0f}{1.0:10.1f}")
+    print(f"{'numpy baseline (procedure only)':46s}{np_proc:12.0f}{np_proc / np_full:10.1f}")
     for key, label in [("paper_trials_per_s_1", "sins Paper model, 1 thread"),
                        ("paper_trials_per_s_all", "sins Paper model, all cores"),
                        ("consistent_trials_per_s_1", "sins Consistent model, 1 thread"),
                        ("consistent_trials_per_s_all", "sins Consistent model, all cores")]:
-        print(f"{label:38s}{r[key]:12.0f}{r[key] / np_full:10.1f}")
+        print(f"{label:46s}{r[key]:12.0f}{r[key] / np_full:10.1f}")
     spr = sins_py_rates(max(a.numpy_trials, 50))
-    if spr is not None:
-        print(f"{'sins_py.monte_carlo (4 methods), 1 thread':38s}{spr['one']:12.0f}{spr['one'] / np_full:10.1f}")
-        print(f"{'sins_py.monte_carlo (4 methods), all':38s}{spr['all']:12.0f}{spr['all'] / np_full:10.1f}")
+    if spr is None:
+        print("sins_py not importable: build it with `maturin develop --release`")
+    else:
+        for key, what in [("paper", "Paper model"), ("all4", "4 methods")]:
+            for i, threads in enumerate(["1 thread", "all cores"]):
+                rate = spr[key][i]
+                label = f"sins_py.monte_carlo ({what}), {threads}"
+                print(f"{label:46s}{rate:12.0f}{rate / np_full:10.1f}")
     ov = python_overhead(a.batch)
     n = r["two_vector_batch"]
     rust_s = r["two_vector_batch_rust_s"]

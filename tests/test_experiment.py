@@ -112,3 +112,20 @@ def test_python_runs_while_monte_carlo_runs():
         ticks += 1
     t.join()
     assert ticks > 1000, ticks
+
+
+def test_monte_carlo_methods_subset():
+    """A method run alone gives the numbers it gives among all four; the others are absent."""
+    full = sp.monte_carlo(trials=6, table_errors="per_turn", threads=2)
+    one = sp.monte_carlo(trials=6, table_errors="per_turn", threads=1, methods=["paper"])
+    assert set(one) == {"paper", "samples_simulated"}
+    for key, col in full["paper"].items():
+        np.testing.assert_array_equal(one["paper"][key], col, err_msg=key)
+    two = sp.monte_carlo(trials=6, table_errors="per_turn", methods=["consistent", "two_vector"])
+    assert set(two) == {"consistent", "two_vector", "samples_simulated"}
+    np.testing.assert_array_equal(two["two_vector"]["azimuth_arcmin"],
+                                  full["two_vector"]["azimuth_arcmin"])
+    with pytest.raises(sp.ConfigError, match="methods"):
+        sp.monte_carlo(trials=2, methods=["papper"])
+    with pytest.raises(sp.ConfigError, match="empty"):
+        sp.monte_carlo(trials=2, methods=[])

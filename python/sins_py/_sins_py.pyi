@@ -349,7 +349,8 @@ def monte_carlo(trials: int = 100, seed: int = 2018, table_errors: str = "none",
                 threads: Optional[int] = None, latitude_deg: Optional[float] = None,
                 gyro_bias_deg_h: Optional[float] = None, accel_bias_g: Optional[float] = None,
                 accel_scale: Optional[float] = None, turn_error_mrad: Optional[float] = None,
-                dwell_s: Optional[float] = None, sample_rate_hz: Optional[float] = None) -> dict[str, Any]: ...
+                dwell_s: Optional[float] = None, sample_rate_hz: Optional[float] = None,
+                methods: Optional[Sequence[str]] = None) -> dict[str, Any]: ...
 def paper_experiment(trials: int = 100, seed: int = 2018, fast: bool = True, latitude_deg: Optional[float] = None,
                      turn_error_mrad: Optional[float] = None, threads: Optional[int] = None) -> dict[str, Any]: ...
 

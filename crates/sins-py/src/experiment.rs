@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 use sins_rig::experiment::{
-    run, run_methods, trial_scenario, Errors, Method, Mode, PaperConditions, TableErrorModel,
+    run, run_selected, trial_scenario, Errors, Method, Mode, PaperConditions, TableErrorModel,
 };
 use sins_rig::pipeline::PipelineError;
 
@@ -111,6 +111,32 @@ fn method_key(m: Method) -> String {
         .unwrap_or_else(|| m.name().to_string())
 }
 
+/// Which of [`Method::ALL`] the names select (all for `None`).
+fn selected_methods(names: Option<&[String]>) -> Result<[bool; 4]> {
+    let Some(names) = names else {
+        return Ok([true; 4]);
+    };
+    let mut selected = [false; 4];
+    for name in names {
+        let k = Method::ALL
+            .iter()
+            .position(|m| method_key(*m) == *name)
+            .ok_or_else(|| {
+                config(format!(
+                    "methods: expected 'two_vector', 'paper', 'consistent' or \
+                     'consistent_gyro_turns', got {name:?}"
+                ))
+            })?;
+        selected[k] = true;
+    }
+    if !selected.contains(&true) {
+        return Err(config(
+            "methods: empty; give at least one method".to_string(),
+        ));
+    }
+    Ok(selected)
+}
+
 /// Monte Carlo trials of the paper's experiment under one turntable-error model: every
 /// trial draws the sensor errors uniformly within their bounds (and the table's errors), runs
 /// the four methods and measures their errors against the truth. Trials run in parallel
@@ -131,20 +157,24 @@ fn method_key(m: Method) -> String {
 ///     turn_error_mrad: bound of the table's angle errors [mrad] (0.1).
 ///     dwell_s: dwell at every position [s] (10).
 ///     sample_rate_hz: sample rate [Hz] (100).
+///     methods: the methods to run, a sequence of "two_vector", "paper", "consistent",
+///         "consistent_gyro_turns" (all four when None); a method left out costs nothing and
+///         has no entry in the result, the others' numbers are those of a run of all four.
 ///
 /// Returns:
-///     dict: for every method ("two_vector", "paper", "consistent", "consistent_gyro_turns")
+///     dict: for every method run ("two_vector", "paper", "consistent", "consistent_gyro_turns")
 ///     a dict of (trials,) float arrays ``azimuth_arcmin``, ``vertical_arcmin`` (the larger of
 ///     the pitch and roll errors), ``gyro_bias_deg_h`` (largest error over the axes; inf when
 ///     a bias is unobservable) and ``accel_bias_g`` (largest over Y, Z), the last two NaN for
 ///     the two-vector method; and ``samples_simulated`` (int, 0 in readings mode).
 ///
 /// Raises:
-///     ConfigError: a bound, latitude, mode or table-error model out of range.
+///     ConfigError: a bound, latitude, mode, table-error model or method name out of range.
 #[pyfunction]
 #[pyo3(signature = (trials = 100, seed = 2018, table_errors = "none", mode = "readings",
     threads = None, latitude_deg = None, gyro_bias_deg_h = None, accel_bias_g = None,
-    accel_scale = None, turn_error_mrad = None, dwell_s = None, sample_rate_hz = None))]
+    accel_scale = None, turn_error_mrad = None, dwell_s = None, sample_rate_hz = None,
+    methods = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn monte_carlo<'py>(
     py: Python<'py>,
@@ -160,8 +190,10 @@ pub fn monte_carlo<'py>(
     turn_error_mrad: Option<f64>,
     dwell_s: Option<f64>,
     sample_rate_hz: Option<f64>,
+    methods: Option<Vec<String>>,
 ) -> Result<Bound<'py, PyDict>> {
     let model = table_model(table_errors)?;
+    let selected = selected_methods(methods.as_deref())?;
     let c = conditions(
         trials,
         seed,
@@ -180,15 +212,23 @@ pub fn monte_carlo<'py>(
                 .into_par_iter()
                 .map(|trial| {
                     let (sc, s) = trial_scenario(&c, model, trial);
-                    run_methods(&c, &sc, &s)
+                    run_selected(&c, &sc, &s, selected)
                 })
-                .collect::<std::result::Result<Vec<([Errors; 4], u64)>, PipelineError>>()
+                .collect::<std::result::Result<Vec<([Option<Errors>; 4], u64)>, PipelineError>>()
         })
     })??;
     let d = PyDict::new(py);
     for (k, m) in Method::ALL.iter().enumerate() {
+        if !selected[k] {
+            continue;
+        }
         let col = |f: &dyn Fn(&Errors) -> f64| -> Bound<'py, PyArray1<f64>> {
-            PyArray1::from_vec(py, runs.iter().map(|r| f(&r.0[k])).collect())
+            PyArray1::from_vec(
+                py,
+                runs.iter()
+                    .map(|r| r.0[k].as_ref().map_or(f64::NAN, f))
+                    .collect(),
+            )
         };
         let e = PyDict::new(py);
         e.set_item("azimuth_arcmin", col(&|e| e.azimuth_arcmin))?;

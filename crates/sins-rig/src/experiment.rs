@@ -351,6 +351,18 @@ pub fn run_methods(
     sc: &Scenario,
     sensors: &SensorDraw,
 ) -> Result<([Errors; 4], u64), PipelineError> {
+    let (e, n) = run_selected(c, sc, sensors, [true; 4])?;
+    Ok((e.map(Option::unwrap_or_default), n))
+}
+
+/// [`run_methods`] for the methods `k` of [`Method::ALL`] with `selected[k]` (their errors are
+/// the same as in a run of all four); the others are `None` and cost nothing.
+pub fn run_selected(
+    c: &PaperConditions,
+    sc: &Scenario,
+    sensors: &SensorDraw,
+    selected: [bool; 4],
+) -> Result<([Option<Errors>; 4], u64), PipelineError> {
     let site = sc.site.site()?;
     let base = ProcedureConfig {
         site,
@@ -373,8 +385,11 @@ pub fn run_methods(
         Mode::Samples => Vec::new(),
         Mode::Readings => readings_level(sc, &base)?,
     };
-    let mut out = [Errors::default(); 4];
+    let mut out = [None; 4];
     for (k, m) in Method::ALL.iter().enumerate() {
+        if !selected[k] {
+            continue;
+        }
         let cfg = m.procedure(&base);
         let cal = match c.mode {
             Mode::Samples => {
@@ -392,7 +407,7 @@ pub fn run_methods(
                 p.finish()?
             }
         };
-        out[k] = errors_of(*m, &cal, &truth, sensors);
+        out[k] = Some(errors_of(*m, &cal, &truth, sensors));
     }
     Ok((out, samples.len() as u64))
 }
