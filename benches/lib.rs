@@ -146,3 +146,30 @@ pub fn mc_run(
 pub fn all_cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
+
+/// The paper's schedule (dwells of 60 s, series 3) with a tactical-grade IMU (every IMU term on:
+/// turn-on constants, white noise, Gauss–Markov, random walk, g-sensitivity, quantization) and
+/// every turntable error on, at `rate_hz`: the scenario of the simulator benches.
+pub fn all_errors_scenario(rate_hz: f64) -> Scenario {
+    let mut sc = Scenario::paper(
+        ImuErrors::tactical_grade(),
+        PaperSchedule {
+            dwell_s: 60.0,
+            series3: true,
+            ..Default::default()
+        },
+    );
+    sc.imu.accel.random_walk = 1e-7;
+    sc.turntable.errors = TurntableErrors {
+        per_turn_sigma_rad: 1e-4,
+        encoder_sigma_rad: 2e-5,
+        scale_error: 1e-4,
+        fixed_turn_errors_rad: vec![1e-4; 13],
+        axis_misalignment_rad: [[1e-4, -1e-4], [5e-5, 0.0], [-1e-4, 2e-4]],
+        wobble_amplitude_rad: 1e-5,
+    };
+    sc.turntable.base_misleveling_rad = [1e-3, -5e-4];
+    sc.sample_rate_hz = rate_hz;
+    sc.seed = 1;
+    sc
+}

@@ -2,56 +2,18 @@
 //! calibration out) and the simulator's per-sample loop after construction.
 #![allow(unsafe_code)] // the counting global allocator needs it
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+// The counting allocator of sins-core's allocation tests (one file, shared by path).
+#[allow(dead_code)]
+#[path = "../../sins-core/tests/common/counting_alloc.rs"]
+mod counting_alloc;
 
+use counting_alloc::{allocations, Counting};
 use sins_core::procedure::{ObservationModel, ProcedureConfig};
 use sins_rig::pipeline::{calibrate_readings_level, for_each_level_reading};
 use sins_rig::prelude::*;
 
-/// Counts the allocations of each thread (the harness's other threads do not interfere) and
-/// forwards everything to the system allocator.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn bump() {
-    // `try_with`: the thread-local may already be gone while a thread is being torn down.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator; counting has no effect on
-// the memory handed out.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
 
 /// A trial with every turntable error on (random per-turn and encoder errors, wobble, axis
 /// misalignment) and random IMU constants, so that every draw of the set-up runs.
