@@ -363,24 +363,7 @@ pub fn solve_batch<const M: usize, const K: usize>(
     weights: Option<&SVector<f64, M>>,
     cfg: &LsqConfig,
 ) -> Result<LsqSolution<K>, LsqError> {
-    solve_batch_rows(h, y, weights, cfg, M)
-}
-
-/// [`solve_batch`] of an `h` whose rows `live..M` are zero (the same result to the bit, the
-/// SVD skips those rows).
-pub(crate) fn solve_batch_rows<const M: usize, const K: usize>(
-    h: &SMatrix<f64, M, K>,
-    y: &SVector<f64, M>,
-    weights: Option<&SVector<f64, M>>,
-    cfg: &LsqConfig,
-    live: usize,
-) -> Result<LsqSolution<K>, LsqError> {
     cfg.validate()?;
-    let live = if (live..M).all(|i| h.row(i).iter().all(|x| *x == 0.0)) {
-        live
-    } else {
-        M
-    };
     let mut a = *h;
     let mut b = *y;
     let mut rows = 0;
@@ -400,7 +383,7 @@ pub(crate) fn solve_batch_rows<const M: usize, const K: usize>(
     if rows == 0 {
         return Err(LsqError::NoObservations);
     }
-    finish_rows(&a, &b, 0.0, rows, cfg, live)
+    finish(&a, &b, 0.0, rows, cfg)
 }
 
 /// Validates one observation row: finite h, y and weight, weight ≥ 0.
@@ -437,19 +420,7 @@ pub(crate) fn finish<const M: usize, const K: usize>(
     rows: usize,
     cfg: &LsqConfig,
 ) -> Result<LsqSolution<K>, LsqError> {
-    finish_rows(a, b, extra_rss, rows, cfg, M)
-}
-
-/// [`finish`] with the rows `live..M` of `a` zero.
-fn finish_rows<const M: usize, const K: usize>(
-    a: &SMatrix<f64, M, K>,
-    b: &SVector<f64, M>,
-    extra_rss: f64,
-    rows: usize,
-    cfg: &LsqConfig,
-    live: usize,
-) -> Result<LsqSolution<K>, LsqError> {
-    let (w, s, v) = svd::jacobi_rows(a, live)?;
+    let (w, s, v) = svd::jacobi(a)?;
     let s_max = if K > 0 { s[0] } else { 0.0 };
     let rank = (0..K)
         .filter(|&j| s[j] > 0.0 && s[j] > cfg.rank_rtol * s_max && s[j] > cfg.rank_atol)

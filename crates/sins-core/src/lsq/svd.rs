@@ -81,18 +81,6 @@ pub(crate) type JacobiParts<const M: usize, const N: usize> =
 pub(crate) fn jacobi<const M: usize, const N: usize>(
     a: &SMatrix<f64, M, N>,
 ) -> Result<JacobiParts<M, N>, LsqError> {
-    jacobi_rows(a, M)
-}
-
-/// [`jacobi`] of a matrix whose rows `live..M` are zero (stacked positions not run): the
-/// rotations and inner products skip those rows, which contribute exact zeros, so the result
-/// is the same to the bit; the tolerances stay those of the M-row matrix.
-pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
-    a: &SMatrix<f64, M, N>,
-    live: usize,
-) -> Result<JacobiParts<M, N>, LsqError> {
-    let live = live.min(M);
-    debug_assert!((live..M).all(|i| a.row(i).iter().all(|x| *x == 0.0)));
     if let Some(idx) = a.iter().position(|x| !x.is_finite()) {
         // Column-major storage: element idx is in row idx % M.
         return Err(LsqError::NonFinite {
@@ -126,14 +114,14 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
         // Column norms are recomputed once a sweep and updated exactly after each rotation
         // (α' = α − tγ, β' = β + tγ), which saves two of the three dot products of a pair.
         for j in 0..N {
-            let c = &w.as_slice()[j * M..j * M + live];
+            let c = &w.as_slice()[j * M..(j + 1) * M];
             norms[j] = dot(c, c);
         }
         for p in 0..N {
             for q in p + 1..N {
                 let (alpha, beta) = (norms[p], norms[q]);
                 let ws = w.as_slice();
-                let gamma = dot(&ws[p * M..p * M + live], &ws[q * M..q * M + live]);
+                let gamma = dot(&ws[p * M..(p + 1) * M], &ws[q * M..(q + 1) * M]);
                 if gamma == 0.0
                     || alpha <= negligible
                     || beta <= negligible
@@ -154,7 +142,7 @@ pub(crate) fn jacobi_rows<const M: usize, const N: usize>(
                 let t = zeta.signum() / (az + root);
                 let c = 1.0 / math::sqrt(1.0 + t * t);
                 let s = c * t;
-                rotate_columns(&mut w, live, p, q, c, s);
+                rotate_columns(&mut w, M, p, q, c, s);
                 rotate_columns(&mut v, N, p, q, c, s);
                 norms[p] = alpha - t * gamma;
                 norms[q] = beta + t * gamma;
