@@ -44,12 +44,14 @@ pub fn all_dwell_means(sc: &Scenario) -> Vec<(DwellTruth, Vector3<f64>, Vector3<
 /// correction and the Earth-rate transport of the local-level frame:
 /// `C_{k+1} = exp(−[φ_k×]) C_k exp([ω_n dt×])`.
 pub struct Strapdown {
+    /// The attitude C (local level → sensor) after the last step.
     pub c: Matrix3<f64>,
     prev: Vector3<f64>,
     earth_step: Matrix3<f64>,
 }
 
 impl Strapdown {
+    /// Starts at `c0`, the local-level frame turning at `w_n` [rad/s], steps of `dt` [s].
     pub fn new(c0: Matrix3<f64>, w_n: Vector3<f64>, dt: f64) -> Self {
         Strapdown {
             c: c0,
@@ -57,6 +59,7 @@ impl Strapdown {
             earth_step: exp_so3(&(w_n * dt)),
         }
     }
+    /// One step with the gyro increment `dtheta` [rad] (sensor axes).
     pub fn step(&mut self, dtheta: &Vector3<f64>) {
         let phi = dtheta + self.prev.cross(dtheta) / 12.0;
         self.c = exp_so3(&-phi) * self.c * self.earth_step;

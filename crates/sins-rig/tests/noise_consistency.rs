@@ -3,7 +3,6 @@
 //! trusted when planning how long to dwell.
 
 use sins_core::procedure::{ObservationModel, ProcedureConfig, TurnSource};
-use sins_core::units::*;
 use sins_rig::pipeline::{calibrate_with_table, PipelineConfig, TableState};
 use sins_rig::prelude::*;
 
