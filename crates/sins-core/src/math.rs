@@ -27,6 +27,10 @@ mod imp {
     pub fn hypot(x: f64, y: f64) -> f64 {
         x.hypot(y)
     }
+    #[inline]
+    pub fn exp(x: f64) -> f64 {
+        x.exp()
+    }
 }
 
 #[cfg(not(feature = "std"))]
@@ -55,9 +59,19 @@ mod imp {
     pub fn hypot(x: f64, y: f64) -> f64 {
         libm::hypot(x, y)
     }
+    #[inline]
+    pub fn exp(x: f64) -> f64 {
+        libm::exp(x)
+    }
 }
 
 pub use imp::*;
+
+/// `|x|`.
+#[inline]
+pub fn abs(x: f64) -> f64 {
+    x.abs()
+}
 
 /// `√(x² + y²)` with one square root when the squares can neither overflow nor lose the
 /// result to underflow (the larger magnitude within 10^±150), [`hypot`] otherwise: the libm

@@ -52,6 +52,7 @@ fn model_name(m: ObservationModel) -> &'static str {
     match m {
         ObservationModel::Paper => "paper",
         ObservationModel::Consistent => "consistent",
+        ObservationModel::Joint => "joint",
     }
 }
 
@@ -133,15 +134,14 @@ fn set_field(cfg: &mut ProcedureConfig, key: &str, v: &Bound<'_, PyAny>) -> Resu
             }
         }
         "model" => {
-            let s: String = field(v, key, "'paper' or 'consistent'")?;
+            let s: String = field(v, key, "'paper', 'consistent' or 'joint'")?;
             cfg.model = match s.to_ascii_lowercase().as_str() {
                 "paper" => ObservationModel::Paper,
                 "consistent" => ObservationModel::Consistent,
-                _ => {
-                    return Err(config(format!(
-                        "ProcedureConfig.model: expected 'paper' or 'consistent', got {s:?}"
-                    )))
-                }
+                "joint" => ObservationModel::Joint,
+                _ => return Err(config(format!(
+                    "ProcedureConfig.model: expected 'paper', 'consistent' or 'joint', got {s:?}"
+                ))),
             }
         }
         "turns" => {

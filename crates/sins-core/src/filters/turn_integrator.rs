@@ -24,6 +24,13 @@ pub struct MeasuredTurn {
     /// axes) makes the measured rotation `G_meas = G_true (I − [(M b)×])`, so a bias estimate
     /// corrects it with [`MeasuredTurn::corrected`].
     pub bias_sensitivity_s: Matrix3<f64>,
+    /// `W_j = Σ_k Δθ_k[j] Ā_kᵀ` (Ā_k the rotation from the start over sample k) [rad]: the
+    /// gyro matrix errors `K_g − I = k` add `Σ_j W_j k_{·j}` (k's column j) to the error
+    /// rotation ([`MeasuredTurn::error_rotation`]).
+    pub scale_sensitivity_rad: [Matrix3<f64>; 3],
+    /// `V_j = Σ_k Δv_k[j] Ā_kᵀ` [m/s]: a g-sensitivity G adds `Σ_j V_j G_{·j}`. Zero when the
+    /// velocity increments were not given ([`TurnIntegrator::push`]).
+    pub g_sensitivity_m_s: [Matrix3<f64>; 3],
 }
 
 impl MeasuredTurn {
@@ -33,7 +40,27 @@ impl MeasuredTurn {
             rotation,
             duration_s,
             bias_sensitivity_s: Matrix3::zeros(),
+            scale_sensitivity_rad: [Matrix3::zeros(); 3],
+            g_sensitivity_m_s: [Matrix3::zeros(); 3],
         }
+    }
+
+    /// The rotation vector ε (sensor axes at the start) by which gyro errors — bias `b`
+    /// [rad/s], matrix error `k = K_g − I` [1], g-sensitivity `g` [rad/s per m/s²] — make the
+    /// measured rotation differ from the true one, to first order:
+    /// `G_true = G_meas exp([ε×])`, `ε = M b + Σ_j W_j k_{·j} + Σ_j V_j g_{·j}`.
+    pub fn error_rotation(
+        &self,
+        b: &Vector3<f64>,
+        k: &Matrix3<f64>,
+        g: &Matrix3<f64>,
+    ) -> Vector3<f64> {
+        let mut e = self.bias_sensitivity_s * b;
+        for j in 0..3 {
+            e += self.scale_sensitivity_rad[j] * k.column(j);
+            e += self.g_sensitivity_m_s[j] * g.column(j);
+        }
+        e
     }
 
     /// The rotation with the effect of a gyro bias `gyro_bias_rad_s` (sensor axes) taken out:
@@ -57,6 +84,8 @@ impl MeasuredTurn {
 pub struct TurnIntegrator {
     g: Matrix3<f64>,
     m: Matrix3<f64>,
+    w: [Matrix3<f64>; 3],
+    v: [Matrix3<f64>; 3],
     prev: Vector3<f64>,
     t_s: f64,
     samples: u64,
@@ -67,6 +96,8 @@ impl Default for TurnIntegrator {
         TurnIntegrator {
             g: Matrix3::identity(),
             m: Matrix3::zeros(),
+            w: [Matrix3::zeros(); 3],
+            v: [Matrix3::zeros(); 3],
             prev: Vector3::zeros(),
             t_s: 0.0,
             samples: 0,
@@ -89,17 +120,36 @@ impl TurnIntegrator {
         };
     }
 
-    /// Adds one gyro increment `dtheta_rad` (sensor axes) over `dt_s`.
+    /// Adds one gyro increment `dtheta_rad` (sensor axes) over `dt_s`, without the velocity
+    /// increment (the g-sensitivity of the turn stays zero; see [`Self::push_increments`]).
     ///
     /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`].
     pub fn push(&mut self, dt_s: f64, dtheta_rad: &Vector3<f64>) -> Result<(), FilterError> {
+        self.push_increments(dt_s, dtheta_rad, &Vector3::zeros())
+    }
+
+    /// Adds one sample: gyro increment `dtheta_rad` [rad] and velocity increment `dv_m_s`
+    /// [m/s] (sensor axes) over `dt_s`. The velocity increment only feeds the g-sensitivity
+    /// of the turn ([`MeasuredTurn::g_sensitivity_m_s`]).
+    ///
+    /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`].
+    pub fn push_increments(
+        &mut self,
+        dt_s: f64,
+        dtheta_rad: &Vector3<f64>,
+        dv_m_s: &Vector3<f64>,
+    ) -> Result<(), FilterError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(FilterError::BadInterval {
                 sample: self.samples,
                 dt_s,
             });
         }
-        if !dtheta_rad.iter().all(|x| x.is_finite()) {
+        if !dtheta_rad
+            .iter()
+            .chain(dv_m_s.iter())
+            .all(|x| x.is_finite())
+        {
             return Err(FilterError::NonFinite {
                 sample: self.samples,
             });
@@ -108,8 +158,13 @@ impl TurnIntegrator {
         self.prev = *dtheta_rad;
         // Passive: a body rotation by φ turns fixed vectors by −φ in body axes.
         let g_next = exp_so3(&(-phi)) * self.g;
-        // M += ∫ Aᵀ dt over the sample (trapezoid).
-        self.m += (self.g.transpose() + g_next.transpose()) * (0.5 * dt_s);
+        // M += ∫ Aᵀ dt over the sample (trapezoid); W_j, V_j likewise per increment.
+        let a_mean_t = (self.g.transpose() + g_next.transpose()) * 0.5;
+        self.m += a_mean_t * dt_s;
+        for j in 0..3 {
+            self.w[j] += a_mean_t * dtheta_rad[j];
+            self.v[j] += a_mean_t * dv_m_s[j];
+        }
         self.g = g_next;
         self.t_s += dt_s;
         self.samples += 1;
@@ -120,11 +175,15 @@ impl TurnIntegrator {
     pub fn turn(&self) -> MeasuredTurn {
         // Re-orthonormalise: thousands of products drift by rounding only, but a DCM it must be.
         let guess = nalgebra::Rotation3::from_matrix_unchecked(self.g);
-        let r = nalgebra::Rotation3::from_matrix_eps(&self.g, 1e-15, 0, guess);
+        // A bounded number of iterations: with 0 ("until converged") a non-finite matrix never
+        // converges and the call never returns.
+        let r = nalgebra::Rotation3::from_matrix_eps(&self.g, 1e-15, 32, guess);
         MeasuredTurn {
             rotation: r.into_inner(),
             duration_s: self.t_s,
             bias_sensitivity_s: self.m,
+            scale_sensitivity_rad: self.w,
+            g_sensitivity_m_s: self.v,
         }
     }
 }

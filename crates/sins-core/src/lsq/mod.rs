@@ -132,6 +132,14 @@ pub enum LsqError {
         /// Which decomposition.
         what: &'static str,
     },
+    /// A Cholesky factorisation met a pivot that is not positive: the matrix is not positive
+    /// definite (a noise covariance or normal matrix that the model makes singular).
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: &'static str,
+        /// The column of the failing pivot.
+        column: usize,
+    },
 }
 
 impl fmt::Display for LsqError {
@@ -159,6 +167,10 @@ impl fmt::Display for LsqError {
                 write!(f, "invalid least-squares setting: {what} = {value}")
             }
             LsqError::NoConvergence { what } => write!(f, "{what} did not converge"),
+            LsqError::NotPositiveDefinite { what, column } => write!(
+                f,
+                "{what} is not positive definite (pivot {column} is not positive)"
+            ),
         }
     }
 }

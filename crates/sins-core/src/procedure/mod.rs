@@ -40,7 +40,12 @@
 //! rotations of the platform axes, `C_{i+1} = ΔC C_i`.
 
 mod consistent;
+mod joint;
 mod paper;
+mod priors;
+
+pub use joint::{JointWorkspace, MAX_FIXED_POSITIONS, MAX_UNKNOWNS};
+pub use priors::{Priors, SensorNoise, TablePrior, TriadNoise};
 
 use core::fmt;
 
@@ -136,9 +141,49 @@ pub enum ObservationModel {
     /// Exactly eqs. (7) and (13), solved with Greville's pseudo-inverse (eqs. 8, 14).
     Paper,
     /// All series in one problem with the full attitude error Φ of every series (the tilt terms
-    /// the paper drops, method.md §6), relinearised.
-    #[default]
+    /// the paper drops), relinearised; each series' attitude is its own unknown.
     Consistent,
+    /// One MAP problem over every position: the initial attitude carried through every turn
+    /// (commanded with the table's accuracy, or gyro-measured), the whole sensor error model
+    /// with datasheet priors, readings weighted by the noise model with the slowly varying
+    /// bias terms correlated across positions ([`joint`](self#observation-models)).
+    #[default]
+    Joint,
+}
+
+impl ObservationModel {
+    /// `"paper"`, `"consistent"`, `"joint"`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            ObservationModel::Paper => "paper",
+            ObservationModel::Consistent => "consistent",
+            ObservationModel::Joint => "joint",
+        }
+    }
+}
+
+impl core::str::FromStr for ObservationModel {
+    type Err = ProcedureError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "paper" => Ok(ObservationModel::Paper),
+            "consistent" => Ok(ObservationModel::Consistent),
+            "joint" => Ok(ObservationModel::Joint),
+            _ => Err(ProcedureError::UnknownName {
+                what: "observation model",
+            }),
+        }
+    }
+}
+
+/// The turn between two series: `angle_rad` about platform axis `axis` (0 = OX, 1 = OY,
+/// 2 = OZ), commanded like the turns inside a series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reposition {
+    /// Platform axis index.
+    pub axis: usize,
+    /// Commanded angle [rad] (0: the table does not move).
+    pub angle_rad: f64,
 }
 
 /// The expected size of each unknown: the unit in which it is solved for.
@@ -161,6 +206,29 @@ impl Default for ParameterScales {
             accel_bias_m_s2: 2e-4 * G0,
             accel_scale: 1e-5,
             attitude_rad: 1e-3,
+        }
+    }
+}
+
+impl TurnSource {
+    /// `"commanded"`, `"measured"`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            TurnSource::Commanded => "commanded",
+            TurnSource::Measured => "measured",
+        }
+    }
+}
+
+impl core::str::FromStr for TurnSource {
+    type Err = ProcedureError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "commanded" => Ok(TurnSource::Commanded),
+            "measured" => Ok(TurnSource::Measured),
+            _ => Err(ProcedureError::UnknownName {
+                what: "turn source",
+            }),
         }
     }
 }
@@ -231,6 +299,21 @@ pub struct ProcedureConfig {
     /// vertical turn axis) must be within this fraction of δ. `None` skips the check (for
     /// sensors whose gyro bias is not small against the Earth rate). Default `Some(0.3)`.
     pub turn_check_rtol: Option<f64>,
+    /// The datasheet priors of the constant sensor errors and the table's accuracy (`Joint`
+    /// model and the bound). Default [`Priors::none`]: biases and accelerometer scale factors
+    /// flat, the rest known zero, an exact table.
+    pub priors: Priors,
+    /// The sensor noise model (`Joint` model and the bound). Default: none — the readings' own
+    /// standard errors weight them.
+    pub noise: SensorNoise,
+    /// The turns between series 1 and 2 and between series 2 and 3 (`Joint` model with
+    /// commanded turns). `None`: the series' attitudes are not tied. Default: the paper's
+    /// schedule, π about OZ, then no motion.
+    pub reposition: [Option<Reposition>; 2],
+    /// Whether [`Calibration::crlb`] is computed for the `Paper` and `Consistent` models (one
+    /// joint assembly, several times their own solve). The `Joint` model always reports it.
+    /// Default `true`.
+    pub report_crlb: bool,
 }
 
 impl Default for ProcedureConfig {
@@ -260,6 +343,22 @@ impl Default for ProcedureConfig {
             observability_tol: 0.1,
             iterations: 3,
             turn_check_rtol: Some(0.3),
+            priors: Priors::none(),
+            noise: SensorNoise {
+                gyro: TriadNoise::white(0.0),
+                accel: TriadNoise::white(0.0),
+            },
+            reposition: [
+                Some(Reposition {
+                    axis: 2,
+                    angle_rad: core::f64::consts::PI,
+                }),
+                Some(Reposition {
+                    axis: 2,
+                    angle_rad: 0.0,
+                }),
+            ],
+            report_crlb: true,
         }
     }
 }
@@ -313,6 +412,18 @@ pub enum ProcedureError {
         /// Why.
         source: AttitudeMathError,
     },
+    /// The problem has more unknowns (or positions) than the fixed-size path holds.
+    TooManyUnknowns {
+        /// How many it needs.
+        needed: usize,
+        /// The most there is room for.
+        max: usize,
+    },
+    /// A name (of a model, a turn source …) is not one of the known spellings.
+    UnknownName {
+        /// What was being named.
+        what: &'static str,
+    },
     /// The least-squares solve failed.
     LeastSquares {
         /// The series (`None` for the joint solve of the consistent model).
@@ -358,6 +469,11 @@ impl fmt::Display for ProcedureError {
             ProcedureError::LeastSquares { series: None, source } => {
                 write!(f, "least squares failed: {source}")
             }
+            ProcedureError::TooManyUnknowns { needed, max } => write!(
+                f,
+                "the joint problem needs {needed} unknowns or positions, the fixed-size path holds {max}"
+            ),
+            ProcedureError::UnknownName { what } => write!(f, "unknown {what} name"),
         }
     }
 }
@@ -381,6 +497,14 @@ impl Estimate {
     pub const UNOBSERVABLE: Estimate = Estimate {
         value: None,
         std_dev: f64::INFINITY,
+        observable: false,
+    };
+
+    /// A parameter the model does not estimate (its prior says it is zero, or the model has
+    /// no such unknown): no value, σ 0.
+    pub const NOT_ESTIMATED: Estimate = Estimate {
+        value: None,
+        std_dev: 0.0,
         observable: false,
     };
 
@@ -418,6 +542,31 @@ pub struct SeriesDiagnostics {
     pub max_turn_deviation_rad: f64,
 }
 
+/// The Cramér–Rao bound of the data model: the 1σ that no unbiased estimator of the same
+/// readings (with the configured noise model and priors) can beat, for every parameter and
+/// for the attitude at the last position. Parameters the model holds at zero have 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// Gyro biases [rad/s].
+    pub gyro_bias_rad_s: [f64; 3],
+    /// Accelerometer biases [m/s²].
+    pub accel_bias_m_s2: [f64; 3],
+    /// Accelerometer scale-factor errors [1].
+    pub accel_scale: [f64; 3],
+    /// Gyro scale-factor errors [1].
+    pub gyro_scale: [f64; 3],
+    /// Gyro misalignments, off-diagonal of K_g − I in the order xy, xz, yx, yz, zx, zy [rad].
+    pub gyro_misalignment_rad: [f64; 6],
+    /// Accelerometer misalignments, same order [rad].
+    pub accel_misalignment_rad: [f64; 6],
+    /// Gyro g-sensitivity G, row-major [rad/s per m/s²].
+    pub gyro_g_sensitivity: [f64; 9],
+    /// Φ = (Φ_N, Φ_H, Φ_E) at the last position [rad].
+    pub attitude_error_std_rad: Vector3<f64>,
+    /// Heading, pitch, roll at the last position [rad].
+    pub euler_std: Euler,
+}
+
 /// The result of the procedure.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Calibration {
@@ -443,6 +592,18 @@ pub struct Calibration {
     pub two_vector_attitude: Attitude,
     /// Diagnostics per series (`None` for a series not run).
     pub series: [Option<SeriesDiagnostics>; 3],
+    /// Gyro scale-factor errors (diagonal of K_g − I) [1] (`Joint` model).
+    pub gyro_scale: [Estimate; 3],
+    /// Gyro misalignments, off-diagonal of K_g − I in the order xy, xz, yx, yz, zx, zy [rad]
+    /// (`Joint` model).
+    pub gyro_misalignment_rad: [Estimate; 6],
+    /// Accelerometer misalignments, same order [rad] (`Joint` model).
+    pub accel_misalignment_rad: [Estimate; 6],
+    /// Gyro g-sensitivity G, row-major [rad/s per m/s²] (`Joint` model).
+    pub gyro_g_sensitivity: [Estimate; 9],
+    /// The Cramér–Rao bound of the data model (`None` when not computed:
+    /// [`ProcedureConfig::report_crlb`]).
+    pub crlb: Option<Bound>,
 }
 
 /// Stored readings and two-vector estimates of the series.
@@ -572,6 +733,20 @@ impl Procedure {
                 return bad("turn_check_rtol", t);
             }
         }
+        if let Err((what, v)) = cfg.priors.check() {
+            return bad(what, v);
+        }
+        if let Err((what, v)) = cfg.noise.check() {
+            return bad(what, v);
+        }
+        for r in cfg.reposition.iter().flatten() {
+            if r.axis > 2 {
+                return bad("reposition.axis", r.axis as f64);
+            }
+            if !r.angle_rad.is_finite() {
+                return bad("reposition.angle_rad", r.angle_rad);
+            }
+        }
         if cfg.iterations == 0 || cfg.iterations > 20 {
             return bad("iterations", cfg.iterations as f64);
         }
@@ -676,7 +851,13 @@ impl Procedure {
         let d = &mut self.data[k];
         d.max_turn_deviation_rad = d.max_turn_deviation_rad.max(deviation);
         d.readings[tag.index] = *reading;
-        d.turns[tag.index] = if tag.index > 0 { turn.copied() } else { None };
+        // Position 0 of series 2 and 3 may come with the turn since the previous series (the
+        // joint model ties the series with it); series 1 position 0 has none.
+        d.turns[tag.index] = if tag.index > 0 || tag.series != Series::One {
+            turn.copied()
+        } else {
+            None
+        };
         d.fed = tag.index + 1;
         self.next = if tag.index < self.cfg.n_turns {
             Some(PositionTag::new(tag.series, tag.index + 1))
@@ -760,11 +941,80 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
-        let out = match self.cfg.model {
-            ObservationModel::Paper => paper::solve(self)?,
-            ObservationModel::Consistent => consistent::solve(self)?,
-        };
-        self.final_alignment(out)
+        let mut ws = JointWorkspace::new();
+        self.finish_in(&mut ws)
+    }
+
+    /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 70 kB:
+    /// reuse one across runs, or keep it off a small stack).
+    pub fn finish_in(&self, ws: &mut JointWorkspace) -> Result<Calibration, ProcedureError> {
+        if let Some(missing) = self.next {
+            return Err(ProcedureError::Incomplete { missing });
+        }
+        match self.cfg.model {
+            ObservationModel::Joint => {
+                let (out, extra) = joint::solve(self, ws)?;
+                self.joint_alignment(out, extra)
+            }
+            m => {
+                let out = match m {
+                    ObservationModel::Paper => paper::solve(self)?,
+                    _ => consistent::solve(self)?,
+                };
+                let mut cal = self.final_alignment(out)?;
+                if self.cfg.report_crlb {
+                    // The bound of the data model does not depend on the estimator.
+                    let mut cfg = self.cfg;
+                    cfg.iterations = 1;
+                    let p = Procedure {
+                        cfg,
+                        ..self.clone()
+                    };
+                    cal.crlb = joint::solve(&p, ws).ok().map(|(_, e)| e.bound);
+                }
+                Ok(cal)
+            }
+        }
+    }
+
+    /// The `Joint` model's result: the attitude of the last position from the chain.
+    fn joint_alignment(
+        &self,
+        out: SolveOutput,
+        extra: joint::JointExtra,
+    ) -> Result<Calibration, ProcedureError> {
+        let last = self.series_run().last().unwrap_or(Series::Two);
+        let tag = PositionTag::new(last, self.cfg.n_turns);
+        let r = self.reading(last, self.cfg.n_turns);
+        let frame = self.cfg.output_frame;
+        let attitude =
+            Attitude::from_dcm_unchecked(LocalFrame::Onhe, extra.attitude).in_frame(frame);
+        let raw = two_vector(
+            &r.specific_force_m_s2,
+            &r.rate_rad_s,
+            frame,
+            &self.cfg.two_vector,
+        )
+        .map_err(|source| ProcedureError::Alignment {
+            position: tag,
+            source,
+        })?;
+        Ok(Calibration {
+            model: self.cfg.model,
+            gyro_bias_rad_s: out.gyro_bias,
+            accel_bias_m_s2: out.accel_bias,
+            accel_scale: out.accel_scale,
+            euler: attitude.euler(),
+            attitude,
+            predicted_error_std: extra.bound.euler_std,
+            two_vector_attitude: raw,
+            series: out.series,
+            gyro_scale: extra.gyro_scale,
+            gyro_misalignment_rad: extra.gyro_misalignment,
+            accel_misalignment_rad: extra.accel_misalignment,
+            gyro_g_sensitivity: extra.g_sensitivity,
+            crlb: Some(extra.bound),
+        })
     }
 
     /// The series run, in order.
@@ -883,6 +1133,11 @@ impl Procedure {
             predicted_error_std,
             two_vector_attitude: raw,
             series: out.series,
+            gyro_scale: [Estimate::NOT_ESTIMATED; 3],
+            gyro_misalignment_rad: [Estimate::NOT_ESTIMATED; 6],
+            accel_misalignment_rad: [Estimate::NOT_ESTIMATED; 6],
+            gyro_g_sensitivity: [Estimate::NOT_ESTIMATED; 9],
+            crlb: None,
         })
     }
 

@@ -27,6 +27,8 @@ pub enum ModelArg {
     Paper,
     /// The physically consistent model.
     Consistent,
+    /// The joint estimator: one attitude carried through every turn, priors, noise weights.
+    Joint,
 }
 
 /// Where the turns come from, as a command-line value.
@@ -159,10 +161,7 @@ impl CalibrationReport {
             .quaternion();
         CalibrationReport {
             schema: "sins.calibration/1",
-            model: match cal.model {
-                ObservationModel::Paper => "paper",
-                ObservationModel::Consistent => "consistent",
-            },
+            model: cal.model.as_str(),
             gyro_bias_deg_h: cal
                 .gyro_bias_rad_s
                 .map(|p| ParamReport::new(&p, DEG_PER_HOUR)),
@@ -282,6 +281,7 @@ pub fn procedure_config(
     cfg.model = match args.model {
         ModelArg::Paper => ObservationModel::Paper,
         ModelArg::Consistent => ObservationModel::Consistent,
+        ModelArg::Joint => ObservationModel::Joint,
     };
     cfg.turns = match args.turns {
         TurnsArg::Commanded => TurnSource::Commanded,

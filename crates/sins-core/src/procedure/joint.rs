@@ -1,0 +1,1515 @@
+//! The `Joint` observation model (the default): one weighted least-squares / MAP problem over
+//! every position of every series, in which the attitude at each position is the initial
+//! attitude carried through the turns.
+//!
+//! # Unknowns
+//! In units of their prior σ (or, where the prior is flat, of their expected size):
+//! - Φ₀ (3): the error of the two-vector attitude Ĉ₀ at series 1 position 0, `C₀ = Ĉ₀(I + [Φ₀×])`;
+//! - b_g, b_a (3 + 3): gyro and accelerometer biases [rad/s, m/s²];
+//! - k_a = K_a − I (9): accelerometer scale factors (diagonal) and misalignments;
+//! - k_g = K_g − I (9): gyro scale factors and misalignments;
+//! - G (9): gyro g-sensitivity, `ω̃ = K_g ω + b_g + G f`;
+//! - per link between consecutive positions: the angle error ε of a commanded turn (1, when the
+//!   table is not exact), the noise ν of a gyro-measured turn (3, ARW·√T and the quantum), or a
+//!   free attitude Ψ (3) where nothing ties a position to the previous one.
+//!
+//! A parameter whose prior is `Some(0)` is not an unknown (known zero).
+//!
+//! # Observations
+//! With `Ĉ_p` the attitude predicted at position p and `Φ_p = A_p x` its error (linear in the
+//! unknowns through the chain below), the mean readings of position p are (eqs. 3 and 9 with
+//! the whole error model):
+//!
+//! ```text
+//! ω̃_p = K_g C_p ω_n + b_g + G C_p g_n     C_p = Ĉ_p (I + [Φ_p×])
+//! f̃_p = K_a C_p g_n + b_a
+//! ```
+//!
+//! and the chain (eq. 5 generalised):
+//!
+//! ```text
+//! commanded turn by α about a (sensor axes a_s = Q a):  Ĉ_p = Q ΔC(α + ε̂) Qᵀ Ĉ_{p−1},
+//!                                                       Φ_p = Φ_{p−1} − ε Ĉ_{p−1}ᵀ a_s
+//! measured turn G̃, T (filters::MeasuredTurn):          Ĉ_p = G̃ exp([ê×]) Ĉ_{p−1} exp([ω_n×]T),
+//!                                                       Φ_p = Eᵀ(Φ_{p−1} + Ĉ_{p−1}ᵀ δe),
+//!                                                       e = M b_g + Σ W_j k_g,·j + Σ V_j G·j + ν
+//! free:                                                 Ĉ_p = two-vector(p) exp([Ψ̂×]), Φ_p = Ψ
+//! ```
+//!
+//! # Weights
+//! The readings of one sensor axis over all positions have the covariance
+//! `R = diag(white) + slow`: white noise `N²/T` (or the reading's standard error when no
+//! density is given) plus the floors and the quantization `LSB²/(6T²)`, correlated between
+//! positions whose averaging intervals overlap; the Gauss–Markov and random-walk terms as the
+//! exact covariance of their interval means ([`TriadNoise::slow_covariance`]). Each axis is
+//! whitened by the Cholesky factor of its R. The priors enter as pseudo-observations
+//! (the commanded turns' block is dense: encoder errors correlate consecutive turns on an axis,
+//! a scale error all of them).
+//!
+//! # Solution
+//! Gauss–Newton on the normal equations in scaled units: the first pass assembles and factors
+//! `N = Hᵀ R⁻¹ H + P₀⁻¹` (Cholesky); later passes re-evaluate the residuals and the gradient at
+//! the new linearisation point with the same factor (iterative refinement: from the two-vector
+//! start, |Φ| ≈ 10⁻³, each pass gains about three digits). The covariance is `N⁻¹`: with the
+//! noise model of the data it is the Cramér–Rao bound of the linearised model.
+//!
+//! # Bias definition
+//! `b_g`, `b_a` are the constant (turn-on) biases; the Gauss–Markov and random-walk terms are
+//! zero-mean noise around them (the random walk from 0 at the start of the first reading).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::priors::{Priors, TriadNoise};
+use super::{
+    turn_matrix, Bound, Estimate, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
+    SeriesDiagnostics, TurnSource, MAX_POSITIONS,
+};
+use crate::attitude::{exp_so3, log_so3, skew, Attitude, AttitudeError, Euler};
+use crate::filters::{MeasuredTurn, PositionReading};
+use crate::frame::LocalFrame;
+use crate::lsq::LsqError;
+use crate::math;
+use crate::units::{DEG_PER_HOUR, G0};
+
+/// The most unknowns of the fixed-size (allocation-free) path: 36 sensor and attitude
+/// parameters and the links of the paper's schedule with series 3 and measured turns (14 × 3).
+pub const MAX_UNKNOWNS: usize = 80;
+/// The most positions of the fixed-size path (three series of five positions).
+pub const MAX_FIXED_POSITIONS: usize = 15;
+/// The most positions of any procedure (three series of [`MAX_POSITIONS`]).
+pub const MAX_ALL_POSITIONS: usize = 3 * MAX_POSITIONS;
+
+// Slots of the sensor and attitude parameters.
+const PHI0: usize = 0;
+const BG: usize = 3;
+const BA: usize = 6;
+const KA: usize = 9;
+const KG: usize = 18;
+const GS: usize = 27;
+const N_SLOTS: usize = 36;
+const REASSEMBLE: bool = true;
+
+/// Information of a flat prior, in units of the parameter's expected size: a vanishing
+/// regularisation (σ = 10³ × the expected size) that only decides directions the data leave
+/// free (where it acts as the minimum-norm choice).
+const FLAT_INFO: f64 = 1e-6;
+
+/// Expected sizes of the parameters without a [`super::ParameterScales`] field, for flat priors.
+const GYRO_SCALE_UNIT: f64 = 1e-5;
+const MISALIGNMENT_UNIT_RAD: f64 = 1e-5;
+const G_SENSITIVITY_UNIT: f64 = 0.01 * DEG_PER_HOUR / G0;
+
+/// How position p's attitude follows from position p − 1.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Link<'a> {
+    /// The first position.
+    First,
+    /// A commanded turn by `angle_rad` about platform axis `axis`; `col` its angle error's
+    /// column (None: the table is exact for it).
+    Commanded {
+        axis: usize,
+        angle_rad: f64,
+        col: Option<usize>,
+    },
+    /// A gyro-measured turn; `col` the first of its three noise columns (None: exact).
+    Measured {
+        turn: &'a MeasuredTurn,
+        col: Option<usize>,
+    },
+    /// Nothing ties the position to the previous one: a free attitude (three columns).
+    Free { col: usize },
+}
+
+/// One position of the problem: its reading and how it is reached.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Position<'a> {
+    pub tag: PositionTag,
+    pub reading: &'a PositionReading,
+    pub link: Link<'a>,
+}
+
+/// The layout of the unknowns: which slots are estimated, their columns and units.
+#[derive(Debug, Clone)]
+pub(crate) struct Layout {
+    /// Column of each slot (None: known zero).
+    pub slot_col: [Option<usize>; N_SLOTS],
+    /// Unknowns in all.
+    pub k: usize,
+    /// SI per scaled unit of every column.
+    pub unit: [f64; MAX_UNKNOWNS],
+    /// Prior information (scaled) of every column that has a diagonal prior (0 for the
+    /// commanded-turn block, which is dense).
+    pub info: [f64; MAX_UNKNOWNS],
+    /// Whether the column's prior is flat (for the observability and the bound).
+    pub flat: [bool; MAX_UNKNOWNS],
+    /// The commanded-turn columns, in order, with their platform axis and angle.
+    pub turn_cols: [(usize, usize, f64); MAX_ALL_POSITIONS],
+    pub n_turn_cols: usize,
+}
+
+fn slot_prior(pr: &Priors, slot: usize) -> Option<f64> {
+    let off = |i: usize| i % 3 != i / 3 % 3; // i = 3·row + col within a 9-block
+    match slot {
+        PHI0..=2 => None,
+        BG..=5 => pr.gyro_bias_rad_s,
+        BA..=8 => pr.accel_bias_m_s2,
+        KA..=17 => {
+            if off(slot - KA) {
+                pr.accel_misalignment_rad
+            } else {
+                pr.accel_scale
+            }
+        }
+        KG..=26 => {
+            if off(slot - KG) {
+                pr.gyro_misalignment_rad
+            } else {
+                pr.gyro_scale
+            }
+        }
+        _ => pr.gyro_g_sensitivity_rad_s_per_m_s2,
+    }
+}
+
+fn slot_unit(cfg: &ProcedureConfig, slot: usize) -> f64 {
+    let s = &cfg.scales;
+    let off = |i: usize| i % 3 != i / 3 % 3;
+    match slot {
+        PHI0..=2 => s.attitude_rad,
+        BG..=5 => s.gyro_bias_rad_s,
+        BA..=8 => s.accel_bias_m_s2,
+        KA..=17 => {
+            if off(slot - KA) {
+                MISALIGNMENT_UNIT_RAD
+            } else {
+                s.accel_scale
+            }
+        }
+        KG..=26 => {
+            if off(slot - KG) {
+                MISALIGNMENT_UNIT_RAD
+            } else {
+                GYRO_SCALE_UNIT
+            }
+        }
+        _ => G_SENSITIVITY_UNIT,
+    }
+}
+
+/// σ² of a measured turn's noise per axis: ARW over its duration and the quantum at each end.
+fn measured_turn_var(cfg: &ProcedureConfig, t: &MeasuredTurn) -> f64 {
+    let n = cfg.noise.gyro.white_density;
+    let q = cfg.gyro_quantization_rad;
+    n * n * t.duration_s.max(0.0) + q * q / 6.0
+}
+
+/// The positions of the procedure in feeding order with their links, and the layout.
+pub(crate) fn build<'a>(
+    p: &'a Procedure,
+    positions: &mut [Option<Position<'a>>; MAX_ALL_POSITIONS],
+) -> Result<(usize, Layout), ProcedureError> {
+    let cfg = &p.cfg;
+    let mut links = [Link::First; MAX_ALL_POSITIONS];
+    let mut tags = [PositionTag::new(Series::One, 0); MAX_ALL_POSITIONS];
+    let mut readings: [Option<&PositionReading>; MAX_ALL_POSITIONS] = [None; MAX_ALL_POSITIONS];
+    let mut np = 0;
+    for s in p.series_run() {
+        let d = &p.data[s.index()];
+        for i in 0..=cfg.n_turns {
+            let tag = PositionTag::new(s, i);
+            let measured = match (cfg.turns, d.turns[i].as_ref()) {
+                (TurnSource::Measured, Some(t)) if np > 0 => Some(t),
+                _ => None,
+            };
+            links[np] = if np == 0 {
+                Link::First
+            } else if let Some(t) = measured {
+                Link::Measured { turn: t, col: None }
+            } else if i > 0 {
+                Link::Commanded {
+                    axis: s.turn_axis(),
+                    angle_rad: cfg.delta_rad,
+                    col: None,
+                }
+            } else {
+                match cfg.reposition[s.index() - 1] {
+                    Some(r) => Link::Commanded {
+                        axis: r.axis,
+                        angle_rad: r.angle_rad,
+                        col: None,
+                    },
+                    None => Link::Free { col: 0 },
+                }
+            };
+            tags[np] = tag;
+            readings[np] = Some(&d.readings[i]);
+            np += 1;
+        }
+    }
+    let layout = layout_for(cfg, &mut links[..np])?;
+    for j in 0..np {
+        if let Some(r) = readings[j] {
+            positions[j] = Some(Position {
+                tag: tags[j],
+                reading: r,
+                link: links[j],
+            });
+        }
+    }
+    Ok((np, layout))
+}
+
+/// Assigns the columns: the estimated slots first, then the links' unknowns.
+pub(crate) fn layout_for(
+    cfg: &ProcedureConfig,
+    links: &mut [Link<'_>],
+) -> Result<Layout, ProcedureError> {
+    let mut l = Layout {
+        slot_col: [None; N_SLOTS],
+        k: 0,
+        unit: [0.0; MAX_UNKNOWNS],
+        info: [0.0; MAX_UNKNOWNS],
+        flat: [false; MAX_UNKNOWNS],
+        turn_cols: [(0, 0, 0.0); MAX_ALL_POSITIONS],
+        n_turn_cols: 0,
+    };
+    let too_many = |needed: usize| ProcedureError::TooManyUnknowns {
+        needed,
+        max: MAX_UNKNOWNS,
+    };
+    let push = |l: &mut Layout, unit: f64, prior: Option<f64>| -> Result<usize, usize> {
+        if l.k >= MAX_UNKNOWNS {
+            return Err(l.k + 1);
+        }
+        let c = l.k;
+        match prior {
+            Some(s) => {
+                l.unit[c] = s;
+                l.info[c] = 1.0;
+            }
+            None => {
+                l.unit[c] = unit;
+                l.info[c] = FLAT_INFO;
+                l.flat[c] = true;
+            }
+        }
+        l.k += 1;
+        Ok(c)
+    };
+    for slot in 0..N_SLOTS {
+        let prior = slot_prior(&cfg.priors, slot);
+        if prior == Some(0.0) {
+            continue;
+        }
+        l.slot_col[slot] = Some(push(&mut l, slot_unit(cfg, slot), prior).map_err(too_many)?);
+    }
+    let t = &cfg.priors.table;
+    for link in links.iter_mut() {
+        match link {
+            Link::First => {}
+            Link::Commanded {
+                axis,
+                angle_rad,
+                col,
+            } => {
+                // A turn commanded as 0 does not move; an exact table makes every turn exact.
+                if *angle_rad != 0.0 && !t.is_exact() {
+                    // The unit: the marginal σ (first turn on the axis: one encoder stop).
+                    let s2 = t.per_turn_rad * t.per_turn_rad
+                        + 2.0 * t.encoder_rad * t.encoder_rad
+                        + (t.scale * *angle_rad) * (t.scale * *angle_rad);
+                    let c = push(&mut l, math::sqrt(s2), Some(math::sqrt(s2))).map_err(too_many)?;
+                    // The dense block is added separately.
+                    l.info[c] = 0.0;
+                    l.turn_cols[l.n_turn_cols] = (c, *axis, *angle_rad);
+                    l.n_turn_cols += 1;
+                    *col = Some(c);
+                }
+            }
+            Link::Measured { turn, col } => {
+                let v = measured_turn_var(cfg, turn);
+                if v > 0.0 {
+                    let s = math::sqrt(v);
+                    let c = push(&mut l, s, Some(s)).map_err(too_many)?;
+                    push(&mut l, s, Some(s)).map_err(too_many)?;
+                    push(&mut l, s, Some(s)).map_err(too_many)?;
+                    *col = Some(c);
+                }
+            }
+            Link::Free { col } => {
+                let c = push(&mut l, cfg.scales.attitude_rad, None).map_err(too_many)?;
+                push(&mut l, cfg.scales.attitude_rad, None).map_err(too_many)?;
+                push(&mut l, cfg.scales.attitude_rad, None).map_err(too_many)?;
+                *col = c;
+            }
+        }
+    }
+    Ok(l)
+}
+
+/// The prior covariance of two commanded turns' angle errors (m before n in the schedule) in
+/// the rig's table model: per-turn (independent), encoder (the stop between consecutive turns
+/// of one axis is shared), scale (common to all turns).
+fn turn_prior_cov(t: &super::TablePrior, l: &Layout, m: usize, n: usize) -> f64 {
+    let (_, am, gm) = l.turn_cols[m];
+    let (_, an, gn) = l.turn_cols[n];
+    let mut c = t.scale * t.scale * gm * gn;
+    let e2 = t.encoder_rad * t.encoder_rad;
+    if m == n {
+        // The first turn on an axis starts from the exact initial stop.
+        let first = (0..m).all(|j| l.turn_cols[j].1 != am);
+        c += t.per_turn_rad * t.per_turn_rad + if first { e2 } else { 2.0 * e2 };
+    } else if am == an {
+        // Consecutive turns of the same axis share the stop between them.
+        let (lo, hi) = if m < n { (m, n) } else { (n, m) };
+        if (lo + 1..hi).all(|j| l.turn_cols[j].1 != am) {
+            c -= e2;
+        }
+    }
+    c
+}
+
+/// Dense, row-major scratch of the solve. Sizes: `n` K×K, `z` P×K, `r` P×P.
+pub(crate) struct Scratch<'s> {
+    pub n: &'s mut [f64],
+    pub z: &'s mut [f64],
+    pub r: &'s mut [f64],
+}
+
+/// The fixed-size scratch of the allocation-free path (about 70 kB).
+pub struct JointWorkspace {
+    n: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
+    z: [f64; MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
+    r: [f64; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+}
+
+impl Default for JointWorkspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl core::fmt::Debug for JointWorkspace {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("JointWorkspace")
+    }
+}
+
+impl JointWorkspace {
+    /// A zeroed workspace.
+    pub const fn new() -> Self {
+        JointWorkspace {
+            n: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
+            z: [0.0; MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
+            r: [0.0; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+        }
+    }
+
+    pub(crate) fn scratch(&mut self) -> Scratch<'_> {
+        Scratch {
+            n: &mut self.n,
+            z: &mut self.z,
+            r: &mut self.r,
+        }
+    }
+}
+
+/// The current linearisation point, SI.
+#[derive(Debug, Clone, Copy)]
+struct Nominal {
+    c0: Matrix3<f64>,
+    bg: Vector3<f64>,
+    ba: Vector3<f64>,
+    ka: Matrix3<f64>,
+    kg: Matrix3<f64>,
+    gs: Matrix3<f64>,
+    /// Link estimates: ε (commanded, index 0), ν (measured), the free attitude.
+    link: [Vector3<f64>; MAX_ALL_POSITIONS],
+    free_c: [Matrix3<f64>; MAX_ALL_POSITIONS],
+    /// Accumulated scaled value of every column (for the prior terms).
+    total: [f64; MAX_UNKNOWNS],
+}
+
+fn slot_value(nom: &Nominal, slot: usize) -> f64 {
+    match slot {
+        BG..=5 => nom.bg[slot - BG],
+        BA..=8 => nom.ba[slot - BA],
+        KA..=17 => nom.ka[((slot - KA) / 3, (slot - KA) % 3)],
+        KG..=26 => nom.kg[((slot - KG) / 3, (slot - KG) % 3)],
+        GS..=35 => nom.gs[((slot - GS) / 3, (slot - GS) % 3)],
+        _ => 0.0,
+    }
+}
+
+/// Everything the solve needs besides the scratch.
+pub(crate) struct Problem<'p, 'a> {
+    pub cfg: &'p ProcedureConfig,
+    pub pos: &'p [Option<Position<'a>>],
+    pub np: usize,
+    pub layout: &'p Layout,
+    /// The noise model's white densities are used for the weights (the bound without data).
+    pub model_weights_only: bool,
+}
+
+/// Per-position quantities of one chain evaluation.
+#[derive(Debug, Clone, Copy)]
+struct ChainAt {
+    c: Matrix3<f64>,
+}
+
+impl Problem<'_, '_> {
+    fn position(&self, j: usize) -> &Position<'_> {
+        // Every index below `np` was filled by `build`.
+        self.pos[j]
+            .as_ref()
+            .unwrap_or_else(|| unreachable_position())
+    }
+
+    /// The attitude chain at the nominal point, with `visit(j, Ĉ_j, A_j)` at every position
+    /// (A_j: 3×K, `Φ_j = A_j x`, in scaled units) when `with_jacobian`.
+    fn walk(
+        &self,
+        nom: &Nominal,
+        with_jacobian: bool,
+        mut visit: impl FnMut(usize, &ChainAt, &[[f64; MAX_UNKNOWNS]; 3]),
+    ) {
+        let cfg = self.cfg;
+        let l = self.layout;
+        let k = l.k;
+        let q = cfg.q_sensor_from_platform;
+        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+        let mut a = [[0.0f64; MAX_UNKNOWNS]; 3];
+        let mut c = nom.c0;
+        for j in 0..self.np {
+            let pj = self.position(j);
+            match pj.link {
+                Link::First => {
+                    c = nom.c0;
+                    if with_jacobian {
+                        for (i, row) in a.iter_mut().enumerate() {
+                            row[..k].iter_mut().for_each(|x| *x = 0.0);
+                            if let Some(col) = l.slot_col[PHI0 + i] {
+                                row[col] = l.unit[col];
+                            }
+                        }
+                    }
+                }
+                Link::Commanded {
+                    axis,
+                    angle_rad,
+                    col,
+                } => {
+                    let eps = nom.link[j].x;
+                    let step = q * turn_matrix(axis, angle_rad + eps) * q.transpose();
+                    if with_jacobian {
+                        if let Some(col) = col {
+                            let a_s = q.column(axis).into_owned();
+                            let v = c.transpose() * a_s;
+                            for i in 0..3 {
+                                a[i][col] -= v[i] * l.unit[col];
+                            }
+                        }
+                    }
+                    c = step * c;
+                }
+                Link::Measured { turn, col } => {
+                    let e_hat = turn.error_rotation(&nom.bg, &nom.kg, &nom.gs) + nom.link[j];
+                    let e_earth = exp_so3(&(w_n * turn.duration_s));
+                    if with_jacobian {
+                        // D: ∂e/∂x (3×K) in scaled units, then A ← Eᵀ(A + Ĉᵀ D).
+                        let ct = c.transpose();
+                        let mut d = [[0.0f64; MAX_UNKNOWNS]; 3];
+                        for m in 0..3 {
+                            if let Some(cc) = l.slot_col[BG + m] {
+                                for i in 0..3 {
+                                    d[i][cc] += turn.bias_sensitivity_s[(i, m)] * l.unit[cc];
+                                }
+                            }
+                        }
+                        for r in 0..3 {
+                            for s in 0..3 {
+                                // k_g[r][s] contributes W_s[:, r]; G[r][s] contributes V_s[:, r].
+                                if let Some(cc) = l.slot_col[KG + 3 * r + s] {
+                                    for i in 0..3 {
+                                        d[i][cc] +=
+                                            turn.scale_sensitivity_rad[s][(i, r)] * l.unit[cc];
+                                    }
+                                }
+                                if let Some(cc) = l.slot_col[GS + 3 * r + s] {
+                                    for i in 0..3 {
+                                        d[i][cc] += turn.g_sensitivity_m_s[s][(i, r)] * l.unit[cc];
+                                    }
+                                }
+                            }
+                        }
+                        if let Some(col) = col {
+                            for i in 0..3 {
+                                d[i][col + i] += l.unit[col + i];
+                            }
+                        }
+                        let et = e_earth.transpose();
+                        let mut na = [[0.0f64; MAX_UNKNOWNS]; 3];
+                        for cc in 0..k {
+                            let v = Vector3::new(
+                                a[0][cc]
+                                    + ct[(0, 0)] * d[0][cc]
+                                    + ct[(0, 1)] * d[1][cc]
+                                    + ct[(0, 2)] * d[2][cc],
+                                a[1][cc]
+                                    + ct[(1, 0)] * d[0][cc]
+                                    + ct[(1, 1)] * d[1][cc]
+                                    + ct[(1, 2)] * d[2][cc],
+                                a[2][cc]
+                                    + ct[(2, 0)] * d[0][cc]
+                                    + ct[(2, 1)] * d[1][cc]
+                                    + ct[(2, 2)] * d[2][cc],
+                            );
+                            let w = et * v;
+                            na[0][cc] = w[0];
+                            na[1][cc] = w[1];
+                            na[2][cc] = w[2];
+                        }
+                        a = na;
+                    }
+                    c = turn.rotation * exp_so3(&e_hat) * c * e_earth;
+                }
+                Link::Free { col } => {
+                    c = nom.free_c[j];
+                    if with_jacobian {
+                        for (i, row) in a.iter_mut().enumerate() {
+                            row[..k].iter_mut().for_each(|x| *x = 0.0);
+                            row[col + i] = l.unit[col + i];
+                        }
+                    }
+                }
+            }
+            visit(j, &ChainAt { c }, &a);
+        }
+    }
+
+    /// The predicted mean readings (ω̃, f̃) at attitude `c`.
+    fn predicted(&self, nom: &Nominal, c: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
+        let g_n = self.cfg.site.specific_force(LocalFrame::Onhe);
+        let cw = c * w_n;
+        let cg = c * g_n;
+        let i = Matrix3::identity();
+        (
+            (i + nom.kg) * cw + nom.bg + nom.gs * cg,
+            (i + nom.ka) * cg + nom.ba,
+        )
+    }
+
+    /// The row of sensor axis `axis` (0..3 gyro, 3..6 accel) at attitude `c` with Jacobian `a`
+    /// into `out[..K]` (scaled units).
+    fn row(
+        &self,
+        nom: &Nominal,
+        axis: usize,
+        c: &Matrix3<f64>,
+        a: &[[f64; MAX_UNKNOWNS]; 3],
+        out: &mut [f64],
+    ) {
+        let l = self.layout;
+        let k = l.k;
+        let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
+        let g_n = self.cfg.site.specific_force(LocalFrame::Onhe);
+        let i3 = Matrix3::identity();
+        let (lin, bslot, kslot, v) = if axis < 3 {
+            // −(K_g Ĉ [ω_n×] + G Ĉ [g_n×]) Φ.
+            let m = -((i3 + nom.kg) * c * skew(&w_n) + nom.gs * c * skew(&g_n));
+            (m, BG + axis, KG + 3 * axis, c * w_n)
+        } else {
+            let m = -((i3 + nom.ka) * c * skew(&g_n));
+            (m, BA + axis - 3, KA + 3 * (axis - 3), c * g_n)
+        };
+        let ax = axis % 3;
+        let (m0, m1, m2) = (lin[(ax, 0)], lin[(ax, 1)], lin[(ax, 2)]);
+        for cc in 0..k {
+            out[cc] = m0 * a[0][cc] + m1 * a[1][cc] + m2 * a[2][cc];
+        }
+        if let Some(cc) = l.slot_col[bslot] {
+            out[cc] += l.unit[cc];
+        }
+        for jj in 0..3 {
+            if let Some(cc) = l.slot_col[kslot + jj] {
+                out[cc] += v[jj] * l.unit[cc];
+            }
+        }
+        if axis < 3 {
+            let cg = c * g_n;
+            for jj in 0..3 {
+                if let Some(cc) = l.slot_col[GS + 3 * axis + jj] {
+                    out[cc] += cg[jj] * l.unit[cc];
+                }
+            }
+        }
+    }
+
+    /// The noise covariance of sensor axis `axis` over the positions into `r` (P×P, row-major).
+    fn axis_covariance(&self, axis: usize, r: &mut [f64]) {
+        let cfg = self.cfg;
+        let np = self.np;
+        let gyro = axis < 3;
+        let tn: &TriadNoise = if gyro {
+            &cfg.noise.gyro
+        } else {
+            &cfg.noise.accel
+        };
+        let floor = if gyro {
+            cfg.gyro_floor_rad_s
+        } else {
+            cfg.accel_floor_m_s2
+        };
+        let lsb = if gyro {
+            cfg.gyro_quantization_rad
+        } else {
+            cfg.accel_quantization_m_s
+        };
+        let times = self.times();
+        let t0 = times[0].0;
+        let mut white = [0.0f64; MAX_ALL_POSITIONS];
+        for j in 0..np {
+            let rd = self.position(j).reading;
+            let t = rd.duration_s.max(f64::MIN_POSITIVE);
+            white[j] = if tn.white_density > 0.0 || self.model_weights_only {
+                tn.white_density * tn.white_density / t
+            } else {
+                let se = if gyro {
+                    rd.rate_std_err_rad_s[axis]
+                } else {
+                    rd.specific_force_std_err_m_s2[axis - 3]
+                };
+                se * se
+            };
+        }
+        for j in 0..np {
+            let (aj0, aj1) = times[j];
+            let rd = self.position(j).reading;
+            let tj = rd.duration_s.max(f64::MIN_POSITIVE);
+            for m in 0..=j {
+                let (am0, am1) = times[m];
+                let mut v = 0.0;
+                if m == j {
+                    let q = lsb / (tj * 2.449_489_742_783_178);
+                    v += white[j] + floor * floor + q * q;
+                } else {
+                    // White noise of overlapping intervals (the same samples averaged twice).
+                    let overlap = (aj1.min(am1) - aj0.max(am0)).max(0.0);
+                    if overlap > 0.0 {
+                        let tm = (am1 - am0).max(f64::MIN_POSITIVE);
+                        let span = (aj1 - aj0).max(f64::MIN_POSITIVE);
+                        v += math::sqrt(white[j] * white[m]) * overlap / math::sqrt(span * tm);
+                    }
+                }
+                if tn.has_slow_terms() {
+                    v += tn.slow_covariance(aj0 - t0, aj1 - t0, am0 - t0, am1 - t0);
+                }
+                r[j * np + m] = v;
+                r[m * np + j] = v;
+            }
+        }
+    }
+
+    /// The averaging intervals of the positions: the readings' times when they are
+    /// consistent (each interval as long as its duration, none starting before the previous
+    /// one started), else laid end to end.
+    fn times(&self) -> [(f64, f64); MAX_ALL_POSITIONS] {
+        let mut t = [(0.0, 0.0); MAX_ALL_POSITIONS];
+        let mut ok = true;
+        let mut prev_start = f64::NEG_INFINITY;
+        for (j, tj) in t.iter_mut().enumerate().take(self.np) {
+            let r = self.position(j).reading;
+            let span = r.t_end_s - r.t_start_s;
+            if !(span > 0.0 && (span - r.duration_s).abs() <= 1e-6 * span.max(1.0) + 0.05)
+                || r.t_start_s < prev_start
+            {
+                ok = false;
+            }
+            prev_start = r.t_start_s;
+            *tj = (r.t_start_s, r.t_end_s);
+        }
+        if !ok {
+            let mut s = 0.0;
+            for (j, tj) in t.iter_mut().enumerate().take(self.np) {
+                let d = self.position(j).reading.duration_s.max(0.0);
+                *tj = (s, s + d);
+                s += d;
+            }
+        }
+        t
+    }
+}
+
+#[cold]
+fn unreachable_position() -> &'static Position<'static> {
+    // `build` fills every index below np; this is never reached.
+    panic!("joint: position index past the positions built")
+}
+
+/// The solution of the joint problem.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct JointSolution {
+    /// Attitude at the last position (ONHE → sensor).
+    pub c_last: Matrix3<f64>,
+    /// Covariance of Φ at the last position [rad²].
+    pub phi_last_cov: Matrix3<f64>,
+    /// Estimates of the 36 slots (SI; 0 for known-zero slots) and their σ (0 when known).
+    pub value: [f64; N_SLOTS],
+    pub std: [f64; N_SLOTS],
+    pub observable: [bool; N_SLOTS],
+    pub estimated: [bool; N_SLOTS],
+    /// The initial attitude estimate.
+    pub c0: Matrix3<f64>,
+    /// Attitude at position 0 of each series.
+    pub c_series0: [Matrix3<f64>; 3],
+    /// Residual RMS per series (gyro rad/s, accel m/s²).
+    pub residual_rms: [(f64, f64); 3],
+    pub unknowns: usize,
+    pub condition_number: f64,
+}
+
+/// Cholesky in place of the leading k×k of row-major `a` (stride k): the lower factor.
+fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
+    for j in 0..k {
+        let mut d = a[j * k + j];
+        for m in 0..j {
+            d -= a[j * k + m] * a[j * k + m];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(LsqError::NotPositiveDefinite {
+                what: "joint covariance or normal matrix",
+                column: j,
+            });
+        }
+        let d = math::sqrt(d);
+        a[j * k + j] = d;
+        for i in j + 1..k {
+            let mut s = a[i * k + j];
+            for m in 0..j {
+                s -= a[i * k + m] * a[j * k + m];
+            }
+            a[i * k + j] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky`].
+fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
+    for i in 0..k {
+        let mut s = b[i];
+        for m in 0..i {
+            s -= l[i * k + m] * b[m];
+        }
+        b[i] = s / l[i * k + i];
+    }
+    for i in (0..k).rev() {
+        let mut s = b[i];
+        for m in i + 1..k {
+            s -= l[m * k + i] * b[m];
+        }
+        b[i] = s / l[i * k + i];
+    }
+}
+
+/// Runs the joint solve (`iterations` passes) and the covariance.
+pub(crate) fn solve_problem(
+    pb: &Problem<'_, '_>,
+    c0: Matrix3<f64>,
+    free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
+    iterations: usize,
+    sc: &mut Scratch<'_>,
+) -> Result<JointSolution, ProcedureError> {
+    let l = pb.layout;
+    let k = l.k;
+    let np = pb.np;
+    let lsq = |source| ProcedureError::LeastSquares {
+        series: None,
+        source,
+    };
+    if np > MAX_ALL_POSITIONS || sc.z.len() < np * k || sc.r.len() < np * np || sc.n.len() < k * k {
+        return Err(ProcedureError::TooManyUnknowns {
+            needed: np.max(k),
+            max: MAX_UNKNOWNS,
+        });
+    }
+    let mut nom = Nominal {
+        c0,
+        bg: Vector3::zeros(),
+        ba: Vector3::zeros(),
+        ka: Matrix3::zeros(),
+        kg: Matrix3::zeros(),
+        gs: Matrix3::zeros(),
+        link: [Vector3::zeros(); MAX_ALL_POSITIONS],
+        free_c: *free_c,
+        total: [0.0; MAX_UNKNOWNS],
+    };
+    // The factors L_a of the six axes' covariances (they do not depend on the linearisation).
+    // Kept one at a time in `sc.r`: the axis loop recomputes them (P³/6 each, small).
+    let mut rhs = [0.0f64; MAX_UNKNOWNS];
+    let mut factored = false;
+    let mut cond = f64::NAN;
+    for _pass in 0..iterations.max(1) {
+        let assemble = !factored || REASSEMBLE;
+        if assemble {
+            sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
+        }
+        rhs[..k].iter_mut().for_each(|x| *x = 0.0);
+        for axis in 0..6 {
+            pb.axis_covariance(axis, sc.r);
+            cholesky(sc.r, np).map_err(lsq)?;
+            // Whitened rows z_j = L⁻¹ h (forward substitution over positions), residuals too.
+            let mut rw = [0.0f64; MAX_ALL_POSITIONS];
+            {
+                let z = &mut *sc.z;
+                let r = &*sc.r;
+                pb.walk(&nom, true, |j, at, a| {
+                    let (wp, fp) = pb.predicted(&nom, &at.c);
+                    let rd = pb.position(j).reading;
+                    let y = if axis < 3 {
+                        rd.rate_rad_s[axis] - wp[axis]
+                    } else {
+                        rd.specific_force_m_s2[axis - 3] - fp[axis - 3]
+                    };
+                    let (head, tail) = z.split_at_mut(j * k);
+                    let row = &mut tail[..k];
+                    pb.row(&nom, axis, &at.c, a, row);
+                    let mut yw = y;
+                    for m in 0..j {
+                        let lm = r[j * np + m];
+                        if lm != 0.0 {
+                            let zm = &head[m * k..(m + 1) * k];
+                            for cc in 0..k {
+                                row[cc] -= lm * zm[cc];
+                            }
+                            yw -= lm * rw[m];
+                        }
+                    }
+                    let d = r[j * np + j];
+                    for x in row.iter_mut() {
+                        *x /= d;
+                    }
+                    rw[j] = yw / d;
+                });
+            }
+            for j in 0..np {
+                let zj = &sc.z[j * k..(j + 1) * k];
+                for a in 0..k {
+                    let za = zj[a];
+                    if za == 0.0 {
+                        continue;
+                    }
+                    rhs[a] += za * rw[j];
+                    if assemble {
+                        for b in 0..=a {
+                            sc.n[a * k + b] += za * zj[b];
+                        }
+                    }
+                }
+            }
+        }
+        if assemble {
+            // Priors: the diagonal ones, then the commanded turns' dense block (its inverse).
+            for c in 0..k {
+                sc.n[c * k + c] += l.info[c];
+            }
+            add_turn_block(pb.cfg, l, sc)?;
+            for a in 0..k {
+                for b in 0..a {
+                    sc.n[b * k + a] = sc.n[a * k + b];
+                }
+            }
+            cond = frobenius_diag_ratio(sc.n, k);
+            cholesky(sc.n, k).map_err(lsq)?;
+            factored = true;
+        }
+        // The prior terms of the gradient: −P₀⁻¹ x̂ (totals, not increments).
+        for c in 0..k {
+            rhs[c] -= l.info[c] * nom.total[c];
+        }
+        subtract_turn_block_gradient(pb.cfg, l, &nom.total, &mut rhs)?;
+        cholesky_solve(sc.n, k, &mut rhs[..k]);
+        apply_step(pb, &mut nom, &rhs[..k]);
+    }
+    // Covariance N⁻¹ (scaled): columns by solves with the factor (K solves of K²).
+    let mut value = [0.0; N_SLOTS];
+    let mut std = [0.0; N_SLOTS];
+    let mut observable = [false; N_SLOTS];
+    let mut estimated = [false; N_SLOTS];
+    let mut pdiag = [0.0f64; MAX_UNKNOWNS];
+    // A_last (scaled) and the chain's last attitude at the solution.
+    let mut a_last = [[0.0f64; MAX_UNKNOWNS]; 3];
+    let mut c_last = nom.c0;
+    let mut c_series0 = [Matrix3::identity(); 3];
+    let mut sums = [(0.0f64, 0.0f64, 0usize); 3];
+    pb.walk(&nom, true, |j, at, a| {
+        let pj = pb.position(j);
+        if pj.tag.index == 0 {
+            c_series0[pj.tag.series.index()] = at.c;
+        }
+        let (wp, fp) = pb.predicted(&nom, &at.c);
+        let e = &mut sums[pj.tag.series.index()];
+        e.0 += (pj.reading.rate_rad_s - wp).norm_squared();
+        e.1 += (pj.reading.specific_force_m_s2 - fp).norm_squared();
+        e.2 += 3;
+        if j + 1 == np {
+            a_last = *a;
+            c_last = at.c;
+        }
+    });
+    let mut phi_cov = Matrix3::zeros();
+    let mut col = [0.0f64; MAX_UNKNOWNS];
+    // Σ_Φ = A P Aᵀ: P Aᵀ by three solves.
+    let mut pa = [[0.0f64; MAX_UNKNOWNS]; 3];
+    for i in 0..3 {
+        pa[i][..k].copy_from_slice(&a_last[i][..k]);
+        cholesky_solve(sc.n, k, &mut pa[i][..k]);
+    }
+    for i in 0..3 {
+        for m in 0..3 {
+            phi_cov[(i, m)] = (0..k).map(|c| a_last[i][c] * pa[m][c]).sum();
+        }
+    }
+    for c in 0..k {
+        col[..k].iter_mut().for_each(|x| *x = 0.0);
+        col[c] = 1.0;
+        cholesky_solve(sc.n, k, &mut col[..k]);
+        pdiag[c] = col[c];
+    }
+    for slot in 0..N_SLOTS {
+        if let Some(c) = l.slot_col[slot] {
+            estimated[slot] = true;
+            value[slot] = slot_value(&nom, slot);
+            std[slot] = math::sqrt(pdiag[c].max(0.0)) * l.unit[c];
+            // The data carry more information about it than its prior (or, flat, than its
+            // expected size): posterior variance below half the reference variance.
+            let reference = if l.flat[c] { 1.0 } else { 1.0 / l.info[c] };
+            observable[slot] = pdiag[c] < 0.5 * reference;
+        }
+    }
+    let mut residual_rms = [(0.0, 0.0); 3];
+    for (r, s) in residual_rms.iter_mut().zip(sums) {
+        if s.2 > 0 {
+            *r = (math::sqrt(s.0 / s.2 as f64), math::sqrt(s.1 / s.2 as f64));
+        }
+    }
+    Ok(JointSolution {
+        c_last,
+        phi_last_cov: phi_cov,
+        value,
+        std,
+        observable,
+        estimated,
+        c0: nom.c0,
+        c_series0,
+        residual_rms,
+        unknowns: k,
+        condition_number: cond,
+    })
+}
+
+/// A cheap conditioning figure of the normal matrix: max/min of its diagonal (scaled units).
+fn frobenius_diag_ratio(n: &[f64], k: usize) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for c in 0..k {
+        let d = n[c * k + c];
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    math::sqrt(hi / lo)
+}
+
+/// The scaled prior covariance of the commanded turns (unit diagonal) into `sc.r`-sized
+/// scratch on the stack, its inverse added to N.
+fn turn_block_inverse(
+    cfg: &ProcedureConfig,
+    l: &Layout,
+    out: &mut [f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS],
+) -> Result<usize, ProcedureError> {
+    let t = l.n_turn_cols;
+    if t == 0 {
+        return Ok(0);
+    }
+    let tp = &cfg.priors.table;
+    let mut s = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
+    for m in 0..t {
+        for n in 0..t {
+            let um = l.unit[l.turn_cols[m].0];
+            let un = l.unit[l.turn_cols[n].0];
+            s[m * t + n] = turn_prior_cov(tp, l, m, n) / (um * un);
+        }
+    }
+    cholesky(&mut s, t).map_err(|source| ProcedureError::LeastSquares {
+        series: None,
+        source,
+    })?;
+    for c in 0..t {
+        let mut e = [0.0f64; MAX_ALL_POSITIONS];
+        e[c] = 1.0;
+        cholesky_solve(&s, t, &mut e[..t]);
+        for r in 0..t {
+            out[r * t + c] = e[r];
+        }
+    }
+    Ok(t)
+}
+
+fn add_turn_block(
+    cfg: &ProcedureConfig,
+    l: &Layout,
+    sc: &mut Scratch<'_>,
+) -> Result<(), ProcedureError> {
+    let mut inv = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
+    let t = turn_block_inverse(cfg, l, &mut inv)?;
+    let k = l.k;
+    for m in 0..t {
+        for n in 0..=m {
+            let (cm, cn) = (l.turn_cols[m].0, l.turn_cols[n].0);
+            let (a, b) = if cm >= cn { (cm, cn) } else { (cn, cm) };
+            sc.n[a * k + b] += inv[m * t + n];
+        }
+    }
+    Ok(())
+}
+
+fn subtract_turn_block_gradient(
+    cfg: &ProcedureConfig,
+    l: &Layout,
+    total: &[f64; MAX_UNKNOWNS],
+    rhs: &mut [f64; MAX_UNKNOWNS],
+) -> Result<(), ProcedureError> {
+    if l.n_turn_cols == 0 {
+        return Ok(());
+    }
+    let mut inv = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
+    let t = turn_block_inverse(cfg, l, &mut inv)?;
+    for m in 0..t {
+        let cm = l.turn_cols[m].0;
+        for n in 0..t {
+            rhs[cm] -= inv[m * t + n] * total[l.turn_cols[n].0];
+        }
+    }
+    Ok(())
+}
+
+/// Moves the linearisation point by the scaled step `dx`.
+fn apply_step(pb: &Problem<'_, '_>, nom: &mut Nominal, dx: &[f64]) {
+    let l = pb.layout;
+    for (c, d) in dx.iter().enumerate() {
+        nom.total[c] += d;
+    }
+    let si = |slot: usize| l.slot_col[slot].map(|c| dx[c] * l.unit[c]).unwrap_or(0.0);
+    let phi = Vector3::new(si(PHI0), si(PHI0 + 1), si(PHI0 + 2));
+    nom.c0 *= exp_so3(&phi);
+    for i in 0..3 {
+        nom.bg[i] += si(BG + i);
+        nom.ba[i] += si(BA + i);
+        for j in 0..3 {
+            nom.ka[(i, j)] += si(KA + 3 * i + j);
+            nom.kg[(i, j)] += si(KG + 3 * i + j);
+            nom.gs[(i, j)] += si(GS + 3 * i + j);
+        }
+    }
+    for j in 0..pb.np {
+        match pb.position(j).link {
+            Link::Commanded { col: Some(c), .. } => nom.link[j].x += dx[c] * l.unit[c],
+            Link::Measured { col: Some(c), .. } => {
+                for i in 0..3 {
+                    nom.link[j][i] += dx[c + i] * l.unit[c + i];
+                }
+            }
+            Link::Free { col } => {
+                let psi = Vector3::new(
+                    dx[col] * l.unit[col],
+                    dx[col + 1] * l.unit[col + 1],
+                    dx[col + 2] * l.unit[col + 2],
+                );
+                nom.free_c[j] *= exp_so3(&psi);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// The `Joint` model on the readings of a procedure, written into the output of the models.
+pub(super) fn solve(
+    p: &Procedure,
+    ws: &mut JointWorkspace,
+) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
+    let mut positions = [None; MAX_ALL_POSITIONS];
+    let (np, layout) = build(p, &mut positions)?;
+    if np > MAX_FIXED_POSITIONS {
+        return Err(ProcedureError::TooManyUnknowns {
+            needed: np,
+            max: MAX_FIXED_POSITIONS,
+        });
+    }
+    // Initial attitudes: the two-vector estimate at the first position; free links start
+    // from their own two-vector estimate.
+    let first = positions[0].as_ref().map(|q| (q.tag, q.reading));
+    let Some((tag0, r0)) = first else {
+        return Err(ProcedureError::Incomplete {
+            missing: PositionTag::new(Series::One, 0),
+        });
+    };
+    let c0 = p.two_vector_at(tag0, r0)?;
+    let mut free_c = [Matrix3::identity(); MAX_ALL_POSITIONS];
+    for (j, q) in positions.iter().enumerate().take(np) {
+        if let Some(q) = q {
+            if matches!(q.link, Link::Free { .. }) {
+                free_c[j] = p.two_vector_at(q.tag, q.reading)?;
+            }
+        }
+    }
+    let pb = Problem {
+        cfg: &p.cfg,
+        pos: &positions,
+        np,
+        layout: &layout,
+        model_weights_only: false,
+    };
+    let mut sc = ws.scratch();
+    let sol = solve_problem(&pb, c0, &free_c, p.cfg.iterations, &mut sc)?;
+    Ok(output(p, &sol))
+}
+
+/// What the joint model adds to the common output.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct JointExtra {
+    pub attitude: Matrix3<f64>,
+    pub phi_last_cov: Matrix3<f64>,
+    pub gyro_scale: [Estimate; 3],
+    pub gyro_misalignment: [Estimate; 6],
+    pub accel_misalignment: [Estimate; 6],
+    pub g_sensitivity: [Estimate; 9],
+    pub bound: Bound,
+}
+
+const OFF_DIAGONAL: [(usize, usize); 6] = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)];
+
+fn output(p: &Procedure, s: &JointSolution) -> (super::SolveOutput, JointExtra) {
+    let est = |slot: usize| -> Estimate {
+        if !s.estimated[slot] {
+            Estimate::NOT_ESTIMATED
+        } else if s.observable[slot] {
+            Estimate {
+                value: Some(s.value[slot]),
+                std_dev: s.std[slot],
+                observable: true,
+            }
+        } else {
+            Estimate {
+                value: None,
+                std_dev: s.std[slot],
+                observable: false,
+            }
+        }
+    };
+    let gyro_bias = [0, 1, 2].map(|i| est(BG + i));
+    let accel_bias = [0, 1, 2].map(|i| est(BA + i));
+    let accel_scale = [0, 1, 2].map(|i| est(KA + 4 * i));
+    let gyro_scale = [0, 1, 2].map(|i| est(KG + 4 * i));
+    let gyro_misalignment = OFF_DIAGONAL.map(|(i, j)| est(KG + 3 * i + j));
+    let accel_misalignment = OFF_DIAGONAL.map(|(i, j)| est(KA + 3 * i + j));
+    let g_sensitivity = core::array::from_fn(|i| est(GS + i));
+    let bound_of = |slot: usize| -> f64 {
+        if !s.estimated[slot] {
+            0.0
+        } else {
+            s.std[slot]
+        }
+    };
+    let bound = Bound {
+        gyro_bias_rad_s: [0, 1, 2].map(|i| bound_of(BG + i)),
+        accel_bias_m_s2: [0, 1, 2].map(|i| bound_of(BA + i)),
+        accel_scale: [0, 1, 2].map(|i| bound_of(KA + 4 * i)),
+        gyro_scale: [0, 1, 2].map(|i| bound_of(KG + 4 * i)),
+        gyro_misalignment_rad: OFF_DIAGONAL.map(|(i, j)| bound_of(KG + 3 * i + j)),
+        accel_misalignment_rad: OFF_DIAGONAL.map(|(i, j)| bound_of(KA + 3 * i + j)),
+        gyro_g_sensitivity: core::array::from_fn(|i| bound_of(GS + i)),
+        attitude_error_std_rad: Vector3::new(
+            math::sqrt(s.phi_last_cov[(0, 0)].max(0.0)),
+            math::sqrt(s.phi_last_cov[(1, 1)].max(0.0)),
+            math::sqrt(s.phi_last_cov[(2, 2)].max(0.0)),
+        ),
+        euler_std: euler_std(&s.c_last, &s.phi_last_cov, p.cfg.output_frame),
+    };
+    let mut series = [None; 3];
+    for sr in p.series_run() {
+        let k = sr.index();
+        let r = p.reading(sr, 0);
+        let raw = p
+            .two_vector_at(PositionTag::new(sr, 0), r)
+            .unwrap_or(s.c_series0[k]);
+        series[k] = Some(SeriesDiagnostics {
+            series: sr,
+            positions: p.cfg.n_turns + 1,
+            rank: s.unknowns,
+            unknowns: s.unknowns,
+            condition_number: s.condition_number,
+            gyro_residual_rms_rad_s: s.residual_rms[k].0,
+            accel_residual_rms_m_s2: s.residual_rms[k].1,
+            initial_attitude_error: AttitudeError {
+                phi_onhe_rad: log_so3(&(raw.transpose() * s.c_series0[k])),
+            },
+            max_turn_deviation_rad: p.data[k].max_turn_deviation_rad,
+        });
+    }
+    // The 9×9 covariance of (Δω, Δa, d) is not needed: the joint model's attitude comes from
+    // the chain, with its own covariance.
+    let out = super::SolveOutput {
+        gyro_bias,
+        accel_bias,
+        accel_scale,
+        covariance: nalgebra::SMatrix::<f64, 9, 9>::zeros(),
+        series,
+    };
+    (
+        out,
+        JointExtra {
+            attitude: s.c_last,
+            phi_last_cov: s.phi_last_cov,
+            gyro_scale,
+            gyro_misalignment,
+            accel_misalignment,
+            g_sensitivity,
+            bound,
+        },
+    )
+}
+
+/// 1σ heading, pitch, roll from the covariance of Φ at attitude `c` (ONHE → sensor).
+pub(crate) fn euler_std(c: &Matrix3<f64>, phi_cov: &Matrix3<f64>, frame: LocalFrame) -> Euler {
+    let att = Attitude::from_dcm_unchecked(LocalFrame::Onhe, *c).in_frame(frame);
+    match att.euler_error_jacobian() {
+        Some(j) => {
+            let e = j * phi_cov * j.transpose();
+            Euler::new(
+                math::sqrt(e[(0, 0)].max(0.0)),
+                math::sqrt(e[(1, 1)].max(0.0)),
+                math::sqrt(e[(2, 2)].max(0.0)),
+            )
+        }
+        None => Euler::new(f64::INFINITY, f64::INFINITY, f64::INFINITY),
+    }
+}
+
+/// Commanded and measured attitude chains need `MAX_POSITIONS`; keep the import used.
+const _: usize = MAX_POSITIONS;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::procedure::{Procedure, ProcedureConfig};
+    use crate::units::{ARCMIN, DEG};
+
+    /// Exact mean readings of the paper's schedule for the given errors; returns the true
+    /// attitude at the last position.
+    fn feed_paper(
+        p: &mut Procedure,
+        bias_w: Vector3<f64>,
+        bias_a: Vector3<f64>,
+        scale_a: Vector3<f64>,
+    ) -> Matrix3<f64> {
+        let cfg = *p.config();
+        let g_n = cfg.site.specific_force(LocalFrame::Onhe);
+        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+        let mut c = Attitude::from_euler(
+            LocalFrame::Onhe,
+            Euler::new(-88.0 * DEG, 0.3 * DEG, -0.2 * DEG),
+        )
+        .dcm();
+        let mut t = 0.0;
+        for series in [Series::One, Series::Two] {
+            if series == Series::Two {
+                c = turn_matrix(2, core::f64::consts::PI) * c;
+            }
+            for i in 0..=cfg.n_turns {
+                if i > 0 {
+                    c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+                }
+                let f =
+                    (Matrix3::identity() + Matrix3::from_diagonal(&scale_a)) * (c * g_n) + bias_a;
+                let r = PositionReading {
+                    t_start_s: t,
+                    t_end_s: t + 60.0,
+                    ..PositionReading::from_means(c * w_n + bias_w, f, 60.0)
+                };
+                t += 65.0;
+                p.feed(PositionTag::new(series, i), &r).unwrap();
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn noise_free_paper_schedule_is_exact() {
+        let cfg = ProcedureConfig::default();
+        assert_eq!(cfg.model, crate::procedure::ObservationModel::Joint);
+        let mut p = Procedure::new(cfg).unwrap();
+        let bw = Vector3::new(0.01, -0.01, 0.01) * DEG_PER_HOUR;
+        let ba = Vector3::new(2e-4, 2e-4, -2e-4) * G0;
+        let sa = Vector3::new(1e-5, -1e-5, 1e-5);
+        let c = feed_paper(&mut p, bw, ba, sa);
+        let cal = p.finish().unwrap();
+        let truth = Attitude::from_dcm(LocalFrame::Onhe, c).unwrap();
+        let err = cal.attitude.error_to(&truth);
+        for j in 0..3 {
+            let e = cal.gyro_bias_rad_s[j].value.unwrap() - bw[j];
+            assert!(e.abs() < 1e-9 * DEG_PER_HOUR, "gyro {j}: {e}");
+        }
+        assert!(err.angle_rad() < 1e-8 * ARCMIN, "{:?}", err);
+        let b = cal.crlb.unwrap();
+        assert!(b.euler_std.heading_rad > 0.0);
+    }
+
+    /// A small deterministic normal generator (xorshift64* + Box–Muller) for the tests.
+    struct Normal(u64, Option<f64>);
+    impl Normal {
+        fn uniform(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        }
+        fn next(&mut self) -> f64 {
+            if let Some(x) = self.1.take() {
+                return x;
+            }
+            let (u, v) = (self.uniform(), self.uniform());
+            let r = (-2.0 * u.ln()).sqrt();
+            let t = 2.0 * core::f64::consts::PI * v;
+            self.1 = Some(r * t.sin());
+            r * t.cos()
+        }
+        fn v3(&mut self, s: f64) -> Vector3<f64> {
+            Vector3::new(self.next() * s, self.next() * s, self.next() * s)
+        }
+        fn m3_off(&mut self, s: f64) -> Matrix3<f64> {
+            let mut m = Matrix3::zeros();
+            for (i, j) in OFF_DIAGONAL {
+                m[(i, j)] = self.next() * s;
+            }
+            m
+        }
+    }
+
+    /// Navigation-grade white noise and constants, exact turns: the reported σ of heading and
+    /// biases is the Monte Carlo RMS, and the heading beats the two-vector method.
+    #[test]
+    fn white_noise_sigma_is_honest() {
+        let arw = 0.002 * DEG / 60.0; // rad/√s
+        let vrw = 5e-6 * G0; // m/s/√s
+        let (sbg, sba, ssa, ssg, smis) = (0.01 * DEG_PER_HOUR, 25e-6 * G0, 20e-6, 5e-6, 10e-6);
+        let cfg = ProcedureConfig {
+            priors: Priors {
+                gyro_bias_rad_s: Some(sbg),
+                gyro_scale: Some(ssg),
+                gyro_misalignment_rad: Some(smis),
+                gyro_g_sensitivity_rad_s_per_m_s2: Some(0.0),
+                accel_bias_m_s2: Some(sba),
+                accel_scale: Some(ssa),
+                accel_misalignment_rad: Some(smis),
+                table: super::super::TablePrior::EXACT,
+            },
+            noise: super::super::SensorNoise {
+                gyro: TriadNoise::white(arw),
+                accel: TriadNoise::white(vrw),
+            },
+            turn_check_rtol: None,
+            ..Default::default()
+        };
+        let g_n = cfg.site.specific_force(LocalFrame::Onhe);
+        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+        let mut rng = Normal(0x1234_5678_9abc_def1, None);
+        let trials = 300;
+        let (mut e2_h, mut s_h, mut e2_bg, mut s_bg, mut e2_tv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut e2_ba = 0.0;
+        let mut s_ba = 0.0;
+        for _ in 0..trials {
+            let bw = rng.v3(sbg);
+            let ba = rng.v3(sba);
+            let ka = Matrix3::from_diagonal(&rng.v3(ssa)) + rng.m3_off(smis);
+            let kg = Matrix3::from_diagonal(&rng.v3(ssg)) + rng.m3_off(smis);
+            let mut p = Procedure::new(cfg).unwrap();
+            let mut c =
+                Attitude::from_euler(LocalFrame::Onhe, Euler::new(-90.0 * DEG, 0.0, 0.0)).dcm();
+            let mut t = 0.0;
+            let dwell: f64 = 60.0;
+            for series in [Series::One, Series::Two] {
+                if series == Series::Two {
+                    c = turn_matrix(2, core::f64::consts::PI) * c;
+                }
+                for i in 0..=cfg.n_turns {
+                    if i > 0 {
+                        c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+                    }
+                    let w =
+                        (Matrix3::identity() + kg) * (c * w_n) + bw + rng.v3(arw / dwell.sqrt());
+                    let f =
+                        (Matrix3::identity() + ka) * (c * g_n) + ba + rng.v3(vrw / dwell.sqrt());
+                    let r = PositionReading {
+                        t_start_s: t,
+                        t_end_s: t + dwell,
+                        ..PositionReading::from_means(w, f, dwell)
+                    };
+                    t += dwell + 3.0;
+                    p.feed(PositionTag::new(series, i), &r).unwrap();
+                }
+            }
+            let cal = p.finish().unwrap();
+            let truth = Attitude::from_dcm(LocalFrame::Onhe, c).unwrap();
+            let eh = crate::attitude::wrap_pi(cal.euler.heading_rad - truth.euler().heading_rad);
+            let etv = crate::attitude::wrap_pi(
+                cal.two_vector_attitude.euler().heading_rad - truth.euler().heading_rad,
+            );
+            e2_h += eh * eh;
+            e2_tv += etv * etv;
+            s_h += cal.predicted_error_std.heading_rad;
+            let gb = cal.gyro_bias_rad_s[2];
+            let v = if gb.observable {
+                gb.value.unwrap()
+            } else {
+                0.0
+            };
+            e2_bg += (v - bw[2]) * (v - bw[2]);
+            s_bg += gb.std_dev;
+            let ab = cal.accel_bias_m_s2[1];
+            let v = ab.value.unwrap_or(0.0);
+            e2_ba += (v - ba[1]) * (v - ba[1]);
+            s_ba += ab.std_dev;
+        }
+        let n = trials as f64;
+        let (rms_h, sig_h) = ((e2_h / n).sqrt(), s_h / n);
+        let (rms_bg, sig_bg) = ((e2_bg / n).sqrt(), s_bg / n);
+        let (rms_ba, sig_ba) = ((e2_ba / n).sqrt(), s_ba / n);
+        let rms_tv = (e2_tv / n).sqrt();
+        std::println!(
+            "heading rms {:.3}′ σ {:.3}′ two-vector {:.3}′; gyro z rms {:.5} σ {:.5} deg/h; accel y rms {:.2} σ {:.2} µg",
+            rms_h / ARCMIN,
+            sig_h / ARCMIN,
+            rms_tv / ARCMIN,
+            rms_bg / DEG_PER_HOUR,
+            sig_bg / DEG_PER_HOUR,
+            rms_ba / G0 * 1e6,
+            sig_ba / G0 * 1e6
+        );
+        assert!(
+            (rms_h / sig_h - 1.0).abs() < 0.12,
+            "heading rms/σ = {}",
+            rms_h / sig_h
+        );
+        assert!(
+            (rms_bg / sig_bg - 1.0).abs() < 0.12,
+            "gyro rms/σ = {}",
+            rms_bg / sig_bg
+        );
+        assert!(
+            (rms_ba / sig_ba - 1.0).abs() < 0.12,
+            "accel rms/σ = {}",
+            rms_ba / sig_ba
+        );
+        assert!(rms_h < 0.6 * rms_tv);
+    }
+}
