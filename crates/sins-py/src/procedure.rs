@@ -139,9 +139,11 @@ fn set_field(cfg: &mut ProcedureConfig, key: &str, v: &Bound<'_, PyAny>) -> Resu
                 "paper" => ObservationModel::Paper,
                 "consistent" => ObservationModel::Consistent,
                 "joint" => ObservationModel::Joint,
-                _ => return Err(config(format!(
+                _ => {
+                    return Err(config(format!(
                     "ProcedureConfig.model: expected 'paper', 'consistent' or 'joint', got {s:?}"
-                ))),
+                )))
+                }
             }
         }
         "turns" => {

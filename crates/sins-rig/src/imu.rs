@@ -692,3 +692,61 @@ mod tests {
         assert!((gm.allan_deviation(t) / (20.0 / t).sqrt() - 1.0).abs() < 1e-3);
     }
 }
+
+/// The datasheet as the estimator sees it: a prior σ per constant error (turn-on σ and the
+/// size of any fixed part, `√(σ² + max|fixed|²)`), the noise model, and the quanta.
+impl ImuErrors {
+    /// The priors of the constant errors for [`sins_core::procedure::Priors`] (the table's
+    /// accuracy left exact: see [`crate::turntable::TurntableErrors::table_prior`]). A term
+    /// that is zero in the model is known zero (not estimated).
+    pub fn priors(&self) -> sins_core::procedure::Priors {
+        fn sigma(random: f64, fixed: impl Iterator<Item = f64>) -> Option<f64> {
+            let m = fixed.fold(0.0f64, |a, x| a.max(x.abs()));
+            Some((random * random + m * m).sqrt())
+        }
+        let off = |m: &Matrix3<f64>| {
+            let m = *m;
+            (0..9)
+                .filter(|i| i % 4 != 0)
+                .map(move |i| m[(i / 3, i % 3)])
+        };
+        let mut p = sins_core::procedure::Priors::none();
+        p.gyro_bias_rad_s = sigma(self.gyro.bias_sigma, self.gyro.bias.iter().copied());
+        p.gyro_scale = sigma(
+            self.gyro.scale_factor_sigma,
+            self.gyro.scale_factor.iter().copied(),
+        );
+        p.gyro_misalignment_rad = sigma(
+            self.gyro.misalignment_sigma_rad,
+            off(&self.gyro.misalignment_rad),
+        );
+        p.gyro_g_sensitivity_rad_s_per_m_s2 =
+            sigma(0.0, self.gyro_g_sensitivity_rad_s_per_m_s2.iter().copied());
+        p.accel_bias_m_s2 = sigma(self.accel.bias_sigma, self.accel.bias.iter().copied());
+        p.accel_scale = sigma(
+            self.accel.scale_factor_sigma,
+            self.accel.scale_factor.iter().copied(),
+        );
+        p.accel_misalignment_rad = sigma(
+            self.accel.misalignment_sigma_rad,
+            off(&self.accel.misalignment_rad),
+        );
+        p
+    }
+
+    /// The noise model for [`sins_core::procedure::SensorNoise`]: white densities,
+    /// Gauss–Markov and random-walk terms of both triads.
+    pub fn sensor_noise(&self) -> sins_core::procedure::SensorNoise {
+        let triad = |t: &TriadErrors| {
+            let mut n = sins_core::procedure::TriadNoise::white(t.noise_density);
+            n.gauss_markov_sigma = t.gauss_markov.sigma;
+            n.gauss_markov_tau_s = t.gauss_markov.tau_s;
+            n.random_walk = t.random_walk;
+            n
+        };
+        let mut s = sins_core::procedure::SensorNoise::default();
+        s.gyro = triad(&self.gyro);
+        s.accel = triad(&self.accel);
+        s
+    }
+}

@@ -48,6 +48,7 @@ pub mod cli;
 pub mod error;
 pub mod experiment;
 pub mod imu;
+pub mod level_noise;
 pub mod log;
 pub mod noise;
 pub mod pipeline;

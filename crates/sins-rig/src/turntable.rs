@@ -460,3 +460,24 @@ mod tests {
         assert_eq!(r.angle_error_rad.len(), sch.n_turns());
     }
 }
+
+impl TurntableErrors {
+    /// The table's accuracy as the estimator's prior ([`sins_core::procedure::TablePrior`]):
+    /// the per-turn and encoder σ, and the size of the systematic scale error (fixed turn
+    /// errors are not in the prior; the axis misalignment and the wobble bound the rotation
+    /// across the turn axis).
+    pub fn table_prior(&self) -> sins_core::procedure::TablePrior {
+        let mut t = sins_core::procedure::TablePrior::new(
+            self.per_turn_sigma_rad,
+            self.encoder_sigma_rad,
+            self.scale_error.abs(),
+        );
+        let mis = self
+            .axis_misalignment_rad
+            .iter()
+            .flatten()
+            .fold(0.0f64, |a, x| a.max(x.abs()));
+        t.axis_rad = mis + self.wobble_amplitude_rad;
+        t
+    }
+}

@@ -87,7 +87,6 @@ const KA: usize = 9;
 const KG: usize = 18;
 const GS: usize = 27;
 const N_SLOTS: usize = 36;
-const REASSEMBLE: bool = true;
 
 /// Information of a flat prior, in units of the parameter's expected size: a vanishing
 /// regularisation (σ = 10³ × the expected size) that only decides directions the data leave
@@ -115,6 +114,9 @@ pub(crate) enum Link<'a> {
     Measured {
         turn: &'a MeasuredTurn,
         col: Option<usize>,
+        /// The commanded turn it is fused with (platform axis, angle), when the table's
+        /// accuracy is stated.
+        commanded: Option<(usize, f64)>,
     },
     /// Nothing ties the position to the previous one: a free attitude (three columns).
     Free { col: usize },
@@ -221,10 +223,22 @@ pub(crate) fn build<'a>(
                 (TurnSource::Measured, Some(t)) if np > 0 => Some(t),
                 _ => None,
             };
+            let commanded = if i > 0 {
+                Some((s.turn_axis(), cfg.delta_rad))
+            } else if np > 0 {
+                cfg.reposition[s.index() - 1].map(|r| (r.axis, r.angle_rad))
+            } else {
+                None
+            };
             links[np] = if np == 0 {
                 Link::First
             } else if let Some(t) = measured {
-                Link::Measured { turn: t, col: None }
+                Link::Measured {
+                    turn: t,
+                    col: None,
+                    // Fused with the commanded turn when the table's accuracy is stated.
+                    commanded: commanded.filter(|_| cfg.priors.table.is_some()),
+                }
             } else if i > 0 {
                 Link::Commanded {
                     axis: s.turn_axis(),
@@ -303,7 +317,7 @@ pub(crate) fn layout_for(
         }
         l.slot_col[slot] = Some(push(&mut l, slot_unit(cfg, slot), prior).map_err(too_many)?);
     }
-    let t = &cfg.priors.table;
+    let t = &cfg.priors.table.unwrap_or(super::TablePrior::EXACT);
     for link in links.iter_mut() {
         match link {
             Link::First => {}
@@ -326,7 +340,7 @@ pub(crate) fn layout_for(
                     *col = Some(c);
                 }
             }
-            Link::Measured { turn, col } => {
+            Link::Measured { turn, col, .. } => {
                 let v = measured_turn_var(cfg, turn);
                 if v > 0.0 {
                     let s = math::sqrt(v);
@@ -451,6 +465,14 @@ pub(crate) struct Problem<'p, 'a> {
     pub model_weights_only: bool,
 }
 
+/// Where [`Problem::fuse`] adds its rows: the lower triangle of N (when assembling) and the
+/// gradient.
+pub(crate) struct Fusion<'n> {
+    n: &'n mut [f64],
+    rhs: &'n mut [f64; MAX_UNKNOWNS],
+    assemble: bool,
+}
+
 /// Per-position quantities of one chain evaluation.
 #[derive(Debug, Clone, Copy)]
 struct ChainAt {
@@ -471,6 +493,7 @@ impl Problem<'_, '_> {
         &self,
         nom: &Nominal,
         with_jacobian: bool,
+        mut fusion: Option<&mut Fusion<'_>>,
         mut visit: impl FnMut(usize, &ChainAt, &[[f64; MAX_UNKNOWNS]; 3]),
     ) {
         let cfg = self.cfg;
@@ -512,9 +535,14 @@ impl Problem<'_, '_> {
                     }
                     c = step * c;
                 }
-                Link::Measured { turn, col } => {
+                Link::Measured {
+                    turn,
+                    col,
+                    commanded,
+                } => {
                     let e_hat = turn.error_rotation(&nom.bg, &nom.kg, &nom.gs) + nom.link[j];
                     let e_earth = exp_so3(&(w_n * turn.duration_s));
+                    let c_next = turn.rotation * exp_so3(&e_hat) * c * e_earth;
                     if with_jacobian {
                         // D: ∂e/∂x (3×K) in scaled units, then A ← Eᵀ(A + Ĉᵀ D).
                         let ct = c.transpose();
@@ -548,6 +576,11 @@ impl Problem<'_, '_> {
                             }
                         }
                         let et = e_earth.transpose();
+                        if let (Some(fu), Some((axis, angle))) = (fusion.as_deref_mut(), commanded)
+                        {
+                            let wt = -skew(&(w_n * turn.duration_s));
+                            self.fuse(fu, &c, &c_next, &et, &d, &a, &wt, axis, angle);
+                        }
                         let mut na = [[0.0f64; MAX_UNKNOWNS]; 3];
                         for cc in 0..k {
                             let v = Vector3::new(
@@ -571,7 +604,7 @@ impl Problem<'_, '_> {
                         }
                         a = na;
                     }
-                    c = turn.rotation * exp_so3(&e_hat) * c * e_earth;
+                    c = c_next;
                 }
                 Link::Free { col } => {
                     c = nom.free_c[j];
@@ -584,6 +617,77 @@ impl Problem<'_, '_> {
                 }
             }
             visit(j, &ChainAt { c }, &a);
+        }
+    }
+
+    /// The pseudo-observations that tie a gyro-measured turn to the commanded one under the
+    /// table's accuracy: the rotation ρ from the commanded to the measured prediction of the
+    /// attitude (ONHE components) is, in truth, the table's angle error about the turn axis
+    /// (σ of the angle) and zero across it (σ of the axis), each floored at 10⁻⁸ rad. Its
+    /// Jacobian is `Eᵀ Ĉ_{p−1}ᵀ D − [ω_n T×] A_{p−1}`: the measured turn's error
+    /// sensitivities D, and the attitude error, through the Earth's rotation over the turn that
+    /// the gyros see and the table does not make.
+    #[allow(clippy::too_many_arguments)]
+    fn fuse(
+        &self,
+        fu: &mut Fusion<'_>,
+        c_prev: &Matrix3<f64>,
+        c_meas: &Matrix3<f64>,
+        e_t: &Matrix3<f64>,
+        d: &[[f64; MAX_UNKNOWNS]; 3],
+        a_prev: &[[f64; MAX_UNKNOWNS]; 3],
+        w_t: &Matrix3<f64>,
+        axis: usize,
+        angle_rad: f64,
+    ) {
+        let Some(tp) = self.cfg.priors.table else {
+            return;
+        };
+        let k = self.layout.k;
+        let q = self.cfg.q_sensor_from_platform;
+        let step = q * turn_matrix(axis, angle_rad) * q.transpose();
+        let rho = log_so3(&((step * c_prev).transpose() * c_meas));
+        let a_s = q.column(axis).into_owned();
+        let u = c_prev.transpose() * a_s;
+        // Two unit vectors across the axis.
+        let helper = if u.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let v1 = u.cross(&helper).normalize();
+        let v2 = u.cross(&v1);
+        let m = e_t * c_prev.transpose();
+        let floor = 1e-8;
+        for (b, sigma) in [
+            (u, tp.angle_sigma(angle_rad).max(floor)),
+            (v1, tp.axis_rad.max(floor)),
+            (v2, tp.axis_rad.max(floor)),
+        ] {
+            let bm = m.transpose() * b; // bᵀ Eᵀ Ĉᵀ, as a column
+            let bw = w_t.transpose() * b; // bᵀ [ω_n T×]
+            let mut h = [0.0f64; MAX_UNKNOWNS];
+            for (cc, hc) in h.iter_mut().enumerate().take(k) {
+                *hc = (bm[0] * d[0][cc]
+                    + bm[1] * d[1][cc]
+                    + bm[2] * d[2][cc]
+                    + bw[0] * a_prev[0][cc]
+                    + bw[1] * a_prev[1][cc]
+                    + bw[2] * a_prev[2][cc])
+                    / sigma;
+            }
+            let y = -b.dot(&rho) / sigma;
+            for a in 0..k {
+                if h[a] == 0.0 {
+                    continue;
+                }
+                fu.rhs[a] += h[a] * y;
+                if fu.assemble {
+                    for bb in 0..=a {
+                        fu.n[a * k + bb] += h[a] * h[bb];
+                    }
+                }
+            }
         }
     }
 
@@ -759,8 +863,6 @@ pub(crate) struct JointSolution {
     pub std: [f64; N_SLOTS],
     pub observable: [bool; N_SLOTS],
     pub estimated: [bool; N_SLOTS],
-    /// The initial attitude estimate.
-    pub c0: Matrix3<f64>,
     /// Attitude at position 0 of each series.
     pub c_series0: [Matrix3<f64>; 3],
     /// Residual RMS per series (gyro rad/s, accel m/s²).
@@ -848,10 +950,11 @@ pub(crate) fn solve_problem(
     // The factors L_a of the six axes' covariances (they do not depend on the linearisation).
     // Kept one at a time in `sc.r`: the axis loop recomputes them (P³/6 each, small).
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
-    let mut factored = false;
     let mut cond = f64::NAN;
     for _pass in 0..iterations.max(1) {
-        let assemble = !factored || REASSEMBLE;
+        // Gauss–Newton proper: N at every linearisation point (the same factor for later
+        // passes converges ~10× per pass only, the relinearised one quadratically).
+        let assemble = true;
         if assemble {
             sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
         }
@@ -864,7 +967,7 @@ pub(crate) fn solve_problem(
             {
                 let z = &mut *sc.z;
                 let r = &*sc.r;
-                pb.walk(&nom, true, |j, at, a| {
+                pb.walk(&nom, true, None, |j, at, a| {
                     let (wp, fp) = pb.predicted(&nom, &at.c);
                     let rd = pb.position(j).reading;
                     let y = if axis < 3 {
@@ -909,6 +1012,15 @@ pub(crate) fn solve_problem(
                 }
             }
         }
+        // The measured turns' ties to the commanded ones.
+        {
+            let mut fu = Fusion {
+                n: &mut *sc.n,
+                rhs: &mut rhs,
+                assemble,
+            };
+            pb.walk(&nom, true, Some(&mut fu), |_, _, _| {});
+        }
         if assemble {
             // Priors: the diagonal ones, then the commanded turns' dense block (its inverse).
             for c in 0..k {
@@ -922,7 +1034,6 @@ pub(crate) fn solve_problem(
             }
             cond = frobenius_diag_ratio(sc.n, k);
             cholesky(sc.n, k).map_err(lsq)?;
-            factored = true;
         }
         // The prior terms of the gradient: −P₀⁻¹ x̂ (totals, not increments).
         for c in 0..k {
@@ -943,7 +1054,7 @@ pub(crate) fn solve_problem(
     let mut c_last = nom.c0;
     let mut c_series0 = [Matrix3::identity(); 3];
     let mut sums = [(0.0f64, 0.0f64, 0usize); 3];
-    pb.walk(&nom, true, |j, at, a| {
+    pb.walk(&nom, true, None, |j, at, a| {
         let pj = pb.position(j);
         if pj.tag.index == 0 {
             c_series0[pj.tag.series.index()] = at.c;
@@ -1001,7 +1112,6 @@ pub(crate) fn solve_problem(
         std,
         observable,
         estimated,
-        c0: nom.c0,
         c_series0,
         residual_rms,
         unknowns: k,
@@ -1031,7 +1141,7 @@ fn turn_block_inverse(
     if t == 0 {
         return Ok(0);
     }
-    let tp = &cfg.priors.table;
+    let tp = &cfg.priors.table.unwrap_or(super::TablePrior::EXACT);
     let mut s = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
     for m in 0..t {
         for n in 0..t {
@@ -1178,7 +1288,6 @@ pub(super) fn solve(
 #[derive(Debug, Clone, Copy)]
 pub(super) struct JointExtra {
     pub attitude: Matrix3<f64>,
-    pub phi_last_cov: Matrix3<f64>,
     pub gyro_scale: [Estimate; 3],
     pub gyro_misalignment: [Estimate; 6],
     pub accel_misalignment: [Estimate; 6],
@@ -1269,7 +1378,6 @@ fn output(p: &Procedure, s: &JointSolution) -> (super::SolveOutput, JointExtra) 
         out,
         JointExtra {
             attitude: s.c_last,
-            phi_last_cov: s.phi_last_cov,
             gyro_scale,
             gyro_misalignment,
             accel_misalignment,
@@ -1411,7 +1519,7 @@ mod tests {
                 accel_bias_m_s2: Some(sba),
                 accel_scale: Some(ssa),
                 accel_misalignment_rad: Some(smis),
-                table: super::super::TablePrior::EXACT,
+                table: None,
             },
             noise: super::super::SensorNoise {
                 gyro: TriadNoise::white(arw),

@@ -35,8 +35,11 @@ pub struct Priors {
     pub accel_scale: Option<f64>,
     /// Accelerometer misalignment (the off-diagonal of K_a − I) [rad].
     pub accel_misalignment_rad: Option<f64>,
-    /// The turntable's angle errors (commanded turns).
-    pub table: TablePrior,
+    /// The turntable's accuracy. `None`: not stated — commanded turns are taken as exact and
+    /// gyro-measured turns are used alone. `Some`: commanded turns carry this prior, and
+    /// measured turns are fused with the commanded ones under it (the gyros fix the angle, the
+    /// table the axis).
+    pub table: Option<TablePrior>,
 }
 
 impl Default for Priors {
@@ -56,7 +59,7 @@ impl Priors {
             accel_bias_m_s2: None,
             accel_scale: None,
             accel_misalignment_rad: Some(0.0),
-            table: TablePrior::EXACT,
+            table: None,
         }
     }
 
@@ -73,9 +76,16 @@ impl Priors {
             ("priors.accel_bias_m_s2", self.accel_bias_m_s2),
             ("priors.accel_scale", self.accel_scale),
             ("priors.accel_misalignment_rad", self.accel_misalignment_rad),
-            ("priors.table.per_turn_rad", Some(self.table.per_turn_rad)),
-            ("priors.table.encoder_rad", Some(self.table.encoder_rad)),
-            ("priors.table.scale", Some(self.table.scale)),
+            (
+                "priors.table.per_turn_rad",
+                self.table.map(|t| t.per_turn_rad),
+            ),
+            (
+                "priors.table.encoder_rad",
+                self.table.map(|t| t.encoder_rad),
+            ),
+            ("priors.table.scale", self.table.map(|t| t.scale)),
+            ("priors.table.axis_rad", self.table.map(|t| t.axis_rad)),
         ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v >= 0.0) {
@@ -102,6 +112,9 @@ pub struct TablePrior {
     pub encoder_rad: f64,
     /// 1σ of the angle-scale error of an axis [1].
     pub scale: f64,
+    /// 1σ of the rotation of a turn about the axes across the turn axis (axis misalignment,
+    /// wobble) [rad]; it bounds what a gyro-measured turn can be corrected by.
+    pub axis_rad: f64,
 }
 
 impl TablePrior {
@@ -110,20 +123,32 @@ impl TablePrior {
         per_turn_rad: 0.0,
         encoder_rad: 0.0,
         scale: 0.0,
+        axis_rad: 0.0,
     };
 
-    /// A table with the given per-turn, encoder and scale 1σ.
+    /// A table with the given per-turn, encoder and scale 1σ (exact axes).
     pub const fn new(per_turn_rad: f64, encoder_rad: f64, scale: f64) -> Self {
         TablePrior {
             per_turn_rad,
             encoder_rad,
             scale,
+            axis_rad: 0.0,
         }
     }
 
-    /// Whether every term is 0.
+    /// Whether the turn angles are exact (every angle term 0).
     pub fn is_exact(&self) -> bool {
         self.per_turn_rad == 0.0 && self.encoder_rad == 0.0 && self.scale == 0.0
+    }
+
+    /// The marginal 1σ of a turn by `angle_rad` about its axis (two encoder stops).
+    pub fn angle_sigma(&self, angle_rad: f64) -> f64 {
+        let s = self.scale * angle_rad;
+        crate::math::sqrt(
+            self.per_turn_rad * self.per_turn_rad
+                + 2.0 * self.encoder_rad * self.encoder_rad
+                + s * s,
+        )
     }
 }
 

@@ -1,0 +1,456 @@
+//! Readings-level Monte Carlo trials **with noise**: the mean readings of every dwell and the
+//! gyro-measured turns between them, with the errors the sample path would put into them,
+//! drawn from their exact distributions instead of from 100 samples a second.
+//!
+//! Per triad axis, over the time line of the schedule (dwells and turns):
+//! - white noise: the mean of a dwell of length T has σ = N/√T; a turn of length T adds
+//!   N√T to the measured rotation (isotropic: the rotating axes do not change its law);
+//! - Gauss–Markov bias instability: the exact joint law of the interval mean and the end value
+//!   given the start value (stationary start, as the simulator's);
+//! - random walk: likewise (from 0 at t = 0, as the simulator's);
+//! - quantization with the remainder carried: the output over an interval is the true one plus
+//!   `r_start − r_end`, the remainders at its ends; one uniform remainder per dwell boundary,
+//!   shared by the dwell mean and the measured turn that meet there (the correlation the
+//!   sample path has);
+//! - a measured turn's systematic errors: bias × M, scale factor and misalignment × W, and
+//!   g-sensitivity × V (the sensitivities of [`sins_core::filters::MeasuredTurn`], integrated
+//!   along the turn's profile).
+//!
+//! The constant errors (turn-on biases, scale factors, misalignments) and the turntable's
+//! errors are those of the trial ([`ImuErrors::realise`], [`crate::sim::for_each_dwell`]).
+
+use nalgebra::{Matrix3, Vector3};
+use sins_core::attitude::{exp_so3, log_so3};
+use sins_core::filters::{MeasuredTurn, PositionReading, TurnIntegrator};
+use sins_core::frame::LocalFrame;
+use sins_core::procedure::{PositionTag, Series};
+
+use crate::imu::{ImuErrors, MeanModel, TriadErrors};
+use crate::noise::NoiseRng;
+use crate::pipeline::{LevelReading, PipelineError};
+use crate::schedule::Step;
+use crate::sim::{for_each_dwell, trial_rng, RngStream, Scenario};
+
+/// The truth of one noisy readings-level trial.
+#[derive(Debug, Clone)]
+pub struct LevelTruth {
+    /// The trial's realised IMU model (its constant errors are the truth of the calibration).
+    pub imu: ImuErrors,
+    /// The true attitude (ONHE → sensor) at the last position fed.
+    pub last_attitude: Matrix3<f64>,
+    /// The mean over the procedure's positions (time-weighted) of the total gyro bias
+    /// (constant + Gauss–Markov + random walk) [rad/s].
+    pub gyro_bias_mean_rad_s: Vector3<f64>,
+    /// The same for the accelerometers [m/s²].
+    pub accel_bias_mean_m_s2: Vector3<f64>,
+}
+
+/// The slowly varying and quantization state of one triad.
+struct TriadNoiseState {
+    white: f64,
+    gm_sigma: f64,
+    gm_tau: f64,
+    gm: Vector3<f64>,
+    rw_q: f64,
+    rw: Vector3<f64>,
+    lsb: f64,
+    remainder: Vector3<f64>,
+}
+
+impl TriadNoiseState {
+    fn new(t: &TriadErrors, rng: &mut NoiseRng) -> Self {
+        let gm = if t.gauss_markov.is_on() {
+            rng.normal3() * t.gauss_markov.sigma
+        } else {
+            Vector3::zeros()
+        };
+        TriadNoiseState {
+            white: t.noise_density,
+            gm_sigma: t.gauss_markov.sigma,
+            gm_tau: t.gauss_markov.tau_s,
+            gm,
+            rw_q: t.random_walk,
+            rw: Vector3::zeros(),
+            lsb: t.quantization_lsb,
+            remainder: Vector3::zeros(),
+        }
+    }
+
+    /// Advances the slow terms over `t` seconds; returns their mean over the interval.
+    fn advance(&mut self, t: f64, rng: &mut NoiseRng) -> Vector3<f64> {
+        let mut mean = Vector3::zeros();
+        if t <= 0.0 {
+            return self.gm + self.rw;
+        }
+        if self.gm_sigma > 0.0 {
+            let (s, tau) = (self.gm_sigma, self.gm_tau);
+            let e1 = (-t / tau).exp();
+            let var_x = s * s * (1.0 - e1 * e1);
+            let var_m = s * s * tau * tau / (t * t) * (2.0 * t / tau - 3.0 + 4.0 * e1 - e1 * e1);
+            let cov = s * s * tau * (1.0 - e1) * (1.0 - e1) / t;
+            for i in 0..3 {
+                let x0 = self.gm[i];
+                let (z1, z2) = (rng.standard_normal(), rng.standard_normal());
+                let sx = var_x.max(0.0).sqrt();
+                let (a, b) = if sx > 0.0 {
+                    (cov / sx, (var_m - cov * cov / var_x).max(0.0).sqrt())
+                } else {
+                    (0.0, var_m.max(0.0).sqrt())
+                };
+                mean[i] += x0 * tau * (1.0 - e1) / t + a * z1 + b * z2;
+                self.gm[i] = x0 * e1 + sx * z1;
+            }
+        }
+        if self.rw_q > 0.0 {
+            let q = self.rw_q;
+            for i in 0..3 {
+                let (z1, z2) = (rng.standard_normal(), rng.standard_normal());
+                let dw = q * t.sqrt() * z1;
+                mean[i] += self.rw[i] + dw / 2.0 + q * (t / 12.0).sqrt() * z2;
+                self.rw[i] += dw;
+            }
+        }
+        mean
+    }
+
+    /// A fresh remainder at an interval boundary; returns `r_old − r_new` (the error of the
+    /// output summed up to the boundary since the previous one).
+    fn boundary(&mut self, rng: &mut NoiseRng) -> Vector3<f64> {
+        if self.lsb <= 0.0 {
+            return Vector3::zeros();
+        }
+        let r = Vector3::new(
+            rng.uniform01() - 0.5,
+            rng.uniform01() - 0.5,
+            rng.uniform01() - 0.5,
+        ) * self.lsb;
+        let d = self.remainder - r;
+        self.remainder = r;
+        d
+    }
+}
+
+/// The measured-turn sensitivities M, W, V along a turn that rotates the sensor axes by the
+/// rotation vector `theta_s` (sensor axes, active) following the fractions `frac(τ)` of the
+/// angle at the normalised times τ ∈ [0, 1], over `t_s` seconds, with the specific force
+/// `f0_s` (sensor axes at the start, inertially fixed).
+fn turn_sensitivities(
+    theta_s: &Vector3<f64>,
+    t_s: f64,
+    f0_s: &Vector3<f64>,
+    frac: impl Fn(f64) -> f64,
+) -> MeasuredTurn {
+    const STEPS: usize = 64;
+    let mut ti = TurnIntegrator::new();
+    let dt = t_s / STEPS as f64;
+    let mut prev = 0.0;
+    for k in 1..=STEPS {
+        let fk = frac(k as f64 / STEPS as f64);
+        let fm = frac((k as f64 - 0.5) / STEPS as f64);
+        let dth = theta_s * (fk - prev);
+        // The specific force seen by the turned axes at mid-step: x_s(t) = exp(−[θ(t)×]) x_s(0).
+        let dv = exp_so3(&(-theta_s * fm)) * f0_s * dt;
+        prev = fk;
+        // The increments are finite and dt > 0 by construction.
+        let _ = ti.push_increments(dt.max(f64::MIN_POSITIVE), &dth, &dv);
+    }
+    ti.turn()
+}
+
+/// Calls `f` with every reading of the procedure's positions in feeding order — the dwell
+/// means and the gyro-measured turns from the previous position (also across series) — with
+/// the trial's sensor noise drawn as described in the [module docs](self). The readings'
+/// standard errors are the white noise's σ. Returns the trial's truth.
+pub fn for_each_noisy_reading(
+    sc: &Scenario,
+    mut f: impl FnMut(&LevelReading) -> Result<(), PipelineError>,
+) -> Result<LevelTruth, PipelineError> {
+    let site = sc.site.site()?;
+    let w_n = site.earth_rate(LocalFrame::Onhe);
+    let imu = sc
+        .imu
+        .realise(&mut trial_rng(sc.seed, sc.trial, RngStream::ImuConstants));
+    let mean: MeanModel = imu.mean_model();
+    let mut rng = NoiseRng::from_rng(&mut trial_rng(sc.seed, sc.trial, RngStream::Noise));
+    let mut gyro = TriadNoiseState::new(&imu.gyro, &mut rng);
+    let mut accel = TriadNoiseState::new(&imu.accel, &mut rng);
+    let mut count = [0usize; 3];
+    // (attitude, end time, step index, reading) of the previous position.
+    let mut prev: Option<(Matrix3<f64>, f64, usize)> = None;
+    let mut t_now = 0.0f64;
+    let mut last = Matrix3::identity();
+    let (mut sum_bg, mut sum_ba, mut sum_t) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+    let k_gyro_err = mean.k_gyro - Matrix3::identity();
+    for_each_dwell(sc, |d| -> Result<(), PipelineError> {
+        let tag = match sc.schedule.steps[d.step_index] {
+            Step::Dwell { series, .. } if (1..=3).contains(&series) => {
+                let s = Series::from_index(usize::from(series) - 1).unwrap_or(Series::One);
+                let i = count[s.index()];
+                count[s.index()] += 1;
+                Some(PositionTag::new(s, i))
+            }
+            _ => None,
+        };
+        let Some(tag) = tag else {
+            return Ok(());
+        };
+        let c = d.attitude.dcm();
+        // The interval since the previous position: its slow terms, its measured turn.
+        let gap = d.start_s - t_now;
+        let bg_gap = imu.gyro.bias + gyro.advance(gap, &mut rng);
+        accel.advance(gap, &mut rng);
+        let turn = match prev {
+            Some((c_prev, t_prev, step_prev)) => {
+                let t = d.start_s - t_prev;
+                // C_i = G C_{i−1} exp([ω_n×] T).
+                let g_true = c * exp_so3(&(-w_n * t)) * c_prev.transpose();
+                let theta = -log_so3(&g_true);
+                // The profile of the one turn step in between, if there is exactly one.
+                let turns: Vec<&Step> = sc.schedule.steps[step_prev + 1..d.step_index]
+                    .iter()
+                    .filter(|s| matches!(s, Step::Turn { angle_rad, .. } if *angle_rad != 0.0))
+                    .collect();
+                let sens = match turns.as_slice() {
+                    [Step::Turn { angle_rad, .. }] => {
+                        let prof = sc.turntable.profile(*angle_rad);
+                        let dur = prof.duration_s();
+                        let total = prof.at(dur).0;
+                        turn_sensitivities(
+                            &theta,
+                            t,
+                            &(c_prev * site.specific_force(LocalFrame::Onhe)),
+                            |tau| {
+                                let tt = tau * t;
+                                if tt >= dur || total == 0.0 {
+                                    1.0
+                                } else {
+                                    prof.at(tt).0 / total
+                                }
+                            },
+                        )
+                    }
+                    _ => turn_sensitivities(
+                        &theta,
+                        t,
+                        &(c_prev * site.specific_force(LocalFrame::Onhe)),
+                        |tau| tau,
+                    ),
+                };
+                // The measured rotation's error: e with G_true = G_meas exp([e×]).
+                let e = sens.error_rotation(&bg_gap, &k_gyro_err, &mean.g_sensitivity)
+                    + rng.normal3() * (gyro.white * t.max(0.0).sqrt())
+                    + gyro.boundary(&mut rng);
+                Some(MeasuredTurn {
+                    rotation: g_true * exp_so3(&(-e)),
+                    duration_s: t,
+                    ..sens
+                })
+            }
+            None => {
+                // Up to the first position: only the remainders' boundary.
+                gyro.boundary(&mut rng);
+                None
+            }
+        };
+        accel.boundary(&mut rng);
+        // The dwell.
+        let dur = d.end_s - d.start_s;
+        let bg_mean = gyro.advance(dur, &mut rng);
+        let ba_mean = accel.advance(dur, &mut rng);
+        let (w0, f0) = mean.apply(&d.rate_s, &d.specific_force_s);
+        let sw = gyro.white / dur.sqrt();
+        let sa = accel.white / dur.sqrt();
+        let w = w0 + bg_mean + rng.normal3() * sw + gyro.boundary(&mut rng) / dur;
+        let fs = f0 + ba_mean + rng.normal3() * sa + accel.boundary(&mut rng) / dur;
+        sum_bg += (imu.gyro.bias + bg_mean) * dur;
+        sum_ba += (imu.accel.bias + ba_mean) * dur;
+        sum_t += dur;
+        let reading = PositionReading {
+            rate_std_err_rad_s: Vector3::repeat(sw),
+            specific_force_std_err_m_s2: Vector3::repeat(sa),
+            t_start_s: d.start_s,
+            t_end_s: d.end_s,
+            ..PositionReading::from_means(w, fs, dur)
+        };
+        prev = Some((c, d.end_s, d.step_index));
+        t_now = d.end_s;
+        last = c;
+        f(&LevelReading { tag, reading, turn })
+    })?;
+    let n = sum_t.max(f64::MIN_POSITIVE);
+    Ok(LevelTruth {
+        imu,
+        last_attitude: last,
+        gyro_bias_mean_rad_s: sum_bg / n,
+        accel_bias_mean_m_s2: sum_ba / n,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::schedule::PaperSchedule;
+    use crate::turntable::TurntableErrors;
+    use sins_core::attitude::{wrap_pi, Attitude};
+    use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, TurnSource};
+    use sins_core::units::{ARCMIN, DEG_PER_HOUR, G0};
+
+    fn config(sc: &Scenario, model: ObservationModel, turns: TurnSource) -> ProcedureConfig {
+        let mut cfg = ProcedureConfig {
+            site: sc.site.site().unwrap(),
+            model,
+            turns,
+            turn_check_rtol: None,
+            q_sensor_from_platform: sc.turntable.q_sensor_from_platform,
+            gyro_quantization_rad: sc.imu.gyro.quantization_lsb,
+            accel_quantization_m_s: sc.imu.accel.quantization_lsb,
+            ..Default::default()
+        };
+        cfg.priors = sc.imu.priors();
+        cfg.priors.table = Some(sc.turntable.errors.table_prior());
+        cfg.noise = sc.imu.sensor_noise();
+        cfg
+    }
+
+    struct Stats {
+        heading_rms: f64,
+        heading_sigma: f64,
+        heading_crlb: f64,
+        two_vector_rms: f64,
+        gyro_rms: [f64; 3],
+        gyro_sigma: [f64; 3],
+        accel_rms: [f64; 3],
+        accel_sigma: [f64; 3],
+    }
+
+    fn run(sc: &Scenario, cfg: &ProcedureConfig, trials: u64) -> Stats {
+        let mut e2 = 0.0;
+        let mut s = 0.0;
+        let mut crlb = 0.0;
+        let mut tv = 0.0;
+        let mut g2 = [0.0; 3];
+        let mut gs = [0.0; 3];
+        let mut a2 = [0.0; 3];
+        let mut as_ = [0.0; 3];
+        let mut p = Procedure::new(*cfg).unwrap();
+        for k in 0..trials {
+            p.reset();
+            let trial = sc.with_trial(k);
+            let truth = for_each_noisy_reading(&trial, |r| {
+                p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+                Ok(())
+            })
+            .unwrap();
+            let cal = p.finish().unwrap();
+            let t = Attitude::from_dcm_unchecked(LocalFrame::Onhe, truth.last_attitude);
+            let eh =
+                wrap_pi(cal.euler.heading_rad - t.in_frame(cfg.output_frame).euler().heading_rad);
+            e2 += eh * eh;
+            s += cal.predicted_error_std.heading_rad;
+            crlb += cal.crlb.unwrap().euler_std.heading_rad;
+            let etv = wrap_pi(
+                cal.two_vector_attitude.euler().heading_rad
+                    - t.in_frame(cfg.output_frame).euler().heading_rad,
+            );
+            tv += etv * etv;
+            for j in 0..3 {
+                let g = cal.gyro_bias_rad_s[j];
+                let e = g.value.unwrap_or(0.0) - truth.imu.gyro.bias[j];
+                g2[j] += e * e;
+                gs[j] += g.std_dev;
+                let a = cal.accel_bias_m_s2[j];
+                let e = a.value.unwrap_or(0.0) - truth.imu.accel.bias[j];
+                a2[j] += e * e;
+                as_[j] += a.std_dev;
+            }
+        }
+        let n = trials as f64;
+        Stats {
+            heading_rms: (e2 / n).sqrt(),
+            heading_sigma: s / n,
+            heading_crlb: crlb / n,
+            two_vector_rms: (tv / n).sqrt(),
+            gyro_rms: g2.map(|x| (x / n).sqrt()),
+            gyro_sigma: gs.map(|x| x / n),
+            accel_rms: a2.map(|x| (x / n).sqrt()),
+            accel_sigma: as_.map(|x| x / n),
+        }
+    }
+
+    fn report(name: &str, st: &Stats) {
+        println!(
+            "{name}: heading rms {:.3}′ σ {:.3}′ crlb {:.3}′ (two-vector {:.3}′); gyro rms {:.5?} σ {:.5?} deg/h; accel rms {:.2?} σ {:.2?} µg",
+            st.heading_rms / ARCMIN,
+            st.heading_sigma / ARCMIN,
+            st.heading_crlb / ARCMIN,
+            st.two_vector_rms / ARCMIN,
+            st.gyro_rms.map(|x| x / DEG_PER_HOUR),
+            st.gyro_sigma.map(|x| x / DEG_PER_HOUR),
+            st.accel_rms.map(|x| x / G0 * 1e6),
+            st.accel_sigma.map(|x| x / G0 * 1e6),
+        );
+    }
+
+    #[test]
+    fn probe_report() {
+        let n: u64 = std::env::var("PROBE_TRIALS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0);
+        if n == 0 {
+            return;
+        }
+        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        let mut sc3 = sc.clone();
+        sc3.imu.gyro.quantization_lsb = 0.0;
+        sc3.turntable.errors.per_turn_sigma_rad = 1e-4;
+        for (name, table, turns) in [
+            ("cmd", true, TurnSource::Commanded),
+            ("meas fused", true, TurnSource::Measured),
+            ("meas alone", false, TurnSource::Measured),
+        ] {
+            let mut cfg = config(&sc3, ObservationModel::Joint, turns);
+            if !table {
+                cfg.priors.table = None;
+            }
+            report(&format!("no-quantum {name}"), &run(&sc3, &cfg, n));
+        }
+        let mut sc5 = sc3.clone();
+        sc5.imu.gyro.gauss_markov.sigma = 0.0;
+        sc5.imu.accel.gauss_markov.sigma = 0.0;
+        let cfg = config(&sc5, ObservationModel::Joint, TurnSource::Commanded);
+        report("no-quantum no-GM cmd", &run(&sc5, &cfg, n));
+    }
+
+    #[test]
+    fn navigation_grade_report() {
+        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        for turns in [TurnSource::Commanded, TurnSource::Measured] {
+            let cfg = config(&sc, ObservationModel::Joint, turns);
+            report(&format!("nav {turns:?}"), &run(&sc, &cfg, 200));
+        }
+        let mut sc2 = sc.clone();
+        sc2.turntable.errors = TurntableErrors {
+            per_turn_sigma_rad: 1e-4,
+            ..Default::default()
+        };
+        for turns in [TurnSource::Commanded, TurnSource::Measured] {
+            let cfg = config(&sc2, ObservationModel::Joint, turns);
+            report(&format!("nav per-turn {turns:?}"), &run(&sc2, &cfg, 200));
+        }
+        let mut sc3 = sc2.clone();
+        sc3.imu.gyro.quantization_lsb = 0.0;
+        for turns in [TurnSource::Commanded, TurnSource::Measured] {
+            let cfg = config(&sc3, ObservationModel::Joint, turns);
+            report(
+                &format!("nav per-turn no-quantum {turns:?}"),
+                &run(&sc3, &cfg, 200),
+            );
+        }
+        let sc4 = Scenario::paper(ImuErrors::tactical_grade(), PaperSchedule::default());
+        for turns in [TurnSource::Commanded, TurnSource::Measured] {
+            let cfg = config(&sc4, ObservationModel::Joint, turns);
+            report(&format!("tactical {turns:?}"), &run(&sc4, &cfg, 200));
+        }
+    }
+}
