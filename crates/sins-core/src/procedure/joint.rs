@@ -1284,6 +1284,43 @@ pub(super) fn solve(
     Ok(output(p, &sol))
 }
 
+/// The Cramér–Rao bound of the procedure's design: the joint problem on the readings fed
+/// (noise-free, at the true attitudes), weighted by the noise model alone.
+pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, ProcedureError> {
+    let mut positions = [None; MAX_ALL_POSITIONS];
+    let (np, layout) = build(p, &mut positions)?;
+    if np > MAX_FIXED_POSITIONS {
+        return Err(ProcedureError::TooManyUnknowns {
+            needed: np,
+            max: MAX_FIXED_POSITIONS,
+        });
+    }
+    let Some((tag0, r0)) = positions[0].as_ref().map(|q| (q.tag, q.reading)) else {
+        return Err(ProcedureError::Incomplete {
+            missing: PositionTag::new(Series::One, 0),
+        });
+    };
+    let c0 = p.two_vector_at(tag0, r0)?;
+    let mut free_c = [Matrix3::identity(); MAX_ALL_POSITIONS];
+    for (j, q) in positions.iter().enumerate().take(np) {
+        if let Some(q) = q {
+            if matches!(q.link, Link::Free { .. }) {
+                free_c[j] = p.two_vector_at(q.tag, q.reading)?;
+            }
+        }
+    }
+    let pb = Problem {
+        cfg: &p.cfg,
+        pos: &positions,
+        np,
+        layout: &layout,
+        model_weights_only: true,
+    };
+    let mut sc = ws.scratch();
+    let sol = solve_problem(&pb, c0, &free_c, 1, &mut sc)?;
+    Ok(output(p, &sol).1.bound)
+}
+
 /// What the joint model adds to the common output.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct JointExtra {

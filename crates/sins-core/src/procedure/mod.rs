@@ -39,11 +39,13 @@
 //! Φ = (Δγ, Δψ, Δϑ)); the turn matrices ΔC of eqs. (5) and (11) are passive right-handed
 //! rotations of the platform axes, `C_{i+1} = ΔC C_i`.
 
+mod bound;
 mod consistent;
 mod joint;
 mod paper;
 mod priors;
 
+pub use bound::{cramer_rao_bound, synthetic_turn, Design};
 pub use joint::{JointWorkspace, MAX_FIXED_POSITIONS, MAX_UNKNOWNS};
 pub use priors::{Priors, SensorNoise, TablePrior, TriadNoise};
 

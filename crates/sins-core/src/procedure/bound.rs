@@ -1,0 +1,267 @@
+//! The Cramér–Rao bound of a procedure without data: what any unbiased estimator can reach on
+//! a schedule with a given IMU (priors and noise), turntable and site — the tool to design a
+//! schedule before running it.
+//!
+//! The bound is the inverse Fisher information of the joint model
+//! ([`super::ObservationModel::Joint`]): the readings the schedule would give on the true
+//! attitudes, weighted by the noise model of [`ProcedureConfig::noise`] (white noise, the
+//! quanta, the slowly varying terms correlated across positions) and the priors of
+//! [`ProcedureConfig::priors`]. It depends on the attitudes (through the Earth rate and gravity
+//! in sensor axes), hence on the initial attitude, but on no measured value.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{turn_matrix, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series};
+use crate::attitude::{exp_so3, log_so3};
+use crate::filters::{MeasuredTurn, PositionReading, TurnIntegrator};
+use crate::frame::LocalFrame;
+
+/// The timing of a schedule of the paper's shape ([`ProcedureConfig`]'s δ, n, series 3 and
+/// repositioning turns), and the attitude it starts from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Design {
+    /// The true attitude (ONHE → sensor) at series 1 position 0.
+    pub initial_attitude: Matrix3<f64>,
+    /// The averaged time at every position [s].
+    pub dwell_s: f64,
+    /// The duration of a turn of the series [s] (and of a repositioning turn, scaled by its
+    /// angle); what gyro-measured turns integrate over.
+    pub turn_s: f64,
+}
+
+impl Design {
+    /// A design: the initial attitude, the dwell and the turn duration.
+    pub fn new(initial_attitude: Matrix3<f64>, dwell_s: f64, turn_s: f64) -> Self {
+        Design {
+            initial_attitude,
+            dwell_s,
+            turn_s,
+        }
+    }
+}
+
+/// The turn a perfect gyro triad would measure for the true rotation `g_true` (passive, sensor
+/// axes, as [`MeasuredTurn::rotation`]) over `duration_s` at a constant rate, with the
+/// specific force `f0_s` (sensor axes at the start, inertially fixed): the rotation and the
+/// error sensitivities M, W, V integrated along the turn.
+pub fn synthetic_turn(g_true: &Matrix3<f64>, duration_s: f64, f0_s: &Vector3<f64>) -> MeasuredTurn {
+    const STEPS: usize = 64;
+    let theta = -log_so3(g_true);
+    let dt = (duration_s / STEPS as f64).max(f64::MIN_POSITIVE);
+    let mut ti = TurnIntegrator::new();
+    for k in 0..STEPS {
+        let mid = (k as f64 + 0.5) / STEPS as f64;
+        let dv = exp_so3(&(-theta * mid)) * f0_s * dt;
+        // Finite increments and dt > 0 by construction.
+        let _ = ti.push_increments(dt, &(theta / STEPS as f64), &dv);
+    }
+    MeasuredTurn {
+        rotation: *g_true,
+        duration_s,
+        ..ti.turn()
+    }
+}
+
+/// The Cramér–Rao bound of the schedule of `cfg` run as `design` (see the [module
+/// docs](self)). The model is always the joint one; `cfg.turns` says whether the turns are
+/// commanded or gyro-measured.
+///
+/// Errors: [`ProcedureError::InvalidConfig`] for a bad configuration or design,
+/// [`ProcedureError::TooManyUnknowns`] for a schedule beyond the fixed-size path.
+pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound, ProcedureError> {
+    let bad = |what, value: f64| ProcedureError::InvalidConfig { what, value };
+    if !(design.dwell_s.is_finite() && design.dwell_s > 0.0) {
+        return Err(bad("design.dwell_s", design.dwell_s));
+    }
+    if !(design.turn_s.is_finite() && design.turn_s > 0.0) {
+        return Err(bad("design.turn_s", design.turn_s));
+    }
+    let c = design.initial_attitude;
+    if !c.iter().all(|x| x.is_finite())
+        || (c.transpose() * c - Matrix3::identity()).abs().max() > 1e-9
+    {
+        return Err(bad("design.initial_attitude (not a rotation)", f64::NAN));
+    }
+    let mut cfg = *cfg;
+    cfg.model = super::ObservationModel::Joint;
+    cfg.turn_check_rtol = None;
+    let mut p = Procedure::new(cfg)?;
+    let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+    let g_n = cfg.site.specific_force(LocalFrame::Onhe);
+    let q = cfg.q_sensor_from_platform;
+    let mut c = design.initial_attitude;
+    let mut t = 0.0;
+    let mut first = true;
+    let series: &[Series] = if cfg.series3 {
+        &[Series::One, Series::Two, Series::Three]
+    } else {
+        &[Series::One, Series::Two]
+    };
+    for &s in series {
+        for i in 0..=cfg.n_turns {
+            let (axis, angle) = if i > 0 {
+                (s.turn_axis(), cfg.delta_rad)
+            } else if !first {
+                match cfg.reposition[s.index() - 1] {
+                    Some(r) => (r.axis, r.angle_rad),
+                    None => (2, 0.0),
+                }
+            } else {
+                (2, 0.0)
+            };
+            let mut turn = None;
+            if !first {
+                let step = q * turn_matrix(axis, angle) * q.transpose();
+                let turn_s = if i > 0 || cfg.delta_rad == 0.0 {
+                    design.turn_s
+                } else {
+                    design.turn_s * (angle / cfg.delta_rad).abs().max(1e-3)
+                };
+                let c_next = step * c;
+                // C_next = G C exp([ω_n×] T)  ⇒  G = C_next exp(−[ω_n×] T) Cᵀ.
+                let g = c_next * exp_so3(&(-w_n * turn_s)) * c.transpose();
+                turn = Some(synthetic_turn(&g, turn_s, &(c * g_n)));
+                c = c_next;
+                t += turn_s;
+            }
+            first = false;
+            let r = PositionReading {
+                t_start_s: t,
+                t_end_s: t + design.dwell_s,
+                ..PositionReading::from_means(c * w_n, c * g_n, design.dwell_s)
+            };
+            t += design.dwell_s;
+            p.feed_with_turn(PositionTag::new(s, i), &r, turn.as_ref())?;
+        }
+    }
+    let mut ws = super::JointWorkspace::new();
+    super::joint::bound(&p, &mut ws)
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::attitude::Attitude;
+    use crate::procedure::{Priors, TablePrior, TriadNoise};
+    use crate::units::{DEG, DEG_PER_HOUR, G0};
+    use nalgebra::DMatrix;
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    /// An independent forward model of the readings of the paper's schedule: parameters
+    /// θ = (φ₀ 3, b_g 3, b_a 3, k_a 9, k_g 9, ε 9 turn errors) → (readings, heading at the end).
+    fn forward(cfg: &ProcedureConfig, c_true0: &Matrix3<f64>, th: &[f64]) -> (Vec<f64>, f64) {
+        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+        let g_n = cfg.site.specific_force(LocalFrame::Onhe);
+        let v3 = |i: usize| Vector3::new(th[i], th[i + 1], th[i + 2]);
+        let m3 = |i: usize| Matrix3::from_row_slice(&th[i..i + 9]);
+        let (bg, ba, ka, kg) = (v3(3), v3(6), m3(9), m3(18));
+        let mut c = c_true0 * exp_so3(&v3(0));
+        let mut y = Vec::new();
+        let mut eps = 36;
+        for s in [Series::One, Series::Two] {
+            for i in 0..=cfg.n_turns {
+                let (axis, angle) = if i > 0 {
+                    (s.turn_axis(), cfg.delta_rad)
+                } else if s == Series::Two {
+                    (2, core::f64::consts::PI)
+                } else {
+                    (2, 0.0)
+                };
+                if angle != 0.0 {
+                    c = turn_matrix(axis, angle + th[eps]) * c;
+                    eps += 1;
+                }
+                let w = (Matrix3::identity() + kg) * (c * w_n) + bg;
+                let f = (Matrix3::identity() + ka) * (c * g_n) + ba;
+                y.extend(w.iter().chain(f.iter()).copied());
+            }
+        }
+        let h = Attitude::from_dcm_unchecked(LocalFrame::Onhe, c)
+            .euler()
+            .heading_rad;
+        (y, h)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(8))]
+        /// The bound equals the inverse Fisher information assembled from a numerically
+        /// differentiated, independent forward model.
+        #[test]
+        fn bound_is_the_inverse_fisher_information(
+            lat in 20.0f64..70.0,
+            heading0 in -100.0f64..-80.0,
+            dwell in 30.0f64..300.0,
+        ) {
+            let (arw, vrw) = (0.002 * DEG / 60.0, 5e-6 * G0);
+            let (sbg, sba, ssa, ssg, smis, sturn) = (0.01 * DEG_PER_HOUR, 25e-6 * G0, 20e-6, 5e-6, 10e-6, 1e-4);
+            let mut cfg = ProcedureConfig {
+                site: crate::frame::Site::new(lat * DEG, 0.0).unwrap(),
+                ..Default::default()
+            };
+            let mut pr = Priors::none();
+            pr.gyro_bias_rad_s = Some(sbg);
+            pr.accel_bias_m_s2 = Some(sba);
+            pr.accel_scale = Some(ssa);
+            pr.gyro_scale = Some(ssg);
+            pr.gyro_misalignment_rad = Some(smis);
+            pr.accel_misalignment_rad = Some(smis);
+            pr.table = Some(TablePrior::new(sturn, 0.0, 0.0));
+            cfg.priors = pr;
+            cfg.noise.gyro = TriadNoise::white(arw);
+            cfg.noise.accel = TriadNoise::white(vrw);
+            let c0 = Attitude::from_euler(LocalFrame::Onhe, crate::attitude::Euler::new(heading0 * DEG, 0.2 * DEG, -0.1 * DEG)).dcm();
+            let b = cramer_rao_bound(&cfg, &Design::new(c0, dwell, 3.0)).unwrap();
+
+            // Prior σ of every parameter (φ₀ flat).
+            let n = 45;
+            let mut sig = std::vec![0.0; n];
+            for i in 3..6 { sig[i] = sbg; }
+            for i in 6..9 { sig[i] = sba; }
+            for i in 0..9 {
+                sig[9 + i] = if i % 4 == 0 { ssa } else { smis };
+                sig[18 + i] = if i % 4 == 0 { ssg } else { smis };
+            }
+            for s in sig.iter_mut().skip(36) { *s = sturn; }
+            // Numerical Jacobian (central differences) of readings and heading.
+            let th0 = std::vec![0.0; n];
+            let (y0, _) = forward(&cfg, &c0, &th0);
+            let m = y0.len();
+            let mut j = DMatrix::<f64>::zeros(m, n);
+            let mut gh = DMatrix::<f64>::zeros(1, n);
+            for k in 0..n {
+                let step = if k < 3 { 1e-6 } else { 1e-3 * sig[k].max(1e-12) };
+                let (mut tp, mut tm) = (th0.clone(), th0.clone());
+                tp[k] += step;
+                tm[k] -= step;
+                let (yp, hp) = forward(&cfg, &c0, &tp);
+                let (ym, hm) = forward(&cfg, &c0, &tm);
+                for r in 0..m { j[(r, k)] = (yp[r] - ym[r]) / (2.0 * step); }
+                gh[(0, k)] = crate::attitude::wrap_pi(hp - hm) / (2.0 * step);
+            }
+            // Weights: white noise over the dwell and the floors (as the model's rows).
+            let mut fisher = DMatrix::<f64>::zeros(n, n);
+            for r in 0..m {
+                let gyro = r % 6 < 3;
+                let (d, fl) = if gyro { (arw, cfg.gyro_floor_rad_s) } else { (vrw, cfg.accel_floor_m_s2) };
+                let w = 1.0 / (d * d / dwell + fl * fl);
+                let jr = j.row(r);
+                fisher += jr.transpose() * jr * w;
+            }
+            for k in 3..n { fisher[(k, k)] += 1.0 / (sig[k] * sig[k]); }
+            let p = fisher.try_inverse().unwrap();
+            let sh = (&gh * &p * gh.transpose())[(0, 0)].sqrt();
+            prop_assert!((b.euler_std.heading_rad / sh - 1.0).abs() < 2e-3, "heading {} vs {}", b.euler_std.heading_rad, sh);
+            for i in 0..3 {
+                let s = p[(3 + i, 3 + i)].sqrt();
+                prop_assert!((b.gyro_bias_rad_s[i] / s - 1.0).abs() < 2e-3, "gyro {i}: {} vs {}", b.gyro_bias_rad_s[i], s);
+                let s = p[(6 + i, 6 + i)].sqrt();
+                prop_assert!((b.accel_bias_m_s2[i] / s - 1.0).abs() < 2e-3, "accel {i}: {} vs {}", b.accel_bias_m_s2[i], s);
+                let s = p[(9 + 4 * i, 9 + 4 * i)].sqrt();
+                prop_assert!((b.accel_scale[i] / s - 1.0).abs() < 2e-3, "accel scale {i}: {} vs {}", b.accel_scale[i], s);
+            }
+        }
+    }
+}
