@@ -292,9 +292,13 @@ mod tests {
     use crate::schedule::PaperSchedule;
     use crate::turntable::TurntableErrors;
     use sins_core::attitude::{wrap_pi, Attitude};
-    use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, TurnSource};
-    use sins_core::units::{ARCMIN, DEG_PER_HOUR, G0};
+    use sins_core::procedure::{
+        Calibration, Estimate, ObservationModel, Procedure, ProcedureConfig, TurnSource,
+    };
+    use sins_core::units::ARCMIN;
 
+    /// The procedure's configuration for a scenario: its site, mount, quanta, the IMU's
+    /// datasheet priors and noise, and the table's accuracy.
     fn config(sc: &Scenario, model: ObservationModel, turns: TurnSource) -> ProcedureConfig {
         let mut cfg = ProcedureConfig {
             site: sc.site.site().unwrap(),
@@ -312,145 +316,225 @@ mod tests {
         cfg
     }
 
+    const OFF: [(usize, usize); 6] = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)];
+
+    /// (name, estimate, truth) of every sensor parameter of a calibration.
+    fn parameters(cal: &Calibration, imu: &ImuErrors) -> Vec<(String, Estimate, f64)> {
+        let mut v = Vec::new();
+        for j in 0..3 {
+            v.push((
+                format!("gyro bias {j}"),
+                cal.gyro_bias_rad_s[j],
+                imu.gyro.bias[j],
+            ));
+            v.push((
+                format!("accel bias {j}"),
+                cal.accel_bias_m_s2[j],
+                imu.accel.bias[j],
+            ));
+            v.push((
+                format!("accel scale {j}"),
+                cal.accel_scale[j],
+                imu.accel.scale_factor[j],
+            ));
+            v.push((
+                format!("gyro scale {j}"),
+                cal.gyro_scale[j],
+                imu.gyro.scale_factor[j],
+            ));
+        }
+        for (k, (i, j)) in OFF.iter().enumerate() {
+            v.push((
+                format!("gyro mis {i}{j}"),
+                cal.gyro_misalignment_rad[k],
+                imu.gyro.misalignment_rad[(*i, *j)],
+            ));
+            v.push((
+                format!("accel mis {i}{j}"),
+                cal.accel_misalignment_rad[k],
+                imu.accel.misalignment_rad[(*i, *j)],
+            ));
+        }
+        v
+    }
+
+    /// Per-parameter Monte Carlo statistics: RMS error, mean reported σ, mean bound, share
+    /// of trials in which it was observable.
+    #[derive(Debug, Default, Clone)]
+    struct Acc {
+        e2: f64,
+        sigma: f64,
+        crlb: f64,
+        observable: f64,
+    }
+
     struct Stats {
-        heading_rms: f64,
-        heading_sigma: f64,
-        heading_crlb: f64,
-        two_vector_rms: f64,
-        gyro_rms: [f64; 3],
-        gyro_sigma: [f64; 3],
-        accel_rms: [f64; 3],
-        accel_sigma: [f64; 3],
+        trials: f64,
+        heading: Acc,
+        two_vector_e2: f64,
+        params: Vec<(String, Acc)>,
     }
 
     fn run(sc: &Scenario, cfg: &ProcedureConfig, trials: u64) -> Stats {
-        let mut e2 = 0.0;
-        let mut s = 0.0;
-        let mut crlb = 0.0;
-        let mut tv = 0.0;
-        let mut g2 = [0.0; 3];
-        let mut gs = [0.0; 3];
-        let mut a2 = [0.0; 3];
-        let mut as_ = [0.0; 3];
         let mut p = Procedure::new(*cfg).unwrap();
+        let mut st = Stats {
+            trials: trials as f64,
+            heading: Acc::default(),
+            two_vector_e2: 0.0,
+            params: Vec::new(),
+        };
         for k in 0..trials {
             p.reset();
-            let trial = sc.with_trial(k);
-            let truth = for_each_noisy_reading(&trial, |r| {
+            let truth = for_each_noisy_reading(&sc.with_trial(k), |r| {
                 p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
                 Ok(())
             })
             .unwrap();
             let cal = p.finish().unwrap();
-            let t = Attitude::from_dcm_unchecked(LocalFrame::Onhe, truth.last_attitude);
-            let eh =
-                wrap_pi(cal.euler.heading_rad - t.in_frame(cfg.output_frame).euler().heading_rad);
-            e2 += eh * eh;
-            s += cal.predicted_error_std.heading_rad;
-            crlb += cal.crlb.unwrap().euler_std.heading_rad;
-            let etv = wrap_pi(
-                cal.two_vector_attitude.euler().heading_rad
-                    - t.in_frame(cfg.output_frame).euler().heading_rad,
-            );
-            tv += etv * etv;
-            for j in 0..3 {
-                let g = cal.gyro_bias_rad_s[j];
-                let e = g.value.unwrap_or(0.0) - truth.imu.gyro.bias[j];
-                g2[j] += e * e;
-                gs[j] += g.std_dev;
-                let a = cal.accel_bias_m_s2[j];
-                let e = a.value.unwrap_or(0.0) - truth.imu.accel.bias[j];
-                a2[j] += e * e;
-                as_[j] += a.std_dev;
+            let t = Attitude::from_dcm_unchecked(LocalFrame::Onhe, truth.last_attitude)
+                .in_frame(cfg.output_frame)
+                .euler();
+            let eh = wrap_pi(cal.euler.heading_rad - t.heading_rad);
+            st.heading.e2 += eh * eh;
+            st.heading.sigma += cal.predicted_error_std.heading_rad;
+            st.heading.crlb += cal.crlb.unwrap().euler_std.heading_rad;
+            let etv = wrap_pi(cal.two_vector_attitude.euler().heading_rad - t.heading_rad);
+            st.two_vector_e2 += etv * etv;
+            let b = cal.crlb.unwrap();
+            let bounds: Vec<f64> = (0..3)
+                .flat_map(|j| {
+                    [
+                        b.gyro_bias_rad_s[j],
+                        b.accel_bias_m_s2[j],
+                        b.accel_scale[j],
+                        b.gyro_scale[j],
+                    ]
+                })
+                .chain(
+                    (0..6).flat_map(|k| [b.gyro_misalignment_rad[k], b.accel_misalignment_rad[k]]),
+                )
+                .collect();
+            for (n, (name, e, truth)) in parameters(&cal, &truth.imu).into_iter().enumerate() {
+                if st.params.len() <= n {
+                    st.params.push((name, Acc::default()));
+                }
+                let a = &mut st.params[n].1;
+                let err = e.value.unwrap_or(0.0) - truth;
+                a.e2 += err * err;
+                a.sigma += e.std_dev;
+                a.crlb += bounds[n];
+                a.observable += f64::from(u8::from(e.observable));
             }
         }
-        let n = trials as f64;
-        Stats {
-            heading_rms: (e2 / n).sqrt(),
-            heading_sigma: s / n,
-            heading_crlb: crlb / n,
-            two_vector_rms: (tv / n).sqrt(),
-            gyro_rms: g2.map(|x| (x / n).sqrt()),
-            gyro_sigma: gs.map(|x| x / n),
-            accel_rms: a2.map(|x| (x / n).sqrt()),
-            accel_sigma: as_.map(|x| x / n),
-        }
+        st
     }
 
-    fn report(name: &str, st: &Stats) {
+    /// Checks the bound and the honesty of σ: heading and every parameter observable in most
+    /// trials; returns the report lines.
+    fn check(name: &str, st: &Stats, bias_at_bound: bool) -> Vec<String> {
+        let n = st.trials;
+        let rms = |a: &Acc| (a.e2 / n).sqrt();
+        let mut bad = Vec::new();
+        let h = &st.heading;
         println!(
-            "{name}: heading rms {:.3}′ σ {:.3}′ crlb {:.3}′ (two-vector {:.3}′); gyro rms {:.5?} σ {:.5?} deg/h; accel rms {:.2?} σ {:.2?} µg",
-            st.heading_rms / ARCMIN,
-            st.heading_sigma / ARCMIN,
-            st.heading_crlb / ARCMIN,
-            st.two_vector_rms / ARCMIN,
-            st.gyro_rms.map(|x| x / DEG_PER_HOUR),
-            st.gyro_sigma.map(|x| x / DEG_PER_HOUR),
-            st.accel_rms.map(|x| x / G0 * 1e6),
-            st.accel_sigma.map(|x| x / G0 * 1e6),
+            "{name}: heading RMS {:.3}′ σ {:.3}′ CRLB {:.3}′, two-vector {:.3}′",
+            rms(h) / ARCMIN,
+            h.sigma / n / ARCMIN,
+            h.crlb / n / ARCMIN,
+            (st.two_vector_e2 / n).sqrt() / ARCMIN
         );
-    }
-
-    #[test]
-    fn probe_report() {
-        let n: u64 = std::env::var("PROBE_TRIALS")
-            .ok()
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(0);
-        if n == 0 {
-            return;
+        if rms(h) > 1.1 * h.crlb / n {
+            bad.push(format!(
+                "{name}: heading RMS {} > 1.1 CRLB {}",
+                rms(h),
+                h.crlb / n
+            ));
         }
-        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-        let mut sc3 = sc.clone();
-        sc3.imu.gyro.quantization_lsb = 0.0;
-        sc3.turntable.errors.per_turn_sigma_rad = 1e-4;
-        for (name, table, turns) in [
-            ("cmd", true, TurnSource::Commanded),
-            ("meas fused", true, TurnSource::Measured),
-            ("meas alone", false, TurnSource::Measured),
-        ] {
-            let mut cfg = config(&sc3, ObservationModel::Joint, turns);
-            if !table {
-                cfg.priors.table = None;
+        if (rms(h) / (h.sigma / n) - 1.0).abs() > 0.12 {
+            bad.push(format!(
+                "{name}: heading RMS/σ = {}",
+                rms(h) / (h.sigma / n)
+            ));
+        }
+        for (pname, a) in &st.params {
+            if a.observable < 0.5 * n || a.sigma == 0.0 {
+                continue;
             }
-            report(&format!("no-quantum {name}"), &run(&sc3, &cfg, n));
+            let (r, s, c) = (rms(a), a.sigma / n, a.crlb / n);
+            println!("  {pname}: RMS/σ {:.3}, RMS/CRLB {:.3}", r / s, r / c);
+            if (r / s - 1.0).abs() > 0.12 {
+                bad.push(format!("{name}: {pname} RMS/σ = {}", r / s));
+            }
+            if bias_at_bound && pname.contains("bias") && r > 1.1 * c {
+                bad.push(format!("{name}: {pname} RMS/CRLB = {}", r / c));
+            }
         }
-        let mut sc5 = sc3.clone();
-        sc5.imu.gyro.gauss_markov.sigma = 0.0;
-        sc5.imu.accel.gauss_markov.sigma = 0.0;
-        let cfg = config(&sc5, ObservationModel::Joint, TurnSource::Commanded);
-        report("no-quantum no-GM cmd", &run(&sc5, &cfg, n));
+        bad
     }
 
+    const TRIALS: u64 = 400;
+
+    /// Navigation grade on the paper's schedule (60° N, 10 × 60 s): heading and every
+    /// observable bias at the Cramér–Rao bound, every σ honest, for commanded and measured
+    /// turns on a perfect table; with ±0.1 mrad per-turn and encoder table errors the measured
+    /// turns at their bound and the commanded ones honestly reported.
     #[test]
-    fn navigation_grade_report() {
+    fn navigation_grade_at_the_bound_with_honest_sigma() {
         let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        let mut bad = Vec::new();
+        let mut heading = Vec::new();
+        for (table, te) in [
+            ("perfect table", TurntableErrors::default()),
+            (
+                "per-turn 0.1 mrad",
+                TurntableErrors {
+                    per_turn_sigma_rad: 1e-4,
+                    ..Default::default()
+                },
+            ),
+            (
+                "encoder 0.1 mrad",
+                TurntableErrors {
+                    encoder_sigma_rad: 1e-4,
+                    ..Default::default()
+                },
+            ),
+        ] {
+            let mut sc = sc.clone();
+            sc.turntable.errors = te;
+            for turns in [TurnSource::Commanded, TurnSource::Measured] {
+                let cfg = config(&sc, ObservationModel::Joint, turns);
+                let st = run(&sc, &cfg, TRIALS);
+                heading.push((
+                    (st.heading.e2 / st.trials).sqrt(),
+                    (st.two_vector_e2 / st.trials).sqrt(),
+                ));
+                bad.extend(check(&format!("{table}, {turns:?}"), &st, true));
+            }
+        }
+        // The estimator beats the two-vector method by more than 3× in every case.
+        for (h, tv) in &heading {
+            assert!(*h < tv / 3.0, "heading {h} vs two-vector {tv}");
+        }
+        assert!(bad.is_empty(), "{bad:#?}");
+    }
+
+    /// Tactical grade (the preset with its g-sensitivity drawn as the prior says, not fixed):
+    /// the same checks.
+    #[test]
+    fn tactical_grade_at_the_bound_with_honest_sigma() {
+        let mut imu = ImuErrors::tactical_grade();
+        imu.gyro_g_sensitivity_rad_s_per_m_s2 = Matrix3::zeros();
+        let sc = Scenario::paper(imu, PaperSchedule::default());
+        let mut bad = Vec::new();
         for turns in [TurnSource::Commanded, TurnSource::Measured] {
             let cfg = config(&sc, ObservationModel::Joint, turns);
-            report(&format!("nav {turns:?}"), &run(&sc, &cfg, 200));
+            bad.extend(check(
+                &format!("tactical, {turns:?}"),
+                &run(&sc, &cfg, TRIALS),
+                true,
+            ));
         }
-        let mut sc2 = sc.clone();
-        sc2.turntable.errors = TurntableErrors {
-            per_turn_sigma_rad: 1e-4,
-            ..Default::default()
-        };
-        for turns in [TurnSource::Commanded, TurnSource::Measured] {
-            let cfg = config(&sc2, ObservationModel::Joint, turns);
-            report(&format!("nav per-turn {turns:?}"), &run(&sc2, &cfg, 200));
-        }
-        let mut sc3 = sc2.clone();
-        sc3.imu.gyro.quantization_lsb = 0.0;
-        for turns in [TurnSource::Commanded, TurnSource::Measured] {
-            let cfg = config(&sc3, ObservationModel::Joint, turns);
-            report(
-                &format!("nav per-turn no-quantum {turns:?}"),
-                &run(&sc3, &cfg, 200),
-            );
-        }
-        let sc4 = Scenario::paper(ImuErrors::tactical_grade(), PaperSchedule::default());
-        for turns in [TurnSource::Commanded, TurnSource::Measured] {
-            let cfg = config(&sc4, ObservationModel::Joint, turns);
-            report(&format!("tactical {turns:?}"), &run(&sc4, &cfg, 200));
-        }
+        assert!(bad.is_empty(), "{bad:#?}");
     }
 }

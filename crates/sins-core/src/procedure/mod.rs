@@ -243,7 +243,8 @@ pub enum TurnSource {
     Commanded,
     /// The turn the gyros measured ([`crate::filters::MeasuredTurn`], given with
     /// [`Procedure::feed_with_turn`]), with the Earth's rotation over the turn taken out: the
-    /// turntable's angle errors drop out (method.md §6).
+    /// turntable's angle errors drop out (method.md §6). The `Paper` model keeps the
+    /// commanded turns of eq. (5) (the measured ones only feed its turn check).
     Measured,
 }
 
@@ -1068,8 +1069,12 @@ impl Procedure {
         let mut c = [*c0; MAX_POSITIONS];
         let mut e = [Matrix3::identity(); MAX_POSITIONS];
         for i in 1..=self.cfg.n_turns {
+            // The Paper model is eq. (5) as printed: commanded turns whatever `turns` says (its
+            // eqs. 7 and 13 have no room for the Earth's rotation over a measured turn, and its
+            // rank decisions break on the chain that carries it).
+            let measured = self.cfg.model != ObservationModel::Paper;
             match (self.cfg.turns, self.data[series.index()].turns[i]) {
-                (TurnSource::Measured, Some(t)) => {
+                (TurnSource::Measured, Some(t)) if measured => {
                     let ei = crate::attitude::exp_so3(&(w_n * t.duration_s));
                     c[i] = t.corrected(gyro_bias_rad_s) * c[i - 1] * ei;
                     e[i] = e[i - 1] * ei;
