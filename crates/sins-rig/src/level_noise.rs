@@ -537,4 +537,73 @@ mod tests {
         }
         assert!(bad.is_empty(), "{bad:#?}");
     }
+
+    /// The same statistics at sample level: the simulator's 100 Hz samples through the
+    /// averaging filters and the turn integration (`pipeline::calibrate_with_table`), a smaller
+    /// set; its RMS and σ agree with the readings-level ones (which is what licenses the
+    /// readings-level tests above).
+    #[test]
+    fn sample_level_agrees_with_the_readings_level() {
+        use crate::pipeline::{calibrate_with_table, PipelineConfig, TableState};
+        use crate::sim::Simulator;
+        let trials = 120;
+        let mut sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        sc.turntable.errors.per_turn_sigma_rad = 1e-4;
+        let mut bad = Vec::new();
+        for turns in [TurnSource::Commanded, TurnSource::Measured] {
+            let cfg = config(&sc, ObservationModel::Joint, turns);
+            let (mut e2, mut s, mut g2, mut gs) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..trials {
+                let trial = sc.with_trial(k);
+                let sim = Simulator::new(&trial).unwrap();
+                let imu = sim.imu().clone();
+                let pc = PipelineConfig {
+                    procedure: cfg,
+                    ..Default::default()
+                };
+                let cal = calibrate_with_table(
+                    sim.map(|(s, t)| (s, TableState::from(&t))),
+                    &trial.schedule,
+                    &pc,
+                )
+                .unwrap();
+                let mut last = Matrix3::identity();
+                for_each_dwell(&trial, |d| -> Result<(), PipelineError> {
+                    last = d.attitude.dcm();
+                    Ok(())
+                })
+                .unwrap();
+                let t = Attitude::from_dcm_unchecked(LocalFrame::Onhe, last).euler();
+                let eh = wrap_pi(cal.euler.heading_rad - t.heading_rad);
+                e2 += eh * eh;
+                s += cal.predicted_error_std.heading_rad;
+                let eg = cal.gyro_bias_rad_s[2].value.unwrap_or(0.0) - imu.gyro.bias.z;
+                g2 += eg * eg;
+                gs += cal.gyro_bias_rad_s[2].std_dev;
+            }
+            let n = trials as f64;
+            let (rms, sig) = ((e2 / n).sqrt(), s / n);
+            let (grms, gsig) = ((g2 / n).sqrt(), gs / n);
+            let level = run(&sc, &cfg, TRIALS);
+            let lrms = (level.heading.e2 / level.trials).sqrt();
+            println!(
+                "samples, {turns:?}: heading RMS {:.3}′ σ {:.3}′ (readings level: RMS {:.3}′); gyro z RMS/σ {:.3}",
+                rms / ARCMIN,
+                sig / ARCMIN,
+                lrms / ARCMIN,
+                grms / gsig
+            );
+            // 120 trials: the RMS is known to ±6.5 % (1σ); 20 % is three of those.
+            if (rms / sig - 1.0).abs() > 0.2 {
+                bad.push(format!("{turns:?}: heading RMS/σ {}", rms / sig));
+            }
+            if (rms / lrms - 1.0).abs() > 0.2 {
+                bad.push(format!("{turns:?}: sample/readings RMS {}", rms / lrms));
+            }
+            if (grms / gsig - 1.0).abs() > 0.2 {
+                bad.push(format!("{turns:?}: gyro z RMS/σ {}", grms / gsig));
+            }
+        }
+        assert!(bad.is_empty(), "{bad:#?}");
+    }
 }

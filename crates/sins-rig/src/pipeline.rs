@@ -232,7 +232,8 @@ where
                 if let Some(o) = open.take() {
                     feed(&mut proc, &o)?;
                 }
-                turn.push(s.dt_s, &s.dtheta_rad).map_err(bad)?;
+                turn.push_increments(s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+                    .map_err(bad)?;
             }
         }
     }
@@ -247,7 +248,10 @@ fn feed(proc: &mut Procedure, o: &OpenPosition) -> Result<(), PipelineError> {
         .averager
         .reading()
         .map_err(|source| PipelineError::Sample { index: 0, source })?;
-    let turn = (o.tag.index > 0).then_some(&o.turn);
+    // Every position after the very first comes with the turn since the previous one (the
+    // repositioning between series too: the joint model ties the series with it).
+    let first = o.tag.index == 0 && o.tag.series == Series::One;
+    let turn = (!first).then_some(&o.turn);
     proc.feed_with_turn(o.tag, &r, turn)?;
     Ok(())
 }
@@ -307,7 +311,8 @@ pub fn calibrate_detected(
         };
         let (t0, t1) = intervals[k];
         if s.t_s < t0 - 1e-9 {
-            turn.push(s.dt_s, &s.dtheta_rad).map_err(bad)?;
+            turn.push_increments(s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+                .map_err(bad)?;
             continue;
         }
         if avg.samples() == 0 {
@@ -355,7 +360,7 @@ pub struct LevelReading {
     pub tag: PositionTag,
     /// The exact mean readings of its dwell.
     pub reading: PositionReading,
-    /// The exact turn from the previous position of the series (`None` at position 0).
+    /// The exact turn from the previous position (`None` at the first position).
     pub turn: Option<MeasuredTurn>,
 }
 
@@ -408,7 +413,7 @@ pub fn for_each_level_reading(
         // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ. The turns of a
         // series mostly take the same time: the Earth's rotation over it is kept.
         let turn = match prev {
-            Some((c_prev, t_prev)) if tag.index > 0 => {
+            Some((c_prev, t_prev)) => {
                 let t = d.start_s - t_prev;
                 if earth.0 != t {
                     earth = (t, exp_so3(&(-w_n * t)));
