@@ -383,18 +383,25 @@ fn turn_prior_cov(t: &super::TablePrior, l: &Layout, m: usize, n: usize) -> f64 
     c
 }
 
-/// Dense, row-major scratch of the solve. Sizes: `n` K×K, `z` P×K, `r` P×P.
+/// Dense, row-major scratch of the solve. Sizes: `n` and `linv` K×K, `h` 6P×K (the rows,
+/// whitened in place), `y` 6P, `r` 6·P×P (the noise factors of the six axes).
 pub(crate) struct Scratch<'s> {
     pub n: &'s mut [f64],
-    pub z: &'s mut [f64],
+    pub linv: &'s mut [f64],
+    pub h: &'s mut [f64],
+    pub y: &'s mut [f64],
     pub r: &'s mut [f64],
 }
 
-/// The fixed-size scratch of the allocation-free path (about 70 kB).
+/// The fixed-size scratch of the allocation-free path (about 170 kB): [`crate::procedure::
+/// Procedure::finish`] keeps one on its stack; [`crate::procedure::Procedure::finish_in`]
+/// takes one the caller owns.
 pub struct JointWorkspace {
     n: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
-    z: [f64; MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
-    r: [f64; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+    linv: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
+    h: [f64; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
+    y: [f64; 6 * MAX_FIXED_POSITIONS],
+    r: [f64; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
 }
 
 impl Default for JointWorkspace {
@@ -414,15 +421,19 @@ impl JointWorkspace {
     pub const fn new() -> Self {
         JointWorkspace {
             n: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
-            z: [0.0; MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
-            r: [0.0; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+            linv: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
+            h: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
+            y: [0.0; 6 * MAX_FIXED_POSITIONS],
+            r: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
         }
     }
 
     pub(crate) fn scratch(&mut self) -> Scratch<'_> {
         Scratch {
             n: &mut self.n,
-            z: &mut self.z,
+            linv: &mut self.linv,
+            h: &mut self.h,
+            y: &mut self.y,
             r: &mut self.r,
         }
     }
@@ -871,13 +882,33 @@ pub(crate) struct JointSolution {
     pub condition_number: f64,
 }
 
+/// `Σ aᵢ bᵢ` in four independent sums (the compiler keeps them in vector registers).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        s += x * y;
+    }
+    s
+}
+
 /// Cholesky in place of the leading k×k of row-major `a` (stride k): the lower factor.
 fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
     for j in 0..k {
-        let mut d = a[j * k + j];
-        for m in 0..j {
-            d -= a[j * k + m] * a[j * k + m];
-        }
+        let (done, rest) = a.split_at_mut(j * k);
+        let row_j = &mut rest[..k];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if !(d > 0.0 && d.is_finite()) {
             return Err(LsqError::NotPositiveDefinite {
                 what: "joint covariance or normal matrix",
@@ -885,13 +916,16 @@ fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
             });
         }
         let d = math::sqrt(d);
-        a[j * k + j] = d;
-        for i in j + 1..k {
-            let mut s = a[i * k + j];
-            for m in 0..j {
-                s -= a[i * k + m] * a[j * k + m];
-            }
-            a[i * k + j] = s / d;
+        row_j[j] = d;
+        let _ = done;
+        let inv = 1.0 / d;
+        // Column j below the diagonal: rows i > j use row j's first j entries.
+        let (upto, below) = a.split_at_mut((j + 1) * k);
+        let row_j = &upto[j * k..j * k + j];
+        for i in 0..k - j - 1 {
+            let row_i = &mut below[i * k..(i + 1) * k];
+            let s = row_i[j] - dot(&row_i[..j], row_j);
+            row_i[j] = s * inv;
         }
     }
     Ok(())
@@ -900,10 +934,7 @@ fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
 /// Solves `L Lᵀ x = b` in place with the factor of [`cholesky`].
 fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
     for i in 0..k {
-        let mut s = b[i];
-        for m in 0..i {
-            s -= l[i * k + m] * b[m];
-        }
+        let s = b[i] - dot(&l[i * k..i * k + i], &b[..i]);
         b[i] = s / l[i * k + i];
     }
     for i in (0..k).rev() {
@@ -915,7 +946,7 @@ fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
     }
 }
 
-/// Runs the joint solve (`iterations` passes) and the covariance.
+/// Runs the joint solve (`iterations` Gauss–Newton passes) and the covariance.
 pub(crate) fn solve_problem(
     pb: &Problem<'_, '_>,
     c0: Matrix3<f64>,
@@ -930,7 +961,13 @@ pub(crate) fn solve_problem(
         series: None,
         source,
     };
-    if np > MAX_ALL_POSITIONS || sc.z.len() < np * k || sc.r.len() < np * np || sc.n.len() < k * k {
+    if np > MAX_ALL_POSITIONS
+        || sc.h.len() < 6 * np * k
+        || sc.y.len() < 6 * np
+        || sc.r.len() < 6 * np * np
+        || sc.n.len() < k * k
+        || sc.linv.len() < k * k
+    {
         return Err(ProcedureError::TooManyUnknowns {
             needed: np.max(k),
             max: MAX_UNKNOWNS,
@@ -947,108 +984,149 @@ pub(crate) fn solve_problem(
         free_c: *free_c,
         total: [0.0; MAX_UNKNOWNS],
     };
-    // The factors L_a of the six axes' covariances (they do not depend on the linearisation).
-    // Kept one at a time in `sc.r`: the axis loop recomputes them (P³/6 each, small).
+    // The noise factors L_a of the six axes (independent of the linearisation), and whether
+    // each is diagonal (no slow terms, no shared samples: whitening is a scaling).
+    let mut diagonal = [true; 6];
+    for (axis, diag) in diagonal.iter_mut().enumerate() {
+        let r = &mut sc.r[axis * np * np..(axis + 1) * np * np];
+        pb.axis_covariance(axis, r);
+        *diag = (0..np).all(|j| (0..j).all(|m| r[j * np + m] == 0.0));
+        if *diag {
+            for j in 0..np {
+                let d = r[j * np + j];
+                if !(d > 0.0 && d.is_finite()) {
+                    return Err(lsq(LsqError::NotPositiveDefinite {
+                        what: "joint noise covariance",
+                        column: j,
+                    }));
+                }
+                r[j * np + j] = math::sqrt(d);
+            }
+        } else {
+            cholesky(r, np).map_err(lsq)?;
+        }
+    }
+    // The inverse of the commanded turns' prior block (once).
+    let mut turn_inv = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
+    let nt = turn_block_inverse(pb.cfg, l, &mut turn_inv)?;
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
     let mut cond = f64::NAN;
+    let mut nz = [0usize; MAX_UNKNOWNS];
     for _pass in 0..iterations.max(1) {
-        // Gauss–Newton proper: N at every linearisation point (the same factor for later
-        // passes converges ~10× per pass only, the relinearised one quadratically).
-        let assemble = true;
-        if assemble {
-            sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
-        }
+        sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
         rhs[..k].iter_mut().for_each(|x| *x = 0.0);
-        for axis in 0..6 {
-            pb.axis_covariance(axis, sc.r);
-            cholesky(sc.r, np).map_err(lsq)?;
-            // Whitened rows z_j = L⁻¹ h (forward substitution over positions), residuals too.
-            let mut rw = [0.0f64; MAX_ALL_POSITIONS];
-            {
-                let z = &mut *sc.z;
-                let r = &*sc.r;
-                pb.walk(&nom, true, None, |j, at, a| {
-                    let (wp, fp) = pb.predicted(&nom, &at.c);
-                    let rd = pb.position(j).reading;
-                    let y = if axis < 3 {
+        // One walk: the rows and residuals of every position (row 6j + axis), and the
+        // measured turns' ties to the commanded ones straight into N.
+        {
+            let (h, y) = (&mut *sc.h, &mut *sc.y);
+            let mut fu = Fusion {
+                n: &mut *sc.n,
+                rhs: &mut rhs,
+                assemble: true,
+            };
+            pb.walk(&nom, true, Some(&mut fu), |j, at, a| {
+                let (wp, fp) = pb.predicted(&nom, &at.c);
+                let rd = pb.position(j).reading;
+                for axis in 0..6 {
+                    let row = 6 * j + axis;
+                    y[row] = if axis < 3 {
                         rd.rate_rad_s[axis] - wp[axis]
                     } else {
                         rd.specific_force_m_s2[axis - 3] - fp[axis - 3]
                     };
-                    let (head, tail) = z.split_at_mut(j * k);
-                    let row = &mut tail[..k];
-                    pb.row(&nom, axis, &at.c, a, row);
-                    let mut yw = y;
+                    pb.row(&nom, axis, &at.c, a, &mut h[row * k..(row + 1) * k]);
+                }
+            });
+        }
+        for (axis, &diag) in diagonal.iter().enumerate() {
+            let r = &sc.r[axis * np * np..(axis + 1) * np * np];
+            for j in 0..np {
+                let row = 6 * j + axis;
+                let (head, tail) = sc.h.split_at_mut(row * k);
+                let hr = &mut tail[..k];
+                if !diag {
+                    // Forward substitution over the positions of this axis.
                     for m in 0..j {
                         let lm = r[j * np + m];
                         if lm != 0.0 {
-                            let zm = &head[m * k..(m + 1) * k];
-                            for cc in 0..k {
-                                row[cc] -= lm * zm[cc];
+                            let prev = 6 * m + axis;
+                            let zm = &head[prev * k..(prev + 1) * k];
+                            for (x, z) in hr.iter_mut().zip(zm) {
+                                *x -= lm * z;
                             }
-                            yw -= lm * rw[m];
+                            sc.y[row] -= lm * sc.y[prev];
                         }
                     }
-                    let d = r[j * np + j];
-                    for x in row.iter_mut() {
-                        *x /= d;
+                }
+                let inv = 1.0 / r[j * np + j];
+                let mut nnz = 0;
+                for (c, x) in hr.iter_mut().enumerate() {
+                    *x *= inv;
+                    if *x != 0.0 {
+                        nz[nnz] = c;
+                        nnz += 1;
                     }
-                    rw[j] = yw / d;
-                });
-            }
-            for j in 0..np {
-                let zj = &sc.z[j * k..(j + 1) * k];
-                for a in 0..k {
-                    let za = zj[a];
-                    if za == 0.0 {
-                        continue;
-                    }
-                    rhs[a] += za * rw[j];
-                    if assemble {
-                        for b in 0..=a {
-                            sc.n[a * k + b] += za * zj[b];
-                        }
+                }
+                sc.y[row] *= inv;
+                let yr = sc.y[row];
+                for (ia, &ca) in nz[..nnz].iter().enumerate() {
+                    let za = hr[ca];
+                    rhs[ca] += za * yr;
+                    let base = ca * k;
+                    for &cb in &nz[..=ia] {
+                        sc.n[base + cb] += za * hr[cb];
                     }
                 }
             }
         }
-        // The measured turns' ties to the commanded ones.
-        {
-            let mut fu = Fusion {
-                n: &mut *sc.n,
-                rhs: &mut rhs,
-                assemble,
-            };
-            pb.walk(&nom, true, Some(&mut fu), |_, _, _| {});
-        }
-        if assemble {
-            // Priors: the diagonal ones, then the commanded turns' dense block (its inverse).
-            for c in 0..k {
-                sc.n[c * k + c] += l.info[c];
-            }
-            add_turn_block(pb.cfg, l, sc)?;
-            for a in 0..k {
-                for b in 0..a {
-                    sc.n[b * k + a] = sc.n[a * k + b];
-                }
-            }
-            cond = frobenius_diag_ratio(sc.n, k);
-            cholesky(sc.n, k).map_err(lsq)?;
-        }
-        // The prior terms of the gradient: −P₀⁻¹ x̂ (totals, not increments).
+        // Priors: the diagonal ones, the commanded turns' dense block; their gradient terms
+        // −P₀⁻¹ x̂ act on the totals, not the increments.
         for c in 0..k {
+            sc.n[c * k + c] += l.info[c];
             rhs[c] -= l.info[c] * nom.total[c];
         }
-        subtract_turn_block_gradient(pb.cfg, l, &nom.total, &mut rhs)?;
+        for m in 0..nt {
+            let cm = l.turn_cols[m].0;
+            for n in 0..nt {
+                let cn = l.turn_cols[n].0;
+                let v = turn_inv[m * nt + n];
+                if cn <= cm {
+                    sc.n[cm * k + cn] += v;
+                }
+                rhs[cm] -= v * nom.total[cn];
+            }
+        }
+        for a in 0..k {
+            for b in 0..a {
+                sc.n[b * k + a] = sc.n[a * k + b];
+            }
+        }
+        cond = frobenius_diag_ratio(sc.n, k);
+        cholesky(sc.n, k).map_err(lsq)?;
         cholesky_solve(sc.n, k, &mut rhs[..k]);
         apply_step(pb, &mut nom, &rhs[..k]);
     }
-    // Covariance N⁻¹ (scaled): columns by solves with the factor (K solves of K²).
+    // Covariance N⁻¹ = L⁻ᵀ L⁻¹ (scaled): L⁻¹ by forward substitution, K³/6.
+    let linv = &mut *sc.linv;
+    linv[..k * k].iter_mut().for_each(|x| *x = 0.0);
+    for c in 0..k {
+        linv[c * k + c] = 1.0 / sc.n[c * k + c];
+        for i in c + 1..k {
+            let mut s = 0.0;
+            for m in c..i {
+                s += sc.n[i * k + m] * linv[m * k + c];
+            }
+            linv[i * k + c] = -s / sc.n[i * k + i];
+        }
+    }
+    let mut pdiag = [0.0f64; MAX_UNKNOWNS];
+    for (c, pd) in pdiag.iter_mut().enumerate().take(k) {
+        *pd = (c..k).map(|i| linv[i * k + c] * linv[i * k + c]).sum();
+    }
     let mut value = [0.0; N_SLOTS];
     let mut std = [0.0; N_SLOTS];
     let mut observable = [false; N_SLOTS];
     let mut estimated = [false; N_SLOTS];
-    let mut pdiag = [0.0f64; MAX_UNKNOWNS];
     // A_last (scaled) and the chain's last attitude at the solution.
     let mut a_last = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut c_last = nom.c0;
@@ -1069,24 +1147,18 @@ pub(crate) fn solve_problem(
             c_last = at.c;
         }
     });
-    let mut phi_cov = Matrix3::zeros();
-    let mut col = [0.0f64; MAX_UNKNOWNS];
-    // Σ_Φ = A P Aᵀ: P Aᵀ by three solves.
-    let mut pa = [[0.0f64; MAX_UNKNOWNS]; 3];
+    // Σ_Φ = A N⁻¹ Aᵀ = (L⁻¹Aᵀ)ᵀ(L⁻¹Aᵀ).
+    let mut la = [[0.0f64; MAX_UNKNOWNS]; 3];
     for i in 0..3 {
-        pa[i][..k].copy_from_slice(&a_last[i][..k]);
-        cholesky_solve(sc.n, k, &mut pa[i][..k]);
-    }
-    for i in 0..3 {
-        for m in 0..3 {
-            phi_cov[(i, m)] = (0..k).map(|c| a_last[i][c] * pa[m][c]).sum();
+        for r in 0..k {
+            la[i][r] = (0..=r).map(|c| linv[r * k + c] * a_last[i][c]).sum();
         }
     }
-    for c in 0..k {
-        col[..k].iter_mut().for_each(|x| *x = 0.0);
-        col[c] = 1.0;
-        cholesky_solve(sc.n, k, &mut col[..k]);
-        pdiag[c] = col[c];
+    let mut phi_cov = Matrix3::zeros();
+    for i in 0..3 {
+        for m in 0..3 {
+            phi_cov[(i, m)] = (0..k).map(|r| la[i][r] * la[m][r]).sum();
+        }
     }
     for slot in 0..N_SLOTS {
         if let Some(c) = l.slot_col[slot] {
@@ -1130,19 +1202,29 @@ fn frobenius_diag_ratio(n: &[f64], k: usize) -> f64 {
     math::sqrt(hi / lo)
 }
 
-/// The scaled prior covariance of the commanded turns (unit diagonal) into `sc.r`-sized
-/// scratch on the stack, its inverse added to N.
+/// The most commanded-turn unknowns of the fixed-size path (the paper's schedule with
+/// series 3 has 14 links).
+const MAX_TURN_COLS: usize = 16;
+
+/// The inverse of the scaled prior covariance of the commanded turns (unit diagonal) into
+/// `out` (t×t, row-major); returns t.
 fn turn_block_inverse(
     cfg: &ProcedureConfig,
     l: &Layout,
-    out: &mut [f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS],
+    out: &mut [f64; MAX_TURN_COLS * MAX_TURN_COLS],
 ) -> Result<usize, ProcedureError> {
     let t = l.n_turn_cols;
     if t == 0 {
         return Ok(0);
     }
+    if t > MAX_TURN_COLS {
+        return Err(ProcedureError::TooManyUnknowns {
+            needed: t,
+            max: MAX_TURN_COLS,
+        });
+    }
     let tp = &cfg.priors.table.unwrap_or(super::TablePrior::EXACT);
-    let mut s = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
+    let mut s = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
     for m in 0..t {
         for n in 0..t {
             let um = l.unit[l.turn_cols[m].0];
@@ -1155,7 +1237,7 @@ fn turn_block_inverse(
         source,
     })?;
     for c in 0..t {
-        let mut e = [0.0f64; MAX_ALL_POSITIONS];
+        let mut e = [0.0f64; MAX_TURN_COLS];
         e[c] = 1.0;
         cholesky_solve(&s, t, &mut e[..t]);
         for r in 0..t {
@@ -1163,44 +1245,6 @@ fn turn_block_inverse(
         }
     }
     Ok(t)
-}
-
-fn add_turn_block(
-    cfg: &ProcedureConfig,
-    l: &Layout,
-    sc: &mut Scratch<'_>,
-) -> Result<(), ProcedureError> {
-    let mut inv = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
-    let t = turn_block_inverse(cfg, l, &mut inv)?;
-    let k = l.k;
-    for m in 0..t {
-        for n in 0..=m {
-            let (cm, cn) = (l.turn_cols[m].0, l.turn_cols[n].0);
-            let (a, b) = if cm >= cn { (cm, cn) } else { (cn, cm) };
-            sc.n[a * k + b] += inv[m * t + n];
-        }
-    }
-    Ok(())
-}
-
-fn subtract_turn_block_gradient(
-    cfg: &ProcedureConfig,
-    l: &Layout,
-    total: &[f64; MAX_UNKNOWNS],
-    rhs: &mut [f64; MAX_UNKNOWNS],
-) -> Result<(), ProcedureError> {
-    if l.n_turn_cols == 0 {
-        return Ok(());
-    }
-    let mut inv = [0.0f64; MAX_ALL_POSITIONS * MAX_ALL_POSITIONS];
-    let t = turn_block_inverse(cfg, l, &mut inv)?;
-    for m in 0..t {
-        let cm = l.turn_cols[m].0;
-        for n in 0..t {
-            rhs[cm] -= inv[m * t + n] * total[l.turn_cols[n].0];
-        }
-    }
-    Ok(())
 }
 
 /// Moves the linearisation point by the scaled step `dx`.
