@@ -47,6 +47,7 @@
 #[cfg(not(any(feature = "std", feature = "libm")))]
 compile_error!("sins-core needs either the `std` or the `libm` feature for float maths");
 
+pub mod align;
 pub mod attitude;
 pub mod earth;
 pub mod error;
@@ -55,6 +56,7 @@ pub mod frame;
 pub mod lsq;
 pub(crate) mod math;
 pub mod procedure;
+pub mod strapdown;
 pub mod two_vector;
 pub mod units;
 
