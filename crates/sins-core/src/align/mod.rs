@@ -31,7 +31,8 @@
 //! use sins_core::prelude::*;
 //! use sins_core::align::{AlignConfig, AlignMethod, Aligner};
 //! let site = Site::new(34.25 * DEG, 380.0).unwrap();
-//! let cfg = AlignConfig { frame: LocalFrame::Ned, ..AlignConfig::default() };
+//! let mut cfg = AlignConfig::default(); // #[non_exhaustive]: set the fields to change
+//! cfg.frame = LocalFrame::Ned;
 //! let truth = Attitude::from_euler(cfg.frame, Euler::new(90.6 * DEG, 0.8 * DEG, -0.3 * DEG));
 //! // A perfect IMU on a fixed base at 100 Hz for 300 s.
 //! let (w_s, f_s) = (truth.dcm() * site.earth_rate(cfg.frame), truth.dcm() * site.specific_force(cfg.frame));
@@ -515,9 +516,9 @@ impl Aligner {
         let j = two_vector_error_jacobian(att, &self.site, &self.cfg.two_vector)?;
         let t = self.t_s;
         let c = &self.cfg;
-        let va = c.accel_bias_sigma_m_s2.powi(2) + c.accel_vrw_m_s_sqrt_s.powi(2) / t;
-        let vg = c.gyro_bias_sigma_rad_s.powi(2)
-            + (gyro_noise_factor * c.gyro_arw_rad_sqrt_s).powi(2) / t;
+        let sq = |x: f64| x * x;
+        let va = sq(c.accel_bias_sigma_m_s2) + sq(c.accel_vrw_m_s_sqrt_s) / t;
+        let vg = sq(c.gyro_bias_sigma_rad_s) + sq(gyro_noise_factor * c.gyro_arw_rad_sqrt_s) / t;
         let mut d = SMatrix::<f64, 6, 6>::zeros();
         for i in 0..3 {
             d[(i, i)] = va;
@@ -528,10 +529,12 @@ impl Aligner {
 }
 
 /// The inertial method's heading noise from the gyro ARW relative to that of a plain mean
-/// over the span. The fit sees the heading through the growth of the east component of
-/// `v^{i0}` (∝ t²), whose least-squares estimate from angle random walk has a larger variance
-/// than the mean rate's: calibrated on the synthetic base of `tests/align.rs`.
-const INERTIAL_NOISE_FACTOR: f64 = 2.0;
+/// over the span. The fit sees the heading in the t² term of the horizontal velocity in i0
+/// (`g Ω cos φ · δψ · t²/2`); an angle random walk tilts the integrated frame and enters that
+/// velocity as `g ∫W dt`, and the least-squares t² coefficient of a fit `βt + ct²` to it over
+/// [0, T] has variance 1.34 ARW²/T in heading units, against ARW²/T for the mean rate of the
+/// two-vector method (Monte Carlo of that fit: √1.34 = 1.16).
+const INERTIAL_NOISE_FACTOR: f64 = 1.16;
 
 #[cfg(test)]
 mod tests {
