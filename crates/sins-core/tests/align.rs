@@ -6,14 +6,23 @@
 //!   method's;
 //! - the real record `psins-lasergyro/lasergyro.imu` of `$SINS_DATA_DIR` (default
 //!   `../shared/data` from the repository root): the three spans 0–300 s, 0–600 s and the
-//!   whole record agree within their σ.
+//!   whole record agree within their σ;
+//! - no allocation from construction to result.
+#![allow(unsafe_code)] // the counting global allocator of `common` needs it
+
+mod common;
 
 use std::path::PathBuf;
+
+use common::counting_alloc::{allocations_of, Counting};
 
 use nalgebra::{Matrix3, Vector3};
 use sins_core::align::{AlignConfig, AlignError, AlignMethod, Aligner, Alignment};
 use sins_core::attitude::wrap_pi;
 use sins_core::prelude::*;
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
 
 // ---------------------------------------------------------------------------------------------
 // A seeded normal generator: xorshift64* and Box–Muller (sins-core has no rand dependency).
@@ -538,4 +547,26 @@ fn lasergyro_spans_agree_within_their_sigma() {
             }
         }
     }
+}
+
+#[test]
+fn streaming_alignment_does_not_allocate() {
+    let cfg = config();
+    let mut rng = Normal::new(11);
+    let base = random_base(&mut rng, &cfg);
+    let n = allocations_of(|| {
+        let mut a = Aligner::new(base.site, cfg).unwrap();
+        let mut epochs = 0;
+        for k in 0..12_000 {
+            let (dth, dv) = base.sample(k as f64 * DT, DT, &mut rng);
+            epochs += a.push(DT, &dth, &dv).unwrap().is_some() as u32;
+        }
+        let r = [
+            a.finish().unwrap(),
+            a.finish_with(AlignMethod::Inertial).unwrap(),
+            a.finish_with(AlignMethod::TwoVector).unwrap(),
+        ];
+        (epochs, r)
+    });
+    assert_eq!(n, 0, "{n} allocations");
 }

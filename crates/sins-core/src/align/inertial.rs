@@ -173,7 +173,7 @@ impl InertialCoarse {
         let s = svd.singular_values;
         let v1 = svd.v.column(0).into_owned();
         let v2 = svd.v.column(1).into_owned();
-        if !(s[1] > 0.0) {
+        if s[1].is_nan() || s[1] <= 0.0 {
             return Err(AlignError::SpanTooShort {
                 method: super::AlignMethod::Inertial,
                 span_s: self.t_s,
@@ -237,7 +237,7 @@ mod tests {
     fn exact_fixed_base_gives_the_exact_attitude() {
         let site = Site::new(34.0 * DEG, 100.0).unwrap();
         for frame in LocalFrame::ALL {
-            let truth = Attitude::from_euler(frame, Euler::new(100.0 * DEG, 2.0 * DEG, -1.0 * DEG));
+            let truth = Attitude::from_euler(frame, Euler::new(100.0 * DEG, 2.0 * DEG, -DEG));
             let w = truth.dcm() * site.earth_rate(frame);
             let f = truth.dcm() * site.specific_force(frame);
             let mut c = InertialCoarse::new(&site, frame);

@@ -212,7 +212,7 @@ impl FineAlignment {
     fn update(&mut self) -> Result<AlignEpoch, AlignError> {
         let z = self.sd.velocity_m_s();
         let speed = z.norm();
-        if !(speed <= self.max_velocity_m_s) {
+        if speed.is_nan() || speed > self.max_velocity_m_s {
             return Err(AlignError::MovingBase {
                 what: "computed velocity at a zero-velocity update [m/s]",
                 value: speed,

@@ -446,7 +446,8 @@ impl Aligner {
         let w_mean = self.sum_dtheta / self.t_s;
         let fm = f_mean.norm();
         let g = self.site.gravity_m_s2;
-        if !((fm - g).abs() <= self.cfg.max_gravity_deviation_m_s2) {
+        let dev = (fm - g).abs();
+        if dev.is_nan() || dev > self.cfg.max_gravity_deviation_m_s2 {
             return Err(AlignError::MovingBase {
                 what: "|mean specific force| − gravity [m/s²]",
                 value: fm - g,
@@ -470,7 +471,9 @@ impl Aligner {
             AlignMethod::Inertial | AlignMethod::Kalman => {
                 let s = self.inertial.solve()?;
                 convergence.inertial_residual_rms_m_s = Some(s.residual_rms_m_s);
-                if !(s.residual_rms_m_s <= self.cfg.max_velocity_residual_m_s) {
+                if s.residual_rms_m_s.is_nan()
+                    || s.residual_rms_m_s > self.cfg.max_velocity_residual_m_s
+                {
                     return Err(AlignError::MovingBase {
                         what: "RMS velocity residual of the inertial fit [m/s]",
                         value: s.residual_rms_m_s,
