@@ -614,21 +614,48 @@ mod timing_probe {
         use super::*;
         use crate::schedule::PaperSchedule;
         use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, TurnSource};
-        if std::env::var("PROBE_TIME").is_err() { return; }
+        if std::env::var("PROBE_TIME").is_err() {
+            return;
+        }
         let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-        for (turns, slow, it) in [(TurnSource::Commanded, true, 3), (TurnSource::Commanded, false, 3), (TurnSource::Commanded, false, 1), (TurnSource::Measured, true, 3)] {
-            let mut cfg = ProcedureConfig { turns, turn_check_rtol: None, iterations: it, ..Default::default() };
+        for (turns, slow, it) in [
+            (TurnSource::Commanded, true, 3),
+            (TurnSource::Commanded, false, 3),
+            (TurnSource::Commanded, false, 1),
+            (TurnSource::Measured, true, 3),
+        ] {
+            let mut cfg = ProcedureConfig {
+                turns,
+                turn_check_rtol: None,
+                iterations: it,
+                ..Default::default()
+            };
             cfg.priors = sc.imu.priors();
             cfg.noise = sc.imu.sensor_noise();
-            if !slow { cfg.noise.gyro.gauss_markov_sigma = 0.0; cfg.noise.accel.gauss_markov_sigma = 0.0; }
+            if !slow {
+                cfg.noise.gyro.gauss_markov_sigma = 0.0;
+                cfg.noise.accel.gauss_markov_sigma = 0.0;
+            }
             cfg.gyro_quantization_rad = sc.imu.gyro.quantization_lsb;
             let mut p = Procedure::new(cfg).unwrap();
-            for_each_noisy_reading(&sc, |r| { p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?; Ok(()) }).unwrap();
+            for_each_noisy_reading(&sc, |r| {
+                p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+                Ok(())
+            })
+            .unwrap();
             let mut ws = sins_core::procedure::JointWorkspace::new();
-            let n: usize = std::env::var("PROBE_N").ok().and_then(|s| s.parse().ok()).unwrap_or(2000);
+            let n: usize = std::env::var("PROBE_N")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(2000);
             let t0 = std::time::Instant::now();
-            for _ in 0..n { std::hint::black_box(p.finish_in(&mut ws).unwrap()); }
-            println!("{turns:?} slow {slow} it {it}: {:.1} µs per finish", t0.elapsed().as_secs_f64() / n as f64 * 1e6);
+            for _ in 0..n {
+                std::hint::black_box(p.finish_in(&mut ws).unwrap());
+            }
+            println!(
+                "{turns:?} slow {slow} it {it}: {:.1} µs per finish",
+                t0.elapsed().as_secs_f64() / n as f64 * 1e6
+            );
         }
     }
 }

@@ -474,6 +474,9 @@ pub(crate) struct Problem<'p, 'a> {
     pub layout: &'p Layout,
     /// The noise model's white densities are used for the weights (the bound without data).
     pub model_weights_only: bool,
+    /// Earth rate and specific force in ONHE (the site's, computed once).
+    pub w_n: Vector3<f64>,
+    pub g_n: Vector3<f64>,
 }
 
 /// Where [`Problem::fuse`] adds its rows: the lower triangle of N (when assembling) and the
@@ -511,7 +514,7 @@ impl Problem<'_, '_> {
         let l = self.layout;
         let k = l.k;
         let q = cfg.q_sensor_from_platform;
-        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
+        let w_n = self.w_n;
         let mut a = [[0.0f64; MAX_UNKNOWNS]; 3];
         let mut c = nom.c0;
         for j in 0..self.np {
@@ -704,8 +707,7 @@ impl Problem<'_, '_> {
 
     /// The predicted mean readings (ω̃, f̃) at attitude `c`.
     fn predicted(&self, nom: &Nominal, c: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
-        let g_n = self.cfg.site.specific_force(LocalFrame::Onhe);
+        let (w_n, g_n) = (self.w_n, self.g_n);
         let cw = c * w_n;
         let cg = c * g_n;
         let i = Matrix3::identity();
@@ -727,8 +729,7 @@ impl Problem<'_, '_> {
     ) {
         let l = self.layout;
         let k = l.k;
-        let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
-        let g_n = self.cfg.site.specific_force(LocalFrame::Onhe);
+        let (w_n, g_n) = (self.w_n, self.g_n);
         let i3 = Matrix3::identity();
         let (lin, bslot, kslot, v) = if axis < 3 {
             // −(K_g Ĉ [ω_n×] + G Ĉ [g_n×]) Φ.
@@ -762,7 +763,10 @@ impl Problem<'_, '_> {
     }
 
     /// The noise covariance of sensor axis `axis` over the positions into `r` (P×P, row-major).
-    fn axis_covariance(&self, axis: usize, r: &mut [f64]) {
+    ///
+    /// `slow`: the triad's slow-term matrix (P×P), computed into it when `fill_slow` (the
+    /// first axis of the triad) and reused by the other two.
+    fn axis_covariance(&self, axis: usize, r: &mut [f64], slow: &mut [f64], fill_slow: bool) {
         let cfg = self.cfg;
         let np = self.np;
         let gyro = axis < 3;
@@ -818,7 +822,11 @@ impl Problem<'_, '_> {
                     }
                 }
                 if tn.has_slow_terms() {
-                    v += tn.slow_covariance(aj0 - t0, aj1 - t0, am0 - t0, am1 - t0);
+                    if fill_slow {
+                        slow[j * np + m] =
+                            tn.slow_covariance(aj0 - t0, aj1 - t0, am0 - t0, am1 - t0);
+                    }
+                    v += slow[j * np + m];
                 }
                 r[j * np + m] = v;
                 r[m * np + j] = v;
@@ -987,9 +995,16 @@ pub(crate) fn solve_problem(
     // The noise factors L_a of the six axes (independent of the linearisation), and whether
     // each is diagonal (no slow terms, no shared samples: whitening is a scaling).
     let mut diagonal = [true; 6];
+    let mut slow = [0.0f64; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS];
+    if np > MAX_FIXED_POSITIONS {
+        return Err(ProcedureError::TooManyUnknowns {
+            needed: np,
+            max: MAX_FIXED_POSITIONS,
+        });
+    }
     for (axis, diag) in diagonal.iter_mut().enumerate() {
         let r = &mut sc.r[axis * np * np..(axis + 1) * np * np];
-        pb.axis_covariance(axis, r);
+        pb.axis_covariance(axis, r, &mut slow, axis % 3 == 0);
         *diag = (0..np).all(|j| (0..j).all(|m| r[j * np + m] == 0.0));
         if *diag {
             for j in 0..np {
@@ -1322,6 +1337,8 @@ pub(super) fn solve(
         np,
         layout: &layout,
         model_weights_only: false,
+        w_n: p.cfg.site.earth_rate(LocalFrame::Onhe),
+        g_n: p.cfg.site.specific_force(LocalFrame::Onhe),
     };
     let mut sc = ws.scratch();
     let sol = solve_problem(&pb, c0, &free_c, p.cfg.iterations, &mut sc)?;
@@ -1359,6 +1376,8 @@ pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, Pro
         np,
         layout: &layout,
         model_weights_only: true,
+        w_n: p.cfg.site.earth_rate(LocalFrame::Onhe),
+        g_n: p.cfg.site.specific_force(LocalFrame::Onhe),
     };
     let mut sc = ws.scratch();
     let sol = solve_problem(&pb, c0, &free_c, 1, &mut sc)?;
