@@ -27,6 +27,7 @@ use crate::math;
 
 /// Heading, pitch and roll [rad] in the convention of the [module docs](self).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Euler {
     /// Heading ψ, clockwise from north, in (−π, π] [rad].
     pub heading_rad: f64,
@@ -124,6 +125,7 @@ const FRD_FROM_FLU: Matrix3<f64> = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0
 
 /// An attitude: the local-level frame it refers to and the DCM `C` with `x_s = C x_n`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Attitude {
     frame: LocalFrame,
     dcm: Matrix3<f64>,
@@ -262,6 +264,7 @@ impl Attitude {
 
 /// A small attitude error Φ (paper eq. 6): `C_true = C_est (I + [Φ×])`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AttitudeError {
     /// Φ = (Φ_N, Φ_H, Φ_E) in ONHE components [rad]: about north, up and east.
     pub phi_onhe_rad: Vector3<f64>,

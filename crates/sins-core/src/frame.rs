@@ -12,6 +12,7 @@ use crate::math;
 
 /// A local-level (navigation) frame at the site.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum LocalFrame {
     /// The paper's frame: x north, y up (H), z east.
     #[default]
@@ -74,6 +75,7 @@ impl LocalFrame {
 
 /// A fixed site on the Earth: where the rig stands.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Site {
     /// Geodetic latitude φ [rad], positive north.
     pub latitude_rad: f64,

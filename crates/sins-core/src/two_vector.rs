@@ -20,6 +20,8 @@ use crate::math;
 
 /// Options of [`two_vector`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
 pub struct TwoVectorConfig {
     /// The smallest accepted acute angle between `f_s` and `ω_s` [rad]. On a fixed base the angle
     /// is 90° − |φ|, so the default (0.5°) accepts latitudes up to 89.5°.

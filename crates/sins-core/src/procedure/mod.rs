@@ -71,6 +71,8 @@ pub const MAX_POSITIONS: usize = MAX_TURNS + 1;
 
 /// A series of turns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Series {
     /// Series 1: turns about OZ (vertical), gyro calibration.
     One,
@@ -117,6 +119,7 @@ impl Series {
 /// Which position a reading belongs to: the series and the position in it (0 = before the
 /// first turn).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PositionTag {
     /// The series.
     pub series: Series,
@@ -139,6 +142,8 @@ impl fmt::Display for PositionTag {
 
 /// The observation model of the calibration series.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum ObservationModel {
     /// Exactly eqs. (7) and (13), solved with Greville's pseudo-inverse (eqs. 8, 14).
     Paper,
@@ -181,6 +186,7 @@ impl core::str::FromStr for ObservationModel {
 /// The turn between two series: `angle_rad` about platform axis `axis` (0 = OX, 1 = OY,
 /// 2 = OZ), commanded like the turns inside a series.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Reposition {
     /// Platform axis index.
     pub axis: usize,
@@ -190,6 +196,8 @@ pub struct Reposition {
 
 /// The expected size of each unknown: the unit in which it is solved for.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
 pub struct ParameterScales {
     /// Gyro bias [rad/s]. Default 0.01 deg/h (the paper's case).
     pub gyro_bias_rad_s: f64,
@@ -237,6 +245,8 @@ impl core::str::FromStr for TurnSource {
 
 /// Where the attitude change between the positions of a series comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum TurnSource {
     /// The commanded turn ΔC (eq. 5): exact only for a perfect turntable.
     #[default]
@@ -250,6 +260,8 @@ pub enum TurnSource {
 
 /// Options of the procedure. The defaults are the paper's (δ = π/8, n = 4, Q = E3, 60° N).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
 pub struct ProcedureConfig {
     /// Where the rig stands (latitude, gravity).
     pub site: Site,
@@ -363,6 +375,91 @@ impl Default for ProcedureConfig {
             ],
             report_crlb: true,
         }
+    }
+}
+
+impl ProcedureConfig {
+    /// Checks every option: the error names the first field out of range
+    /// ([`ProcedureError::InvalidConfig`]). [`Procedure::new`] calls it.
+    pub fn validate(&self) -> Result<(), ProcedureError> {
+        let cfg = self;
+        let bad = |what, value: f64| Err(ProcedureError::InvalidConfig { what, value });
+        if !(cfg.delta_rad.is_finite()
+            && cfg.delta_rad.abs() > 1e-6
+            && cfg.delta_rad.abs() < core::f64::consts::PI)
+        {
+            return bad("delta_rad", cfg.delta_rad);
+        }
+        if cfg.n_turns == 0 || cfg.n_turns > MAX_TURNS {
+            return bad("n_turns", cfg.n_turns as f64);
+        }
+        let q = cfg.q_sensor_from_platform;
+        if !q.iter().all(|x| x.is_finite()) {
+            return bad("q_sensor_from_platform", f64::NAN);
+        }
+        let dev = (q.transpose() * q - Matrix3::identity())
+            .abs()
+            .max()
+            .max((q.determinant() - 1.0).abs());
+        if dev > 1e-9 {
+            return bad("q_sensor_from_platform (not a rotation)", dev);
+        }
+        let s = &cfg.scales;
+        for (what, v) in [
+            ("scales.gyro_bias_rad_s", s.gyro_bias_rad_s),
+            ("scales.accel_bias_m_s2", s.accel_bias_m_s2),
+            ("scales.accel_scale", s.accel_scale),
+            ("scales.attitude_rad", s.attitude_rad),
+            ("gyro_floor_rad_s", cfg.gyro_floor_rad_s),
+            ("accel_floor_m_s2", cfg.accel_floor_m_s2),
+            ("paper_rank_rtol", cfg.paper_rank_rtol),
+            ("observability_tol", cfg.observability_tol),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(what, v);
+            }
+        }
+        for (what, v) in [
+            ("gyro_quantization_rad", cfg.gyro_quantization_rad),
+            ("accel_quantization_m_s", cfg.accel_quantization_m_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(what, v);
+            }
+        }
+        if let Some(t) = cfg.turn_check_rtol {
+            if !(t.is_finite() && t > 0.0) {
+                return bad("turn_check_rtol", t);
+            }
+        }
+        if let Err((what, v)) = cfg.priors.check() {
+            return bad(what, v);
+        }
+        if let Err((what, v)) = cfg.noise.check() {
+            return bad(what, v);
+        }
+        for r in cfg.reposition.iter().flatten() {
+            if r.axis > 2 {
+                return bad("reposition.axis", r.axis as f64);
+            }
+            if !r.angle_rad.is_finite() {
+                return bad("reposition.angle_rad", r.angle_rad);
+            }
+        }
+        if cfg.iterations == 0 || cfg.iterations > 20 {
+            return bad("iterations", cfg.iterations as f64);
+        }
+        let a = cfg.two_vector.min_angle_rad;
+        if !(a.is_finite() && a > 0.0 && a < core::f64::consts::FRAC_PI_2) {
+            return bad("two_vector.min_angle_rad", a);
+        }
+        cfg.site
+            .check_alignable(core::f64::consts::FRAC_PI_2 - cfg.two_vector.min_angle_rad)
+            .map_err(|_| ProcedureError::InvalidConfig {
+                what: "site.latitude_rad",
+                value: cfg.site.latitude_rad,
+            })?;
+        Ok(())
     }
 }
 
@@ -485,6 +582,7 @@ impl core::error::Error for ProcedureError {}
 
 /// One calibrated parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Estimate {
     /// The estimate (SI); `None` when the data cannot determine it.
     pub value: Option<f64>,
@@ -519,6 +617,7 @@ impl Estimate {
 
 /// Diagnostics of one series.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SeriesDiagnostics {
     /// The series.
     pub series: Series,
@@ -549,6 +648,7 @@ pub struct SeriesDiagnostics {
 /// readings (with the configured noise model and priors) can beat, for every parameter and
 /// for the attitude at the last position. Parameters the model holds at zero have 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Bound {
     /// Gyro biases [rad/s].
     pub gyro_bias_rad_s: [f64; 3],
@@ -572,6 +672,7 @@ pub struct Bound {
 
 /// The result of the procedure.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Calibration {
     /// The model used.
     pub model: ObservationModel,
@@ -687,83 +788,36 @@ impl Procedure {
     /// A procedure with the given options. Errors: [`ProcedureError::InvalidConfig`].
     #[inline]
     pub fn new(cfg: ProcedureConfig) -> Result<Self, ProcedureError> {
-        let bad = |what, value: f64| Err(ProcedureError::InvalidConfig { what, value });
-        if !(cfg.delta_rad.is_finite()
-            && cfg.delta_rad.abs() > 1e-6
-            && cfg.delta_rad.abs() < core::f64::consts::PI)
-        {
-            return bad("delta_rad", cfg.delta_rad);
-        }
-        if cfg.n_turns == 0 || cfg.n_turns > MAX_TURNS {
-            return bad("n_turns", cfg.n_turns as f64);
-        }
-        let q = cfg.q_sensor_from_platform;
-        if !q.iter().all(|x| x.is_finite()) {
-            return bad("q_sensor_from_platform", f64::NAN);
-        }
-        let dev = (q.transpose() * q - Matrix3::identity())
-            .abs()
-            .max()
-            .max((q.determinant() - 1.0).abs());
-        if dev > 1e-9 {
-            return bad("q_sensor_from_platform (not a rotation)", dev);
-        }
-        let s = &cfg.scales;
-        for (what, v) in [
-            ("scales.gyro_bias_rad_s", s.gyro_bias_rad_s),
-            ("scales.accel_bias_m_s2", s.accel_bias_m_s2),
-            ("scales.accel_scale", s.accel_scale),
-            ("scales.attitude_rad", s.attitude_rad),
-            ("gyro_floor_rad_s", cfg.gyro_floor_rad_s),
-            ("accel_floor_m_s2", cfg.accel_floor_m_s2),
-            ("paper_rank_rtol", cfg.paper_rank_rtol),
-            ("observability_tol", cfg.observability_tol),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(what, v);
-            }
-        }
-        for (what, v) in [
-            ("gyro_quantization_rad", cfg.gyro_quantization_rad),
-            ("accel_quantization_m_s", cfg.accel_quantization_m_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(what, v);
-            }
-        }
-        if let Some(t) = cfg.turn_check_rtol {
-            if !(t.is_finite() && t > 0.0) {
-                return bad("turn_check_rtol", t);
-            }
-        }
-        if let Err((what, v)) = cfg.priors.check() {
-            return bad(what, v);
-        }
-        if let Err((what, v)) = cfg.noise.check() {
-            return bad(what, v);
-        }
-        for r in cfg.reposition.iter().flatten() {
-            if r.axis > 2 {
-                return bad("reposition.axis", r.axis as f64);
-            }
-            if !r.angle_rad.is_finite() {
-                return bad("reposition.angle_rad", r.angle_rad);
-            }
-        }
-        if cfg.iterations == 0 || cfg.iterations > 20 {
-            return bad("iterations", cfg.iterations as f64);
-        }
-        cfg.site
-            .check_alignable(core::f64::consts::FRAC_PI_2 - cfg.two_vector.min_angle_rad)
-            .map_err(|_| ProcedureError::InvalidConfig {
-                what: "site.latitude_rad",
-                value: cfg.site.latitude_rad,
-            })?;
+        cfg.validate()?;
         Ok(Procedure {
             cfg,
             data: [SeriesData::empty(); 3],
             next: Some(PositionTag::new(Series::One, 0)),
         })
+    }
+
+    /// The whole procedure in one call: a procedure with `cfg`, fed `readings` in order (each
+    /// with the gyro-measured turn since the previous position, if any), finished.
+    ///
+    /// ```
+    /// use nalgebra::Vector3;
+    /// use sins_core::filters::PositionReading;
+    /// use sins_core::procedure::{Procedure, ProcedureConfig, ProcedureError};
+    /// // An empty record is incomplete, and the error names the first missing position.
+    /// let none: [(_, PositionReading, _); 0] = [];
+    /// let err = Procedure::run(ProcedureConfig::default(), none).unwrap_err();
+    /// assert!(matches!(err, ProcedureError::Incomplete { .. }));
+    /// # let _ = Vector3::<f64>::zeros();
+    /// ```
+    pub fn run<I>(cfg: ProcedureConfig, readings: I) -> Result<Calibration, ProcedureError>
+    where
+        I: IntoIterator<Item = (PositionTag, PositionReading, Option<MeasuredTurn>)>,
+    {
+        let mut p = Procedure::new(cfg)?;
+        for (tag, r, turn) in readings {
+            p.feed_with_turn(tag, &r, turn.as_ref())?;
+        }
+        p.finish()
     }
 
     /// The options.
