@@ -89,9 +89,17 @@ pub fn exp_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
             1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0,
             0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0,
         )
-    } else {
+    } else if theta2.is_finite() {
         let theta = math::sqrt(theta2);
         (math::sin(theta) / theta, (1.0 - math::cos(theta)) / theta2)
+    } else {
+        // |φ|² overflows: the angle and the unit axis from the scaled vector (still a
+        // rotation, not NaN, for any finite φ).
+        let m = phi.amax();
+        let u = phi / m;
+        let theta = m * u.norm();
+        let ku = skew(&(u / u.norm()));
+        return Matrix3::identity() + ku * math::sin(theta) + ku * ku * (1.0 - math::cos(theta));
     };
     Matrix3::identity() + k * a + k * k * b
 }
@@ -373,5 +381,18 @@ mod tests {
             Attitude::from_dcm(LocalFrame::Ned, n),
             Err(Error::NonFinite { .. })
         ));
+    }
+}
+
+#[cfg(test)]
+mod huge_input_tests {
+    use super::*;
+
+    /// Issue 15: `corrected_by([1e160, 0, 0])` gave a NaN DCM.
+    #[test]
+    fn exp_of_a_huge_rotation_vector_is_a_rotation() {
+        let r = exp_so3(&Vector3::new(1e160, 0.0, 0.0));
+        assert!(r.iter().all(|x| x.is_finite()));
+        assert!((r.transpose() * r - Matrix3::identity()).abs().max() < 1e-12);
     }
 }

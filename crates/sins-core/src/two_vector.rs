@@ -49,6 +49,13 @@ pub fn two_vector(
 ) -> Result<Attitude, Error> {
     check_finite(f_s, "specific force f_s")?;
     check_finite(w_s, "angular rate w_s")?;
+    // Scale by the largest component first: |v|² of a vector near 1e200 overflows, and its
+    // direction is all that is used.
+    let (sf, sw) = (f_s.amax(), w_s.amax());
+    let (f_s, w_s) = (
+        &(f_s / if sf > 0.0 { sf } else { 1.0 }),
+        &(w_s / if sw > 0.0 { sw } else { 1.0 }),
+    );
     let nf = f_s.norm();
     let nw = w_s.norm();
     if !(nf > f64::MIN_POSITIVE) {
@@ -177,4 +184,20 @@ pub fn two_vector_error_jacobian(
         j[(2, k)] = north[k] / g;
     }
     Ok(j)
+}
+
+#[cfg(test)]
+mod huge_input_tests {
+    use super::*;
+
+    /// Issue 15: f = (0, 1e200, 0), w = (1e200, 1e200, 0) overflowed and were called parallel;
+    /// they are 45° apart.
+    #[test]
+    fn two_vector_scales_before_crossing() {
+        let f = Vector3::new(0.0, 1e200, 0.0);
+        let w = Vector3::new(1e200, 1e200, 0.0);
+        let a = two_vector(&f, &w, LocalFrame::Onhe, &TwoVectorConfig::default()).unwrap();
+        let c = a.dcm();
+        assert!((c.transpose() * c - Matrix3::identity()).abs().max() < 1e-12);
+    }
 }
