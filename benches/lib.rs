@@ -3,7 +3,7 @@
 //!
 //! Everything here builds inputs outside the timed region: seeded scenarios of the paper's
 //! experiment, the per-position readings a trial produces (readings level: exact dwell means,
-//! as [`sins_rig::pipeline::calibrate_readings_level`] computes them) and a Monte Carlo driver
+//! as [`sins_rig::sim::level::calibrate_readings_level`] computes them) and a Monte Carlo driver
 //! for single-thread and all-core trial rates.
 
 use sins_core::filters::{MeasuredTurn, PositionReading};
@@ -12,8 +12,8 @@ use sins_core::procedure::{
     TurnSource,
 };
 use sins_core::units::MRAD;
-use sins_rig::experiment::{PaperConditions, SensorDraw};
-use sins_rig::pipeline::{calibrate_readings_level, readings_level, PipelineError};
+use sins_cli::experiment::{PaperConditions, SensorDraw};
+use sins_rig::sim::level::{calibrate_readings_level, readings_level, LevelError};
 use sins_rig::prelude::*;
 use sins_rig::sim::{trial_rng, RngStream};
 
@@ -62,7 +62,7 @@ pub fn procedure_config(
     sc: &Scenario,
     model: ObservationModel,
     measured: bool,
-) -> Result<ProcedureConfig, PipelineError> {
+) -> Result<ProcedureConfig, LevelError> {
     Ok(ProcedureConfig {
         site: sc.site.site()?,
         model,
@@ -76,9 +76,9 @@ pub fn procedure_config(
 }
 
 /// The readings of every position of a scenario at the readings level, in feeding order
-/// ([`sins_rig::pipeline::readings_level`]: the exact dwell means with the realised IMU errors,
+/// ([`sins_rig::sim::level::readings_level`]: the exact dwell means with the realised IMU errors,
 /// and the exact turns between dwells).
-pub fn readings(sc: &Scenario, cfg: &ProcedureConfig) -> Result<Vec<Fed>, PipelineError> {
+pub fn readings(sc: &Scenario, cfg: &ProcedureConfig) -> Result<Vec<Fed>, LevelError> {
     Ok(readings_level(sc, cfg)?
         .into_iter()
         .map(|r| (r.tag, r.reading, r.turn))
@@ -106,7 +106,7 @@ pub fn rerun_procedure(p: &mut Procedure, fed: &[Fed]) -> Result<Calibration, Pr
 /// One Monte Carlo trial at the readings level: draw the trial, run the procedure with `model`
 /// from the scenario's readings ([`calibrate_readings_level`]); returns the azimuth of the
 /// result (so that the work cannot be optimised away).
-pub fn mc_trial(seed: u64, trial: u64, model: ObservationModel) -> Result<f64, PipelineError> {
+pub fn mc_trial(seed: u64, trial: u64, model: ObservationModel) -> Result<f64, LevelError> {
     let (sc, _) = paper_trial(seed, trial);
     let cfg = procedure_config(&sc, model, false)?;
     Ok(calibrate_readings_level(&sc, &cfg)?.euler.heading_rad)
@@ -119,7 +119,7 @@ pub fn mc_run(
     trials: u64,
     threads: usize,
     model: ObservationModel,
-) -> Result<f64, PipelineError> {
+) -> Result<f64, LevelError> {
     let threads = threads.max(1) as u64;
     let per = trials.div_ceil(threads);
     std::thread::scope(|s| {
@@ -130,7 +130,7 @@ pub fn mc_run(
                     for t in k * per..((k + 1) * per).min(trials) {
                         acc += mc_trial(seed, t, model)?;
                     }
-                    Ok::<f64, PipelineError>(acc)
+                    Ok::<f64, LevelError>(acc)
                 })
             })
             .collect();
@@ -160,14 +160,7 @@ pub fn all_errors_scenario(rate_hz: f64) -> Scenario {
         },
     );
     sc.imu.accel.random_walk = 1e-7;
-    sc.turntable.errors = TurntableErrors {
-        per_turn_sigma_rad: 1e-4,
-        encoder_sigma_rad: 2e-5,
-        scale_error: 1e-4,
-        fixed_turn_errors_rad: vec![1e-4; 13],
-        axis_misalignment_rad: [[1e-4, -1e-4], [5e-5, 0.0], [-1e-4, 2e-4]],
-        wobble_amplitude_rad: 1e-5,
-    };
+    sc.turntable.errors = sins_testkit::fixtures::all_turntable_errors(13);
     sc.turntable.base_misleveling_rad = [1e-3, -5e-4];
     sc.sample_rate_hz = rate_hz;
     sc.seed = 1;

@@ -11,7 +11,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use sins_benches::{all_cores, mc_run, paper_trial, procedure_config};
 use sins_core::procedure::ObservationModel;
-use sins_rig::pipeline::for_each_level_reading;
+use sins_rig::sim::level::for_each_level_reading;
 
 fn bench_mc(c: &mut Criterion) {
     let mut g = c.benchmark_group("monte_carlo");

@@ -15,7 +15,7 @@ use sins_benches::{all_cores, mc_run, paper_trial, procedure_config};
 use sins_core::frame::LocalFrame;
 use sins_core::procedure::ObservationModel;
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
-use sins_rig::pipeline::for_each_level_reading;
+use sins_rig::sim::level::for_each_level_reading;
 
 fn rate(trials: u64, threads: usize, model: ObservationModel) -> f64 {
     mc_run(7, trials.min(50), threads, model).expect("warm-up");

@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 use sins_benches::{all_errors_scenario as all_errors, mc_trial};
 use sins_core::procedure::{ObservationModel, ProcedureConfig};
-use sins_rig::pipeline::readings_level;
+use sins_rig::sim::level::readings_level;
 use sins_rig::prelude::*;
 
 fn main() {

@@ -4,6 +4,6 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = sins_rig::log::read_imu_bytes(data, None);
-    let _ = sins_rig::log::info_from(std::io::Cursor::new(data), data.len() as u64);
+    let _ = sins_log::read_imu_bytes(data, None);
+    let _ = sins_log::info_from(std::io::Cursor::new(data), data.len() as u64);
 });

@@ -4,5 +4,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = sins_rig::log::psins::parse_psins(data);
+    let _ = sins_log::psins::parse_psins(data);
 });

@@ -41,6 +41,8 @@
 //! - `libm`: float maths through `libm`, for `no_std` targets (use `default-features = false,
 //!   features = ["libm"]`).
 //! - `faer`: the dynamic-size least-squares path (`lsq::dynamic`) through faer; implies `std`.
+//! - the [`pipeline`] module (samples with table state, or detected static intervals, through
+//!   the filters to the procedure) needs `std`.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![cfg_attr(docsrs, feature(doc_cfg))]
 
@@ -54,17 +56,25 @@ pub mod filters;
 pub mod frame;
 pub mod lsq;
 pub(crate) mod math;
+#[cfg(feature = "std")]
+pub mod pipeline;
+pub mod platform;
 pub mod procedure;
+pub mod sample;
 pub mod two_vector;
 pub mod units;
 
 pub use error::Error;
+pub use platform::PlatformAxis;
+pub use sample::ImuSample;
 
 /// The items most programs need, for `use sins_core::prelude::*`.
 pub mod prelude {
     pub use crate::attitude::{Attitude, AttitudeError, Euler};
     pub use crate::earth::{normal_gravity, EARTH_RATE_RAD_S};
     pub use crate::frame::{LocalFrame, Site};
+    pub use crate::platform::PlatformAxis;
+    pub use crate::sample::ImuSample;
     pub use crate::two_vector::{two_vector, two_vector_error_model, TwoVectorConfig};
     pub use crate::units::*;
     pub use crate::Error;

@@ -1,14 +1,11 @@
-//! The paper's experiment (`sins_rig::experiment`): Monte Carlo trials returned as numpy arrays
+//! The paper's experiment (`sins_cli::experiment`): Monte Carlo trials returned as numpy arrays
 //! (parallel over trials, GIL released) and the full report of `sins paper --json`.
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
-use sins_rig::experiment::{
-    run, run_selected, trial_scenario, Errors, Method, Mode, PaperConditions, TableErrorModel,
-};
-use sins_rig::pipeline::PipelineError;
+use sins_cli::experiment::{run, Errors, ExperimentError, Method, Mode, PaperConditions, TableErrorModel};
+use sins_cli::montecarlo::paper_trials;
 
 use crate::errors::{config, Error, Result, SinsError};
 
@@ -35,8 +32,8 @@ fn mode_arg(name: &str) -> Result<Mode> {
     }
 }
 
-/// The conditions from optional overrides of the paper's, checked where `sins_rig` would
-/// otherwise panic (empty random ranges) or fail late.
+/// The conditions from optional overrides of the paper's, checked by
+/// [`PaperConditions::validate`] (a `ConfigError` naming the field).
 #[allow(clippy::too_many_arguments)]
 fn conditions(
     trials: usize,
@@ -63,32 +60,19 @@ fn conditions(
         seed,
         mode,
     };
-    if !(c.latitude_deg.is_finite() && c.latitude_deg.abs() < 89.0) {
-        return Err(config(format!(
-            "latitude_deg: expected a value within ±89°, got {}",
-            c.latitude_deg
-        )));
-    }
-    for (what, v) in [
-        ("gyro_bias_deg_h", c.gyro_bias_deg_h),
-        ("accel_bias_g", c.accel_bias_g),
-        ("accel_scale", c.accel_scale),
-        ("turn_error_mrad", c.turn_error_mrad),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(config(format!(
-                "{what}: expected a finite bound >= 0, got {v}"
-            )));
-        }
-    }
-    for (what, v) in [("dwell_s", c.dwell_s), ("sample_rate_hz", c.sample_rate_hz)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(config(format!(
-                "{what}: expected a finite value > 0, got {v}"
-            )));
-        }
-    }
+    c.validate().map_err(|e| config(e.to_string()))?;
     Ok(c)
+}
+
+impl From<ExperimentError> for Error {
+    fn from(e: ExperimentError) -> Self {
+        match e {
+            ExperimentError::Conditions(c) => config(c.to_string()),
+            ExperimentError::Rig(r) => Error::from(r),
+            ExperimentError::Pipeline(p) => Error::from(p),
+            other => Error::from(SinsError::new_err(other.to_string())),
+        }
+    }
 }
 
 /// Runs `f` on a pool of `threads` threads (rayon's global pool when None).
@@ -207,15 +191,7 @@ pub fn monte_carlo<'py>(
         sample_rate_hz,
     )?;
     let runs = py.detach(move || {
-        on_pool(threads, move || {
-            (0..trials as u64)
-                .into_par_iter()
-                .map(|trial| {
-                    let (sc, s) = trial_scenario(&c, model, trial);
-                    run_selected(&c, &sc, &s, selected)
-                })
-                .collect::<std::result::Result<Vec<([Option<Errors>; 4], u64)>, PipelineError>>()
-        })
+        on_pool(threads, move || paper_trials(&c, model, trials as u64, selected))
     })??;
     let d = PyDict::new(py);
     for (k, m) in Method::ALL.iter().enumerate() {

@@ -1,16 +1,17 @@
-//! Session logs (`sins_rig::log`): MCAP read and write of IMU samples, the PSINS text format.
+//! Session logs (`sins_log`): MCAP read and write of IMU samples, the PSINS text format.
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sins_rig::log::{psins, read_imu, SessionWriter};
+use sins_cli::records::scenario_record;
+use sins_log::{psins, read_imu, SessionWriter};
 
 use crate::array::out_vec3;
 use crate::errors::{Error, LogError, NonFiniteError, Result};
 use crate::procedure::{samples_arg, samples_dict};
 use crate::rig::PyScenario;
 
-impl From<sins_rig::log::LogError> for Error {
-    fn from(e: sins_rig::log::LogError) -> Self {
+impl From<sins_log::LogError> for Error {
+    fn from(e: sins_log::LogError) -> Self {
         Error::from(LogError::new_err(e.to_string()))
     }
 }
@@ -81,12 +82,14 @@ pub fn write_mcap(
             "sample {k}: the increments contain NaN or infinity"
         ))));
     }
-    let sc = scenario.map(|s| s.0.clone());
+    let record = scenario
+        .map(|s| scenario_record(&s.0, None))
+        .transpose()?;
     py.detach(
-        move || -> std::result::Result<(), sins_rig::log::LogError> {
+        move || -> std::result::Result<(), sins_log::LogError> {
             let mut w = SessionWriter::create(&path)?;
-            if let Some(sc) = &sc {
-                w.set_scenario(sc, None)?;
+            if let Some(r) = &record {
+                w.set_scenario(r)?;
             }
             for s in &samples {
                 w.write_sample(s)?;

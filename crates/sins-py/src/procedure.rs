@@ -1,5 +1,5 @@
 //! The autocalibration + alignment procedure (`sins_core::procedure`) and the data path from
-//! samples (`sins_rig::pipeline`): `ProcedureConfig`, `Procedure` (fed position by position),
+//! samples (`sins_core::pipeline`): `ProcedureConfig`, `Procedure` (fed position by position),
 //! the `Calibration` result, `calibrate_readings` and `calibrate_samples`.
 //!
 //! `ProcedureConfig` has no serde form (sins-core is `no_std`): it is built from keyword
@@ -14,10 +14,10 @@ use sins_core::procedure::{
     Calibration, Estimate, ObservationModel, PositionTag, Procedure, ProcedureConfig, Series,
     SeriesDiagnostics, TurnSource,
 };
-use sins_rig::pipeline::{
+use sins_core::pipeline::{
     calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
-use sins_rig::sim::ImuSample;
+use sins_core::sample::ImuSample;
 
 use crate::array::{expect_shape, mat3, out, out_mat3, out_vec3, rows3, to_arr, vec3, Arr};
 use crate::attitude::{PyAttitude, PyAttitudeError};
@@ -38,11 +38,10 @@ impl From<PipelineError> for Error {
                 _ => ProcedureError::new_err(msg),
             },
             PipelineError::Procedure(p) => procedure_err(p),
-            PipelineError::Schedule(_) => ConfigError::new_err(msg),
+            PipelineError::Positions { .. } => ConfigError::new_err(msg),
             PipelineError::NoStaticIntervals | PipelineError::TooFewPositions { .. } => {
                 ProcedureError::new_err(msg)
             }
-            PipelineError::Rig(r) => return Error::from(r.clone()),
             _ => SinsError::new_err(msg),
         })
     }
@@ -1021,7 +1020,7 @@ fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
 /// Runs the whole data path on IMU samples: averaging of every static position, the turns
 /// integrated between them, the procedure. With the turntable state (``step_index``,
 /// ``moving`` and the ``schedule`` they refer to) the positions are the schedule's dwells
-/// (``sins_rig::pipeline::calibrate_with_table``); without, static intervals are detected
+/// (``sins_core::pipeline::calibrate_with_table``); without, static intervals are detected
 /// (``calibrate_detected``). Runs with the GIL released.
 ///
 /// Args:
@@ -1063,11 +1062,9 @@ pub fn calibrate_samples(
 ) -> Result<PyCalibration> {
     let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
     let n = samples.len();
-    let pc = PipelineConfig {
-        procedure: opt_config(config),
-        settle_s,
-        detector: StaticDetectorConfig::default(),
-    };
+    let mut pc = PipelineConfig::new(opt_config(config));
+    pc.settle_s = settle_s;
+    pc.detector = StaticDetectorConfig::default();
     if !(settle_s.is_finite() && settle_s >= 0.0) {
         return Err(config_settle(settle_s));
     }
@@ -1086,8 +1083,8 @@ pub fn calibrate_samples(
                     moving: m != 0.0,
                 })
                 .collect();
-            let sch = sch.0.clone();
-            py.detach(move || calibrate_with_table(samples.into_iter().zip(states), &sch, &pc))?
+            let tags = sch.0.position_tags();
+            py.detach(move || calibrate_with_table(samples.into_iter().zip(states), &tags, &pc))?
         }
         (None, None, None) => py.detach(move || calibrate_detected(&samples, &pc))?,
         _ => {

@@ -394,7 +394,7 @@ fn run(sc: &Scenario, max_samples: Option<u64>) -> std::result::Result<Columns, 
         c.rate.extend(tr.rate_s.iter());
         c.f.extend(tr.specific_force_s.iter());
         c.step.push(tr.step_index as u64);
-        c.series.push(tr.series);
+        c.series.push(tr.series.get());
         c.moving.push(tr.moving);
         c.gyro_bias.extend(tr.gyro_bias_rad_s.iter());
         c.accel_bias.extend(tr.accel_bias_m_s2.iter());

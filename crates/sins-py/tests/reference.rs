@@ -293,7 +293,7 @@ fn procedure_cases(g: &mut Gen) -> Value {
 fn pipeline_case() -> Value {
     use sins_core::procedure::{ObservationModel, ProcedureConfig};
     use sins_rig::imu::ImuErrors;
-    use sins_rig::pipeline::{calibrate_with_table, PipelineConfig, TableState};
+    use sins_core::pipeline::{calibrate_with_table, PipelineConfig, TableState};
     use sins_rig::schedule::PaperSchedule;
     use sins_rig::sim::{Scenario, Simulator};
     let p = PaperSchedule {
@@ -307,14 +307,12 @@ fn pipeline_case() -> Value {
         .collect();
     let mut out = Vec::new();
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
-        let pc = PipelineConfig {
-            procedure: ProcedureConfig {
-                model,
-                ..Default::default()
-            },
+        let pc = PipelineConfig::new(ProcedureConfig {
+            model,
             ..Default::default()
-        };
-        let cal = calibrate_with_table(samples.iter().copied(), &sc.schedule, &pc).unwrap();
+        });
+        let cal = calibrate_with_table(samples.iter().copied(), &sc.schedule.position_tags(), &pc)
+            .unwrap();
         out.push(json!({
             "model": if model == ObservationModel::Paper { "paper" } else { "consistent" },
             "calibration": calibration(&cal),

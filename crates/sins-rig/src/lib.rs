@@ -8,15 +8,20 @@
 //!   noise, Gauss–Markov bias instability, random walk, quantization) and grade presets.
 //! - [`turntable`]: the platform, the mount matrix Q, the turn profile and the table's errors.
 //! - [`schedule`]: turns and dwells as data (TOML / JSON), the paper's schedule, two-position.
-//! - [`sim`]: the scenario and the streaming simulator with its truth.
+//! - [`sim`]: the scenario and the streaming simulator with its truth, and the readings-level
+//!   model for fast Monte Carlo ([`sim::level`]).
 //! - [`noise`]: the simulator's random numbers (xoshiro256++, exact ziggurat normals).
 //! - [`allan`]: Allan deviation, to check noise against datasheets.
+//!
+//! The samples go through `sins_core::pipeline` (with the table state, the positions from
+//! [`schedule::Schedule::position_tags`]) as a real IMU's would; session logs are `sins-log`,
+//! the `sins` command is `sins-cli`.
 //!
 //! ## Notation
 //! | symbol | meaning | code |
 //! |---|---|---|
 //! | ONHE | geographic frame: north, up, east | truth attitudes are in ONHE |
-//! | OXYZ | platform frame of the turntable | suffix `_p`, [`schedule::PlatformAxis`] |
+//! | OXYZ | platform frame of the turntable | suffix `_p`, [`sins_core::platform::PlatformAxis`] |
 //! | OX1Y1Z1 | sensor frame | suffix `_s` |
 //! | Q | platform → sensor, `x_s = Q x_p` | `q_sensor_from_platform` |
 //! | P | ONHE → platform, `x_p = P x_n` | `InitialPlatform`, turned by ΔC (eq. 5, 11) |
@@ -44,13 +49,9 @@
 //! ```
 
 pub mod allan;
-pub mod cli;
 pub mod error;
-pub mod experiment;
 pub mod imu;
-pub mod log;
 pub mod noise;
-pub mod pipeline;
 pub mod schedule;
 pub(crate) mod serde_util;
 pub mod sim;
@@ -64,9 +65,8 @@ pub mod prelude {
     pub use crate::error::RigError;
     pub use crate::imu::{GaussMarkov, ImuErrors, TriadErrors};
     pub use crate::schedule::{PaperSchedule, PlatformAxis, Schedule, SeriesTag, Step};
-    pub use crate::sim::{
-        seed_for_trial, DwellTruth, ImuSample, Scenario, Simulator, SiteConfig, Truth,
-    };
+    pub use sins_core::sample::ImuSample;
+    pub use crate::sim::{seed_for_trial, DwellTruth, Scenario, Simulator, SiteConfig, Truth};
     pub use crate::turntable::{
         InitialPlatform, TurnErrorRealisation, TurnProfile, Turntable, TurntableErrors,
     };

@@ -35,54 +35,101 @@
 //! turn about OZ moves OX from west toward south (counter-clockwise seen from above).
 
 use std::f64::consts::PI;
+use std::fmt;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use sins_core::pipeline::{check_position_counts, PipelineError};
+use sins_core::procedure::{PositionTag, ProcedureConfig, Series};
 
 use crate::error::{finite, non_negative, RigError};
 
-/// A platform axis of the turntable (the frame OXYZ).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum PlatformAxis {
-    /// OX.
+pub use sins_core::platform::PlatformAxis;
+
+/// The file form of a [`PlatformAxis`]: `"X"`, `"Y"`, `"Z"` (or lower case).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+enum AxisRepr {
     #[serde(alias = "x")]
     X,
-    /// OY.
     #[serde(alias = "y")]
     Y,
-    /// OZ.
     #[serde(alias = "z")]
     Z,
 }
 
-impl PlatformAxis {
-    /// 0, 1, 2 for X, Y, Z.
-    pub fn index(self) -> usize {
-        match self {
-            PlatformAxis::X => 0,
-            PlatformAxis::Y => 1,
-            PlatformAxis::Z => 2,
-        }
-    }
-
-    /// The paper's turn matrix ΔC(δ) about this axis (`P_new = ΔC P_old`, see the module docs).
-    pub fn turn_matrix(self, angle_rad: f64) -> nalgebra::Matrix3<f64> {
-        let (s, c) = angle_rad.sin_cos();
-        match self {
-            PlatformAxis::X => nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c),
-            PlatformAxis::Y => nalgebra::Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c),
-            PlatformAxis::Z => nalgebra::Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0),
+impl From<AxisRepr> for PlatformAxis {
+    fn from(a: AxisRepr) -> Self {
+        match a {
+            AxisRepr::X => PlatformAxis::X,
+            AxisRepr::Y => PlatformAxis::Y,
+            AxisRepr::Z => PlatformAxis::Z,
         }
     }
 }
 
-/// The series label of a step. 0 means "no series" (e.g. the repositioning turn); the paper's
-/// series are 1 (gyro calibration, turns about the vertical OZ), 2 (accelerometer calibration,
-/// turns about the horizontal OX) and 3 (turns about OZ, then horizontal).
-pub type SeriesTag = u8;
+impl From<PlatformAxis> for AxisRepr {
+    fn from(a: PlatformAxis) -> Self {
+        match a {
+            PlatformAxis::X => AxisRepr::X,
+            PlatformAxis::Y => AxisRepr::Y,
+            PlatformAxis::Z => AxisRepr::Z,
+        }
+    }
+}
+
+/// The series label of a step: [`SeriesTag::NONE`] (0) for steps in no series (e.g. the
+/// repositioning turn); the paper's series are [`SeriesTag::ONE`] (gyro calibration, turns
+/// about the vertical OZ), [`SeriesTag::TWO`] (accelerometer calibration, turns about the
+/// horizontal OX) and [`SeriesTag::THREE`] (turns about OZ, then horizontal). Other numbers
+/// label steps the procedure does not use. In a file it is the plain number (`series = 1`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct SeriesTag(pub u8);
+
+impl SeriesTag {
+    /// No series.
+    pub const NONE: SeriesTag = SeriesTag(0);
+    /// Series 1: turns about OZ (gyro calibration).
+    pub const ONE: SeriesTag = SeriesTag(1);
+    /// Series 2: turns about OX (accelerometer calibration).
+    pub const TWO: SeriesTag = SeriesTag(2);
+    /// Series 3: turns about OZ after series 2.
+    pub const THREE: SeriesTag = SeriesTag(3);
+
+    /// The label as a number (as in a file).
+    pub const fn get(self) -> u8 {
+        self.0
+    }
+
+    /// The procedure's series this label names (`None` for 0 and numbers above 3).
+    pub fn series(self) -> Option<Series> {
+        match self.0 {
+            1..=3 => Series::from_index(usize::from(self.0) - 1),
+            _ => None,
+        }
+    }
+}
+
+impl From<u8> for SeriesTag {
+    fn from(n: u8) -> Self {
+        SeriesTag(n)
+    }
+}
+
+impl From<SeriesTag> for u8 {
+    fn from(t: SeriesTag) -> u8 {
+        t.0
+    }
+}
+
+impl fmt::Display for SeriesTag {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
 
 /// The label of steps that belong to no series.
-pub const NO_SERIES: SeriesTag = 0;
+pub const NO_SERIES: SeriesTag = SeriesTag::NONE;
 
 /// One step of a schedule.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -107,17 +154,20 @@ pub enum Step {
 }
 
 impl Step {
-    /// A dwell of `duration_s` in `series`.
-    pub fn dwell(duration_s: f64, series: SeriesTag) -> Self {
-        Step::Dwell { duration_s, series }
+    /// A dwell of `duration_s` in `series` (a [`SeriesTag`] or its number).
+    pub fn dwell(duration_s: f64, series: impl Into<SeriesTag>) -> Self {
+        Step::Dwell {
+            duration_s,
+            series: series.into(),
+        }
     }
 
-    /// A turn about `axis` by `angle_rad` in `series`.
-    pub fn turn(axis: PlatformAxis, angle_rad: f64, series: SeriesTag) -> Self {
+    /// A turn about `axis` by `angle_rad` in `series` (a [`SeriesTag`] or its number).
+    pub fn turn(axis: PlatformAxis, angle_rad: f64, series: impl Into<SeriesTag>) -> Self {
         Step::Turn {
             axis,
             angle_rad,
-            series,
+            series: series.into(),
         }
     }
 
@@ -149,7 +199,7 @@ struct StepRepr {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     duration_s: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    axis: Option<PlatformAxis>,
+    axis: Option<AxisRepr>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     angle_rad: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -178,7 +228,7 @@ impl TryFrom<StepRepr> for Step {
                                 turntable's rate and acceleration limits)"
                         .into());
                 }
-                let axis = r.axis.ok_or("a turn needs axis (X, Y or Z)")?;
+                let axis = PlatformAxis::from(r.axis.ok_or("a turn needs axis (X, Y or Z)")?);
                 let a = match (r.angle_rad, r.angle_deg) {
                     (Some(a), None) => a,
                     (None, Some(d)) => d.to_radians(),
@@ -215,7 +265,7 @@ impl From<Step> for StepRepr {
             } => StepRepr {
                 kind: StepKind::Turn,
                 duration_s: None,
-                axis: Some(axis),
+                axis: Some(axis.into()),
                 angle_rad: Some(angle_rad),
                 angle_deg: None,
                 series,
@@ -259,17 +309,6 @@ impl Default for PaperSchedule {
     }
 }
 
-impl PaperSchedule {
-    /// The initial platform attitude of series 1: OX near west, OZ near up, with the offsets.
-    pub fn initial_platform(&self) -> crate::turntable::InitialPlatform {
-        crate::turntable::InitialPlatform::Euler {
-            heading_rad: -PI / 2.0 + self.heading_offset_rad,
-            pitch_rad: self.pitch_offset_rad,
-            roll_rad: self.roll_offset_rad,
-        }
-    }
-}
-
 /// A sequence of turns and dwells.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -285,7 +324,7 @@ impl Schedule {
     }
 
     /// The paper's schedule (method §4), starting with OX near west and OZ up (see
-    /// [`PaperSchedule::initial_platform`]):
+    /// `InitialPlatform::paper` in [`crate::turntable`]):
     ///
     /// 1. series 1: dwell, then n × (turn δ about OZ, dwell) — ends with OX south for δ = π/8,
     ///    n = 4;
@@ -302,11 +341,11 @@ impl Schedule {
                 steps.push(Step::dwell(p.dwell_s, tag));
             }
         };
-        series(&mut steps, PlatformAxis::Z, 1);
+        series(&mut steps, PlatformAxis::Z, SeriesTag::ONE);
         steps.push(Step::turn(PlatformAxis::Z, PI, NO_SERIES));
-        series(&mut steps, PlatformAxis::X, 2);
+        series(&mut steps, PlatformAxis::X, SeriesTag::TWO);
         if p.series3 {
-            series(&mut steps, PlatformAxis::Z, 3);
+            series(&mut steps, PlatformAxis::Z, SeriesTag::THREE);
         }
         Schedule { steps }
     }
@@ -316,9 +355,9 @@ impl Schedule {
     pub fn two_position(dwell_s: f64) -> Self {
         Schedule {
             steps: vec![
-                Step::dwell(dwell_s, 1),
+                Step::dwell(dwell_s, SeriesTag::ONE),
                 Step::turn(PlatformAxis::Z, PI, NO_SERIES),
-                Step::dwell(dwell_s, 2),
+                Step::dwell(dwell_s, SeriesTag::TWO),
             ],
         }
     }
@@ -341,6 +380,33 @@ impl Schedule {
     /// The number of turn steps.
     pub fn n_turns(&self) -> usize {
         self.steps.iter().filter(|s| !s.is_dwell()).count()
+    }
+
+    /// The procedure position of every step: `Some` for the dwells of series 1, 2 and 3
+    /// (numbered in order within their series), `None` for turns and for dwells outside a
+    /// series. `sins_core::pipeline::check_positions` checks them against a procedure.
+    pub fn position_tags(&self) -> Vec<Option<PositionTag>> {
+        let mut count = PositionCounter::default();
+        self.steps.iter().map(|s| count.next_tag(s)).collect()
+    }
+
+    /// δ, n and whether there is a series 3, as the procedure needs them: the turns of series
+    /// 1 about OZ give δ (the first one's angle) and n (their number).
+    pub fn procedure_shape(&self) -> ProcedureShape {
+        let mut turns1 = self.steps.iter().filter_map(|s| match *s {
+            Step::Turn {
+                angle_rad,
+                series: SeriesTag::ONE,
+                axis: PlatformAxis::Z,
+            } => Some(angle_rad),
+            _ => None,
+        });
+        let delta_rad = turns1.next();
+        ProcedureShape {
+            delta_rad,
+            n_turns: delta_rad.map_or(0, |_| 1 + turns1.count()),
+            series3: self.steps.iter().any(|s| s.series() == SeriesTag::THREE),
+        }
     }
 
     /// Parse and validate TOML (`[[steps]]` tables, see the module docs).
@@ -379,6 +445,60 @@ impl Schedule {
     }
 }
 
+/// What the procedure needs to know of a schedule ([`Schedule::procedure_shape`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProcedureShape {
+    /// The turn angle δ of series 1 [rad]; `None` when series 1 has no turn about OZ.
+    pub delta_rad: Option<f64>,
+    /// Turns per series n (the number of series-1 turns about OZ; 0 without).
+    pub n_turns: usize,
+    /// Whether any step belongs to series 3.
+    pub series3: bool,
+}
+
+impl ProcedureShape {
+    /// Sets δ and n (when the schedule gives them) and series 3 of `cfg`.
+    pub fn apply_to(&self, cfg: &mut ProcedureConfig) {
+        if let Some(d) = self.delta_rad {
+            cfg.delta_rad = d;
+            cfg.n_turns = self.n_turns;
+        }
+        cfg.series3 = self.series3;
+    }
+}
+
+/// Numbers the dwells of series 1–3 in schedule order, without allocating (the position of
+/// each step, as [`Schedule::position_tags`] gives them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PositionCounter {
+    count: [usize; 3],
+}
+
+impl PositionCounter {
+    /// The position of `step`, counting it: `Some` for a dwell of series 1, 2 or 3.
+    pub fn next_tag(&mut self, step: &Step) -> Option<PositionTag> {
+        match *step {
+            Step::Dwell { series, .. } => {
+                let s = series.series()?;
+                let i = self.count[s.index()];
+                self.count[s.index()] += 1;
+                Some(PositionTag::new(s, i))
+            }
+            Step::Turn { .. } => None,
+        }
+    }
+
+    /// The positions counted so far in series 1, 2 and 3.
+    pub fn counts(&self) -> [usize; 3] {
+        self.count
+    }
+
+    /// `sins_core::pipeline::check_position_counts` on the counts.
+    pub fn check(&self, cfg: &ProcedureConfig) -> Result<(), PipelineError> {
+        check_position_counts(&self.count, cfg)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -400,19 +520,27 @@ mod tests {
     }
 
     #[test]
-    fn turn_matrix_matches_paper() {
-        let d = 0.3f64;
-        let m = PlatformAxis::Z.turn_matrix(d);
-        assert_eq!(m[(0, 1)], d.sin());
-        assert_eq!(m[(1, 0)], -d.sin());
-        let m = PlatformAxis::X.turn_matrix(d);
-        assert_eq!(m[(1, 2)], d.sin());
-        assert_eq!(m[(2, 1)], -d.sin());
-        for a in [PlatformAxis::X, PlatformAxis::Y, PlatformAxis::Z] {
-            // ΔC = exp(−δ[e×]): the passive matrix of a right-handed turn
-            let mut e = nalgebra::Vector3::zeros();
-            e[a.index()] = -d;
-            assert!((sins_core::attitude::exp_so3(&e) - a.turn_matrix(d)).norm() < 1e-15);
-        }
+    fn axis_and_series_spelling() {
+        let s = Schedule::from_toml_str(
+            "[[steps]]\nkind = \"turn\"\naxis = \"x\"\nangle_deg = 90\nseries = 2\n",
+        )
+        .unwrap();
+        assert_eq!(s.steps[0], Step::turn(PlatformAxis::X, PI / 2.0, SeriesTag::TWO));
+        let json = serde_json::to_string(&s).unwrap();
+        assert!(json.contains("\"axis\":\"X\"") && json.contains("\"series\":2"), "{json}");
+    }
+
+    #[test]
+    fn shape_and_tags_of_the_paper_schedule() {
+        let s = Schedule::paper(PaperSchedule {
+            series3: true,
+            ..Default::default()
+        });
+        let shape = s.procedure_shape();
+        assert_eq!(shape.delta_rad, Some(PI / 8.0));
+        assert_eq!((shape.n_turns, shape.series3), (4, true));
+        let tags = s.position_tags();
+        assert_eq!(tags.iter().flatten().count(), 15);
+        assert_eq!(tags[0], Some(PositionTag::new(Series::One, 0)));
     }
 }

@@ -42,9 +42,10 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use sins_core::attitude::{exp_so3, Attitude, Euler};
 use sins_core::frame::LocalFrame;
+use sins_core::platform::PlatformAxis;
 
 use crate::error::{finite, finite_all, non_negative, rotation, RigError};
-use crate::schedule::{PlatformAxis, Schedule, Step};
+use crate::schedule::{PaperSchedule, Schedule, Step};
 use crate::serde_util::mat3_rows;
 use crate::units::DEG;
 
@@ -86,6 +87,16 @@ impl InitialPlatform {
     /// OX west, OY south, OZ up.
     pub fn ox_west_oz_up() -> Self {
         Self::default()
+    }
+
+    /// The initial platform attitude of the paper's series 1 ([`Schedule::paper`]): OX near
+    /// west, OZ near up, with the offsets of `p`.
+    pub fn paper(p: &PaperSchedule) -> Self {
+        InitialPlatform::Euler {
+            heading_rad: -std::f64::consts::PI / 2.0 + p.heading_offset_rad,
+            pitch_rad: p.pitch_offset_rad,
+            roll_rad: p.roll_offset_rad,
+        }
     }
 
     /// The DCM `P` (ONHE → platform), checked.

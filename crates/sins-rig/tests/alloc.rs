@@ -1,16 +1,12 @@
 //! The hot loops of the rig allocate nothing: a readings-level Monte Carlo trial (scenario in,
-//! calibration out) and the simulator's per-sample loop after construction.
-#![allow(unsafe_code)] // the counting global allocator needs it
+//! calibration out) and the simulator's per-sample loop after construction. Its own test
+//! binary: the counting global allocator must see this binary's allocations only.
 
-// The counting allocator of sins-core's allocation tests (one file, shared by path).
-#[allow(dead_code)]
-#[path = "../../sins-core/tests/common/counting_alloc.rs"]
-mod counting_alloc;
-
-use counting_alloc::{allocations, Counting};
 use sins_core::procedure::{ObservationModel, ProcedureConfig};
-use sins_rig::pipeline::{calibrate_readings_level, for_each_level_reading};
 use sins_rig::prelude::*;
+use sins_rig::sim::level::{calibrate_readings_level, for_each_level_reading};
+use sins_testkit::alloc::{allocations, Counting};
+use sins_testkit::fixtures::all_turntable_errors;
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -19,14 +15,7 @@ static GLOBAL: Counting = Counting;
 /// misalignment) and random IMU constants, so that every draw of the set-up runs.
 fn trial_scenario() -> Scenario {
     let mut sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    sc.turntable.errors = TurntableErrors {
-        per_turn_sigma_rad: 1e-4,
-        encoder_sigma_rad: 2e-5,
-        scale_error: 1e-4,
-        fixed_turn_errors_rad: vec![1e-4; 9],
-        axis_misalignment_rad: [[1e-4, -1e-4], [5e-5, 0.0], [-1e-4, 2e-4]],
-        wobble_amplitude_rad: 1e-5,
-    };
+    sc.turntable.errors = all_turntable_errors(9);
     sc.seed = 5;
     sc
 }

@@ -1,0 +1,91 @@
+//! `sins convert`: a PSINS `.imu` recording to a session MCAP file.
+
+use std::collections::BTreeMap;
+use std::error::Error;
+use std::path::PathBuf;
+
+use sins_core::units::{ARCSEC, DEG};
+use sins_log::psins::read_psins;
+use sins_log::{SessionWriter, WriterOptions};
+
+use super::{progress, CompressionArg, PROGRESS_STEP};
+
+/// Name of the metadata record describing a converted recording's source.
+pub const SOURCE_METADATA: &str = "sins.source";
+
+/// Arguments of `sins convert`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ConvertArgs {
+    /// Input PSINS text file (.imu).
+    pub input: PathBuf,
+    /// Output MCAP file (default: the input with extension .mcap).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Chunk compression.
+    #[arg(long, value_enum, default_value = "zstd")]
+    pub compression: CompressionArg,
+    /// No progress bar or summary line.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Runs `sins convert`.
+pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
+    let rec = read_psins(&args.input).map_err(|e| format!("{}: {e}", args.input.display()))?;
+    let out = args
+        .output
+        .clone()
+        .unwrap_or_else(|| args.input.with_extension("mcap"));
+    let opts = WriterOptions {
+        compression: args.compression.into(),
+        chunk_size: 1 << 20,
+    };
+    let mut w = SessionWriter::create_with(&out, &opts)?;
+    let h = &rec.header;
+    let v3 = |v: nalgebra::Vector3<f64>, k: f64| format!("{} {} {}", v.x / k, v.y / k, v.z / k);
+    let meta = BTreeMap::from([
+        ("format".to_string(), "PSINS text (.imu)".to_string()),
+        ("file".to_string(), args.input.display().to_string()),
+        (
+            "pitch_roll_yaw0_deg".to_string(),
+            v3(h.pitch_roll_yaw0_rad, DEG),
+        ),
+        (
+            "velocity0_enu_m_s".to_string(),
+            v3(h.velocity0_enu_m_s, 1.0),
+        ),
+        (
+            "latitude_deg".to_string(),
+            format!("{}", h.latitude_rad / DEG),
+        ),
+        (
+            "longitude_deg".to_string(),
+            format!("{}", h.longitude_rad / DEG),
+        ),
+        ("height_m".to_string(), format!("{}", h.height_m)),
+        ("t0_s".to_string(), format!("{}", h.t0_s)),
+        ("ts_s".to_string(), format!("{}", h.ts_s)),
+        ("g_m_s2".to_string(), format!("{}", h.g_m_s2)),
+        ("gyro_lsb_arcsec".to_string(), v3(h.gyro_lsb_rad, ARCSEC)),
+        ("accel_lsb_m_s".to_string(), v3(h.accel_lsb_m_s, 1.0)),
+        (
+            "sensor_axes".to_string(),
+            "X right, Y forward, Z up".to_string(),
+        ),
+    ]);
+    w.write_metadata(SOURCE_METADATA, meta)?;
+    let pb = progress(rec.samples.len() as u64, args.quiet, "convert");
+    for s in &rec.samples {
+        w.write_sample(s)?;
+        if w.samples() % PROGRESS_STEP == 0 {
+            pb.set_position(w.samples());
+        }
+    }
+    let n = w.samples();
+    w.finish()?;
+    pb.finish_and_clear();
+    if !args.quiet {
+        eprintln!("sins: wrote {n} samples to {}", out.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,45 @@
+//! The `sins` command-line tool.
+//!
+//! Its default run is the project's main job, `sins paper`: the paper's experiment on the
+//! simulated rig, beside the paper's figures.
+
+use clap::{Parser, Subcommand};
+use sins_cli::cli::{calibrate, convert, info, paper, simulate};
+
+/// Autonomous SINS alignment and rotary-rig autocalibration.
+#[derive(Debug, Parser)]
+#[command(name = "sins", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Reproduce the paper's experiment on the simulated rig (the default run).
+    Paper(paper::PaperArgs),
+    /// Run the autocalibration and alignment procedure on a session log.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Simulate a rig session and record it as an MCAP file.
+    Simulate(simulate::SimulateArgs),
+    /// Convert a PSINS .imu recording to an MCAP file.
+    Convert(convert::ConvertArgs),
+    /// Show what an MCAP file holds: channels, counts, time span, sample rate, metadata.
+    Info(info::InfoArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        None => paper::run(&paper::PaperArgs::default()),
+        Some(Command::Paper(a)) => paper::run(a),
+        Some(Command::Calibrate(a)) => calibrate::run(a),
+        Some(Command::Simulate(a)) => simulate::run(a),
+        Some(Command::Convert(a)) => convert::run(a),
+        Some(Command::Info(a)) => info::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("sins: {e}");
+        std::process::exit(1);
+    }
+}

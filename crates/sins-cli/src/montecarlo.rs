@@ -1,0 +1,43 @@
+//! The Monte Carlo driver: trials in parallel (rayon), in trial order, stopping at the first
+//! error. The paper's experiment, `sins paper` and the Python bindings all run their trials
+//! through [`run_trials`]; [`paper_trials`] is the experiment's trial loop.
+
+use rayon::prelude::*;
+
+use crate::experiment::{
+    paper_steps, run_selected, trial_scenario_in, Errors, ExperimentError, PaperConditions,
+    TableErrorModel,
+};
+
+/// `f(0), …, f(trials − 1)` in parallel on the current rayon pool, collected in trial order;
+/// the first error stops the run.
+pub fn run_trials<T, E, F>(trials: u64, f: F) -> Result<Vec<T>, E>
+where
+    T: Send,
+    E: Send,
+    F: Fn(u64) -> Result<T, E> + Sync + Send,
+{
+    (0..trials).into_par_iter().map(f).collect()
+}
+
+/// The errors of the methods of one trial ([`crate::experiment::Method::ALL`] order; `None`
+/// for a method not selected) and the samples it simulated.
+pub type TrialResult = ([Option<Errors>; 4], u64);
+
+/// `trials` Monte Carlo trials of the paper's experiment under `model`: trial k draws what
+/// [`crate::experiment::trial_scenario`] draws for k and runs the `selected` methods. The
+/// conditions are validated first.
+pub fn paper_trials(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    trials: u64,
+    selected: [bool; 4],
+) -> Result<Vec<TrialResult>, ExperimentError> {
+    c.validate()?;
+    let steps = paper_steps(c);
+    let mi = model.index();
+    run_trials(trials, |trial| {
+        let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial);
+        run_selected(c, &sc, &s, selected)
+    })
+}

@@ -1,0 +1,129 @@
+//! End to end from a session log: simulate → MCAP file → read → static detection → procedure,
+//! equal to the calibration of the same samples straight from the simulator; and a log with no
+//! static interval gets a clear error.
+
+use sins_core::procedure::{ProcedureConfig, TurnSource};
+use sins_core::units::*;
+use sins_cli::cli::calibrate::{
+    procedure_config, stored_scenario, CalibrateArgs, ModelArg, TurnsArg,
+};
+use sins_cli::records::scenario_record;
+use sins_core::pipeline::{
+    calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
+};
+use sins_log::{read_imu, SessionWriter, WriterOptions};
+use sins_rig::prelude::*;
+
+fn args(file: std::path::PathBuf) -> CalibrateArgs {
+    CalibrateArgs {
+        file,
+        topic: None,
+        latitude_deg: None,
+        height_m: 0.0,
+        n: None,
+        delta_deg: None,
+        series3: false,
+        model: ModelArg::Consistent,
+        turns: TurnsArg::Commanded,
+        json: false,
+        output: None,
+    }
+}
+
+#[test]
+fn mcap_session_to_calibration() {
+    // The paper's IMU errors plus white noise, so the log is not trivially clean.
+    let imu = ImuErrors::paper([1, -1, 1, 1, 1, -1, -1, 1, 1])
+        .gyro_arw_deg_sqrt_h(0.002)
+        .accel_vrw_ug_sqrt_hz(5.0);
+    let sc = Scenario::paper(
+        imu,
+        PaperSchedule {
+            dwell_s: 20.0,
+            ..Default::default()
+        },
+    );
+    let dir = std::env::temp_dir().join(format!("sins-calibrate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("session.mcap");
+    let mut w = SessionWriter::create_with(&path, &WriterOptions::default()).unwrap();
+    let all: Vec<_> = Simulator::new(&sc).unwrap().collect();
+    for (s, _) in &all {
+        w.write_sample(s).unwrap();
+    }
+    w.set_scenario(&scenario_record(&sc, None).unwrap()).unwrap();
+    w.finish().unwrap();
+
+    // The settings come from the scenario stored in the log.
+    let stored = stored_scenario(&path).unwrap().expect("scenario metadata");
+    assert_eq!(stored, sc);
+    let cfg = procedure_config(&args(path.clone()), Some(&stored)).unwrap();
+    assert_eq!((cfg.n_turns, cfg.series3), (4, false));
+    assert!((cfg.delta_rad - std::f64::consts::FRAC_PI_8).abs() < 1e-15);
+    let samples = read_imu(&path, None).unwrap();
+    assert_eq!(samples.len(), all.len());
+    let pc = PipelineConfig::new(cfg);
+    let from_log = calibrate_detected(&samples, &pc).unwrap();
+    let direct = calibrate_with_table(
+        all.iter().map(|(s, t)| (*s, TableState::from(t))),
+        &sc.schedule.position_tags(),
+        &pc,
+    )
+    .unwrap();
+    // Detection drops a second at each end of every dwell: the estimates differ by noise only,
+    // well inside their standard deviations.
+    for j in 0..3 {
+        let (a, b) = (from_log.gyro_bias_rad_s[j], direct.gyro_bias_rad_s[j]);
+        assert!(
+            (a.value.unwrap() - b.value.unwrap()).abs() < a.std_dev,
+            "gyro {j}: {a:?} vs {b:?}"
+        );
+        let truth = sc.imu.gyro.bias[j];
+        assert!(
+            (a.value.unwrap() - truth).abs() < 4.0 * a.std_dev,
+            "gyro {j}: {a:?} vs {truth}"
+        );
+    }
+    let site = sc.site.site().unwrap();
+    let truth = Simulator::dwells(&sc).unwrap().last().unwrap().attitude;
+    let err = from_log.attitude.error_to(&truth);
+    assert!(err.tilt_rad() < 0.05 * ARCMIN, "{err:?}");
+    let _ = (
+        site,
+        ProcedureConfig::default(),
+        TurnSource::Commanded,
+        DEG_PER_HOUR,
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn log_without_static_intervals() {
+    let spin = Scenario {
+        schedule: Schedule::new(vec![Step::turn(
+            PlatformAxis::Z,
+            40.0 * std::f64::consts::PI,
+            1,
+        )]),
+        ..Scenario::paper(ImuErrors::default(), PaperSchedule::default())
+    };
+    let dir = std::env::temp_dir().join(format!("sins-spin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("spin.mcap");
+    let mut w = SessionWriter::create_with(&path, &WriterOptions::default()).unwrap();
+    for (s, _) in Simulator::new(&spin).unwrap() {
+        w.write_sample(&s).unwrap();
+    }
+    w.finish().unwrap();
+    let samples = read_imu(&path, None).unwrap();
+    let site = spin.site.site().unwrap();
+    let pc = PipelineConfig::new(ProcedureConfig {
+        site,
+        ..Default::default()
+    });
+    assert_eq!(
+        calibrate_detected(&samples, &pc),
+        Err(PipelineError::NoStaticIntervals)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

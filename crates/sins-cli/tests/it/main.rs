@@ -1,0 +1,5 @@
+//! The integration tests of sins-cli, one binary with a module per subject.
+
+mod calibrate_log;
+mod log_roundtrip;
+mod pipeline;

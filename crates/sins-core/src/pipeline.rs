@@ -1,0 +1,349 @@
+//! From samples to a calibration: the real-data path through the filters to the procedure.
+//!
+//! samples → [`PositionAverager`] per static position (and [`TurnIntegrator`] between them) →
+//! [`PositionReading`] → [`Procedure`] → [`Calibration`].
+//!
+//! Two entry points, one per kind of input:
+//! - [`calibrate_with_table`]: samples with the turntable's state (schedule step, moving or
+//!   holding) — a simulator's truth stream, or the table-state channel of a session log — and
+//!   the procedure position of every schedule step;
+//! - [`calibrate_detected`]: samples alone (a log that carries no table state): the static
+//!   intervals are found by [`StaticDetector`], then averaged and the turns between them
+//!   integrated, in a second pass.
+//!
+//! Both are generic over where the samples come from; the position of every step
+//! (`&[Option<PositionTag>]`) is the schedule's business (`sins_rig::schedule::Schedule`
+//! computes it). Needs the `std` feature (the detected path stores the intervals).
+
+use core::fmt;
+
+use crate::filters::{
+    FilterError, MeasuredTurn, PositionAverager, PositionReading, StaticDetector,
+    StaticDetectorConfig, TurnIntegrator,
+};
+use crate::procedure::{
+    Calibration, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
+};
+use crate::sample::ImuSample;
+
+/// What the turntable was doing during a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TableState {
+    /// The schedule step in force.
+    pub step_index: usize,
+    /// Whether the table moved during the sample.
+    pub moving: bool,
+}
+
+/// What went wrong between the samples and the calibration.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// A bad sample (NaN, bad interval): the index of the sample in the input.
+    Sample {
+        /// Index of the sample (0-based).
+        index: u64,
+        /// What is wrong with it.
+        source: FilterError,
+    },
+    /// The procedure rejected a reading or could not finish.
+    Procedure(ProcedureError),
+    /// A series of the schedule has another number of positions than the procedure needs.
+    Positions {
+        /// The series (1, 2 or 3).
+        series: usize,
+        /// Positions (dwells) of that series in the schedule.
+        found: usize,
+        /// Positions the procedure needs (`n_turns + 1`).
+        needed: usize,
+        /// The procedure's turns per series n.
+        n_turns: usize,
+    },
+    /// No static interval was found in the samples.
+    NoStaticIntervals,
+    /// Fewer static intervals than the procedure needs.
+    TooFewPositions {
+        /// Static intervals found.
+        found: usize,
+        /// Positions needed.
+        needed: usize,
+    },
+}
+
+impl fmt::Display for PipelineError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            PipelineError::Sample { index, source } => write!(f, "sample {index}: {source}"),
+            PipelineError::Procedure(e) => write!(f, "{e}"),
+            PipelineError::Positions {
+                series,
+                found,
+                needed,
+                n_turns,
+            } => write!(
+                f,
+                "schedule does not fit the procedure: series {series} has {found} dwells, the \
+                 procedure (n = {n_turns}) needs {needed}"
+            ),
+            PipelineError::NoStaticIntervals => {
+                write!(f, "no static interval found in the samples")
+            }
+            PipelineError::TooFewPositions { found, needed } => write!(
+                f,
+                "only {found} static intervals found, the procedure needs {needed}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for PipelineError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            PipelineError::Sample { source, .. } => Some(source),
+            PipelineError::Procedure(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<ProcedureError> for PipelineError {
+    fn from(e: ProcedureError) -> Self {
+        PipelineError::Procedure(e)
+    }
+}
+
+/// Checks that every series the procedure needs has `n_turns + 1` positions among `tags` (the
+/// position of every schedule step, `None` for turns and dwells outside a series).
+pub fn check_positions(
+    tags: &[Option<PositionTag>],
+    cfg: &ProcedureConfig,
+) -> Result<(), PipelineError> {
+    let mut count = [0usize; 3];
+    for t in tags.iter().flatten() {
+        count[t.series.index()] += 1;
+    }
+    check_position_counts(&count, cfg)
+}
+
+/// [`check_positions`] on the number of positions of series 1, 2 and 3.
+pub fn check_position_counts(
+    count: &[usize; 3],
+    cfg: &ProcedureConfig,
+) -> Result<(), PipelineError> {
+    let needed = cfg.n_turns + 1;
+    for (k, &found) in count.iter().enumerate() {
+        if (k < 2 || cfg.series3) && found != needed {
+            return Err(PipelineError::Positions {
+                series: k + 1,
+                found,
+                needed,
+                n_turns: cfg.n_turns,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Options of the sample path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct PipelineConfig {
+    /// The procedure.
+    pub procedure: ProcedureConfig,
+    /// Seconds skipped at the start of every dwell before averaging (the table settling).
+    /// Default 0.
+    pub settle_s: f64,
+    /// The static detector, for input without table state.
+    pub detector: StaticDetectorConfig,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> Self {
+        PipelineConfig {
+            procedure: ProcedureConfig::default(),
+            settle_s: 0.0,
+            detector: StaticDetectorConfig::default(),
+        }
+    }
+}
+
+impl PipelineConfig {
+    /// The defaults with the given procedure options.
+    pub fn new(procedure: ProcedureConfig) -> Self {
+        PipelineConfig {
+            procedure,
+            ..Default::default()
+        }
+    }
+}
+
+/// The averaging of one position and the turn measured before it.
+struct OpenPosition {
+    tag: PositionTag,
+    averager: PositionAverager,
+    turn: MeasuredTurn,
+}
+
+/// Runs the procedure on samples that come with the turntable's state: every sample of a dwell
+/// with a position in `tags` (indexed by the schedule step; after `settle_s`) goes into that
+/// position's average, every other sample into the integration of the turn to the next
+/// position. `tags` is checked first ([`check_positions`]).
+pub fn calibrate_with_table<I>(
+    samples: I,
+    tags: &[Option<PositionTag>],
+    cfg: &PipelineConfig,
+) -> Result<Calibration, PipelineError>
+where
+    I: IntoIterator<Item = (ImuSample, TableState)>,
+{
+    check_positions(tags, &cfg.procedure)?;
+    let mut proc = Procedure::new(cfg.procedure)?;
+    let mut turn = TurnIntegrator::new();
+    let mut open: Option<OpenPosition> = None;
+    let mut step_start = (usize::MAX, 0.0);
+    for (index, (s, state)) in samples.into_iter().enumerate() {
+        let index = index as u64;
+        let bad = |source| PipelineError::Sample { index, source };
+        if state.step_index != step_start.0 {
+            step_start = (state.step_index, s.t_s - s.dt_s);
+        }
+        let tag = tags.get(state.step_index).copied().flatten();
+        let settled = s.t_s - s.dt_s >= step_start.1 + cfg.settle_s - 1e-9;
+        match tag.filter(|_| !state.moving && settled) {
+            Some(tag) => {
+                if open.as_ref().map(|o| o.tag) != Some(tag) {
+                    if let Some(o) = open.take() {
+                        feed(&mut proc, &o)?;
+                    }
+                    open = Some(OpenPosition {
+                        tag,
+                        averager: PositionAverager::new(),
+                        turn: turn.turn(),
+                    });
+                    turn.reset();
+                }
+                if let Some(o) = open.as_mut() {
+                    o.averager
+                        .push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+                        .map_err(bad)?;
+                }
+            }
+            None => {
+                if let Some(o) = open.take() {
+                    feed(&mut proc, &o)?;
+                }
+                turn.push(s.dt_s, &s.dtheta_rad).map_err(bad)?;
+            }
+        }
+    }
+    if let Some(o) = open.take() {
+        feed(&mut proc, &o)?;
+    }
+    Ok(proc.finish()?)
+}
+
+fn feed(proc: &mut Procedure, o: &OpenPosition) -> Result<(), PipelineError> {
+    let r = o
+        .averager
+        .reading()
+        .map_err(|source| PipelineError::Sample { index: 0, source })?;
+    let turn = (o.tag.index > 0).then_some(&o.turn);
+    proc.feed_with_turn(o.tag, &r, turn)?;
+    Ok(())
+}
+
+/// Runs the procedure on samples without table state: static intervals are detected, each is
+/// one position, in the order the procedure expects them (series 1, 2, and 3 if configured;
+/// with series 3 the last interval of series 2 is also the first of series 3, since the table
+/// does not move between them). The turns between intervals are integrated from the gyros.
+pub fn calibrate_detected(
+    samples: &[ImuSample],
+    cfg: &PipelineConfig,
+) -> Result<Calibration, PipelineError> {
+    // Pass 1: where the static intervals are.
+    let mut det = StaticDetector::new(cfg.detector)
+        .map_err(|source| PipelineError::Sample { index: 0, source })?;
+    let mut intervals = Vec::new();
+    for (index, s) in samples.iter().enumerate() {
+        let r = det
+            .push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+            .map_err(|source| PipelineError::Sample {
+                index: index as u64,
+                source,
+            })?;
+        intervals.extend(r.map(|r| (r.t_start_s, r.t_end_s)));
+    }
+    intervals.extend(det.finish().map(|r| (r.t_start_s, r.t_end_s)));
+    if intervals.is_empty() {
+        return Err(PipelineError::NoStaticIntervals);
+    }
+    let pc = &cfg.procedure;
+    let per_series = pc.n_turns + 1;
+    let needed = if pc.series3 {
+        3 * per_series - 1
+    } else {
+        2 * per_series
+    };
+    if intervals.len() < needed {
+        return Err(PipelineError::TooFewPositions {
+            found: intervals.len(),
+            needed,
+        });
+    }
+    // Pass 2: average each interval, integrate the gyros between them.
+    let mut proc = Procedure::new(*pc)?;
+    let mut turn = TurnIntegrator::new();
+    let mut k = 0;
+    let mut avg = PositionAverager::new();
+    let mut pending_turn = MeasuredTurn::exact(nalgebra::Matrix3::identity(), 0.0);
+    let mut last: Option<PositionReading> = None;
+    for (index, s) in samples.iter().enumerate() {
+        if k >= intervals.len() || proc.expected().is_none() {
+            break;
+        }
+        let bad = |source| PipelineError::Sample {
+            index: index as u64,
+            source,
+        };
+        let (t0, t1) = intervals[k];
+        if s.t_s < t0 - 1e-9 {
+            turn.push(s.dt_s, &s.dtheta_rad).map_err(bad)?;
+            continue;
+        }
+        if avg.samples() == 0 {
+            pending_turn = turn.turn();
+            turn.reset();
+        }
+        avg.push(s.t_s, s.dt_s, &s.dtheta_rad, &s.dv_m_s)
+            .map_err(bad)?;
+        if s.t_s >= t1 - 1e-9 {
+            let r = avg.reading().map_err(bad)?;
+            feed_detected(&mut proc, &r, &pending_turn, &mut last)?;
+            avg.reset();
+            k += 1;
+        }
+    }
+    Ok(proc.finish()?)
+}
+
+fn feed_detected(
+    proc: &mut Procedure,
+    r: &PositionReading,
+    turn: &MeasuredTurn,
+    last: &mut Option<PositionReading>,
+) -> Result<(), PipelineError> {
+    if let Some(tag) = proc.expected() {
+        if tag.series == Series::Three && tag.index == 0 {
+            // The table does not move from the last position of series 2 to the first of series
+            // 3: the detector sees one interval; it serves both.
+            if let Some(prev) = last.take() {
+                proc.feed_with_turn(tag, &prev, None)?;
+            }
+        }
+    }
+    if let Some(tag) = proc.expected() {
+        proc.feed_with_turn(tag, r, (tag.index > 0).then_some(turn))?;
+    }
+    *last = Some(*r);
+    Ok(())
+}

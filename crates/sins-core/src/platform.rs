@@ -1,0 +1,105 @@
+//! The platform axes of a turntable (the frame OXYZ) and the paper's turn matrices about them.
+//!
+//! # Sign convention
+//! A positive turn is right-handed about the platform axis, and the platform attitude
+//! `P` (`x_p = P x_n`) becomes `ΔC · P` with, for a turn by δ about OZ,
+//! `ΔC = [[cos δ, sin δ, 0], [−sin δ, cos δ, 0], [0, 0, 1]]` (the paper's eq. 5) and about OX
+//! `ΔC = [[1, 0, 0], [0, cos δ, sin δ], [0, −sin δ, cos δ]]` (eq. 11).
+
+use core::fmt;
+
+use nalgebra::Matrix3;
+
+use crate::math;
+
+/// A platform axis of the turntable (the frame OXYZ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PlatformAxis {
+    /// OX.
+    X,
+    /// OY.
+    Y,
+    /// OZ.
+    Z,
+}
+
+impl PlatformAxis {
+    /// X, Y, Z in index order.
+    pub const ALL: [PlatformAxis; 3] = [PlatformAxis::X, PlatformAxis::Y, PlatformAxis::Z];
+
+    /// 0, 1, 2 for X, Y, Z.
+    pub const fn index(self) -> usize {
+        match self {
+            PlatformAxis::X => 0,
+            PlatformAxis::Y => 1,
+            PlatformAxis::Z => 2,
+        }
+    }
+
+    /// The axis of index 0, 1 or 2; `None` for any other index.
+    pub const fn from_index(i: usize) -> Option<Self> {
+        match i {
+            0 => Some(PlatformAxis::X),
+            1 => Some(PlatformAxis::Y),
+            2 => Some(PlatformAxis::Z),
+            _ => None,
+        }
+    }
+
+    /// `"X"`, `"Y"` or `"Z"`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            PlatformAxis::X => "X",
+            PlatformAxis::Y => "Y",
+            PlatformAxis::Z => "Z",
+        }
+    }
+
+    /// The paper's passive turn matrix ΔC(δ) about this axis, `P_new = ΔC P_old` (eqs. 5, 11;
+    /// see the module docs).
+    pub fn turn_matrix(self, angle_rad: f64) -> Matrix3<f64> {
+        let (s, c) = (math::sin(angle_rad), math::cos(angle_rad));
+        match self {
+            PlatformAxis::X => Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c),
+            PlatformAxis::Y => Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c),
+            PlatformAxis::Z => Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0),
+        }
+    }
+}
+
+impl From<PlatformAxis> for usize {
+    fn from(a: PlatformAxis) -> usize {
+        a.index()
+    }
+}
+
+impl fmt::Display for PlatformAxis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn turn_matrix_matches_paper() {
+        let d = 0.3f64;
+        let m = PlatformAxis::Z.turn_matrix(d);
+        assert_eq!(m[(0, 1)], math::sin(d));
+        assert_eq!(m[(1, 0)], -math::sin(d));
+        let m = PlatformAxis::X.turn_matrix(d);
+        assert_eq!(m[(1, 2)], math::sin(d));
+        assert_eq!(m[(2, 1)], -math::sin(d));
+        for a in PlatformAxis::ALL {
+            // ΔC = exp(−δ[e×]): the passive matrix of a right-handed turn
+            let mut e = nalgebra::Vector3::zeros();
+            e[a.index()] = -d;
+            assert!((crate::attitude::exp_so3(&e) - a.turn_matrix(d)).norm() < 1e-15);
+            assert_eq!(a.turn_matrix(d), crate::procedure::turn_matrix(a.index(), d));
+            assert_eq!(PlatformAxis::from_index(a.index()), Some(a));
+        }
+        assert_eq!(PlatformAxis::from_index(3), None);
+    }
+}

@@ -1,0 +1,5 @@
+//! The integration tests of sins-core, one binary with a module per subject.
+
+mod lsq_props;
+mod procedure;
+mod two_vector_props;

@@ -1,0 +1,77 @@
+//! # sins-log
+//!
+//! Session logs: one MCAP file per rig session, simulated or real, that ROS 2 tools (rosbag2,
+//! whose default storage is MCAP) and Foxglove open; and readers for what other tools wrote.
+//!
+//! # What a session file holds
+//! | topic | schema (`ros2msg`, CDR) | content |
+//! |---|---|---|
+//! | `/imu/data` | `sensor_msgs/msg/Imu` | per sample: `header.stamp` = `t_s`, `frame_id` `"imu"`, `angular_velocity` = Δθ/dt [rad/s], `linear_acceleration` = Δv/dt [m/s²], orientation unknown (`orientation_covariance[0] = -1`), other covariances 0 |
+//! | `/imu/increments` | `sins_msgs/msg/ImuIncrement` | the raw increments, exact: `header`, `float64 t_s`, `float64 dt_s`, `geometry_msgs/Vector3 dtheta_rad`, `geometry_msgs/Vector3 dv_m_s` (sensor axes); channel metadata `imu_topic = /imu/data` |
+//! | `/rig/table` | `sins_msgs/msg/TableState` | `t_s`, commanded and measured cumulative angles of the platform axes X, Y, Z (`geometry_msgs/Vector3`, rad), `uint32 step_index`, `uint8 series`, `bool moving` |
+//! | `/sim/truth` | `sins_msgs/msg/Truth` | simulated sessions: attitude `C` (row-major DCM, local frame named), true rate and specific force, biases in force, table angles, step, series, moving |
+//!
+//! The full schema texts are in [`msgs`] (they are stored in the file too). Message
+//! `log_time` = `publish_time` = `t_s` in nanoseconds. Simulated sessions carry the scenario
+//! (site, IMU error model, turntable, schedule, sample rate, seed, trial) as a metadata record
+//! named [`SCENARIO_METADATA`] whose key `scenario` is the scenario's JSON, so the file alone
+//! reproduces the run. Results of a procedure run on the log are attachments
+//! `results/<name>.json`. Chunks are zstd-compressed (lz4 or none on request) with message
+//! indexes, chunk indexes, statistics and summary offsets, so readers seek fast.
+//!
+//! The `Imu` message carries rates, which are increments divided by `dt` and so not exact: the
+//! increments channel is what makes the round trip bit for bit.
+//!
+//! # Reading
+//! [`read_imu`] / [`ImuReader`] read any MCAP with `sensor_msgs/msg/Imu` (see [`read_imu`] for
+//! how the topic is chosen and how rates become increments); [`info`] summarises a file;
+//! [`psins::read_psins`] reads the PSINS text format. The table state, the truth and the
+//! scenario are written from the plain records of [`session`]; this crate depends on
+//! `sins-core` alone. Bad files give a [`LogError`] that says
+//! what is wrong and where; memory is bounded (see [`records`]'s limits
+//! [`MAX_RECORD_BYTES`], [`MAX_CHUNK_BYTES`]).
+//!
+//! # Example
+//! ```
+//! use sins_log::{read_imu_bytes, SessionWriter, WriterOptions};
+//! use sins_core::sample::ImuSample;
+//! use nalgebra::Vector3;
+//!
+//! let mut w = SessionWriter::new(std::io::Cursor::new(Vec::new()), &WriterOptions::default())?;
+//! let s = ImuSample {
+//!     t_s: 0.01,
+//!     dt_s: 0.01,
+//!     dtheta_rad: Vector3::new(1e-7, 2e-7, 3e-7),
+//!     dv_m_s: Vector3::new(0.0, 0.098, 0.0),
+//! };
+//! w.write_sample(&s)?;
+//! let bytes = w.finish()?.into_inner();
+//! assert_eq!(read_imu_bytes(&bytes, None)?, vec![s]);
+//! # Ok::<(), sins_log::LogError>(())
+//! ```
+
+mod error;
+pub mod msgs;
+pub mod psins;
+mod reader;
+pub mod records;
+pub mod session;
+mod writer;
+
+pub use sins_core::sample::ImuSample;
+pub use error::LogError;
+pub use reader::{
+    info, info_from, read_imu, read_imu_bytes, AttachmentInfo, ChannelInfo, ChannelSummary,
+    ImuReader, LogInfo,
+};
+pub use records::{MAX_CHUNK_BYTES, MAX_RECORD_BYTES};
+pub use session::{ScenarioRecord, TableRecord, TruthRecord};
+pub use writer::{
+    Compression, SessionWriter, WriterOptions, IMU_FRAME_ID, IMU_TOPIC,
+    INCREMENT_TOPIC, TABLE_TOPIC, TRUTH_TOPIC,
+};
+
+/// Name of the metadata record holding a simulated session's scenario.
+pub const SCENARIO_METADATA: &str = "sins.scenario";
+/// Channel metadata key of an increments channel naming its `Imu` twin topic.
+pub const IMU_TOPIC_META: &str = "imu_topic";

@@ -1,0 +1,5 @@
+//! The integration tests of sins-log, one binary with a module per subject.
+
+mod log_bad_files;
+mod log_psins;
+mod real_data;

@@ -1,0 +1,56 @@
+//! The simulator: scenario in, a stream of IMU samples and their truth out.
+//!
+//! # What it computes
+//! For every sample interval `[t − dt, t]` the true increments are the exact integrals of the
+//! true inertial rate and specific force in sensor axes,
+//! `Δθ = ∫ (Q ω_p(τ) + C(τ) ω_n) dτ`, `Δv = ∫ C(τ) g_n dτ`, where ω_p is the platform's rate from
+//! the analytic turn profile ([`crate::turntable`]). While the table dwells `C` is constant and the
+//! integrals are `C ω_n dt` and `C g_n dt`, precomputed once per dwell; across turns they are
+//! computed by Gauss–Legendre quadrature on pieces split at the profile's kinks and at most
+//! 0.2 rad long, 5 points per piece, 3 on pieces shorter than 0.02 rad, which is exact to
+//! rounding. The increments are the raw integrals a real
+//! IMU outputs: coning and sculling are in them, their compensation is the consumer's. The
+//! sensor is at the centre of rotation (no lever arm).
+//!
+//! The IMU error model ([`crate::imu`]) is then applied to the increments.
+//!
+//! # Streams and seeds
+//! [`Simulator`] is an [`Iterator`] of `(ImuSample, Truth)` with memory independent of the
+//! duration (it holds one entry per schedule step). A trial's random numbers come from
+//! ChaCha8 keyed by [`seed_for_trial`]`(seed, trial)`, with separate streams for the turntable
+//! errors, the IMU's turn-on constants and the noise, so [`Simulator::dwells`] reproduces the
+//! simulator's attitudes without generating samples, and trials are independent. The noise
+//! itself is drawn from xoshiro256++ keyed by the noise stream ([`noise_rng`], [`crate::noise`]).
+//!
+//! # Cost per sample
+//! Inside a dwell a sample costs its noise draws and the quantizer: the true increments and
+//! the constant error terms (`K Δθ + b dt + G Δv`) are computed once per dwell. A sample in a
+//! turn evaluates the turn at 3 quadrature nodes (at ordinary rates), each one `sin_cos` and a
+//! few vector products (`TurnFast` in `kinematics`).
+//!
+//! # Modules
+//! - [`scenario`]: what defines a run (site, IMU, turntable, schedule, rate, seed, trial).
+//! - [`rng`]: the per-trial random streams.
+//! - [`truth`]: the truth beside a sample and of a dwell.
+//! - `kinematics`: the platform's attitude and rate during a turn, and the quadrature rules.
+//! - `timeline`: the schedule laid out in time ([`for_each_dwell`] walks it without storing).
+//! - [`simulator`]: the streaming [`Simulator`].
+//! - [`level`]: the readings-level model (exact dwell means, no samples) for fast Monte Carlo.
+
+mod kinematics;
+pub mod level;
+pub mod rng;
+pub mod scenario;
+pub mod simulator;
+mod timeline;
+pub mod truth;
+
+pub use level::{
+    calibrate_readings_level, for_each_level_reading, readings_level, LevelError, LevelReading,
+};
+pub use rng::{noise_rng, seed_for_trial, trial_rng, RngStream};
+pub use scenario::{Scenario, SiteConfig, MAX_SAMPLE_RATE_HZ};
+pub use simulator::Simulator;
+pub use sins_core::sample::ImuSample;
+pub use timeline::for_each_dwell;
+pub use truth::{DwellTruth, Truth};

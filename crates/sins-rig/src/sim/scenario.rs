@@ -1,0 +1,221 @@
+//! The scenario: everything that defines a run, in a file-friendly form (TOML / JSON).
+
+use std::path::Path;
+
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+use sins_core::frame::Site;
+
+use crate::error::{non_negative, RigError};
+use crate::imu::ImuErrors;
+use crate::schedule::{PaperSchedule, Schedule, Step};
+use crate::turntable::{InitialPlatform, Turntable};
+
+/// Where the rig stands, in a file-friendly form (`latitude_rad` or `latitude_deg`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "SiteRepr", into = "SiteRepr")]
+pub struct SiteConfig {
+    /// Geodetic latitude [rad].
+    pub latitude_rad: f64,
+    /// Height above the ellipsoid [m].
+    pub height_m: f64,
+    /// Gravity magnitude [m/s²]; `None` = normal gravity at the latitude and height.
+    pub gravity_m_s2: Option<f64>,
+}
+
+impl SiteConfig {
+    /// A site with normal gravity.
+    pub fn new(latitude_rad: f64, height_m: f64) -> Self {
+        SiteConfig {
+            latitude_rad,
+            height_m,
+            gravity_m_s2: None,
+        }
+    }
+
+    /// The `sins-core` site (validated there).
+    pub fn site(&self) -> Result<Site, RigError> {
+        Ok(match self.gravity_m_s2 {
+            Some(g) => Site::with_gravity(self.latitude_rad, self.height_m, g)?,
+            None => Site::new(self.latitude_rad, self.height_m)?,
+        })
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SiteRepr {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    latitude_rad: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    latitude_deg: Option<f64>,
+    #[serde(default)]
+    height_m: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gravity_m_s2: Option<f64>,
+}
+
+impl TryFrom<SiteRepr> for SiteConfig {
+    type Error = String;
+    fn try_from(r: SiteRepr) -> Result<Self, String> {
+        let lat = match (r.latitude_rad, r.latitude_deg) {
+            (Some(l), None) => l,
+            (None, Some(d)) => d.to_radians(),
+            _ => return Err("site needs exactly one of latitude_rad, latitude_deg".into()),
+        };
+        Ok(SiteConfig {
+            latitude_rad: lat,
+            height_m: r.height_m,
+            gravity_m_s2: r.gravity_m_s2,
+        })
+    }
+}
+
+impl From<SiteConfig> for SiteRepr {
+    fn from(s: SiteConfig) -> Self {
+        SiteRepr {
+            latitude_rad: Some(s.latitude_rad),
+            latitude_deg: None,
+            height_m: s.height_m,
+            gravity_m_s2: s.gravity_m_s2,
+        }
+    }
+}
+
+/// Everything that defines a run: a file holding a scenario reproduces it exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The site.
+    pub site: SiteConfig,
+    /// The IMU error model (before the per-trial draws).
+    #[serde(default)]
+    pub imu: ImuErrors,
+    /// The turntable.
+    #[serde(default)]
+    pub turntable: Turntable,
+    /// The schedule.
+    pub schedule: Schedule,
+    /// The nominal initial platform attitude (the base errors of the turntable act on it).
+    #[serde(default)]
+    pub initial_platform: InitialPlatform,
+    /// Output rate [Hz] (typically 1 … 2000).
+    pub sample_rate_hz: f64,
+    /// The Monte Carlo seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// The trial number (see [`seed_for_trial`]).
+    #[serde(default)]
+    pub trial: u64,
+}
+
+/// The highest accepted sample rate [Hz].
+pub const MAX_SAMPLE_RATE_HZ: f64 = 1.0e5;
+
+impl Scenario {
+    /// The paper's case: φ = 60°, height 0, Q = I, an ideal turntable (10 deg/s, 10 deg/s²), the
+    /// paper's schedule and initial attitude from `p`, 100 Hz, seed 0.
+    pub fn paper(imu: ImuErrors, p: PaperSchedule) -> Self {
+        Scenario {
+            site: SiteConfig::new(60f64.to_radians(), 0.0),
+            imu,
+            turntable: Turntable::ideal(),
+            schedule: Schedule::paper(p),
+            initial_platform: InitialPlatform::paper(&p),
+            sample_rate_hz: 100.0,
+            seed: 0,
+            trial: 0,
+        }
+    }
+
+    /// The same scenario as Monte Carlo trial `trial`.
+    pub fn with_trial(&self, trial: u64) -> Self {
+        Scenario {
+            trial,
+            ..self.clone()
+        }
+    }
+
+    /// Checks everything (the simulator's constructor calls this).
+    pub fn validate(&self) -> Result<(), RigError> {
+        self.checked().map(|_| ())
+    }
+
+    /// [`Self::validate`], returning what the checks computed: the site and the realised
+    /// initial platform attitude (so a trial's set-up computes them once).
+    pub(crate) fn checked(&self) -> Result<(Site, Matrix3<f64>), RigError> {
+        let site = self.site.site()?;
+        self.imu.validate()?;
+        self.turntable.validate()?;
+        self.schedule.validate()?;
+        let p0 = self.turntable.initial_platform(&self.initial_platform)?;
+        non_negative(self.sample_rate_hz, || "sample_rate_hz".into())?;
+        if !(self.sample_rate_hz > 0.0 && self.sample_rate_hz <= MAX_SAMPLE_RATE_HZ) {
+            return Err(RigError::OutOfRange {
+                what: "sample_rate_hz".into(),
+                value: self.sample_rate_hz,
+                min: f64::MIN_POSITIVE,
+                max: MAX_SAMPLE_RATE_HZ,
+            });
+        }
+        Ok((site, p0))
+    }
+
+    /// The duration of the schedule [s].
+    pub fn duration_s(&self) -> f64 {
+        self.schedule
+            .steps
+            .iter()
+            .map(|s| match *s {
+                Step::Dwell { duration_s, .. } => duration_s,
+                Step::Turn { angle_rad, .. } => self.turntable.profile(angle_rad).duration_s(),
+            })
+            .sum()
+    }
+
+    /// Parse and validate TOML.
+    pub fn from_toml_str(s: &str) -> Result<Self, RigError> {
+        let sc: Scenario = toml::from_str(s).map_err(|e| RigError::Parse {
+            format: "toml",
+            message: e.to_string(),
+        })?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// Parse and validate JSON.
+    pub fn from_json_str(s: &str) -> Result<Self, RigError> {
+        let sc: Scenario = serde_json::from_str(s).map_err(|e| RigError::Parse {
+            format: "json",
+            message: e.to_string(),
+        })?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// Read a `.toml` or `.json` file (by extension; anything else is tried as TOML).
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, RigError> {
+        let (text, is_json) = crate::read_text(path.as_ref())?;
+        if is_json {
+            Self::from_json_str(&text)
+        } else {
+            Self::from_toml_str(&text)
+        }
+    }
+
+    /// As TOML.
+    pub fn to_toml_string(&self) -> Result<String, RigError> {
+        toml::to_string(self).map_err(|e| RigError::Parse {
+            format: "toml",
+            message: e.to_string(),
+        })
+    }
+
+    /// As pretty JSON.
+    pub fn to_json_string(&self) -> Result<String, RigError> {
+        serde_json::to_string_pretty(self).map_err(|e| RigError::Parse {
+            format: "json",
+            message: e.to_string(),
+        })
+    }
+}
