@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The whole test suite: Rust (all crates, doc-tests), the no_std build, the Python tests.
+# The whole test suite: formatting, clippy, Rust (all crates, doc-tests), the no_std build,
+# the Python tests.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
+cargo clippy --workspace --all-targets -- -D warnings
 cargo build -p sins-core --no-default-features --features libm --target thumbv7em-none-eabihf
 cargo test --workspace --all-features
 if python3 -c "import sins_py" 2>/dev/null; then

@@ -7,7 +7,7 @@
   project (``sins info --json --samples``), and its samples are the rates times the stamp
   intervals.
 
-The ``sins`` binary: ``$SINS_BIN``, else ``cargo build --release -p sins-rig --bin sins``
+The ``sins`` binary: ``$SINS_BIN``, else ``cargo build --release -p sins-cli --bin sins``
 (respecting ``$CARGO_TARGET_DIR``).
 """
 
@@ -58,7 +58,7 @@ def sins_bin():
     if os.environ.get("SINS_BIN"):
         return os.environ["SINS_BIN"]
     subprocess.run(
-        ["cargo", "build", "--release", "-p", "sins-rig", "--bin", "sins"], cwd=ROOT, check=True
+        ["cargo", "build", "--release", "-p", "sins-cli", "--bin", "sins"], cwd=ROOT, check=True
     )
     target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
     if not target.is_absolute():

@@ -9,8 +9,8 @@ use std::hint::black_box;
 
 use sins_benches::{all_errors_scenario as all_errors, mc_trial};
 use sins_core::procedure::{ObservationModel, ProcedureConfig};
-use sins_rig::sim::level::readings_level;
 use sins_rig::prelude::*;
+use sins_rig::sim::level::readings_level;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();

@@ -1,9 +1,9 @@
 """sins_py: autonomous SINS alignment and rotary-rig autocalibration from Python.
 
-The Rust crates ``sins-core`` (mathematics) and ``sins-rig`` (the rig around the IMU) with numpy
-arrays in and out. SI units everywhere (rad, s, m/s², rad/s); multiply by the unit constants
-(``DEG``, ``DEG_PER_HOUR``, ``MICRO_G``, …) to convert from datasheet units, divide to convert
-back.
+The Rust crates ``sins-core`` (mathematics), ``sins-rig`` (the rig around the IMU) and
+``sins-log`` (session logs) with numpy arrays in and out. SI units everywhere (rad, s, m/s²,
+rad/s); multiply by the unit constants (``DEG``, ``DEG_PER_HOUR``, ``MICRO_G``, …) to convert
+from datasheet units, divide to convert back.
 
 Conventions (see the project README):
 

@@ -27,8 +27,8 @@ use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, MRAD};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule, Step};
 use sins_rig::sim::{
-    for_each_dwell, readings_level, trial_rng, LevelError, RngStream, Scenario, SiteConfig,
-    Simulator,
+    for_each_dwell, readings_level, trial_rng, LevelError, RngStream, Scenario, Simulator,
+    SiteConfig,
 };
 use sins_rig::turntable::{Turntable, TurntableErrors};
 use sins_rig::RigError;
@@ -168,11 +168,13 @@ impl PaperConditions {
     /// [`run`]): latitude within ±89°, error bounds finite and ≥ 0, dwell and sample rate
     /// finite and > 0.
     pub fn validate(&self) -> Result<(), ConditionsError> {
-        let bad = |what, value, expected| Err(ConditionsError {
-            what,
-            value,
-            expected,
-        });
+        let bad = |what, value, expected| {
+            Err(ConditionsError {
+                what,
+                value,
+                expected,
+            })
+        };
         if !(self.latitude_deg.is_finite() && self.latitude_deg.abs() < 89.0) {
             return bad("latitude_deg", self.latitude_deg, "a value within ±89°");
         }
@@ -186,7 +188,10 @@ impl PaperConditions {
                 return bad(what, v, "a finite bound >= 0");
             }
         }
-        for (what, v) in [("dwell_s", self.dwell_s), ("sample_rate_hz", self.sample_rate_hz)] {
+        for (what, v) in [
+            ("dwell_s", self.dwell_s),
+            ("sample_rate_hz", self.sample_rate_hz),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(what, v, "a finite value > 0");
             }

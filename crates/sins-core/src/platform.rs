@@ -97,7 +97,10 @@ mod tests {
             let mut e = nalgebra::Vector3::zeros();
             e[a.index()] = -d;
             assert!((crate::attitude::exp_so3(&e) - a.turn_matrix(d)).norm() < 1e-15);
-            assert_eq!(a.turn_matrix(d), crate::procedure::turn_matrix(a.index(), d));
+            assert_eq!(
+                a.turn_matrix(d),
+                crate::procedure::turn_matrix(a.index(), d)
+            );
             assert_eq!(PlatformAxis::from_index(a.index()), Some(a));
         }
         assert_eq!(PlatformAxis::from_index(3), None);

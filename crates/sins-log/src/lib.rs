@@ -58,7 +58,6 @@ pub mod records;
 pub mod session;
 mod writer;
 
-pub use sins_core::sample::ImuSample;
 pub use error::LogError;
 pub use reader::{
     info, info_from, read_imu, read_imu_bytes, AttachmentInfo, ChannelInfo, ChannelSummary,
@@ -66,9 +65,10 @@ pub use reader::{
 };
 pub use records::{MAX_CHUNK_BYTES, MAX_RECORD_BYTES};
 pub use session::{ScenarioRecord, TableRecord, TruthRecord};
+pub use sins_core::sample::ImuSample;
 pub use writer::{
-    Compression, SessionWriter, WriterOptions, IMU_FRAME_ID, IMU_TOPIC,
-    INCREMENT_TOPIC, TABLE_TOPIC, TRUTH_TOPIC,
+    Compression, SessionWriter, WriterOptions, IMU_FRAME_ID, IMU_TOPIC, INCREMENT_TOPIC,
+    TABLE_TOPIC, TRUTH_TOPIC,
 };
 
 /// Name of the metadata record holding a simulated session's scenario.

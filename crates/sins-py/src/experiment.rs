@@ -4,7 +4,9 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sins_cli::experiment::{run, Errors, ExperimentError, Method, Mode, PaperConditions, TableErrorModel};
+use sins_cli::experiment::{
+    run, Errors, ExperimentError, Method, Mode, PaperConditions, TableErrorModel,
+};
 use sins_cli::montecarlo::paper_trials;
 
 use crate::errors::{config, Error, Result, SinsError};
@@ -191,7 +193,9 @@ pub fn monte_carlo<'py>(
         sample_rate_hz,
     )?;
     let runs = py.detach(move || {
-        on_pool(threads, move || paper_trials(&c, model, trials as u64, selected))
+        on_pool(threads, move || {
+            paper_trials(&c, model, trials as u64, selected)
+        })
     })??;
     let d = PyDict::new(py);
     for (k, m) in Method::ALL.iter().enumerate() {

@@ -82,22 +82,18 @@ pub fn write_mcap(
             "sample {k}: the increments contain NaN or infinity"
         ))));
     }
-    let record = scenario
-        .map(|s| scenario_record(&s.0, None))
-        .transpose()?;
-    py.detach(
-        move || -> std::result::Result<(), sins_log::LogError> {
-            let mut w = SessionWriter::create(&path)?;
-            if let Some(r) = &record {
-                w.set_scenario(r)?;
-            }
-            for s in &samples {
-                w.write_sample(s)?;
-            }
-            w.finish()?;
-            Ok(())
-        },
-    )?;
+    let record = scenario.map(|s| scenario_record(&s.0, None)).transpose()?;
+    py.detach(move || -> std::result::Result<(), sins_log::LogError> {
+        let mut w = SessionWriter::create(&path)?;
+        if let Some(r) = &record {
+            w.set_scenario(r)?;
+        }
+        for s in &samples {
+            w.write_sample(s)?;
+        }
+        w.finish()?;
+        Ok(())
+    })?;
     Ok(())
 }
 

@@ -10,12 +10,12 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 use sins_core::filters::{FilterError, MeasuredTurn, PositionReading, StaticDetectorConfig};
+use sins_core::pipeline::{
+    calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
+};
 use sins_core::procedure::{
     Calibration, Estimate, ObservationModel, PositionTag, Procedure, ProcedureConfig, Series,
     SeriesDiagnostics, TurnSource,
-};
-use sins_core::pipeline::{
-    calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
 use sins_core::sample::ImuSample;
 

@@ -291,9 +291,9 @@ fn procedure_cases(g: &mut Gen) -> Value {
 
 /// The sample path with table state on a simulated noise-free run (paper errors, 2 s dwells).
 fn pipeline_case() -> Value {
+    use sins_core::pipeline::{calibrate_with_table, PipelineConfig, TableState};
     use sins_core::procedure::{ObservationModel, ProcedureConfig};
     use sins_rig::imu::ImuErrors;
-    use sins_core::pipeline::{calibrate_with_table, PipelineConfig, TableState};
     use sins_rig::schedule::PaperSchedule;
     use sins_rig::sim::{Scenario, Simulator};
     let p = PaperSchedule {

@@ -65,11 +65,11 @@ pub mod prelude {
     pub use crate::error::RigError;
     pub use crate::imu::{GaussMarkov, ImuErrors, TriadErrors};
     pub use crate::schedule::{PaperSchedule, PlatformAxis, Schedule, SeriesTag, Step};
-    pub use sins_core::sample::ImuSample;
     pub use crate::sim::{seed_for_trial, DwellTruth, Scenario, Simulator, SiteConfig, Truth};
     pub use crate::turntable::{
         InitialPlatform, TurnErrorRealisation, TurnProfile, Turntable, TurntableErrors,
     };
+    pub use sins_core::sample::ImuSample;
 }
 
 /// Read a text file; also says whether its extension is `.json`.

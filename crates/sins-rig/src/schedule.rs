@@ -82,7 +82,9 @@ impl From<PlatformAxis> for AxisRepr {
 /// about the vertical OZ), [`SeriesTag::TWO`] (accelerometer calibration, turns about the
 /// horizontal OX) and [`SeriesTag::THREE`] (turns about OZ, then horizontal). Other numbers
 /// label steps the procedure does not use. In a file it is the plain number (`series = 1`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default, Serialize, Deserialize,
+)]
 #[serde(transparent)]
 pub struct SeriesTag(pub u8);
 
@@ -525,9 +527,15 @@ mod tests {
             "[[steps]]\nkind = \"turn\"\naxis = \"x\"\nangle_deg = 90\nseries = 2\n",
         )
         .unwrap();
-        assert_eq!(s.steps[0], Step::turn(PlatformAxis::X, PI / 2.0, SeriesTag::TWO));
+        assert_eq!(
+            s.steps[0],
+            Step::turn(PlatformAxis::X, PI / 2.0, SeriesTag::TWO)
+        );
         let json = serde_json::to_string(&s).unwrap();
-        assert!(json.contains("\"axis\":\"X\"") && json.contains("\"series\":2"), "{json}");
+        assert!(
+            json.contains("\"axis\":\"X\"") && json.contains("\"series\":2"),
+            "{json}"
+        );
     }
 
     #[test]

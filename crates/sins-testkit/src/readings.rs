@@ -31,7 +31,11 @@ impl Default for SensorErrors {
 
 impl SensorErrors {
     /// Biases and scale factors as given.
-    pub fn new(gyro_bias_rad_s: Vector3<f64>, accel_bias_m_s2: Vector3<f64>, accel_scale: Vector3<f64>) -> Self {
+    pub fn new(
+        gyro_bias_rad_s: Vector3<f64>,
+        accel_bias_m_s2: Vector3<f64>,
+        accel_scale: Vector3<f64>,
+    ) -> Self {
         SensorErrors {
             gyro_bias_rad_s,
             accel_bias_m_s2,
@@ -114,13 +118,17 @@ impl<F: FnMut(usize) -> f64> Iterator for PaperReadings<F> {
         }
         let mut turn = None;
         if i > 0 {
-            let dc = turn_matrix(s.turn_axis(), self.cfg.delta_rad + (self.turn_error)(self.turn));
+            let dc = turn_matrix(
+                s.turn_axis(),
+                self.cfg.delta_rad + (self.turn_error)(self.turn),
+            );
             self.c = dc * self.c;
             self.turn += 1;
             turn = Some(MeasuredTurn::exact(dc, 0.0));
         }
         let e = &self.errors;
-        let f = (Matrix3::identity() + Matrix3::from_diagonal(&e.accel_scale)) * (self.c * self.g_n)
+        let f = (Matrix3::identity() + Matrix3::from_diagonal(&e.accel_scale))
+            * (self.c * self.g_n)
             + e.accel_bias_m_s2;
         let w = self.c * self.w_n + e.gyro_bias_rad_s;
         self.index += 1;

@@ -2,8 +2,6 @@
 //! equal to the calibration of the same samples straight from the simulator; and a log with no
 //! static interval gets a clear error.
 
-use sins_core::procedure::{ProcedureConfig, TurnSource};
-use sins_core::units::*;
 use sins_cli::cli::calibrate::{
     procedure_config, stored_scenario, CalibrateArgs, ModelArg, TurnsArg,
 };
@@ -11,6 +9,8 @@ use sins_cli::records::scenario_record;
 use sins_core::pipeline::{
     calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
+use sins_core::procedure::{ProcedureConfig, TurnSource};
+use sins_core::units::*;
 use sins_log::{read_imu, SessionWriter, WriterOptions};
 use sins_rig::prelude::*;
 
@@ -51,7 +51,8 @@ fn mcap_session_to_calibration() {
     for (s, _) in &all {
         w.write_sample(s).unwrap();
     }
-    w.set_scenario(&scenario_record(&sc, None).unwrap()).unwrap();
+    w.set_scenario(&scenario_record(&sc, None).unwrap())
+        .unwrap();
     w.finish().unwrap();
 
     // The settings come from the scenario stored in the log.

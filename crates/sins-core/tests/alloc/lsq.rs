@@ -2,11 +2,11 @@
 //! `add_rows`/`add_row` and both solves run under a counting global allocator without changing
 //! the count of the calling thread.
 
-use sins_testkit::alloc::allocations_of;
 use nalgebra::{SMatrix, SVector};
 use sins_core::lsq::{
     default_tolerance, greville, greville_pinv, solve_batch, svd, LsqConfig, SqrtInfoAccumulator,
 };
+use sins_testkit::alloc::allocations_of;
 
 fn h15x8() -> SMatrix<f64, 15, 8> {
     SMatrix::from_fn(|i, j| ((i * 8 + j) as f64 * 0.731).sin() + if i == j { 2.0 } else { 0.0 })

@@ -1,40 +1,30 @@
 //! The two-vector method, the filters and the whole procedure — fed position by position and
 //! finished, with both observation models — allocate nothing after construction.
 
-use sins_testkit::alloc::allocations_of;
 use nalgebra::Vector3;
 use sins_core::filters::{
     PositionAverager, PositionReading, StaticDetector, StaticDetectorConfig, TurnIntegrator,
 };
 use sins_core::prelude::*;
 use sins_core::procedure::*;
+use sins_testkit::alloc::allocations_of;
+use sins_testkit::readings::{PaperReadings, SensorErrors};
 
+/// Exact readings of the paper's schedule with constant biases (the testkit's generator).
 fn readings(cfg: &ProcedureConfig) -> Vec<(PositionTag, PositionReading)> {
-    let g_n = cfg.site.specific_force(LocalFrame::Onhe);
-    let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
-    let mut c = Attitude::from_euler(
+    let c0 = Attitude::from_euler(
         LocalFrame::Onhe,
         Euler::new(-90.0 * DEG, 0.1 * DEG, 0.2 * DEG),
     )
     .dcm();
-    let mut out = Vec::new();
-    for s in [Series::One, Series::Two, Series::Three] {
-        if s == Series::Two {
-            c = turn_matrix(2, std::f64::consts::PI) * c;
-        }
-        for i in 0..=cfg.n_turns {
-            if i > 0 {
-                c = turn_matrix(s.turn_axis(), cfg.delta_rad) * c;
-            }
-            let w = c * w_n + Vector3::new(1.0, -1.0, 1.0) * 0.01 * DEG_PER_HOUR;
-            let f = c * g_n + Vector3::new(-1.0, 1.0, 1.0) * 2e-4 * G0;
-            out.push((
-                PositionTag::new(s, i),
-                PositionReading::from_means(w, f, 60.0),
-            ));
-        }
-    }
-    out
+    let errors = SensorErrors::new(
+        Vector3::new(1.0, -1.0, 1.0) * 0.01 * DEG_PER_HOUR,
+        Vector3::new(-1.0, 1.0, 1.0) * 2e-4 * G0,
+        Vector3::zeros(),
+    );
+    PaperReadings::new(cfg, c0, errors, 60.0, |_| 0.0)
+        .map(|p| (p.tag, p.reading))
+        .collect()
 }
 
 #[test]

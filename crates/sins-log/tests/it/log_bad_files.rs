@@ -5,11 +5,9 @@
 use std::collections::BTreeMap;
 use std::io::Cursor;
 
-use sins_log::msgs::{self, Header, ImuMsg, QuaternionMsg, Time, Vector3Msg};
-use sins_log::{
-    info_from, read_imu_bytes, Compression, LogError, SessionWriter, WriterOptions,
-};
 use sins_core::sample::ImuSample;
+use sins_log::msgs::{self, Header, ImuMsg, QuaternionMsg, Time, Vector3Msg};
+use sins_log::{info_from, read_imu_bytes, Compression, LogError, SessionWriter, WriterOptions};
 
 fn good_log(compression: Compression) -> Vec<u8> {
     let mut w = SessionWriter::new(

@@ -40,7 +40,6 @@ pub(super) struct Segment {
     pub(super) kind: SegKind,
 }
 
-
 pub(super) struct Timeline {
     pub(super) segments: Vec<Segment>,
     pub(super) duration_s: f64,
@@ -134,7 +133,11 @@ pub(super) fn build_timeline(
         t0: t,
         t1: f64::INFINITY,
         step_index: last,
-        series: sc.schedule.steps.last().map_or(SeriesTag::NONE, |s| s.series()),
+        series: sc
+            .schedule
+            .steps
+            .last()
+            .map_or(SeriesTag::NONE, |s| s.series()),
         angles_cmd0: cmd,
         angles_act0: act,
         kind: dwell_kind(&p),

@@ -1,10 +1,10 @@
 //! With known constant errors, averaged simulated readings equal the model's prediction
 //! (`ImuErrors::apply_mean`) and the textbook formulas.
 
-use sins_testkit::fixtures::*;
 use nalgebra::{Matrix3, Vector3};
 use sins_core::units::*;
 use sins_rig::prelude::*;
+use sins_testkit::fixtures::*;
 
 fn scenario(imu: ImuErrors) -> Scenario {
     let mut sc = Scenario::paper(

@@ -2,8 +2,8 @@
 //! estimates over a Monte Carlo run: the covariance is honest, so the predicted errors can be
 //! trusted when planning how long to dwell.
 
-use sins_core::procedure::{ObservationModel, ProcedureConfig, TurnSource};
 use sins_core::pipeline::{calibrate_with_table, PipelineConfig, TableState};
+use sins_core::procedure::{ObservationModel, ProcedureConfig, TurnSource};
 use sins_rig::prelude::*;
 
 /// Monte Carlo spread of the gyro-bias and Y/Z accelerometer-bias estimates against the mean

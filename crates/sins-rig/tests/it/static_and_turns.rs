@@ -1,11 +1,11 @@
 //! With every error switched off, static readings equal `C g_n` and `C ω_n`, and the gyro
 //! increments integrated over the turns reproduce the commanded (or realised) turns.
 
-use sins_testkit::fixtures::*;
 use nalgebra::Vector3;
 use sins_core::frame::LocalFrame;
 use sins_rig::prelude::*;
 use sins_rig::sim::SiteConfig;
+use sins_testkit::fixtures::*;
 
 fn scenario(rate_hz: f64) -> Scenario {
     let mut sc = Scenario::paper(
