@@ -498,7 +498,7 @@ pub fn info_from<R: Read>(src: R, len: u64) -> Result<LogInfo, LogError> {
     let mut stats: BTreeMap<u16, (u64, Option<(u64, u64)>)> = BTreeMap::new();
     let mut in_summary = false;
     let mut walker = RecordWalker::new(src, len);
-    while let Some(rec) = walker.next() {
+    for rec in walker.by_ref() {
         let rec = rec?;
         let parsed = rec.parse()?;
         match &parsed {
@@ -506,10 +506,8 @@ pub fn info_from<R: Read>(src: R, len: u64) -> Result<LogInfo, LogError> {
                 info.profile = h.profile.clone();
                 info.library = h.library.clone();
             }
-            Record::Schema { .. } | Record::Channel(_) => {
-                if !in_summary {
-                    ch.add(&rec, &parsed)?;
-                }
+            Record::Schema { .. } | Record::Channel(_) if !in_summary => {
+                ch.add(&rec, &parsed)?;
             }
             Record::Message { header, .. } => {
                 if !ch.channels.contains_key(&header.channel_id) {
@@ -526,10 +524,8 @@ pub fn info_from<R: Read>(src: R, len: u64) -> Result<LogInfo, LogError> {
                     Some((a, b)) => (a.min(t), b.max(t)),
                 });
             }
-            Record::Metadata(m) => {
-                if !in_summary {
-                    info.metadata.push((m.name.clone(), m.metadata.clone()));
-                }
+            Record::Metadata(m) if !in_summary => {
+                info.metadata.push((m.name.clone(), m.metadata.clone()));
             }
             Record::Attachment { header, data, .. } => info.attachments.push(AttachmentInfo {
                 name: header.name.clone(),

@@ -71,7 +71,8 @@ enum ChunkCursor {
     /// Decompressed by the `mcap` crate's sans-io reader, which checks lengths against the
     /// decompressed size.
     Compressed {
-        reader: LinearReader,
+        /// Boxed: the reader is large beside the plain variant.
+        reader: Box<LinearReader>,
         bytes: Vec<u8>,
         fed: usize,
         offset: u64,
@@ -331,7 +332,7 @@ impl<R: Read> RecordWalker<R> {
                 .with_record_length_limit(MAX_RECORD_BYTES as usize),
         );
         self.chunk = Some(ChunkCursor::Compressed {
-            reader,
+            reader: Box::new(reader),
             bytes,
             fed: 0,
             offset: rec.offset,

@@ -1,10 +1,13 @@
-//! Python bindings for `sins-core` and `sins-rig`: the private native module `sins_py._sins_py`,
+//! Python bindings for `sins-core`, `sins-rig`, `sins-log` and the experiment of `sins-cli`: the private native module `sins_py._sins_py`,
 //! re-exported by `python/sins_py/__init__.py`.
 //!
 //! Thin wrappers only: every computation is a call into the Rust crates. Arrays come in as any
 //! real numpy array (or sequence), are shape-checked with messages that name the argument and
 //! copied into Rust buffers; long computations run with the GIL released (`Python::detach`).
 //! Rust errors map to subclasses of `sins_py.SinsError` (a `ValueError`), see [`errors`].
+// Method names are the Python API's (`to_dict`, `from_onhe`) and pickling returns pyo3's nested
+// tuples: Rust's naming and type-complexity conventions do not apply here.
+#![allow(clippy::wrong_self_convention, clippy::type_complexity)]
 
 mod array;
 mod attitude;

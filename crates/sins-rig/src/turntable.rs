@@ -423,6 +423,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::approx_constant)] // angles near π/8 and π, not the constants themselves
     fn profile_reaches_angle() {
         for a in [0.01, 0.3927, 3.14159] {
             let p = TurnProfile::new(a, 0.2, 0.5);

@@ -27,7 +27,6 @@ fn write(sc: &Scenario, compression: Compression, chunk_size: u64) -> (Vec<ImuSa
     let opts = WriterOptions {
         compression,
         chunk_size,
-        ..WriterOptions::default()
     };
     let mut w = SessionWriter::new(Cursor::new(Vec::new()), &opts).unwrap();
     w.set_scenario(&scenario_record(sc, None).unwrap()).unwrap();

@@ -29,7 +29,7 @@ fn splitmix64(mut z: u64) -> u64 {
 /// `trial`), so trials are independent streams.
 pub fn seed_for_trial(seed: u64, trial: u64) -> [u8; 32] {
     let w0 = splitmix64(seed);
-    let w1 = splitmix64(trial ^ 0x5EED_0F_7121A1);
+    let w1 = splitmix64(trial ^ 0x5EED_0F71_21A1);
     let w2 = splitmix64(w0 ^ w1.rotate_left(17));
     let w3 = splitmix64(w2.wrapping_add(trial));
     let mut key = [0u8; 32];

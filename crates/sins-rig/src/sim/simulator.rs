@@ -15,6 +15,17 @@ use crate::imu::{ImuErrors, TriadState};
 use crate::noise::NoiseRng;
 use crate::turntable::TurnErrorRealisation;
 
+/// The truth state at an instant: segment index, `C`, rate and specific force in sensor axes,
+/// commanded and realised table angles.
+type TruthAt = (
+    usize,
+    Matrix3<f64>,
+    Vector3<f64>,
+    Vector3<f64>,
+    Vector3<f64>,
+    Vector3<f64>,
+);
+
 /// The streaming simulator: an iterator of `(ImuSample, Truth)`, deterministic for a given
 /// scenario (seed and trial included).
 ///
@@ -213,17 +224,7 @@ impl Simulator {
     }
 
     /// The truth state at time `b`, which lies in `[segments[seg].t0, …)`.
-    fn truth_at(
-        &self,
-        b: f64,
-    ) -> (
-        usize,
-        Matrix3<f64>,
-        Vector3<f64>,
-        Vector3<f64>,
-        Vector3<f64>,
-        Vector3<f64>,
-    ) {
+    fn truth_at(&self, b: f64) -> TruthAt {
         let mut j = self.seg;
         while self.segments[j].t1 < b && j + 1 < self.segments.len() {
             j += 1;
