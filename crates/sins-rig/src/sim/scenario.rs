@@ -104,7 +104,7 @@ pub struct Scenario {
     /// The Monte Carlo seed.
     #[serde(default)]
     pub seed: u64,
-    /// The trial number (see [`seed_for_trial`]).
+    /// The trial number (see [`seed_for_trial`](super::seed_for_trial)).
     #[serde(default)]
     pub trial: u64,
 }

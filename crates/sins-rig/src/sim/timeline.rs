@@ -150,7 +150,7 @@ pub(super) fn build_timeline(
 
 /// Calls `f` with the truth of every dwell of the scenario's trial, in schedule order, without
 /// generating samples or allocating: the schedule is walked with the trial's turntable errors
-/// drawn as the turns come (the draws and the attitudes of [`Simulator::new`], bit for bit).
+/// drawn as the turns come (the draws and the attitudes of [`Simulator::new`](super::Simulator::new), bit for bit).
 /// This is the set-up of a readings-level Monte Carlo trial, so it builds no timeline. Stops at
 /// the first error of `f`.
 pub fn for_each_dwell<E: From<RigError>>(
