@@ -70,6 +70,8 @@ pub enum ExperimentError {
     Pipeline(PipelineError),
     /// The schedule has no dwell, so there is no attitude to compare with.
     NoDwell,
+    /// The readings-level model failed otherwise.
+    Level(LevelError),
 }
 
 impl fmt::Display for ExperimentError {
@@ -79,6 +81,7 @@ impl fmt::Display for ExperimentError {
             ExperimentError::Rig(e) => write!(f, "{e}"),
             ExperimentError::Pipeline(e) => write!(f, "{e}"),
             ExperimentError::NoDwell => write!(f, "the schedule has no dwell"),
+            ExperimentError::Level(e) => write!(f, "{e}"),
         }
     }
 }
@@ -90,6 +93,7 @@ impl std::error::Error for ExperimentError {
             ExperimentError::Rig(e) => Some(e),
             ExperimentError::Pipeline(e) => Some(e),
             ExperimentError::NoDwell => None,
+            ExperimentError::Level(e) => Some(e),
         }
     }
 }
@@ -123,7 +127,7 @@ impl From<LevelError> for ExperimentError {
         match e {
             LevelError::Rig(e) => ExperimentError::Rig(e),
             LevelError::Pipeline(e) => ExperimentError::Pipeline(e),
-            _ => ExperimentError::NoDwell,
+            other => ExperimentError::Level(other),
         }
     }
 }
@@ -793,5 +797,49 @@ impl PaperReport {
             }
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conditions_are_validated_once_with_the_field_named() {
+        assert_eq!(PaperConditions::default().validate(), Ok(()));
+        for (c, what) in [
+            (
+                PaperConditions {
+                    latitude_deg: 89.5,
+                    ..Default::default()
+                },
+                "latitude_deg",
+            ),
+            (
+                PaperConditions {
+                    turn_error_mrad: f64::NAN,
+                    ..Default::default()
+                },
+                "turn_error_mrad",
+            ),
+            (
+                PaperConditions {
+                    dwell_s: 0.0,
+                    ..Default::default()
+                },
+                "dwell_s",
+            ),
+        ] {
+            let e = c.validate().unwrap_err();
+            assert_eq!(e.what, what);
+            assert!(matches!(run(&c), Err(ExperimentError::Conditions(_))));
+        }
+    }
+
+    #[test]
+    fn table_error_model_index_is_its_place_in_all() {
+        for (k, m) in TableErrorModel::ALL.iter().enumerate() {
+            assert_eq!(m.index(), k);
+        }
     }
 }

@@ -68,3 +68,12 @@ fn simulator_samples_allocate_nothing() {
     assert_eq!(k, n);
     assert!(acc.is_finite());
 }
+
+/// The counter is this binary's global allocator: an allocation is seen, so the tests above
+/// fail if the code they measure allocates.
+#[test]
+fn the_counter_counts() {
+    let before = allocations();
+    std::hint::black_box(vec![1u8; 16]);
+    assert!(allocations() > before);
+}

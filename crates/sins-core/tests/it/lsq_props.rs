@@ -213,13 +213,7 @@ fn check_three_paths<const M: usize, const K: usize>(
     Ok((batch, acc))
 }
 
-fn entries(n: usize) -> impl Strategy<Value = Vec<f64>> {
-    prop::collection::vec(-1.0f64..1.0, n)
-}
-
-fn weights(n: usize) -> impl Strategy<Value = Vec<f64>> {
-    prop::collection::vec(0.1f64..10.0, n)
-}
+use sins_testkit::strategies::{entries, weights};
 
 // ---------------------------------------------------------------------------------------------
 // Greville

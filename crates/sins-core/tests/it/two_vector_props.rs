@@ -5,25 +5,9 @@
 use approx::assert_relative_eq;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use sins_core::attitude::{exp_so3, Attitude, Euler};
+use sins_core::attitude::{Attitude, Euler};
 use sins_core::prelude::*;
-
-fn frame() -> impl Strategy<Value = LocalFrame> {
-    prop_oneof![
-        Just(LocalFrame::Onhe),
-        Just(LocalFrame::Ned),
-        Just(LocalFrame::Enu)
-    ]
-}
-
-/// A random attitude from a rotation vector in a cube of side 6 rad (covers all of SO(3)).
-fn rotation() -> impl Strategy<Value = Matrix3<f64>> {
-    (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64).prop_map(|(a, b, c)| exp_so3(&Vector3::new(a, b, c)))
-}
-
-fn latitude() -> impl Strategy<Value = f64> {
-    (-80.0..80.0f64).prop_map(|d| d * DEG)
-}
+use sins_testkit::strategies::{frame, latitude, rotation};
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(512))]
