@@ -650,49 +650,6 @@ impl TriadState {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::SeedableRng;
-
-    #[test]
-    fn paper_preset_values() {
-        let e = ImuErrors::paper([1, -1, 1, -1, 1, -1, 1, 1, -1]);
-        assert!((e.gyro.bias.y / DEG_PER_HOUR + 0.01).abs() < 1e-15);
-        assert!((e.accel.bias.x / G0 + 2e-4).abs() < 1e-15);
-        assert!((e.accel.scale_factor.z + 1e-5).abs() < 1e-20);
-        assert!(!e.has_noise());
-        e.validate().unwrap();
-    }
-
-    #[test]
-    fn presets_validate_and_realise() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        for p in [
-            ImuErrors::navigation_grade(),
-            ImuErrors::tactical_grade(),
-            ImuErrors::industrial_mems(),
-            ImuErrors::consumer_mems(),
-        ] {
-            p.validate().unwrap();
-            let r = p.realise(&mut rng);
-            assert!(!r.gyro.has_random_constants() && !r.accel.has_random_constants());
-            assert!(r.gyro.bias.norm() > 0.0);
-            r.validate().unwrap();
-        }
-    }
-
-    #[test]
-    fn gauss_markov_allan_limits() {
-        let gm = GaussMarkov::new(1.0, 10.0);
-        // short T: rate-random-walk slope σ_A² ≈ 2σ²T/(3τ); long T: white, 2σ²τ/T
-        let t = 0.01;
-        assert!((gm.allan_deviation(t) / (2.0 * t / 30.0f64).sqrt() - 1.0).abs() < 1e-2);
-        let t = 1e5;
-        assert!((gm.allan_deviation(t) / (20.0 / t).sqrt() - 1.0).abs() < 1e-3);
-    }
-}
-
 /// The datasheet as the estimator sees it: a prior σ per constant error (turn-on σ and the
 /// size of any fixed part, `√(σ² + max|fixed|²)`), the noise model, and the quanta.
 impl ImuErrors {
@@ -748,5 +705,48 @@ impl ImuErrors {
         s.gyro = triad(&self.gyro);
         s.accel = triad(&self.accel);
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn paper_preset_values() {
+        let e = ImuErrors::paper([1, -1, 1, -1, 1, -1, 1, 1, -1]);
+        assert!((e.gyro.bias.y / DEG_PER_HOUR + 0.01).abs() < 1e-15);
+        assert!((e.accel.bias.x / G0 + 2e-4).abs() < 1e-15);
+        assert!((e.accel.scale_factor.z + 1e-5).abs() < 1e-20);
+        assert!(!e.has_noise());
+        e.validate().unwrap();
+    }
+
+    #[test]
+    fn presets_validate_and_realise() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for p in [
+            ImuErrors::navigation_grade(),
+            ImuErrors::tactical_grade(),
+            ImuErrors::industrial_mems(),
+            ImuErrors::consumer_mems(),
+        ] {
+            p.validate().unwrap();
+            let r = p.realise(&mut rng);
+            assert!(!r.gyro.has_random_constants() && !r.accel.has_random_constants());
+            assert!(r.gyro.bias.norm() > 0.0);
+            r.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn gauss_markov_allan_limits() {
+        let gm = GaussMarkov::new(1.0, 10.0);
+        // short T: rate-random-walk slope σ_A² ≈ 2σ²T/(3τ); long T: white, 2σ²τ/T
+        let t = 0.01;
+        assert!((gm.allan_deviation(t) / (2.0 * t / 30.0f64).sqrt() - 1.0).abs() < 1e-2);
+        let t = 1e5;
+        assert!((gm.allan_deviation(t) / (20.0 / t).sqrt() - 1.0).abs() < 1e-3);
     }
 }

@@ -42,9 +42,10 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use sins_core::attitude::{exp_so3, Attitude, Euler};
 use sins_core::frame::LocalFrame;
+use sins_core::platform::PlatformAxis;
 
 use crate::error::{finite, finite_all, non_negative, rotation, RigError};
-use crate::schedule::{PlatformAxis, Schedule, Step};
+use crate::schedule::{PaperSchedule, Schedule, Step};
 use crate::serde_util::mat3_rows;
 use crate::units::DEG;
 
@@ -86,6 +87,16 @@ impl InitialPlatform {
     /// OX west, OY south, OZ up.
     pub fn ox_west_oz_up() -> Self {
         Self::default()
+    }
+
+    /// The initial platform attitude of the paper's series 1 ([`Schedule::paper`]): OX near
+    /// west, OZ near up, with the offsets of `p`.
+    pub fn paper(p: &PaperSchedule) -> Self {
+        InitialPlatform::Euler {
+            heading_rad: -std::f64::consts::PI / 2.0 + p.heading_offset_rad,
+            pitch_rad: p.pitch_offset_rad,
+            roll_rad: p.roll_offset_rad,
+        }
     }
 
     /// The DCM `P` (ONHE → platform), checked.
@@ -407,11 +418,33 @@ pub fn axis_unit(axis: PlatformAxis) -> Vector3<f64> {
     u
 }
 
+impl TurntableErrors {
+    /// The table's accuracy as the estimator's prior ([`sins_core::procedure::TablePrior`]):
+    /// the per-turn and encoder σ, and the size of the systematic scale error (fixed turn
+    /// errors are not in the prior; the axis misalignment and the wobble bound the rotation
+    /// across the turn axis).
+    pub fn table_prior(&self) -> sins_core::procedure::TablePrior {
+        let mut t = sins_core::procedure::TablePrior::new(
+            self.per_turn_sigma_rad,
+            self.encoder_sigma_rad,
+            self.scale_error.abs(),
+        );
+        let mis = self
+            .axis_misalignment_rad
+            .iter()
+            .flatten()
+            .fold(0.0f64, |a, x| a.max(x.abs()));
+        t.axis_rad = mis + self.wobble_amplitude_rad;
+        t
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::approx_constant)] // angles near π/8 and π, not the constants themselves
     fn profile_reaches_angle() {
         for a in [0.01, 0.3927, 3.14159] {
             let p = TurnProfile::new(a, 0.2, 0.5);
@@ -458,26 +491,5 @@ mod tests {
         let total: f64 = r.angle_error_rad.iter().sum();
         assert!(total.abs() < 1e-3);
         assert_eq!(r.angle_error_rad.len(), sch.n_turns());
-    }
-}
-
-impl TurntableErrors {
-    /// The table's accuracy as the estimator's prior ([`sins_core::procedure::TablePrior`]):
-    /// the per-turn and encoder σ, and the size of the systematic scale error (fixed turn
-    /// errors are not in the prior; the axis misalignment and the wobble bound the rotation
-    /// across the turn axis).
-    pub fn table_prior(&self) -> sins_core::procedure::TablePrior {
-        let mut t = sins_core::procedure::TablePrior::new(
-            self.per_turn_sigma_rad,
-            self.encoder_sigma_rad,
-            self.scale_error.abs(),
-        );
-        let mis = self
-            .axis_misalignment_rad
-            .iter()
-            .flatten()
-            .fold(0.0f64, |a, x| a.max(x.abs()));
-        t.axis_rad = mis + self.wobble_amplitude_rad;
-        t
     }
 }
