@@ -14,3 +14,4 @@ pub mod cli;
 pub mod experiment;
 pub mod montecarlo;
 pub mod records;
+pub mod scenario_mc;

@@ -4,7 +4,7 @@
 //! simulated rig, beside the paper's figures.
 
 use clap::{Parser, Subcommand};
-use sins_cli::cli::{calibrate, convert, info, paper, simulate};
+use sins_cli::cli::{calibrate, convert, info, mc, paper, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
@@ -26,6 +26,8 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Show what an MCAP file holds: channels, counts, time span, sample rate, metadata.
     Info(info::InfoArgs),
+    /// Monte Carlo of a scenario with noise: errors against the truth, σ, Cramér–Rao bound.
+    Mc(mc::McArgs),
 }
 
 fn main() {
@@ -37,6 +39,7 @@ fn main() {
         Some(Command::Simulate(a)) => simulate::run(a),
         Some(Command::Convert(a)) => convert::run(a),
         Some(Command::Info(a)) => info::run(a),
+        Some(Command::Mc(a)) => mc::run(a),
     };
     if let Err(e) = result {
         eprintln!("sins: {e}");

@@ -32,6 +32,25 @@ pub enum ModelArg {
     Joint,
 }
 
+impl From<ModelArg> for ObservationModel {
+    fn from(m: ModelArg) -> Self {
+        match m {
+            ModelArg::Paper => ObservationModel::Paper,
+            ModelArg::Consistent => ObservationModel::Consistent,
+            ModelArg::Joint => ObservationModel::Joint,
+        }
+    }
+}
+
+impl From<TurnsArg> for TurnSource {
+    fn from(t: TurnsArg) -> Self {
+        match t {
+            TurnsArg::Commanded => TurnSource::Commanded,
+            TurnsArg::Measured => TurnSource::Measured,
+        }
+    }
+}
+
 /// Where the turns come from, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum TurnsArg {
@@ -262,15 +281,8 @@ pub fn procedure_config(
         cfg.delta_rad = d * DEG;
     }
     cfg.series3 |= args.series3;
-    cfg.model = match args.model {
-        ModelArg::Paper => ObservationModel::Paper,
-        ModelArg::Consistent => ObservationModel::Consistent,
-        ModelArg::Joint => ObservationModel::Joint,
-    };
-    cfg.turns = match args.turns {
-        TurnsArg::Commanded => TurnSource::Commanded,
-        TurnsArg::Measured => TurnSource::Measured,
-    };
+    cfg.model = args.model.into();
+    cfg.turns = args.turns.into();
     Ok(cfg)
 }
 

@@ -4,6 +4,7 @@
 pub mod calibrate;
 pub mod convert;
 pub mod info;
+pub mod mc;
 pub mod paper;
 pub mod simulate;
 

@@ -219,3 +219,58 @@ impl Scenario {
         })
     }
 }
+
+impl Scenario {
+    /// The procedure's configuration for this scenario, on top of `base` (model, turn source,
+    /// output frame …): the site, the mount, δ, n and series 3 of the schedule, the turns
+    /// between series, the IMU's quanta, its datasheet priors and noise model
+    /// ([`ImuErrors::priors`], [`ImuErrors::sensor_noise`]), and the table's accuracy
+    /// ([`crate::turntable::TurntableErrors::table_prior`]) — what an estimator that knows the
+    /// datasheet and the rig would be given.
+    pub fn procedure_config(
+        &self,
+        base: sins_core::procedure::ProcedureConfig,
+    ) -> Result<sins_core::procedure::ProcedureConfig, RigError> {
+        let mut cfg = base;
+        cfg.site = self.site.site()?;
+        cfg.q_sensor_from_platform = self.turntable.q_sensor_from_platform;
+        self.schedule.procedure_shape().apply_to(&mut cfg);
+        cfg.reposition = [self.reposition_between(1), self.reposition_between(2)];
+        cfg.gyro_quantization_rad = self.imu.gyro.quantization_lsb;
+        cfg.accel_quantization_m_s = self.imu.accel.quantization_lsb;
+        cfg.priors = self.imu.priors();
+        cfg.priors.table = Some(self.turntable.errors.table_prior());
+        cfg.noise = self.imu.sensor_noise();
+        Ok(cfg)
+    }
+
+    /// The turn from the last dwell of series `s` to the first of series `s + 1`: one turn
+    /// step (its axis and angle), none (angle 0), or several (`None`: not tied).
+    fn reposition_between(&self, s: u8) -> Option<sins_core::procedure::Reposition> {
+        let steps = &self.schedule.steps;
+        let last = steps
+            .iter()
+            .rposition(|st| st.is_dwell() && st.series().0 == s)?;
+        let next = steps[last..]
+            .iter()
+            .position(|st| st.is_dwell() && st.series().0 == s + 1)?
+            + last;
+        let turns: Vec<&Step> = steps[last..next]
+            .iter()
+            .filter(|st| matches!(st, Step::Turn { angle_rad, .. } if *angle_rad != 0.0))
+            .collect();
+        match turns.as_slice() {
+            [] => Some(sins_core::procedure::Reposition {
+                axis: 2,
+                angle_rad: 0.0,
+            }),
+            [Step::Turn {
+                axis, angle_rad, ..
+            }] => Some(sins_core::procedure::Reposition {
+                axis: axis.index(),
+                angle_rad: *angle_rad,
+            }),
+            _ => None,
+        }
+    }
+}
