@@ -15,8 +15,14 @@ use sins_core::frame::LocalFrame;
 use sins_core::lsq::{
     default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
 };
-use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, Series};
+use sins_core::procedure::{
+    JointWorkspace, ObservationModel, Procedure, ProcedureConfig, Series, TurnSource,
+};
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
+use sins_rig::imu::ImuErrors;
+use sins_rig::schedule::PaperSchedule;
+use sins_rig::sim::level_noise::for_each_noisy_reading;
+use sins_rig::sim::Scenario;
 
 /// The readings of trial 0 of the paper's Monte Carlo and the options of a model.
 fn trial0(model: ObservationModel, measured: bool) -> (ProcedureConfig, Vec<Fed>) {
@@ -211,6 +217,44 @@ fn bench_procedure(c: &mut Criterion) {
         let mut p = Procedure::new(cfg).unwrap();
         g.bench_function(id.replace("from_readings", "reused"), |b| {
             b.iter(|| rerun_procedure(&mut p, black_box(&fed)))
+        });
+    }
+    // The joint model (the default) with the navigation-grade datasheet: priors on every
+    // constant error, white noise and bias instability correlated across positions, the
+    // quanta; the noisy readings of one trial; one reused procedure and workspace.
+    for (id, turns) in [
+        (
+            "joint_model/navigation_grade_commanded",
+            TurnSource::Commanded,
+        ),
+        (
+            "joint_model/navigation_grade_measured",
+            TurnSource::Measured,
+        ),
+    ] {
+        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        let base = ProcedureConfig {
+            turns,
+            turn_check_rtol: None,
+            ..Default::default()
+        };
+        let cfg = sc.procedure_config(base).unwrap();
+        let mut fed = Vec::new();
+        for_each_noisy_reading(&sc, |r| {
+            fed.push((r.tag, r.reading, r.turn));
+            Ok(())
+        })
+        .unwrap();
+        let mut p = Procedure::new(cfg).unwrap();
+        let mut ws = JointWorkspace::new();
+        g.bench_function(id, |b| {
+            b.iter(|| {
+                p.reset();
+                for (tag, r, turn) in black_box(&fed) {
+                    p.feed_with_turn(*tag, r, turn.as_ref()).unwrap();
+                }
+                p.finish_in(&mut ws).unwrap()
+            })
         });
     }
     g.finish();

@@ -326,8 +326,9 @@ pub struct ProcedureConfig {
     /// schedule, π about OZ, then no motion.
     pub reposition: [Option<Reposition>; 2],
     /// Whether [`Calibration::crlb`] is computed for the `Paper` and `Consistent` models (one
-    /// joint assembly, several times their own solve). The `Joint` model always reports it.
-    /// Default `true`.
+    /// joint solve, several times the `Paper` model's own cost). The `Joint` model always
+    /// reports it. Default `false` (the paper's experiment and its Monte Carlo runs time the
+    /// models themselves).
     pub report_crlb: bool,
 }
 
@@ -373,7 +374,7 @@ impl Default for ProcedureConfig {
                     angle_rad: 0.0,
                 }),
             ],
-            report_crlb: true,
+            report_crlb: false,
         }
     }
 }
@@ -998,8 +999,26 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
-        let mut ws = JointWorkspace::new();
-        self.finish_in(&mut ws)
+        // The joint workspace (~170 kB) only where a joint solve runs: zeroing it would cost
+        // the `Paper` model more than its own solve.
+        if self.cfg.model == ObservationModel::Joint || self.cfg.report_crlb {
+            let mut ws = JointWorkspace::new();
+            self.finish_in(&mut ws)
+        } else {
+            self.finish_classic()
+        }
+    }
+
+    /// The `Paper` and `Consistent` models without the bound.
+    fn finish_classic(&self) -> Result<Calibration, ProcedureError> {
+        if let Some(missing) = self.next {
+            return Err(ProcedureError::Incomplete { missing });
+        }
+        let out = match self.cfg.model {
+            ObservationModel::Paper => paper::solve(self)?,
+            _ => consistent::solve(self)?,
+        };
+        self.final_alignment(out)
     }
 
     /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 70 kB:

@@ -48,6 +48,60 @@ fn procedure_allocates_nothing() {
     }
 }
 
+/// The joint model with the whole datasheet (priors on every term, a table prior, white and
+/// slowly varying noise), commanded and gyro-measured turns, series 3, a caller-owned
+/// workspace: nothing allocates from feeding to the result with its bound.
+#[test]
+fn joint_model_allocates_nothing() {
+    for turns in [TurnSource::Commanded, TurnSource::Measured] {
+        let mut cfg = ProcedureConfig {
+            model: ObservationModel::Joint,
+            series3: true,
+            turns,
+            turn_check_rtol: None,
+            gyro_quantization_rad: 1.0 * ARCSEC,
+            accel_quantization_m_s: 1e-5,
+            ..Default::default()
+        };
+        let mut pr = Priors::none();
+        pr.gyro_bias_rad_s = Some(0.01 * DEG_PER_HOUR);
+        pr.gyro_scale = Some(5e-6);
+        pr.gyro_misalignment_rad = Some(1e-5);
+        pr.gyro_g_sensitivity_rad_s_per_m_s2 = Some(1e-9);
+        pr.accel_bias_m_s2 = Some(25.0 * MICRO_G);
+        pr.accel_scale = Some(2e-5);
+        pr.accel_misalignment_rad = Some(1e-5);
+        pr.table = Some(TablePrior::new(1e-4, 1e-4, 0.0));
+        cfg.priors = pr;
+        let mut g = TriadNoise::white(0.002 * DEG_PER_SQRT_HOUR);
+        g.gauss_markov_sigma = 0.003 * DEG_PER_HOUR;
+        g.gauss_markov_tau_s = HOUR;
+        g.random_walk = 1e-9;
+        cfg.noise.gyro = g;
+        cfg.noise.accel = TriadNoise::white(5.0 * MICRO_G_PER_SQRT_HZ);
+        let input = readings(&cfg);
+        // Measured turns: the exact turns of the commanded chain (sensitivities included).
+        let turn = synthetic_turn(
+            &turn_matrix(2, cfg.delta_rad),
+            3.0,
+            &Vector3::new(0.0, 0.0, 9.8),
+        );
+        let mut p = Procedure::new(cfg).unwrap();
+        let mut ws = JointWorkspace::new();
+        let n = allocations_of(|| {
+            p.reset();
+            for (k, (tag, r)) in input.iter().enumerate() {
+                let t = (k > 0).then_some(&turn);
+                p.feed_with_turn(*tag, r, t).unwrap();
+            }
+            p.finish_in(&mut ws).unwrap()
+        });
+        assert_eq!(n, 0, "{turns:?}: {n} allocations");
+        let cal = p.finish_in(&mut ws).unwrap();
+        assert!(cal.crlb.is_some());
+    }
+}
+
 #[test]
 fn two_vector_and_filters_allocate_nothing() {
     let f = Vector3::new(0.1, 0.2, 9.8);
