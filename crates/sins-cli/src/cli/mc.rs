@@ -93,6 +93,8 @@ pub fn run(args: &McArgs) -> Result<(), Box<dyn Error>> {
     // The turn check judges δ against the readings' noise; a Monte Carlo of noisy grades
     // would stop at the first unlucky trial.
     base.turn_check_rtol = None;
+    // The bound of the data for every model, so that each estimator's gap to it shows.
+    base.report_crlb = true;
     let cfg = sc.procedure_config(base)?;
     let threads = args.threads.unwrap_or(0);
     if threads > 4096 {
