@@ -32,7 +32,7 @@ def _dwell_means(sc, d):
 
 def test_config_keywords_attributes_repr_pickle():
     c = sp.ProcedureConfig()
-    assert (c.model, c.turns, c.n_turns, c.series3, c.output_frame) == ("consistent", "commanded", 4, False, sp.LocalFrame.ONHE)
+    assert (c.model, c.turns, c.n_turns, c.series3, c.output_frame) == ("joint", "commanded", 4, False, sp.LocalFrame.ONHE)
     assert c.delta_rad == pytest.approx(np.pi / 8) and c.turn_check_rtol == 0.3 and c.positions == 10
     np.testing.assert_array_equal(c.q_sensor_from_platform, np.eye(3))
     assert c.site.latitude_rad == pytest.approx(np.radians(60))

@@ -102,6 +102,8 @@ from ._sins_py import (
     Calibration,
     calibrate_readings,
     calibrate_samples,
+    cramer_rao_bound,
+    monte_carlo_scenario,
     # the paper's experiment
     monte_carlo,
     paper_experiment,
@@ -184,6 +186,8 @@ __all__ = [
     "Calibration",
     "calibrate_readings",
     "calibrate_samples",
+    "cramer_rao_bound",
+    "monte_carlo_scenario",
     "monte_carlo",
     "paper_experiment",
     "read_mcap",

@@ -207,6 +207,8 @@ class ImuErrors(_SerdeConfig):
     @property
     def has_noise(self) -> bool: ...
     def without_noise(self) -> ImuErrors: ...
+    def priors(self) -> dict[str, Optional[float]]: ...
+    def sensor_noise(self) -> dict[str, dict[str, float]]: ...
 
 class Turntable(_SerdeConfig):
     def __init__(self) -> None: ...
@@ -241,6 +243,7 @@ class Scenario(_SerdeConfig):
     def with_trial(self, trial: int) -> Scenario: ...
     def with_seed(self, seed: int) -> Scenario: ...
     def with_sample_rate(self, sample_rate_hz: float) -> Scenario: ...
+    def procedure_config(self, base: Optional[ProcedureConfig] = None) -> ProcedureConfig: ...
     duration_s: float
     sample_rate_hz: float
     seed: int
@@ -256,15 +259,18 @@ def simulate(scenario: Scenario, max_samples: Optional[int] = None) -> dict[str,
 Turn = Union[Tuple[ArrayLike, float], Tuple[ArrayLike, float, ArrayLike]]
 
 class ProcedureConfig:
-    """Every field a keyword argument; the defaults are the paper's."""
-    def __init__(self, *, site: Union[Site, dict[str, float]] = ..., model: str = "consistent",
+    """Every field a keyword argument; the defaults are the paper's, with the joint model."""
+    def __init__(self, *, site: Union[Site, dict[str, float]] = ..., model: str = "joint",
                  delta_rad: float = ..., n_turns: int = 4, q_sensor_from_platform: ArrayLike = ...,
                  series3: bool = False, turns: str = "commanded", output_frame: Frame = "ONHE",
                  two_vector_min_angle_rad: float = ..., scales: dict[str, float] = ...,
                  gyro_floor_rad_s: float = ..., accel_floor_m_s2: float = ...,
                  gyro_quantization_rad: float = 0.0, accel_quantization_m_s: float = 0.0,
                  paper_rank_rtol: float = 1e-8, observability_tol: float = 0.1, iterations: int = 3,
-                 turn_check_rtol: Optional[float] = 0.3) -> None: ...
+                 turn_check_rtol: Optional[float] = 0.3, priors: Optional[dict[str, Any]] = None,
+                 noise: Optional[dict[str, dict[str, float]]] = None,
+                 reposition: Sequence[Optional[dict[str, Any]]] = ...,
+                 report_crlb: bool = False) -> None: ...
     def replace(self, **kwargs: Any) -> ProcedureConfig: ...
     def to_dict(self) -> dict[str, Any]: ...
     @classmethod
@@ -287,6 +293,11 @@ class ProcedureConfig:
     observability_tol: float
     iterations: int
     turn_check_rtol: Optional[float]
+    priors: dict[str, Any]
+    """SI names; None = flat, 0.0 = known zero, σ otherwise; ``table``: None or a dict."""
+    noise: dict[str, dict[str, float]]
+    reposition: list[Optional[dict[str, Any]]]
+    report_crlb: bool
     positions: int
 
 class Estimate:
@@ -311,6 +322,15 @@ class Calibration:
     gyro_bias_rad_s: Tuple[Estimate, Estimate, Estimate]
     accel_bias_m_s2: Tuple[Estimate, Estimate, Estimate]
     accel_scale: Tuple[Estimate, Estimate, Estimate]
+    gyro_scale: Tuple[Estimate, Estimate, Estimate]
+    gyro_misalignment_rad: Tuple[Estimate, ...]
+    """Six: xy, xz, yx, yz, zx, zy."""
+    accel_misalignment_rad: Tuple[Estimate, ...]
+    """Six: xy, xz, yx, yz, zx, zy."""
+    gyro_g_sensitivity: Tuple[Estimate, ...]
+    """Nine, row by row [rad/s per m/s²]."""
+    crlb: Optional[dict[str, list[float]]]
+    """The Cramér–Rao bound: the keys of ``cramer_rao_bound``'s result."""
     values: dict[str, F64]
     """NaN where unobservable."""
     observable: dict[str, npt.NDArray[np.bool_]]
@@ -337,11 +357,17 @@ class Procedure:
 
 def calibrate_readings(readings: ArrayLike, config: Optional[ProcedureConfig] = None,
                        duration_s: Optional[ArrayLike] = None, std_err: Optional[ArrayLike] = None,
-                       turns: Optional[Sequence[Optional[Turn]]] = None) -> Calibration: ...
+                       turns: Optional[Sequence[Optional[Turn]]] = None,
+                       t_start_s: Optional[ArrayLike] = None) -> Calibration: ...
 def calibrate_samples(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
                       config: Optional[ProcedureConfig] = None, step_index: Optional[ArrayLike] = None,
                       moving: Optional[ArrayLike] = None, schedule: Optional[Schedule] = None,
                       settle_s: float = 0.0) -> Calibration: ...
+def cramer_rao_bound(config: Optional[ProcedureConfig] = None,
+                     initial_attitude: Union[None, Attitude, ArrayLike] = None,
+                     dwell_s: float = 60.0, turn_s: float = 3.25) -> dict[str, list[float]]: ...
+def monte_carlo_scenario(scenario: Scenario, trials: int, config: Optional[ProcedureConfig] = None,
+                         threads: Optional[int] = None, mode: str = "readings") -> dict[str, Any]: ...
 
 # the paper's experiment
 

@@ -170,6 +170,20 @@ fn lsq_err_msg(e: &LsqError, msg: String) -> PyErr {
     }
 }
 
+impl From<sins_cli::scenario_mc::McError> for Error {
+    fn from(e: sins_cli::scenario_mc::McError) -> Self {
+        use sins_cli::scenario_mc::McError as E;
+        use sins_rig::sim::LevelError;
+        match e {
+            E::Rig(r) | E::Level(LevelError::Rig(r)) => Error::from(r),
+            E::Pipeline(p) | E::Level(LevelError::Pipeline(p)) => Error::from(p),
+            E::Procedure(p) => Error::from(p),
+            E::NoTrials => config(e.to_string()),
+            _ => Error(SinsError::new_err(e.to_string())),
+        }
+    }
+}
+
 /// A [`ShapeError`] with the message `msg`.
 pub fn shape(msg: impl Into<String>) -> Error {
     Error(ShapeError::new_err(msg.into()))

@@ -18,6 +18,7 @@ mod log;
 mod lsq;
 mod procedure;
 mod rig;
+mod scenario_mc;
 mod two_vector;
 
 use pyo3::prelude::*;
@@ -57,6 +58,7 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     rig::register(m)?;
     procedure::register(m)?;
     experiment::register(m)?;
+    scenario_mc::register(m)?;
     log::register(m)?;
     Ok(())
 }

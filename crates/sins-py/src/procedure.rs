@@ -2,8 +2,9 @@
 //! samples (`sins_core::pipeline`): `ProcedureConfig`, `Procedure` (fed position by position),
 //! the `Calibration` result, `calibrate_readings` and `calibrate_samples`.
 //!
-//! `ProcedureConfig` has no serde form (sins-core is `no_std`): it is built from keyword
-//! arguments over the Rust defaults and pickles through `to_dict` / `from_dict`.
+//! `ProcedureConfig` is built from keyword arguments over the Rust defaults and pickles through
+//! `to_dict` / `from_dict`; its nested option structs (`priors`, `noise`, `reposition`) go
+//! through the core's serde layout (a dict of the JSON form, SI names).
 
 use nalgebra::Vector3;
 use numpy::PyArray1;
@@ -14,8 +15,9 @@ use sins_core::pipeline::{
     calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
 use sins_core::procedure::{
-    Calibration, Estimate, ObservationModel, PositionTag, Procedure, ProcedureConfig, Series,
-    SeriesDiagnostics, TurnSource,
+    cramer_rao_bound as core_crlb, Bound as CrlbBound, Calibration, Design, Estimate,
+    ObservationModel, PositionTag, Priors, Procedure, ProcedureConfig, Series, SeriesDiagnostics,
+    TurnSource,
 };
 use sins_core::sample::ImuSample;
 
@@ -26,7 +28,7 @@ use crate::errors::{
     Result, SinsError,
 };
 use crate::frame::{frame_arg, PyLocalFrame, PySite};
-use crate::rig::PySchedule;
+use crate::rig::{dumps, loads, to_json, PySchedule};
 
 impl From<PipelineError> for Error {
     fn from(e: PipelineError) -> Self {
@@ -48,11 +50,24 @@ impl From<PipelineError> for Error {
 }
 
 fn model_name(m: ObservationModel) -> &'static str {
-    match m {
-        ObservationModel::Paper => "paper",
-        ObservationModel::Consistent => "consistent",
-        ObservationModel::Joint => "joint",
-    }
+    m.as_str()
+}
+
+/// A core serde type from a Python value of its JSON layout (a dict), a `ConfigError` naming
+/// the field on failure (unknown keys, wrong types).
+fn from_py<T: serde::de::DeserializeOwned>(v: &Bound<'_, PyAny>, key: &str) -> Result<T> {
+    let text = dumps(v).map_err(|_| {
+        config(format!(
+            "ProcedureConfig.{key}: expected a dict of plain values, got {}",
+            repr(v)
+        ))
+    })?;
+    serde_json::from_str(&text).map_err(|e| config(format!("ProcedureConfig.{key}: {e}")))
+}
+
+/// A core serde type as a plain Python value (its JSON layout).
+pub(crate) fn to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> Result<Bound<'py, PyAny>> {
+    loads(py, &to_json(v)?)
 }
 
 fn turns_name(t: TurnSource) -> &'static str {
@@ -80,7 +95,7 @@ fn repr(v: &Bound<'_, PyAny>) -> String {
     v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
 }
 
-const FIELDS: [&str; 18] = [
+const FIELDS: [&str; 22] = [
     "site",
     "model",
     "delta_rad",
@@ -99,6 +114,10 @@ const FIELDS: [&str; 18] = [
     "observability_tol",
     "iterations",
     "turn_check_rtol",
+    "priors",
+    "noise",
+    "reposition",
+    "report_crlb",
 ];
 
 /// Sets one field of `cfg` from a Python value.
@@ -133,17 +152,12 @@ fn set_field(cfg: &mut ProcedureConfig, key: &str, v: &Bound<'_, PyAny>) -> Resu
             }
         }
         "model" => {
-            let s: String = field(v, key, "'paper', 'consistent' or 'joint'")?;
-            cfg.model = match s.to_ascii_lowercase().as_str() {
-                "paper" => ObservationModel::Paper,
-                "consistent" => ObservationModel::Consistent,
-                "joint" => ObservationModel::Joint,
-                _ => {
-                    return Err(config(format!(
-                    "ProcedureConfig.model: expected 'paper', 'consistent' or 'joint', got {s:?}"
-                )))
-                }
-            }
+            let s: String = field(v, key, "'joint', 'paper' or 'consistent'")?;
+            cfg.model = s.to_ascii_lowercase().parse().map_err(|_| {
+                config(format!(
+                    "ProcedureConfig.model: expected 'joint', 'paper' or 'consistent', got {s:?}"
+                ))
+            })?;
         }
         "turns" => {
             let s: String = field(v, key, "'commanded' or 'measured'")?;
@@ -196,6 +210,22 @@ fn set_field(cfg: &mut ProcedureConfig, key: &str, v: &Bound<'_, PyAny>) -> Resu
         "observability_tol" => cfg.observability_tol = field(v, key, "a float")?,
         "iterations" => cfg.iterations = field(v, key, "a non-negative int")?,
         "turn_check_rtol" => cfg.turn_check_rtol = field(v, key, "a float or None")?,
+        "priors" => {
+            cfg.priors = if v.is_none() {
+                Priors::none()
+            } else {
+                from_py(v, key)?
+            }
+        }
+        "noise" => {
+            cfg.noise = if v.is_none() {
+                ProcedureConfig::default().noise
+            } else {
+                from_py(v, key)?
+            }
+        }
+        "reposition" => cfg.reposition = from_py(v, key)?,
+        "report_crlb" => cfg.report_crlb = field(v, key, "a bool")?,
         _ => {
             return Err(config(format!(
                 "ProcedureConfig: unknown field {key:?}; the fields are {}",
@@ -217,16 +247,19 @@ fn with_kwargs(
             set_field(&mut cfg, &k, &v)?;
         }
     }
-    Procedure::new(cfg)?;
+    cfg.validate()?;
     Ok(cfg)
 }
 
 /// Options of the procedure; every field a keyword argument, the defaults the paper's
-/// (δ = π/8, n = 4, Q = I, φ = 60°, the consistent model, commanded turns, ONHE).
+/// (δ = π/8, n = 4, Q = I, φ = 60°, commanded turns, ONHE) and the joint model. A scenario's
+/// datasheet and rig fill the priors and noise: ``Scenario.procedure_config(base)``.
 ///
 /// Args:
 ///     site: Site (or a dict with latitude_rad [rad], height_m [m], gravity_m_s2 [m/s²]).
-///     model: "paper" (eqs. 7, 13 with Greville's pseudo-inverse) or "consistent" (all series
+///     model: "joint" (the default: one MAP problem over every position, the initial attitude
+///         carried through the turns, datasheet priors, readings weighted by ``noise``),
+///         "paper" (eqs. 7, 13 with Greville's pseudo-inverse) or "consistent" (all series
 ///         in one problem with the full attitude error of every series).
 ///     delta_rad: turn angle δ of every turn [rad].
 ///     n_turns: turns per series n (1..16).
@@ -248,6 +281,20 @@ fn with_kwargs(
 ///     iterations: Gauss–Newton relinearisations of the consistent model (1..20).
 ///     turn_check_rtol: relative tolerance of the check that every turn happened; None skips
 ///         the check.
+///     priors: dict of the prior σ of every error term, SI names (missing keys keep the
+///         defaults of ``Priors::none``; None resets them): gyro_bias_rad_s, gyro_scale,
+///         gyro_misalignment_rad, gyro_g_sensitivity_rad_s_per_m_s2, accel_bias_m_s2,
+///         accel_scale, accel_misalignment_rad — each None (flat: estimated from the data
+///         alone), 0.0 (known zero, not estimated) or σ > 0 — and table: None or a dict
+///         with per_turn_rad, encoder_rad, scale, axis_rad. ``ImuErrors.priors()`` gives the
+///         datasheet's; multiply datasheet units by the constants (``0.01 * DEG_PER_HOUR``).
+///     noise: dict ``{"gyro": {...}, "accel": {...}}``, each with white_density (rad/√s or
+///         m/s/√s), gauss_markov_sigma, gauss_markov_tau_s [s], random_walk (SI); missing keys
+///         0. ``ImuErrors.sensor_noise()`` gives the datasheet's.
+///     reposition: the turns between series 1→2 and 2→3, a list of two (None or a dict
+///         with axis 0/1/2 and angle_rad).
+///     report_crlb: whether the Paper and Consistent models also report the Cramér–Rao bound
+///         (``crlb``; the joint model always does).
 ///
 /// Raises:
 ///     ConfigError: an unknown field, a value of the wrong type or out of range.
@@ -290,6 +337,10 @@ impl PyProcedureConfig {
         d.set_item("observability_tol", c.observability_tol)?;
         d.set_item("iterations", c.iterations)?;
         d.set_item("turn_check_rtol", c.turn_check_rtol)?;
+        d.set_item("priors", to_py(py, &c.priors)?)?;
+        d.set_item("noise", to_py(py, &c.noise)?)?;
+        d.set_item("reposition", to_py(py, &c.reposition)?)?;
+        d.set_item("report_crlb", c.report_crlb)?;
         Ok(d)
     }
 }
@@ -328,10 +379,33 @@ impl PyProcedureConfig {
     fn site(&self) -> PySite {
         PySite(self.0.site)
     }
-    /// "paper" or "consistent".
+    /// "joint", "paper" or "consistent".
     #[getter]
     fn model(&self) -> &'static str {
         model_name(self.0.model)
+    }
+    /// The priors of the sensor errors and the table (dict, SI names; None = flat, 0 = known
+    /// zero, σ otherwise).
+    #[getter]
+    fn priors<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.0.priors)
+    }
+    /// The noise model of the readings: ``{"gyro": {...}, "accel": {...}}``, each with
+    /// white_density, gauss_markov_sigma, gauss_markov_tau_s, random_walk (SI).
+    #[getter]
+    fn noise<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.0.noise)
+    }
+    /// The turns between series 1→2 and 2→3: a list of two ``{"axis", "angle_rad"}`` or None.
+    #[getter]
+    fn reposition<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.0.reposition)
+    }
+    /// Whether the Paper and Consistent models also report the Cramér–Rao bound (the joint
+    /// model always does).
+    #[getter]
+    fn report_crlb(&self) -> bool {
+        self.0.report_crlb
     }
     /// Turn angle δ [rad].
     #[getter]
@@ -721,7 +795,15 @@ impl PySeriesDiagnostics {
     }
 }
 
-const PARAMS: [&str; 3] = ["gyro_bias_rad_s", "accel_bias_m_s2", "accel_scale"];
+const PARAMS: [&str; 7] = [
+    "gyro_bias_rad_s",
+    "accel_bias_m_s2",
+    "accel_scale",
+    "gyro_scale",
+    "gyro_misalignment_rad",
+    "accel_misalignment_rad",
+    "gyro_g_sensitivity",
+];
 
 /// The result of the procedure: the calibration (per-parameter estimates with their
 /// observability and standard deviation) and the final alignment.
@@ -730,20 +812,31 @@ const PARAMS: [&str; 3] = ["gyro_bias_rad_s", "accel_bias_m_s2", "accel_scale"];
 /// three, ``value`` None when unobservable), and as arrays keyed by parameter name in
 /// ``values`` (NaN where unobservable), ``observable`` (bool) and ``std_dev`` (inf where
 /// unobservable). Sensor axes; gyro biases [rad/s], accelerometer biases [m/s²], scale-factor
-/// errors d11, d22, d33 [1].
+/// errors d11, d22, d33 [1]; the joint model also estimates gyro scale factors [1],
+/// misalignments [rad] (order xy, xz, yx, yz, zx, zy) and the gyro g-sensitivity (3×3 row by
+/// row) [rad/s per m/s²] — ``Estimate(value=None, std_dev=0)`` where the model does not.
+/// ``crlb`` is the Cramér–Rao bound of the data model (a dict, or None).
 #[pyclass(name = "Calibration", module = "sins_py", frozen)]
 #[derive(Clone, Copy)]
 pub struct PyCalibration(pub Calibration);
 
 impl PyCalibration {
-    fn triads(&self) -> [&[Estimate; 3]; 3] {
+    fn triads(&self) -> [&[Estimate]; 7] {
         let c = &self.0;
-        [&c.gyro_bias_rad_s, &c.accel_bias_m_s2, &c.accel_scale]
+        [
+            &c.gyro_bias_rad_s,
+            &c.accel_bias_m_s2,
+            &c.accel_scale,
+            &c.gyro_scale,
+            &c.gyro_misalignment_rad,
+            &c.accel_misalignment_rad,
+            &c.gyro_g_sensitivity,
+        ]
     }
 
     fn per_param<'py, F>(&self, py: Python<'py>, f: F) -> Result<Bound<'py, PyDict>>
     where
-        F: Fn(&[Estimate; 3]) -> Bound<'py, PyAny>,
+        F: Fn(&[Estimate]) -> Bound<'py, PyAny>,
     {
         let d = PyDict::new(py);
         for (name, t) in PARAMS.iter().zip(self.triads()) {
@@ -753,16 +846,42 @@ impl PyCalibration {
     }
 }
 
-fn estimates(py: Python<'_>, e: &[Estimate; 3]) -> Result<Py<PyTuple>> {
+fn estimates(py: Python<'_>, e: &[Estimate]) -> Result<Py<PyTuple>> {
     Ok(PyTuple::new(py, e.iter().map(|e| PyEstimate(*e)))?.unbind())
 }
 
 #[pymethods]
 impl PyCalibration {
-    /// "paper" or "consistent".
+    /// "joint", "paper" or "consistent".
     #[getter]
     fn model(&self) -> &'static str {
         model_name(self.0.model)
+    }
+    /// Gyro scale-factor errors [1]: a tuple of three Estimate.
+    #[getter]
+    fn gyro_scale(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.gyro_scale)
+    }
+    /// Gyro misalignments (xy, xz, yx, yz, zx, zy) [rad]: a tuple of six Estimate.
+    #[getter]
+    fn gyro_misalignment_rad(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.gyro_misalignment_rad)
+    }
+    /// Accelerometer misalignments (xy, xz, yx, yz, zx, zy) [rad]: a tuple of six Estimate.
+    #[getter]
+    fn accel_misalignment_rad(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.accel_misalignment_rad)
+    }
+    /// Gyro g-sensitivity G (row by row) [rad/s per m/s²]: a tuple of nine Estimate.
+    #[getter]
+    fn gyro_g_sensitivity(&self, py: Python<'_>) -> Result<Py<PyTuple>> {
+        estimates(py, &self.0.gyro_g_sensitivity)
+    }
+    /// The Cramér–Rao bound of the data model (see ``cramer_rao_bound``), None when not
+    /// reported.
+    #[getter]
+    fn crlb<'py>(&self, py: Python<'py>) -> Result<Option<Bound<'py, PyDict>>> {
+        self.0.crlb.as_ref().map(|b| bound_dict(py, b)).transpose()
     }
     /// Gyro biases Δω in sensor axes [rad/s]: a tuple of three Estimate.
     #[getter]
@@ -878,6 +997,7 @@ impl PyCalibration {
             l.append(s.to_dict(py)?)?;
         }
         d.set_item("series", l)?;
+        d.set_item("crlb", self.crlb(py)?)?;
         Ok(d)
     }
 
@@ -893,6 +1013,76 @@ impl PyCalibration {
     }
 }
 
+/// The bound as a dict with the field names of `sins_core::procedure::Bound` (lists of floats,
+/// inf kept: JSON would turn it into None).
+fn bound_dict<'py>(py: Python<'py>, b: &CrlbBound) -> Result<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("gyro_bias_rad_s", b.gyro_bias_rad_s.to_vec())?;
+    d.set_item("accel_bias_m_s2", b.accel_bias_m_s2.to_vec())?;
+    d.set_item("accel_scale", b.accel_scale.to_vec())?;
+    d.set_item("gyro_scale", b.gyro_scale.to_vec())?;
+    d.set_item("gyro_misalignment_rad", b.gyro_misalignment_rad.to_vec())?;
+    d.set_item("accel_misalignment_rad", b.accel_misalignment_rad.to_vec())?;
+    d.set_item("gyro_g_sensitivity", b.gyro_g_sensitivity.to_vec())?;
+    d.set_item(
+        "attitude_error_std_rad",
+        b.attitude_error_std_rad.iter().copied().collect::<Vec<_>>(),
+    )?;
+    let e = b.euler_std;
+    d.set_item("euler_std", vec![e.heading_rad, e.pitch_rad, e.roll_rad])?;
+    Ok(d)
+}
+
+/// The Cramér–Rao bound of the procedure configured by ``config`` without data: what any
+/// unbiased estimator can reach on that schedule (δ, n, series 3, repositioning), with that
+/// IMU (``priors``, ``noise``, quanta), table accuracy (``priors["table"]``) and site. The
+/// model is always the joint one; ``config.turns`` says whether the turns are commanded or
+/// gyro-measured. Runs with the GIL released.
+///
+/// Args:
+///     config: ProcedureConfig, typically ``scenario.procedure_config(...)`` (the defaults
+///         when None: no noise, so a zero bound but for the priors).
+///     initial_attitude: the true DCM C (ONHE → sensor) at series 1 position 0, (3, 3) or an
+///         Attitude; the identity when None.
+///     dwell_s: the averaged time at every position [s].
+///     turn_s: the duration of one turn of a series [s].
+///
+/// Returns:
+///     dict with gyro_bias_rad_s (3), accel_bias_m_s2 (3), accel_scale (3), gyro_scale (3),
+///     gyro_misalignment_rad (6), accel_misalignment_rad (6), gyro_g_sensitivity (9),
+///     attitude_error_std_rad (3, ONHE: north, up, east) and euler_std (heading, pitch, roll)
+///     [rad]: lists of 1σ, 0 for terms the model holds at zero.
+///
+/// Raises:
+///     ConfigError: a bad configuration, dwell or turn duration.
+///     NotRotationError: an initial attitude that is not a rotation.
+///     ProcedureError: a schedule beyond the fixed-size path.
+#[pyfunction]
+#[pyo3(signature = (config = None, initial_attitude = None, dwell_s = 60.0, turn_s = 3.25))]
+pub fn cramer_rao_bound<'py>(
+    py: Python<'py>,
+    config: Option<&PyProcedureConfig>,
+    initial_attitude: Option<&Bound<'py, PyAny>>,
+    dwell_s: f64,
+    turn_s: f64,
+) -> Result<Bound<'py, PyDict>> {
+    let cfg = opt_config(config);
+    let c = match initial_attitude.filter(|a| !a.is_none()) {
+        None => nalgebra::Matrix3::identity(),
+        Some(a) => match a.extract::<PyAttitude>() {
+            Ok(att) => att.0.in_frame(sins_core::frame::LocalFrame::Onhe).dcm(),
+            Err(_) => {
+                let m = mat3(a, "initial_attitude")?;
+                sins_core::attitude::Attitude::from_dcm(sins_core::frame::LocalFrame::Onhe, m)?
+                    .dcm()
+            }
+        },
+    };
+    let design = Design::new(c, dwell_s, turn_s);
+    let b = py.detach(move || core_crlb(&cfg, &design))?;
+    bound_dict(py, &b)
+}
+
 /// Runs the procedure on per-position mean readings, in the order the procedure expects
 /// them (series 1 positions 0..n, series 2 positions 0..n, then series 3 if configured).
 ///
@@ -906,6 +1096,9 @@ impl PyCalibration {
 ///     std_err: (N, 2, 3) standard errors of the means in the same layout, 0 when None.
 ///     turns: with ``turns="measured"``: a sequence of N measured turns (None for position 0
 ///         of each series), each as ``Procedure.feed`` takes it.
+///     t_start_s: (N,) start of every averaging interval [s] (its end is ``t_start_s +
+///         duration_s``): the joint model's correlated noise terms use these times; laid end
+///         to end when None.
 ///
 /// Returns:
 ///     Calibration.
@@ -915,7 +1108,8 @@ impl PyCalibration {
 ///     NonFiniteError, ProcedureError, DegenerateGeometryError: as ``Procedure.feed`` /
 ///         ``finish`` (the message names the position).
 #[pyfunction]
-#[pyo3(signature = (readings, config = None, duration_s = None, std_err = None, turns = None))]
+#[pyo3(signature = (readings, config = None, duration_s = None, std_err = None, turns = None,
+    t_start_s = None))]
 pub fn calibrate_readings(
     py: Python<'_>,
     readings: &Bound<'_, PyAny>,
@@ -923,6 +1117,7 @@ pub fn calibrate_readings(
     duration_s: Option<&Bound<'_, PyAny>>,
     std_err: Option<&Bound<'_, PyAny>>,
     turns: Option<&Bound<'_, PyAny>>,
+    t_start_s: Option<&Bound<'_, PyAny>>,
 ) -> Result<PyCalibration> {
     let cfg = opt_config(config);
     let n = positions(&cfg);
@@ -954,6 +1149,13 @@ pub fn calibrate_readings(
             Ok(a)
         })
         .transpose()?;
+    let starts = t_start_s
+        .map(|t| -> Result<Vec<f64>> {
+            let a = to_arr(t, "t_start_s")?;
+            expect_shape(&a, "t_start_s", &[Some(n)])?;
+            Ok(a.data)
+        })
+        .transpose()?;
     let mut measured: Vec<Option<MeasuredTurn>> = vec![None; n];
     if let Some(t) = turns.filter(|t| !t.is_none()) {
         let items: Vec<Bound<'_, PyAny>> = t
@@ -976,6 +1178,10 @@ pub fn calibrate_readings(
     let mut items = Vec::with_capacity(n);
     for k in 0..n {
         let mut reading = PositionReading::from_means(v(&r, k, 0), v(&r, k, 1), durations[k]);
+        if let Some(t) = &starts {
+            reading.t_start_s = t[k];
+            reading.t_end_s = t[k] + durations[k];
+        }
         if let Some(s) = &se {
             reading.rate_std_err_rad_s = v(s, k, 0);
             reading.specific_force_std_err_m_s2 = v(s, k, 1);
@@ -1166,5 +1372,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCalibration>()?;
     m.add_function(wrap_pyfunction!(calibrate_readings, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate_samples, m)?)?;
+    m.add_function(wrap_pyfunction!(cramer_rao_bound, m)?)?;
     Ok(())
 }

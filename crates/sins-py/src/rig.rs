@@ -7,6 +7,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyType};
+use sins_core::procedure::ProcedureConfig;
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule};
 use sins_rig::sim::{Scenario, Simulator};
@@ -38,17 +39,17 @@ fn json_err(e: serde_json::Error) -> Error {
     Error::from(LogError::new_err(format!("cannot parse json: {e}")))
 }
 
-fn to_json<T: serde::Serialize>(v: &T) -> Result<String> {
+pub(crate) fn to_json<T: serde::Serialize>(v: &T) -> Result<String> {
     serde_json::to_string(v).map_err(json_err)
 }
 
 /// `json.loads(text)`.
-fn loads<'py>(py: Python<'py>, text: &str) -> Result<Bound<'py, PyAny>> {
+pub(crate) fn loads<'py>(py: Python<'py>, text: &str) -> Result<Bound<'py, PyAny>> {
     Ok(py.import("json")?.call_method1("loads", (text,))?)
 }
 
 /// `json.dumps(obj)`.
-fn dumps(obj: &Bound<'_, PyAny>) -> Result<String> {
+pub(crate) fn dumps(obj: &Bound<'_, PyAny>) -> Result<String> {
     Ok(obj
         .py()
         .import("json")?
@@ -168,6 +169,15 @@ serde_class!(PyImuErrors, "ImuErrors", ImuErrors, |v| v.validate(), {
     /// The same errors without the noise processes.
     fn without_noise(&self) -> Self {
         PyImuErrors(self.0.without_noise())
+    }
+    /// The datasheet priors of the estimator (the ``priors`` dict of ``ProcedureConfig``, SI
+    /// names, no table).
+    fn priors<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        loads(py, &to_json(&self.0.priors())?)
+    }
+    /// The noise model of the readings (the ``noise`` dict of ``ProcedureConfig``, SI).
+    fn sensor_noise<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        loads(py, &to_json(&self.0.sensor_noise())?)
     }
 });
 
@@ -300,6 +310,30 @@ serde_class!(PyScenario, "Scenario", Scenario, |v| v.validate(), {
     /// As TOML text.
     fn to_toml(&self) -> Result<String> {
         Ok(self.0.to_toml_string()?)
+    }
+    /// The procedure's configuration for this scenario on top of ``base``: the site, the
+    /// mount, δ, n and series 3 of the schedule, the turns between series, the IMU's quanta,
+    /// its datasheet priors and noise model and the table's accuracy — what an estimator that
+    /// knows the datasheet and the rig is given. ``base`` keeps the model, turn source, output
+    /// frame, tolerances (the defaults when None).
+    ///
+    /// Args:
+    ///     base: ProcedureConfig or None.
+    ///
+    /// Returns:
+    ///     ProcedureConfig.
+    ///
+    /// Raises:
+    ///     ConfigError: a schedule that does not fit the procedure.
+    #[pyo3(signature = (base = None))]
+    fn procedure_config(
+        &self,
+        base: Option<&crate::procedure::PyProcedureConfig>,
+    ) -> Result<crate::procedure::PyProcedureConfig> {
+        let base = base.map_or_else(ProcedureConfig::default, |b| b.0);
+        let cfg = self.0.procedure_config(base)?;
+        cfg.validate()?;
+        Ok(crate::procedure::PyProcedureConfig(cfg))
     }
     /// The same scenario as Monte Carlo trial `trial`.
     fn with_trial(&self, trial: u64) -> Self {

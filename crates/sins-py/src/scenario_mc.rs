@@ -1,0 +1,113 @@
+//! The Monte Carlo of a scenario with noise (`sins_cli::scenario_mc`): the procedure's errors
+//! against the truth, its reported σ and the Cramér–Rao bound, beside the two-vector method.
+
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyInt};
+use sins_cli::scenario_mc::{scenario_monte_carlo, McMode};
+use sins_core::procedure::ProcedureConfig;
+
+use crate::errors::{config as config_err, Result, SinsError};
+use crate::procedure::PyProcedureConfig;
+use crate::rig::{loads, to_json, PyScenario};
+
+/// Most trials one call accepts.
+pub const MAX_TRIALS: u64 = 100_000_000;
+/// Most worker threads one call accepts.
+pub const MAX_THREADS: u64 = 4096;
+
+/// An int argument in `lo..=hi`, a `ConfigError` naming it otherwise (never an OverflowError).
+fn bounded_int(v: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> Result<u64> {
+    let msg = || {
+        config_err(format!(
+            "{name}: expected an int in {lo}..={hi}, got {}",
+            v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+        ))
+    };
+    if !v.is_instance_of::<PyInt>() || v.is_instance_of::<PyBool>() {
+        return Err(msg());
+    }
+    if v.lt(lo)? || v.gt(hi)? {
+        return Err(msg());
+    }
+    Ok(v.extract::<u64>()?)
+}
+
+/// Runs ``trials`` trials of ``scenario`` (trial k is ``scenario.with_trial(k)``) through the
+/// procedure and reports, per parameter and for heading/pitch/roll, the RMS error against the
+/// truth (for slowly varying biases: the truth's mean over the procedure), the mean reported σ
+/// and the mean Cramér–Rao bound, beside the two-vector method on the last position. The same
+/// computation and numbers as ``sins mc --json``; runs on a pool of ``threads`` workers with the
+/// GIL released.
+///
+/// Args:
+///     scenario: Scenario (its seed fixes every trial).
+///     trials: number of trials, 1..=100_000_000.
+///     config: ProcedureConfig used as given; None means
+///         ``scenario.procedure_config(ProcedureConfig(turn_check_rtol=None))`` (the joint
+///         model with the datasheet's priors and noise, commanded turns). Build another with
+///         ``scenario.procedure_config(ProcedureConfig(turns="measured", turn_check_rtol=None))``.
+///     threads: worker threads, 1..=4096; all cores when None. The result does not depend on it.
+///     mode: "readings" (dwell means and measured turns drawn from their exact laws, fast) or
+///         "samples" (the simulator's samples through the filters).
+///
+/// Returns:
+///     dict of the ``sins.mc/1`` report: schema, trials, seed, mode, model, turns, bias_truth,
+///     attitude and parameters (lists of dicts with name, unit, rms, mean_sigma, mean_crlb,
+///     observable_share, in the unit they name), two_vector_rms_arcmin (heading, pitch, roll).
+///     Non-finite numbers are None, as in the JSON.
+///
+/// Raises:
+///     ConfigError: trials, threads or mode out of range, an invalid configuration or a
+///         scenario whose schedule does not fit the procedure.
+///     ProcedureError, DegenerateGeometryError, RankDeficientError: a trial failed.
+#[pyfunction]
+#[pyo3(signature = (scenario, trials, config = None, threads = None, mode = "readings"))]
+pub fn monte_carlo_scenario<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    trials: &Bound<'py, PyAny>,
+    config: Option<&PyProcedureConfig>,
+    threads: Option<&Bound<'py, PyAny>>,
+    mode: &str,
+) -> Result<Bound<'py, PyAny>> {
+    let trials = bounded_int(trials, "trials", 1, MAX_TRIALS)?;
+    let threads = match threads.filter(|t| !t.is_none()) {
+        None => 0,
+        Some(t) => bounded_int(t, "threads", 1, MAX_THREADS)? as usize,
+    };
+    let mode = match mode {
+        "readings" => McMode::Readings,
+        "samples" => McMode::Samples,
+        _ => {
+            return Err(config_err(format!(
+                "mode: expected 'readings' or 'samples', got {mode:?}"
+            )))
+        }
+    };
+    let sc = scenario.0.clone();
+    let cfg = match config {
+        Some(c) => c.0,
+        None => {
+            // The turn check judges δ against the readings' noise; a Monte Carlo of noisy
+            // grades would stop at the first unlucky trial.
+            let base = ProcedureConfig {
+                turn_check_rtol: None,
+                ..Default::default()
+            };
+            sc.procedure_config(base)?
+        }
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SinsError::new_err(format!("cannot start the worker pool: {e}")))?;
+    let report =
+        py.detach(move || pool.install(|| scenario_monte_carlo(&sc, &cfg, trials, mode, &|_| {})))?;
+    loads(py, &to_json(&report)?)
+}
+
+/// Adds the Monte Carlo function to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(monte_carlo_scenario, m)?)?;
+    Ok(())
+}
