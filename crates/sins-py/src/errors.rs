@@ -213,3 +213,40 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ProcedureError", py.get_type::<ProcedureError>())?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sins_cli::scenario_mc::McError;
+    use sins_core::procedure::ProcedureError as CoreProcedureError;
+
+    fn class_of(e: Error) -> String {
+        Python::attach(|py| {
+            let e: PyErr = e.into();
+            e.get_type(py)
+                .name()
+                .map_or_else(|_| "?".into(), |n| n.to_string())
+        })
+    }
+
+    #[test]
+    fn rust_errors_map_to_the_documented_classes() {
+        Python::initialize();
+        let bad = CoreProcedureError::InvalidConfig {
+            what: "delta_rad",
+            value: 0.0,
+        };
+        assert_eq!(class_of(Error::from(bad)), "ConfigError");
+        assert_eq!(class_of(Error::from(McError::NoTrials)), "ConfigError");
+        assert_eq!(
+            class_of(Error::from(McError::Procedure(bad))),
+            "ConfigError"
+        );
+        assert_eq!(
+            class_of(Error::from(LsqError::NoObservations)),
+            "RankDeficientError"
+        );
+        assert_eq!(class_of(shape("x")), "ShapeError");
+        assert_eq!(class_of(config("x")), "ConfigError");
+    }
+}
