@@ -148,15 +148,12 @@ def test_monte_carlo_at_the_bound_with_honest_sigma(reports, turns):
 
 
 def _same(a, b):
-    """Two reports of the same trials: equal but for the last bits of the sums, which rayon's
-    fold/reduce in sins_cli merges in an order that depends on the work stealing."""
+    """Two reports of the same trials: equal bit for bit (sins_cli sums fixed chunks of trials
+    in trial order, whatever the threads)."""
     fa, fb = _flat(a), _flat(b)
     assert fa.keys() == fb.keys()
     for k, v in fa.items():
-        if isinstance(v, float):
-            assert v == pytest.approx(fb[k], rel=1e-12, abs=0), k
-        else:
-            assert v == fb[k], k
+        assert v == fb[k], k
 
 
 def test_monte_carlo_is_deterministic(reports):

@@ -17,7 +17,7 @@ use nalgebra::{Matrix3, Vector3};
 use sins_core::align::{AlignConfig, AlignMethod, Aligner};
 use sins_core::prelude::*;
 
-/// (dθ [rad], dv [m/s]) per sample in (forward, left, up) axes.
+/// (dθ \[rad\], dv \[m/s\]) per sample in (forward, left, up) axes.
 type Samples = Vec<(Vector3<f64>, Vector3<f64>)>;
 
 const TS_S: f64 = 0.01;

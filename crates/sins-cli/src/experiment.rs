@@ -145,19 +145,19 @@ pub enum Mode {
 /// The conditions of the experiment. `Default` is the paper's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PaperConditions {
-    /// Latitude [deg].
+    /// Latitude \[deg\].
     pub latitude_deg: f64,
-    /// Bound of the gyro biases [deg/h].
+    /// Bound of the gyro biases \[deg/h\].
     pub gyro_bias_deg_h: f64,
-    /// Bound of the accelerometer biases [g].
+    /// Bound of the accelerometer biases \[g\].
     pub accel_bias_g: f64,
-    /// Bound of the accelerometer scale-factor errors [1].
+    /// Bound of the accelerometer scale-factor errors \[1\].
     pub accel_scale: f64,
-    /// Bound of the turntable's angle errors [mrad].
+    /// Bound of the turntable's angle errors \[mrad\].
     pub turn_error_mrad: f64,
-    /// Dwell at every position [s] (no noise: the length only sets the number of samples).
+    /// Dwell at every position \[s\] (no noise: the length only sets the number of samples).
     pub dwell_s: f64,
-    /// Sample rate [Hz].
+    /// Sample rate \[Hz\].
     pub sample_rate_hz: f64,
     /// Monte Carlo trials per turntable-error model.
     pub monte_carlo_trials: usize,
@@ -320,15 +320,15 @@ impl Method {
 /// The errors of one run, or their worst case / RMS over runs.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Errors {
-    /// Azimuth (heading) error [arcmin].
+    /// Azimuth (heading) error \[arcmin\].
     pub azimuth_arcmin: f64,
-    /// Vertical error: the larger of the pitch and roll errors [arcmin].
+    /// Vertical error: the larger of the pitch and roll errors \[arcmin\].
     pub vertical_arcmin: f64,
-    /// Largest gyro-bias calibration error over the three axes [deg/h] (`None` for the
+    /// Largest gyro-bias calibration error over the three axes \[deg/h\] (`None` for the
     /// two-vector method).
     pub gyro_bias_deg_h: Option<f64>,
     /// Largest accelerometer-bias calibration error over the axes orthogonal to the series-2
-    /// turn axis (Y, Z) [g].
+    /// turn axis (Y, Z) \[g\].
     pub accel_bias_g: Option<f64>,
 }
 
@@ -390,11 +390,11 @@ pub fn paper_claims() -> (Errors, Errors) {
 /// The sensor errors of one run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorDraw {
-    /// Gyro biases [rad/s].
+    /// Gyro biases \[rad/s\].
     pub gyro_bias_rad_s: [f64; 3],
-    /// Accelerometer biases [m/s²].
+    /// Accelerometer biases \[m/s²\].
     pub accel_bias_m_s2: [f64; 3],
-    /// Accelerometer scale-factor errors [1].
+    /// Accelerometer scale-factor errors \[1\].
     pub accel_scale: [f64; 3],
 }
 

@@ -145,7 +145,7 @@ pub struct McReport {
     /// Heading, pitch and roll at the last position.
     pub attitude: Vec<QuantityStats>,
     /// The two-vector method on the uncorrected readings of the last position: RMS of
-    /// heading, pitch and roll [arcmin].
+    /// heading, pitch and roll \[arcmin\].
     pub two_vector_rms_arcmin: [f64; 3],
     /// Every sensor parameter the model estimates.
     pub parameters: Vec<QuantityStats>,
@@ -398,21 +398,25 @@ pub fn scenario_monte_carlo(
     sc.validate()?;
     cfg.validate()?;
     let done = std::sync::atomic::AtomicU64::new(0);
-    let sums = (0..trials)
+    // Fixed chunks of trials summed in trial order, the chunks merged in order: the report is
+    // the same bit for bit whatever the number of threads and however rayon schedules them.
+    const CHUNK: u64 = 64;
+    let chunks = trials.div_ceil(CHUNK);
+    let partial = (0..chunks)
         .into_par_iter()
-        .fold(
-            || Ok::<_, McError>((Sums::default(), Procedure::new(*cfg)?)),
-            |acc, k| {
-                let (mut s, mut p) = acc?;
+        .map(|c| -> Result<Sums, McError> {
+            let mut p = Procedure::new(*cfg)?;
+            let mut s = Sums::default();
+            for k in c * CHUNK..((c + 1) * CHUNK).min(trials) {
                 let (cal, imu, truth) = trial(sc, cfg, mode, k, &mut p)?;
                 s.add(&cal, &imu, &truth);
                 let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 progress(d);
-                Ok((s, p))
-            },
-        )
-        .map(|r| r.map(|(s, _)| s))
-        .try_reduce(Sums::default, |a, b| Ok(a.merge(b)))?;
+            }
+            Ok(s)
+        })
+        .collect::<Result<Vec<Sums>, McError>>()?;
+    let sums = partial.into_iter().fold(Sums::default(), |a, b| a.merge(b));
     let n = sums.n.max(1) as f64;
     let stats = |name: String, unit: &'static str, per: f64, a: &Acc| QuantityStats {
         name,

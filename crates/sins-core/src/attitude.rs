@@ -25,20 +25,20 @@ use crate::error::{check_finite, Error};
 use crate::frame::LocalFrame;
 use crate::math;
 
-/// Heading, pitch and roll [rad] in the convention of the [module docs](self).
+/// Heading, pitch and roll \[rad\] in the convention of the [module docs](self).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Euler {
-    /// Heading ψ, clockwise from north, in (−π, π] [rad].
+    /// Heading ψ, clockwise from north, in (−π, π] \[rad\].
     pub heading_rad: f64,
-    /// Pitch ϑ, nose (x axis) up, in [−π/2, π/2] [rad].
+    /// Pitch ϑ, nose (x axis) up, in \[−π/2, π/2\] \[rad\].
     pub pitch_rad: f64,
-    /// Roll γ, right side (−y axis) down, in (−π, π] [rad].
+    /// Roll γ, right side (−y axis) down, in (−π, π] \[rad\].
     pub roll_rad: f64,
 }
 
 impl Euler {
-    /// Heading, pitch, roll [rad].
+    /// Heading, pitch, roll \[rad\].
     pub fn new(heading_rad: f64, pitch_rad: f64, roll_rad: f64) -> Self {
         Euler {
             heading_rad,
@@ -56,7 +56,7 @@ impl Euler {
         }
     }
 
-    /// As a vector (heading, pitch, roll) [rad].
+    /// As a vector (heading, pitch, roll) \[rad\].
     pub fn to_vector(&self) -> Vector3<f64> {
         Vector3::new(self.heading_rad, self.pitch_rad, self.roll_rad)
     }
@@ -141,7 +141,7 @@ pub struct Attitude {
 
 impl Attitude {
     /// The linear map of [`AttitudeError::euler_error`] at this attitude: Euler-angle errors
-    /// (δψ, δϑ, δγ) [rad] per attitude error Φ (ONHE components) [rad], `M⁻¹` of the Euler
+    /// (δψ, δϑ, δγ) \[rad\] per attitude error Φ (ONHE components) \[rad\], `M⁻¹` of the Euler
     /// kinematics `Φ = δψ ∂Φ/∂ψ + δϑ ∂Φ/∂ϑ + δγ ∂Φ/∂γ`. `None` at pitch ±90° (gimbal lock),
     /// where the kinematics are singular.
     pub fn euler_error_jacobian(&self) -> Option<Matrix3<f64>> {
@@ -274,28 +274,28 @@ impl Attitude {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AttitudeError {
-    /// Φ = (Φ_N, Φ_H, Φ_E) in ONHE components [rad]: about north, up and east.
+    /// Φ = (Φ_N, Φ_H, Φ_E) in ONHE components \[rad\]: about north, up and east.
     pub phi_onhe_rad: Vector3<f64>,
 }
 
 impl AttitudeError {
-    /// About north Φ_N (the paper's Δγ) [rad].
+    /// About north Φ_N (the paper's Δγ) \[rad\].
     pub fn north_rad(&self) -> f64 {
         self.phi_onhe_rad.x
     }
-    /// About the vertical Φ_H (the paper's Δψ in ΔL) [rad]: the azimuth error.
+    /// About the vertical Φ_H (the paper's Δψ in ΔL) \[rad\]: the azimuth error.
     pub fn vertical_rad(&self) -> f64 {
         self.phi_onhe_rad.y
     }
-    /// About east Φ_E (the paper's Δϑ) [rad].
+    /// About east Φ_E (the paper's Δϑ) \[rad\].
     pub fn east_rad(&self) -> f64 {
         self.phi_onhe_rad.z
     }
-    /// The tilt (vertical) error √(Φ_N² + Φ_E²) [rad].
+    /// The tilt (vertical) error √(Φ_N² + Φ_E²) \[rad\].
     pub fn tilt_rad(&self) -> f64 {
         math::hypot(self.phi_onhe_rad.x, self.phi_onhe_rad.z)
     }
-    /// The whole rotation angle |Φ| [rad].
+    /// The whole rotation angle |Φ| \[rad\].
     pub fn angle_rad(&self) -> f64 {
         self.phi_onhe_rad.norm()
     }

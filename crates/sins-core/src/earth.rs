@@ -2,24 +2,24 @@
 
 use crate::math;
 
-/// WGS-84 semi-major axis [m].
+/// WGS-84 semi-major axis \[m\].
 pub const WGS84_A_M: f64 = 6_378_137.0;
-/// WGS-84 flattening [1].
+/// WGS-84 flattening \[1\].
 pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
-/// WGS-84 semi-minor axis [m].
+/// WGS-84 semi-minor axis \[m\].
 pub const WGS84_B_M: f64 = WGS84_A_M * (1.0 - WGS84_F);
-/// WGS-84 first eccentricity squared [1].
+/// WGS-84 first eccentricity squared \[1\].
 pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
-/// WGS-84 geocentric gravitational constant GM [m³/s²].
+/// WGS-84 geocentric gravitational constant GM \[m³/s²\].
 pub const WGS84_GM_M3_S2: f64 = 3.986_004_418e14;
-/// Earth rotation rate (WGS-84) [rad/s]; the paper's ω_з.
+/// Earth rotation rate (WGS-84) \[rad/s\]; the paper's ω_з.
 pub const EARTH_RATE_RAD_S: f64 = 7.292_115e-5;
-/// Normal gravity at the equator (WGS-84) [m/s²].
+/// Normal gravity at the equator (WGS-84) \[m/s²\].
 pub const WGS84_GAMMA_E_M_S2: f64 = 9.780_325_335_9;
-/// Normal gravity at the poles (WGS-84) [m/s²].
+/// Normal gravity at the poles (WGS-84) \[m/s²\].
 pub const WGS84_GAMMA_P_M_S2: f64 = 9.832_184_937_8;
 
-/// Normal gravity [m/s²] at geodetic latitude `latitude_rad` and ellipsoidal height `height_m`.
+/// Normal gravity \[m/s²\] at geodetic latitude `latitude_rad` and ellipsoidal height `height_m`.
 ///
 /// Somigliana's closed formula on the WGS-84 ellipsoid, with the second-order free-air
 /// correction of NIMA TR8350.2 (eq. 4-3) for the height:

@@ -19,19 +19,19 @@ pub enum Error {
     /// The specific force and the angular rate are too close to parallel to define a frame
     /// (at the poles, or with garbage input).
     NearlyParallel {
-        /// The angle between the two vectors [rad] (0 ≤ angle ≤ π/2 taken as the acute angle).
+        /// The angle between the two vectors \[rad\] (0 ≤ angle ≤ π/2 taken as the acute angle).
         angle_rad: f64,
-        /// The smallest acute angle accepted [rad] ([`crate::two_vector::TwoVectorConfig`]).
+        /// The smallest acute angle accepted \[rad\] ([`crate::two_vector::TwoVectorConfig`]).
         min_angle_rad: f64,
     },
     /// The horizontal Earth rate vanishes (or nearly) at this latitude: no azimuth reference.
     PolarLatitude {
-        /// The latitude [rad].
+        /// The latitude \[rad\].
         latitude_rad: f64,
-        /// The largest |latitude| accepted [rad].
+        /// The largest |latitude| accepted \[rad\].
         max_latitude_rad: f64,
     },
-    /// A latitude outside [−π/2, π/2] or a height outside ±100 km.
+    /// A latitude outside \[−π/2, π/2\] or a height outside ±100 km.
     InvalidSite {
         /// Which input.
         what: &'static str,

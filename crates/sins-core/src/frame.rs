@@ -77,11 +77,11 @@ impl LocalFrame {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Site {
-    /// Geodetic latitude φ [rad], positive north.
+    /// Geodetic latitude φ \[rad\], positive north.
     pub latitude_rad: f64,
-    /// Height above the WGS-84 ellipsoid [m].
+    /// Height above the WGS-84 ellipsoid \[m\].
     pub height_m: f64,
-    /// Magnitude of the apparent acceleration (local gravity) g [m/s²].
+    /// Magnitude of the apparent acceleration (local gravity) g \[m/s²\].
     pub gravity_m_s2: f64,
 }
 
@@ -92,7 +92,7 @@ impl Site {
         Self::with_gravity(latitude_rad, height_m, g)
     }
 
-    /// A site with a given gravity magnitude [m/s²] (e.g. a measured value).
+    /// A site with a given gravity magnitude \[m/s²\] (e.g. a measured value).
     pub fn with_gravity(
         latitude_rad: f64,
         height_m: f64,
@@ -124,18 +124,18 @@ impl Site {
     }
 
     /// Apparent acceleration (specific force on a fixed base, `g_n = (0, g, 0)` in ONHE) in
-    /// `frame` [m/s²]: it points up.
+    /// `frame` \[m/s²\]: it points up.
     pub fn specific_force(&self, frame: LocalFrame) -> Vector3<f64> {
         frame.up() * self.gravity_m_s2
     }
 
-    /// Earth rate `ω_n = (Ω cos φ, Ω sin φ, 0)` in ONHE, given in `frame` [rad/s].
+    /// Earth rate `ω_n = (Ω cos φ, Ω sin φ, 0)` in ONHE, given in `frame` \[rad/s\].
     pub fn earth_rate(&self, frame: LocalFrame) -> Vector3<f64> {
         let (s, c) = (math::sin(self.latitude_rad), math::cos(self.latitude_rad));
         frame.from_onhe() * Vector3::new(EARTH_RATE_RAD_S * c, EARTH_RATE_RAD_S * s, 0.0)
     }
 
-    /// Horizontal Earth rate `Ω cos φ` [rad/s].
+    /// Horizontal Earth rate `Ω cos φ` \[rad/s\].
     pub fn horizontal_earth_rate(&self) -> f64 {
         EARTH_RATE_RAD_S * math::cos(self.latitude_rad)
     }

@@ -5,23 +5,23 @@ use nalgebra::Vector3;
 /// One IMU output sample: increments over `[t_s − dt_s, t_s]` in sensor axes.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ImuSample {
-    /// End of the sample interval [s].
+    /// End of the sample interval \[s\].
     pub t_s: f64,
-    /// Length of the sample interval [s].
+    /// Length of the sample interval \[s\].
     pub dt_s: f64,
-    /// Angle increment ∫ω dt in sensor axes [rad].
+    /// Angle increment ∫ω dt in sensor axes \[rad\].
     pub dtheta_rad: Vector3<f64>,
-    /// Velocity increment ∫f dt in sensor axes [m/s].
+    /// Velocity increment ∫f dt in sensor axes \[m/s\].
     pub dv_m_s: Vector3<f64>,
 }
 
 impl ImuSample {
-    /// The mean angular rate over the sample [rad/s].
+    /// The mean angular rate over the sample \[rad/s\].
     pub fn rate_rad_s(&self) -> Vector3<f64> {
         self.dtheta_rad / self.dt_s
     }
 
-    /// The mean specific force over the sample [m/s²].
+    /// The mean specific force over the sample \[m/s²\].
     pub fn specific_force_m_s2(&self) -> Vector3<f64> {
         self.dv_m_s / self.dt_s
     }

@@ -2,8 +2,8 @@
 //! and sculling corrections, in a local-level frame on a fixed site or in an inertial frame.
 //!
 //! # Algorithm
-//! One update per sample `m` with the gyro increment α_m = ∫ω dt [rad] and the accelerometer
-//! increment υ_m = ∫f dt [m/s] of the sample and those of the previous sample (Savage,
+//! One update per sample `m` with the gyro increment α_m = ∫ω dt \[rad\] and the accelerometer
+//! increment υ_m = ∫f dt \[m/s\] of the sample and those of the previous sample (Savage,
 //! *Strapdown Inertial Navigation Integration Algorithm Design*, JGCD 21(1–2), 1998, the
 //! "previous-cycle" two-sample forms; also Savage, *Strapdown Analytics* §7.1.1.1, §7.2.2.2):
 //!
@@ -57,7 +57,7 @@ use crate::error::Error;
 use crate::frame::{LocalFrame, Site};
 use crate::math;
 
-/// The unit quaternion of the rotation vector `phi` [rad] (`exp([φ×])`).
+/// The unit quaternion of the rotation vector `phi` \[rad\] (`exp([φ×])`).
 ///
 /// Below 10 mrad the half-angle functions come from their Taylor series (the truncation,
 /// θ⁶/46080, stays below 3·10⁻¹⁷): per-sample rotations are that small, and the series saves
@@ -88,9 +88,9 @@ pub struct ConingSculling {
 /// One sample's compensated increments (sensor axes at the start of the sample).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Compensated {
-    /// The rotation vector φ_m of the sample [rad]: α_m with the coning correction.
+    /// The rotation vector φ_m of the sample \[rad\]: α_m with the coning correction.
     pub rotation_vector_rad: Vector3<f64>,
-    /// The velocity increment υ_m + ΔV_rot + ΔV_scul [m/s], referred to the sensor axes at the
+    /// The velocity increment υ_m + ΔV_rot + ΔV_scul \[m/s\], referred to the sensor axes at the
     /// start of the sample.
     pub dv_m_s: Vector3<f64>,
 }
@@ -106,8 +106,8 @@ impl ConingSculling {
         *self = Self::default();
     }
 
-    /// Compensates one sample: gyro increment `dtheta_rad` [rad] and velocity increment
-    /// `dv_m_s` [m/s] in sensor axes.
+    /// Compensates one sample: gyro increment `dtheta_rad` \[rad\] and velocity increment
+    /// `dv_m_s` \[m/s\] in sensor axes.
     #[inline]
     pub fn compensate(&mut self, dtheta_rad: &Vector3<f64>, dv_m_s: &Vector3<f64>) -> Compensated {
         let a = dtheta_rad;
@@ -132,9 +132,9 @@ pub struct Strapdown {
     frame: LocalFrame,
     q_nb: UnitQuaternion<f64>,
     v_n: Vector3<f64>,
-    /// Rotation rate of the reference frame ω_inⁿ [rad/s] (zero for an inertial frame).
+    /// Rotation rate of the reference frame ω_inⁿ \[rad/s\] (zero for an inertial frame).
     w_n: Vector3<f64>,
-    /// Gravity (plumb-bob, pointing down) gⁿ [m/s²] (zero for the integration of specific
+    /// Gravity (plumb-bob, pointing down) gⁿ \[m/s²\] (zero for the integration of specific
     /// force in an inertial frame).
     g_n: Vector3<f64>,
     cs: ConingSculling,
@@ -175,8 +175,8 @@ impl Strapdown {
         }
     }
 
-    /// One sample: gyro increment `dtheta_rad` [rad] and velocity increment `dv_m_s` [m/s] in
-    /// sensor axes over `dt_s` [s]. No checks: the caller validates its samples.
+    /// One sample: gyro increment `dtheta_rad` \[rad\] and velocity increment `dv_m_s` \[m/s\] in
+    /// sensor axes over `dt_s` \[s\]. No checks: the caller validates its samples.
     #[inline]
     pub fn update(&mut self, dt_s: f64, dtheta_rad: &Vector3<f64>, dv_m_s: &Vector3<f64>) {
         let c = self.cs.compensate(dtheta_rad, dv_m_s);
@@ -210,7 +210,7 @@ impl Strapdown {
         self.q_nb
     }
 
-    /// The velocity [m/s] in reference axes (for [`Strapdown::inertial`], the integrated
+    /// The velocity \[m/s\] in reference axes (for [`Strapdown::inertial`], the integrated
     /// specific force).
     pub fn velocity_m_s(&self) -> Vector3<f64> {
         self.v_n
@@ -218,7 +218,7 @@ impl Strapdown {
 
     /// Feedback of estimated errors: `phi_rad` is the misalignment of the computed reference
     /// axes (`C_bⁿ,computed = (I − [φ×]) C_bⁿ,true`, reference components) and `dv_m_s` the
-    /// velocity error (computed − true) [m/s]; both are removed.
+    /// velocity error (computed − true) \[m/s\]; both are removed.
     pub fn correct(&mut self, phi_rad: &Vector3<f64>, dv_m_s: &Vector3<f64>) {
         // C_true = (I − [φ×])⁻¹ C_computed = exp([φ×]) C_computed to first order.
         self.q_nb = quaternion_from_rotation_vector(phi_rad) * self.q_nb;

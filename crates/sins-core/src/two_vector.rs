@@ -23,7 +23,7 @@ use crate::math;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default))]
 pub struct TwoVectorConfig {
-    /// The smallest accepted acute angle between `f_s` and `ω_s` [rad]. On a fixed base the angle
+    /// The smallest accepted acute angle between `f_s` and `ω_s` \[rad\]. On a fixed base the angle
     /// is 90° − |φ|, so the default (0.5°) accepts latitudes up to 89.5°.
     pub min_angle_rad: f64,
 }
@@ -37,7 +37,7 @@ impl Default for TwoVectorConfig {
 }
 
 /// Two-vector alignment (eq. 1): the attitude `C` (`x_s = C x_n`) in `frame` from a specific
-/// force `f_s` [m/s²] and an angular rate `w_s` [rad/s], both in sensor axes.
+/// force `f_s` \[m/s²\] and an angular rate `w_s` \[rad/s\], both in sensor axes.
 ///
 /// Errors: [`Error::NonFinite`], [`Error::ZeroVector`], [`Error::NearlyParallel`] (with the
 /// angle between the vectors). The result is always an orthonormal right-handed DCM.
@@ -115,7 +115,7 @@ pub struct TwoVectorErrors {
 /// `δγ = −δa_E/g`. For other attitudes the Euler errors come from
 /// [`AttitudeError::euler_error`].
 ///
-/// `accel_bias_s` [m/s²] and `gyro_bias_s` [rad/s] are in sensor axes. Errors:
+/// `accel_bias_s` \[m/s²\] and `gyro_bias_s` \[rad/s\] are in sensor axes. Errors:
 /// [`Error::PolarLatitude`] where `cos φ` is below `sin(min_angle_rad)` (no horizontal Earth
 /// rate), [`Error::NonFinite`].
 pub fn two_vector_error_model(
@@ -143,7 +143,7 @@ pub fn two_vector_error_model(
     })
 }
 
-/// The linear map of [`two_vector_error_model`]: the attitude error Φ (ONHE components) [rad]
+/// The linear map of [`two_vector_error_model`]: the attitude error Φ (ONHE components) \[rad\]
 /// per sensor-axes accelerometer bias (columns 0..3, per m/s²) and gyro bias (columns 3..6, per
 /// rad/s), at the attitude `truth`: `Φ = J (δa_s, δω_s)`.
 ///

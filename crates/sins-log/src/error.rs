@@ -36,7 +36,7 @@ pub enum LogError {
         record: u64,
         /// The record's opcode.
         opcode: u8,
-        /// The declared length [bytes].
+        /// The declared length \[bytes\].
         length: u64,
         /// The bytes actually available.
         available: u64,
@@ -47,9 +47,9 @@ pub enum LogError {
     TooLarge {
         /// Byte offset of the record.
         offset: u64,
-        /// Its declared size [bytes].
+        /// Its declared size \[bytes\].
         size: u64,
-        /// The limit [bytes].
+        /// The limit \[bytes\].
         limit: u64,
     },
     /// A record's body is malformed (a field runs past its end, bad UTF-8, bad CRC, ...).
@@ -99,9 +99,9 @@ pub enum LogError {
         topic: String,
         /// Index of the offending message on that topic (0-based).
         message: u64,
-        /// The previous message's time [s].
+        /// The previous message's time \[s\].
         previous_s: f64,
-        /// This message's time [s].
+        /// This message's time \[s\].
         t_s: f64,
     },
     /// A line of a text file (PSINS) could not be parsed.

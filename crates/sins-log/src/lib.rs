@@ -6,7 +6,7 @@
 //! # What a session file holds
 //! | topic | schema (`ros2msg`, CDR) | content |
 //! |---|---|---|
-//! | `/imu/data` | `sensor_msgs/msg/Imu` | per sample: `header.stamp` = `t_s`, `frame_id` `"imu"`, `angular_velocity` = Δθ/dt [rad/s], `linear_acceleration` = Δv/dt [m/s²], orientation unknown (`orientation_covariance[0] = -1`), other covariances 0 |
+//! | `/imu/data` | `sensor_msgs/msg/Imu` | per sample: `header.stamp` = `t_s`, `frame_id` `"imu"`, `angular_velocity` = Δθ/dt \[rad/s\], `linear_acceleration` = Δv/dt \[m/s²\], orientation unknown (`orientation_covariance[0] = -1`), other covariances 0 |
 //! | `/imu/increments` | `sins_msgs/msg/ImuIncrement` | the raw increments, exact: `header`, `float64 t_s`, `float64 dt_s`, `geometry_msgs/Vector3 dtheta_rad`, `geometry_msgs/Vector3 dv_m_s` (sensor axes); channel metadata `imu_topic = /imu/data` |
 //! | `/rig/table` | `sins_msgs/msg/TableState` | `t_s`, commanded and measured cumulative angles of the platform axes X, Y, Z (`geometry_msgs/Vector3`, rad), `uint32 step_index`, `uint8 series`, `bool moving` |
 //! | `/sim/truth` | `sins_msgs/msg/Truth` | simulated sessions: attitude `C` (row-major DCM, local frame named), true rate and specific force, biases in force, table angles, step, series, moving |

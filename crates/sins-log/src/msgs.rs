@@ -122,7 +122,7 @@ pub struct Time {
 }
 
 impl Time {
-    /// The nearest representable time to `t_s` [s] (saturating outside the `i32` range).
+    /// The nearest representable time to `t_s` \[s\] (saturating outside the `i32` range).
     pub fn from_secs(t_s: f64) -> Time {
         let sec = t_s.floor();
         let mut ns = ((t_s - sec) * 1e9).round();
@@ -207,11 +207,11 @@ pub struct ImuMsg {
     pub orientation: QuaternionMsg,
     /// Row major.
     pub orientation_covariance: [f64; 9],
-    /// Mean angular rate over the sample, Δθ/dt [rad/s].
+    /// Mean angular rate over the sample, Δθ/dt \[rad/s\].
     pub angular_velocity: Vector3Msg,
     /// Zeros: unknown.
     pub angular_velocity_covariance: [f64; 9],
-    /// Mean specific force over the sample, Δv/dt [m/s²].
+    /// Mean specific force over the sample, Δv/dt \[m/s²\].
     pub linear_acceleration: Vector3Msg,
     /// Zeros: unknown.
     pub linear_acceleration_covariance: [f64; 9],
@@ -222,13 +222,13 @@ pub struct ImuMsg {
 pub struct ImuIncrementMsg {
     /// Stamp = `t_s` rounded to ns.
     pub header: Header,
-    /// End of the sample interval [s].
+    /// End of the sample interval \[s\].
     pub t_s: f64,
-    /// Sample interval [s].
+    /// Sample interval \[s\].
     pub dt_s: f64,
-    /// Angle increment, sensor axes [rad].
+    /// Angle increment, sensor axes \[rad\].
     pub dtheta_rad: Vector3Msg,
-    /// Velocity increment, sensor axes [m/s].
+    /// Velocity increment, sensor axes \[m/s\].
     pub dv_m_s: Vector3Msg,
 }
 
@@ -237,11 +237,11 @@ pub struct ImuIncrementMsg {
 pub struct TableStateMsg {
     /// Stamp from `t_s`.
     pub header: Header,
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
-    /// Commanded cumulative angle per platform axis [rad].
+    /// Commanded cumulative angle per platform axis \[rad\].
     pub angle_commanded_rad: Vector3Msg,
-    /// Measured cumulative angle per platform axis [rad].
+    /// Measured cumulative angle per platform axis \[rad\].
     pub angle_measured_rad: Vector3Msg,
     /// Schedule step index.
     pub step_index: u32,
@@ -256,23 +256,23 @@ pub struct TableStateMsg {
 pub struct TruthMsg {
     /// Stamp from `t_s`.
     pub header: Header,
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
     /// Local-level frame of the attitude.
     pub local_frame: String,
     /// DCM local → sensor, row major.
     pub c_sensor_from_local: [f64; 9],
-    /// True angular rate, sensor axes [rad/s].
+    /// True angular rate, sensor axes \[rad/s\].
     pub rate_s: Vector3Msg,
-    /// True specific force, sensor axes [m/s²].
+    /// True specific force, sensor axes \[m/s²\].
     pub specific_force_s: Vector3Msg,
-    /// Gyro bias, sensor axes [rad/s].
+    /// Gyro bias, sensor axes \[rad/s\].
     pub gyro_bias_rad_s: Vector3Msg,
-    /// Accelerometer bias, sensor axes [m/s²].
+    /// Accelerometer bias, sensor axes \[m/s²\].
     pub accel_bias_m_s2: Vector3Msg,
-    /// Commanded cumulative table angle per platform axis [rad].
+    /// Commanded cumulative table angle per platform axis \[rad\].
     pub table_angle_commanded_rad: Vector3Msg,
-    /// Actual cumulative table angle per platform axis [rad].
+    /// Actual cumulative table angle per platform axis \[rad\].
     pub table_angle_actual_rad: Vector3Msg,
     /// Schedule step index.
     pub step_index: u32,

@@ -15,26 +15,26 @@ use crate::ImuSample;
 /// The three header rows of a PSINS file, in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PsinsHeader {
-    /// Initial pitch, roll, yaw (PSINS: yaw counter-clockwise from north) [rad]; the file may
+    /// Initial pitch, roll, yaw (PSINS: yaw counter-clockwise from north) \[rad\]; the file may
     /// call them inaccurate.
     pub pitch_roll_yaw0_rad: Vector3<f64>,
-    /// Initial velocity east, north, up [m/s].
+    /// Initial velocity east, north, up \[m/s\].
     pub velocity0_enu_m_s: Vector3<f64>,
-    /// Latitude [rad].
+    /// Latitude \[rad\].
     pub latitude_rad: f64,
-    /// Longitude [rad].
+    /// Longitude \[rad\].
     pub longitude_rad: f64,
-    /// Height [m].
+    /// Height \[m\].
     pub height_m: f64,
-    /// Time of the start [s]; sample `k` (0-based) ends at `t0_s + (k + 1) ts_s`.
+    /// Time of the start \[s\]; sample `k` (0-based) ends at `t0_s + (k + 1) ts_s`.
     pub t0_s: f64,
-    /// Sampling interval [s] (the file gives ms).
+    /// Sampling interval \[s\] (the file gives ms).
     pub ts_s: f64,
-    /// Gravity the accelerometer LSB is scaled with [m/s²].
+    /// Gravity the accelerometer LSB is scaled with \[m/s²\].
     pub g_m_s2: f64,
-    /// Gyro LSB per axis [rad] (the file gives arcsec).
+    /// Gyro LSB per axis \[rad\] (the file gives arcsec).
     pub gyro_lsb_rad: Vector3<f64>,
-    /// Accelerometer LSB per axis [m/s] (the file gives µg·s).
+    /// Accelerometer LSB per axis \[m/s\] (the file gives µg·s).
     pub accel_lsb_m_s: Vector3<f64>,
 }
 

@@ -411,12 +411,12 @@ pub struct ChannelSummary {
     pub channel: ChannelInfo,
     /// Number of messages.
     pub messages: u64,
-    /// First and last `log_time` [ns].
+    /// First and last `log_time` \[ns\].
     pub log_time_ns: Option<(u64, u64)>,
 }
 
 impl ChannelSummary {
-    /// Mean message rate [Hz] from the count and the time span.
+    /// Mean message rate \[Hz\] from the count and the time span.
     pub fn rate_hz(&self) -> Option<f64> {
         let (a, b) = self.log_time_ns?;
         (self.messages > 1 && b > a).then(|| (self.messages - 1) as f64 / ((b - a) as f64 * 1e-9))
@@ -430,7 +430,7 @@ pub struct AttachmentInfo {
     pub name: String,
     /// Media type.
     pub media_type: String,
-    /// Size [bytes].
+    /// Size \[bytes\].
     pub size: u64,
 }
 
@@ -453,12 +453,12 @@ pub struct LogInfo {
     pub has_summary: bool,
     /// Number of message-index records.
     pub message_indexes: u64,
-    /// File size [bytes].
+    /// File size \[bytes\].
     pub file_bytes: u64,
 }
 
 impl LogInfo {
-    /// The first and last `log_time` over all channels [ns].
+    /// The first and last `log_time` over all channels \[ns\].
     pub fn time_span_ns(&self) -> Option<(u64, u64)> {
         self.channels
             .iter()

@@ -17,9 +17,9 @@ use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
 use crate::error::LogError;
 
-/// Largest record (or chunk-inner record) the reader loads [bytes].
+/// Largest record (or chunk-inner record) the reader loads \[bytes\].
 pub const MAX_RECORD_BYTES: u64 = 256 << 20;
-/// Largest decompressed chunk the reader accepts [bytes].
+/// Largest decompressed chunk the reader accepts \[bytes\].
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
 
 const OPCODE_LEN: u64 = 9;

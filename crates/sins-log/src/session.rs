@@ -8,11 +8,11 @@ use sins_core::attitude::Attitude;
 /// The turntable at one instant, as logged on [`TABLE_TOPIC`](crate::TABLE_TOPIC).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TableRecord {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
-    /// Commanded cumulative angle of the platform axes X, Y, Z [rad].
+    /// Commanded cumulative angle of the platform axes X, Y, Z \[rad\].
     pub angle_commanded_rad: Vector3<f64>,
-    /// Measured (realised) cumulative angle of the platform axes X, Y, Z [rad].
+    /// Measured (realised) cumulative angle of the platform axes X, Y, Z \[rad\].
     pub angle_measured_rad: Vector3<f64>,
     /// Index of the schedule step in force.
     pub step_index: usize,
@@ -25,21 +25,21 @@ pub struct TableRecord {
 /// The simulator's truth beside a sample, as logged on [`TRUTH_TOPIC`](crate::TRUTH_TOPIC).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TruthRecord {
-    /// End of the sample interval [s].
+    /// End of the sample interval \[s\].
     pub t_s: f64,
     /// The true attitude `C` (local frame → sensor) at `t_s`.
     pub attitude: Attitude,
-    /// The true inertial angular rate in sensor axes [rad/s].
+    /// The true inertial angular rate in sensor axes \[rad/s\].
     pub rate_s: Vector3<f64>,
-    /// The true specific force in sensor axes [m/s²].
+    /// The true specific force in sensor axes \[m/s²\].
     pub specific_force_s: Vector3<f64>,
-    /// The gyro bias in force during the sample [rad/s].
+    /// The gyro bias in force during the sample \[rad/s\].
     pub gyro_bias_rad_s: Vector3<f64>,
-    /// The accelerometer bias in force during the sample [m/s²].
+    /// The accelerometer bias in force during the sample \[m/s²\].
     pub accel_bias_m_s2: Vector3<f64>,
-    /// Commanded cumulative angle of each platform axis X, Y, Z [rad].
+    /// Commanded cumulative angle of each platform axis X, Y, Z \[rad\].
     pub table_angle_commanded_rad: Vector3<f64>,
-    /// Realised cumulative angle of each platform axis X, Y, Z [rad].
+    /// Realised cumulative angle of each platform axis X, Y, Z \[rad\].
     pub table_angle_actual_rad: Vector3<f64>,
     /// Index of the schedule step in force.
     pub step_index: usize,
@@ -59,6 +59,6 @@ pub struct ScenarioRecord {
     pub seed: u64,
     /// Its trial number.
     pub trial: u64,
-    /// The simulated length [s], when known.
+    /// The simulated length \[s\], when known.
     pub duration_s: Option<f64>,
 }

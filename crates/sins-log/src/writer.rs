@@ -44,7 +44,7 @@ pub enum Compression {
 pub struct WriterOptions {
     /// Chunk compression.
     pub compression: Compression,
-    /// Target uncompressed chunk size [bytes].
+    /// Target uncompressed chunk size \[bytes\].
     pub chunk_size: u64,
 }
 

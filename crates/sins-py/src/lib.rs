@@ -4,7 +4,7 @@
 //! Thin wrappers only: every computation is a call into the Rust crates. Arrays come in as any
 //! real numpy array (or sequence), are shape-checked with messages that name the argument and
 //! copied into Rust buffers; long computations run with the GIL released (`Python::detach`).
-//! Rust errors map to subclasses of `sins_py.SinsError` (a `ValueError`), see [`errors`].
+//! Rust errors map to subclasses of `sins_py.SinsError` (a `ValueError`), see the `errors` module.
 // Method names are the Python API's (`to_dict`, `from_onhe`) and pickling returns pyo3's nested
 // tuples: Rust's naming and type-complexity conventions do not apply here.
 #![allow(clippy::wrong_self_convention, clippy::type_complexity)]

@@ -42,9 +42,9 @@ use crate::units::*;
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GaussMarkov {
-    /// Stationary standard deviation σ [rad/s for gyros, m/s² for accelerometers].
+    /// Stationary standard deviation σ \[rad/s for gyros, m/s² for accelerometers\].
     pub sigma: f64,
-    /// Correlation time τ [s] (the autocorrelation is σ² e^(−|t|/τ)).
+    /// Correlation time τ \[s\] (the autocorrelation is σ² e^(−|t|/τ)).
     pub tau_s: f64,
 }
 
@@ -59,7 +59,7 @@ impl GaussMarkov {
         self.sigma > 0.0
     }
 
-    /// The theoretical Allan deviation of this process at averaging time `t_s` [s]
+    /// The theoretical Allan deviation of this process at averaging time `t_s` \[s\]
     /// (IEEE Std 952 form: `σ_A² = (2σ²τ/T)(1 − τ/(2T)(3 − 4e^(−T/τ) + e^(−2T/τ)))`).
     pub fn allan_deviation(&self, t_s: f64) -> f64 {
         let (q, tau) = (self.sigma, self.tau_s);
@@ -77,29 +77,29 @@ impl GaussMarkov {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TriadErrors {
-    /// Fixed bias in sensor axes [rad/s | m/s²].
+    /// Fixed bias in sensor axes \[rad/s | m/s²\].
     pub bias: Vector3<f64>,
-    /// Standard deviation of a random turn-on bias drawn per trial, per axis [rad/s | m/s²].
+    /// Standard deviation of a random turn-on bias drawn per trial, per axis \[rad/s | m/s²\].
     pub bias_sigma: f64,
-    /// Fixed scale-factor errors (the diagonal of ΔD) [1].
+    /// Fixed scale-factor errors (the diagonal of ΔD) \[1\].
     pub scale_factor: Vector3<f64>,
-    /// Standard deviation of random scale-factor errors drawn per trial, per axis [1].
+    /// Standard deviation of random scale-factor errors drawn per trial, per axis \[1\].
     pub scale_factor_sigma: f64,
     /// Fixed misalignment / non-orthogonality matrix `M` (added to `I + diag(scale_factor)`;
-    /// normally off-diagonal, a full matrix is allowed) [rad].
+    /// normally off-diagonal, a full matrix is allowed) \[rad\].
     #[serde(with = "mat3_rows")]
     pub misalignment_rad: Matrix3<f64>,
-    /// Standard deviation of random off-diagonal misalignments drawn per trial [rad].
+    /// Standard deviation of random off-diagonal misalignments drawn per trial \[rad\].
     pub misalignment_sigma_rad: f64,
-    /// White-noise density: angle random walk [rad/√s] | velocity random walk [m/s/√s].
+    /// White-noise density: angle random walk \[rad/√s\] | velocity random walk \[m/s/√s\].
     /// The per-sample increment noise is `density·√dt`, the mean-rate noise `density/√dt`.
     pub noise_density: f64,
     /// Bias instability as a first-order Gauss–Markov process.
     pub gauss_markov: GaussMarkov,
-    /// Rate random walk [rad/s/√s] | acceleration random walk [m/s²/√s]: the bias performs a
+    /// Rate random walk \[rad/s/√s\] | acceleration random walk \[m/s²/√s\]: the bias performs a
     /// random walk starting at 0 with increments of standard deviation `random_walk·√dt`.
     pub random_walk: f64,
-    /// Quantum of the output increment [rad | m/s]; 0 = no quantization. The remainder is
+    /// Quantum of the output increment \[rad | m/s\]; 0 = no quantization. The remainder is
     /// carried to the next sample so no angle or velocity is lost.
     pub quantization_lsb: f64,
 }
@@ -205,7 +205,7 @@ pub struct ImuErrors {
     pub gyro: TriadErrors,
     /// Accelerometer triad errors (m/s², m/s/√s, m/s²/√s, m/s).
     pub accel: TriadErrors,
-    /// Gyro g-sensitivity `G` (rate error per specific force, sensor axes) [rad/s per m/s²].
+    /// Gyro g-sensitivity `G` (rate error per specific force, sensor axes) \[rad/s per m/s²\].
     #[serde(with = "mat3_rows")]
     pub gyro_g_sensitivity_rad_s_per_m_s2: Matrix3<f64>,
 }
@@ -225,8 +225,8 @@ impl ImuErrors {
         })
     }
 
-    /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` [rad/s] and specific force
-    /// `f_s` [m/s²] in sensor axes, with the constant terms only (fixed bias, scale factor,
+    /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` \[rad/s\] and specific force
+    /// `f_s` \[m/s²\] in sensor axes, with the constant terms only (fixed bias, scale factor,
     /// misalignment, g-sensitivity): `ω̃ = K_g ω + b_g + G f`, `f̃ = K_a f + b_a`.
     ///
     /// The random turn-on parts (`*_sigma`) are not included: call this on a realised model.
@@ -400,117 +400,117 @@ impl ImuErrors {
 
     // ---- builders in datasheet units ----
 
-    /// Fixed gyro bias [deg/h] in sensor axes.
+    /// Fixed gyro bias \[deg/h\] in sensor axes.
     pub fn gyro_bias_deg_h(mut self, b: Vector3<f64>) -> Self {
         self.gyro.bias = b * DEG_PER_HOUR;
         self
     }
-    /// Random turn-on gyro bias, 1σ per axis [deg/h].
+    /// Random turn-on gyro bias, 1σ per axis \[deg/h\].
     pub fn gyro_bias_sigma_deg_h(mut self, sigma: f64) -> Self {
         self.gyro.bias_sigma = sigma * DEG_PER_HOUR;
         self
     }
-    /// Fixed gyro scale-factor errors [ppm].
+    /// Fixed gyro scale-factor errors \[ppm\].
     pub fn gyro_scale_factor_ppm(mut self, sf: Vector3<f64>) -> Self {
         self.gyro.scale_factor = sf * PPM;
         self
     }
-    /// Random gyro scale-factor errors, 1σ per axis [ppm].
+    /// Random gyro scale-factor errors, 1σ per axis \[ppm\].
     pub fn gyro_scale_factor_sigma_ppm(mut self, sigma: f64) -> Self {
         self.gyro.scale_factor_sigma = sigma * PPM;
         self
     }
-    /// Fixed gyro misalignment matrix [rad].
+    /// Fixed gyro misalignment matrix \[rad\].
     pub fn gyro_misalignment_rad(mut self, m: Matrix3<f64>) -> Self {
         self.gyro.misalignment_rad = m;
         self
     }
-    /// Random gyro off-diagonal misalignments, 1σ [rad].
+    /// Random gyro off-diagonal misalignments, 1σ \[rad\].
     pub fn gyro_misalignment_sigma_rad(mut self, sigma: f64) -> Self {
         self.gyro.misalignment_sigma_rad = sigma;
         self
     }
-    /// Gyro angle random walk [deg/√h].
+    /// Gyro angle random walk \[deg/√h\].
     pub fn gyro_arw_deg_sqrt_h(mut self, arw: f64) -> Self {
         self.gyro.noise_density = arw * DEG_PER_SQRT_HOUR;
         self
     }
-    /// Gyro rate-noise density [deg/s/√Hz] (the same physical term as the ARW).
+    /// Gyro rate-noise density \[deg/s/√Hz\] (the same physical term as the ARW).
     pub fn gyro_noise_deg_s_sqrt_hz(mut self, nd: f64) -> Self {
         self.gyro.noise_density = nd * DEG_PER_S_PER_SQRT_HZ;
         self
     }
-    /// Gyro bias instability as a Gauss–Markov process with σ [deg/h] and τ [s].
+    /// Gyro bias instability as a Gauss–Markov process with σ \[deg/h\] and τ \[s\].
     pub fn gyro_bias_instability_deg_h(mut self, sigma: f64, tau_s: f64) -> Self {
         self.gyro.gauss_markov = GaussMarkov::new(sigma * DEG_PER_HOUR, tau_s);
         self
     }
-    /// Gyro rate random walk [deg/h/√h].
+    /// Gyro rate random walk \[deg/h/√h\].
     pub fn gyro_rrw_deg_h_sqrt_h(mut self, rrw: f64) -> Self {
         self.gyro.random_walk = rrw * DEG_PER_HOUR_PER_SQRT_HOUR;
         self
     }
-    /// Quantum of the gyro angle increment [rad].
+    /// Quantum of the gyro angle increment \[rad\].
     pub fn gyro_quantization_rad(mut self, lsb: f64) -> Self {
         self.gyro.quantization_lsb = lsb;
         self
     }
-    /// Gyro g-sensitivity matrix [deg/h per g] (g = [`G0`]).
+    /// Gyro g-sensitivity matrix \[deg/h per g\] (g = [`G0`]).
     pub fn gyro_g_sensitivity_deg_h_per_g(mut self, g: Matrix3<f64>) -> Self {
         self.gyro_g_sensitivity_rad_s_per_m_s2 = g * (DEG_PER_HOUR / G0);
         self
     }
-    /// Fixed accelerometer bias [µg] in sensor axes.
+    /// Fixed accelerometer bias \[µg\] in sensor axes.
     pub fn accel_bias_ug(mut self, b: Vector3<f64>) -> Self {
         self.accel.bias = b * MICRO_G;
         self
     }
-    /// Random turn-on accelerometer bias, 1σ per axis [µg].
+    /// Random turn-on accelerometer bias, 1σ per axis \[µg\].
     pub fn accel_bias_sigma_ug(mut self, sigma: f64) -> Self {
         self.accel.bias_sigma = sigma * MICRO_G;
         self
     }
-    /// Fixed accelerometer scale-factor errors [ppm].
+    /// Fixed accelerometer scale-factor errors \[ppm\].
     pub fn accel_scale_factor_ppm(mut self, sf: Vector3<f64>) -> Self {
         self.accel.scale_factor = sf * PPM;
         self
     }
-    /// Random accelerometer scale-factor errors, 1σ per axis [ppm].
+    /// Random accelerometer scale-factor errors, 1σ per axis \[ppm\].
     pub fn accel_scale_factor_sigma_ppm(mut self, sigma: f64) -> Self {
         self.accel.scale_factor_sigma = sigma * PPM;
         self
     }
-    /// Fixed accelerometer misalignment matrix [rad].
+    /// Fixed accelerometer misalignment matrix \[rad\].
     pub fn accel_misalignment_rad(mut self, m: Matrix3<f64>) -> Self {
         self.accel.misalignment_rad = m;
         self
     }
-    /// Random accelerometer off-diagonal misalignments, 1σ [rad].
+    /// Random accelerometer off-diagonal misalignments, 1σ \[rad\].
     pub fn accel_misalignment_sigma_rad(mut self, sigma: f64) -> Self {
         self.accel.misalignment_sigma_rad = sigma;
         self
     }
-    /// Accelerometer velocity random walk [µg/√Hz].
+    /// Accelerometer velocity random walk \[µg/√Hz\].
     pub fn accel_vrw_ug_sqrt_hz(mut self, vrw: f64) -> Self {
         self.accel.noise_density = vrw * MICRO_G_PER_SQRT_HZ;
         self
     }
-    /// Accelerometer velocity random walk [m/s/√h].
+    /// Accelerometer velocity random walk \[m/s/√h\].
     pub fn accel_vrw_m_s_sqrt_h(mut self, vrw: f64) -> Self {
         self.accel.noise_density = vrw * M_S_PER_SQRT_HOUR;
         self
     }
-    /// Accelerometer bias instability as a Gauss–Markov process with σ [µg] and τ [s].
+    /// Accelerometer bias instability as a Gauss–Markov process with σ \[µg\] and τ \[s\].
     pub fn accel_bias_instability_ug(mut self, sigma: f64, tau_s: f64) -> Self {
         self.accel.gauss_markov = GaussMarkov::new(sigma * MICRO_G, tau_s);
         self
     }
-    /// Accelerometer acceleration random walk [µg/√h].
+    /// Accelerometer acceleration random walk \[µg/√h\].
     pub fn accel_arw_ug_sqrt_h(mut self, arw: f64) -> Self {
         self.accel.random_walk = arw * MICRO_G_PER_SQRT_HOUR;
         self
     }
-    /// Quantum of the accelerometer velocity increment [m/s].
+    /// Quantum of the accelerometer velocity increment \[m/s\].
     pub fn accel_quantization_m_s(mut self, lsb: f64) -> Self {
         self.accel.quantization_lsb = lsb;
         self
@@ -521,21 +521,21 @@ impl ImuErrors {
 /// `f̃ = K_a f + b_a`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeanModel {
-    /// `K_g = I + diag(scale_factor) + misalignment` of the gyros [1].
+    /// `K_g = I + diag(scale_factor) + misalignment` of the gyros \[1\].
     pub k_gyro: Matrix3<f64>,
-    /// Gyro bias [rad/s].
+    /// Gyro bias \[rad/s\].
     pub gyro_bias: Vector3<f64>,
-    /// Gyro g-sensitivity [rad/s per m/s²].
+    /// Gyro g-sensitivity \[rad/s per m/s²\].
     pub g_sensitivity: Matrix3<f64>,
-    /// `K_a` of the accelerometers [1].
+    /// `K_a` of the accelerometers \[1\].
     pub k_accel: Matrix3<f64>,
-    /// Accelerometer bias [m/s²].
+    /// Accelerometer bias \[m/s²\].
     pub accel_bias: Vector3<f64>,
 }
 
 impl MeanModel {
-    /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` [rad/s] and specific
-    /// force `f_s` [m/s²] in sensor axes: the numbers of [`ImuErrors::apply_mean`], bit for bit.
+    /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` \[rad/s\] and specific
+    /// force `f_s` \[m/s²\] in sensor axes: the numbers of [`ImuErrors::apply_mean`], bit for bit.
     #[inline]
     pub fn apply(&self, w_s: &Vector3<f64>, f_s: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         let w = self.k_gyro * w_s + self.gyro_bias + self.g_sensitivity * f_s;

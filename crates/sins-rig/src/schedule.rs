@@ -139,7 +139,7 @@ pub const NO_SERIES: SeriesTag = SeriesTag::NONE;
 pub enum Step {
     /// The table stands still.
     Dwell {
-        /// How long [s].
+        /// How long \[s\].
         duration_s: f64,
         /// Calibration series this static interval belongs to.
         series: SeriesTag,
@@ -148,7 +148,7 @@ pub enum Step {
     Turn {
         /// The platform axis turned about.
         axis: PlatformAxis,
-        /// The commanded angle [rad], right-handed about `axis`.
+        /// The commanded angle \[rad\], right-handed about `axis`.
         angle_rad: f64,
         /// Calibration series this turn belongs to.
         series: SeriesTag,
@@ -280,20 +280,20 @@ impl From<Step> for StepRepr {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PaperSchedule {
-    /// The angle of each turn δ [rad] (paper: π/8).
+    /// The angle of each turn δ \[rad\] (paper: π/8).
     pub delta_rad: f64,
     /// Turns per series n (paper: 4).
     pub n: u32,
-    /// Dwell at every position [s].
+    /// Dwell at every position \[s\].
     pub dwell_s: f64,
     /// Whether to add series 3 (turns about OZ, horizontal after series 2).
     pub series3: bool,
     /// Heading of the platform's OX at the start, relative to west, clockwise seen from above
-    /// [rad] ("close to west" in the paper: a few degrees).
+    /// \[rad\] ("close to west" in the paper: a few degrees).
     pub heading_offset_rad: f64,
-    /// Initial pitch of the platform (OX up) [rad].
+    /// Initial pitch of the platform (OX up) \[rad\].
     pub pitch_offset_rad: f64,
-    /// Initial roll of the platform (OY down) [rad].
+    /// Initial roll of the platform (OY down) \[rad\].
     pub roll_offset_rad: f64,
 }
 
@@ -450,7 +450,7 @@ impl Schedule {
 /// What the procedure needs to know of a schedule ([`Schedule::procedure_shape`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProcedureShape {
-    /// The turn angle δ of series 1 [rad]; `None` when series 1 has no turn about OZ.
+    /// The turn angle δ of series 1 \[rad\]; `None` when series 1 has no turn about OZ.
     pub delta_rad: Option<f64>,
     /// Turns per series n (the number of series-1 turns about OZ; 0 without).
     pub n_turns: usize,

@@ -57,16 +57,16 @@ pub enum InitialPlatform {
     /// convention of [`sins_core::attitude`]. "OX west, OZ up" (the paper's series 1) is heading
     /// −90°, pitch 0, roll 0.
     Euler {
-        /// Heading of OX, clockwise from north [rad].
+        /// Heading of OX, clockwise from north \[rad\].
         heading_rad: f64,
-        /// Pitch, OX up [rad].
+        /// Pitch, OX up \[rad\].
         pitch_rad: f64,
-        /// Roll, OY down [rad].
+        /// Roll, OY down \[rad\].
         roll_rad: f64,
     },
     /// The DCM `P` itself (`x_p = P x_n`, ONHE), rows as written.
     Dcm {
-        /// `P` [1].
+        /// `P` \[1\].
         #[serde(with = "mat3_rows")]
         platform_from_onhe: Matrix3<f64>,
     },
@@ -130,17 +130,17 @@ impl InitialPlatform {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TurntableErrors {
-    /// 1σ of a random, accumulating error of every turn angle [rad].
+    /// 1σ of a random, accumulating error of every turn angle \[rad\].
     pub per_turn_sigma_rad: f64,
-    /// 1σ of a random absolute (encoder) position error at every stop, not accumulating [rad].
+    /// 1σ of a random absolute (encoder) position error at every stop, not accumulating \[rad\].
     pub encoder_sigma_rad: f64,
-    /// Systematic angle-scale error s: the realised angle is `(1 + s)` times the commanded [1].
+    /// Systematic angle-scale error s: the realised angle is `(1 + s)` times the commanded \[1\].
     pub scale_error: f64,
-    /// Fixed errors added to the k-th turn of the schedule (missing entries are 0) [rad].
+    /// Fixed errors added to the k-th turn of the schedule (missing entries are 0) \[rad\].
     pub fixed_turn_errors_rad: Vec<f64>,
-    /// Fixed tilts of the realised X, Y, Z axes toward the next two axes (cyclic) [rad].
+    /// Fixed tilts of the realised X, Y, Z axes toward the next two axes (cyclic) \[rad\].
     pub axis_misalignment_rad: [[f64; 2]; 3],
-    /// Amplitude of the wobble of the platform while it turns [rad].
+    /// Amplitude of the wobble of the platform while it turns \[rad\].
     pub wobble_amplitude_rad: f64,
 }
 
@@ -252,26 +252,26 @@ impl TurntableErrors {
 /// One trial's realised turntable errors: part of the truth.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TurnErrorRealisation {
-    /// Realised minus commanded angle of every turn step, in schedule order [rad].
+    /// Realised minus commanded angle of every turn step, in schedule order \[rad\].
     pub angle_error_rad: Vec<f64>,
-    /// The realised unit axes of platform X, Y, Z in platform axes [1].
+    /// The realised unit axes of platform X, Y, Z in platform axes \[1\].
     pub axes_platform: [Vector3<f64>; 3],
-    /// Wobble amplitude [rad].
+    /// Wobble amplitude \[rad\].
     pub wobble_amplitude_rad: f64,
 }
 
 /// A trapezoidal (or triangular) rate profile for a turn of |angle|.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TurnProfile {
-    /// The magnitude of the commanded angle [rad].
+    /// The magnitude of the commanded angle \[rad\].
     pub angle_rad: f64,
-    /// Angular acceleration [rad/s²].
+    /// Angular acceleration \[rad/s²\].
     pub accel_rad_s2: f64,
-    /// The highest rate reached [rad/s].
+    /// The highest rate reached \[rad/s\].
     pub peak_rate_rad_s: f64,
-    /// Duration of the acceleration (and of the deceleration) phase [s].
+    /// Duration of the acceleration (and of the deceleration) phase \[s\].
     pub t_accel_s: f64,
-    /// Duration of the constant-rate phase [s].
+    /// Duration of the constant-rate phase \[s\].
     pub t_cruise_s: f64,
 }
 
@@ -295,12 +295,12 @@ impl TurnProfile {
         }
     }
 
-    /// Total duration [s].
+    /// Total duration \[s\].
     pub fn duration_s(&self) -> f64 {
         2.0 * self.t_accel_s + self.t_cruise_s
     }
 
-    /// Angle turned [rad] and rate [rad/s] at `t` s after the start (clamped to the turn).
+    /// Angle turned \[rad\] and rate \[rad/s\] at `t` s after the start (clamped to the turn).
     #[inline]
     pub fn at(&self, t: f64) -> (f64, f64) {
         let (ta, tc, al, w) = (
@@ -331,16 +331,16 @@ impl TurnProfile {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Turntable {
-    /// Q: `x_sensor = Q x_platform` [1].
+    /// Q: `x_sensor = Q x_platform` \[1\].
     #[serde(with = "mat3_rows")]
     pub q_sensor_from_platform: Matrix3<f64>,
-    /// Maximum turn rate [rad/s] (> 0).
+    /// Maximum turn rate \[rad/s\] (> 0).
     pub max_rate_rad_s: f64,
-    /// Maximum angular acceleration [rad/s²] (> 0).
+    /// Maximum angular acceleration \[rad/s²\] (> 0).
     pub max_accel_rad_s2: f64,
-    /// Azimuth of the base, clockwise seen from above, added to the initial heading [rad].
+    /// Azimuth of the base, clockwise seen from above, added to the initial heading \[rad\].
     pub base_azimuth_rad: f64,
-    /// Misleveling of the base, right-handed about north and about east [rad].
+    /// Misleveling of the base, right-handed about north and about east \[rad\].
     pub base_misleveling_rad: [f64; 2],
     /// The device's errors.
     pub errors: TurntableErrors,

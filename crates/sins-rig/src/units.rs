@@ -11,9 +11,9 @@ pub use sins_core::units::*;
 
 /// One degree per second per root hertz [rad/s/√Hz = rad/√s] (gyro noise density).
 pub const DEG_PER_S_PER_SQRT_HZ: f64 = DEG;
-/// One micro-g per root hour [m/s²/√s] (acceleration random walk).
+/// One micro-g per root hour \[m/s²/√s\] (acceleration random walk).
 pub const MICRO_G_PER_SQRT_HOUR: f64 = MICRO_G / 60.0;
-/// One metre per second per hour [m/s²] (accelerometer bias in velocity-drift units).
+/// One metre per second per hour \[m/s²\] (accelerometer bias in velocity-drift units).
 pub const M_S_PER_HOUR: f64 = 1.0 / HOUR;
-/// One percent (scale-factor error, cross-axis sensitivity) [1].
+/// One percent (scale-factor error, cross-axis sensitivity) \[1\].
 pub const PERCENT: f64 = 1e-2;

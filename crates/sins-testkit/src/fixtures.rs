@@ -65,7 +65,7 @@ pub struct Strapdown {
 }
 
 impl Strapdown {
-    /// Starts at `c0`, the local-level frame turning at `w_n` [rad/s], steps of `dt` [s].
+    /// Starts at `c0`, the local-level frame turning at `w_n` \[rad/s\], steps of `dt` \[s\].
     pub fn new(c0: Matrix3<f64>, w_n: Vector3<f64>, dt: f64) -> Self {
         Strapdown {
             c: c0,
@@ -73,7 +73,7 @@ impl Strapdown {
             earth_step: exp_so3(&(w_n * dt)),
         }
     }
-    /// One step with the gyro increment `dtheta` [rad] (sensor axes).
+    /// One step with the gyro increment `dtheta` \[rad\] (sensor axes).
     pub fn step(&mut self, dtheta: &Vector3<f64>) {
         let phi = dtheta + self.prev.cross(dtheta) / 12.0;
         self.c = exp_so3(&-phi) * self.c * self.earth_step;
@@ -81,7 +81,7 @@ impl Strapdown {
     }
 }
 
-/// The rotation angle between two DCMs [rad].
+/// The rotation angle between two DCMs \[rad\].
 pub fn angle_between(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
     log_so3(&(a.transpose() * b)).norm()
 }

@@ -10,11 +10,11 @@ use sins_core::procedure::{turn_matrix, PositionTag, ProcedureConfig, Series};
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct SensorErrors {
-    /// Gyro biases, sensor axes [rad/s].
+    /// Gyro biases, sensor axes \[rad/s\].
     pub gyro_bias_rad_s: Vector3<f64>,
-    /// Accelerometer biases, sensor axes [m/s²].
+    /// Accelerometer biases, sensor axes \[m/s²\].
     pub accel_bias_m_s2: Vector3<f64>,
-    /// Accelerometer scale-factor errors [1].
+    /// Accelerometer scale-factor errors \[1\].
     pub accel_scale: Vector3<f64>,
 }
 
@@ -60,7 +60,7 @@ pub struct Position {
 
 /// The positions of the paper's schedule in feeding order: series 1 from `c0`, the
 /// repositioning by 180° about OZ, series 2 about OX, series 3 about OZ when `cfg.series3`.
-/// `turn_error(k)` is the error [rad] of the k-th commanded turn (the repositioning turn has
+/// `turn_error(k)` is the error \[rad\] of the k-th commanded turn (the repositioning turn has
 /// none).
 pub struct PaperReadings<F> {
     cfg: ProcedureConfig,

@@ -31,7 +31,7 @@ pub fn rotation() -> impl Strategy<Value = Matrix3<f64>> {
     (-3.0..3.0f64, -3.0..3.0f64, -3.0..3.0f64).prop_map(|(a, b, c)| exp_so3(&Vector3::new(a, b, c)))
 }
 
-/// A latitude within ±80° [rad].
+/// A latitude within ±80° \[rad\].
 pub fn latitude() -> impl Strategy<Value = f64> {
     (-80.0..80.0f64).prop_map(|d| d * DEG)
 }

@@ -12,9 +12,9 @@ pub enum AlignError {
     SpanTooShort {
         /// The method asked for.
         method: AlignMethod,
-        /// The span fed [s].
+        /// The span fed \[s\].
         span_s: f64,
-        /// The shortest span the method accepts with this configuration [s].
+        /// The shortest span the method accepts with this configuration \[s\].
         min_span_s: f64,
     },
     /// A sample contains NaN or infinity.
@@ -29,7 +29,7 @@ pub enum AlignError {
     AbsurdSample {
         /// Index of the sample in the stream (0-based).
         sample: u64,
-        /// Which quantity (`"dt_s"`, `"angular rate [rad/s]"`, `"specific force [m/s²]"`).
+        /// Which quantity (`"dt_s"`, `"angular rate \[rad/s\]"`, `"specific force \[m/s²\]"`).
         what: &'static str,
         /// Its value (SI; a magnitude for the vectors).
         value: f64,
@@ -45,7 +45,7 @@ pub enum AlignError {
         value: f64,
         /// The bound (SI).
         limit: f64,
-        /// When it was detected, from the start of the span [s].
+        /// When it was detected, from the start of the span \[s\].
         at_s: f64,
     },
     /// A result was asked for of a method that was not run (the Kalman filter runs only when

@@ -39,7 +39,7 @@ use crate::strapdown::Strapdown;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InertialCoarse {
     frame: LocalFrame,
-    /// ω_ieⁿ [rad/s] and its magnitude.
+    /// ω_ieⁿ \[rad/s\] and its magnitude.
     w_n: Vector3<f64>,
     omega: f64,
     /// Unit apparent gravity uⁿ (up), [ω×]u and [ω×]²u.
@@ -49,9 +49,9 @@ pub struct InertialCoarse {
     body: Strapdown,
     t_s: f64,
     samples: u64,
-    /// B = Σ u_k v_kᵀ (u in i0 for unit gravity, v in ib0) [s·m/s].
+    /// B = Σ u_k v_kᵀ (u in i0 for unit gravity, v in ib0) \[s·m/s\].
     b: Matrix3<f64>,
-    /// Σ |u_k|² [s²] and Σ |v_k|² [m²/s²].
+    /// Σ |u_k|² \[s²\] and Σ |v_k|² \[m²/s²\].
     uu: f64,
     vv: f64,
 }
@@ -64,9 +64,9 @@ pub struct InertialSolution {
     /// The attitude at the end of the span (the start carried by the gyros and the Earth's
     /// rotation).
     pub attitude_end: Attitude,
-    /// RMS of `v^{i0} − g* C v^{ib0}` over the samples [m/s]: near zero on a fixed base.
+    /// RMS of `v^{i0} − g* C v^{ib0}` over the samples \[m/s\]: near zero on a fixed base.
     pub residual_rms_m_s: f64,
-    /// The least-squares magnitude of the apparent gravity g* [m/s²].
+    /// The least-squares magnitude of the apparent gravity g* \[m/s²\].
     pub gravity_fit_m_s2: f64,
 }
 
@@ -93,7 +93,7 @@ impl InertialCoarse {
         }
     }
 
-    /// The time since the start of the span [s].
+    /// The time since the start of the span \[s\].
     pub fn elapsed_s(&self) -> f64 {
         self.t_s
     }

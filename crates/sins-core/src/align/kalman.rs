@@ -49,23 +49,23 @@ type M12 = SMatrix<f64, 12, 12>;
 pub struct KalmanSummary {
     /// Measurement updates performed.
     pub updates: u32,
-    /// Length of the fine alignment [s] (the span minus the coarse phase).
+    /// Length of the fine alignment \[s\] (the span minus the coarse phase).
     pub duration_s: f64,
-    /// The heading σ at the start of the fine alignment [rad] (from the configuration).
+    /// The heading σ at the start of the fine alignment \[rad\] (from the configuration).
     pub heading_sigma_start_rad: f64,
     /// RMS of the zero-velocity innovations after the settling time (half of
-    /// [`AlignConfig::min_fine_s`]) [m/s].
+    /// [`AlignConfig::min_fine_s`]) \[m/s\].
     pub innovation_rms_m_s: f64,
     /// Mean normalised innovation squared `zᵀ S⁻¹ z` after the settling time (3 when the
     /// filter's model fits the data; much larger means base motion the model does not have).
     pub nis_mean: f64,
-    /// The estimated gyro bias in sensor axes [rad/s].
+    /// The estimated gyro bias in sensor axes \[rad/s\].
     pub gyro_bias_rad_s: Vector3<f64>,
-    /// Its 1σ [rad/s].
+    /// Its 1σ \[rad/s\].
     pub gyro_bias_sigma_rad_s: Vector3<f64>,
-    /// The estimated accelerometer bias in sensor axes [m/s²].
+    /// The estimated accelerometer bias in sensor axes \[m/s²\].
     pub accel_bias_m_s2: Vector3<f64>,
-    /// Its 1σ [m/s²].
+    /// Its 1σ \[m/s²\].
     pub accel_bias_sigma_m_s2: Vector3<f64>,
 }
 
@@ -75,7 +75,7 @@ pub struct FineAlignment {
     frame: LocalFrame,
     sd: Strapdown,
     p: M12,
-    /// Continuous process-noise densities (diagonal of Q) [SI²/s].
+    /// Continuous process-noise densities (diagonal of Q) \[SI²/s\].
     q: [f64; 4],
     r_m2_s2: f64,
     interval_s: f64,
@@ -83,15 +83,15 @@ pub struct FineAlignment {
     w_n: Vector3<f64>,
     gyro_bias: Vector3<f64>,
     accel_bias: Vector3<f64>,
-    /// Σ C_bⁿ Δv over the current interval [m/s], its length [s], and the time offset of the
-    /// fine alignment within the span [s].
+    /// Σ C_bⁿ Δv over the current interval \[m/s\], its length \[s\], and the time offset of the
+    /// fine alignment within the span \[s\].
     dv_n: Vector3<f64>,
     t_interval_s: f64,
     t_s: f64,
     t_offset_s: f64,
     updates: u32,
     heading_sigma_start_rad: f64,
-    /// Innovation statistics after the settling time: Σ|z|², Σ NIS, count; their start [s].
+    /// Innovation statistics after the settling time: Σ|z|², Σ NIS, count; their start \[s\].
     innov_sq: f64,
     nis: f64,
     stat_n: u32,
@@ -264,14 +264,14 @@ impl FineAlignment {
         self.sd.attitude()
     }
 
-    /// The covariance of the attitude error Φ (ONHE components, the crate's convention) [rad²].
+    /// The covariance of the attitude error Φ (ONHE components, the crate's convention) \[rad²\].
     pub fn attitude_error_covariance_onhe(&self) -> Matrix3<f64> {
         // Φ = −φ rotated to ONHE: the sign does not change a covariance.
         let t = self.frame.to_onhe();
         t * self.p.fixed_view::<3, 3>(0, 0) * t.transpose()
     }
 
-    /// 1σ of heading, pitch and roll at `att` from the attitude covariance [rad].
+    /// 1σ of heading, pitch and roll at `att` from the attitude covariance \[rad\].
     fn std_dev(&self, att: &Attitude) -> Euler {
         euler_std_dev(att, &self.attitude_error_covariance_onhe())
     }
@@ -299,14 +299,14 @@ impl FineAlignment {
         }
     }
 
-    /// The time since the fine alignment started [s].
+    /// The time since the fine alignment started \[s\].
     pub fn elapsed_s(&self) -> f64 {
         self.t_s
     }
 }
 
 /// 1σ of heading, pitch and roll at `att` for an attitude-error covariance `cov_onhe` (Φ in
-/// ONHE components) [rad], through the first-order Euler kinematics.
+/// ONHE components) \[rad\], through the first-order Euler kinematics.
 pub(crate) fn euler_std_dev(att: &Attitude, cov_onhe: &Matrix3<f64>) -> Euler {
     let sd = |c: Matrix3<f64>| {
         Euler::new(

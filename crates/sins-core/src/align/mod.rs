@@ -97,45 +97,45 @@ pub struct AlignConfig {
     /// The local-level frame of the resulting attitude.
     pub frame: LocalFrame,
     /// Length of the inertial-frame coarse phase before the Kalman filter starts, and the
-    /// shortest span of the inertial method [s].
+    /// shortest span of the inertial method \[s\].
     pub coarse_s: f64,
-    /// The shortest Kalman phase [s] (the Kalman method needs `coarse_s + min_fine_s`).
+    /// The shortest Kalman phase \[s\] (the Kalman method needs `coarse_s + min_fine_s`).
     pub min_fine_s: f64,
-    /// The shortest span of the two-vector method [s].
+    /// The shortest span of the two-vector method \[s\].
     pub min_two_vector_s: f64,
-    /// Interval of the Kalman filter's covariance step and zero-velocity update [s].
+    /// Interval of the Kalman filter's covariance step and zero-velocity update \[s\].
     pub update_interval_s: f64,
-    /// Gyro angle random walk [rad/√s] (white rate noise density).
+    /// Gyro angle random walk \[rad/√s\] (white rate noise density).
     pub gyro_arw_rad_sqrt_s: f64,
-    /// Accelerometer velocity random walk [m/s/√s] (white specific-force noise density).
+    /// Accelerometer velocity random walk \[m/s/√s\] (white specific-force noise density).
     pub accel_vrw_m_s_sqrt_s: f64,
-    /// 1σ of the gyro bias, per axis [rad/s] (the Kalman filter's prior).
+    /// 1σ of the gyro bias, per axis \[rad/s\] (the Kalman filter's prior).
     pub gyro_bias_sigma_rad_s: f64,
-    /// 1σ of the accelerometer bias, per axis [m/s²] (the Kalman filter's prior).
+    /// 1σ of the accelerometer bias, per axis \[m/s²\] (the Kalman filter's prior).
     pub accel_bias_sigma_m_s2: f64,
-    /// Gyro bias random walk [rad/s/√s] (0: constant over the span).
+    /// Gyro bias random walk \[rad/s/√s\] (0: constant over the span).
     pub gyro_bias_rw_rad_s_sqrt_s: f64,
-    /// Accelerometer bias random walk [m/s²/√s] (0: constant over the span).
+    /// Accelerometer bias random walk \[m/s²/√s\] (0: constant over the span).
     pub accel_bias_rw_m_s2_sqrt_s: f64,
-    /// 1σ of the coarse attitude's tilt when the Kalman filter starts [rad].
+    /// 1σ of the coarse attitude's tilt when the Kalman filter starts \[rad\].
     pub initial_tilt_sigma_rad: f64,
-    /// 1σ of the coarse attitude's heading when the Kalman filter starts [rad].
+    /// 1σ of the coarse attitude's heading when the Kalman filter starts \[rad\].
     pub initial_heading_sigma_rad: f64,
-    /// 1σ of the zero-velocity measurement [m/s]: the base's own velocity jitter (lever-arm
+    /// 1σ of the zero-velocity measurement \[m/s\]: the base's own velocity jitter (lever-arm
     /// sway, vibration).
     pub zero_velocity_sigma_m_s: f64,
-    /// The largest plausible sample interval [s].
+    /// The largest plausible sample interval \[s\].
     pub max_dt_s: f64,
-    /// The largest plausible angular rate magnitude [rad/s].
+    /// The largest plausible angular rate magnitude \[rad/s\].
     pub max_rate_rad_s: f64,
-    /// The largest plausible specific-force magnitude [m/s²].
+    /// The largest plausible specific-force magnitude \[m/s²\].
     pub max_specific_force_m_s2: f64,
     /// The largest accepted difference of the span's mean specific-force magnitude from the
-    /// site's gravity [m/s²].
+    /// site's gravity \[m/s²\].
     pub max_gravity_deviation_m_s2: f64,
-    /// The largest accepted RMS velocity residual of the inertial fit [m/s].
+    /// The largest accepted RMS velocity residual of the inertial fit \[m/s\].
     pub max_velocity_residual_m_s: f64,
-    /// The largest accepted computed velocity at a Kalman update [m/s].
+    /// The largest accepted computed velocity at a Kalman update \[m/s\].
     pub max_velocity_m_s: f64,
     /// Options of the two-vector method.
     pub two_vector: TwoVectorConfig,
@@ -171,7 +171,7 @@ impl Default for AlignConfig {
 }
 
 impl AlignConfig {
-    /// The shortest span [s] `method` accepts with this configuration.
+    /// The shortest span \[s\] `method` accepts with this configuration.
     pub fn min_span_s(&self, method: AlignMethod) -> f64 {
         match method {
             AlignMethod::TwoVector => self.min_two_vector_s,
@@ -224,14 +224,14 @@ impl AlignConfig {
 /// The estimate after one Kalman measurement update (the time history of the fine alignment).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AlignEpoch {
-    /// Time from the start of the span [s].
+    /// Time from the start of the span \[s\].
     pub t_s: f64,
-    /// Heading, pitch, roll at that time [rad].
+    /// Heading, pitch, roll at that time \[rad\].
     pub euler: Euler,
-    /// Their 1σ [rad].
+    /// Their 1σ \[rad\].
     pub std_dev: Euler,
     /// The zero-velocity innovation (the computed velocity before the update) in the
-    /// local-level frame [m/s].
+    /// local-level frame \[m/s\].
     pub innovation_m_s: Vector3<f64>,
 }
 
@@ -239,13 +239,13 @@ pub struct AlignEpoch {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct Convergence {
-    /// |mean specific force| over the span [m/s²].
+    /// |mean specific force| over the span \[m/s²\].
     pub mean_specific_force_m_s2: f64,
-    /// The site's gravity [m/s²], for comparison.
+    /// The site's gravity \[m/s²\], for comparison.
     pub gravity_m_s2: f64,
-    /// |mean angular rate| over the span [rad/s] (the Earth rate plus base motion and bias).
+    /// |mean angular rate| over the span \[rad/s\] (the Earth rate plus base motion and bias).
     pub mean_rate_rad_s: f64,
-    /// RMS velocity residual of the inertial fit over the span [m/s] (`None` for the
+    /// RMS velocity residual of the inertial fit over the span \[m/s\] (`None` for the
     /// two-vector method).
     pub inertial_residual_rms_m_s: Option<f64>,
     /// The Kalman filter's summary (`None` for the other methods).
@@ -260,14 +260,14 @@ pub struct Alignment {
     pub method: AlignMethod,
     /// The attitude at the end of the span (local-level → sensor, in [`AlignConfig::frame`]).
     pub attitude: Attitude,
-    /// Its heading, pitch and roll [rad].
+    /// Its heading, pitch and roll \[rad\].
     pub euler: Euler,
-    /// 1σ of heading, pitch and roll [rad] (see the [module docs](self) for what is in it).
+    /// 1σ of heading, pitch and roll \[rad\] (see the [module docs](self) for what is in it).
     pub std_dev: Euler,
     /// Covariance of the attitude error Φ (ONHE components, `C_true = C_est (I + [Φ×])`)
-    /// [rad²].
+    /// \[rad²\].
     pub attitude_error_covariance_onhe: Matrix3<f64>,
-    /// Length of the span [s].
+    /// Length of the span \[s\].
     pub span_s: f64,
     /// Samples in the span.
     pub samples: u64,
@@ -314,7 +314,7 @@ impl Aligner {
         &self.cfg
     }
 
-    /// The span so far [s].
+    /// The span so far \[s\].
     pub fn elapsed_s(&self) -> f64 {
         self.t_s
     }
@@ -324,8 +324,8 @@ impl Aligner {
         self.samples
     }
 
-    /// Adds one sample: over `dt_s` [s], the gyro increment `dtheta_rad` [rad] and the
-    /// velocity increment `dv_m_s` [m/s], both in sensor axes. Returns the estimate after each
+    /// Adds one sample: over `dt_s` \[s\], the gyro increment `dtheta_rad` \[rad\] and the
+    /// velocity increment `dv_m_s` \[m/s\], both in sensor axes. Returns the estimate after each
     /// Kalman update (the time history), `None` otherwise.
     ///
     /// Errors (the sample is not used): [`AlignError::NonFinite`],

@@ -8,22 +8,22 @@ use crate::math;
 /// The averaged readings of one static position: the input of the procedure (eq. 4, 10).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PositionReading {
-    /// Mean angular rate in sensor axes, `Σ Δθ / Σ dt` [rad/s].
+    /// Mean angular rate in sensor axes, `Σ Δθ / Σ dt` \[rad/s\].
     pub rate_rad_s: Vector3<f64>,
-    /// Mean specific force in sensor axes, `Σ Δv / Σ dt` [m/s²].
+    /// Mean specific force in sensor axes, `Σ Δv / Σ dt` \[m/s²\].
     pub specific_force_m_s2: Vector3<f64>,
-    /// Standard error of the mean rate per axis [rad/s] (sample standard deviation / √n: exact
+    /// Standard error of the mean rate per axis \[rad/s\] (sample standard deviation / √n: exact
     /// for white noise, optimistic for correlated noise).
     pub rate_std_err_rad_s: Vector3<f64>,
-    /// Standard error of the mean specific force per axis [m/s²].
+    /// Standard error of the mean specific force per axis \[m/s²\].
     pub specific_force_std_err_m_s2: Vector3<f64>,
-    /// Length of the averaged interval [s].
+    /// Length of the averaged interval \[s\].
     pub duration_s: f64,
     /// Number of samples averaged.
     pub samples: u64,
-    /// Time of the end of the first sample averaged [s] (0 where unknown).
+    /// Time of the end of the first sample averaged \[s\] (0 where unknown).
     pub t_start_s: f64,
-    /// Time of the end of the last sample averaged [s].
+    /// Time of the end of the last sample averaged \[s\].
     pub t_end_s: f64,
 }
 
@@ -60,7 +60,7 @@ impl PositionReading {
     }
 }
 
-/// Length of the batches whose means give the standard errors [s].
+/// Length of the batches whose means give the standard errors \[s\].
 pub const BATCH_S: f64 = 1.0;
 
 /// Batches needed before the standard errors come from batch means rather than from samples.
@@ -123,7 +123,7 @@ impl Moments {
 ///
 /// The means are ratios of sums of increments (`Σ Δθ / Σ dt`), so no angle is lost whatever the
 /// sample intervals. The standard errors come from the spread of the means of consecutive
-/// batches of [`BATCH_S`] (the method of batch means) once there are [`MIN_BATCHES`] of them,
+/// batches of `BATCH_S` (the method of batch means) once there are `MIN_BATCHES` of them,
 /// else from the spread of the samples. Batch means are right for white noise and, unlike the
 /// per-sample spread, stay honest for quantized increments (whose per-sample spread is a whole
 /// LSB/dt although the carried remainder keeps the mean to LSB/T) and for noise correlated over
@@ -158,7 +158,7 @@ impl PositionAverager {
         self.samples.n
     }
 
-    /// Σ dt of the samples added [s].
+    /// Σ dt of the samples added \[s\].
     pub fn duration_s(&self) -> f64 {
         self.sum_dt
     }

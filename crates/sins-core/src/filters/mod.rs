@@ -1,7 +1,7 @@
 //! Filters on the sample stream: averaging of a static position, a static-interval detector and
 //! the integration of the gyros over a turn.
 //!
-//! Both take raw increments (Δθ [rad], Δv [m/s] in sensor axes over `dt` [s]) — what a strapdown
+//! Both take raw increments (Δθ \[rad\], Δv \[m/s\] in sensor axes over `dt` \[s\]) — what a strapdown
 //! IMU outputs — and hand on a [`PositionReading`] per static position: the input of
 //! [`crate::procedure`]. Neither allocates; both hold a fixed, small state whatever the length of
 //! the record.
@@ -29,7 +29,7 @@ pub enum FilterError {
     BadInterval {
         /// Index of the sample (0-based).
         sample: u64,
-        /// The interval [s].
+        /// The interval \[s\].
         dt_s: f64,
     },
     /// A reading was asked for before any sample was added.

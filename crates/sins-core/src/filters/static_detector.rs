@@ -20,18 +20,18 @@ use crate::units::DEG;
 /// Options of [`StaticDetector`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StaticDetectorConfig {
-    /// Block length [s]. Default 1 s.
+    /// Block length \[s\]. Default 1 s.
     pub block_s: f64,
-    /// Largest block-mean angular rate magnitude of a static block [rad/s]. Default 0.2 deg/s
+    /// Largest block-mean angular rate magnitude of a static block \[rad/s\]. Default 0.2 deg/s
     /// (80 times the Earth rate; a turntable turning slower than this is not seen as moving).
     pub max_rate_rad_s: f64,
-    /// Largest change of the block-mean rate between neighbouring static blocks [rad/s].
+    /// Largest change of the block-mean rate between neighbouring static blocks \[rad/s\].
     /// Default 0.05 deg/s.
     pub rate_change_rad_s: f64,
     /// Largest change of the block-mean specific force between neighbouring static blocks
-    /// [m/s²]. Default 0.05 m/s² (a tilt of 0.3°).
+    /// \[m/s²\]. Default 0.05 m/s² (a tilt of 0.3°).
     pub force_change_m_s2: f64,
-    /// Shortest interval handed on [s]. Default 5 s.
+    /// Shortest interval handed on \[s\]. Default 5 s.
     pub min_duration_s: f64,
 }
 

@@ -18,17 +18,17 @@ pub struct MeasuredTurn {
     /// G: the passive rotation of the sensor axes relative to inertial space over the interval,
     /// `x_s(end) = G x_s(start)` for an inertially fixed vector.
     pub rotation: Matrix3<f64>,
-    /// The length of the interval T [s] (for the Earth-rotation term).
+    /// The length of the interval T \[s\] (for the Earth-rotation term).
     pub duration_s: f64,
-    /// M = ∫ A(t)ᵀ dt [s], A(t) the rotation from the start: a constant gyro bias b (sensor
+    /// M = ∫ A(t)ᵀ dt \[s\], A(t) the rotation from the start: a constant gyro bias b (sensor
     /// axes) makes the measured rotation `G_meas = G_true (I − [(M b)×])`, so a bias estimate
     /// corrects it with [`MeasuredTurn::corrected`].
     pub bias_sensitivity_s: Matrix3<f64>,
-    /// `W_j = Σ_k Δθ_k[j] Ā_kᵀ` (Ā_k the rotation from the start over sample k) [rad]: the
+    /// `W_j = Σ_k Δθ_k[j] Ā_kᵀ` (Ā_k the rotation from the start over sample k) \[rad\]: the
     /// gyro matrix errors `K_g − I = k` add `Σ_j W_j k_{·j}` (k's column j) to the error
     /// rotation ([`MeasuredTurn::error_rotation`]).
     pub scale_sensitivity_rad: [Matrix3<f64>; 3],
-    /// `V_j = Σ_k Δv_k[j] Ā_kᵀ` [m/s]: a g-sensitivity G adds `Σ_j V_j G_{·j}`. Zero when the
+    /// `V_j = Σ_k Δv_k[j] Ā_kᵀ` \[m/s\]: a g-sensitivity G adds `Σ_j V_j G_{·j}`. Zero when the
     /// velocity increments were not given ([`TurnIntegrator::push`]).
     pub g_sensitivity_m_s: [Matrix3<f64>; 3],
 }
@@ -46,7 +46,7 @@ impl MeasuredTurn {
     }
 
     /// The rotation vector ε (sensor axes at the start) by which gyro errors — bias `b`
-    /// [rad/s], matrix error `k = K_g − I` [1], g-sensitivity `g` [rad/s per m/s²] — make the
+    /// \[rad/s\], matrix error `k = K_g − I` \[1\], g-sensitivity `g` \[rad/s per m/s²\] — make the
     /// measured rotation differ from the true one, to first order:
     /// `G_true = G_meas exp([ε×])`, `ε = M b + Σ_j W_j k_{·j} + Σ_j V_j g_{·j}`.
     pub fn error_rotation(
@@ -70,7 +70,7 @@ impl MeasuredTurn {
     }
 
     /// The attitude (local-level → sensor) at the end of the interval from the one at its start,
-    /// given the Earth rate `w_n` [rad/s] in the local-level frame: `C_end = G C_start exp([ω_n×] T)`.
+    /// given the Earth rate `w_n` \[rad/s\] in the local-level frame: `C_end = G C_start exp([ω_n×] T)`.
     pub fn propagate(&self, c_start: &Matrix3<f64>, w_n: &Vector3<f64>) -> Matrix3<f64> {
         self.rotation * c_start * exp_so3(&(w_n * self.duration_s))
     }
@@ -128,8 +128,8 @@ impl TurnIntegrator {
         self.push_increments(dt_s, dtheta_rad, &Vector3::zeros())
     }
 
-    /// Adds one sample: gyro increment `dtheta_rad` [rad] and velocity increment `dv_m_s`
-    /// [m/s] (sensor axes) over `dt_s`. The velocity increment only feeds the g-sensitivity
+    /// Adds one sample: gyro increment `dtheta_rad` \[rad\] and velocity increment `dv_m_s`
+    /// \[m/s\] (sensor axes) over `dt_s`. The velocity increment only feeds the g-sensitivity
     /// of the turn ([`MeasuredTurn::g_sensitivity_m_s`]).
     ///
     /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`].

@@ -23,9 +23,9 @@ use crate::frame::LocalFrame;
 pub struct Design {
     /// The true attitude (ONHE → sensor) at series 1 position 0.
     pub initial_attitude: Matrix3<f64>,
-    /// The averaged time at every position [s].
+    /// The averaged time at every position \[s\].
     pub dwell_s: f64,
-    /// The duration of a turn of the series [s] (and of a repositioning turn, scaled by its
+    /// The duration of a turn of the series \[s\] (and of a repositioning turn, scaled by its
     /// angle); what gyro-measured turns integrate over.
     pub turn_s: f64,
 }
@@ -63,8 +63,8 @@ pub fn synthetic_turn(g_true: &Matrix3<f64>, duration_s: f64, f0_s: &Vector3<f64
     }
 }
 
-/// The Cramér–Rao bound of the schedule of `cfg` run as `design` (see the [module
-/// docs](self)). The model is always the joint one; `cfg.turns` says whether the turns are
+/// The Cramér–Rao bound of the schedule of `cfg` run as `design` (the model, the weights
+/// and the design are described in `docs/method.md` §10). The model is always the joint one; `cfg.turns` says whether the turns are
 /// commanded or gyro-measured.
 ///
 /// Errors: [`ProcedureError::InvalidConfig`] for a bad configuration or design,

@@ -5,7 +5,7 @@
 //! # Unknowns
 //! In units of their prior σ (or, where the prior is flat, of their expected size):
 //! - Φ₀ (3): the error of the two-vector attitude Ĉ₀ at series 1 position 0, `C₀ = Ĉ₀(I + [Φ₀×])`;
-//! - b_g, b_a (3 + 3): gyro and accelerometer biases [rad/s, m/s²];
+//! - b_g, b_a (3 + 3): gyro and accelerometer biases \[rad/s, m/s²\];
 //! - k_a = K_a − I (9): accelerometer scale factors (diagonal) and misalignments;
 //! - k_g = K_g − I (9): gyro scale factors and misalignments;
 //! - G (9): gyro g-sensitivity, `ω̃ = K_g ω + b_g + G f`;
@@ -875,7 +875,7 @@ fn unreachable_position() -> &'static Position<'static> {
 pub(crate) struct JointSolution {
     /// Attitude at the last position (ONHE → sensor).
     pub c_last: Matrix3<f64>,
-    /// Covariance of Φ at the last position [rad²].
+    /// Covariance of Φ at the last position \[rad²\].
     pub phi_last_cov: Matrix3<f64>,
     /// Estimates of the 36 slots (SI; 0 for known-zero slots) and their σ (0 when known).
     pub value: [f64; N_SLOTS],

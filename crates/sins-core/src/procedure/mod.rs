@@ -190,7 +190,7 @@ impl core::str::FromStr for ObservationModel {
 pub struct Reposition {
     /// Platform axis index.
     pub axis: usize,
-    /// Commanded angle [rad] (0: the table does not move).
+    /// Commanded angle \[rad\] (0: the table does not move).
     pub angle_rad: f64,
 }
 
@@ -199,13 +199,13 @@ pub struct Reposition {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default))]
 pub struct ParameterScales {
-    /// Gyro bias [rad/s]. Default 0.01 deg/h (the paper's case).
+    /// Gyro bias \[rad/s\]. Default 0.01 deg/h (the paper's case).
     pub gyro_bias_rad_s: f64,
-    /// Accelerometer bias [m/s²]. Default 2·10⁻⁴ g.
+    /// Accelerometer bias \[m/s²\]. Default 2·10⁻⁴ g.
     pub accel_bias_m_s2: f64,
-    /// Accelerometer scale-factor error [1]. Default 10⁻⁵.
+    /// Accelerometer scale-factor error \[1\]. Default 10⁻⁵.
     pub accel_scale: f64,
-    /// Attitude error of an initial two-vector estimate [rad]. Default 1 mrad.
+    /// Attitude error of an initial two-vector estimate \[rad\]. Default 1 mrad.
     pub attitude_rad: f64,
 }
 
@@ -267,7 +267,7 @@ pub struct ProcedureConfig {
     pub site: Site,
     /// The observation model.
     pub model: ObservationModel,
-    /// Turn angle δ of every turn [rad]. Default π/8.
+    /// Turn angle δ of every turn \[rad\]. Default π/8.
     pub delta_rad: f64,
     /// Turns per series n (1..=[`MAX_TURNS`]). Default 4.
     pub n_turns: usize,
@@ -283,16 +283,16 @@ pub struct ProcedureConfig {
     pub two_vector: TwoVectorConfig,
     /// The units the unknowns are solved in.
     pub scales: ParameterScales,
-    /// Smallest standard error assumed for a mean gyro reading [rad/s] (the accuracy of the
+    /// Smallest standard error assumed for a mean gyro reading \[rad/s\] (the accuracy of the
     /// first-order model and of the readings on a noise-free record). Default 10⁻⁵ deg/h.
     pub gyro_floor_rad_s: f64,
-    /// Smallest standard error assumed for a mean accelerometer reading [m/s²]. Default 10⁻⁷ g.
+    /// Smallest standard error assumed for a mean accelerometer reading \[m/s²\]. Default 10⁻⁷ g.
     pub accel_floor_m_s2: f64,
-    /// Quantum (LSB) of the gyro increments [rad], 0 if unknown. With the remainder carried
+    /// Quantum (LSB) of the gyro increments \[rad\], 0 if unknown. With the remainder carried
     /// the mean rate over T is off by (r_end − r_start)/T, r uniform within ±LSB/2: an error of
     /// `LSB/(T√6)` that the spread of the readings does not show, added to the row's variance.
     pub gyro_quantization_rad: f64,
-    /// Quantum (LSB) of the velocity increments [m/s], 0 if unknown (as for the gyros).
+    /// Quantum (LSB) of the velocity increments \[m/s\], 0 if unknown (as for the gyros).
     pub accel_quantization_m_s: f64,
     /// `Paper` model: the rank tolerance of Greville's recursion on the scaled H — a column whose
     /// component outside the span of the previous ones is below this fraction of ‖H‖_F is taken
@@ -491,9 +491,9 @@ pub enum ProcedureError {
     TurnNotDetected {
         /// The position after the turn.
         position: PositionTag,
-        /// The commanded turn δ [rad].
+        /// The commanded turn δ \[rad\].
         expected_rad: f64,
-        /// The turn measured from the readings [rad].
+        /// The turn measured from the readings \[rad\].
         measured_rad: f64,
     },
     /// [`TurnSource::Measured`] is configured but no measured turn came with the reading.
@@ -632,15 +632,15 @@ pub struct SeriesDiagnostics {
     /// over the directions it determines (Frobenius norms; between σ₁/σ_r and r·σ₁/σ_r for rank
     /// r). Finite whatever the null space: the unobservable directions are left out.
     pub condition_number: f64,
-    /// RMS of the gyro residuals `y − H x` of the series [rad/s] (0 for `Paper` series 2 and 3,
+    /// RMS of the gyro residuals `y − H x` of the series \[rad/s\] (0 for `Paper` series 2 and 3,
     /// whose model has no gyro rows).
     pub gyro_residual_rms_rad_s: f64,
-    /// RMS of the accelerometer residuals of the series [m/s²] (`Paper` series 1: 0).
+    /// RMS of the accelerometer residuals of the series \[m/s²\] (`Paper` series 1: 0).
     pub accel_residual_rms_m_s2: f64,
     /// The estimated error Φ of the initial two-vector attitude of the series (components not
     /// in the model are 0: the `Paper` model estimates Φ_H in series 1 and Φ_N, Φ_E in series 2).
     pub initial_attitude_error: AttitudeError,
-    /// The largest |measured − commanded| turn angle of the series from the readings [rad]
+    /// The largest |measured − commanded| turn angle of the series from the readings \[rad\]
     /// (NaN-free: 0 when the turn check is off).
     pub max_turn_deviation_rad: f64,
 }
@@ -651,23 +651,23 @@ pub struct SeriesDiagnostics {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Bound {
-    /// Gyro biases [rad/s].
+    /// Gyro biases \[rad/s\].
     pub gyro_bias_rad_s: [f64; 3],
-    /// Accelerometer biases [m/s²].
+    /// Accelerometer biases \[m/s²\].
     pub accel_bias_m_s2: [f64; 3],
-    /// Accelerometer scale-factor errors [1].
+    /// Accelerometer scale-factor errors \[1\].
     pub accel_scale: [f64; 3],
-    /// Gyro scale-factor errors [1].
+    /// Gyro scale-factor errors \[1\].
     pub gyro_scale: [f64; 3],
-    /// Gyro misalignments, off-diagonal of K_g − I in the order xy, xz, yx, yz, zx, zy [rad].
+    /// Gyro misalignments, off-diagonal of K_g − I in the order xy, xz, yx, yz, zx, zy \[rad\].
     pub gyro_misalignment_rad: [f64; 6],
-    /// Accelerometer misalignments, same order [rad].
+    /// Accelerometer misalignments, same order \[rad\].
     pub accel_misalignment_rad: [f64; 6],
-    /// Gyro g-sensitivity G, row-major [rad/s per m/s²].
+    /// Gyro g-sensitivity G, row-major \[rad/s per m/s²\].
     pub gyro_g_sensitivity: [f64; 9],
-    /// Φ = (Φ_N, Φ_H, Φ_E) at the last position [rad].
+    /// Φ = (Φ_N, Φ_H, Φ_E) at the last position \[rad\].
     pub attitude_error_std_rad: Vector3<f64>,
-    /// Heading, pitch, roll at the last position [rad].
+    /// Heading, pitch, roll at the last position \[rad\].
     pub euler_std: Euler,
 }
 
@@ -677,11 +677,11 @@ pub struct Bound {
 pub struct Calibration {
     /// The model used.
     pub model: ObservationModel,
-    /// Gyro biases Δω in sensor axes [rad/s].
+    /// Gyro biases Δω in sensor axes \[rad/s\].
     pub gyro_bias_rad_s: [Estimate; 3],
-    /// Accelerometer biases Δa in sensor axes [m/s²].
+    /// Accelerometer biases Δa in sensor axes \[m/s²\].
     pub accel_bias_m_s2: [Estimate; 3],
-    /// Accelerometer scale-factor errors d11, d22, d33 [1].
+    /// Accelerometer scale-factor errors d11, d22, d33 \[1\].
     pub accel_scale: [Estimate; 3],
     /// The final attitude: two-vector method on the corrected readings of the last position,
     /// in [`ProcedureConfig::output_frame`].
@@ -690,21 +690,21 @@ pub struct Calibration {
     pub euler: Euler,
     /// Predicted 1σ errors of heading, pitch, roll from the uncertainty of the calibration
     /// (eq. 2 applied to the residual sensor errors; unobservable parameters count with their
-    /// expected size, [`ProcedureConfig::scales`]) [rad].
+    /// expected size, [`ProcedureConfig::scales`]) \[rad\].
     pub predicted_error_std: Euler,
     /// The two-vector attitude from the uncorrected readings of the same position (the known
     /// method, for comparison).
     pub two_vector_attitude: Attitude,
     /// Diagnostics per series (`None` for a series not run).
     pub series: [Option<SeriesDiagnostics>; 3],
-    /// Gyro scale-factor errors (diagonal of K_g − I) [1] (`Joint` model).
+    /// Gyro scale-factor errors (diagonal of K_g − I) \[1\] (`Joint` model).
     pub gyro_scale: [Estimate; 3],
-    /// Gyro misalignments, off-diagonal of K_g − I in the order xy, xz, yx, yz, zx, zy [rad]
+    /// Gyro misalignments, off-diagonal of K_g − I in the order xy, xz, yx, yz, zx, zy \[rad\]
     /// (`Joint` model).
     pub gyro_misalignment_rad: [Estimate; 6],
-    /// Accelerometer misalignments, same order [rad] (`Joint` model).
+    /// Accelerometer misalignments, same order \[rad\] (`Joint` model).
     pub accel_misalignment_rad: [Estimate; 6],
-    /// Gyro g-sensitivity G, row-major [rad/s per m/s²] (`Joint` model).
+    /// Gyro g-sensitivity G, row-major \[rad/s per m/s²\] (`Joint` model).
     pub gyro_g_sensitivity: [Estimate; 9],
     /// The Cramér–Rao bound of the data model (`None` when not computed:
     /// [`ProcedureConfig::report_crlb`]).
@@ -1296,7 +1296,7 @@ struct SolveOutput {
     gyro_bias: [Estimate; 3],
     accel_bias: [Estimate; 3],
     accel_scale: [Estimate; 3],
-    /// Covariance of (Δω, Δa, d) [SI²] (entries of unobservable parameters meaningless).
+    /// Covariance of (Δω, Δa, d) \[SI²\] (entries of unobservable parameters meaningless).
     covariance: SMatrix<f64, 9, 9>,
     series: [Option<SeriesDiagnostics>; 3],
 }

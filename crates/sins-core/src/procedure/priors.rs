@@ -11,7 +11,7 @@
 //! - `Some(σ)`: a zero-mean Gaussian prior with standard deviation σ.
 
 /// Datasheet 1σ of the constant (turn-on) sensor errors. Units in the field names: gyros in
-/// rad/s, accelerometers in m/s², scale factors and misalignments dimensionless [1] or [rad].
+/// rad/s, accelerometers in m/s², scale factors and misalignments dimensionless \[1\] or \[rad\].
 ///
 /// `Default`: biases and accelerometer scale factors flat (the paper's unknowns, estimated
 /// from the data alone), every other term known to be zero — the model of the `Consistent`
@@ -21,19 +21,19 @@
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 #[non_exhaustive]
 pub struct Priors {
-    /// Gyro bias, per axis [rad/s].
+    /// Gyro bias, per axis \[rad/s\].
     pub gyro_bias_rad_s: Option<f64>,
-    /// Gyro scale-factor error (the diagonal of K_g − I) [1].
+    /// Gyro scale-factor error (the diagonal of K_g − I) \[1\].
     pub gyro_scale: Option<f64>,
-    /// Gyro misalignment (the off-diagonal of K_g − I) [rad].
+    /// Gyro misalignment (the off-diagonal of K_g − I) \[rad\].
     pub gyro_misalignment_rad: Option<f64>,
-    /// Gyro g-sensitivity, every entry of G in `ω̃ = K_g ω + b_g + G f` [rad/s per m/s²].
+    /// Gyro g-sensitivity, every entry of G in `ω̃ = K_g ω + b_g + G f` \[rad/s per m/s²\].
     pub gyro_g_sensitivity_rad_s_per_m_s2: Option<f64>,
-    /// Accelerometer bias, per axis [m/s²].
+    /// Accelerometer bias, per axis \[m/s²\].
     pub accel_bias_m_s2: Option<f64>,
-    /// Accelerometer scale-factor error (the diagonal of K_a − I: d11, d22, d33) [1].
+    /// Accelerometer scale-factor error (the diagonal of K_a − I: d11, d22, d33) \[1\].
     pub accel_scale: Option<f64>,
-    /// Accelerometer misalignment (the off-diagonal of K_a − I) [rad].
+    /// Accelerometer misalignment (the off-diagonal of K_a − I) \[rad\].
     pub accel_misalignment_rad: Option<f64>,
     /// The turntable's accuracy. `None`: not stated — commanded turns are taken as exact and
     /// gyro-measured turns are used alone. `Some`: commanded turns carry this prior, and
@@ -106,14 +106,14 @@ impl Priors {
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 #[non_exhaustive]
 pub struct TablePrior {
-    /// 1σ of the accumulating error of every turn [rad].
+    /// 1σ of the accumulating error of every turn \[rad\].
     pub per_turn_rad: f64,
-    /// 1σ of the absolute position error at every stop of an axis [rad].
+    /// 1σ of the absolute position error at every stop of an axis \[rad\].
     pub encoder_rad: f64,
-    /// 1σ of the angle-scale error of an axis [1].
+    /// 1σ of the angle-scale error of an axis \[1\].
     pub scale: f64,
     /// 1σ of the rotation of a turn about the axes across the turn axis (axis misalignment,
-    /// wobble) [rad]; it bounds what a gyro-measured turn can be corrected by.
+    /// wobble) \[rad\]; it bounds what a gyro-measured turn can be corrected by.
     pub axis_rad: f64,
 }
 
@@ -160,14 +160,14 @@ impl TablePrior {
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 #[non_exhaustive]
 pub struct TriadNoise {
-    /// White-noise density: angle random walk [rad/√s] | velocity random walk [m/s/√s]. The
+    /// White-noise density: angle random walk \[rad/√s\] | velocity random walk \[m/s/√s\]. The
     /// mean of a dwell of length T has σ = density/√T. 0: take the reading's standard error.
     pub white_density: f64,
-    /// Bias instability as a first-order Gauss–Markov process: stationary σ [rad/s | m/s²].
+    /// Bias instability as a first-order Gauss–Markov process: stationary σ \[rad/s | m/s²\].
     pub gauss_markov_sigma: f64,
-    /// Its correlation time τ [s].
+    /// Its correlation time τ \[s\].
     pub gauss_markov_tau_s: f64,
-    /// Rate / acceleration random walk [rad/s/√s | m/s²/√s], from 0 at the first reading.
+    /// Rate / acceleration random walk \[rad/s/√s | m/s²/√s\], from 0 at the first reading.
     pub random_walk: f64,
 }
 
@@ -188,7 +188,7 @@ impl TriadNoise {
     }
 
     /// The covariance of the slowly varying bias terms averaged over `[a0, a1]` and over
-    /// `[b0, b1]` (times from the random walk's origin, s ≥ 0) [rad²/s² | m²/s⁴].
+    /// `[b0, b1]` (times from the random walk's origin, s ≥ 0) \[rad²/s² | m²/s⁴\].
     ///
     /// Gauss–Markov: `σ²/(T_a T_b) ∬ e^(−|t−s|/τ)`; random walk: `q²/(T_a T_b) ∬ min(t, s)`;
     /// both in closed form through the second antiderivative of the kernel, so overlapping,

@@ -68,7 +68,7 @@ impl Normal {
 // ---------------------------------------------------------------------------------------------
 // The disturbed base: heading, pitch and roll as functions of time, exact increments.
 
-/// One sinusoid `a sin(2π f t + p)` [rad].
+/// One sinusoid `a sin(2π f t + p)` \[rad\].
 #[derive(Clone, Copy)]
 struct Sway {
     amp_rad: f64,
@@ -116,7 +116,7 @@ impl Base {
         Attitude::from_euler(self.frame, self.euler(t).0)
     }
 
-    /// The sensor's rate against inertial space [rad/s] and the specific force [m/s²], sensor
+    /// The sensor's rate against inertial space \[rad/s\] and the specific force \[m/s²\], sensor
     /// axes (forward, left, up), at `t`.
     fn rate_force(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
         let (e, d) = self.euler(t);
@@ -426,7 +426,7 @@ struct Record {
     latitude_rad: f64,
     height_m: f64,
     ts_s: f64,
-    /// (dθ [rad], dv [m/s]) in (forward, left, up) axes.
+    /// (dθ \[rad\], dv \[m/s\]) in (forward, left, up) axes.
     samples: Vec<(Vector3<f64>, Vector3<f64>)>,
 }
 

@@ -25,7 +25,7 @@ fn paper_errors(signs: u32) -> Errors {
 
 /// Feeds the whole schedule (series 1 from OX west/OZ up, repositioning by 180° about OZ,
 /// series 2 about OX, optional series 3 about OZ) with exact mean readings; `turn_error(k)` is
-/// the error [rad] of the k-th commanded turn. Returns the calibration and the true final DCM.
+/// the error \[rad\] of the k-th commanded turn. Returns the calibration and the true final DCM.
 fn run(
     cfg: ProcedureConfig,
     e: &Errors,

@@ -11,7 +11,7 @@ pub(super) struct Wobble {
     pub(super) amp: f64,
     pub(super) eb: Vector3<f64>,
     pub(super) ec: Vector3<f64>,
-    /// Bearing angle of the axis at the start of the turn [rad].
+    /// Bearing angle of the axis at the start of the turn \[rad\].
     pub(super) phi0: f64,
     /// exp([ε(φ₀)×]).
     pub(super) a0_inv: Matrix3<f64>,
@@ -290,10 +290,10 @@ pub(super) const GL3: [(f64, f64); 3] = [
     (0.774_596_669_241_483_4, 5.0 / 9.0),
 ];
 
-/// The longest angle a quadrature piece may span [rad].
+/// The longest angle a quadrature piece may span \[rad\].
 pub(super) const MAX_PIECE_ANGLE_RAD: f64 = 0.2;
 
-/// The longest angle a piece may span for the 3-point rule [rad]. Its relative error is about
+/// The longest angle a piece may span for the 3-point rule \[rad\]. Its relative error is about
 /// `θ⁶/2·10⁶` (the 6th derivative of a rotation by θ over the piece, and the rule's error
 /// constant `h⁷(3!)⁴/(7·(6!)³)`): 3·10⁻¹⁷ at 0.02 rad, below rounding, as the 5-point rule
 /// is up to 0.2 rad. A 100 Hz sample of a 10 deg/s turn spans 1.7 mrad.

@@ -40,9 +40,9 @@ pub struct LevelTruth {
     /// The true attitude (ONHE → sensor) at the last position fed.
     pub last_attitude: Matrix3<f64>,
     /// The mean over the procedure's positions (time-weighted) of the total gyro bias
-    /// (constant + Gauss–Markov + random walk) [rad/s].
+    /// (constant + Gauss–Markov + random walk) \[rad/s\].
     pub gyro_bias_mean_rad_s: Vector3<f64>,
-    /// The same for the accelerometers [m/s²].
+    /// The same for the accelerometers \[m/s²\].
     pub accel_bias_mean_m_s2: Vector3<f64>,
 }
 

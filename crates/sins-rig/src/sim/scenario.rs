@@ -15,11 +15,11 @@ use crate::turntable::{InitialPlatform, Turntable};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "SiteRepr", into = "SiteRepr")]
 pub struct SiteConfig {
-    /// Geodetic latitude [rad].
+    /// Geodetic latitude \[rad\].
     pub latitude_rad: f64,
-    /// Height above the ellipsoid [m].
+    /// Height above the ellipsoid \[m\].
     pub height_m: f64,
-    /// Gravity magnitude [m/s²]; `None` = normal gravity at the latitude and height.
+    /// Gravity magnitude \[m/s²\]; `None` = normal gravity at the latitude and height.
     pub gravity_m_s2: Option<f64>,
 }
 
@@ -99,7 +99,7 @@ pub struct Scenario {
     /// The nominal initial platform attitude (the base errors of the turntable act on it).
     #[serde(default)]
     pub initial_platform: InitialPlatform,
-    /// Output rate [Hz] (typically 1 … 2000).
+    /// Output rate \[Hz\] (typically 1 … 2000).
     pub sample_rate_hz: f64,
     /// The Monte Carlo seed.
     #[serde(default)]
@@ -109,7 +109,7 @@ pub struct Scenario {
     pub trial: u64,
 }
 
-/// The highest accepted sample rate [Hz].
+/// The highest accepted sample rate \[Hz\].
 pub const MAX_SAMPLE_RATE_HZ: f64 = 1.0e5;
 
 impl Scenario {
@@ -161,7 +161,7 @@ impl Scenario {
         Ok((site, p0))
     }
 
-    /// The duration of the schedule [s].
+    /// The duration of the schedule \[s\].
     pub fn duration_s(&self) -> f64 {
         self.schedule
             .steps

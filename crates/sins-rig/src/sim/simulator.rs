@@ -126,12 +126,12 @@ impl Simulator {
         Ok(out)
     }
 
-    /// The sample interval [s].
+    /// The sample interval \[s\].
     pub fn dt_s(&self) -> f64 {
         self.dt
     }
 
-    /// The schedule's duration [s]; the last sample may end up to one `dt` after it.
+    /// The schedule's duration \[s\]; the last sample may end up to one `dt` after it.
     pub fn duration_s(&self) -> f64 {
         self.duration_s
     }
@@ -151,7 +151,7 @@ impl Simulator {
         &self.turntable
     }
 
-    /// The accumulated quantization remainders (gyro [rad], accel [m/s]) not yet output.
+    /// The accumulated quantization remainders (gyro \[rad\], accel \[m/s\]) not yet output.
     pub fn quantization_remainder(&self) -> (Vector3<f64>, Vector3<f64>) {
         (self.gyro.remainder, self.accel.remainder)
     }

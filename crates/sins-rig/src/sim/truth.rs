@@ -9,13 +9,13 @@ use crate::schedule::SeriesTag;
 /// The truth beside a sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Truth {
-    /// End of the sample interval [s].
+    /// End of the sample interval \[s\].
     pub t_s: f64,
     /// The true attitude `C` (ONHE → sensor) at `t_s`.
     pub attitude: Attitude,
-    /// The true inertial angular rate in sensor axes at `t_s` [rad/s].
+    /// The true inertial angular rate in sensor axes at `t_s` \[rad/s\].
     pub rate_s: Vector3<f64>,
-    /// The true specific force in sensor axes at `t_s` [m/s²].
+    /// The true specific force in sensor axes at `t_s` \[m/s²\].
     pub specific_force_s: Vector3<f64>,
     /// Index of the schedule step in force at `t_s`.
     pub step_index: usize,
@@ -23,13 +23,13 @@ pub struct Truth {
     pub series: SeriesTag,
     /// Whether the table moved at any time within the sample interval.
     pub moving: bool,
-    /// The gyro bias in force during the sample (fixed + Gauss–Markov + random walk) [rad/s].
+    /// The gyro bias in force during the sample (fixed + Gauss–Markov + random walk) \[rad/s\].
     pub gyro_bias_rad_s: Vector3<f64>,
-    /// The accelerometer bias in force during the sample [m/s²].
+    /// The accelerometer bias in force during the sample \[m/s²\].
     pub accel_bias_m_s2: Vector3<f64>,
-    /// Commanded cumulative angle of each platform axis X, Y, Z since the start [rad].
+    /// Commanded cumulative angle of each platform axis X, Y, Z since the start \[rad\].
     pub table_angle_commanded_rad: Vector3<f64>,
-    /// Realised cumulative angle of each platform axis X, Y, Z since the start [rad].
+    /// Realised cumulative angle of each platform axis X, Y, Z since the start \[rad\].
     pub table_angle_actual_rad: Vector3<f64>,
 }
 
@@ -40,15 +40,15 @@ pub struct DwellTruth {
     pub step_index: usize,
     /// Its series label.
     pub series: SeriesTag,
-    /// Start [s].
+    /// Start \[s\].
     pub start_s: f64,
-    /// End [s].
+    /// End \[s\].
     pub end_s: f64,
     /// The true attitude `C` (ONHE → sensor) during the dwell.
     pub attitude: Attitude,
-    /// The true angular rate `C ω_n` in sensor axes [rad/s].
+    /// The true angular rate `C ω_n` in sensor axes \[rad/s\].
     pub rate_s: Vector3<f64>,
-    /// The true specific force `C g_n` in sensor axes [m/s²].
+    /// The true specific force `C g_n` in sensor axes \[m/s²\].
     pub specific_force_s: Vector3<f64>,
 }
 impl From<&Truth> for TableState {
