@@ -1301,11 +1301,14 @@ fn apply_step(pb: &Problem<'_, '_>, nom: &mut Nominal, dx: &[f64]) {
     }
 }
 
-/// The `Joint` model on the readings of a procedure, written into the output of the models.
-pub(super) fn solve(
+/// The joint problem of a procedure's readings solved with `iterations` passes; with
+/// `model_weights_only` the noise model alone weights the readings (the bound of the design).
+fn run_joint(
     p: &Procedure,
     ws: &mut JointWorkspace,
-) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
+    model_weights_only: bool,
+    iterations: usize,
+) -> Result<JointSolution, ProcedureError> {
     let mut positions = [None; MAX_ALL_POSITIONS];
     let (np, layout) = build(p, &mut positions)?;
     if np > MAX_FIXED_POSITIONS {
@@ -1316,46 +1319,6 @@ pub(super) fn solve(
     }
     // Initial attitudes: the two-vector estimate at the first position; free links start
     // from their own two-vector estimate.
-    let first = positions[0].as_ref().map(|q| (q.tag, q.reading));
-    let Some((tag0, r0)) = first else {
-        return Err(ProcedureError::Incomplete {
-            missing: PositionTag::new(Series::One, 0),
-        });
-    };
-    let c0 = p.two_vector_at(tag0, r0)?;
-    let mut free_c = [Matrix3::identity(); MAX_ALL_POSITIONS];
-    for (j, q) in positions.iter().enumerate().take(np) {
-        if let Some(q) = q {
-            if matches!(q.link, Link::Free { .. }) {
-                free_c[j] = p.two_vector_at(q.tag, q.reading)?;
-            }
-        }
-    }
-    let pb = Problem {
-        cfg: &p.cfg,
-        pos: &positions,
-        np,
-        layout: &layout,
-        model_weights_only: false,
-        w_n: p.cfg.site.earth_rate(LocalFrame::Onhe),
-        g_n: p.cfg.site.specific_force(LocalFrame::Onhe),
-    };
-    let mut sc = ws.scratch();
-    let sol = solve_problem(&pb, c0, &free_c, p.cfg.iterations, &mut sc)?;
-    Ok(output(p, &sol))
-}
-
-/// The Cramér–Rao bound of the procedure's design: the joint problem on the readings fed
-/// (noise-free, at the true attitudes), weighted by the noise model alone.
-pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, ProcedureError> {
-    let mut positions = [None; MAX_ALL_POSITIONS];
-    let (np, layout) = build(p, &mut positions)?;
-    if np > MAX_FIXED_POSITIONS {
-        return Err(ProcedureError::TooManyUnknowns {
-            needed: np,
-            max: MAX_FIXED_POSITIONS,
-        });
-    }
     let Some((tag0, r0)) = positions[0].as_ref().map(|q| (q.tag, q.reading)) else {
         return Err(ProcedureError::Incomplete {
             missing: PositionTag::new(Series::One, 0),
@@ -1375,12 +1338,27 @@ pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, Pro
         pos: &positions,
         np,
         layout: &layout,
-        model_weights_only: true,
+        model_weights_only,
         w_n: p.cfg.site.earth_rate(LocalFrame::Onhe),
         g_n: p.cfg.site.specific_force(LocalFrame::Onhe),
     };
     let mut sc = ws.scratch();
-    let sol = solve_problem(&pb, c0, &free_c, 1, &mut sc)?;
+    solve_problem(&pb, c0, &free_c, iterations, &mut sc)
+}
+
+/// The `Joint` model on the readings of a procedure, written into the output of the models.
+pub(super) fn solve(
+    p: &Procedure,
+    ws: &mut JointWorkspace,
+) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
+    let sol = run_joint(p, ws, false, p.cfg.iterations)?;
+    Ok(output(p, &sol))
+}
+
+/// The Cramér–Rao bound of the procedure's design: the joint problem on the readings fed
+/// (noise-free, at the true attitudes), weighted by the noise model alone.
+pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, ProcedureError> {
+    let sol = run_joint(p, ws, true, 1)?;
     Ok(output(p, &sol).1.bound)
 }
 
