@@ -1,25 +1,55 @@
 //! Runs the procedure from per-position readings many times, for profiling:
 //! `valgrind --tool=callgrind target/release/examples/profile_procedure paper 200`.
 //!
-//! Arguments: `paper` | `consistent` | `gyro_turns`, the number of runs (default 1000), and
-//! `reuse` to run one `Procedure` with `reset` instead of constructing one per run.
+//! Arguments: `paper` | `consistent` | `gyro_turns` | `joint` | `joint_measured`, the number
+//! of runs (default 1000), and `reuse` to run one `Procedure` with `reset` instead of
+//! constructing one per run. The joint runs use the navigation-grade datasheet and one trial's
+//! noisy readings (as the `procedure/joint_model/*` benches).
 
 use std::hint::black_box;
 
 use sins_benches::{paper_trial, procedure_config, readings, rerun_procedure, run_procedure};
-use sins_core::procedure::{ObservationModel, Procedure};
+use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, TurnSource};
+use sins_rig::imu::ImuErrors;
+use sins_rig::schedule::PaperSchedule;
+use sins_rig::sim::level_noise::for_each_noisy_reading;
+use sins_rig::sim::Scenario;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let (model, measured) = match args.get(1).map(String::as_str) {
         Some("consistent") => (ObservationModel::Consistent, false),
         Some("gyro_turns") => (ObservationModel::Consistent, true),
+        Some("joint") => (ObservationModel::Joint, false),
+        Some("joint_measured") => (ObservationModel::Joint, true),
         _ => (ObservationModel::Paper, false),
     };
     let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
-    let (sc, _) = paper_trial(2018, 0);
-    let cfg = procedure_config(&sc, model, measured).expect("paper site");
-    let fed = readings(&sc, &cfg).expect("readings");
+    let (cfg, fed) = if model == ObservationModel::Joint {
+        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        let base = ProcedureConfig {
+            turns: if measured {
+                TurnSource::Measured
+            } else {
+                TurnSource::Commanded
+            },
+            turn_check_rtol: None,
+            ..Default::default()
+        };
+        let cfg = sc.procedure_config(base).expect("scenario");
+        let mut fed = Vec::new();
+        for_each_noisy_reading(&sc, |r| {
+            fed.push((r.tag, r.reading, r.turn));
+            Ok(())
+        })
+        .expect("readings");
+        (cfg, fed)
+    } else {
+        let (sc, _) = paper_trial(2018, 0);
+        let cfg = procedure_config(&sc, model, measured).expect("paper site");
+        let fed = readings(&sc, &cfg).expect("readings");
+        (cfg, fed)
+    };
     let reuse = args.get(3).map(String::as_str) == Some("reuse");
     let mut p = Procedure::new(cfg).expect("procedure");
     let t = std::time::Instant::now();

@@ -383,22 +383,21 @@ fn turn_prior_cov(t: &super::TablePrior, l: &Layout, m: usize, n: usize) -> f64 
     c
 }
 
-/// Dense, row-major scratch of the solve. Sizes: `n` and `linv` K×K, `h` 6P×K (the rows,
-/// whitened in place), `y` 6P, `r` 6·P×P (the noise factors of the six axes).
+/// Dense, row-major scratch of the solve. Sizes: `n` K×K, `h` max(6P×K, K×K) (the rows,
+/// whitened in place; after the last pass, L⁻¹), `y` 6P, `r` 6·P×P (the noise factors of
+/// the six axes).
 pub(crate) struct Scratch<'s> {
     pub n: &'s mut [f64],
-    pub linv: &'s mut [f64],
     pub h: &'s mut [f64],
     pub y: &'s mut [f64],
     pub r: &'s mut [f64],
 }
 
-/// The fixed-size scratch of the allocation-free path (about 170 kB): [`crate::procedure::
+/// The fixed-size scratch of the allocation-free path (about 120 kB): [`crate::procedure::
 /// Procedure::finish`] keeps one on its stack; [`crate::procedure::Procedure::finish_in`]
 /// takes one the caller owns.
 pub struct JointWorkspace {
     n: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
-    linv: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
     h: [f64; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
     y: [f64; 6 * MAX_FIXED_POSITIONS],
     r: [f64; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
@@ -421,7 +420,6 @@ impl JointWorkspace {
     pub const fn new() -> Self {
         JointWorkspace {
             n: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
-            linv: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
             h: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
             y: [0.0; 6 * MAX_FIXED_POSITIONS],
             r: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
@@ -431,7 +429,6 @@ impl JointWorkspace {
     pub(crate) fn scratch(&mut self) -> Scratch<'_> {
         Scratch {
             n: &mut self.n,
-            linv: &mut self.linv,
             h: &mut self.h,
             y: &mut self.y,
             r: &mut self.r,
@@ -802,6 +799,27 @@ impl Problem<'_, '_> {
                 se * se
             };
         }
+        // The endpoints relative to t0 and e^(±t/τ) of each, when that cannot overflow.
+        let mut ends = [0.0f64; 2 * MAX_FIXED_POSITIONS];
+        let mut gm_exps = None;
+        let tau = tn.gauss_markov_tau_s;
+        if fill_slow && tn.gauss_markov_sigma > 0.0 && tau > 0.0 && np <= MAX_FIXED_POSITIONS {
+            let mut ep = [0.0f64; 2 * MAX_FIXED_POSITIONS];
+            let mut en = [0.0f64; 2 * MAX_FIXED_POSITIONS];
+            let mut ok = true;
+            for j in 0..np {
+                for (h, t) in [times[j].0, times[j].1].into_iter().enumerate() {
+                    let x = (t - t0) / tau;
+                    ok &= x.abs() < 300.0;
+                    ends[2 * j + h] = t - t0;
+                    ep[2 * j + h] = math::exp(x);
+                    en[2 * j + h] = math::exp(-x);
+                }
+            }
+            if ok {
+                gm_exps = Some((ep, en));
+            }
+        }
         for j in 0..np {
             let (aj0, aj1) = times[j];
             let rd = self.position(j).reading;
@@ -823,8 +841,26 @@ impl Problem<'_, '_> {
                 }
                 if tn.has_slow_terms() {
                     if fill_slow {
-                        slow[j * np + m] =
-                            tn.slow_covariance(aj0 - t0, aj1 - t0, am0 - t0, am1 - t0);
+                        slow[j * np + m] = if let Some((ep, en)) = &gm_exps {
+                            // e^(−|t_i − t_k|/τ) from one exponential per endpoint.
+                            let e = |i: usize, k: usize| {
+                                if ends[i] >= ends[k] {
+                                    en[i] * ep[k]
+                                } else {
+                                    ep[i] * en[k]
+                                }
+                            };
+                            let (ja0, ja1, mb0, mb1) = (2 * j, 2 * j + 1, 2 * m, 2 * m + 1);
+                            tn.slow_covariance_with(
+                                aj0 - t0,
+                                aj1 - t0,
+                                am0 - t0,
+                                am1 - t0,
+                                [e(ja1, mb0), e(ja0, mb0), e(ja1, mb1), e(ja0, mb1)],
+                            )
+                        } else {
+                            tn.slow_covariance(aj0 - t0, aj1 - t0, am0 - t0, am1 - t0)
+                        };
                     }
                     v += slow[j * np + m];
                 }
@@ -974,7 +1010,7 @@ pub(crate) fn solve_problem(
         || sc.y.len() < 6 * np
         || sc.r.len() < 6 * np * np
         || sc.n.len() < k * k
-        || sc.linv.len() < k * k
+        || sc.h.len() < k * k
     {
         return Err(ProcedureError::TooManyUnknowns {
             needed: np.max(k),
@@ -1027,7 +1063,7 @@ pub(crate) fn solve_problem(
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
     let mut cond = f64::NAN;
     let mut nz = [0usize; MAX_UNKNOWNS];
-    for _pass in 0..iterations.max(1) {
+    for pass in 0..iterations.max(1) {
         sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
         rhs[..k].iter_mut().for_each(|x| *x = 0.0);
         // One walk: the rows and residuals of every position (row 6j + axis), and the
@@ -1120,9 +1156,16 @@ pub(crate) fn solve_problem(
         cholesky(sc.n, k).map_err(lsq)?;
         cholesky_solve(sc.n, k, &mut rhs[..k]);
         apply_step(pb, &mut nom, &rhs[..k]);
+        // Converged: Gauss–Newton squares the error each pass, so after a step below 10⁻⁵ of
+        // the parameters' units another would move them by ~10⁻¹⁰ (rounding on noise-free
+        // data): stop, the factor at this point gives the covariance.
+        if pass >= 1 && rhs[..k].iter().all(|d| d.abs() < 1e-5) {
+            break;
+        }
     }
-    // Covariance N⁻¹ = L⁻ᵀ L⁻¹ (scaled): L⁻¹ by forward substitution, K³/6.
-    let linv = &mut *sc.linv;
+    // Covariance N⁻¹ = L⁻ᵀ L⁻¹ (scaled): L⁻¹ by forward substitution, K³/6, into the rows'
+    // storage (no longer needed).
+    let linv = &mut *sc.h;
     linv[..k * k].iter_mut().for_each(|x| *x = 0.0);
     for c in 0..k {
         linv[c * k + c] = 1.0 / sc.n[c * k + c];

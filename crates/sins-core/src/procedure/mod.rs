@@ -999,7 +999,7 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
-        // The joint workspace (~170 kB) only where a joint solve runs: zeroing it would cost
+        // The joint workspace (~120 kB) only where a joint solve runs: zeroing it would cost
         // the `Paper` model more than its own solve.
         if self.cfg.model == ObservationModel::Joint || self.cfg.report_crlb {
             let mut ws = JointWorkspace::new();
@@ -1021,7 +1021,7 @@ impl Procedure {
         self.final_alignment(out)
     }
 
-    /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 70 kB:
+    /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 120 kB:
     /// reuse one across runs, or keep it off a small stack).
     pub fn finish_in(&self, ws: &mut JointWorkspace) -> Result<Calibration, ProcedureError> {
         if let Some(missing) = self.next {

@@ -194,6 +194,28 @@ impl TriadNoise {
     /// both in closed form through the second antiderivative of the kernel, so overlapping,
     /// adjacent and distant intervals are all exact.
     pub fn slow_covariance(&self, a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
+        let tau = self.gauss_markov_tau_s;
+        let e = |u: f64| crate::math::exp(-crate::math::abs(u) / tau);
+        self.slow_covariance_with(
+            a0,
+            a1,
+            b0,
+            b1,
+            [e(a1 - b0), e(a0 - b0), e(a1 - b1), e(a0 - b1)],
+        )
+    }
+
+    /// [`Self::slow_covariance`] with `e^(−|u|/τ)` of the four endpoint differences
+    /// (a1−b0, a0−b0, a1−b1, a0−b1) given: a covariance matrix over many intervals computes
+    /// them from one exponential per endpoint.
+    pub(crate) fn slow_covariance_with(
+        &self,
+        a0: f64,
+        a1: f64,
+        b0: f64,
+        b1: f64,
+        exps: [f64; 4],
+    ) -> f64 {
         let (ta, tb) = (a1 - a0, b1 - b0);
         if !(ta > 0.0 && tb > 0.0) {
             return 0.0;
@@ -203,16 +225,17 @@ impl TriadNoise {
         let mut c = 0.0;
         let (s, tau) = (self.gauss_markov_sigma, self.gauss_markov_tau_s);
         if s > 0.0 && tau > 0.0 {
-            let k = |u: f64| {
-                let x = crate::math::abs(u) / tau;
+            let us = [a1 - b0, a0 - b0, a1 - b1, a0 - b1];
+            let k = |i: usize| {
+                let x = crate::math::abs(us[i]) / tau;
                 // τ|u| − τ²(1 − e^(−|u|/τ)), with the series for small x (no cancellation).
                 if x < 1e-4 {
                     tau * tau * (x * x / 2.0 - x * x * x / 6.0)
                 } else {
-                    tau * tau * (x - 1.0 + crate::math::exp(-x))
+                    tau * tau * (x - 1.0 + exps[i])
                 }
             };
-            c += s * s * double(&k);
+            c += s * s * (k(0) - k(1) - k(2) + k(3));
         }
         let q = self.random_walk;
         if q > 0.0 {
