@@ -4,7 +4,7 @@
 //! simulated rig, beside the paper's figures.
 
 use clap::{Parser, Subcommand};
-use sins_cli::cli::{calibrate, convert, info, mc, paper, simulate};
+use sins_cli::cli::{align, calibrate, convert, info, mc, paper, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
@@ -28,6 +28,8 @@ enum Command {
     Info(info::InfoArgs),
     /// Monte Carlo of a scenario with noise: errors against the truth, σ, Cramér–Rao bound.
     Mc(mc::McArgs),
+    /// Initial alignment of a record on a standing (possibly disturbed) base.
+    Align(align::AlignArgs),
 }
 
 fn main() {
@@ -40,6 +42,7 @@ fn main() {
         Some(Command::Convert(a)) => convert::run(a),
         Some(Command::Info(a)) => info::run(a),
         Some(Command::Mc(a)) => mc::run(a),
+        Some(Command::Align(a)) => align::run(a),
     };
     if let Err(e) = result {
         eprintln!("sins: {e}");

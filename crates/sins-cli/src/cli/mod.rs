@@ -1,6 +1,7 @@
 //! The subcommands of the `sins` tool that handle session logs; `main.rs` wires them into its
 //! command line. Each takes its clap `Args` struct and returns an error to print.
 
+pub mod align;
 pub mod calibrate;
 pub mod convert;
 pub mod info;

@@ -1,5 +1,6 @@
 //! The integration tests of sins-cli, one binary with a module per subject.
 
+mod align;
 mod calibrate_log;
 mod log_roundtrip;
 mod pipeline;
