@@ -107,8 +107,12 @@ pub fn sensor_axes_matrix(axes: &str) -> Result<Matrix3<f64>, String> {
     Ok(m)
 }
 
+/// A record as `sins align` reads it: the samples, the latitude and height [rad, m] if the
+/// file states them, and its default sensor axes.
+type Record = (Vec<ImuSample>, Option<(f64, f64)>, &'static str);
+
 /// The record's samples, its latitude and height if it states them, and the default axes.
-fn read(path: &Path) -> Result<(Vec<ImuSample>, Option<(f64, f64)>, &'static str), Box<dyn Error>> {
+fn read(path: &Path) -> Result<Record, Box<dyn Error>> {
     let is_psins = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("imu") || e.eq_ignore_ascii_case("txt"));
