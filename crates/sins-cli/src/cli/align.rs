@@ -109,7 +109,7 @@ pub fn sensor_axes_matrix(axes: &str) -> Result<Matrix3<f64>, String> {
 
 /// A record as `sins align` reads it: the samples, the latitude and height [rad, m] if the
 /// file states them, and its default sensor axes.
-type Record = (Vec<ImuSample>, Option<(f64, f64)>, &'static str);
+type Record = (Vec<ImuSample>, Option<(f64, f64)>, String);
 
 /// The record's samples, its latitude and height if it states them, and the default axes.
 fn read(path: &Path) -> Result<Record, Box<dyn Error>> {
@@ -119,13 +119,42 @@ fn read(path: &Path) -> Result<Record, Box<dyn Error>> {
     if is_psins {
         let rec = sins_log::psins::read_psins(path)?;
         let h = &rec.header;
-        Ok((rec.samples, Some((h.latitude_rad, h.height_m)), "rfu"))
+        Ok((
+            rec.samples,
+            Some((h.latitude_rad, h.height_m)),
+            "rfu".into(),
+        ))
     } else {
         let samples = sins_log::read_imu(path, None)?;
-        let site = super::calibrate::stored_scenario(path)?
-            .and_then(|sc| sc.site.site().ok())
-            .map(|s| (s.latitude_rad, s.height_m));
-        Ok((samples, site, "flu"))
+        let info = sins_log::info(path)?;
+        // A converted record says where it came from (`sins convert`): its site and axes.
+        let source = info
+            .metadata
+            .iter()
+            .find(|(name, _)| name == super::convert::SOURCE_METADATA)
+            .map(|(_, m)| m);
+        let num = |k: &str| {
+            source
+                .and_then(|m| m.get(k))
+                .and_then(|v| v.parse::<f64>().ok())
+        };
+        let stated = match (num("latitude_deg"), num("height_m")) {
+            (Some(l), h) => Some((l * DEG, h.unwrap_or(0.0))),
+            _ => crate::records::stored_scenario(&info)
+                .and_then(|sc| sc.site.site().ok())
+                .map(|s| (s.latitude_rad, s.height_m)),
+        };
+        let psins = source
+            .and_then(|m| m.get("format"))
+            .is_some_and(|f| f.starts_with("PSINS"));
+        // The stated axes if they are in `--sensor-axes` spelling (older converted logs
+        // described them in words: a PSINS record's are rfu).
+        let axes = match source.and_then(|m| m.get("sensor_axes")) {
+            Some(a) if sensor_axes_matrix(a).is_ok() => a.clone(),
+            _ if psins => "rfu".into(),
+            _ => "flu".into(),
+        };
+        Ok((samples, stated, axes))
     }
 }
 
@@ -147,7 +176,7 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
         }
     };
     let site = Site::new(lat, height)?;
-    let axes = args.sensor_axes.as_deref().unwrap_or(default_axes);
+    let axes = args.sensor_axes.as_deref().unwrap_or(&default_axes);
     let m = sensor_axes_matrix(axes)?;
     let t0 = first.t_s - first.dt_s;
     let t_last = samples.last().map_or(t0, |s| s.t_s);

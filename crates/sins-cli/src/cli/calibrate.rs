@@ -291,13 +291,37 @@ pub fn stored_scenario(path: &Path) -> Result<Option<Scenario>, LogError> {
     Ok(crate::records::stored_scenario(&sins_log::info(path)?))
 }
 
+/// A record without the rig's turns (one static interval, or the first turn missing) is a
+/// standing base: say so and point to `sins align`.
+fn no_turns_hint(e: sins_core::pipeline::PipelineError, file: &Path) -> Box<dyn Error> {
+    use sins_core::pipeline::PipelineError as P;
+    use sins_core::procedure::{ProcedureError, Series};
+    let standing = match &e {
+        P::TooFewPositions { found, .. } => *found <= 1,
+        P::Procedure(ProcedureError::TurnNotDetected { position, .. }) => {
+            position.series == Series::One && position.index == 1
+        }
+        _ => false,
+    };
+    if standing {
+        format!(
+            "{e}\n{}: the record shows no turn of the rig — for an IMU on a standing base use `sins align {}`",
+            file.display(),
+            file.display()
+        )
+        .into()
+    } else {
+        e.into()
+    }
+}
+
 /// Runs `sins calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
     let scenario = stored_scenario(&args.file)?;
     let cfg = procedure_config(args, scenario.as_ref())?;
     let samples = read_imu(&args.file, args.topic.as_deref())?;
     let pc = PipelineConfig::new(cfg);
-    let cal = calibrate_detected(&samples, &pc)?;
+    let cal = calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file))?;
     let report = CalibrationReport::new(&cal);
     if let Some(out) = &args.output {
         let mut w = SessionWriter::create_with(out, &WriterOptions::default())?;

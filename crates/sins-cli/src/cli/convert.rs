@@ -68,10 +68,7 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
         ("g_m_s2".to_string(), format!("{}", h.g_m_s2)),
         ("gyro_lsb_arcsec".to_string(), v3(h.gyro_lsb_rad, ARCSEC)),
         ("accel_lsb_m_s".to_string(), v3(h.accel_lsb_m_s, 1.0)),
-        (
-            "sensor_axes".to_string(),
-            "X right, Y forward, Z up".to_string(),
-        ),
+        ("sensor_axes".to_string(), "rfu".to_string()),
     ]);
     w.write_metadata(SOURCE_METADATA, meta)?;
     let pb = progress(rec.samples.len() as u64, args.quiet, "convert");
