@@ -35,7 +35,7 @@ pub struct AlignArgs {
     /// End of the span, seconds from the start of the record (default: the end).
     #[arg(long)]
     pub end: Option<f64>,
-    /// Latitude [deg] (default: the PSINS header's, or the stored scenario's).
+    /// Latitude (deg) (default: the PSINS header's, or the stored scenario's).
     #[arg(long)]
     pub latitude_deg: Option<f64>,
     /// The method.
@@ -60,15 +60,15 @@ pub struct AlignReport {
     /// The method used (`"two-vector"`, `"inertial"`, `"kalman"`).
     pub method: &'static str,
     /// Heading, pitch, roll at the end of the span, of the axes read as (forward, left, up)
-    /// [deg].
+    /// (deg).
     pub heading_pitch_roll_deg: [f64; 3],
-    /// Their 1σ [deg].
+    /// Their 1σ (deg).
     pub std_dev_deg: [f64; 3],
     /// Start and end of the span, seconds from the start of the record.
     pub span_s: [f64; 2],
     /// Samples aligned.
     pub samples: u64,
-    /// Latitude used [deg].
+    /// Latitude used (deg).
     pub latitude_deg: f64,
     /// The sensor-axes convention applied.
     pub sensor_axes: String,

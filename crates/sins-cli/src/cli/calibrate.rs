@@ -68,16 +68,16 @@ pub struct CalibrateArgs {
     /// The IMU topic (default: the only one).
     #[arg(long)]
     pub topic: Option<String>,
-    /// Latitude \[deg\] (default: the scenario's, for a simulated log).
+    /// Latitude (deg) (default: the scenario's, for a simulated log).
     #[arg(long)]
     pub latitude_deg: Option<f64>,
-    /// Height \[m\] (with --latitude-deg).
+    /// Height (m) (with --latitude-deg).
     #[arg(long, default_value_t = 0.0)]
     pub height_m: f64,
     /// Turns per series n (default: the scenario's, else 4).
     #[arg(long)]
     pub n: Option<usize>,
-    /// Turn angle δ \[deg\] (default: the scenario's, else 22.5).
+    /// Turn angle δ (deg) (default: the scenario's, else 22.5).
     #[arg(long)]
     pub delta_deg: Option<f64>,
     /// A series 3 was run (default: the scenario's, else no).
@@ -126,25 +126,25 @@ pub struct CalibrationReport {
     pub schema: &'static str,
     /// `"paper"` or `"consistent"`.
     pub model: &'static str,
-    /// Gyro biases, sensor axes \[deg/h\].
+    /// Gyro biases, sensor axes (deg/h).
     pub gyro_bias_deg_h: [ParamReport; 3],
-    /// Accelerometer biases, sensor axes \[µg\].
+    /// Accelerometer biases, sensor axes (µg).
     pub accel_bias_ug: [ParamReport; 3],
-    /// Accelerometer scale-factor errors \[ppm\].
+    /// Accelerometer scale-factor errors (ppm).
     pub accel_scale_ppm: [ParamReport; 3],
-    /// Final attitude: heading, pitch, roll \[deg\] (sensor axes read forward, left, up).
+    /// Final attitude: heading, pitch, roll (deg) (sensor axes read forward, left, up).
     pub heading_pitch_roll_deg: [f64; 3],
     /// Final attitude as the DCM ONHE → sensor, row-major.
     pub dcm_onhe_to_sensor: [[f64; 3]; 3],
     /// Final attitude as a unit quaternion (w, x, y, z), ONHE → sensor.
     pub quaternion_wxyz: [f64; 4],
-    /// Predicted 1σ errors of heading, pitch, roll \[arcmin\].
+    /// Predicted 1σ errors of heading, pitch, roll (arcmin).
     pub predicted_error_std_arcmin: [f64; 3],
     /// The two-vector method on the raw readings of the same position: heading, pitch, roll
-    /// \[deg\].
+    /// (deg).
     pub two_vector_heading_pitch_roll_deg: [f64; 3],
     /// Per series: positions, rank, unknowns, gyro and accelerometer residual RMS
-    /// \[deg/h, µg\].
+    /// (deg/h, µg).
     pub series: Vec<SeriesReport>,
 }
 
@@ -159,9 +159,9 @@ pub struct SeriesReport {
     pub rank: usize,
     /// Unknowns of the solve.
     pub unknowns: usize,
-    /// Gyro residual RMS \[deg/h\].
+    /// Gyro residual RMS (deg/h).
     pub gyro_residual_rms_deg_h: f64,
-    /// Accelerometer residual RMS \[µg\].
+    /// Accelerometer residual RMS (µg).
     pub accel_residual_rms_ug: f64,
 }
 

@@ -19,10 +19,10 @@ pub struct PaperArgs {
     /// Seed of the Monte Carlo draws.
     #[arg(long, default_value_t = 2018)]
     pub seed: u64,
-    /// Latitude \[deg\].
+    /// Latitude (deg).
     #[arg(long, default_value_t = 60.0)]
     pub latitude_deg: f64,
-    /// Bound of the turntable angle errors \[mrad\].
+    /// Bound of the turntable angle errors (mrad).
     #[arg(long, default_value_t = 0.1)]
     pub turn_error_mrad: f64,
 }

@@ -28,10 +28,10 @@ pub struct SimulateArgs {
     /// Trial number (overrides the scenario's).
     #[arg(long)]
     pub trial: Option<u64>,
-    /// Stop after this many seconds \[s\] (default: the whole schedule).
+    /// Stop after this many seconds (s) (default: the whole schedule).
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Sample rate \[Hz\] (overrides the scenario's).
+    /// Sample rate (Hz) (overrides the scenario's).
     #[arg(long)]
     pub rate: Option<f64>,
     /// Output MCAP file.
