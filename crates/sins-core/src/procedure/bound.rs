@@ -46,15 +46,30 @@ impl Design {
 /// specific force `f0_s` (sensor axes at the start, inertially fixed): the rotation and the
 /// error sensitivities M, W, V integrated along the turn.
 pub fn synthetic_turn(g_true: &Matrix3<f64>, duration_s: f64, f0_s: &Vector3<f64>) -> MeasuredTurn {
+    synthetic_turn_along(g_true, duration_s, f0_s, |tau| tau)
+}
+
+/// [`synthetic_turn`] along a profile: `frac(τ)` is the fraction of the angle turned at the
+/// normalised time τ ∈ [0, 1] (0 at 0, 1 at 1), e.g. a turntable's accelerate–cruise–brake.
+pub fn synthetic_turn_along(
+    g_true: &Matrix3<f64>,
+    duration_s: f64,
+    f0_s: &Vector3<f64>,
+    frac: impl Fn(f64) -> f64,
+) -> MeasuredTurn {
     const STEPS: usize = 64;
     let theta = -log_so3(g_true);
     let dt = (duration_s / STEPS as f64).max(f64::MIN_POSITIVE);
     let mut ti = TurnIntegrator::new();
-    for k in 0..STEPS {
-        let mid = (k as f64 + 0.5) / STEPS as f64;
-        let dv = exp_so3(&(-theta * mid)) * f0_s * dt;
+    let mut prev = 0.0;
+    for k in 1..=STEPS {
+        let fk = frac(k as f64 / STEPS as f64);
+        // The specific force seen by the turned axes at mid-step: x_s(t) = exp(−[θ(t)×]) x_s(0).
+        let fm = frac((k as f64 - 0.5) / STEPS as f64);
+        let dv = exp_so3(&(-theta * fm)) * f0_s * dt;
         // Finite increments and dt > 0 by construction.
-        let _ = ti.push_increments(dt, &(theta / STEPS as f64), &dv);
+        let _ = ti.push_increments(dt, &(theta * (fk - prev)), &dv);
+        prev = fk;
     }
     MeasuredTurn {
         rotation: *g_true,

@@ -1524,9 +1524,6 @@ pub(crate) fn euler_std(c: &Matrix3<f64>, phi_cov: &Matrix3<f64>, frame: LocalFr
     }
 }
 
-/// Commanded and measured attitude chains need `MAX_POSITIONS`; keep the import used.
-const _: usize = MAX_POSITIONS;
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -45,7 +45,7 @@ mod joint;
 mod paper;
 mod priors;
 
-pub use bound::{cramer_rao_bound, synthetic_turn, Design};
+pub use bound::{cramer_rao_bound, synthetic_turn, synthetic_turn_along, Design};
 pub use joint::{JointWorkspace, MAX_FIXED_POSITIONS, MAX_UNKNOWNS};
 pub use priors::{Priors, SensorNoise, TablePrior, TriadNoise};
 
@@ -1032,12 +1032,8 @@ impl Procedure {
                 let (out, extra) = joint::solve(self, ws)?;
                 self.joint_alignment(out, extra)
             }
-            m => {
-                let out = match m {
-                    ObservationModel::Paper => paper::solve(self)?,
-                    _ => consistent::solve(self)?,
-                };
-                let mut cal = self.final_alignment(out)?;
+            _ => {
+                let mut cal = self.finish_classic()?;
                 if self.cfg.report_crlb {
                     // The bound of the data model does not depend on the estimator.
                     let mut cfg = self.cfg;

@@ -20,9 +20,10 @@
 //! errors are those of the trial ([`ImuErrors::realise`], [`crate::sim::for_each_dwell`]).
 
 use nalgebra::{Matrix3, Vector3};
-use sins_core::attitude::{exp_so3, log_so3};
-use sins_core::filters::{MeasuredTurn, PositionReading, TurnIntegrator};
+use sins_core::attitude::exp_so3;
+use sins_core::filters::{MeasuredTurn, PositionReading};
 use sins_core::frame::LocalFrame;
+use sins_core::procedure::{synthetic_turn, synthetic_turn_along};
 
 use super::level::{LevelError, LevelReading};
 use super::rng::{trial_rng, RngStream};
@@ -131,33 +132,6 @@ impl TriadNoiseState {
     }
 }
 
-/// The measured-turn sensitivities M, W, V along a turn that rotates the sensor axes by the
-/// rotation vector `theta_s` (sensor axes, active) following the fractions `frac(τ)` of the
-/// angle at the normalised times τ ∈ [0, 1], over `t_s` seconds, with the specific force
-/// `f0_s` (sensor axes at the start, inertially fixed).
-fn turn_sensitivities(
-    theta_s: &Vector3<f64>,
-    t_s: f64,
-    f0_s: &Vector3<f64>,
-    frac: impl Fn(f64) -> f64,
-) -> MeasuredTurn {
-    const STEPS: usize = 64;
-    let mut ti = TurnIntegrator::new();
-    let dt = t_s / STEPS as f64;
-    let mut prev = 0.0;
-    for k in 1..=STEPS {
-        let fk = frac(k as f64 / STEPS as f64);
-        let fm = frac((k as f64 - 0.5) / STEPS as f64);
-        let dth = theta_s * (fk - prev);
-        // The specific force seen by the turned axes at mid-step: x_s(t) = exp(−[θ(t)×]) x_s(0).
-        let dv = exp_so3(&(-theta_s * fm)) * f0_s * dt;
-        prev = fk;
-        // The increments are finite and dt > 0 by construction.
-        let _ = ti.push_increments(dt.max(f64::MIN_POSITIVE), &dth, &dv);
-    }
-    ti.turn()
-}
-
 /// Calls `f` with every reading of the procedure's positions in feeding order — the dwell
 /// means and the gyro-measured turns from the previous position (also across series) — with
 /// the trial's sensor noise drawn as described in the [module docs](self). The readings'
@@ -196,37 +170,30 @@ pub fn for_each_noisy_reading(
                 let t = d.start_s - t_prev;
                 // C_i = G C_{i−1} exp([ω_n×] T).
                 let g_true = c * exp_so3(&(-w_n * t)) * c_prev.transpose();
-                let theta = -log_so3(&g_true);
-                // The profile of the one turn step in between, if there is exactly one.
-                let turns: Vec<&Step> = sc.schedule.steps[step_prev + 1..d.step_index]
+                let f0 = c_prev * site.specific_force(LocalFrame::Onhe);
+                // The profile of the one turn step in between, if there is exactly one (else a
+                // constant rate over the interval).
+                let mut turns = sc.schedule.steps[step_prev + 1..d.step_index]
                     .iter()
-                    .filter(|s| matches!(s, Step::Turn { angle_rad, .. } if *angle_rad != 0.0))
-                    .collect();
-                let sens = match turns.as_slice() {
-                    [Step::Turn { angle_rad, .. }] => {
-                        let prof = sc.turntable.profile(*angle_rad);
+                    .filter_map(|s| match *s {
+                        Step::Turn { angle_rad, .. } if angle_rad != 0.0 => Some(angle_rad),
+                        _ => None,
+                    });
+                let sens = match (turns.next(), turns.next()) {
+                    (Some(angle_rad), None) => {
+                        let prof = sc.turntable.profile(angle_rad);
                         let dur = prof.duration_s();
                         let total = prof.at(dur).0;
-                        turn_sensitivities(
-                            &theta,
-                            t,
-                            &(c_prev * site.specific_force(LocalFrame::Onhe)),
-                            |tau| {
-                                let tt = tau * t;
-                                if tt >= dur || total == 0.0 {
-                                    1.0
-                                } else {
-                                    prof.at(tt).0 / total
-                                }
-                            },
-                        )
+                        synthetic_turn_along(&g_true, t, &f0, |tau| {
+                            let tt = tau * t;
+                            if tt >= dur || total == 0.0 {
+                                1.0
+                            } else {
+                                prof.at(tt).0 / total
+                            }
+                        })
                     }
-                    _ => turn_sensitivities(
-                        &theta,
-                        t,
-                        &(c_prev * site.specific_force(LocalFrame::Onhe)),
-                        |tau| tau,
-                    ),
+                    _ => synthetic_turn(&g_true, t, &f0),
                 };
                 // The measured rotation's error: e with G_true = G_meas exp([e×]).
                 let e = sens.error_rotation(&bg_gap, &k_gyro_err, &mean.g_sensitivity)
