@@ -51,6 +51,7 @@ compile_error!("sins-core needs either the `std` or the `libm` feature for float
 
 pub mod align;
 pub mod attitude;
+pub mod axes;
 pub mod earth;
 pub mod error;
 pub mod filters;
@@ -73,6 +74,7 @@ pub use sample::ImuSample;
 /// The items most programs need, for `use sins_core::prelude::*`.
 pub mod prelude {
     pub use crate::attitude::{Attitude, AttitudeError, Euler};
+    pub use crate::axes::SensorAxes;
     pub use crate::earth::{normal_gravity, EARTH_RATE_RAD_S};
     pub use crate::frame::{LocalFrame, Site};
     pub use crate::platform::PlatformAxis;
