@@ -48,3 +48,100 @@ pub fn stored_scenario(info: &sins_log::LogInfo) -> Option<Scenario> {
     info.scenario_json()
         .and_then(|j| Scenario::from_json_str(j).ok())
 }
+
+/// A record as the commands read it: the samples in the file's own sensor axes, and what the
+/// file states about itself.
+#[derive(Debug, Clone)]
+pub struct Record {
+    /// The IMU samples, in the file's sensor axes.
+    pub samples: Vec<sins_core::sample::ImuSample>,
+    /// Latitude and height \[rad, m\] if the file states them (a PSINS header, a converted
+    /// log's `sins.source` metadata, or a simulated log's scenario).
+    pub site: Option<(f64, f64)>,
+    /// The sensor-axes convention the file states (PSINS: `rfu`; otherwise `flu`).
+    pub axes: sins_core::axes::SensorAxes,
+    /// The scenario of a simulated log.
+    pub scenario: Option<Scenario>,
+}
+
+/// Whether a path names a PSINS text record (`.imu`, `.txt`).
+pub fn is_psins_path(path: &std::path::Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("imu") || e.eq_ignore_ascii_case("txt"))
+}
+
+/// Reads a PSINS `.imu` record or an MCAP session log (its IMU `topic`, default the first),
+/// with the latitude, height and sensor axes the file states.
+pub fn read_record(
+    path: &std::path::Path,
+    topic: Option<&str>,
+) -> Result<Record, Box<dyn std::error::Error>> {
+    use sins_core::axes::SensorAxes;
+    use sins_core::units::DEG;
+    // A PSINS record's axes are X right, Y forward, Z up.
+    let rfu: SensorAxes = "rfu".parse()?;
+    if is_psins_path(path) {
+        let rec = sins_log::psins::read_psins(path)?;
+        let h = &rec.header;
+        return Ok(Record {
+            samples: rec.samples,
+            site: Some((h.latitude_rad, h.height_m)),
+            axes: rfu,
+            scenario: None,
+        });
+    }
+    let samples = sins_log::read_imu(path, topic)?;
+    let info = sins_log::info(path)?;
+    let scenario = stored_scenario(&info);
+    // A converted record says where it came from (`sins convert`): its site and axes.
+    let source = info
+        .metadata
+        .iter()
+        .find(|(name, _)| name == crate::cli::convert::SOURCE_METADATA)
+        .map(|(_, m)| m);
+    let num = |k: &str| {
+        source
+            .and_then(|m| m.get(k))
+            .and_then(|v| v.parse::<f64>().ok())
+    };
+    let site = match (num("latitude_deg"), num("height_m")) {
+        (Some(l), h) => Some((l * DEG, h.unwrap_or(0.0))),
+        _ => scenario
+            .as_ref()
+            .and_then(|sc| sc.site.site().ok())
+            .map(|s| (s.latitude_rad, s.height_m)),
+    };
+    let psins = source
+        .and_then(|m| m.get("format"))
+        .is_some_and(|f| f.starts_with("PSINS"));
+    // The stated axes if they parse (older converted logs described them in words: a PSINS
+    // record's are rfu).
+    let axes = match source
+        .and_then(|m| m.get("sensor_axes"))
+        .and_then(|a| a.parse::<SensorAxes>().ok())
+    {
+        Some(a) => a,
+        None if psins => rfu,
+        None => SensorAxes::FLU,
+    };
+    Ok(Record {
+        samples,
+        site,
+        axes,
+        scenario,
+    })
+}
+
+/// The samples with their increments expressed in (forward, left, up) axes.
+pub fn samples_to_flu(
+    samples: &mut [sins_core::sample::ImuSample],
+    axes: sins_core::axes::SensorAxes,
+) {
+    if axes.is_flu() {
+        return;
+    }
+    for s in samples {
+        s.dtheta_rad = axes.to_flu(&s.dtheta_rad);
+        s.dv_m_s = axes.to_flu(&s.dv_m_s);
+    }
+}

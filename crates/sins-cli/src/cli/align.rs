@@ -2,14 +2,15 @@
 //! heading, pitch and roll at the end of the span with their 1σ ([`sins_core::align`]).
 
 use std::error::Error;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use nalgebra::Matrix3;
 use serde::Serialize;
 use sins_core::align::{AlignConfig, AlignMethod, Aligner};
+use sins_core::axes::SensorAxes;
 use sins_core::frame::{LocalFrame, Site};
-use sins_core::sample::ImuSample;
 use sins_core::units::{ARCMIN, DEG};
+
+use crate::records::{read_record, Record};
 
 /// The method, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -44,7 +45,7 @@ pub struct AlignArgs {
     /// Where the sensor's x, y, z axes point, three letters of f(orward), b(ack), l(eft),
     /// r(ight), u(p), d(own) (default: `rfu` for PSINS records, `flu` otherwise).
     #[arg(long)]
-    pub sensor_axes: Option<String>,
+    pub sensor_axes: Option<SensorAxes>,
     /// Print JSON (schema `sins.alignment/1`, `docs/schemas/sins.alignment-1.schema.json`).
     #[arg(long)]
     pub json: bool,
@@ -74,93 +75,14 @@ pub struct AlignReport {
     pub sensor_axes: String,
 }
 
-/// `x_flu = M x_sensor` for a sensor-axes convention like `"rfu"`.
-pub fn sensor_axes_matrix(axes: &str) -> Result<Matrix3<f64>, String> {
-    let letters: Vec<char> = axes.to_ascii_lowercase().chars().collect();
-    if letters.len() != 3 {
-        return Err(format!(
-            "--sensor-axes {axes:?}: three letters of f, b, l, r, u, d (e.g. rfu)"
-        ));
-    }
-    let mut m = Matrix3::<f64>::zeros();
-    for (i, c) in letters.iter().enumerate() {
-        let (k, s) = match c {
-            'f' => (0, 1.0),
-            'b' => (0, -1.0),
-            'l' => (1, 1.0),
-            'r' => (1, -1.0),
-            'u' => (2, 1.0),
-            'd' => (2, -1.0),
-            _ => {
-                return Err(format!(
-                    "--sensor-axes {axes:?}: {c:?} is not one of f, b, l, r, u, d"
-                ))
-            }
-        };
-        m[(k, i)] = s;
-    }
-    if (m.determinant() - 1.0).abs() > 1e-12 {
-        return Err(format!(
-            "--sensor-axes {axes:?}: not a right-handed set of axes"
-        ));
-    }
-    Ok(m)
-}
-
-/// A record as `sins align` reads it: the samples, the latitude and height [rad, m] if the
-/// file states them, and its default sensor axes.
-type Record = (Vec<ImuSample>, Option<(f64, f64)>, String);
-
-/// The record's samples, its latitude and height if it states them, and the default axes.
-fn read(path: &Path) -> Result<Record, Box<dyn Error>> {
-    let is_psins = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("imu") || e.eq_ignore_ascii_case("txt"));
-    if is_psins {
-        let rec = sins_log::psins::read_psins(path)?;
-        let h = &rec.header;
-        Ok((
-            rec.samples,
-            Some((h.latitude_rad, h.height_m)),
-            "rfu".into(),
-        ))
-    } else {
-        let samples = sins_log::read_imu(path, None)?;
-        let info = sins_log::info(path)?;
-        // A converted record says where it came from (`sins convert`): its site and axes.
-        let source = info
-            .metadata
-            .iter()
-            .find(|(name, _)| name == super::convert::SOURCE_METADATA)
-            .map(|(_, m)| m);
-        let num = |k: &str| {
-            source
-                .and_then(|m| m.get(k))
-                .and_then(|v| v.parse::<f64>().ok())
-        };
-        let stated = match (num("latitude_deg"), num("height_m")) {
-            (Some(l), h) => Some((l * DEG, h.unwrap_or(0.0))),
-            _ => crate::records::stored_scenario(&info)
-                .and_then(|sc| sc.site.site().ok())
-                .map(|s| (s.latitude_rad, s.height_m)),
-        };
-        let psins = source
-            .and_then(|m| m.get("format"))
-            .is_some_and(|f| f.starts_with("PSINS"));
-        // The stated axes if they are in `--sensor-axes` spelling (older converted logs
-        // described them in words: a PSINS record's are rfu).
-        let axes = match source.and_then(|m| m.get("sensor_axes")) {
-            Some(a) if sensor_axes_matrix(a).is_ok() => a.clone(),
-            _ if psins => "rfu".into(),
-            _ => "flu".into(),
-        };
-        Ok((samples, stated, axes))
-    }
-}
-
 /// Aligns the record as the arguments say.
 pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
-    let (samples, stated, default_axes) = read(&args.file)?;
+    let Record {
+        samples,
+        site: stated,
+        axes: default_axes,
+        ..
+    } = read_record(&args.file, None)?;
     let Some(first) = samples.first() else {
         return Err(format!("{}: no IMU samples", args.file.display()).into());
     };
@@ -176,8 +98,7 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
         }
     };
     let site = Site::new(lat, height)?;
-    let axes = args.sensor_axes.as_deref().unwrap_or(&default_axes);
-    let m = sensor_axes_matrix(axes)?;
+    let axes = args.sensor_axes.unwrap_or(default_axes);
     let t0 = first.t_s - first.dt_s;
     let t_last = samples.last().map_or(t0, |s| s.t_s);
     let end = args.end.unwrap_or(t_last - t0);
@@ -205,7 +126,7 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
             span[0] = a;
         }
         span[1] = b;
-        aligner.push(s.dt_s, &(m * s.dtheta_rad), &(m * s.dv_m_s))?;
+        aligner.push(s.dt_s, &axes.to_flu(&s.dtheta_rad), &axes.to_flu(&s.dv_m_s))?;
     }
     let span_len = span[1] - span[0];
     let method = match args.method {

@@ -11,15 +11,16 @@ use std::error::Error;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
+use sins_core::axes::SensorAxes;
 use sins_core::frame::Site;
 use sins_core::procedure::{Calibration, Estimate, ObservationModel, ProcedureConfig, TurnSource};
 use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, PPM};
 
 use sins_core::pipeline::{calibrate_detected, PipelineConfig};
-use sins_log::{read_imu, LogError, SessionWriter, WriterOptions};
+use sins_log::{LogError, SessionWriter, WriterOptions};
 use sins_rig::sim::Scenario;
 
-use crate::records::scenario_record;
+use crate::records::{read_record, samples_to_flu, scenario_record, Record};
 
 /// The observation model, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -63,17 +64,24 @@ pub enum TurnsArg {
 /// Options of `sins calibrate`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct CalibrateArgs {
-    /// The session log (MCAP with sensor_msgs/msg/Imu).
+    /// The record: an MCAP session log (sensor_msgs/msg/Imu) or a PSINS `.imu` text file.
     pub file: PathBuf,
     /// The IMU topic (default: the only one).
     #[arg(long)]
     pub topic: Option<String>,
-    /// Latitude (deg) (default: the scenario's, for a simulated log).
+    /// Latitude (deg) (default: the one the log states — a simulated log's scenario, a
+    /// converted record's source metadata, a PSINS header).
     #[arg(long)]
     pub latitude_deg: Option<f64>,
     /// Height (m) (with --latitude-deg).
     #[arg(long, default_value_t = 0.0)]
     pub height_m: f64,
+    /// Where the sensor's x, y, z axes point, three letters of f(orward), b(ack), l(eft),
+    /// r(ight), u(p), d(own) (default: what the log states, `rfu` for PSINS records, else
+    /// `flu`). The samples are turned into (forward, left, up) axes first, so the calibration
+    /// and the attitude are reported in those axes.
+    #[arg(long)]
+    pub sensor_axes: Option<SensorAxes>,
     /// Turns per series n (default: the scenario's, else 4).
     #[arg(long)]
     pub n: Option<usize>,
@@ -254,17 +262,23 @@ impl CalibrationReport {
     }
 }
 
-/// The procedure settings for a log: from its scenario (simulated logs), overridden by the
-/// options.
+/// The procedure settings for a log: from its scenario (simulated logs) and the site it
+/// states (`stated_site`, latitude and height \[rad, m\]), overridden by the options.
 pub fn procedure_config(
     args: &CalibrateArgs,
     scenario: Option<&Scenario>,
+    stated_site: Option<(f64, f64)>,
 ) -> Result<ProcedureConfig, Box<dyn Error>> {
     let mut cfg = ProcedureConfig::default();
-    let site = match (args.latitude_deg, scenario) {
-        (Some(lat), _) => Site::new(lat * DEG, args.height_m)?,
-        (None, Some(sc)) => sc.site.site()?,
-        (None, None) => return Err("the log holds no scenario: give --latitude-deg".into()),
+    let site = match (args.latitude_deg, scenario, stated_site) {
+        (Some(lat), _, _) => Site::new(lat * DEG, args.height_m)?,
+        (None, Some(sc), _) => sc.site.site()?,
+        (None, None, Some((lat, h))) => Site::new(lat, h)?,
+        (None, None, None) => return Err(format!(
+            "{}: the log states no latitude (no scenario, no source metadata): give --latitude-deg",
+            args.file.display()
+        )
+        .into()),
     };
     cfg.site = site;
     if let Some(sc) = scenario {
@@ -317,9 +331,15 @@ fn no_turns_hint(e: sins_core::pipeline::PipelineError, file: &Path) -> Box<dyn 
 
 /// Runs `sins calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
-    let scenario = stored_scenario(&args.file)?;
-    let cfg = procedure_config(args, scenario.as_ref())?;
-    let samples = read_imu(&args.file, args.topic.as_deref())?;
+    let Record {
+        mut samples,
+        site,
+        axes,
+        scenario,
+    } = read_record(&args.file, args.topic.as_deref())?;
+    let cfg = procedure_config(args, scenario.as_ref(), site)?;
+    let axes = args.sensor_axes.unwrap_or(axes);
+    samples_to_flu(&mut samples, axes);
     let pc = PipelineConfig::new(cfg);
     let cal = calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file))?;
     let report = CalibrationReport::new(&cal);

@@ -2,7 +2,7 @@
 //! heading on 0–300 s, 0–600 s and the whole record agree within their own σ, the PSINS axes
 //! (right, forward, up) are applied by default, and bad spans and axes get clear errors.
 
-use sins_cli::cli::align::{align, sensor_axes_matrix, AlignArgs, MethodArg};
+use sins_cli::cli::align::{align, AlignArgs, MethodArg};
 
 fn args(file: std::path::PathBuf, end: Option<f64>) -> AlignArgs {
     AlignArgs {
@@ -41,7 +41,7 @@ fn lasergyro_spans_agree() {
     }
     // Without the remap the record reads as another heading: the axes matter.
     let mut flu = args(p.clone(), Some(300.0));
-    flu.sensor_axes = Some("flu".into());
+    flu.sensor_axes = Some(sins_core::axes::SensorAxes::FLU);
     let wrong = align(&flu).unwrap();
     assert!((wrong.heading_pitch_roll_deg[0] - 90.6).abs() > 45.0);
     // Spans outside the record, empty or reversed.
@@ -58,19 +58,68 @@ fn lasergyro_spans_agree() {
 
 #[test]
 fn sensor_axes_are_checked() {
-    let m = sensor_axes_matrix("rfu").unwrap();
-    assert_eq!(
-        m * nalgebra::Vector3::new(1.0, 0.0, 0.0),
-        nalgebra::Vector3::new(0.0, -1.0, 0.0)
-    );
-    assert!(sensor_axes_matrix("rrr")
+    // The command line parses the convention through core's `SensorAxes`.
+    #[derive(clap::Parser)]
+    struct Cmd {
+        #[command(flatten)]
+        align: AlignArgs,
+    }
+    use clap::Parser;
+    let ok = Cmd::try_parse_from(["align", "x.imu", "--sensor-axes", "RFU"]).unwrap();
+    assert_eq!(ok.align.sensor_axes.unwrap().as_str(), "rfu");
+    for (bad, why) in [
+        ("rrr", "same line"),
+        ("fl", "three letters"),
+        ("flx", "not one of"),
+        ("fru", "right-handed"),
+    ] {
+        let e = Cmd::try_parse_from(["align", "x.imu", "--sensor-axes", bad])
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains(why), "{bad}: {e}");
+    }
+}
+
+/// `sins calibrate` on the standing-base record: the latitude comes from the file (no
+/// `--latitude-deg` needed, directly or after `sins convert`), and the error points to
+/// `sins align`.
+#[test]
+fn calibrate_on_a_standing_base_points_to_align() {
+    use sins_cli::cli::calibrate::{run, CalibrateArgs, ModelArg, TurnsArg};
+    use sins_cli::cli::convert::{run as convert, ConvertArgs};
+    let Some(p) = sins_testkit::data::lasergyro_file() else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("sins-cal-standing-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mcap = dir.join("lasergyro.mcap");
+    convert(&ConvertArgs {
+        input: p.clone(),
+        output: Some(mcap.clone()),
+        compression: sins_cli::cli::CompressionArg::Lz4,
+        quiet: true,
+    })
+    .unwrap();
+    for file in [p, mcap] {
+        let e = run(&CalibrateArgs {
+            file: file.clone(),
+            topic: None,
+            latitude_deg: None,
+            height_m: 0.0,
+            sensor_axes: None,
+            n: None,
+            delta_deg: None,
+            series3: false,
+            model: ModelArg::Consistent,
+            turns: TurnsArg::Commanded,
+            json: false,
+            output: None,
+        })
         .unwrap_err()
-        .contains("right-handed"));
-    assert!(sensor_axes_matrix("fl")
-        .unwrap_err()
-        .contains("three letters"));
-    assert!(sensor_axes_matrix("flx")
-        .unwrap_err()
-        .contains("not one of"));
-    assert!(sensor_axes_matrix("fru").is_err());
+        .to_string();
+        assert!(!e.contains("--latitude-deg"), "{}: {e}", file.display());
+        assert!(e.contains("sins align"), "{}: {e}", file.display());
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -27,6 +27,7 @@ fn args(file: std::path::PathBuf) -> CalibrateArgs {
         turns: TurnsArg::Commanded,
         json: false,
         output: None,
+        sensor_axes: None,
     }
 }
 
@@ -58,7 +59,7 @@ fn mcap_session_to_calibration() {
     // The settings come from the scenario stored in the log.
     let stored = stored_scenario(&path).unwrap().expect("scenario metadata");
     assert_eq!(stored, sc);
-    let cfg = procedure_config(&args(path.clone()), Some(&stored)).unwrap();
+    let cfg = procedure_config(&args(path.clone()), Some(&stored), None).unwrap();
     assert_eq!((cfg.n_turns, cfg.series3), (4, false));
     assert!((cfg.delta_rad - std::f64::consts::FRAC_PI_8).abs() < 1e-15);
     let samples = read_imu(&path, None).unwrap();
