@@ -15,3 +15,8 @@ pub mod experiment;
 pub mod montecarlo;
 pub mod records;
 pub mod scenario_mc;
+
+/// The README's Rust examples, compiled and run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
