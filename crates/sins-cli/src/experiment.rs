@@ -732,9 +732,16 @@ impl PaperReport {
         s += &format!(
             "The paper's experiment (Zakharin et al. 2018, §5) on the simulated rig\n\
              φ = {}°, gyro bias ±{} deg/h, accel bias ±{:e} g, scale ±{:e}, turn errors ±{} mrad, no noise\n\
-             worst case over 512 sign combinations; RMS over {} Monte Carlo trials; mode: {:?} ({} samples)\n\n",
+             worst case over 512 sign combinations; RMS over {} Monte Carlo trials; {}\n\n",
             c.latitude_deg, c.gyro_bias_deg_h, c.accel_bias_g, c.accel_scale, c.turn_error_mrad,
-            c.monte_carlo_trials, c.mode, self.samples_simulated
+            c.monte_carlo_trials,
+            match c.mode {
+                Mode::Samples => format!(
+                    "{} simulated samples through the filters",
+                    self.samples_simulated
+                ),
+                Mode::Readings => "readings level: the exact mean readings of every dwell, no samples (--fast)".to_string(),
+            }
         );
         let head = format!(
             "{:<12} {:<24} {:>9} {:>9} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}\n",

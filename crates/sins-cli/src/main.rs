@@ -8,10 +8,13 @@ use sins_cli::cli::{align, calibrate, convert, info, mc, paper, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
-#[command(name = "sins", version, about)]
+#[command(name = "sins", version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Without a command: the options of `sins paper` (`sins --fast` = `sins paper --fast`).
+    #[command(flatten)]
+    paper: paper::PaperArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -35,7 +38,7 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
-        None => paper::run(&paper::PaperArgs::default()),
+        None => paper::run(&cli.paper),
         Some(Command::Paper(a)) => paper::run(a),
         Some(Command::Calibrate(a)) => calibrate::run(a),
         Some(Command::Simulate(a)) => simulate::run(a),

@@ -64,6 +64,15 @@ pub struct Record {
     pub scenario: Option<Scenario>,
 }
 
+/// A log error with the file it happened in: an I/O error names its path already, the
+/// others (bad magic, a truncated record, …) get it in front.
+pub fn in_file(path: &std::path::Path, e: sins_log::LogError) -> String {
+    match e {
+        sins_log::LogError::Io { .. } => e.to_string(),
+        _ => format!("{}: {e}", path.display()),
+    }
+}
+
 /// Whether a path names a PSINS text record (`.imu`, `.txt`).
 pub fn is_psins_path(path: &std::path::Path) -> bool {
     path.extension()
@@ -81,7 +90,7 @@ pub fn read_record(
     // A PSINS record's axes are X right, Y forward, Z up.
     let rfu: SensorAxes = "rfu".parse()?;
     if is_psins_path(path) {
-        let rec = sins_log::psins::read_psins(path)?;
+        let rec = sins_log::psins::read_psins(path).map_err(|e| in_file(path, e))?;
         let h = &rec.header;
         return Ok(Record {
             samples: rec.samples,
@@ -90,8 +99,8 @@ pub fn read_record(
             scenario: None,
         });
     }
-    let samples = sins_log::read_imu(path, topic)?;
-    let info = sins_log::info(path)?;
+    let samples = sins_log::read_imu(path, topic).map_err(|e| in_file(path, e))?;
+    let info = sins_log::info(path).map_err(|e| in_file(path, e))?;
     let scenario = stored_scenario(&info);
     // A converted record says where it came from (`sins convert`): its site and axes.
     let source = info

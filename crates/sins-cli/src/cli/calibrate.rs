@@ -227,7 +227,7 @@ impl CalibrationReport {
     /// The report as text.
     pub fn to_text(&self) -> String {
         let f = |p: &ParamReport| match (p.value, p.std_dev) {
-            (Some(v), Some(s)) => format!("{v:>12.6} ± {s:<10.3e}"),
+            (Some(v), Some(s)) => format!("{v:>12.6} ± {:<10}", significant(s)),
             _ => format!("{:>12} {:<12}", "unobservable", ""),
         };
         let mut s = format!("calibration ({} model)\n", self.model);
@@ -243,22 +243,36 @@ impl CalibrationReport {
         let [h, p, r] = self.heading_pitch_roll_deg;
         let [sh, sp, sr] = self.predicted_error_std_arcmin;
         s += &format!(
-            "attitude: heading {h:.5}°, pitch {p:.5}°, roll {r:.5}° (1σ {sh:.3}′, {sp:.3}′, {sr:.3}′)\n"
+            "attitude at the last position (sensor axes read as forward, left, up): heading {h:.5}°, pitch {p:.5}°, roll {r:.5}° (1σ {sh:.3}′, {sp:.3}′, {sr:.3}′)\n"
         );
         let [h, p, r] = self.two_vector_heading_pitch_roll_deg;
         s += &format!("two-vector on raw readings: heading {h:.5}°, pitch {p:.5}°, roll {r:.5}°\n");
         for d in &self.series {
             s += &format!(
-                "series {}: {} positions, rank {}/{}, residual RMS {:.3e} deg/h, {:.3e} µg\n",
+                "series {}: {} positions, rank {}/{}, residual RMS {} deg/h, {} µg\n",
                 d.series,
                 d.positions,
                 d.rank,
                 d.unknowns,
-                d.gyro_residual_rms_deg_h,
-                d.accel_residual_rms_ug
+                significant(d.gyro_residual_rms_deg_h),
+                significant(d.accel_residual_rms_ug)
             );
         }
         s
+    }
+}
+
+/// A number with four significant digits, in plain notation where that reads well
+/// (0.001 … 10⁵) and in scientific notation otherwise; zero as `0`.
+pub fn significant(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 {
+        "0".into()
+    } else if (1e-3..1e5).contains(&a) {
+        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.3e}")
     }
 }
 
@@ -274,11 +288,13 @@ pub fn procedure_config(
         (Some(lat), _, _) => Site::new(lat * DEG, args.height_m)?,
         (None, Some(sc), _) => sc.site.site()?,
         (None, None, Some((lat, h))) => Site::new(lat, h)?,
-        (None, None, None) => return Err(format!(
+        (None, None, None) => {
+            return Err(format!(
             "{}: the log states no latitude (no scenario, no source metadata): give --latitude-deg",
             args.file.display()
         )
-        .into()),
+            .into())
+        }
     };
     cfg.site = site;
     if let Some(sc) = scenario {

@@ -31,7 +31,7 @@ pub struct ConvertArgs {
 
 /// Runs `sins convert`.
 pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
-    let rec = read_psins(&args.input).map_err(|e| format!("{}: {e}", args.input.display()))?;
+    let rec = read_psins(&args.input).map_err(|e| crate::records::in_file(&args.input, e))?;
     let out = args
         .output
         .clone()

@@ -59,7 +59,7 @@ fn to_json(i: &LogInfo) -> Value {
 /// Runs `sins info`.
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
     let path = &args.file;
-    let i = info(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let i = info(path).map_err(|e| crate::records::in_file(path, e))?;
     // The IMU stream as the project reads it (absent is not an error for `info`).
     let imu = match ImuReader::open(path, args.topic.as_deref()) {
         Ok(r) => {
@@ -67,10 +67,10 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
             let lossless = r.is_lossless();
             let samples: Vec<_> = r
                 .collect::<Result<_, _>>()
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+                .map_err(|e| crate::records::in_file(path, e))?;
             Some((topic, lossless, samples))
         }
-        Err(e) if args.topic.is_some() => return Err(format!("{}: {e}", path.display()).into()),
+        Err(e) if args.topic.is_some() => return Err(crate::records::in_file(path, e).into()),
         Err(_) => None,
     };
     if args.json {

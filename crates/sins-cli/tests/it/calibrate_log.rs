@@ -129,3 +129,14 @@ fn log_without_static_intervals() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn numbers_read_as_numbers() {
+    use sins_cli::cli::calibrate::significant;
+    assert_eq!(significant(0.0), "0");
+    assert_eq!(significant(3.0291), "3.029");
+    assert_eq!(significant(0.0012346), "0.001235");
+    assert_eq!(significant(123.456), "123.5");
+    assert_eq!(significant(-2.5e-7), "-2.500e-7");
+    assert_eq!(significant(4.2e6), "4.200e6");
+}
