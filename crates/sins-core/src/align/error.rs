@@ -63,6 +63,27 @@ pub enum AlignError {
     },
     /// The attitude mathematics failed (the two-vector geometry, a polar site).
     Attitude(crate::Error),
+    /// A record with no samples ([`super::feed_span`]).
+    EmptyRecord,
+    /// A sample time that is not finite or does not follow the previous one
+    /// ([`super::feed_span`]).
+    TimeNotIncreasing {
+        /// Index of the sample in the record (0-based).
+        sample: u64,
+        /// Its end time `t_s` \[s\].
+        t_s: f64,
+        /// The previous sample's end time \[s\].
+        previous_s: f64,
+    },
+    /// A span that is not `0 ≤ start < end ≤` the record's length ([`super::feed_span`]).
+    SpanOutsideRecord {
+        /// Start asked for, from the start of the record \[s\].
+        start_s: f64,
+        /// End asked for, from the start of the record \[s\].
+        end_s: f64,
+        /// The record's length \[s\].
+        record_s: f64,
+    },
 }
 
 impl fmt::Display for AlignError {
@@ -108,6 +129,23 @@ impl fmt::Display for AlignError {
                 write!(f, "invalid alignment configuration: {what} = {value}")
             }
             AlignError::Attitude(e) => write!(f, "alignment: {e}"),
+            AlignError::EmptyRecord => write!(f, "the record has no samples"),
+            AlignError::TimeNotIncreasing {
+                sample,
+                t_s,
+                previous_s,
+            } => write!(
+                f,
+                "sample {sample}: time t_s = {t_s} s does not follow the previous sample's {previous_s} s"
+            ),
+            AlignError::SpanOutsideRecord {
+                start_s,
+                end_s,
+                record_s,
+            } => write!(
+                f,
+                "span {start_s}–{end_s} s is outside the record: need 0 ≤ start < end ≤ {record_s:.3} s"
+            ),
         }
     }
 }

@@ -50,10 +50,12 @@
 mod error;
 pub mod inertial;
 pub mod kalman;
+mod span;
 
 pub use error::AlignError;
 pub use inertial::{InertialCoarse, InertialSolution};
 pub use kalman::{FineAlignment, KalmanSummary};
+pub use span::{feed_span, RecordSpan};
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
@@ -180,7 +182,11 @@ impl AlignConfig {
         }
     }
 
-    fn validate(&self) -> Result<(), AlignError> {
+    /// Checks every value (what [`Aligner::new`] checks): the intervals, σ and bounds positive,
+    /// the noise densities and priors non-negative, all finite.
+    ///
+    /// Errors: [`AlignError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<(), AlignError> {
         let positive = [
             ("coarse_s", self.coarse_s),
             ("min_fine_s", self.min_fine_s),
