@@ -250,3 +250,54 @@ mod tests {
         assert_eq!(class_of(config("x")), "ConfigError");
     }
 }
+
+// ---- Alignment (`sins_core::align`) and sensor axes (`sins_core::axes`) ----
+
+create_exception!(
+    sins_py,
+    AlignError,
+    SinsError,
+    "The alignment cannot use the record as given: no samples, times not increasing, a span \
+     not within the record or shorter than the method needs, a sample outside physical bounds."
+);
+create_exception!(
+    sins_py,
+    MovingBaseError,
+    AlignError,
+    "The base was not standing still during the span (or the sensor errors are far beyond the \
+     configured grade): the mean specific force far from gravity, a large velocity residual of \
+     the inertial fit or a large Kalman velocity. The message gives the quantity and when."
+);
+
+/// The Python exception of an alignment error (the Rust message).
+pub fn align_err(e: &sins_core::align::AlignError) -> PyErr {
+    use sins_core::align::AlignError as E;
+    let msg = e.to_string();
+    match e {
+        E::NonFinite { .. } => NonFiniteError::new_err(msg),
+        E::TimeNotIncreasing { t_s, .. } if !t_s.is_finite() => NonFiniteError::new_err(msg),
+        E::InvalidConfig { .. } => ConfigError::new_err(msg),
+        E::MovingBase { .. } => MovingBaseError::new_err(msg),
+        E::Attitude(inner) => core_err(inner, "alignment: "),
+        _ => AlignError::new_err(msg),
+    }
+}
+
+impl From<sins_core::align::AlignError> for Error {
+    fn from(e: sins_core::align::AlignError) -> Self {
+        Error(align_err(&e))
+    }
+}
+
+/// A [`ConfigError`] for the sensor-axes convention `given`.
+pub fn axes_err(e: &sins_core::axes::AxesError, given: &str) -> Error {
+    config(format!("sensor_axes {given:?}: {e}"))
+}
+
+/// Adds the alignment's exception classes to the module.
+pub fn register_align(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("AlignError", py.get_type::<AlignError>())?;
+    m.add("MovingBaseError", py.get_type::<MovingBaseError>())?;
+    Ok(())
+}

@@ -9,6 +9,7 @@
 // tuples: Rust's naming and type-complexity conventions do not apply here.
 #![allow(clippy::wrong_self_convention, clippy::type_complexity)]
 
+mod align;
 mod array;
 mod attitude;
 mod errors;
@@ -60,5 +61,7 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     experiment::register(m)?;
     scenario_mc::register(m)?;
     log::register(m)?;
+    errors::register_align(m)?;
+    align::register(m)?;
     Ok(())
 }
