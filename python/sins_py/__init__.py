@@ -34,6 +34,8 @@ from ._sins_py import (
     ConvergenceError,
     LogError,
     ProcedureError,
+    AlignError,
+    MovingBaseError,
     # units
     DEG,
     ARCMIN,
@@ -111,6 +113,10 @@ from ._sins_py import (
     read_mcap,
     write_mcap,
     read_psins,
+    # alignment on a standing base
+    AlignConfig,
+    Alignment,
+    align,
 )
 
 __all__ = [
@@ -126,6 +132,8 @@ __all__ = [
     "ConvergenceError",
     "LogError",
     "ProcedureError",
+    "AlignError",
+    "MovingBaseError",
     "DEG",
     "ARCMIN",
     "ARCSEC",
@@ -193,6 +201,9 @@ __all__ = [
     "read_mcap",
     "write_mcap",
     "read_psins",
+    "AlignConfig",
+    "Alignment",
+    "align",
     "plots",
 ]
 

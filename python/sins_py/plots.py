@@ -1,4 +1,4 @@
-"""Plotting helpers for the paper's experiment and for calibration results.
+"""Plotting helpers for the paper's experiment, calibration results and alignments.
 
 matplotlib (the ``plots`` extra) is imported inside each function, so ``import sins_py.plots``
 works without it; every function returns the matplotlib ``Figure`` (drawn on ``ax`` when one is
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals"]
+__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals", "alignment"]
 
 #: The proposed method's variants as ``monte_carlo`` names them, with their labels.
 PROPOSED = {
@@ -138,4 +138,62 @@ def calibration_residuals(calibration, ax=None):
     ax.set_xticks(x)
     ax.set_xticklabels([f"series {s.series}" for s in series])
     ax.set_title(f"Residuals of the {calibration.model} model")
+    return fig
+
+
+def alignment(alignment, truth=None, ax=None):
+    """Heading, pitch and roll of an alignment against time, with ±1σ bands.
+
+    The Kalman method's estimate after every update (``alignment.history``) as a line in a
+    ±1σ band; the result at the end of the span as a point with a ±1σ error bar (the only
+    thing drawn for the two-vector and inertial methods, which have no history).
+
+    Args:
+        alignment: a :class:`sins_py.Alignment`.
+        truth: the true attitude, a :class:`sins_py.Attitude` or (heading, pitch, roll) [rad],
+            drawn as a dashed line; nothing when None.
+        ax: three matplotlib Axes (heading, pitch, roll); a new figure with three panels
+            sharing the time axis when None.
+
+    Returns:
+        matplotlib.figure.Figure: heading, pitch and roll [deg] against time [s, record time,
+        the time base of ``alignment.span_s``].
+    """
+    plt = _pyplot()
+    if ax is None:
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    else:
+        axes = list(ax)
+        if len(axes) != 3:
+            raise ValueError("ax: expected three Axes (heading, pitch, roll)")
+        fig = axes[0].figure
+    h = alignment.history
+    t = np.asarray(h["t_s"], dtype=float)
+    est = np.degrees(np.asarray(h["euler_rad"], dtype=float).reshape(-1, 3))
+    sig = np.degrees(np.asarray(h["std_dev_rad"], dtype=float).reshape(-1, 3))
+    final = np.asarray(alignment.heading_pitch_roll_deg, dtype=float)
+    final_sig = np.degrees(np.asarray(alignment.std_dev_rad, dtype=float))
+    if len(t):
+        # The heading without jumps at ±180°, on the branch of the final one (in [0, 360)).
+        est[:, 0] = np.degrees(np.unwrap(np.radians(est[:, 0])))
+        est[:, 0] += 360.0 * np.round((final[0] - est[-1, 0]) / 360.0)
+    if truth is not None:
+        tr = np.degrees(np.asarray(getattr(truth, "euler", truth), dtype=float).reshape(3))
+        tr[0] += 360.0 * np.round((final[0] - tr[0]) / 360.0)
+    end_s = alignment.span_s[1]
+    for i, (a, name) in enumerate(zip(axes, ("heading", "pitch", "roll"))):
+        if len(t):
+            a.fill_between(t, est[:, i] - sig[:, i], est[:, i] + sig[:, i], color="C0", alpha=0.25,
+                           linewidth=0, label="±1σ")
+            a.plot(t, est[:, i], color="C0", label=f"{alignment.method} estimate")
+        a.errorbar([end_s], [final[i]], yerr=[final_sig[i]], fmt="o", color="C1", capsize=4,
+                   label=f"end of span: {final[i]:.4f}° ± {final_sig[i] * 60.0:.2f}′")
+        if truth is not None:
+            a.axhline(tr[i], color="k", linestyle="--", linewidth=1, label=f"truth {tr[i]:.4f}°")
+        a.set_ylabel(f"{name} [deg]")
+        a.legend(fontsize="small", loc="best")
+    axes[-1].set_xlabel("time from the start of the record [s]")
+    s0, s1 = alignment.span_s
+    fig.suptitle(f"{alignment.method} alignment on {s0:.1f}–{s1:.1f} s ({alignment.samples} samples, "
+                 f"sensor axes {alignment.sensor_axes})")
     return fig
