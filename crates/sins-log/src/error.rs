@@ -84,6 +84,15 @@ pub enum LogError {
         /// Its schema name and encoding, or `"missing"`.
         found: String,
     },
+    /// The file has no channel on this topic with the schema the reader needs.
+    NoChannel {
+        /// The topic.
+        topic: String,
+        /// The schema the reader needs.
+        schema: &'static str,
+        /// The topics the file has.
+        found: Vec<String>,
+    },
     /// A message could not be decoded with its schema.
     BadMessage {
         /// The topic.
@@ -154,6 +163,10 @@ impl fmt::Display for LogError {
                 f,
                 "topic {topic:?} does not carry sensor_msgs/msg/Imu or sins_msgs/msg/ImuIncrement \
                  (found {found})"
+            ),
+            LogError::NoChannel { topic, schema, found } => write!(
+                f,
+                "no channel {topic:?} carrying {schema} in CDR (the file has {found:?})"
             ),
             LogError::BadMessage { topic, message, reason } => {
                 write!(f, "message {message} on {topic:?}: {reason}")

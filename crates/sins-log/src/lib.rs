@@ -55,6 +55,7 @@ pub mod msgs;
 pub mod psins;
 mod reader;
 pub mod records;
+mod rig_reader;
 pub mod session;
 mod writer;
 
@@ -64,6 +65,7 @@ pub use reader::{
     ImuReader, LogInfo,
 };
 pub use records::{MAX_CHUNK_BYTES, MAX_RECORD_BYTES};
+pub use rig_reader::{read_table, read_table_from, read_truth, read_truth_from};
 pub use session::{ScenarioRecord, TableRecord, TruthRecord};
 pub use sins_core::sample::ImuSample;
 pub use writer::{

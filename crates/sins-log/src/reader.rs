@@ -32,9 +32,9 @@ pub struct ChannelInfo {
 }
 
 #[derive(Debug, Default)]
-struct Channels {
+pub(crate) struct Channels {
     schemas: HashMap<u16, (String, String)>,
-    channels: BTreeMap<u16, ChannelInfo>,
+    pub(crate) channels: BTreeMap<u16, ChannelInfo>,
 }
 
 impl Channels {
@@ -76,14 +76,14 @@ impl Channels {
     }
 }
 
-fn open_file(path: &Path) -> Result<(BufReader<File>, u64), LogError> {
+pub(crate) fn open_file(path: &Path) -> Result<(BufReader<File>, u64), LogError> {
     let f = File::open(path).map_err(|e| LogError::io(path, &e))?;
     let len = f.metadata().map_err(|e| LogError::io(path, &e))?.len();
     Ok((BufReader::with_capacity(1 << 16, f), len))
 }
 
 /// Reads the channels of the summary section, if the file has one with channels in it.
-fn summary_channels<R: Read + Seek>(src: &mut R, len: u64) -> Option<Channels> {
+pub(crate) fn summary_channels<R: Read + Seek>(src: &mut R, len: u64) -> Option<Channels> {
     // Footer record (9 + 20 bytes) then the magic.
     if len < 8 + 29 + 8 {
         return None;
@@ -110,7 +110,7 @@ fn summary_channels<R: Read + Seek>(src: &mut R, len: u64) -> Option<Channels> {
     (!ch.channels.is_empty()).then_some(ch)
 }
 
-fn all_channels<R: Read>(src: R, len: u64) -> Result<Channels, LogError> {
+pub(crate) fn all_channels<R: Read>(src: R, len: u64) -> Result<Channels, LogError> {
     let mut ch = Channels::default();
     for rec in RecordWalker::new(src, len) {
         let rec = rec?;
