@@ -5,7 +5,7 @@ use std::error::Error;
 use std::path::PathBuf;
 
 use serde::Serialize;
-use sins_core::align::{AlignConfig, AlignMethod, Aligner};
+use sins_core::align::{feed_span, AlignConfig, AlignMethod, Aligner};
 use sins_core::axes::SensorAxes;
 use sins_core::frame::{LocalFrame, Site};
 use sins_core::units::{ARCMIN, DEG};
@@ -83,9 +83,9 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
         axes: default_axes,
         ..
     } = read_record(&args.file, None)?;
-    let Some(first) = samples.first() else {
+    if samples.is_empty() {
         return Err(format!("{}: no IMU samples", args.file.display()).into());
-    };
+    }
     let (lat, height) = match (args.latitude_deg, stated) {
         (Some(l), _) => (l * DEG, stated.map_or(0.0, |s| s.1)),
         (None, Some(s)) => s,
@@ -99,35 +99,13 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
     };
     let site = Site::new(lat, height)?;
     let axes = args.sensor_axes.unwrap_or(default_axes);
-    let t0 = first.t_s - first.dt_s;
-    let t_last = samples.last().map_or(t0, |s| s.t_s);
-    let end = args.end.unwrap_or(t_last - t0);
-    if args.start >= t_last - t0 {
-        return Err(format!(
-            "span starts at {} s, after the record's end ({:.3} s)",
-            args.start,
-            t_last - t0
-        )
-        .into());
-    }
-    if !(args.start.is_finite() && end.is_finite() && args.start >= 0.0 && end > args.start) {
-        return Err(format!("span {}–{end} s: need 0 ≤ start < end", args.start).into());
-    }
     let mut cfg = AlignConfig::default();
     cfg.frame = LocalFrame::Ned;
     let mut aligner = Aligner::new(site, cfg)?;
-    let mut span = [f64::NAN, f64::NAN];
-    for s in &samples {
-        let (a, b) = (s.t_s - s.dt_s - t0, s.t_s - t0);
-        if a < args.start - 1e-9 || b > end + 1e-9 {
-            continue;
-        }
-        if span[0].is_nan() {
-            span[0] = a;
-        }
-        span[1] = b;
-        aligner.push(s.dt_s, &axes.to_flu(&s.dtheta_rad), &axes.to_flu(&s.dv_m_s))?;
-    }
+    // The Kalman filter runs along (cfg.method is Kalman), so `auto` can pick any method
+    // once the span's length is known.
+    let fed = feed_span(&mut aligner, &samples, axes, args.start, args.end, |_| {})?;
+    let span = [fed.start_s, fed.end_s];
     let span_len = span[1] - span[0];
     let method = match args.method {
         MethodArg::TwoVector => AlignMethod::TwoVector,

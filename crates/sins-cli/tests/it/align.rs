@@ -50,7 +50,14 @@ fn lasergyro_spans_agree() {
     assert!(align(&late)
         .unwrap_err()
         .to_string()
-        .contains("after the record's end"));
+        .contains("outside the record"));
+    // An end past the record's end is an error, not silently clipped.
+    let mut long = args(p.clone(), Some(1e5));
+    long.start = 0.0;
+    assert!(align(&long)
+        .unwrap_err()
+        .to_string()
+        .contains("outside the record"));
     let mut rev = args(p, Some(10.0));
     rev.start = 20.0;
     assert!(align(&rev).unwrap_err().to_string().contains("start < end"));
