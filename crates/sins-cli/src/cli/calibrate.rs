@@ -16,11 +16,15 @@ use sins_core::frame::Site;
 use sins_core::procedure::{Calibration, Estimate, ObservationModel, ProcedureConfig, TurnSource};
 use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, PPM};
 
-use sins_core::pipeline::{calibrate_detected, PipelineConfig};
+use sins_core::attitude::Attitude;
+use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig, TableState};
+use sins_core::sample::ImuSample;
 use sins_log::{LogError, SessionWriter, WriterOptions};
-use sins_rig::sim::Scenario;
+use sins_rig::imu::ImuErrors;
+use sins_rig::sim::{for_each_dwell, Scenario, Simulator};
+use sins_rig::RigError;
 
-use crate::records::{read_record, samples_to_flu, scenario_record, Record};
+use crate::records::{is_psins_path, read_record, samples_to_flu, scenario_record, Record};
 
 /// The observation model, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -92,7 +96,7 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub series3: bool,
     /// Observation model.
-    #[arg(long, value_enum, default_value = "consistent")]
+    #[arg(long, value_enum, default_value = "joint")]
     pub model: ModelArg,
     /// Turn source. `measured` takes the turntable's errors out, but a gyro quantization of
     /// the order of the turn accuracy sought (1 arcsec LSB, say) is not yet modelled in it.
@@ -101,9 +105,13 @@ pub struct CalibrateArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Write the samples and the result into this new MCAP file.
+    /// Write the samples, the log's table state and truth, and the result into this new MCAP
+    /// file.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Detect the static positions from the samples even when the log has the table state.
+    #[arg(long)]
+    pub detect: bool,
 }
 
 /// One calibrated parameter in datasheet units.
@@ -115,6 +123,12 @@ pub struct ParamReport {
     pub std_dev: Option<f64>,
     /// Whether the data determine it.
     pub observable: bool,
+    /// The simulator's truth (simulated logs only; a bias's turn-on part).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth: Option<f64>,
+    /// (estimate − truth) / σ (simulated logs, observable parameters).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_sigmas: Option<f64>,
 }
 
 impl ParamReport {
@@ -123,7 +137,20 @@ impl ParamReport {
             value: e.value.map(|v| v / unit),
             std_dev: e.std_dev.is_finite().then(|| e.std_dev / unit),
             observable: e.observable,
+            truth: None,
+            error_sigmas: None,
         }
+    }
+
+    /// With the truth `truth_si` (SI) beside it.
+    fn with_truth(mut self, truth_si: f64, unit: f64) -> Self {
+        let t = truth_si / unit;
+        self.truth = Some(t);
+        self.error_sigmas = match (self.value, self.std_dev) {
+            (Some(v), Some(s)) if s > 0.0 => Some((v - t) / s),
+            _ => None,
+        };
+        self
     }
 }
 
@@ -154,6 +181,45 @@ pub struct CalibrationReport {
     /// Per series: positions, rank, unknowns, gyro and accelerometer residual RMS
     /// (deg/h, µg).
     pub series: Vec<SeriesReport>,
+    /// How the static positions were found: `"table"` (the log's `/rig/table` state and the
+    /// scenario's schedule) or `"detected"` (static detection on the samples).
+    pub positions: &'static str,
+    /// The simulator's true heading, pitch, roll at the last position (deg) (simulated logs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth_heading_pitch_roll_deg: Option<[f64; 3]>,
+    /// (estimate − truth) / σ of heading, pitch, roll (simulated logs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attitude_error_sigmas: Option<[f64; 3]>,
+}
+
+/// The truth of a simulated log: its realised IMU errors and the true attitude at the last
+/// position, from the scenario (which reproduces the run exactly).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogTruth {
+    /// The realised IMU errors of the log's trial.
+    pub imu: ImuErrors,
+    /// The true attitude at the last position of the procedure.
+    pub last_attitude: Attitude,
+}
+
+impl LogTruth {
+    /// The truth of the scenario's trial.
+    pub fn of(sc: &Scenario) -> Result<Self, RigError> {
+        let imu = Simulator::new(sc)?.imu().clone();
+        let tags = sc.schedule.position_tags();
+        let mut last = None;
+        for_each_dwell(sc, |d| -> Result<(), RigError> {
+            if tags.get(d.step_index).copied().flatten().is_some() {
+                last = Some(d.attitude);
+            }
+            Ok(())
+        })?;
+        let last_attitude = last.ok_or_else(|| RigError::Invalid {
+            what: "schedule".into(),
+            reason: "it has no position of the procedure".into(),
+        })?;
+        Ok(LogTruth { imu, last_attitude })
+    }
 }
 
 /// Diagnostics of one series.
@@ -221,16 +287,56 @@ impl CalibrationReport {
                     accel_residual_rms_ug: d.accel_residual_rms_m_s2 / ug,
                 })
                 .collect(),
+            positions: "detected",
+            truth_heading_pitch_roll_deg: None,
+            attitude_error_sigmas: None,
         }
+    }
+
+    /// The report with the truth of a simulated log beside every estimate.
+    pub fn with_truth(mut self, cal: &Calibration, truth: &LogTruth) -> Self {
+        let ug = 1e-6 * G0;
+        let (g, a) = (&truth.imu.gyro, &truth.imu.accel);
+        for k in 0..3 {
+            self.gyro_bias_deg_h[k] = self.gyro_bias_deg_h[k].with_truth(g.bias[k], DEG_PER_HOUR);
+            self.accel_bias_ug[k] = self.accel_bias_ug[k].with_truth(a.bias[k], ug);
+            self.accel_scale_ppm[k] = self.accel_scale_ppm[k].with_truth(a.scale_factor[k], PPM);
+        }
+        let t = truth.last_attitude.in_frame(cal.attitude.frame()).euler();
+        let e = cal.euler;
+        let s = cal.predicted_error_std;
+        // Heading differences wrap at ±180°.
+        let dh = (e.heading_rad - t.heading_rad + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        self.truth_heading_pitch_roll_deg =
+            Some([t.heading_rad / DEG, t.pitch_rad / DEG, t.roll_rad / DEG]);
+        self.attitude_error_sigmas = Some([
+            dh / s.heading_rad,
+            (e.pitch_rad - t.pitch_rad) / s.pitch_rad,
+            (e.roll_rad - t.roll_rad) / s.roll_rad,
+        ]);
+        self
     }
 
     /// The report as text.
     pub fn to_text(&self) -> String {
-        let f = |p: &ParamReport| match (p.value, p.std_dev) {
-            (Some(v), Some(s)) => format!("{v:>12.6} ± {:<10}", significant(s)),
-            _ => format!("{:>12} {:<12}", "unobservable", ""),
+        let f = |p: &ParamReport| {
+            let est = match (p.value, p.std_dev) {
+                (Some(v), Some(s)) => format!("{v:>12.6} ± {:<10}", significant(s)),
+                _ => format!("{:>12} {:<12}", "unobservable", ""),
+            };
+            match (p.truth, p.error_sigmas) {
+                (Some(t), Some(z)) => format!("{est}  truth {t:>12.6}  error {z:>+6.2}σ"),
+                (Some(t), None) => format!("{est}  truth {t:>12.6}"),
+                _ => est,
+            }
         };
-        let mut s = format!("calibration ({} model)\n", self.model);
+        let positions = match self.positions {
+            "table" => "positions from the log's table state",
+            _ => "positions detected from the samples",
+        };
+        let mut s = format!("calibration ({} model, {positions})\n", self.model);
         for (name, unit, p) in [
             ("gyro bias", "deg/h", &self.gyro_bias_deg_h),
             ("accel bias", "µg", &self.accel_bias_ug),
@@ -245,6 +351,14 @@ impl CalibrationReport {
         s += &format!(
             "attitude at the last position (sensor axes read as forward, left, up): heading {h:.5}°, pitch {p:.5}°, roll {r:.5}° (1σ {sh:.3}′, {sp:.3}′, {sr:.3}′)\n"
         );
+        if let (Some([h, p, r]), Some([zh, zp, zr])) = (
+            self.truth_heading_pitch_roll_deg,
+            self.attitude_error_sigmas,
+        ) {
+            s += &format!(
+                "truth (simulated): heading {h:.5}°, pitch {p:.5}°, roll {r:.5}° (error {zh:+.2}σ, {zp:+.2}σ, {zr:+.2}σ)\n"
+            );
+        }
         let [h, p, r] = self.two_vector_heading_pitch_roll_deg;
         s += &format!("two-vector on raw readings: heading {h:.5}°, pitch {p:.5}°, roll {r:.5}°\n");
         for d in &self.series {
@@ -296,14 +410,12 @@ pub fn procedure_config(
             .into())
         }
     };
-    cfg.site = site;
     if let Some(sc) = scenario {
-        cfg.q_sensor_from_platform = sc.turntable.q_sensor_from_platform;
-        cfg.gyro_quantization_rad = sc.imu.gyro.quantization_lsb;
-        cfg.accel_quantization_m_s = sc.imu.accel.quantization_lsb;
-        // δ, n and series 3 from the schedule.
-        sc.schedule.procedure_shape().apply_to(&mut cfg);
+        // The mount, δ, n, series 3, the repositioning turns, the quanta, the datasheet
+        // priors and noise, the table's accuracy: what the rig and the datasheet tell.
+        cfg = sc.procedure_config(cfg)?;
     }
+    cfg.site = site;
     if let Some(n) = args.n {
         cfg.n_turns = n;
     }
@@ -345,8 +457,28 @@ fn no_turns_hint(e: sins_core::pipeline::PipelineError, file: &Path) -> Box<dyn 
     }
 }
 
-/// Runs `sins calibrate`.
-pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
+/// The samples' table state from the log's `/rig/table`, when it has one sample for sample
+/// (`None`: detect the positions instead).
+fn table_states(path: &Path, samples: &[ImuSample]) -> Option<Vec<TableState>> {
+    let table = sins_log::read_table(path).ok()?;
+    let same = table.len() == samples.len()
+        && table
+            .iter()
+            .zip(samples)
+            .all(|(t, s)| (t.t_s - s.t_s).abs() <= 1e-9 * s.t_s.abs().max(1.0));
+    same.then(|| {
+        table
+            .iter()
+            .map(|t| TableState {
+                step_index: t.step_index,
+                moving: t.moving,
+            })
+            .collect()
+    })
+}
+
+/// The calibration of a log as the arguments say (and, with `--output`, the new log).
+pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Error>> {
     let Record {
         mut samples,
         site,
@@ -357,23 +489,97 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
     let axes = args.sensor_axes.unwrap_or(axes);
     samples_to_flu(&mut samples, axes);
     let pc = PipelineConfig::new(cfg);
-    let cal = calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file))?;
-    let report = CalibrationReport::new(&cal);
-    if let Some(out) = &args.output {
-        let mut w = SessionWriter::create_with(out, &WriterOptions::default())?;
-        for s in &samples {
-            w.write_sample(s)?;
-        }
-        if let Some(sc) = &scenario {
-            w.set_scenario(&scenario_record(sc, None)?)?;
-        }
-        w.write_result("calibration", &report)?;
-        w.finish()?;
+    // The table state the log recorded gives the positions exactly; detection otherwise.
+    let table = match (&scenario, args.detect || is_psins_path(&args.file)) {
+        (Some(sc), false) => table_states(&args.file, &samples).map(|t| (sc, t)),
+        _ => None,
+    };
+    let (cal, positions) = match &table {
+        Some((sc, states)) => (
+            calibrate_with_table(
+                samples.iter().copied().zip(states.iter().copied()),
+                &sc.schedule.position_tags(),
+                &pc,
+            )?,
+            "table",
+        ),
+        None => (
+            calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file))?,
+            "detected",
+        ),
+    };
+    let mut report = CalibrationReport::new(&cal);
+    report.positions = positions;
+    // A simulated log in its own axes: the truth beside every estimate.
+    if let (Some(sc), true) = (&scenario, axes.is_flu()) {
+        report = report.with_truth(&cal, &LogTruth::of(sc)?);
     }
+    if let Some(out) = &args.output {
+        write_output(out, &args.file, &samples, scenario.as_ref(), &report)?;
+    }
+    Ok(report)
+}
+
+/// Runs `sins calibrate` and prints the result.
+pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
+    let report = calibrate(args)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print!("{}", report.to_text());
     }
+    Ok(())
+}
+
+/// The new log of `calibrate --output`: the samples, the input's table state and truth (when
+/// it has them), its scenario and the result.
+fn write_output(
+    out: &Path,
+    input: &Path,
+    samples: &[ImuSample],
+    scenario: Option<&Scenario>,
+    report: &CalibrationReport,
+) -> Result<(), Box<dyn Error>> {
+    let mcap = !is_psins_path(input);
+    let table = if mcap {
+        sins_log::read_table(input).ok()
+    } else {
+        None
+    };
+    let truth = if mcap {
+        sins_log::read_truth(input).ok()
+    } else {
+        None
+    };
+    let mut w = SessionWriter::create_with(out, &WriterOptions::default())?;
+    // The channels interleave by time as they were written: one table state and one truth
+    // record per sample.
+    let (mut ti, mut ri) = (0, 0);
+    for s in samples {
+        w.write_sample(s)?;
+        if let Some(t) = &table {
+            while ti < t.len() && t[ti].t_s <= s.t_s {
+                w.write_table_state(&t[ti])?;
+                ti += 1;
+            }
+        }
+        if let Some(r) = &truth {
+            while ri < r.len() && r[ri].t_s <= s.t_s {
+                w.write_truth(&r[ri])?;
+                ri += 1;
+            }
+        }
+    }
+    for t in table.iter().flat_map(|t| &t[ti..]) {
+        w.write_table_state(t)?;
+    }
+    for r in truth.iter().flat_map(|r| &r[ri..]) {
+        w.write_truth(r)?;
+    }
+    if let Some(sc) = scenario {
+        w.set_scenario(&scenario_record(sc, None)?)?;
+    }
+    w.write_result("calibration", report)?;
+    w.finish()?;
     Ok(())
 }

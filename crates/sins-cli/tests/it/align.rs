@@ -122,6 +122,7 @@ fn calibrate_on_a_standing_base_points_to_align() {
             turns: TurnsArg::Commanded,
             json: false,
             output: None,
+            detect: false,
         })
         .unwrap_err()
         .to_string();

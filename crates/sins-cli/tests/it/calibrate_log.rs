@@ -28,6 +28,7 @@ fn args(file: std::path::PathBuf) -> CalibrateArgs {
         json: false,
         output: None,
         sensor_axes: None,
+        detect: false,
     }
 }
 
@@ -139,4 +140,72 @@ fn numbers_read_as_numbers() {
     assert_eq!(significant(123.456), "123.5");
     assert_eq!(significant(-2.5e-7), "-2.500e-7");
     assert_eq!(significant(4.2e6), "4.200e6");
+}
+
+/// A simulated log is calibrated with the table state it recorded (the same numbers as the
+/// procedure on the simulator's stream), the truth is printed beside every estimate, and
+/// `--output` keeps every channel.
+#[test]
+fn simulated_log_uses_its_table_state_and_truth() {
+    use sins_cli::cli::calibrate::calibrate;
+    use sins_cli::records::{table_record, truth_record};
+    // The paper's schedule (60-s dwells): every bias observable.
+    let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+    let dir = std::env::temp_dir().join(format!("sins-cal-truth-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sim.mcap");
+    let mut w = SessionWriter::create_with(&path, &WriterOptions::default()).unwrap();
+    let all: Vec<_> = Simulator::new(&sc).unwrap().collect();
+    for (s, t) in &all {
+        w.write_sample(s).unwrap();
+        w.write_table_state(&table_record(t)).unwrap();
+        w.write_truth(&truth_record(t)).unwrap();
+    }
+    w.set_scenario(&scenario_record(&sc, None).unwrap())
+        .unwrap();
+    w.finish().unwrap();
+
+    let mut a = args(path.clone());
+    a.model = ModelArg::Joint;
+    a.output = Some(dir.join("out.mcap"));
+    let report = calibrate(&a).unwrap();
+    assert_eq!(report.positions, "table");
+    let cfg = procedure_config(&a, Some(&sc), None).unwrap();
+    let direct = calibrate_with_table(
+        all.iter().map(|(s, t)| (*s, TableState::from(t))),
+        &sc.schedule.position_tags(),
+        &PipelineConfig::new(cfg),
+    )
+    .unwrap();
+    // The same estimate (to the unit conversion's rounding).
+    assert!(
+        (report.heading_pitch_roll_deg[0] - direct.euler.heading_rad.to_degrees()).abs() < 1e-12
+    );
+    // The truth beside every observable estimate, in σ units: a seeded run with honest σ.
+    let truth = report.truth_heading_pitch_roll_deg.expect("truth");
+    assert!((truth[0] - report.heading_pitch_roll_deg[0]).abs() < 0.1);
+    for z in report.attitude_error_sigmas.unwrap() {
+        assert!(z.abs() < 4.0, "{z}");
+    }
+    let mut checked = 0;
+    for p in report.gyro_bias_deg_h.iter().chain(&report.accel_bias_ug) {
+        assert!(p.truth.is_some());
+        if p.observable {
+            assert!(p.error_sigmas.unwrap().abs() < 4.0, "{p:?}");
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 6, "observable biases");
+    // The truth is the realised constant, not the datasheet's nominal value.
+    assert_ne!(report.gyro_bias_deg_h[0].truth, Some(0.0));
+    // Every channel is in the new log.
+    let out = dir.join("out.mcap");
+    assert_eq!(sins_log::read_table(&out).unwrap().len(), all.len());
+    assert_eq!(sins_log::read_truth(&out).unwrap().len(), all.len());
+    assert_eq!(read_imu(&out, None).unwrap().len(), all.len());
+    // Detection on request.
+    a.detect = true;
+    a.output = None;
+    assert_eq!(calibrate(&a).unwrap().positions, "detected");
+    std::fs::remove_dir_all(&dir).ok();
 }
