@@ -33,7 +33,7 @@ use sins_rig::sim::{
 use sins_rig::turntable::{Turntable, TurntableErrors};
 use sins_rig::RigError;
 
-use crate::montecarlo::{paper_trials, run_trials};
+use crate::montecarlo::{paper_trials_observed, run_trials};
 
 /// A condition of the experiment out of its range ([`PaperConditions::validate`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -657,6 +657,20 @@ pub(crate) fn trial_scenario_in(
 /// Runs the experiment: worst case over the 512 sign combinations and a Monte Carlo run, for
 /// every turntable-error model, in parallel. The conditions are validated first.
 pub fn run(c: &PaperConditions) -> Result<PaperReport, ExperimentError> {
+    run_observed(c, &|| {})
+}
+
+/// How many trials [`run`] runs: 512 sign combinations and the Monte Carlo trials, for each
+/// turntable-error model (what a progress bar counts).
+pub fn trial_count(c: &PaperConditions) -> u64 {
+    TableErrorModel::ALL.len() as u64 * (512 + c.monte_carlo_trials as u64)
+}
+
+/// [`run`], calling `tick` after every trial (from the worker threads).
+pub fn run_observed(
+    c: &PaperConditions,
+    tick: &(dyn Fn() + Sync),
+) -> Result<PaperReport, ExperimentError> {
     c.validate()?;
     let steps = paper_steps(c);
     let mut results = Vec::new();
@@ -669,10 +683,12 @@ pub fn run(c: &PaperConditions) -> Result<PaperReport, ExperimentError> {
                 &s,
                 table_errors::<rand_chacha::ChaCha8Rng>(c, model, &steps, None),
             );
-            run_methods(c, &sc, &s)
+            let r = run_methods(c, &sc, &s);
+            tick();
+            r
         })?;
         let mc: Vec<([Errors; 4], u64)> =
-            paper_trials(c, model, c.monte_carlo_trials as u64, [true; 4])?
+            paper_trials_observed(c, model, c.monte_carlo_trials as u64, [true; 4], tick)?
                 .into_iter()
                 .map(|(e, n)| (e.map(Option::unwrap_or_default), n))
                 .collect();

@@ -33,11 +33,24 @@ pub fn paper_trials(
     trials: u64,
     selected: [bool; 4],
 ) -> Result<Vec<TrialResult>, ExperimentError> {
+    paper_trials_observed(c, model, trials, selected, &|| {})
+}
+
+/// [`paper_trials`], calling `tick` after every trial (from the worker threads).
+pub fn paper_trials_observed(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    trials: u64,
+    selected: [bool; 4],
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<TrialResult>, ExperimentError> {
     c.validate()?;
     let steps = paper_steps(c);
     let mi = model.index();
     run_trials(trials, |trial| {
         let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial);
-        run_selected(c, &sc, &s, selected)
+        let r = run_selected(c, &sc, &s, selected);
+        tick();
+        r
     })
 }

@@ -85,6 +85,16 @@ pub fn read_record(
     path: &std::path::Path,
     topic: Option<&str>,
 ) -> Result<Record, Box<dyn std::error::Error>> {
+    read_record_with(path, topic, &mut |_, _| {})
+}
+
+/// [`read_record`], calling `progress(samples read, samples in the file)` as an MCAP log is
+/// read (every 4096 samples; the total from the log's summary, 0 when unknown).
+pub fn read_record_with(
+    path: &std::path::Path,
+    topic: Option<&str>,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Record, Box<dyn std::error::Error>> {
     use sins_core::axes::SensorAxes;
     use sins_core::units::DEG;
     // A PSINS record's axes are X right, Y forward, Z up.
@@ -99,8 +109,20 @@ pub fn read_record(
             scenario: None,
         });
     }
-    let samples = sins_log::read_imu(path, topic).map_err(|e| in_file(path, e))?;
     let info = sins_log::info(path).map_err(|e| in_file(path, e))?;
+    let reader = sins_log::ImuReader::open(path, topic).map_err(|e| in_file(path, e))?;
+    let total = info
+        .channels
+        .iter()
+        .find(|c| c.channel.topic == reader.topic())
+        .map_or(0, |c| c.messages);
+    let mut samples = Vec::with_capacity(total.min(1 << 24) as usize);
+    for s in reader {
+        samples.push(s.map_err(|e| in_file(path, e))?);
+        if samples.len() % 4096 == 0 {
+            progress(samples.len() as u64, total);
+        }
+    }
     let scenario = stored_scenario(&info);
     // A converted record says where it came from (`sins convert`): its site and axes.
     let source = info

@@ -24,7 +24,7 @@ use sins_rig::imu::ImuErrors;
 use sins_rig::sim::{for_each_dwell, Scenario, Simulator};
 use sins_rig::RigError;
 
-use crate::records::{is_psins_path, read_record, samples_to_flu, scenario_record, Record};
+use crate::records::{is_psins_path, read_record_with, samples_to_flu, scenario_record, Record};
 
 /// The observation model, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -112,6 +112,9 @@ pub struct CalibrateArgs {
     /// Detect the static positions from the samples even when the log has the table state.
     #[arg(long)]
     pub detect: bool,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// One calibrated parameter in datasheet units.
@@ -484,7 +487,15 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
         site,
         axes,
         scenario,
-    } = read_record(&args.file, args.topic.as_deref())?;
+    } = {
+        let pb = super::progress(0, args.quiet || args.json, "read");
+        let r = read_record_with(&args.file, args.topic.as_deref(), &mut |done, total| {
+            pb.set_length(total.max(done));
+            pb.set_position(done);
+        })?;
+        pb.finish_and_clear();
+        r
+    };
     let cfg = procedure_config(args, scenario.as_ref(), site)?;
     let axes = args.sensor_axes.unwrap_or(axes);
     samples_to_flu(&mut samples, axes);

@@ -34,15 +34,21 @@ impl From<CompressionArg> for Compression {
     }
 }
 
-/// A progress bar on stderr (indicatif hides it when stderr is not a terminal).
+/// A progress bar of samples on stderr (indicatif hides it when stderr is not a terminal).
 pub(crate) fn progress(len: u64, quiet: bool, what: &str) -> ProgressBar {
-    if quiet {
+    progress_of(len, quiet, what, "samples")
+}
+
+/// A progress bar counting `unit` on stderr; hidden with `quiet` and when stderr is not a
+/// terminal (so piped output stays clean).
+pub(crate) fn progress_of(len: u64, quiet: bool, what: &str, unit: &str) -> ProgressBar {
+    if quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         return ProgressBar::hidden();
     }
     let pb = ProgressBar::new(len);
-    let style = ProgressStyle::with_template(
-        "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} samples ({eta} left)",
-    )
+    let style = ProgressStyle::with_template(&format!(
+        "{{msg}} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {unit} ({{eta}} left)"
+    ))
     .unwrap_or_else(|_| ProgressStyle::default_bar());
     pb.set_style(style);
     pb.set_message(what.to_string());

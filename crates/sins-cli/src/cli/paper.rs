@@ -25,6 +25,9 @@ pub struct PaperArgs {
     /// Bound of the turntable angle errors (mrad).
     #[arg(long, default_value_t = 0.1)]
     pub turn_error_mrad: f64,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 impl Default for PaperArgs {
@@ -36,6 +39,7 @@ impl Default for PaperArgs {
             seed: 2018,
             latitude_deg: 60.0,
             turn_error_mrad: 0.1,
+            quiet: false,
         }
     }
 }
@@ -62,7 +66,9 @@ impl PaperArgs {
 pub fn run(args: &PaperArgs) -> Result<(), Box<dyn std::error::Error>> {
     let c = args.conditions();
     c.validate()?;
-    let report = experiment::run(&c)?;
+    let pb = super::progress_of(experiment::trial_count(&c), args.quiet, "paper", "trials");
+    let report = experiment::run_observed(&c, &|| pb.inc(1))?;
+    pb.finish_and_clear();
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

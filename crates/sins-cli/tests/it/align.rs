@@ -123,6 +123,7 @@ fn calibrate_on_a_standing_base_points_to_align() {
             json: false,
             output: None,
             detect: false,
+            quiet: true,
         })
         .unwrap_err()
         .to_string();

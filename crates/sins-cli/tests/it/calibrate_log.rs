@@ -29,6 +29,7 @@ fn args(file: std::path::PathBuf) -> CalibrateArgs {
         output: None,
         sensor_axes: None,
         detect: false,
+        quiet: true,
     }
 }
 
