@@ -128,7 +128,7 @@ pub fn read_record_with(
     let source = info
         .metadata
         .iter()
-        .find(|(name, _)| name == crate::cli::convert::SOURCE_METADATA)
+        .find(|(name, _)| name == sins_log::SOURCE_METADATA)
         .map(|(_, m)| m);
     let num = |k: &str| {
         source

@@ -73,6 +73,10 @@ pub use writer::{
     TABLE_TOPIC, TRUTH_TOPIC,
 };
 
+/// Name of the metadata record describing a converted recording's source (`sins convert`:
+/// its format, site and sensor axes).
+pub const SOURCE_METADATA: &str = "sins.source";
+
 /// Name of the metadata record holding a simulated session's scenario.
 pub const SCENARIO_METADATA: &str = "sins.scenario";
 /// Channel metadata key of an increments channel naming its `Imu` twin topic.

@@ -10,8 +10,7 @@ use sins_log::{SessionWriter, WriterOptions};
 
 use super::{progress, CompressionArg, PROGRESS_STEP};
 
-/// Name of the metadata record describing a converted recording's source.
-pub const SOURCE_METADATA: &str = "sins.source";
+pub use sins_log::SOURCE_METADATA;
 
 /// Arguments of `sins convert`.
 #[derive(Debug, Clone, clap::Args)]
