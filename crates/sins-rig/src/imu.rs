@@ -708,6 +708,73 @@ impl ImuErrors {
     }
 }
 
+impl ImuErrors {
+    /// The alignment's sensor model from this datasheet, on top of `base` (method, frame, span
+    /// lengths, zero-velocity σ and the checks stay `base`'s): white-noise densities, and for
+    /// each triad a bias prior and bias random walk that cover what a standing base shows as a
+    /// bias over a span:
+    ///
+    /// ```text
+    /// σ_b² = σ_turn-on² + max|b_fixed|² + σ_GM² + max(σ_sf² + sf_fixed², σ_m² + m_fixed²) s²
+    ///        + |G|² g²                                                        (gyros only)
+    /// q_b  = random_walk² + 2 σ_GM²/τ_GM
+    /// ```
+    ///
+    /// `s` is the static signal (the Earth rate for the gyros, gravity for the accelerometers):
+    /// at rest `(K − I) s` is a constant the filter cannot tell from a bias, so the
+    /// scale-factor or misalignment term (whichever is larger: `s` lies along one axis) joins
+    /// the prior; `G` is the g-sensitivity matrix (`|G|` its largest row norm). The
+    /// Gauss–Markov term is stationary at the start (its σ is in the prior) and wanders over
+    /// the span like a random walk of `2σ²/τ` (its short-span limit). Quantization with the
+    /// remainder carried leaves a bounded angle and velocity error (half a quantum), which
+    /// the model leaves out.
+    pub fn align_config(
+        &self,
+        base: sins_core::align::AlignConfig,
+        site: &sins_core::frame::Site,
+    ) -> sins_core::align::AlignConfig {
+        let max_abs = |it: &mut dyn Iterator<Item = f64>| it.fold(0.0f64, |a, x| a.max(x.abs()));
+        let off = |m: &Matrix3<f64>| {
+            let m = *m;
+            (0..9)
+                .filter(|i| i % 4 != 0)
+                .map(move |i| m[(i / 3, i % 3)])
+        };
+        let sq = |x: f64| x * x;
+        let triad = |t: &TriadErrors, signal: f64| {
+            let sf = sq(t.scale_factor_sigma) + sq(max_abs(&mut t.scale_factor.iter().copied()));
+            let mis = sq(t.misalignment_sigma_rad) + sq(max_abs(&mut off(&t.misalignment_rad)));
+            let var = sq(t.bias_sigma)
+                + sq(max_abs(&mut t.bias.iter().copied()))
+                + sq(t.gauss_markov.sigma)
+                + sf.max(mis) * sq(signal);
+            let rw2 = sq(t.random_walk)
+                + if t.gauss_markov.is_on() {
+                    2.0 * sq(t.gauss_markov.sigma) / t.gauss_markov.tau_s
+                } else {
+                    0.0
+                };
+            (var, rw2.sqrt())
+        };
+        let g = site.gravity_m_s2;
+        let (gyro_var, gyro_rw) = triad(
+            &self.gyro,
+            site.earth_rate(sins_core::frame::LocalFrame::Onhe).norm(),
+        );
+        let gs = &self.gyro_g_sensitivity_rad_s_per_m_s2;
+        let g_sens = (0..3).fold(0.0f64, |a, i| a.max(gs.row(i).norm())) * g;
+        let (accel_var, accel_rw) = triad(&self.accel, g);
+        let mut cfg = base;
+        cfg.gyro_arw_rad_sqrt_s = self.gyro.noise_density;
+        cfg.accel_vrw_m_s_sqrt_s = self.accel.noise_density;
+        cfg.gyro_bias_sigma_rad_s = (gyro_var + sq(g_sens)).sqrt();
+        cfg.accel_bias_sigma_m_s2 = accel_var.sqrt();
+        cfg.gyro_bias_rw_rad_s_sqrt_s = gyro_rw;
+        cfg.accel_bias_rw_m_s2_sqrt_s = accel_rw;
+        cfg
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -364,6 +364,14 @@ impl Schedule {
         }
     }
 
+    /// One dwell of `duration_s` and no turns (in no series): a static alignment, or a noise
+    /// record.
+    pub fn single_dwell(duration_s: f64) -> Self {
+        Schedule {
+            steps: vec![Step::dwell(duration_s, NO_SERIES)],
+        }
+    }
+
     /// Checks every step: durations finite and ≥ 0, angles finite.
     pub fn validate(&self) -> Result<(), RigError> {
         for (i, s) in self.steps.iter().enumerate() {

@@ -12,6 +12,11 @@
 //! IMU outputs: coning and sculling are in them, their compensation is the consumer's. The
 //! sensor is at the centre of rotation (no lever arm).
 //!
+//! A scenario may put the rig on a moving base ([`Scenario::base`], [`base`]): angular sway,
+//! a slow tilt drift and translational vibration. Then `C(τ) = Q P(τ) B(τ)` with the base's
+//! attitude B, the base's rate and the vibration's acceleration enter the integrands, and
+//! every sample is integrated by quadrature (dwells included); without a base nothing changes.
+//!
 //! The IMU error model ([`crate::imu`]) is then applied to the increments.
 //!
 //! # Streams and seeds
@@ -26,10 +31,13 @@
 //! Inside a dwell a sample costs its noise draws and the quantizer: the true increments and
 //! the constant error terms (`K Δθ + b dt + G Δv`) are computed once per dwell. A sample in a
 //! turn evaluates the turn at 3 quadrature nodes (at ordinary rates), each one `sin_cos` and a
-//! few vector products (`TurnFast` in `kinematics`).
+//! few vector products (`TurnFast` in `kinematics`). On a moving base every sample costs 5
+//! quadrature nodes per piece, one `sin_cos` per sinusoid of the base and a few dozen
+//! products per node.
 //!
 //! # Modules
-//! - [`scenario`]: what defines a run (site, IMU, turntable, schedule, rate, seed, trial).
+//! - [`scenario`]: what defines a run (site, IMU, turntable, schedule, rate, seed, trial, base).
+//! - [`base`]: the motion of the base (sway, tilt drift, vibration) and its realisation.
 //! - [`rng`]: the per-trial random streams.
 //! - [`truth`]: the truth beside a sample and of a dwell.
 //! - `kinematics`: the platform's attitude and rate during a turn, and the quadrature rules.
@@ -37,6 +45,7 @@
 //! - [`simulator`]: the streaming [`Simulator`].
 //! - [`level`]: the readings-level model (exact dwell means, no samples) for fast Monte Carlo.
 
+pub mod base;
 mod kinematics;
 pub mod level;
 pub mod level_noise;
@@ -46,6 +55,7 @@ pub mod simulator;
 mod timeline;
 pub mod truth;
 
+pub use base::{BaseMotion, BaseRealisation, BaseState, LevelAxis};
 pub use level::{
     calibrate_readings_level, for_each_level_reading, readings_level, LevelError, LevelReading,
 };

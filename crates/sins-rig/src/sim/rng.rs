@@ -15,6 +15,8 @@ pub enum RngStream {
     ImuConstants = 1,
     /// The IMU noise (white, Gauss–Markov, random walk).
     Noise = 2,
+    /// The phases (and random frequencies) of the base's motion ([`super::base`]).
+    Base = 3,
 }
 
 fn splitmix64(mut z: u64) -> u64 {

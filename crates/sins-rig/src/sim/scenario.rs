@@ -6,6 +6,7 @@ use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 use sins_core::frame::Site;
 
+use super::base::BaseMotion;
 use crate::error::{non_negative, RigError};
 use crate::imu::ImuErrors;
 use crate::schedule::{PaperSchedule, Schedule, Step};
@@ -107,6 +108,10 @@ pub struct Scenario {
     /// The trial number (see [`seed_for_trial`](super::seed_for_trial)).
     #[serde(default)]
     pub trial: u64,
+    /// The motion of the base the rig stands on ([`super::base`]): angular sway, tilt drift,
+    /// translational vibration. `None` (the default, and absent from a file) is a fixed base.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<BaseMotion>,
 }
 
 /// The highest accepted sample rate \[Hz\].
@@ -125,7 +130,36 @@ impl Scenario {
             sample_rate_hz: 100.0,
             seed: 0,
             trial: 0,
+            base: None,
         }
+    }
+
+    /// A static alignment on a disturbed base, after the real record
+    /// `psins-lasergyro/lasergyro.imu`: φ = 34.246°, height 380 m, an ideal table standing
+    /// still (one dwell of `duration_s`, no turns) with the sensor at heading 90.6°, pitch 0.8°,
+    /// roll 0.3° (forward, left, up axes), the base [`BaseMotion::vehicle_idling`], 100 Hz,
+    /// seed 0.
+    pub fn disturbed_base(imu: ImuErrors, duration_s: f64) -> Self {
+        Scenario {
+            site: SiteConfig::new(34.246f64.to_radians(), 380.0),
+            imu,
+            turntable: Turntable::ideal(),
+            schedule: Schedule::single_dwell(duration_s),
+            initial_platform: InitialPlatform::Euler {
+                heading_rad: 90.6f64.to_radians(),
+                pitch_rad: 0.8f64.to_radians(),
+                roll_rad: 0.3f64.to_radians(),
+            },
+            sample_rate_hz: 100.0,
+            seed: 0,
+            trial: 0,
+            base: Some(BaseMotion::vehicle_idling()),
+        }
+    }
+
+    /// Whether the base moves ([`BaseMotion::is_still`] otherwise, or no base).
+    pub fn has_moving_base(&self) -> bool {
+        self.base.as_ref().is_some_and(|b| !b.is_still())
     }
 
     /// The same scenario as Monte Carlo trial `trial`.
@@ -157,6 +191,9 @@ impl Scenario {
                 min: f64::MIN_POSITIVE,
                 max: MAX_SAMPLE_RATE_HZ,
             });
+        }
+        if let Some(b) = &self.base {
+            b.validate(self.sample_rate_hz)?;
         }
         Ok((site, p0))
     }
@@ -242,6 +279,24 @@ impl Scenario {
         cfg.priors.table = Some(self.turntable.errors.table_prior());
         cfg.noise = self.imu.sensor_noise();
         Ok(cfg)
+    }
+
+    /// The alignment's configuration for this scenario, on top of `base`: the IMU's datasheet
+    /// ([`ImuErrors::align_config`]) and, on a vibrating base, the zero-velocity σ from the
+    /// base's RMS velocity ([`BaseMotion::velocity_rms_m_s`]: the velocity the filter is told
+    /// is zero). Returns the site too, for [`sins_core::align::Aligner::new`].
+    pub fn align_config(
+        &self,
+        base: sins_core::align::AlignConfig,
+    ) -> Result<(Site, sins_core::align::AlignConfig), RigError> {
+        let site = self.site.site()?;
+        let mut cfg = self.imu.align_config(base, &site);
+        if let Some(v) = self.base.as_ref().map(BaseMotion::velocity_rms_m_s) {
+            if v > 0.0 {
+                cfg.zero_velocity_sigma_m_s = v;
+            }
+        }
+        Ok((site, cfg))
     }
 
     /// The turn from the last dwell of series `s` to the first of series `s + 1`: one turn

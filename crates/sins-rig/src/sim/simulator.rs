@@ -5,6 +5,7 @@ use sins_core::attitude::Attitude;
 use sins_core::frame::LocalFrame;
 use sins_core::sample::ImuSample;
 
+use super::base::{instant_terms, node_terms, BaseRealisation};
 use super::kinematics::{TurnSeg, GL3, GL5, MAX_PIECE_ANGLE_GL3_RAD, MAX_PIECE_ANGLE_RAD};
 use super::rng::{noise_rng, trial_rng, RngStream};
 use super::scenario::Scenario;
@@ -54,7 +55,24 @@ pub struct Simulator {
     g_sens: Option<Matrix3<f64>>,
     rng: NoiseRng,
     turntable: TurnErrorRealisation,
+    /// The moving base, `None` for a fixed (or still) base: the fixed-base path is then the one
+    /// of a scenario without a base, bit for bit.
+    base: Option<BaseSim>,
+    /// The true attitude at t = 0.
+    c0: Matrix3<f64>,
 }
+
+/// The realised base and the standard quadrature piece of a sample: `m` pieces of half-width
+/// `hh` \[s\].
+#[derive(Debug, Clone)]
+struct BaseSim {
+    r: BaseRealisation,
+    m: usize,
+    hh: f64,
+}
+
+/// The two positive abscissae of `GL5`.
+const GL5_X: [f64; 2] = [GL5[2].0, GL5[4].0];
 
 impl Simulator {
     /// Validate the scenario, draw the trial's turntable errors and IMU constants, and set up.
@@ -95,7 +113,15 @@ impl Simulator {
         }
         finite(tl.duration_s, || "schedule duration".into())?;
         let n_samples = (tl.duration_s * sc.sample_rate_hz - 1e-6).ceil().max(0.0) as u64;
-        Ok(Simulator {
+        let base = match &sc.base {
+            Some(b) if !b.is_still() => {
+                let mut r = b.realise(&mut trial_rng(sc.seed, sc.trial, RngStream::Base));
+                let (m, hh) = r.prepare(dt, GL5_X);
+                Some(BaseSim { r, m, hh })
+            }
+            _ => None,
+        };
+        let mut sim = Simulator {
             dt,
             n_samples,
             k: 0,
@@ -111,7 +137,43 @@ impl Simulator {
             accel,
             rng,
             turntable: tt,
-        })
+            base,
+            c0: Matrix3::identity(),
+        };
+        sim.c0 = match &sim.base {
+            None => sim.truth_at(0.0).1,
+            Some(bs) => {
+                let (_, c_rig, ..) = sim.rig_at(0.0);
+                let (b0, ..) = instant_terms(&bs.r.sums(0.0), &sim.w_n, &sim.g_n);
+                c_rig * b0
+            }
+        };
+        Ok(sim)
+    }
+
+    /// The true attitude at the start, t = 0 (the samples' truth is at their ends).
+    pub fn initial_attitude(&self) -> Attitude {
+        Attitude::from_dcm_unchecked(LocalFrame::Onhe, self.c0)
+    }
+
+    /// The true attitude now: at the end of the last sample output (t = 0 before the first) —
+    /// the truth of [`Iterator::next`] for a caller of [`Simulator::next_sample`].
+    pub fn attitude_now(&self) -> Attitude {
+        let t = self.k as f64 * self.dt;
+        let c = match &self.base {
+            _ if self.k == 0 => self.c0,
+            None => self.truth_at(t).1,
+            Some(bs) => {
+                let (_, c_rig, ..) = self.rig_at(t);
+                c_rig * instant_terms(&bs.r.sums(t), &self.w_n, &self.g_n).0
+            }
+        };
+        Attitude::from_dcm_unchecked(LocalFrame::Onhe, c)
+    }
+
+    /// This trial's realised base motion (`None` on a fixed base).
+    pub fn base(&self) -> Option<&BaseRealisation> {
+        self.base.as_ref().map(|b| &b.r)
     }
 
     /// Every dwell of the scenario's schedule with its true attitude, without generating
@@ -245,6 +307,137 @@ impl Simulator {
         }
     }
 
+    /// The table's part of the truth at time `b` (lying in `[segments[seg].t0, …)`): segment
+    /// index, `Q P` (the platform relative to the base), `Q ω_p` (its rate relative to the
+    /// base, sensor axes), commanded and realised table angles.
+    fn rig_at(
+        &self,
+        b: f64,
+    ) -> (
+        usize,
+        Matrix3<f64>,
+        Vector3<f64>,
+        Vector3<f64>,
+        Vector3<f64>,
+    ) {
+        let mut j = self.seg;
+        while self.segments[j].t1 < b && j + 1 < self.segments.len() {
+            j += 1;
+        }
+        let s = &self.segments[j];
+        match &s.kind {
+            SegKind::Dwell { c, .. } => (j, *c, Vector3::zeros(), s.angles_cmd0, s.angles_act0),
+            SegKind::Turn(ts) => {
+                let lt = b - s.t0;
+                let (p, wp, th) = ts.state(lt);
+                let mut cmd = s.angles_cmd0;
+                let mut act = s.angles_act0;
+                cmd[ts.axis] += ts.sign * ts.profile.at(lt).0;
+                act[ts.axis] += th;
+                (j, self.q * p, self.q * wp, cmd, act)
+            }
+        }
+    }
+
+    /// `Σ w_j (u_w, u_f)` over `m` GL5 pieces of half-width `hh` from `x0` (base axes; the
+    /// caller applies the table's `Q P`, constant over a dwell).
+    #[inline(always)]
+    fn base_sums(&self, bs: &BaseSim, x0: f64, m: usize, hh: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let (mut uw, mut uf) = (Vector3::zeros(), Vector3::zeros());
+        for i in 0..m {
+            let mid = x0 + (2 * i + 1) as f64 * hh;
+            let nodes = bs.r.sums_gl5(mid, hh, GL5_X);
+            for (n, &(_, w)) in nodes.iter().zip(&GL5) {
+                let (tw, tf) = node_terms(n, &self.w_n, &self.g_n);
+                uw += tw * w;
+                uf += tf * w;
+            }
+        }
+        (uw * hh, uf * hh)
+    }
+
+    /// The true increments over `[a, b]` on a moving base, and whether the table moved.
+    fn increments_with_base(
+        &self,
+        bs: &BaseSim,
+        a: f64,
+        b: f64,
+    ) -> (Vector3<f64>, Vector3<f64>, bool) {
+        let s = &self.segments[self.seg];
+        if let SegKind::Dwell { c, .. } = &s.kind {
+            if b <= s.t1 {
+                // The usual sample: inside one dwell, the standard pieces.
+                let (uw, uf) = self.base_sums(bs, a, bs.m, bs.hh);
+                return (c * uw, c * uf, false);
+            }
+        }
+        let (mut dth, mut dv, mut moving) = (Vector3::zeros(), Vector3::zeros(), false);
+        let mut j = self.seg;
+        while j < self.segments.len() && self.segments[j].t0 < b {
+            let s = &self.segments[j];
+            let (x0, x1) = (a.max(s.t0), b.min(s.t1));
+            if x1 > x0 {
+                match &s.kind {
+                    SegKind::Dwell { c, .. } => {
+                        let m = bs.r.pieces(x1 - x0);
+                        let (uw, uf) = self.base_sums(bs, x0, m, (x1 - x0) / (2 * m) as f64);
+                        dth += c * uw;
+                        dv += c * uf;
+                    }
+                    SegKind::Turn(ts) => {
+                        let (d1, d2) = self.integrate_turn_on_base(bs, s, ts, x0, x1);
+                        dth += d1;
+                        dv += d2;
+                        moving = true;
+                    }
+                }
+            }
+            j += 1;
+        }
+        (dth, dv, moving)
+    }
+
+    /// [`Self::integrate_turn`] on a moving base: GL5 on pieces split at the profile's kinks,
+    /// short enough for both the turn (0.2 rad) and the base (its phase limit).
+    fn integrate_turn_on_base(
+        &self,
+        bs: &BaseSim,
+        seg: &Segment,
+        ts: &TurnSeg,
+        a: f64,
+        b: f64,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
+        let (la, lb) = (a - seg.t0, b - seg.t0);
+        let [k1, k2] = ts.profile.breakpoints();
+        let mut cuts = [la, k1.clamp(la, lb), k2.clamp(la, lb), lb];
+        cuts.sort_by(f64::total_cmp);
+        let max_rate = ts.profile.peak_rate_rad_s * ts.scale.abs();
+        for w in cuts.windows(2) {
+            let (x0, x1) = (w[0], w[1]);
+            if x1 <= x0 {
+                continue;
+            }
+            let m = (((x1 - x0) * max_rate / MAX_PIECE_ANGLE_RAD).ceil() as usize)
+                .max(bs.r.pieces(x1 - x0))
+                .max(1);
+            let hh = 0.5 * (x1 - x0) / m as f64;
+            for i in 0..m {
+                let mid = x0 + (2 * i + 1) as f64 * hh;
+                let nodes = bs.r.sums_gl5(seg.t0 + mid, hh, GL5_X);
+                for (j, (n, &(_, wgt))) in nodes.iter().zip(&GL5).enumerate() {
+                    let x = [0.0, -GL5_X[0], GL5_X[0], -GL5_X[1], GL5_X[1]][j];
+                    let (p, wp, _) = ts.state(mid + hh * x);
+                    let (uw, uf) = node_terms(n, &self.w_n, &self.g_n);
+                    let c_rig = self.q * p;
+                    dth += (self.q * wp + c_rig * uw) * (hh * wgt);
+                    dv += c_rig * uf * (hh * wgt);
+                }
+            }
+        }
+        (dth, dv)
+    }
+
     /// The next sample without its truth (a little faster when the truth is not wanted).
     #[inline]
     pub fn next_sample(&mut self) -> Option<ImuSample> {
@@ -264,12 +457,15 @@ impl Simulator {
         }
         let s = &self.segments[self.seg];
         let (y_gyro, y_accel, moving) = match &s.kind {
-            // Inside one dwell the constant parts are the dwell's.
+            // Inside one dwell of a fixed base the constant parts are the dwell's.
             SegKind::Dwell {
                 gyro_dt, accel_dt, ..
-            } if b <= s.t1 => (*gyro_dt, *accel_dt, false),
+            } if b <= s.t1 && self.base.is_none() => (*gyro_dt, *accel_dt, false),
             _ => {
-                let (dth, dv, moving) = self.true_increments(a, b);
+                let (dth, dv, moving) = match &self.base {
+                    None => self.true_increments(a, b),
+                    Some(bs) => self.increments_with_base(bs, a, b),
+                };
                 let extra = match &self.g_sens {
                     Some(g) => g * dv,
                     None => Vector3::zeros(),
@@ -310,7 +506,13 @@ impl Iterator for Simulator {
         let b = sample.t_s;
         let s = &self.segments[self.seg];
         let fast = matches!(s.kind, SegKind::Dwell { .. }) && b <= s.t1;
-        let (j, c, w, f, cmd, act) = if fast {
+        let mut velocity = Vector3::zeros();
+        let (j, c, w, f, cmd, act) = if let Some(bs) = &self.base {
+            let (j, c_rig, w_rig, cmd, act) = self.rig_at(b);
+            let (bm, uw, uf, v) = instant_terms(&bs.r.sums(b), &self.w_n, &self.g_n);
+            velocity = v;
+            (j, c_rig * bm, w_rig + c_rig * uw, c_rig * uf, cmd, act)
+        } else if fast {
             match &s.kind {
                 SegKind::Dwell { c, w_s, f_s, .. } => {
                     (self.seg, *c, *w_s, *f_s, s.angles_cmd0, s.angles_act0)
@@ -335,6 +537,7 @@ impl Iterator for Simulator {
                 accel_bias_m_s2: ab,
                 table_angle_commanded_rad: cmd,
                 table_angle_actual_rad: act,
+                velocity_m_s: velocity,
             },
         ))
     }

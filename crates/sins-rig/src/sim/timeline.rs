@@ -153,11 +153,23 @@ pub(super) fn build_timeline(
 /// drawn as the turns come (the draws and the attitudes of [`Simulator::new`](super::Simulator::new), bit for bit).
 /// This is the set-up of a readings-level Monte Carlo trial, so it builds no timeline. Stops at
 /// the first error of `f`.
+///
+/// Errors: the scenario's, and [`RigError::Invalid`] for a moving base (its dwells have no
+/// single attitude, and the readings-level model assumes a fixed base: simulate samples).
 pub fn for_each_dwell<E: From<RigError>>(
     sc: &Scenario,
     mut f: impl FnMut(&DwellTruth) -> Result<(), E>,
 ) -> Result<(), E> {
     let (site, mut p) = sc.checked()?;
+    if sc.has_moving_base() {
+        return Err(RigError::Invalid {
+            what: "base".into(),
+            reason: "the dwell truth and the readings-level model need a fixed base; \
+                     simulate the samples (Simulator) for a moving one"
+                .into(),
+        }
+        .into());
+    }
     let w_n = site.earth_rate(LocalFrame::Onhe);
     let g_n = site.specific_force(LocalFrame::Onhe);
     let q = sc.turntable.q_sensor_from_platform;

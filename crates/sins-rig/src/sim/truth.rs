@@ -11,7 +11,7 @@ use crate::schedule::SeriesTag;
 pub struct Truth {
     /// End of the sample interval \[s\].
     pub t_s: f64,
-    /// The true attitude `C` (ONHE → sensor) at `t_s`.
+    /// The true attitude `C` (ONHE → sensor) at `t_s`, the base's motion included.
     pub attitude: Attitude,
     /// The true inertial angular rate in sensor axes at `t_s` \[rad/s\].
     pub rate_s: Vector3<f64>,
@@ -21,7 +21,8 @@ pub struct Truth {
     pub step_index: usize,
     /// Its series label.
     pub series: SeriesTag,
-    /// Whether the table moved at any time within the sample interval.
+    /// Whether the table moved at any time within the sample interval (the base's motion is
+    /// not counted: see [`Truth::velocity_m_s`]).
     pub moving: bool,
     /// The gyro bias in force during the sample (fixed + Gauss–Markov + random walk) \[rad/s\].
     pub gyro_bias_rad_s: Vector3<f64>,
@@ -31,6 +32,9 @@ pub struct Truth {
     pub table_angle_commanded_rad: Vector3<f64>,
     /// Realised cumulative angle of each platform axis X, Y, Z since the start \[rad\].
     pub table_angle_actual_rad: Vector3<f64>,
+    /// The sensor's velocity relative to the Earth, ONHE \[m/s\]: the base's vibration (zero
+    /// on a fixed base; [`super::base`]).
+    pub velocity_m_s: Vector3<f64>,
 }
 
 /// The truth of one dwell: what a readings-level Monte Carlo needs without generating samples.

@@ -1,6 +1,8 @@
 //! The integration tests of sins-rig, one binary with a module per subject.
 
+mod align_disturbed;
 mod bad_config;
+mod base_motion;
 mod error_model;
 mod files;
 mod noise_consistency;
