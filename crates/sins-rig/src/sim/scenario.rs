@@ -1,4 +1,5 @@
-//! The scenario: everything that defines a run, in a file-friendly form (TOML / JSON).
+//! The scenario: everything that defines a run, in a file-friendly form (TOML / JSON) —
+//! including, optionally, the motion of the base the rig stands on (`base`, [`super::base`]).
 
 use std::path::Path;
 
