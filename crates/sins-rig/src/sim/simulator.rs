@@ -178,7 +178,8 @@ impl Simulator {
 
     /// Every dwell of the scenario's schedule with its true attitude, without generating
     /// samples (the same realisation of the turntable errors as [`Simulator::new`]; see
-    /// [`for_each_dwell`] for the same without the `Vec`).
+    /// [`for_each_dwell`] for the same without the `Vec`). A moving base has no dwell
+    /// attitudes: [`RigError::Invalid`] (use the samples' [`Truth`]).
     pub fn dwells(sc: &Scenario) -> Result<Vec<DwellTruth>, RigError> {
         let mut out = Vec::with_capacity(sc.schedule.steps.len());
         for_each_dwell(sc, |d| {
