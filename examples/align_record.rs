@@ -24,7 +24,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cfg.frame = LocalFrame::Ned;
         let mut aligner = Aligner::new(site, cfg)?;
         let span = feed_span(&mut aligner, &rec.samples, axes, 0.0, Some(end_s), |_| {})?;
-        for method in [AlignMethod::TwoVector, AlignMethod::Inertial, AlignMethod::Kalman] {
+        for method in [
+            AlignMethod::TwoVector,
+            AlignMethod::Inertial,
+            AlignMethod::Kalman,
+        ] {
             let a = aligner.finish_with(method)?;
             println!(
                 "{:>5.0}–{:<5.0} s  {:<10}  heading {:8.4}° ± {:5.2}′",

@@ -1,0 +1,72 @@
+"""Every example runs as written: the Python scripts in ``examples/python`` (as subprocesses,
+the way a user runs them) and the scenario files in ``examples/scenarios`` load and simulate.
+The Rust examples are run by ``examples/tests/run_examples.rs``."""
+
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+import sins_py as sp
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+DATA = pathlib.Path(os.environ.get("SINS_DATA_DIR", ROOT.parent / "shared" / "data"))
+RECORD = DATA / "psins-lasergyro" / "lasergyro.imu"
+
+
+def _run(*args, cwd=None) -> str:
+    env = dict(os.environ, MPLBACKEND="Agg")
+    out = subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, cwd=cwd,
+                         env=env, timeout=600)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def _need_record():
+    if not RECORD.exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{RECORD} is missing (CI=true)")
+        pytest.skip(f"{RECORD} not found; set SINS_DATA_DIR")
+
+
+def test_simulate_calibrate_prints_errors_against_the_truth():
+    sys.path.insert(0, str(EXAMPLES / "python"))
+    try:
+        import simulate_calibrate
+    finally:
+        sys.path.pop(0)
+    z = simulate_calibrate.main(seed=5)
+    assert len(z) == 6, z
+    # A seeded run with honest σ: every bias within 4σ of the truth.
+    assert all(abs(v) < 4.0 for v in z.values()), z
+    assert "σ" in _run(EXAMPLES / "python" / "simulate_calibrate.py", "1")
+
+
+def test_align_record_spans_agree(tmp_path):
+    _need_record()
+    out = _run(EXAMPLES / "python" / "align_record.py", RECORD, "--plot", tmp_path / "a.png")
+    kalman = [float(line.split("heading")[1].split("°")[0]) for line in out.splitlines() if "kalman" in line]
+    assert len(kalman) == 3, out
+    assert max(kalman) - min(kalman) < 0.05, kalman
+    assert (tmp_path / "a.png").stat().st_size > 10_000
+
+
+def test_walkthrough_writes_its_figures(tmp_path):
+    _need_record()
+    out = _run(EXAMPLES / "python" / "walkthrough.py", tmp_path)
+    for k in range(1, 5):
+        assert out.count(f"{k}. ") == 1, out
+    pngs = sorted(tmp_path.glob("*.png"))
+    assert len(pngs) == 3, pngs
+    assert all(p.stat().st_size > 10_000 for p in pngs)
+
+
+@pytest.mark.parametrize("path", sorted((EXAMPLES / "scenarios").glob("*.toml")), ids=lambda p: p.name)
+def test_scenario_files_load_and_simulate(path):
+    sc = sp.Scenario.from_path(path)
+    run = sp.simulate(sc, max_samples=500)
+    assert len(run["t_s"]) == 500
+    assert (abs(run["dv_m_s"].sum(axis=0)) > 0).any()
