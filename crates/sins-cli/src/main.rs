@@ -48,6 +48,9 @@ fn main() {
         Some(Command::Align(a)) => align::run(a),
     };
     if let Err(e) = result {
+        if sins_cli::cli::is_broken_pipe(e.as_ref()) {
+            return;
+        }
         eprintln!("sins: {e}");
         std::process::exit(1);
     }

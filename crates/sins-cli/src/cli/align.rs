@@ -145,15 +145,21 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
 pub fn run(args: &AlignArgs) -> Result<(), Box<dyn Error>> {
     let r = align(args)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        outln!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         let [h, p, ro] = r.heading_pitch_roll_deg;
         let [sh, sp, sr] = r.std_dev_deg;
-        println!(
+        outln!(
             "{}: {} alignment on {:.1}–{:.1} s ({} samples, latitude {:.4}°, sensor axes {})",
-            r.file, r.method, r.span_s[0], r.span_s[1], r.samples, r.latitude_deg, r.sensor_axes
+            r.file,
+            r.method,
+            r.span_s[0],
+            r.span_s[1],
+            r.samples,
+            r.latitude_deg,
+            r.sensor_axes
         );
-        println!(
+        outln!(
             "at the end of the span: heading {h:.4}° ± {:.2}′, pitch {p:.4}° ± {:.2}′, roll {ro:.4}° ± {:.2}′",
             sh * DEG / ARCMIN,
             sp * DEG / ARCMIN,

@@ -105,20 +105,21 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
             }
             v["imu"] = imu;
         }
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!("file        {} ({} bytes)", path.display(), i.file_bytes);
-    println!(
+    outln!("file        {} ({} bytes)", path.display(), i.file_bytes);
+    outln!(
         "writer      profile {:?}, library {:?}",
-        i.profile, i.library
+        i.profile,
+        i.library
     );
     let chunks: Vec<String> = i
         .chunks
         .iter()
         .map(|(c, n)| format!("{n} {}", if c.is_empty() { "uncompressed" } else { c }))
         .collect();
-    println!(
+    outln!(
         "chunks      {}; {} message indexes; summary {}",
         if chunks.is_empty() {
             "none".to_string()
@@ -129,20 +130,24 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
         if i.has_summary { "yes" } else { "no" }
     );
     if let Some((a, b)) = i.time_span_ns() {
-        println!(
+        outln!(
             "time span   {:.9} s … {:.9} s ({:.3} s)",
             secs(a),
             secs(b),
             secs(b - a)
         );
     }
-    println!("channels");
-    println!(
+    outln!("channels");
+    outln!(
         "  {:>3}  {:<22} {:<30} {:>10} {:>12}",
-        "id", "topic", "schema", "messages", "rate [Hz]"
+        "id",
+        "topic",
+        "schema",
+        "messages",
+        "rate [Hz]"
     );
     for c in &i.channels {
-        println!(
+        outln!(
             "  {:>3}  {:<22} {:<30} {:>10} {:>12}",
             c.channel.id,
             c.channel.topic,
@@ -155,7 +160,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
         let rate = (samples.len() > 1).then(|| {
             (samples.len() - 1) as f64 / (samples[samples.len() - 1].t_s - samples[0].t_s)
         });
-        println!(
+        outln!(
             "imu         {topic} ({}): {} samples, {}",
             if *lossless {
                 "exact increments"
@@ -167,22 +172,22 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
         );
     }
     if !i.metadata.is_empty() {
-        println!("metadata");
+        outln!("metadata");
         for (name, m) in &i.metadata {
-            println!("  {name}");
+            outln!("  {name}");
             for (k, v) in m {
                 if v.len() > 80 || v.contains('\n') {
-                    println!("    {k}: <{} bytes; `sins info --json` prints it>", v.len());
+                    outln!("    {k}: <{} bytes; `sins info --json` prints it>", v.len());
                 } else {
-                    println!("    {k}: {v}");
+                    outln!("    {k}: {v}");
                 }
             }
         }
     }
     if !i.attachments.is_empty() {
-        println!("attachments");
+        outln!("attachments");
         for a in &i.attachments {
-            println!("  {} ({}, {} bytes)", a.name, a.media_type, a.size);
+            outln!("  {} ({}, {} bytes)", a.name, a.media_type, a.size);
         }
     }
     Ok(())

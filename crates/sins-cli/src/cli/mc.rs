@@ -132,10 +132,10 @@ pub fn run(args: &McArgs) -> Result<(), Box<dyn Error>> {
     pb.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print!("{}", to_text(&report));
-        println!(
+        out!("{}", to_text(&report));
+        outln!(
             "{} trials in {secs:.2} s ({:.0} trials/s)",
             report.trials,
             report.trials as f64 / secs.max(1e-9)

@@ -1,6 +1,27 @@
 //! The subcommands of the `sins` tool that handle session logs; `main.rs` wires them into its
 //! command line. Each takes its clap `Args` struct and returns an error to print.
 
+/// `println!` that returns the write error (a closed pipe: `sins info run.mcap | head -1`)
+/// instead of panicking; `main` ends quietly on a broken pipe.
+macro_rules! outln {
+    () => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock())?
+    }};
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($t)*)?
+    }};
+}
+
+/// `print!` that returns the write error (see `outln!`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($t)*)?
+    }};
+}
+
 pub mod align;
 pub mod calibrate;
 pub mod convert;
@@ -57,3 +78,10 @@ pub(crate) fn progress_of(len: u64, quiet: bool, what: &str, unit: &str) -> Prog
 
 /// How many samples between progress-bar updates (drawing per sample costs more than a sample).
 pub(crate) const PROGRESS_STEP: u64 = 4096;
+
+/// Whether an error is a closed standard output (the reader of a pipe went away): not worth a
+/// message, the output was not wanted any more.
+pub fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
+    e.downcast_ref::<std::io::Error>()
+        .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+}

@@ -70,9 +70,9 @@ pub fn run(args: &PaperArgs) -> Result<(), Box<dyn std::error::Error>> {
     let report = experiment::run_observed(&c, &|| pb.inc(1))?;
     pb.finish_and_clear();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print!("{}", report.to_text());
+        out!("{}", report.to_text());
     }
     Ok(())
 }
