@@ -13,7 +13,8 @@ def _rank_deficient(rng, m, n, r):
     return rng.normal(size=(m, r)) @ rng.normal(size=(r, n))
 
 
-@pytest.mark.parametrize("shape", [(1, 1), (3, 3), (6, 3), (15, 4), (15, 8), (20, 12), (32, 16), (3, 7), (5, 16)])
+@pytest.mark.parametrize("shape", [(1, 1), (3, 3), (6, 3), (15, 4), (15, 8), (20, 12), (32, 16), (3, 7), (5, 16),
+                                   (33, 2), (60, 24), (4, 40)])
 def test_greville_equals_numpy_pinv_full_rank(shape):
     rng = np.random.default_rng(sum(shape))
     for _ in range(5):
@@ -48,14 +49,15 @@ def test_greville_zero_and_duplicated_columns():
     assert rank == 3 and dep.tolist() == [False, False, False, True]
 
 
-def test_greville_size_limit_and_tolerance():
-    with pytest.raises(sp.ShapeError, match="32×16"):
-        sp.greville_pinv(np.ones((33, 2)))
+def test_greville_shape_and_tolerance():
     with pytest.raises(sp.ShapeError, match="a: expected shape"):
         sp.greville_pinv(np.ones(3))
     with pytest.raises(sp.ConfigError, match="tol"):
         sp.greville_pinv(np.eye(3), tol=-1.0)
     assert sp.greville_default_tolerance(15, 8) == 1e4 * 15 * np.finfo(float).eps
+    assert sp.greville_default_tolerance(3, 70) == 1e4 * 70 * np.finfo(float).eps
+    with pytest.raises(sp.ShapeError, match="non-empty"):
+        sp.greville_default_tolerance(0, 3)
 
 
 def test_lsq_solve_equals_numpy_lstsq_and_reports_rank():

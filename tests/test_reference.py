@@ -91,12 +91,10 @@ def test_greville_equals_rust(ref):
         assert dependent.tolist() == case["dependent"]
         assert sp.greville_default_tolerance(*a.shape) == case["tol"]
         want = np.array(case["pinv"])
-        # The binding zero-pads to the next instantiated size (15×4 and 15×8 are exact sizes):
-        # padding adds only exact zeros to the sums, so agreement is to rounding.
-        np.testing.assert_allclose(pinv, want, rtol=0, atol=1e-14 * np.abs(want).max())
+        # The binding runs the core's dynamic-size recursion, the fixed-size one's operations in
+        # the same order: the same numbers to the last bit.
+        np.testing.assert_array_equal(pinv, want)
         np.testing.assert_array_equal(sp.greville_pinv(a), pinv)
-        if a.shape in [(15, 4), (15, 8)]:
-            np.testing.assert_array_equal(pinv, want)
 
 
 def test_lsq_solve_equals_rust(ref):

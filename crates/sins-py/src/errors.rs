@@ -170,18 +170,90 @@ fn lsq_err_msg(e: &LsqError, msg: String) -> PyErr {
     }
 }
 
+impl From<sins_core::pipeline::PipelineError> for Error {
+    fn from(e: sins_core::pipeline::PipelineError) -> Self {
+        use sins_core::filters::FilterError as F;
+        use sins_core::pipeline::PipelineError as E;
+        let msg = e.to_string();
+        Error(match &e {
+            E::Sample { source, .. } => match source {
+                F::NonFinite { .. } => NonFiniteError::new_err(msg),
+                F::InvalidConfig { .. } => ConfigError::new_err(msg),
+                _ => ProcedureError::new_err(msg),
+            },
+            E::Procedure(p) => procedure_err(p),
+            E::Positions { .. } => ConfigError::new_err(msg),
+            E::NoStaticIntervals | E::TooFewPositions { .. } => ProcedureError::new_err(msg),
+            _ => SinsError::new_err(msg),
+        })
+    }
+}
+
+impl From<sins_rig::RigError> for Error {
+    fn from(e: sins_rig::RigError) -> Self {
+        use sins_rig::RigError as E;
+        let msg = e.to_string();
+        Error(match &e {
+            E::NonFinite { .. } => NonFiniteError::new_err(msg),
+            E::NotOrthonormal { .. } => NotRotationError::new_err(msg),
+            E::Negative { .. } | E::OutOfRange { .. } | E::Invalid { .. } => {
+                ConfigError::new_err(msg)
+            }
+            E::Parse { .. } | E::Io { .. } => LogError::new_err(msg),
+            E::Site(c) => core_err(c, "invalid site: "),
+            _ => SinsError::new_err(msg),
+        })
+    }
+}
+
+impl From<sins_rig::sim::LevelError> for Error {
+    fn from(e: sins_rig::sim::LevelError) -> Self {
+        use sins_rig::sim::LevelError as E;
+        match e {
+            E::Rig(r) => Error::from(r),
+            E::Pipeline(p) => Error::from(p),
+            _ => Error(SinsError::new_err(e.to_string())),
+        }
+    }
+}
+
 impl From<sins_cli::scenario_mc::McError> for Error {
     fn from(e: sins_cli::scenario_mc::McError) -> Self {
         use sins_cli::scenario_mc::McError as E;
-        use sins_rig::sim::LevelError;
         match e {
-            E::Rig(r) | E::Level(LevelError::Rig(r)) => Error::from(r),
-            E::Pipeline(p) | E::Level(LevelError::Pipeline(p)) => Error::from(p),
+            E::Rig(r) => Error::from(r),
+            E::Level(l) => Error::from(l),
+            E::Pipeline(p) => Error::from(p),
             E::Procedure(p) => Error::from(p),
             E::NoTrials => config(e.to_string()),
             _ => Error(SinsError::new_err(e.to_string())),
         }
     }
+}
+
+impl From<sins_cli::experiment::ExperimentError> for Error {
+    fn from(e: sins_cli::experiment::ExperimentError) -> Self {
+        use sins_cli::experiment::ExperimentError as E;
+        match e {
+            E::Conditions(c) => config(c.to_string()),
+            E::Rig(r) => Error::from(r),
+            E::Pipeline(p) => Error::from(p),
+            E::Level(l) => Error::from(l),
+            other => Error(SinsError::new_err(other.to_string())),
+        }
+    }
+}
+
+/// Every `sins_log` error is a [`LogError`]: a file that cannot be read, parsed or written.
+impl From<sins_log::LogError> for Error {
+    fn from(e: sins_log::LogError) -> Self {
+        Error(LogError::new_err(e.to_string()))
+    }
+}
+
+/// A JSON text that does not parse into the expected type: a [`LogError`] (as a bad file).
+pub fn json_err(e: serde_json::Error) -> Error {
+    Error(LogError::new_err(format!("cannot parse json: {e}")))
 }
 
 /// A [`ShapeError`] with the message `msg`.
@@ -217,8 +289,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sins_cli::experiment::{ExperimentError, PaperConditions};
     use sins_cli::scenario_mc::McError;
-    use sins_core::procedure::ProcedureError as CoreProcedureError;
+    use sins_core::filters::FilterError;
+    use sins_core::pipeline::PipelineError;
+    use sins_core::procedure::{PositionTag, ProcedureError as PE, Series};
+    use sins_rig::sim::LevelError;
+    use sins_rig::RigError;
 
     fn class_of(e: Error) -> String {
         Python::attach(|py| {
@@ -229,24 +306,135 @@ mod tests {
         })
     }
 
+    /// Asserts the Python class of every error in `cases`, naming the failing one.
+    fn check(cases: Vec<(String, Error, &str)>) {
+        for (what, e, want) in cases {
+            assert_eq!(class_of(e), want, "{what}");
+        }
+    }
+
+    macro_rules! cases {
+        ($($e:expr => $class:literal),* $(,)?) => {
+            vec![$((stringify!($e).to_string(), Error::from($e), $class)),*]
+        };
+    }
+
+    const TAG: PositionTag = PositionTag {
+        series: Series::One,
+        index: 1,
+    };
+
     #[test]
-    fn rust_errors_map_to_the_documented_classes() {
+    fn core_errors_map_to_the_documented_classes() {
         Python::initialize();
-        let bad = CoreProcedureError::InvalidConfig {
+        use sins_core::lsq::LsqError as L;
+        use sins_core::Error as C;
+        check(cases![
+            C::NonFinite { what: "f" } => "NonFiniteError",
+            C::ZeroVector { what: "f" } => "DegenerateGeometryError",
+            C::NearlyParallel { angle_rad: 0.0, min_angle_rad: 0.1 } => "DegenerateGeometryError",
+            C::PolarLatitude { latitude_rad: 1.57, max_latitude_rad: 1.55 } => "DegenerateGeometryError",
+            C::InvalidSite { what: "height_m", value: f64::NAN } => "ConfigError",
+            C::NotRotation { what: "dcm", deviation: 1.0 } => "NotRotationError",
+            L::NonFinite { what: "h", row: 0 } => "NonFiniteError",
+            L::NegativeWeight { row: 0, weight: -1.0 } => "ConfigError",
+            L::InvalidStdDev { row: 0, std_dev: -1.0 } => "ConfigError",
+            L::DimensionMismatch { what: "y", expected: 2, found: 3 } => "ShapeError",
+            L::NoObservations => "RankDeficientError",
+            L::InvalidConfig { what: "tol", value: -1.0 } => "ConfigError",
+            L::NoConvergence { what: "svd" } => "ConvergenceError",
+            L::NotPositiveDefinite { what: "prior", column: 0 } => "SinsError",
+            PE::InvalidConfig { what: "delta_rad", value: 0.0 } => "ConfigError",
+            PE::OutOfOrder { expected: None, got: TAG } => "ProcedureError",
+            PE::NonFinite { position: TAG } => "NonFiniteError",
+            PE::TurnNotDetected { position: TAG, expected_rad: 0.4, measured_rad: 0.0 } => "ProcedureError",
+            PE::MissingTurn { position: TAG } => "ProcedureError",
+            PE::Incomplete { missing: TAG } => "ProcedureError",
+            PE::Alignment { position: TAG, source: C::ZeroVector { what: "f" } } => "DegenerateGeometryError",
+            PE::TooManyUnknowns { needed: 40, max: 30 } => "ProcedureError",
+            PE::UnknownName { what: "model" } => "ProcedureError",
+            // The least-squares class, the procedure's message.
+            PE::LeastSquares { series: None, source: L::NoObservations } => "RankDeficientError",
+            PE::LeastSquares { series: Some(Series::Two), source: L::NoConvergence { what: "svd" } } => "ConvergenceError",
+        ]);
+    }
+
+    #[test]
+    fn pipeline_rig_and_log_errors_map_to_the_documented_classes() {
+        Python::initialize();
+        let bad_cfg = PE::InvalidConfig {
             what: "delta_rad",
             value: 0.0,
         };
-        assert_eq!(class_of(Error::from(bad)), "ConfigError");
-        assert_eq!(class_of(Error::from(McError::NoTrials)), "ConfigError");
-        assert_eq!(
-            class_of(Error::from(McError::Procedure(bad))),
-            "ConfigError"
-        );
-        assert_eq!(
-            class_of(Error::from(LsqError::NoObservations)),
-            "RankDeficientError"
-        );
-        assert_eq!(class_of(shape("x")), "ShapeError");
-        assert_eq!(class_of(config("x")), "ConfigError");
+        let sample = |source| PipelineError::Sample { index: 3, source };
+        let rig_bad = || RigError::OutOfRange {
+            what: "dwell_s".into(),
+            value: -1.0,
+            min: 0.0,
+            max: 1.0,
+        };
+        let conditions = PaperConditions {
+            latitude_deg: 95.0,
+            ..PaperConditions::default()
+        }
+        .validate()
+        .expect_err("95° is out of range");
+        check(cases![
+            sample(FilterError::NonFinite { sample: 3 }) => "NonFiniteError",
+            sample(FilterError::BadInterval { sample: 3, dt_s: -1.0 }) => "ProcedureError",
+            sample(FilterError::Empty) => "ProcedureError",
+            sample(FilterError::InvalidConfig { what: "window", value: 0.0 }) => "ConfigError",
+            PipelineError::Procedure(bad_cfg) => "ConfigError",
+            PipelineError::Positions { series: 1, found: 3, needed: 5, n_turns: 4 } => "ConfigError",
+            PipelineError::NoStaticIntervals => "ProcedureError",
+            PipelineError::TooFewPositions { found: 3, needed: 10 } => "ProcedureError",
+            RigError::Negative { what: "sigma".into(), value: -1.0 } => "ConfigError",
+            RigError::NonFinite { what: "bias".into() } => "NonFiniteError",
+            RigError::NotOrthonormal { what: "mount".into(), deviation: 0.1 } => "NotRotationError",
+            rig_bad() => "ConfigError",
+            RigError::Invalid { what: "schedule".into(), reason: "empty".into() } => "ConfigError",
+            RigError::Parse { format: "toml", message: "x".into() } => "LogError",
+            RigError::Io { path: "/x".into(), message: "gone".into() } => "LogError",
+            RigError::Site(sins_core::Error::PolarLatitude { latitude_rad: 1.57, max_latitude_rad: 1.55 }) => "DegenerateGeometryError",
+            LevelError::Rig(rig_bad()) => "ConfigError",
+            LevelError::Pipeline(PipelineError::NoStaticIntervals) => "ProcedureError",
+            McError::Rig(rig_bad()) => "ConfigError",
+            McError::Level(LevelError::Pipeline(PipelineError::Procedure(bad_cfg))) => "ConfigError",
+            McError::Pipeline(PipelineError::NoStaticIntervals) => "ProcedureError",
+            McError::Procedure(bad_cfg) => "ConfigError",
+            McError::NoTrials => "ConfigError",
+            ExperimentError::Conditions(conditions) => "ConfigError",
+            ExperimentError::Rig(rig_bad()) => "ConfigError",
+            ExperimentError::Pipeline(PipelineError::NoStaticIntervals) => "ProcedureError",
+            ExperimentError::NoDwell => "SinsError",
+            ExperimentError::Level(LevelError::Rig(RigError::NonFinite { what: "x".into() })) => "NonFiniteError",
+        ]);
+        // Every sins_log error is a LogError.
+        use sins_log::LogError as G;
+        check(cases![
+            G::Io { path: "/x".into(), message: "gone".into() } => "LogError",
+            G::Empty => "LogError",
+            G::BadMagic { offset: 0 } => "LogError",
+            G::Truncated { offset: 0, what: "header".into() } => "LogError",
+            G::RecordTooLong { offset: 0, record: 1, opcode: 2, length: 9, available: 3, chunk: None } => "LogError",
+            G::TooLarge { offset: 0, size: 9, limit: 3 } => "LogError",
+            G::BadRecord { offset: 0, record: 1, opcode: 2, chunk: Some(0), reason: "x".into() } => "LogError",
+            G::BadStructure { offset: 0, reason: "x".into() } => "LogError",
+            G::NoImuTopic { reason: "x".into() } => "LogError",
+            G::WrongSchema { topic: "/imu".into(), found: "x".into() } => "LogError",
+            G::BadMessage { topic: "/imu".into(), message: 0, reason: "x".into() } => "LogError",
+            G::TimeNotIncreasing { topic: "/imu".into(), message: 1, previous_s: 1.0, t_s: 0.0 } => "LogError",
+            G::BadLine { line: 1, reason: "x".into() } => "LogError",
+            G::Write { reason: "x".into() } => "LogError",
+        ]);
+        check(vec![
+            ("shape".into(), shape("x"), "ShapeError"),
+            ("config".into(), config("x"), "ConfigError"),
+            (
+                "json".into(),
+                json_err(serde_json::from_str::<f64>("x").unwrap_err()),
+                "LogError",
+            ),
+        ]);
     }
 }

@@ -4,9 +4,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sins_cli::experiment::{
-    run, Errors, ExperimentError, Method, Mode, PaperConditions, TableErrorModel,
-};
+use sins_cli::experiment::{run, Errors, Method, Mode, PaperConditions, TableErrorModel};
 use sins_cli::montecarlo::paper_trials;
 
 use crate::errors::{config, Error, Result, SinsError};
@@ -64,17 +62,6 @@ fn conditions(
     };
     c.validate().map_err(|e| config(e.to_string()))?;
     Ok(c)
-}
-
-impl From<ExperimentError> for Error {
-    fn from(e: ExperimentError) -> Self {
-        match e {
-            ExperimentError::Conditions(c) => config(c.to_string()),
-            ExperimentError::Rig(r) => Error::from(r),
-            ExperimentError::Pipeline(p) => Error::from(p),
-            other => Error::from(SinsError::new_err(other.to_string())),
-        }
-    }
 }
 
 /// Runs `f` on a pool of `threads` threads (rayon's global pool when None).

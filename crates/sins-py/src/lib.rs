@@ -14,6 +14,7 @@ mod attitude;
 mod errors;
 mod experiment;
 mod frame;
+mod json;
 mod log;
 mod lsq;
 mod procedure;

@@ -6,15 +6,9 @@ use sins_cli::records::scenario_record;
 use sins_log::{psins, read_imu, SessionWriter};
 
 use crate::array::out_vec3;
-use crate::errors::{Error, LogError, NonFiniteError, Result};
+use crate::errors::{Error, NonFiniteError, Result};
 use crate::procedure::{samples_arg, samples_dict};
 use crate::rig::PyScenario;
-
-impl From<sins_log::LogError> for Error {
-    fn from(e: sins_log::LogError) -> Self {
-        Error::from(LogError::new_err(e.to_string()))
-    }
-}
 
 /// Reads the IMU samples of an MCAP file (a session log of this project, or any MCAP with a
 /// ``sensor_msgs/msg/Imu`` topic). The project's own logs come back bit for bit (from their

@@ -2,87 +2,30 @@
 //! diagnostics (rank, singular values, observability, covariance, residual RMS).
 
 use faer::{Mat, MatRef};
-use nalgebra::SMatrix;
+use nalgebra::DMatrix;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 use sins_core::lsq::dynamic::{self, DynLsqSolution, DynSqrtInfoAccumulator};
-use sins_core::lsq::{default_tolerance, greville, LsqConfig, LsqError};
+use sins_core::lsq::{default_tolerance_of, greville_dyn, LsqConfig};
 
 use crate::array::{expect_finite, expect_shape, out, to_arr, Arr};
 use crate::errors::{config, shape, Error, RankDeficientError, Result};
 
-/// The largest matrix [`greville_pinv`] takes: the fixed-size Rust routine is instantiated for a
-/// few padded sizes up to this.
-const GREVILLE_MAX_ROWS: usize = 32;
-const GREVILLE_MAX_COLS: usize = 16;
-
-/// `default_tolerance::<M, N>()` for sizes known at run time. It is documented as
-/// `10⁴·max(M, N)·ε`, a function of max(M, N) only, so the square instance of that size gives it.
-fn default_tol(m: usize, n: usize) -> f64 {
-    macro_rules! by_max {
-        ($k:expr; $($K:literal)*) => {
-            match $k { $($K => default_tolerance::<$K, $K>(),)* _ => f64::NAN }
-        };
-    }
-    by_max!(m.max(n); 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32)
-}
-
-/// Greville on the m×n matrix `a` (row-major) zero-padded to M×N.
-///
-/// Padding is exact: a zero column is dependent with `d_k = 0`, so it adds a zero row to A⁺ and
-/// changes nothing else; zero rows stay zero in every residual `c_k`, so they add zero columns;
-/// the rank threshold `tol·‖A‖_F` and the scale `max|a_ij|` are unchanged.
-fn greville_padded<const M: usize, const N: usize>(
-    a: &[f64],
-    m: usize,
-    n: usize,
-    tol: f64,
-) -> std::result::Result<(Vec<f64>, usize, Vec<bool>), LsqError> {
-    let mut p = SMatrix::<f64, M, N>::zeros();
-    for i in 0..m {
-        for j in 0..n {
-            p[(i, j)] = a[i * n + j];
-        }
-    }
-    let g = greville(&p, tol)?;
-    let mut pinv = Vec::with_capacity(n * m);
-    for i in 0..n {
-        for j in 0..m {
-            pinv.push(g.pinv[(i, j)]);
-        }
-    }
-    Ok((pinv, g.rank, g.dependent[..n].to_vec()))
-}
-
-fn greville_dyn(a: &Arr, name: &str, tol: Option<f64>) -> Result<(Vec<f64>, usize, Vec<bool>)> {
+/// Greville on the matrix `a` (any size), through the core's dynamic-size recursion:
+/// `(pinv (n×m, row-major), rank, dependent)`.
+fn greville_arr(a: &Arr, name: &str, tol: Option<f64>) -> Result<(Vec<f64>, usize, Vec<bool>)> {
     expect_shape(a, name, &[None, None])?;
     expect_finite(a, name)?;
     let (m, n) = (a.shape[0], a.shape[1]);
     if m == 0 || n == 0 {
         return Err(shape(format!("{name}: an empty matrix, shape ({m}, {n})")));
     }
-    if m > GREVILLE_MAX_ROWS || n > GREVILLE_MAX_COLS {
-        return Err(shape(format!(
-            "{name}: greville_pinv takes matrices up to {GREVILLE_MAX_ROWS}×{GREVILLE_MAX_COLS} \
-             (the fixed-size Rust routine), got ({m}, {n}); use lsq_solve or numpy.linalg.pinv"
-        )));
-    }
-    let tol = match tol {
-        Some(t) => t,
-        None => default_tol(m, n),
-    };
-    macro_rules! dispatch {
-        ($(($M:literal, $N:literal))*) => {
-            $(if m <= $M && n <= $N {
-                return Ok(greville_padded::<$M, $N>(&a.data, m, n, tol)?);
-            })*
-        };
-    }
-    // Smallest first; 15 rows are the paper's stacked series (15×4 and 15×8).
-    dispatch!((4, 4)(8, 4)(8, 8)(15, 4)(15, 8)(16, 4)(16, 8)(16, 16)(
-        32, 4
-    )(32, 8)(32, 16));
-    Err(shape(format!("{name}: unsupported shape ({m}, {n})")))
+    let g = greville_dyn(
+        &DMatrix::from_row_slice(m, n, &a.data),
+        tol.unwrap_or(default_tolerance_of(m, n)),
+    )?;
+    // nalgebra stores column-major: the transpose's storage is A⁺ row by row.
+    Ok((g.pinv.transpose().as_slice().to_vec(), g.rank, g.dependent))
 }
 
 /// The Moore–Penrose pseudo-inverse by Greville's recursive method (the paper's ⁺ in eq. 8 and
@@ -92,14 +35,14 @@ fn greville_dyn(a: &Arr, name: &str, tol: Option<f64>) -> Result<(Vec<f64>, usiz
 /// is at most `tol·‖A‖_F`.
 ///
 /// Args:
-///     a: (M, N) real matrix, M ≤ 32, N ≤ 16 (the sizes the fixed-size Rust routine is built for).
+///     a: (M, N) real matrix.
 ///     tol: relative rank tolerance (≥ 0); `10⁴·max(M, N)·ε` when None.
 ///
 /// Returns:
 ///     A⁺ of shape (N, M).
 ///
 /// Raises:
-///     ShapeError: not 2-D, empty, or larger than 32×16.
+///     ShapeError: not 2-D or empty.
 ///     NonFiniteError: NaN or infinity in `a`.
 ///     ConfigError: a negative or non-finite `tol`.
 #[pyfunction]
@@ -110,14 +53,14 @@ pub fn greville_pinv<'py>(
     tol: Option<f64>,
 ) -> Result<Bound<'py, PyAny>> {
     let arr = to_arr(a, "a")?;
-    let (p, _, _) = greville_dyn(&arr, "a", tol)?;
+    let (p, _, _) = greville_arr(&arr, "a", tol)?;
     out(py, p, &[arr.shape[1], arr.shape[0]])
 }
 
 /// Greville's pseudo-inverse with what the recursion found: `(pinv, rank, dependent)`.
 ///
 /// Args:
-///     a: (M, N) real matrix, M ≤ 32, N ≤ 16.
+///     a: (M, N) real matrix.
 ///     tol: relative rank tolerance; `10⁴·max(M, N)·ε` when None.
 ///
 /// Returns:
@@ -131,21 +74,24 @@ pub fn py_greville<'py>(
     tol: Option<f64>,
 ) -> Result<(Bound<'py, PyAny>, usize, Bound<'py, PyAny>)> {
     let arr = to_arr(a, "a")?;
-    let (p, rank, dep) = greville_dyn(&arr, "a", tol)?;
+    let (p, rank, dep) = greville_arr(&arr, "a", tol)?;
     let pinv = out(py, p, &[arr.shape[1], arr.shape[0]])?;
     let dep = numpy::PyArray1::from_vec(py, dep).into_any();
     Ok((pinv, rank, dep))
 }
 
 /// The default relative tolerance of `greville_pinv` for an (m, n) matrix, `10⁴·max(m, n)·ε`.
+///
+/// Raises:
+///     ShapeError: m or n is 0.
 #[pyfunction]
 pub fn greville_default_tolerance(m: usize, n: usize) -> Result<f64> {
-    if m == 0 || n == 0 || m > GREVILLE_MAX_ROWS || n > GREVILLE_MAX_COLS {
+    if m == 0 || n == 0 {
         return Err(shape(format!(
-            "greville takes sizes 1..={GREVILLE_MAX_ROWS} × 1..={GREVILLE_MAX_COLS}, got ({m}, {n})"
+            "greville takes non-empty matrices, got ({m}, {n})"
         )));
     }
-    Ok(default_tol(m, n))
+    Ok(default_tolerance_of(m, n))
 }
 
 /// Options of the rank-revealing solve.

@@ -10,245 +10,229 @@ use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
-use sins_core::filters::{FilterError, MeasuredTurn, PositionReading, StaticDetectorConfig};
-use sins_core::pipeline::{
-    calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
-};
+use serde_json::{Map, Value};
+use sins_core::filters::{MeasuredTurn, PositionReading, StaticDetectorConfig};
+use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig, TableState};
 use sins_core::procedure::{
     cramer_rao_bound as core_crlb, Bound as CrlbBound, Calibration, Design, Estimate,
-    ObservationModel, PositionTag, Priors, Procedure, ProcedureConfig, Series, SeriesDiagnostics,
-    TurnSource,
+    ObservationModel, PositionTag, Procedure, ProcedureConfig, Series, SeriesDiagnostics,
 };
 use sins_core::sample::ImuSample;
 
 use crate::array::{expect_shape, mat3, out, out_mat3, out_vec3, rows3, to_arr, vec3, Arr};
 use crate::attitude::{PyAttitude, PyAttitudeError};
-use crate::errors::{
-    config, core_err, procedure_err, shape, ConfigError, Error, NonFiniteError, ProcedureError,
-    Result, SinsError,
-};
+use crate::errors::{config, core_err, json_err, shape, Error, Result, SinsError};
 use crate::frame::{frame_arg, PyLocalFrame, PySite};
-use crate::rig::{dumps, loads, to_json, PySchedule};
-
-impl From<PipelineError> for Error {
-    fn from(e: PipelineError) -> Self {
-        let msg = e.to_string();
-        Error::from(match &e {
-            PipelineError::Sample { source, .. } => match source {
-                FilterError::NonFinite { .. } => NonFiniteError::new_err(msg),
-                FilterError::InvalidConfig { .. } => ConfigError::new_err(msg),
-                _ => ProcedureError::new_err(msg),
-            },
-            PipelineError::Procedure(p) => procedure_err(p),
-            PipelineError::Positions { .. } => ConfigError::new_err(msg),
-            PipelineError::NoStaticIntervals | PipelineError::TooFewPositions { .. } => {
-                ProcedureError::new_err(msg)
-            }
-            _ => SinsError::new_err(msg),
-        })
-    }
-}
+use crate::json::{json_to_py, py_to_json, repr, to_json_value};
+use crate::rig::PySchedule;
 
 fn model_name(m: ObservationModel) -> &'static str {
     m.as_str()
 }
 
-/// A core serde type from a Python value of its JSON layout (a dict), a `ConfigError` naming
-/// the field on failure (unknown keys, wrong types).
-fn from_py<T: serde::de::DeserializeOwned>(v: &Bound<'_, PyAny>, key: &str) -> Result<T> {
-    let text = dumps(v).map_err(|_| {
-        config(format!(
-            "ProcedureConfig.{key}: expected a dict of plain values, got {}",
-            repr(v)
-        ))
-    })?;
-    serde_json::from_str(&text).map_err(|e| config(format!("ProcedureConfig.{key}: {e}")))
-}
-
-/// A core serde type as a plain Python value (its JSON layout).
-pub(crate) fn to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> Result<Bound<'py, PyAny>> {
-    loads(py, &to_json(v)?)
-}
-
-fn turns_name(t: TurnSource) -> &'static str {
-    match t {
-        TurnSource::Commanded => "commanded",
-        TurnSource::Measured => "measured",
+/// The Python view of a `ProcedureConfig`, field by field: the core's serde layout, except for
+/// the four fields Python callers give in another form (the only hand mapping):
+/// `q_sensor_from_platform` as a list of rows (serde: nalgebra's column-major array of 9),
+/// `output_frame` by name (`"ONHE"`; serde: `"Onhe"`), the fields of `two_vector` flattened to
+/// `two_vector_<field>`, and `site` (a dict as in serde; on input also a `Site` or a dict without
+/// `height_m` / `gravity_m_s2`, normal gravity filled in).
+fn view(c: &ProcedureConfig) -> Result<Vec<(String, Value)>> {
+    let mut m = Vec::new();
+    for (k, v) in fields_in_order(c)? {
+        match (k.as_str(), v) {
+            ("q_sensor_from_platform", _) => {
+                let q = rows3(&c.q_sensor_from_platform);
+                m.push((
+                    k,
+                    q.chunks(3).map(|r| r.to_vec()).collect::<Vec<_>>().into(),
+                ));
+            }
+            ("output_frame", _) => m.push((k, c.output_frame.name().into())),
+            (TWO_VECTOR, Value::Object(tv)) => {
+                m.extend(
+                    tv.into_iter()
+                        .map(|(f, x)| (format!("{TWO_VECTOR}_{f}"), x)),
+                );
+            }
+            (_, v) => m.push((k, v)),
+        }
     }
+    Ok(m)
 }
 
-/// `v.extract()` with a `ConfigError` naming the field.
-fn field<'py, T: FromPyObjectOwned<'py>>(
-    v: &Bound<'py, PyAny>,
-    key: &str,
-    what: &str,
-) -> Result<T> {
-    v.extract::<T>().map_err(|_| {
-        config(format!(
-            "ProcedureConfig.{key}: expected {what}, got {}",
-            repr(v)
-        ))
-    })
-}
-
-fn repr(v: &Bound<'_, PyAny>) -> String {
-    v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-}
-
-const FIELDS: [&str; 22] = [
-    "site",
-    "model",
-    "delta_rad",
-    "n_turns",
-    "q_sensor_from_platform",
-    "series3",
-    "turns",
-    "output_frame",
-    "two_vector_min_angle_rad",
-    "scales",
-    "gyro_floor_rad_s",
-    "accel_floor_m_s2",
-    "gyro_quantization_rad",
-    "accel_quantization_m_s",
-    "paper_rank_rtol",
-    "observability_tol",
-    "iterations",
-    "turn_check_rtol",
-    "priors",
-    "noise",
-    "reposition",
-    "report_crlb",
-];
-
-/// Sets one field of `cfg` from a Python value.
-fn set_field(cfg: &mut ProcedureConfig, key: &str, v: &Bound<'_, PyAny>) -> Result<()> {
-    match key {
-        "site" => {
-            cfg.site = if let Ok(s) = v.extract::<PySite>() {
-                s.0
-            } else if let Ok(d) = v.cast::<PyDict>() {
-                let lat: f64 = match d.get_item("latitude_rad")? {
-                    Some(x) => field(&x, "site", "a float latitude_rad")?,
-                    None => return Err(config("ProcedureConfig.site: latitude_rad missing")),
-                };
-                let h: f64 = match d.get_item("height_m")? {
-                    Some(x) => field(&x, "site", "a float height_m")?,
-                    None => 0.0,
-                };
-                let g: Option<f64> = match d.get_item("gravity_m_s2")? {
-                    Some(x) => field(&x, "site", "a float gravity_m_s2")?,
-                    None => None,
-                };
-                match g {
-                    Some(g) => sins_core::frame::Site::with_gravity(lat, h, g),
-                    None => sins_core::frame::Site::new(lat, h),
+/// The top-level fields of `c`'s serde layout in declaration order (`serde_json::Map` sorts
+/// its keys; the Python dict and repr keep the struct's order).
+fn fields_in_order(c: &ProcedureConfig) -> Result<Vec<(String, Value)>> {
+    struct Fields(Vec<(String, Value)>);
+    impl<'de> serde::Deserialize<'de> for Fields {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+            struct Entries;
+            impl<'de> serde::de::Visitor<'de> for Entries {
+                type Value = Fields;
+                fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                    f.write_str("a map")
                 }
-                .map_err(|e| Error::from(core_err(&e, "ProcedureConfig.site: ")))?
-            } else {
-                return Err(config(format!(
-                    "ProcedureConfig.site: expected a Site or a dict, got {}",
-                    repr(v)
-                )));
-            }
-        }
-        "model" => {
-            let s: String = field(v, key, "'joint', 'paper' or 'consistent'")?;
-            cfg.model = s.to_ascii_lowercase().parse().map_err(|_| {
-                config(format!(
-                    "ProcedureConfig.model: expected 'joint', 'paper' or 'consistent', got {s:?}"
-                ))
-            })?;
-        }
-        "turns" => {
-            let s: String = field(v, key, "'commanded' or 'measured'")?;
-            cfg.turns = match s.to_ascii_lowercase().as_str() {
-                "commanded" => TurnSource::Commanded,
-                "measured" => TurnSource::Measured,
-                _ => {
-                    return Err(config(format!(
-                        "ProcedureConfig.turns: expected 'commanded' or 'measured', got {s:?}"
-                    )))
-                }
-            }
-        }
-        "delta_rad" => cfg.delta_rad = field(v, key, "a float")?,
-        "n_turns" => cfg.n_turns = field(v, key, "a non-negative int")?,
-        "q_sensor_from_platform" => cfg.q_sensor_from_platform = mat3(v, key)?,
-        "series3" => cfg.series3 = field(v, key, "a bool")?,
-        "output_frame" => cfg.output_frame = frame_arg(v)?,
-        "two_vector_min_angle_rad" => cfg.two_vector.min_angle_rad = field(v, key, "a float")?,
-        "scales" => {
-            let d = v.cast::<PyDict>().map_err(|_| {
-                config(format!(
-                    "ProcedureConfig.scales: expected a dict, got {}",
-                    repr(v)
-                ))
-            })?;
-            for (k, x) in d.iter() {
-                let k: String = field(&k, key, "str keys")?;
-                let x: f64 = field(&x, key, "float values")?;
-                let s = &mut cfg.scales;
-                match k.as_str() {
-                    "gyro_bias_rad_s" => s.gyro_bias_rad_s = x,
-                    "accel_bias_m_s2" => s.accel_bias_m_s2 = x,
-                    "accel_scale" => s.accel_scale = x,
-                    "attitude_rad" => s.attitude_rad = x,
-                    _ => {
-                        return Err(config(format!(
-                            "ProcedureConfig.scales: unknown key {k:?} (gyro_bias_rad_s, \
-                         accel_bias_m_s2, accel_scale, attitude_rad)"
-                        )))
+                fn visit_map<A: serde::de::MapAccess<'de>>(
+                    self,
+                    mut a: A,
+                ) -> std::result::Result<Fields, A::Error> {
+                    let mut v = Vec::new();
+                    while let Some(e) = a.next_entry()? {
+                        v.push(e);
                     }
+                    Ok(Fields(v))
                 }
             }
-        }
-        "gyro_floor_rad_s" => cfg.gyro_floor_rad_s = field(v, key, "a float")?,
-        "accel_floor_m_s2" => cfg.accel_floor_m_s2 = field(v, key, "a float")?,
-        "gyro_quantization_rad" => cfg.gyro_quantization_rad = field(v, key, "a float")?,
-        "accel_quantization_m_s" => cfg.accel_quantization_m_s = field(v, key, "a float")?,
-        "paper_rank_rtol" => cfg.paper_rank_rtol = field(v, key, "a float")?,
-        "observability_tol" => cfg.observability_tol = field(v, key, "a float")?,
-        "iterations" => cfg.iterations = field(v, key, "a non-negative int")?,
-        "turn_check_rtol" => cfg.turn_check_rtol = field(v, key, "a float or None")?,
-        "priors" => {
-            cfg.priors = if v.is_none() {
-                Priors::none()
-            } else {
-                from_py(v, key)?
-            }
-        }
-        "noise" => {
-            cfg.noise = if v.is_none() {
-                ProcedureConfig::default().noise
-            } else {
-                from_py(v, key)?
-            }
-        }
-        "reposition" => cfg.reposition = from_py(v, key)?,
-        "report_crlb" => cfg.report_crlb = field(v, key, "a bool")?,
-        _ => {
-            return Err(config(format!(
-                "ProcedureConfig: unknown field {key:?}; the fields are {}",
-                FIELDS.join(", ")
-            )))
+            d.deserialize_map(Entries)
         }
     }
-    Ok(())
+    let text = serde_json::to_string(c).map_err(json_err)?;
+    Ok(serde_json::from_str::<Fields>(&text).map_err(json_err)?.0)
 }
 
-/// Applies keyword arguments over `cfg` and validates the result (as `Procedure` does).
+const TWO_VECTOR: &str = "two_vector";
+
+/// The serde key and value of the Python keyword `key = v` (the inverse of [`view`]); `m` is the
+/// serde layout being overlaid (for the nested `two_vector`).
+fn serde_field(m: &Map<String, Value>, key: &str, v: &Bound<'_, PyAny>) -> Result<(String, Value)> {
+    let what = format!("ProcedureConfig.{key}");
+    let value = match key {
+        "site" => to_json_value(&site_arg(v)?)?,
+        "q_sensor_from_platform" => to_json_value(&mat3(v, &what)?)?,
+        "output_frame" => to_json_value(&frame_arg(v)?)?,
+        // Enum names are case-insensitive.
+        "model" | "turns" => match v.extract::<String>() {
+            Ok(s) => Value::String(s.to_ascii_lowercase()),
+            Err(_) => py_to_json(v, &what)?,
+        },
+        // None resets the nested models to the defaults (priors: none, no noise).
+        "priors" | "noise" if v.is_none() => {
+            to_json_value(&ProcedureConfig::default())?[key].take()
+        }
+        _ => match key
+            .strip_prefix(TWO_VECTOR)
+            .and_then(|f| f.strip_prefix('_'))
+        {
+            Some(f) => match m.get(TWO_VECTOR) {
+                Some(Value::Object(tv)) if tv.contains_key(f) => {
+                    let mut tv = tv.clone();
+                    tv.insert(f.to_owned(), py_to_json(v, &what)?);
+                    return Ok((TWO_VECTOR.to_owned(), Value::Object(tv)));
+                }
+                _ => return Err(unknown_field(key)),
+            },
+            None => py_to_json(v, &what)?,
+        },
+    };
+    Ok((key.to_owned(), value))
+}
+
+fn unknown_field(key: &str) -> Error {
+    let fields = view(&ProcedureConfig::default())
+        .map(|m| m.into_iter().map(|(k, _)| k).collect::<Vec<_>>().join(", "))
+        .unwrap_or_default();
+    config(format!(
+        "ProcedureConfig: unknown field {key:?}; the fields are {fields}"
+    ))
+}
+
+/// The first key of `given` (a value as the caller wrote it) that `kept` (the same value
+/// serialised back from the core type) does not have: a key serde ignored.
+fn ignored_key(given: &Value, kept: &Value) -> Option<(String, Vec<String>)> {
+    match (given, kept) {
+        (Value::Object(g), Value::Object(k)) => g.iter().find_map(|(name, x)| match k.get(name) {
+            None => Some((name.clone(), k.keys().cloned().collect())),
+            Some(y) => ignored_key(x, y),
+        }),
+        (Value::Array(g), Value::Array(k)) => g.iter().zip(k).find_map(|(x, y)| ignored_key(x, y)),
+        _ => None,
+    }
+}
+
+/// `base` with the keyword arguments overlaid through the core's serde, then validated (as
+/// `Procedure` does). A nested dict (``scales``, ``priors``, ``noise``, a ``reposition`` entry)
+/// replaces the field as a whole, its missing keys the serde defaults.
 fn with_kwargs(
-    mut cfg: ProcedureConfig,
+    base: &ProcedureConfig,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> Result<ProcedureConfig> {
-    if let Some(kw) = kwargs {
-        for (k, v) in kw.iter() {
-            let k: String = k.extract()?;
-            set_field(&mut cfg, &k, &v)?;
+    let Some(kw) = kwargs else {
+        base.validate()?;
+        return Ok(*base);
+    };
+    let Value::Object(mut m) = to_json_value(base)? else {
+        return Err(Error::from(SinsError::new_err(
+            "ProcedureConfig: the serde layout is not a map",
+        )));
+    };
+    let mut given = Vec::new();
+    for (k, v) in kw.iter() {
+        let key: String = k.extract()?;
+        let (serde_key, value) = serde_field(&m, &key, &v)?;
+        if !m.contains_key(&serde_key) {
+            return Err(unknown_field(&key));
+        }
+        m.insert(serde_key.clone(), value.clone());
+        given.push((key, serde_key, value));
+    }
+    let cfg: ProcedureConfig = serde_json::from_value(Value::Object(m)).map_err(|e| {
+        // Name the field: the first given one that does not deserialise on its own.
+        given
+            .iter()
+            .find_map(|(key, serde_key, value)| {
+                let one = Value::Object(Map::from_iter([(serde_key.clone(), value.clone())]));
+                serde_json::from_value::<ProcedureConfig>(one)
+                    .err()
+                    .map(|e| config(format!("ProcedureConfig.{key}: {e}")))
+            })
+            .unwrap_or_else(|| config(format!("ProcedureConfig: {e}")))
+    })?;
+    let back = to_json_value(&cfg)?;
+    for (key, serde_key, value) in &given {
+        if let Some((name, known)) = ignored_key(value, &back[serde_key.as_str()]) {
+            return Err(config(format!(
+                "ProcedureConfig.{key}: unknown key {name:?} ({})",
+                known.join(", ")
+            )));
         }
     }
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// A site from a `Site` or a dict with latitude_rad and optionally height_m (0) and
+/// gravity_m_s2 (normal gravity).
+fn site_arg(v: &Bound<'_, PyAny>) -> Result<sins_core::frame::Site> {
+    if let Ok(s) = v.extract::<PySite>() {
+        return Ok(s.0);
+    }
+    let d = v.cast::<PyDict>().map_err(|_| {
+        config(format!(
+            "ProcedureConfig.site: expected a Site or a dict, got {}",
+            repr(v)
+        ))
+    })?;
+    let num = |name: &str| -> Result<Option<f64>> {
+        d.get_item(name)?
+            .filter(|x| !x.is_none())
+            .map(|x| {
+                x.extract::<f64>().map_err(|_| {
+                    config(format!(
+                        "ProcedureConfig.site: expected a float {name}, got {}",
+                        repr(&x)
+                    ))
+                })
+            })
+            .transpose()
+    };
+    let lat =
+        num("latitude_rad")?.ok_or_else(|| config("ProcedureConfig.site: latitude_rad missing"))?;
+    let h = num("height_m")?.unwrap_or(0.0);
+    match num("gravity_m_s2")? {
+        Some(g) => sins_core::frame::Site::with_gravity(lat, h, g),
+        None => sins_core::frame::Site::new(lat, h),
+    }
+    .map_err(|e| Error::from(core_err(&e, "ProcedureConfig.site: ")))
 }
 
 /// Options of the procedure; every field a keyword argument, the defaults the paper's
@@ -303,227 +287,153 @@ fn with_kwargs(
 pub struct PyProcedureConfig(pub ProcedureConfig);
 
 impl PyProcedureConfig {
-    fn dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        let c = &self.0;
-        let d = PyDict::new(py);
-        let site = PyDict::new(py);
-        site.set_item("latitude_rad", c.site.latitude_rad)?;
-        site.set_item("height_m", c.site.height_m)?;
-        site.set_item("gravity_m_s2", c.site.gravity_m_s2)?;
-        d.set_item("site", site)?;
-        d.set_item("model", model_name(c.model))?;
-        d.set_item("delta_rad", c.delta_rad)?;
-        d.set_item("n_turns", c.n_turns)?;
-        let q = rows3(&c.q_sensor_from_platform);
-        d.set_item(
-            "q_sensor_from_platform",
-            vec![q[0..3].to_vec(), q[3..6].to_vec(), q[6..9].to_vec()],
-        )?;
-        d.set_item("series3", c.series3)?;
-        d.set_item("turns", turns_name(c.turns))?;
-        d.set_item("output_frame", c.output_frame.name())?;
-        d.set_item("two_vector_min_angle_rad", c.two_vector.min_angle_rad)?;
-        let s = PyDict::new(py);
-        s.set_item("gyro_bias_rad_s", c.scales.gyro_bias_rad_s)?;
-        s.set_item("accel_bias_m_s2", c.scales.accel_bias_m_s2)?;
-        s.set_item("accel_scale", c.scales.accel_scale)?;
-        s.set_item("attitude_rad", c.scales.attitude_rad)?;
-        d.set_item("scales", s)?;
-        d.set_item("gyro_floor_rad_s", c.gyro_floor_rad_s)?;
-        d.set_item("accel_floor_m_s2", c.accel_floor_m_s2)?;
-        d.set_item("gyro_quantization_rad", c.gyro_quantization_rad)?;
-        d.set_item("accel_quantization_m_s", c.accel_quantization_m_s)?;
-        d.set_item("paper_rank_rtol", c.paper_rank_rtol)?;
-        d.set_item("observability_tol", c.observability_tol)?;
-        d.set_item("iterations", c.iterations)?;
-        d.set_item("turn_check_rtol", c.turn_check_rtol)?;
-        d.set_item("priors", to_py(py, &c.priors)?)?;
-        d.set_item("noise", to_py(py, &c.noise)?)?;
-        d.set_item("reposition", to_py(py, &c.reposition)?)?;
-        d.set_item("report_crlb", c.report_crlb)?;
-        Ok(d)
+    /// One field of the [`view`] as a plain Python value.
+    fn field<'py>(&self, py: Python<'py>, key: &str) -> Result<Bound<'py, PyAny>> {
+        let v = view(&self.0)?.into_iter().find(|(k, _)| k == key);
+        json_to_py(py, &v.map_or(Value::Null, |(_, v)| v))
     }
 }
 
-#[pymethods]
-impl PyProcedureConfig {
-    #[new]
-    #[pyo3(signature = (**kwargs))]
-    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
-        Ok(PyProcedureConfig(with_kwargs(
-            ProcedureConfig::default(),
-            kwargs,
-        )?))
-    }
+/// The `#[pymethods]` of `ProcedureConfig`: a getter for every listed field of the [`view`],
+/// returned as it is there, then the methods given in braces.
+macro_rules! procedure_config_methods {
+    ($($(#[doc = $doc:literal])* $name:ident),* $(,)? ; { $($methods:tt)* }) => {
+        #[pymethods]
+        impl PyProcedureConfig {
+            $(
+                $(#[doc = $doc])*
+                #[getter]
+                fn $name<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+                    self.field(py, stringify!($name))
+                }
+            )*
+            $($methods)*
+        }
+    };
+}
 
-    /// A copy with the given fields changed (validated).
-    #[pyo3(signature = (**kwargs))]
-    fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
-        Ok(PyProcedureConfig(with_kwargs(self.0, kwargs)?))
-    }
-
-    /// Every field as a plain dict (site and scales as dicts, Q as a list of rows, enums and the
-    /// frame as strings): ``ProcedureConfig.from_dict(c.to_dict()) == c``.
-    fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        self.dict(py)
-    }
-
-    /// From a dict of fields (as ``to_dict`` gives; missing fields keep their defaults).
-    #[classmethod]
-    fn from_dict(_cls: &Bound<'_, PyType>, d: &Bound<'_, PyDict>) -> Result<Self> {
-        Self::new(Some(d))
-    }
-
-    /// Where the rig stands.
-    #[getter]
-    fn site(&self) -> PySite {
-        PySite(self.0.site)
-    }
+procedure_config_methods! {
     /// "joint", "paper" or "consistent".
-    #[getter]
-    fn model(&self) -> &'static str {
-        model_name(self.0.model)
-    }
+    model,
     /// The priors of the sensor errors and the table (dict, SI names; None = flat, 0 = known
     /// zero, σ otherwise).
-    #[getter]
-    fn priors<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        to_py(py, &self.0.priors)
-    }
+    priors,
     /// The noise model of the readings: ``{"gyro": {...}, "accel": {...}}``, each with
     /// white_density, gauss_markov_sigma, gauss_markov_tau_s, random_walk (SI).
-    #[getter]
-    fn noise<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        to_py(py, &self.0.noise)
-    }
+    noise,
     /// The turns between series 1→2 and 2→3: a list of two ``{"axis", "angle_rad"}`` or None.
-    #[getter]
-    fn reposition<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        to_py(py, &self.0.reposition)
-    }
+    reposition,
     /// Whether the Paper and Consistent models also report the Cramér–Rao bound (the joint
     /// model always does).
-    #[getter]
-    fn report_crlb(&self) -> bool {
-        self.0.report_crlb
-    }
+    report_crlb,
     /// Turn angle δ [rad].
-    #[getter]
-    fn delta_rad(&self) -> f64 {
-        self.0.delta_rad
-    }
+    delta_rad,
     /// Turns per series n.
-    #[getter]
-    fn n_turns(&self) -> usize {
-        self.0.n_turns
-    }
-    /// Mount matrix Q (3, 3), ``x_s = Q x_p``.
-    #[getter]
-    fn q_sensor_from_platform<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        out_mat3(py, &self.0.q_sensor_from_platform)
-    }
+    n_turns,
     /// Whether series 3 is run.
-    #[getter]
-    fn series3(&self) -> bool {
-        self.0.series3
-    }
+    series3,
     /// "commanded" or "measured".
-    #[getter]
-    fn turns(&self) -> &'static str {
-        turns_name(self.0.turns)
-    }
-    /// The local-level frame of the reported attitude.
-    #[getter]
-    fn output_frame(&self) -> PyLocalFrame {
-        self.0.output_frame.into()
-    }
+    turns,
     /// Smallest accepted angle between f and ω of the two-vector method [rad].
-    #[getter]
-    fn two_vector_min_angle_rad(&self) -> f64 {
-        self.0.two_vector.min_angle_rad
-    }
+    two_vector_min_angle_rad,
     /// The expected sizes of the unknowns (dict, SI).
-    #[getter]
-    fn scales<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        Ok(self.dict(py)?.as_any().get_item("scales")?)
-    }
+    scales,
     /// Smallest standard error of a mean gyro reading [rad/s].
-    #[getter]
-    fn gyro_floor_rad_s(&self) -> f64 {
-        self.0.gyro_floor_rad_s
-    }
+    gyro_floor_rad_s,
     /// Smallest standard error of a mean accelerometer reading [m/s²].
-    #[getter]
-    fn accel_floor_m_s2(&self) -> f64 {
-        self.0.accel_floor_m_s2
-    }
+    accel_floor_m_s2,
     /// LSB of the angle increments [rad].
-    #[getter]
-    fn gyro_quantization_rad(&self) -> f64 {
-        self.0.gyro_quantization_rad
-    }
+    gyro_quantization_rad,
     /// LSB of the velocity increments [m/s].
-    #[getter]
-    fn accel_quantization_m_s(&self) -> f64 {
-        self.0.accel_quantization_m_s
-    }
+    accel_quantization_m_s,
     /// Relative rank tolerance of the Paper model.
-    #[getter]
-    fn paper_rank_rtol(&self) -> f64 {
-        self.0.paper_rank_rtol
-    }
+    paper_rank_rtol,
     /// Observability threshold on the null-space share.
-    #[getter]
-    fn observability_tol(&self) -> f64 {
-        self.0.observability_tol
-    }
+    observability_tol,
     /// Gauss–Newton relinearisations (consistent model).
-    #[getter]
-    fn iterations(&self) -> usize {
-        self.0.iterations
-    }
+    iterations,
     /// Relative tolerance of the turn check (None: off).
-    #[getter]
-    fn turn_check_rtol(&self) -> Option<f64> {
-        self.0.turn_check_rtol
-    }
-    /// Positions the procedure needs: (n + 1) per series run.
-    #[getter]
-    fn positions(&self) -> usize {
-        positions(&self.0)
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> Result<String> {
-        let d = self.dict(py)?;
-        let mut parts = Vec::new();
-        for (k, v) in d.iter() {
-            let k: String = k.extract()?;
-            let r = if k == "site" {
-                let s = &self.0.site;
-                format!(
-                    "Site(latitude_rad={:?}, height_m={:?}, gravity_m_s2={:?})",
-                    s.latitude_rad, s.height_m, s.gravity_m_s2
-                )
-            } else {
-                v.repr()?.to_string()
-            };
-            parts.push(format!("{k}={r}"));
+    turn_check_rtol;
+    {
+        #[new]
+        #[pyo3(signature = (**kwargs))]
+        fn new(kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+            Ok(PyProcedureConfig(with_kwargs(&ProcedureConfig::default(), kwargs)?))
         }
-        Ok(format!("ProcedureConfig({})", parts.join(", ")))
-    }
 
-    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other
-            .extract::<PyProcedureConfig>()
-            .is_ok_and(|o| o.0 == self.0)
-    }
+        /// A copy with the given fields changed (validated).
+        #[pyo3(signature = (**kwargs))]
+        fn replace(&self, kwargs: Option<&Bound<'_, PyDict>>) -> Result<Self> {
+            Ok(PyProcedureConfig(with_kwargs(&self.0, kwargs)?))
+        }
 
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> Result<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
-        let f = py.get_type::<PyProcedureConfig>().getattr("from_dict")?;
-        Ok((f, (self.dict(py)?,)))
+        /// Every field as a plain dict (site and scales as dicts, Q as a list of rows, enums
+        /// and the frame as strings): ``ProcedureConfig.from_dict(c.to_dict()) == c``.
+        fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+            let d = PyDict::new(py);
+            for (k, v) in view(&self.0)? {
+                d.set_item(k, json_to_py(py, &v)?)?;
+            }
+            Ok(d.into_any())
+        }
+
+        /// From a dict of fields (as ``to_dict`` gives; missing fields keep their defaults).
+        #[classmethod]
+        fn from_dict(_cls: &Bound<'_, PyType>, d: &Bound<'_, PyDict>) -> Result<Self> {
+            Self::new(Some(d))
+        }
+
+        /// Where the rig stands.
+        #[getter]
+        fn site(&self) -> PySite {
+            PySite(self.0.site)
+        }
+        /// Mount matrix Q (3, 3), ``x_s = Q x_p``.
+        #[getter]
+        fn q_sensor_from_platform<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+            out_mat3(py, &self.0.q_sensor_from_platform)
+        }
+        /// The local-level frame of the reported attitude.
+        #[getter]
+        fn output_frame(&self) -> PyLocalFrame {
+            self.0.output_frame.into()
+        }
+        /// Positions the procedure needs: (n + 1) per series run.
+        #[getter]
+        fn positions(&self) -> usize {
+            positions(&self.0)
+        }
+
+        fn __repr__(&self, py: Python<'_>) -> Result<String> {
+            let mut parts = Vec::new();
+            for (k, v) in view(&self.0)? {
+                let r = if k == "site" {
+                    let s = &self.0.site;
+                    format!(
+                        "Site(latitude_rad={:?}, height_m={:?}, gravity_m_s2={:?})",
+                        s.latitude_rad, s.height_m, s.gravity_m_s2
+                    )
+                } else {
+                    json_to_py(py, &v)?.repr()?.to_string()
+                };
+                parts.push(format!("{k}={r}"));
+            }
+            Ok(format!("ProcedureConfig({})", parts.join(", ")))
+        }
+
+        fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+            other
+                .extract::<PyProcedureConfig>()
+                .is_ok_and(|o| o.0 == self.0)
+        }
+
+        fn __reduce__<'py>(
+            &self,
+            py: Python<'py>,
+        ) -> Result<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
+            let f = py.get_type::<PyProcedureConfig>().getattr("from_dict")?;
+            Ok((f, (self.to_dict(py)?,)))
+        }
     }
 }
 

@@ -15,29 +15,7 @@ use sins_rig::turntable::Turntable;
 use sins_rig::RigError;
 
 use crate::array::{out, rows3};
-use crate::errors::{
-    core_err, ConfigError, Error, LogError, NonFiniteError, NotRotationError, Result, SinsError,
-};
-
-impl From<RigError> for Error {
-    fn from(e: RigError) -> Self {
-        let msg = e.to_string();
-        Error::from(match &e {
-            RigError::NonFinite { .. } => NonFiniteError::new_err(msg),
-            RigError::NotOrthonormal { .. } => NotRotationError::new_err(msg),
-            RigError::Negative { .. } | RigError::OutOfRange { .. } | RigError::Invalid { .. } => {
-                ConfigError::new_err(msg)
-            }
-            RigError::Parse { .. } | RigError::Io { .. } => LogError::new_err(msg),
-            RigError::Site(c) => core_err(c, "invalid site: "),
-            _ => SinsError::new_err(msg),
-        })
-    }
-}
-
-fn json_err(e: serde_json::Error) -> Error {
-    Error::from(LogError::new_err(format!("cannot parse json: {e}")))
-}
+use crate::errors::{json_err, Result};
 
 pub(crate) fn to_json<T: serde::Serialize>(v: &T) -> Result<String> {
     serde_json::to_string(v).map_err(json_err)

@@ -11,6 +11,8 @@
 //!
 //! The whole question is when `c_k` counts as zero; see [`greville`].
 
+#[cfg(feature = "std")]
+use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage};
 use nalgebra::{SMatrix, SVector};
 
 use super::LsqError;
@@ -41,7 +43,13 @@ pub struct Greville<const N: usize, const M: usize> {
 /// up to about 10⁴ before such a column would be mistaken for an independent one (which would
 /// put a 1/‖c_k‖ ≈ 1/(ε‖A‖) entry into A⁺).
 pub const fn default_tolerance<const M: usize, const N: usize>() -> f64 {
-    let n = if M > N { M } else { N };
+    default_tolerance_of(M, N)
+}
+
+/// [`default_tolerance`] for an m×n matrix whose size is known at run time ([`greville_dyn`]):
+/// `10⁴·max(m, n)·ε`.
+pub const fn default_tolerance_of(m: usize, n: usize) -> f64 {
+    let n = if m > n { m } else { n };
     1e4 * n as f64 * f64::EPSILON
 }
 
@@ -210,6 +218,166 @@ pub(crate) fn greville_rows<const M: usize, const N: usize>(
     Ok(out)
 }
 
+/// The result of [`greville_dyn`]: the fields of [`Greville`] for a size known at run time.
+#[cfg(feature = "std")]
+#[cfg_attr(docsrs, doc(cfg(feature = "std")))]
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct DynGreville {
+    /// The Moore–Penrose pseudo-inverse A⁺ (n×m).
+    pub pinv: DMatrix<f64>,
+    /// The rank found: the number of columns taken as independent of the ones before them.
+    pub rank: usize,
+    /// Per column, `true` when it was taken to lie in the span of the columns before it.
+    pub dependent: Vec<bool>,
+    /// Per unknown j, `‖(I − A⁺A) e_j‖`, as [`Greville::null_space_share`].
+    pub null_space_share: DVector<f64>,
+}
+
+/// [`greville`] for a matrix whose size is known only at run time (feature `std`: it
+/// allocates O(m·n)). The same recursion, rank decision and re-orthogonalisation, with the
+/// operations in the same order, so for an M×N matrix it returns what `greville::<M, N>` does to
+/// the last bit (the tests check it).
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use sins_core::lsq::{default_tolerance_of, greville_dyn};
+/// // The second column repeats the first: rank 1, as for the fixed-size `greville`.
+/// let a = DMatrix::from_row_slice(3, 2, &[1.0, 1.0, 2.0, 2.0, 0.0, 0.0]);
+/// let g = greville_dyn(&a, default_tolerance_of(3, 2)).unwrap();
+/// assert_eq!((g.rank, g.dependent.as_slice()), (1, &[false, true][..]));
+/// assert_eq!(g.pinv.shape(), (2, 3));
+/// ```
+///
+/// Errors: as [`greville`] ([`LsqError::NonFinite`] naming the row of the first NaN/∞ in
+/// column order, [`LsqError::InvalidConfig`] for a bad `tol`). An empty matrix gives an empty
+/// pseudo-inverse of rank 0.
+#[cfg(feature = "std")]
+#[cfg_attr(docsrs, doc(cfg(feature = "std")))]
+pub fn greville_dyn<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    a: &Matrix<f64, R, C, S>,
+    tol: f64,
+) -> Result<DynGreville, LsqError> {
+    if !(tol.is_finite() && tol >= 0.0) {
+        return Err(LsqError::InvalidConfig {
+            what: "greville tol",
+            value: tol,
+        });
+    }
+    let (m, n) = a.shape();
+    let mut scale = 0.0f64;
+    for j in 0..n {
+        for i in 0..m {
+            let x = a[(i, j)];
+            if !x.is_finite() {
+                return Err(LsqError::NonFinite {
+                    what: "matrix",
+                    row: i,
+                });
+            }
+            scale = scale.max(x.abs());
+        }
+    }
+    let mut out = DynGreville {
+        pinv: DMatrix::zeros(n, m),
+        rank: 0,
+        dependent: vec![true; n],
+        null_space_share: DVector::repeat(n, 1.0),
+    };
+    if scale == 0.0 {
+        // Also every empty matrix: past here m, n > 0 (`chunks_exact(n)` needs n > 0).
+        return Ok(out);
+    }
+    // The loops of `greville_rows` over row-major buffers: `rows[i*n..][..n]` is row i of A/s,
+    // `p[i*n..][..n]` column i of (A/s)⁺.
+    let mut rows = vec![0.0f64; m * n];
+    let mut norm2 = 0.0;
+    for (i, row) in rows.chunks_exact_mut(n).enumerate() {
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = a[(i, j)] / scale;
+            norm2 += *x * *x;
+        }
+    }
+    let threshold = tol * math::sqrt(norm2);
+    let mut p = vec![0.0f64; m * n];
+    let mut c = vec![0.0f64; m];
+    let mut d = vec![0.0f64; n];
+    let mut d2 = vec![0.0f64; n];
+    for k in 0..n {
+        d.fill(0.0);
+        let mut ak2 = 0.0;
+        for (pi, ri) in p.chunks_exact(n).zip(rows.chunks_exact(n)) {
+            axpy_dyn(ri[k], pi, &mut d);
+            ak2 += ri[k] * ri[k];
+        }
+        let mut c_norm2 = 0.0;
+        for (ci, ri) in c.iter_mut().zip(rows.chunks_exact(n)) {
+            *ci = ri[k] - dot_dyn(ri, &d);
+            c_norm2 += *ci * *ci;
+        }
+        if k > 0 && c_norm2 < 0.5 * ak2 {
+            d2.fill(0.0);
+            for (pi, ci) in p.chunks_exact(n).zip(c.iter()) {
+                axpy_dyn(*ci, pi, &mut d2);
+            }
+            c_norm2 = 0.0;
+            for (ci, ri) in c.iter_mut().zip(rows.chunks_exact(n)) {
+                *ci -= dot_dyn(ri, &d2);
+                c_norm2 += *ci * *ci;
+            }
+            for (dj, d2j) in d.iter_mut().zip(&d2) {
+                *dj += d2j;
+            }
+        }
+        if math::sqrt(c_norm2) > threshold {
+            out.dependent[k] = false;
+            out.rank += 1;
+            for ci in c.iter_mut() {
+                *ci /= c_norm2;
+            }
+        } else {
+            let dd = 1.0 + dot_dyn(&d, &d);
+            for (ci, pi) in c.iter_mut().zip(p.chunks_exact(n)) {
+                *ci = dot_dyn(pi, &d) / dd;
+            }
+        }
+        for (pi, bi) in p.chunks_exact_mut(n).zip(c.iter()) {
+            axpy_dyn(-bi, &d, pi);
+            pi[k] = *bi;
+        }
+    }
+    for j in 0..n {
+        let pjj: f64 = p
+            .chunks_exact(n)
+            .zip(rows.chunks_exact(n))
+            .map(|(pi, ri)| pi[j] * ri[j])
+            .sum();
+        out.null_space_share[j] = math::sqrt((1.0 - pjj).max(0.0));
+        for (i, pi) in p.chunks_exact(n).enumerate() {
+            out.pinv[(j, i)] = pi[j] / scale;
+        }
+    }
+    Ok(out)
+}
+
+/// [`dot`] over slices of equal length.
+#[cfg(feature = "std")]
+fn dot_dyn(x: &[f64], y: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for (a, b) in x.iter().zip(y) {
+        s += a * b;
+    }
+    s
+}
+
+/// [`axpy`] over slices of equal length.
+#[cfg(feature = "std")]
+fn axpy_dyn(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yj, xj) in y.iter_mut().zip(x) {
+        *yj += alpha * xj;
+    }
+}
+
 /// `Σ x_j y_j` over fixed-length vectors.
 #[inline(always)]
 fn dot<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
@@ -305,5 +473,126 @@ mod tests {
                 row: 1
             })
         );
+    }
+
+    /// `greville_dyn` (feature `std`).
+    #[cfg(feature = "std")]
+    mod dynamic {
+        use super::*;
+        use nalgebra::DMatrix;
+
+        /// The M×N matrix of `f` (column-major) of rank ≤ r: a product of M×r and r×N factors.
+        fn low_rank<const M: usize, const N: usize>(f: &[f64], r: usize) -> SMatrix<f64, M, N> {
+            let left = DMatrix::from_column_slice(M, r, &f[..M * r]);
+            let right = DMatrix::from_column_slice(r, N, &f[M * r..M * r + r * N]);
+            let p = left * right;
+            SMatrix::from_fn(|i, j| p[(i, j)])
+        }
+
+        /// `greville_dyn` on an M×N matrix equals `greville::<M, N>` exactly.
+        fn dyn_equals_fixed<const M: usize, const N: usize>(a: &SMatrix<f64, M, N>, tol: f64) {
+            let f = greville(a, tol).unwrap();
+            let d = greville_dyn(&DMatrix::from_fn(M, N, |i, j| a[(i, j)]), tol).unwrap();
+            assert_eq!((d.rank, d.dependent.as_slice()), (f.rank, &f.dependent[..]));
+            assert_eq!(d.pinv.as_slice(), f.pinv.as_slice());
+            assert_eq!(d.null_space_share.as_slice(), f.null_space_share.as_slice());
+            // A fixed-size matrix goes in directly too.
+            assert_eq!(greville_dyn(a, tol).unwrap(), d);
+        }
+
+        #[test]
+        fn dyn_matches_fixed_on_the_deterministic_cases() {
+            let a = SMatrix::<f64, 3, 3>::new(1.0, 1.0, 0.0, 2.0, 2.0, 0.0, 3.0, 3.0, 0.0);
+            dyn_equals_fixed(&a, default_tolerance::<3, 3>());
+            let mut b = SMatrix::<f64, 4, 2>::new(1.0, 0.0, 2.0, 0.0, 3.0, 0.0, 4.0, 0.0);
+            b[(2, 1)] = 1e-17;
+            dyn_equals_fixed(&b, default_tolerance::<4, 2>());
+            dyn_equals_fixed(&SMatrix::<f64, 2, 5>::zeros(), 1e-10);
+            assert_eq!(default_tolerance_of(15, 8), default_tolerance::<15, 8>());
+            assert_eq!(default_tolerance_of(3, 7), default_tolerance::<3, 7>());
+        }
+
+        #[test]
+        fn dyn_empty_and_bad_input() {
+            let g = greville_dyn(&DMatrix::<f64>::zeros(0, 3), 1e-10).unwrap();
+            assert_eq!((g.pinv.shape(), g.rank, g.dependent.len()), ((3, 0), 0, 3));
+            let mut a = DMatrix::<f64>::identity(3, 2);
+            assert!(matches!(
+                greville_dyn(&a, f64::NAN),
+                Err(LsqError::InvalidConfig { .. })
+            ));
+            a[(2, 1)] = f64::NAN;
+            assert_eq!(
+                greville_dyn(&a, 1e-10),
+                Err(LsqError::NonFinite {
+                    what: "matrix",
+                    row: 2
+                })
+            );
+        }
+
+        proptest::proptest! {
+            #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+            /// The dynamic recursion is the fixed-size one, to the bit, on full-rank and
+            /// rank-deficient matrices of the paper's sizes and a wide one.
+            #[test]
+            fn dyn_is_the_fixed_size_recursion(
+                f in proptest::collection::vec(-1.0f64..1.0, 15 * 8 + 8 * 8),
+                r in 1usize..=8,
+            ) {
+                dyn_equals_fixed(&low_rank::<15, 8>(&f, r), default_tolerance::<15, 8>());
+                dyn_equals_fixed(&low_rank::<15, 4>(&f, r.min(4)), default_tolerance::<15, 4>());
+                dyn_equals_fixed(&low_rank::<4, 6>(&f, r.min(4)), 1e-9);
+            }
+
+            /// For sizes known only at run time, past the fixed sizes the procedure
+            /// instantiates: the four Moore–Penrose conditions (which define A⁺), and with
+            /// feature `faer` agreement with faer's SVD pseudo-inverse. (nalgebra's
+            /// `pseudo_inverse` is no reference: its SVD breaks A A⁺ A = A on such rank-deficient
+            /// products, dimforge/nalgebra#1172.)
+            #[test]
+            fn dyn_is_the_moore_penrose_inverse(
+                m in 1usize..40,
+                n in 1usize..20,
+                r in 1usize..20,
+                f in proptest::collection::vec(-1.0f64..1.0, 40 * 20 + 20 * 20),
+            ) {
+                let r = r.min(m).min(n);
+                let left = DMatrix::from_column_slice(m, r, &f[..m * r]);
+                let right = DMatrix::from_column_slice(r, n, &f[m * r..m * r + r * n]);
+                let a = left * right;
+                let mut s: Vec<f64> = a.singular_values().iter().copied().collect();
+                s.sort_by(|x, y| y.total_cmp(x));
+                // Keep away from matrices whose numerical rank is itself ambiguous.
+                proptest::prop_assume!(s[r - 1] > 1e-5 * s[0]);
+                let g = greville_dyn(&a, default_tolerance_of(m, n)).unwrap();
+                proptest::prop_assert_eq!(g.rank, r);
+                let p = &g.pinv;
+                let tol = 1e-9;
+                let (sa, sp) = (a.amax().max(1.0), p.amax().max(1.0));
+                proptest::prop_assert!((&a * p * &a - &a).amax() <= tol * sa, "A A⁺ A = A");
+                proptest::prop_assert!((p * &a * p - p).amax() <= tol * sp, "A⁺ A A⁺ = A⁺");
+                let (ap, pa) = (&a * p, p * &a);
+                proptest::prop_assert!((&ap - ap.transpose()).amax() <= tol, "(A A⁺)ᵀ = A A⁺");
+                proptest::prop_assert!((&pa - pa.transpose()).amax() <= tol, "(A⁺ A)ᵀ = A⁺ A");
+                #[cfg(feature = "faer")]
+                {
+                    let af = faer::Mat::from_fn(m, n, |i, j| a[(i, j)]);
+                    let d = af.thin_svd().unwrap();
+                    let (u, sv, v) = (d.U(), d.S().column_vector(), d.V());
+                    let mut want = DMatrix::<f64>::zeros(n, m);
+                    for k in (0..sv.nrows()).filter(|&k| sv[k] > 1e-8 * sv[0]) {
+                        for i in 0..n {
+                            for j in 0..m {
+                                want[(i, j)] += v[(i, k)] * u[(j, k)] / sv[k];
+                            }
+                        }
+                    }
+                    let err = (p - &want).amax();
+                    proptest::prop_assert!(err <= tol * sp, "|A⁺ − A⁺_svd| = {err:e}");
+                }
+            }
+        }
     }
 }

@@ -79,7 +79,9 @@ mod svd;
 pub mod dynamic;
 
 pub(crate) use greville::greville_rows;
-pub use greville::{default_tolerance, greville, greville_pinv, Greville};
+pub use greville::{default_tolerance, default_tolerance_of, greville, greville_pinv, Greville};
+#[cfg(feature = "std")]
+pub use greville::{greville_dyn, DynGreville};
 pub use sqrt_info::SqrtInfoAccumulator;
 pub use svd::{svd, Svd};
 
