@@ -78,8 +78,9 @@ def sins_py_rates(trials: int) -> dict | None:
     sp.monte_carlo(trials=4, threads=1)
     out = {}
     for key, methods, n in [("paper", ["paper"], 20 * trials), ("all4", None, trials)]:
-        one = _best(lambda: sp.monte_carlo(trials=n, threads=1, methods=methods), repeat=3)
-        allc = _best(lambda: sp.monte_carlo(trials=n, methods=methods), repeat=3)
+        # The loop variables bound as defaults: each lambda is timed within its own iteration.
+        one = _best(lambda n=n, m=methods: sp.monte_carlo(trials=n, threads=1, methods=m), repeat=3)
+        allc = _best(lambda n=n, m=methods: sp.monte_carlo(trials=n, methods=m), repeat=3)
         out[key] = (n / one, n / allc)
     return out
 

@@ -1,7 +1,7 @@
 """Type stubs of the private native module (re-exported by sins_py). SI units throughout."""
 
 from os import PathLike
-from typing import Any, Optional, Sequence, Tuple, Union
+from typing import Any, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -51,6 +51,7 @@ WGS84_GAMMA_P_M_S2: float
 
 def normal_gravity(latitude_rad: float, height_m: float = 0.0) -> float: ...
 
+@final
 class LocalFrame:
     ONHE: LocalFrame
     NED: LocalFrame
@@ -66,8 +67,9 @@ class LocalFrame:
     def north(self) -> F64: ...
     def east(self) -> F64: ...
 
+@final
 class Site:
-    def __init__(self, latitude_rad: float, height_m: float = 0.0, gravity_m_s2: Optional[float] = None) -> None: ...
+    def __new__(cls, latitude_rad: float, height_m: float = 0.0, gravity_m_s2: Optional[float] = None) -> Site: ...
     @property
     def latitude_rad(self) -> float: ...
     @property
@@ -80,8 +82,9 @@ class Site:
     def earth_rate(self, frame: Optional[Frame] = None) -> F64: ...
     def check_alignable(self, max_latitude_rad: float) -> None: ...
 
+@final
 class Attitude:
-    def __init__(self, dcm: ArrayLike, frame: Optional[Frame] = None) -> None: ...
+    def __new__(cls, dcm: ArrayLike, frame: Optional[Frame] = None) -> Attitude: ...
     @classmethod
     def from_euler(cls, heading_rad: float, pitch_rad: float, roll_rad: float, frame: Optional[Frame] = None) -> Attitude: ...
     @classmethod
@@ -98,8 +101,9 @@ class Attitude:
     def corrected_by(self, phi_onhe_rad: ArrayLike) -> Attitude: ...
     def error_to(self, truth: Attitude) -> AttitudeError: ...
 
+@final
 class AttitudeError:
-    def __init__(self, phi_onhe_rad: ArrayLike) -> None: ...
+    def __new__(cls, phi_onhe_rad: ArrayLike) -> AttitudeError: ...
     @property
     def phi_onhe_rad(self) -> F64: ...
     @property
@@ -125,6 +129,7 @@ def wrap_pi(angle_rad: float) -> float: ...
 
 def two_vector(f_s: ArrayLike, w_s: ArrayLike, frame: Optional[Frame] = None, min_angle_rad: Optional[float] = None) -> F64: ...
 
+@final
 class TwoVectorErrors:
     @property
     def phi(self) -> AttitudeError: ...
@@ -138,9 +143,10 @@ def greville_pinv(a: ArrayLike, tol: Optional[float] = None) -> F64: ...
 def greville(a: ArrayLike, tol: Optional[float] = None) -> Tuple[F64, int, npt.NDArray[np.bool_]]: ...
 def greville_default_tolerance(m: int, n: int) -> float: ...
 
+@final
 class LsqConfig:
-    def __init__(self, rank_rtol: Optional[float] = None, observability_tol: Optional[float] = None,
-                 noise_sigma: Optional[float] = None) -> None: ...
+    def __new__(cls, rank_rtol: Optional[float] = None, observability_tol: Optional[float] = None,
+                 noise_sigma: Optional[float] = None) -> LsqConfig: ...
     @property
     def rank_rtol(self) -> float: ...
     @property
@@ -148,6 +154,7 @@ class LsqConfig:
     @property
     def noise_sigma(self) -> float: ...
 
+@final
 class LsqSolution:
     x: F64
     rank: int
@@ -172,8 +179,9 @@ class LsqSolution:
 def lsq_solve(h: ArrayLike, y: ArrayLike, weights: Optional[ArrayLike] = None, config: Optional[LsqConfig] = None,
               require_full_rank: bool = False) -> LsqSolution: ...
 
+@final
 class SqrtInfoAccumulator:
-    def __init__(self, unknowns: int) -> None: ...
+    def __new__(cls, unknowns: int) -> SqrtInfoAccumulator: ...
     unknowns: int
     rows: int
     r: F64
@@ -192,8 +200,9 @@ class _SerdeConfig:
     def to_json(self) -> str: ...
     def to_dict(self) -> dict: ...
 
+@final
 class ImuErrors(_SerdeConfig):
-    def __init__(self) -> None: ...
+    def __new__(cls) -> ImuErrors: ...
     @classmethod
     def paper(cls, signs: Sequence[int] = ...) -> ImuErrors: ...
     @classmethod
@@ -210,14 +219,17 @@ class ImuErrors(_SerdeConfig):
     def priors(self) -> dict[str, Optional[float]]: ...
     def sensor_noise(self) -> dict[str, dict[str, float]]: ...
 
+@final
 class Turntable(_SerdeConfig):
-    def __init__(self) -> None: ...
+    def __new__(cls) -> Turntable: ...
 
+@final
 class PaperSchedule(_SerdeConfig):
-    def __init__(self, delta_rad: Optional[float] = None, n: Optional[int] = None, dwell_s: Optional[float] = None,
+    def __new__(cls, delta_rad: Optional[float] = None, n: Optional[int] = None, dwell_s: Optional[float] = None,
                  series3: Optional[bool] = None, heading_offset_rad: Optional[float] = None,
-                 pitch_offset_rad: Optional[float] = None, roll_offset_rad: Optional[float] = None) -> None: ...
+                 pitch_offset_rad: Optional[float] = None, roll_offset_rad: Optional[float] = None) -> PaperSchedule: ...
 
+@final
 class Schedule(_SerdeConfig):
     @classmethod
     def paper(cls, params: Optional[PaperSchedule] = None) -> Schedule: ...
@@ -232,6 +244,7 @@ class Schedule(_SerdeConfig):
     @property
     def n_turns(self) -> int: ...
 
+@final
 class Scenario(_SerdeConfig):
     @classmethod
     def paper(cls, imu: Optional[ImuErrors] = None, schedule: Optional[PaperSchedule] = None) -> Scenario: ...
@@ -258,9 +271,10 @@ def simulate(scenario: Scenario, max_samples: Optional[int] = None) -> dict[str,
 
 Turn = Union[Tuple[ArrayLike, float], Tuple[ArrayLike, float, ArrayLike]]
 
+@final
 class ProcedureConfig:
     """Every field a keyword argument; the defaults are the paper's, with the joint model."""
-    def __init__(self, *, site: Union[Site, dict[str, float]] = ..., model: str = "joint",
+    def __new__(cls, *, site: Union[Site, dict[str, float]] = ..., model: str = "joint",
                  delta_rad: float = ..., n_turns: int = 4, q_sensor_from_platform: ArrayLike = ...,
                  series3: bool = False, turns: str = "commanded", output_frame: Frame = "ONHE",
                  two_vector_min_angle_rad: float = ..., scales: dict[str, float] = ...,
@@ -270,7 +284,7 @@ class ProcedureConfig:
                  turn_check_rtol: Optional[float] = 0.3, priors: Optional[dict[str, Any]] = None,
                  noise: Optional[dict[str, dict[str, float]]] = None,
                  reposition: Sequence[Optional[dict[str, Any]]] = ...,
-                 report_crlb: bool = False) -> None: ...
+                 report_crlb: bool = False) -> ProcedureConfig: ...
     def replace(self, **kwargs: Any) -> ProcedureConfig: ...
     def to_dict(self) -> dict[str, Any]: ...
     @classmethod
@@ -300,11 +314,13 @@ class ProcedureConfig:
     report_crlb: bool
     positions: int
 
+@final
 class Estimate:
     value: Optional[float]
     std_dev: float
     observable: bool
 
+@final
 class SeriesDiagnostics:
     series: int
     positions: int
@@ -317,6 +333,7 @@ class SeriesDiagnostics:
     max_turn_deviation_rad: float
     def to_dict(self) -> dict[str, Any]: ...
 
+@final
 class Calibration:
     model: str
     gyro_bias_rad_s: Tuple[Estimate, Estimate, Estimate]
@@ -343,8 +360,9 @@ class Calibration:
     series: list[SeriesDiagnostics]
     def to_dict(self) -> dict[str, Any]: ...
 
+@final
 class Procedure:
-    def __init__(self, config: Optional[ProcedureConfig] = None) -> None: ...
+    def __new__(cls, config: Optional[ProcedureConfig] = None) -> Procedure: ...
     def feed(self, series: int, index: int, rate_rad_s: ArrayLike, specific_force_m_s2: ArrayLike,
              duration_s: float, rate_std_err: Optional[ArrayLike] = None,
              force_std_err: Optional[ArrayLike] = None, turn: Optional[Turn] = None) -> None: ...
