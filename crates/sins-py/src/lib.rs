@@ -17,6 +17,7 @@ mod frame;
 mod json;
 mod log;
 mod lsq;
+mod pipeline;
 mod procedure;
 mod rig;
 mod scenario_mc;
@@ -58,6 +59,7 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lsq::PySqrtInfoAccumulator>()?;
     rig::register(m)?;
     procedure::register(m)?;
+    pipeline::register(m)?;
     experiment::register(m)?;
     scenario_mc::register(m)?;
     log::register(m)?;

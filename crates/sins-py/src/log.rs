@@ -7,7 +7,7 @@ use sins_log::{psins, read_imu, SessionWriter};
 
 use crate::array::out_vec3;
 use crate::errors::{Error, NonFiniteError, Result};
-use crate::procedure::{samples_arg, samples_dict};
+use crate::pipeline::{samples_arg, samples_dict};
 use crate::rig::PyScenario;
 
 /// Reads the IMU samples of an MCAP file (a session log of this project, or any MCAP with a

@@ -1,30 +1,27 @@
-//! The autocalibration + alignment procedure (`sins_core::procedure`) and the data path from
-//! samples (`sins_core::pipeline`): `ProcedureConfig`, `Procedure` (fed position by position),
-//! the `Calibration` result, `calibrate_readings` and `calibrate_samples`.
+//! The autocalibration + alignment procedure (`sins_core::procedure`): `ProcedureConfig`,
+//! `Procedure` (fed position by position), the `Calibration` result, `calibrate_readings` and
+//! `cramer_rao_bound`.
 //!
-//! `ProcedureConfig` is built from keyword arguments over the Rust defaults and pickles through
-//! `to_dict` / `from_dict`; its nested option structs (`priors`, `noise`, `reposition`) go
-//! through the core's serde layout (a dict of the JSON form, SI names).
+//! `ProcedureConfig` goes through the core's serde layout: keyword arguments and `from_dict`
+//! overlay the JSON form of the defaults, `to_dict`, the getters and pickling read it back (see
+//! [`view`] for the four fields whose Python form differs).
 
 use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 use serde_json::{Map, Value};
-use sins_core::filters::{MeasuredTurn, PositionReading, StaticDetectorConfig};
-use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig, TableState};
+use sins_core::filters::{MeasuredTurn, PositionReading};
 use sins_core::procedure::{
     cramer_rao_bound as core_crlb, Bound as CrlbBound, Calibration, Design, Estimate,
     ObservationModel, PositionTag, Procedure, ProcedureConfig, Series, SeriesDiagnostics,
 };
-use sins_core::sample::ImuSample;
 
-use crate::array::{expect_shape, mat3, out, out_mat3, out_vec3, rows3, to_arr, vec3, Arr};
+use crate::array::{expect_shape, mat3, out_mat3, out_vec3, rows3, to_arr, vec3, Arr};
 use crate::attitude::{PyAttitude, PyAttitudeError};
 use crate::errors::{config, core_err, json_err, shape, Error, Result, SinsError};
 use crate::frame::{frame_arg, PyLocalFrame, PySite};
 use crate::json::{json_to_py, py_to_json, repr, to_json_value};
-use crate::rig::PySchedule;
 
 fn model_name(m: ObservationModel) -> &'static str {
     m.as_str()
@@ -212,6 +209,19 @@ fn site_arg(v: &Bound<'_, PyAny>) -> Result<sins_core::frame::Site> {
             repr(v)
         ))
     })?;
+    const KEYS: [&str; 3] = ["latitude_rad", "height_m", "gravity_m_s2"];
+    for k in d.keys() {
+        if !k
+            .extract::<String>()
+            .is_ok_and(|k| KEYS.contains(&k.as_str()))
+        {
+            return Err(config(format!(
+                "ProcedureConfig.site: unknown key {} ({})",
+                repr(&k),
+                KEYS.join(", ")
+            )));
+        }
+    }
     let num = |name: &str| -> Result<Option<f64>> {
         d.get_item(name)?
             .filter(|x| !x.is_none())
@@ -441,7 +451,7 @@ fn positions(c: &ProcedureConfig) -> usize {
     (c.n_turns + 1) * if c.series3 { 3 } else { 2 }
 }
 
-fn opt_config(config: Option<&PyProcedureConfig>) -> ProcedureConfig {
+pub(crate) fn opt_config(config: Option<&PyProcedureConfig>) -> ProcedureConfig {
     config.map_or_else(ProcedureConfig::default, |c| c.0)
 }
 
@@ -1118,161 +1128,6 @@ fn config_err_turns() -> Error {
     config("turns: expected a sequence of measured turns (or None)")
 }
 
-/// Non-negative integers from a float array (as `to_arr` gives them).
-fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
-    a.data
-        .iter()
-        .enumerate()
-        .map(|(i, &x)| {
-            if x.is_finite() && x >= 0.0 && x.fract() == 0.0 {
-                Ok(x as usize)
-            } else {
-                Err(config(format!(
-                    "{name}[{i}]: expected a non-negative integer, got {x}"
-                )))
-            }
-        })
-        .collect()
-}
-
-/// Runs the whole data path on IMU samples: averaging of every static position, the turns
-/// integrated between them, the procedure. With the turntable state (``step_index``,
-/// ``moving`` and the ``schedule`` they refer to) the positions are the schedule's dwells
-/// (``sins_core::pipeline::calibrate_with_table``); without, static intervals are detected
-/// (``calibrate_detected``). Runs with the GIL released.
-///
-/// Args:
-///     t_s: (N,) end of every sample interval [s].
-///     dt_s: (N,) sample intervals [s].
-///     dtheta: (N, 3) angle increments in sensor axes [rad].
-///     dv: (N, 3) velocity increments in sensor axes [m/s].
-///     config: ProcedureConfig (the paper's defaults when None).
-///     step_index: (N,) schedule step in force at every sample (as ``simulate`` gives).
-///     moving: (N,) bool, whether the table moved during the sample.
-///     schedule: the Schedule the step indices refer to.
-///     settle_s: seconds skipped at the start of every dwell before averaging (table state
-///         only).
-///
-/// Returns:
-///     Calibration.
-///
-/// Raises:
-///     ShapeError: arrays of the wrong or mismatched shapes.
-///     ConfigError: only some of step_index / moving / schedule given; a schedule that does
-///         not fit the procedure.
-///     NonFiniteError: a sample with NaN or infinity (the message gives its index).
-///     ProcedureError: too few static intervals, a turn not detected, positions missing.
-#[pyfunction]
-#[pyo3(signature = (t_s, dt_s, dtheta, dv, config = None, step_index = None, moving = None,
-    schedule = None, settle_s = 0.0))]
-#[allow(clippy::too_many_arguments)]
-pub fn calibrate_samples(
-    py: Python<'_>,
-    t_s: &Bound<'_, PyAny>,
-    dt_s: &Bound<'_, PyAny>,
-    dtheta: &Bound<'_, PyAny>,
-    dv: &Bound<'_, PyAny>,
-    config: Option<&PyProcedureConfig>,
-    step_index: Option<&Bound<'_, PyAny>>,
-    moving: Option<&Bound<'_, PyAny>>,
-    schedule: Option<&PySchedule>,
-    settle_s: f64,
-) -> Result<PyCalibration> {
-    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
-    let n = samples.len();
-    let mut pc = PipelineConfig::new(opt_config(config));
-    pc.settle_s = settle_s;
-    pc.detector = StaticDetectorConfig::default();
-    if !(settle_s.is_finite() && settle_s >= 0.0) {
-        return Err(config_settle(settle_s));
-    }
-    let cal = match (step_index, moving, schedule) {
-        (Some(si), Some(mv), Some(sch)) => {
-            let si = to_arr(si, "step_index")?;
-            expect_shape(&si, "step_index", &[Some(n)])?;
-            let mv = to_arr(mv, "moving")?;
-            expect_shape(&mv, "moving", &[Some(n)])?;
-            let steps = indices(&si, "step_index")?;
-            let states: Vec<TableState> = steps
-                .iter()
-                .zip(&mv.data)
-                .map(|(&step_index, &m)| TableState {
-                    step_index,
-                    moving: m != 0.0,
-                })
-                .collect();
-            let tags = sch.0.position_tags();
-            py.detach(move || calibrate_with_table(samples.into_iter().zip(states), &tags, &pc))?
-        }
-        (None, None, None) => py.detach(move || calibrate_detected(&samples, &pc))?,
-        _ => {
-            return Err(crate::errors::config(
-                "step_index, moving and schedule go together: give all three (table state) or \
-                 none (static detection)",
-            ))
-        }
-    };
-    Ok(PyCalibration(cal))
-}
-
-fn config_settle(v: f64) -> Error {
-    config(format!("settle_s: expected a finite value >= 0, got {v}"))
-}
-
-/// IMU samples from column arrays, shapes checked.
-pub fn samples_arg(
-    t_s: &Bound<'_, PyAny>,
-    dt_s: &Bound<'_, PyAny>,
-    dtheta: &Bound<'_, PyAny>,
-    dv: &Bound<'_, PyAny>,
-) -> Result<Vec<ImuSample>> {
-    let t = to_arr(t_s, "t_s")?;
-    expect_shape(&t, "t_s", &[None])?;
-    let n = t.shape[0];
-    let dt = to_arr(dt_s, "dt_s")?;
-    expect_shape(&dt, "dt_s", &[Some(n)])?;
-    let th = to_arr(dtheta, "dtheta")?;
-    expect_shape(&th, "dtheta", &[Some(n), Some(3)])?;
-    let v = to_arr(dv, "dv")?;
-    expect_shape(&v, "dv", &[Some(n), Some(3)])?;
-    Ok((0..n)
-        .map(|k| ImuSample {
-            t_s: t.data[k],
-            dt_s: dt.data[k],
-            dtheta_rad: Vector3::from_column_slice(&th.data[3 * k..3 * k + 3]),
-            dv_m_s: Vector3::from_column_slice(&v.data[3 * k..3 * k + 3]),
-        })
-        .collect())
-}
-
-/// Column arrays of samples: dict with ``t_s`` (N,), ``dt_s`` (N,), ``dtheta_rad`` (N, 3),
-/// ``dv_m_s`` (N, 3).
-pub fn samples_dict<'py>(py: Python<'py>, s: &[ImuSample]) -> Result<Bound<'py, PyDict>> {
-    let n = s.len();
-    let d = PyDict::new(py);
-    d.set_item("t_s", out(py, s.iter().map(|s| s.t_s).collect(), &[n])?)?;
-    d.set_item("dt_s", out(py, s.iter().map(|s| s.dt_s).collect(), &[n])?)?;
-    d.set_item(
-        "dtheta_rad",
-        out(
-            py,
-            s.iter()
-                .flat_map(|s| s.dtheta_rad.iter().copied())
-                .collect(),
-            &[n, 3],
-        )?,
-    )?;
-    d.set_item(
-        "dv_m_s",
-        out(
-            py,
-            s.iter().flat_map(|s| s.dv_m_s.iter().copied()).collect(),
-            &[n, 3],
-        )?,
-    )?;
-    Ok(d)
-}
-
 /// Adds the procedure classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyProcedureConfig>()?;
@@ -1281,7 +1136,108 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySeriesDiagnostics>()?;
     m.add_class::<PyCalibration>()?;
     m.add_function(wrap_pyfunction!(calibrate_readings, m)?)?;
-    m.add_function(wrap_pyfunction!(calibrate_samples, m)?)?;
     m.add_function(wrap_pyfunction!(cramer_rao_bound, m)?)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ffi::CString;
+
+    /// `with_kwargs` over the defaults with the keyword arguments of the Python dict `code`:
+    /// the config, or the Python class and message of the error.
+    fn overlay(code: &str) -> std::result::Result<ProcedureConfig, (String, String)> {
+        Python::attach(|py| {
+            let code = CString::new(code).expect("no NUL in the test code");
+            let d = py.eval(&code, None, None).expect("a valid dict expression");
+            let d = d.cast::<PyDict>().expect("a dict");
+            with_kwargs(&ProcedureConfig::default(), Some(d)).map_err(|e| {
+                let e = PyErr::from(e);
+                let class = e.get_type(py).name().map(|n| n.to_string());
+                (class.unwrap_or_default(), e.value(py).to_string())
+            })
+        })
+    }
+
+    /// (Q goes through numpy, which the embedded interpreter of `cargo test` may not have:
+    /// its Python side is in tests/test_procedure.py, its layout checked here.)
+    #[test]
+    fn the_view_round_trips_through_the_core_serde() {
+        Python::initialize();
+        let rotated = ProcedureConfig {
+            q_sensor_from_platform: nalgebra::Matrix3::new(0., 1., 0., -1., 0., 0., 0., 0., 1.),
+            ..Default::default()
+        };
+        let q = view(&rotated)
+            .unwrap()
+            .into_iter()
+            .find(|(k, _)| k == "q_sensor_from_platform");
+        let rows = serde_json::json!([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
+        assert_eq!(q.map(|(_, v)| v), Some(rows));
+        let c = overlay(
+            "dict(model='PAPER', series3=True, turns='measured', output_frame='NED', n_turns=5, \
+             two_vector_min_angle_rad=0.02, scales={'gyro_bias_rad_s': 1e-7}, \
+             turn_check_rtol=None, site={'latitude_rad': 0.5}, \
+             reposition=[None, {'axis': 0, 'angle_rad': 1.5}])",
+        )
+        .expect("a valid config");
+        assert_eq!(c.model, ObservationModel::Paper);
+        assert_eq!(c.output_frame, sins_core::frame::LocalFrame::Ned);
+        assert_eq!(c.two_vector.min_angle_rad, 0.02);
+        assert_eq!(c.scales.gyro_bias_rad_s, 1e-7);
+        // The keys the dict left out keep the serde defaults.
+        let d = ProcedureConfig::default();
+        assert_eq!(c.scales.accel_scale, d.scales.accel_scale);
+        assert_eq!(c.site, sins_core::frame::Site::new(0.5, 0.0).unwrap());
+        assert_eq!((c.turn_check_rtol, c.reposition[0]), (None, None));
+        Python::attach(|py| {
+            let view = PyProcedureConfig(c).to_dict(py).unwrap();
+            let view = view.cast::<PyDict>().unwrap();
+            view.del_item("q_sensor_from_platform").unwrap();
+            let back = with_kwargs(&d, Some(view)).unwrap();
+            assert_eq!(back, c);
+        });
+    }
+
+    #[test]
+    fn bad_keywords_are_config_errors_naming_the_key() {
+        Python::initialize();
+        for (code, words) in [
+            ("dict(modle='paper')", &["unknown field", "modle"][..]),
+            (
+                "dict(two_vector_foo=1.0)",
+                &["unknown field", "two_vector_foo"],
+            ),
+            (
+                "dict(scales={'gyro_bias': 1.0})",
+                &["ProcedureConfig.scales", "gyro_bias"],
+            ),
+            (
+                "dict(reposition=[{'axis': 2, 'angle_rad': 0.0, 'x': 1}, None])",
+                &["ProcedureConfig.reposition", "\"x\""],
+            ),
+            (
+                "dict(site={'latitude_rad': 0.5, 'lat': 1})",
+                &["site", "'lat'"],
+            ),
+            // The field that fails is named even when others are given with it.
+            (
+                "dict(n_turns=5, delta_rad='big')",
+                &["ProcedureConfig.delta_rad", "string"],
+            ),
+            ("dict(iterations=2.5)", &["ProcedureConfig.iterations"]),
+            (
+                "dict(delta_rad=float('inf'))",
+                &["ProcedureConfig.delta_rad", "finite"],
+            ),
+            ("dict(n_turns=0)", &["n_turns"]),
+        ] {
+            let (class, msg) = overlay(code).expect_err(code);
+            assert_eq!(class, "ConfigError", "{code}: {msg}");
+            for w in words {
+                assert!(msg.contains(w), "{code}: {msg:?} lacks {w:?}");
+            }
+        }
+    }
 }

@@ -1,0 +1,175 @@
+//! The data path from IMU samples (`sins_core::pipeline`): `calibrate_samples`, and the column
+//! arrays of samples the simulator and the logs share.
+
+use nalgebra::Vector3;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sins_core::filters::StaticDetectorConfig;
+use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig, TableState};
+use sins_core::sample::ImuSample;
+
+use crate::array::{expect_shape, out, to_arr, Arr};
+use crate::errors::{config, Error, Result};
+use crate::procedure::{opt_config, PyCalibration, PyProcedureConfig};
+use crate::rig::PySchedule;
+
+/// Non-negative integers from a float array (as `to_arr` gives them).
+fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
+    a.data
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| {
+            if x.is_finite() && x >= 0.0 && x.fract() == 0.0 {
+                Ok(x as usize)
+            } else {
+                Err(config(format!(
+                    "{name}[{i}]: expected a non-negative integer, got {x}"
+                )))
+            }
+        })
+        .collect()
+}
+
+/// Runs the whole data path on IMU samples: averaging of every static position, the turns
+/// integrated between them, the procedure. With the turntable state (``step_index``,
+/// ``moving`` and the ``schedule`` they refer to) the positions are the schedule's dwells
+/// (``sins_core::pipeline::calibrate_with_table``); without, static intervals are detected
+/// (``calibrate_detected``). Runs with the GIL released.
+///
+/// Args:
+///     t_s: (N,) end of every sample interval [s].
+///     dt_s: (N,) sample intervals [s].
+///     dtheta: (N, 3) angle increments in sensor axes [rad].
+///     dv: (N, 3) velocity increments in sensor axes [m/s].
+///     config: ProcedureConfig (the paper's defaults when None).
+///     step_index: (N,) schedule step in force at every sample (as ``simulate`` gives).
+///     moving: (N,) bool, whether the table moved during the sample.
+///     schedule: the Schedule the step indices refer to.
+///     settle_s: seconds skipped at the start of every dwell before averaging (table state
+///         only).
+///
+/// Returns:
+///     Calibration.
+///
+/// Raises:
+///     ShapeError: arrays of the wrong or mismatched shapes.
+///     ConfigError: only some of step_index / moving / schedule given; a schedule that does
+///         not fit the procedure.
+///     NonFiniteError: a sample with NaN or infinity (the message gives its index).
+///     ProcedureError: too few static intervals, a turn not detected, positions missing.
+#[pyfunction]
+#[pyo3(signature = (t_s, dt_s, dtheta, dv, config = None, step_index = None, moving = None,
+    schedule = None, settle_s = 0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn calibrate_samples(
+    py: Python<'_>,
+    t_s: &Bound<'_, PyAny>,
+    dt_s: &Bound<'_, PyAny>,
+    dtheta: &Bound<'_, PyAny>,
+    dv: &Bound<'_, PyAny>,
+    config: Option<&PyProcedureConfig>,
+    step_index: Option<&Bound<'_, PyAny>>,
+    moving: Option<&Bound<'_, PyAny>>,
+    schedule: Option<&PySchedule>,
+    settle_s: f64,
+) -> Result<PyCalibration> {
+    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    let n = samples.len();
+    let mut pc = PipelineConfig::new(opt_config(config));
+    pc.settle_s = settle_s;
+    pc.detector = StaticDetectorConfig::default();
+    if !(settle_s.is_finite() && settle_s >= 0.0) {
+        return Err(config_settle(settle_s));
+    }
+    let cal = match (step_index, moving, schedule) {
+        (Some(si), Some(mv), Some(sch)) => {
+            let si = to_arr(si, "step_index")?;
+            expect_shape(&si, "step_index", &[Some(n)])?;
+            let mv = to_arr(mv, "moving")?;
+            expect_shape(&mv, "moving", &[Some(n)])?;
+            let steps = indices(&si, "step_index")?;
+            let states: Vec<TableState> = steps
+                .iter()
+                .zip(&mv.data)
+                .map(|(&step_index, &m)| TableState {
+                    step_index,
+                    moving: m != 0.0,
+                })
+                .collect();
+            let tags = sch.0.position_tags();
+            py.detach(move || calibrate_with_table(samples.into_iter().zip(states), &tags, &pc))?
+        }
+        (None, None, None) => py.detach(move || calibrate_detected(&samples, &pc))?,
+        _ => {
+            return Err(crate::errors::config(
+                "step_index, moving and schedule go together: give all three (table state) or \
+                 none (static detection)",
+            ))
+        }
+    };
+    Ok(PyCalibration(cal))
+}
+
+fn config_settle(v: f64) -> Error {
+    config(format!("settle_s: expected a finite value >= 0, got {v}"))
+}
+
+/// IMU samples from column arrays, shapes checked.
+pub fn samples_arg(
+    t_s: &Bound<'_, PyAny>,
+    dt_s: &Bound<'_, PyAny>,
+    dtheta: &Bound<'_, PyAny>,
+    dv: &Bound<'_, PyAny>,
+) -> Result<Vec<ImuSample>> {
+    let t = to_arr(t_s, "t_s")?;
+    expect_shape(&t, "t_s", &[None])?;
+    let n = t.shape[0];
+    let dt = to_arr(dt_s, "dt_s")?;
+    expect_shape(&dt, "dt_s", &[Some(n)])?;
+    let th = to_arr(dtheta, "dtheta")?;
+    expect_shape(&th, "dtheta", &[Some(n), Some(3)])?;
+    let v = to_arr(dv, "dv")?;
+    expect_shape(&v, "dv", &[Some(n), Some(3)])?;
+    Ok((0..n)
+        .map(|k| ImuSample {
+            t_s: t.data[k],
+            dt_s: dt.data[k],
+            dtheta_rad: Vector3::from_column_slice(&th.data[3 * k..3 * k + 3]),
+            dv_m_s: Vector3::from_column_slice(&v.data[3 * k..3 * k + 3]),
+        })
+        .collect())
+}
+
+/// Column arrays of samples: dict with ``t_s`` (N,), ``dt_s`` (N,), ``dtheta_rad`` (N, 3),
+/// ``dv_m_s`` (N, 3).
+pub fn samples_dict<'py>(py: Python<'py>, s: &[ImuSample]) -> Result<Bound<'py, PyDict>> {
+    let n = s.len();
+    let d = PyDict::new(py);
+    d.set_item("t_s", out(py, s.iter().map(|s| s.t_s).collect(), &[n])?)?;
+    d.set_item("dt_s", out(py, s.iter().map(|s| s.dt_s).collect(), &[n])?)?;
+    d.set_item(
+        "dtheta_rad",
+        out(
+            py,
+            s.iter()
+                .flat_map(|s| s.dtheta_rad.iter().copied())
+                .collect(),
+            &[n, 3],
+        )?,
+    )?;
+    d.set_item(
+        "dv_m_s",
+        out(
+            py,
+            s.iter().flat_map(|s| s.dv_m_s.iter().copied()).collect(),
+            &[n, 3],
+        )?,
+    )?;
+    Ok(d)
+}
+
+/// Adds `calibrate_samples` to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(calibrate_samples, m)?)?;
+    Ok(())
+}
