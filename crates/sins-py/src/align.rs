@@ -15,7 +15,7 @@ use crate::array::{out, out_mat3, out_vec3, rows3};
 use crate::attitude::PyAttitude;
 use crate::errors::{axes_err, config, Result};
 use crate::frame::{frame_arg, PyLocalFrame, PySite};
-use crate::procedure::samples_arg;
+use crate::pipeline::samples_arg;
 
 /// The methods, by the names `sins_core` gives them.
 const METHODS: [AlignMethod; 3] = [
