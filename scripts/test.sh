@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 # Python lints: the rule set is pinned in pyproject.toml ([tool.ruff]).
-python3 -m ruff check python tests benches
+python3 -m ruff check python tests benches examples
 cargo build -p sins-core --no-default-features --features libm --target thumbv7em-none-eabihf
 cargo test --workspace --all-features
 # Every intra-doc link resolves and no unit in brackets reads as one.
