@@ -3,7 +3,6 @@ figures, spans that agree within their σ, a synthetic fixed base against its tr
 history, every error class, the configuration and the plot."""
 
 import json
-import os
 import pathlib
 import pickle
 import re
@@ -16,21 +15,9 @@ import sins_py as sp
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def _shared_psins():
-    """The shared real recording (``$SINS_DATA_DIR``, default ``../shared/data``); under
-    ``CI=true`` a missing file is a failure."""
-    data = pathlib.Path(os.environ.get("SINS_DATA_DIR", ROOT.parent / "shared" / "data"))
-    path = data / "psins-lasergyro" / "lasergyro.imu"
-    if not path.exists():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{path} is missing (CI=true)")
-        pytest.skip(f"{path} not found; set SINS_DATA_DIR")
-    return path
-
-
 @pytest.fixture(scope="module")
-def record():
-    rec = sp.read_psins(_shared_psins())
+def record(lasergyro_path):
+    rec = sp.read_psins(lasergyro_path)
     h = rec["header"]
     return rec, sp.Site(h["latitude_rad"], h["height_m"])
 

@@ -13,8 +13,6 @@ import sins_py as sp
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
-DATA = pathlib.Path(os.environ.get("SINS_DATA_DIR", ROOT.parent / "shared" / "data"))
-RECORD = DATA / "psins-lasergyro" / "lasergyro.imu"
 
 
 def _run(*args, cwd=None) -> str:
@@ -23,13 +21,6 @@ def _run(*args, cwd=None) -> str:
                          env=env, timeout=600)
     assert out.returncode == 0, out.stderr
     return out.stdout
-
-
-def _need_record():
-    if not RECORD.exists():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{RECORD} is missing (CI=true)")
-        pytest.skip(f"{RECORD} not found; set SINS_DATA_DIR")
 
 
 def test_simulate_calibrate_prints_errors_against_the_truth():
@@ -45,17 +36,15 @@ def test_simulate_calibrate_prints_errors_against_the_truth():
     assert "σ" in _run(EXAMPLES / "python" / "simulate_calibrate.py", "1")
 
 
-def test_align_record_spans_agree(tmp_path):
-    _need_record()
-    out = _run(EXAMPLES / "python" / "align_record.py", RECORD, "--plot", tmp_path / "a.png")
+def test_align_record_spans_agree(tmp_path, lasergyro_path):
+    out = _run(EXAMPLES / "python" / "align_record.py", lasergyro_path, "--plot", tmp_path / "a.png")
     kalman = [float(line.split("heading")[1].split("°")[0]) for line in out.splitlines() if "kalman" in line]
     assert len(kalman) == 3, out
     assert max(kalman) - min(kalman) < 0.05, kalman
     assert (tmp_path / "a.png").stat().st_size > 10_000
 
 
-def test_walkthrough_writes_its_figures(tmp_path):
-    _need_record()
+def test_walkthrough_writes_its_figures(tmp_path, lasergyro_path):
     out = _run(EXAMPLES / "python" / "walkthrough.py", tmp_path)
     for k in range(1, 5):
         assert out.count(f"{k}. ") == 1, out

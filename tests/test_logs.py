@@ -55,23 +55,9 @@ def test_log_errors(tmp_path):
         sp.read_mcap(tmp_path / "e.mcap", topic="/nope")
 
 
-def _shared_psins():
-    """The shared real recording (``$SINS_DATA_DIR``, default ``../shared/data``); under
-    ``CI=true`` a missing file is a failure."""
-    import os
-
-    data = pathlib.Path(os.environ.get("SINS_DATA_DIR", ROOT.parent / "shared" / "data"))
-    path = data / "psins-lasergyro" / "lasergyro.imu"
-    if not path.exists():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{path} is missing (CI=true)")
-        pytest.skip(f"{path} not found; set SINS_DATA_DIR")
-    return path
-
-
-def test_read_psins(tmp_path):
+def test_read_psins(tmp_path, lasergyro_path):
     # The head of the real recording (header and the first rows), and the same cut inside a row.
-    lines = _shared_psins().read_text().splitlines()[:80]
+    lines = lasergyro_path.read_text().splitlines()[:80]
     path = tmp_path / "head.imu"
     path.write_text("\n".join(lines) + "\n")
     cut = tmp_path / "cut.imu"

@@ -93,7 +93,7 @@ fn sensor_axes_are_checked() {
 /// `sins align`.
 #[test]
 fn calibrate_on_a_standing_base_points_to_align() {
-    use sins_cli::cli::calibrate::{run, CalibrateArgs, ModelArg, TurnsArg};
+    use sins_cli::cli::calibrate::run;
     use sins_cli::cli::convert::{run as convert, ConvertArgs};
     let Some(p) = sins_testkit::data::lasergyro_file() else {
         return;
@@ -109,24 +109,9 @@ fn calibrate_on_a_standing_base_points_to_align() {
     })
     .unwrap();
     for file in [p, mcap] {
-        let e = run(&CalibrateArgs {
-            file: file.clone(),
-            topic: None,
-            latitude_deg: None,
-            height_m: 0.0,
-            sensor_axes: None,
-            n: None,
-            delta_deg: None,
-            series3: false,
-            model: ModelArg::Consistent,
-            turns: TurnsArg::Commanded,
-            json: false,
-            output: None,
-            detect: false,
-            quiet: true,
-        })
-        .unwrap_err()
-        .to_string();
+        let e = run(&crate::calibrate_log::args(file.clone()))
+            .unwrap_err()
+            .to_string();
         assert!(!e.contains("--latitude-deg"), "{}: {e}", file.display());
         assert!(e.contains("sins align"), "{}: {e}", file.display());
     }

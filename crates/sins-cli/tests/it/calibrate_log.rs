@@ -14,7 +14,8 @@ use sins_core::units::*;
 use sins_log::{read_imu, SessionWriter, WriterOptions};
 use sins_rig::prelude::*;
 
-fn args(file: std::path::PathBuf) -> CalibrateArgs {
+/// The options of `sins calibrate FILE` with the consistent model and no output.
+pub(crate) fn args(file: std::path::PathBuf) -> CalibrateArgs {
     CalibrateArgs {
         file,
         topic: None,

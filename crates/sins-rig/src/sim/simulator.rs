@@ -230,10 +230,7 @@ impl Simulator {
         // Sums in platform axes; the constant mount Q is applied once at the end.
         let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
         let (la, lb) = (a - seg.t0, b - seg.t0);
-        let [k1, k2] = ts.profile.breakpoints();
-        let mut cuts = [la, k1.clamp(la, lb), k2.clamp(la, lb), lb];
-        cuts.sort_by(f64::total_cmp);
-        let max_rate = ts.profile.peak_rate_rad_s * ts.scale.abs();
+        let (cuts, max_rate) = kink_cuts(ts, la, lb);
         for w in cuts.windows(2) {
             let (x0, x1) = (w[0], w[1]);
             if x1 <= x0 {
@@ -410,10 +407,7 @@ impl Simulator {
     ) -> (Vector3<f64>, Vector3<f64>) {
         let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
         let (la, lb) = (a - seg.t0, b - seg.t0);
-        let [k1, k2] = ts.profile.breakpoints();
-        let mut cuts = [la, k1.clamp(la, lb), k2.clamp(la, lb), lb];
-        cuts.sort_by(f64::total_cmp);
-        let max_rate = ts.profile.peak_rate_rad_s * ts.scale.abs();
+        let (cuts, max_rate) = kink_cuts(ts, la, lb);
         for w in cuts.windows(2) {
             let (x0, x1) = (w[0], w[1]);
             if x1 <= x0 {
@@ -550,6 +544,15 @@ impl Iterator for Simulator {
 }
 
 impl ExactSizeIterator for Simulator {}
+
+/// The cuts of `[la, lb]` (times within the segment) at the turn profile's kinks, in order,
+/// and the turn's peak rate \[rad/s\]: the quadrature works piece by piece between them.
+fn kink_cuts(ts: &TurnSeg, la: f64, lb: f64) -> ([f64; 4], f64) {
+    let [k1, k2] = ts.profile.breakpoints();
+    let mut cuts = [la, k1.clamp(la, lb), k2.clamp(la, lb), lb];
+    cuts.sort_by(f64::total_cmp);
+    (cuts, ts.profile.peak_rate_rad_s * ts.scale.abs())
+}
 
 #[cfg(test)]
 mod tests {

@@ -11,7 +11,7 @@ use sins_rig::prelude::*;
 use sins_rig::sim::base::{LevelAxis, RandomVibration, Sway, Vibration};
 use sins_rig::sim::{for_each_dwell, BaseMotion};
 
-include!("golden_fingerprint.rs");
+use crate::golden_fingerprint::{fingerprint, fixed_base_scenario};
 
 /// The fingerprint of [`fixed_base_scenario`] on the simulator before the base existed
 /// (commit 897f3d8, measured with the same `fingerprint`): a scenario without a base gives

@@ -5,6 +5,7 @@ mod bad_config;
 mod base_motion;
 mod error_model;
 mod files;
+mod golden_fingerprint;
 mod noise_consistency;
 mod noise_stats;
 mod paper_schedule;
