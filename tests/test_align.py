@@ -249,3 +249,22 @@ def test_plot_renders(tmp_path, record):
     with pytest.raises(ValueError, match="three Axes"):
         sp.plots.alignment(a, ax=ax[:2])
     plt.close("all")
+
+
+def test_calibrate_samples_applies_the_sensor_axes():
+    """The same simulated session written in a record's (right, forward, up) axes and read back
+    with ``sensor_axes="rfu"`` calibrates to the same numbers as in (forward, left, up) axes."""
+    sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade(), sp.PaperSchedule(dwell_s=20.0))
+    run = sp.simulate(sc)
+    cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None))
+    table = dict(step_index=run["step_index"], moving=run["moving"], schedule=sc.schedule)
+    # x_rfu: right = −left, forward, up.
+    to_rfu = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    flu = sp.calibrate_samples(run["t_s"], run["dt_s"], run["dtheta_rad"], run["dv_m_s"], config=cfg, **table)
+    rfu = sp.calibrate_samples(run["t_s"], run["dt_s"], run["dtheta_rad"] @ to_rfu.T, run["dv_m_s"] @ to_rfu.T,
+                               config=cfg, sensor_axes="rfu", **table)
+    assert np.array_equal(flu.euler, rfu.euler)
+    assert [e.value for e in flu.gyro_bias_rad_s] == [e.value for e in rfu.gyro_bias_rad_s]
+    with pytest.raises(sp.ConfigError, match="right-handed"):
+        sp.calibrate_samples(run["t_s"], run["dt_s"], run["dtheta_rad"], run["dv_m_s"], config=cfg,
+                             sensor_axes="fru", **table)

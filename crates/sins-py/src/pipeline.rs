@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use sins_core::axes::SensorAxes;
 use sins_core::filters::StaticDetectorConfig;
 use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig, TableState};
 use sins_core::sample::ImuSample;
@@ -47,6 +48,9 @@ fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
 ///     schedule: the Schedule the step indices refer to.
 ///     settle_s: seconds skipped at the start of every dwell before averaging (table state
 ///         only).
+///     sensor_axes: where the record's x, y, z axes point, three letters of f, b, l, r, u, d
+///         (``"rfu"`` for a PSINS record); the increments are turned into (forward, left,
+///         up) axes first, so the calibration and the attitude are in those axes.
 ///
 /// Returns:
 ///     Calibration.
@@ -54,12 +58,12 @@ fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
 /// Raises:
 ///     ShapeError: arrays of the wrong or mismatched shapes.
 ///     ConfigError: only some of step_index / moving / schedule given; a schedule that does
-///         not fit the procedure.
+///         not fit the procedure; bad sensor axes.
 ///     NonFiniteError: a sample with NaN or infinity (the message gives its index).
 ///     ProcedureError: too few static intervals, a turn not detected, positions missing.
 #[pyfunction]
 #[pyo3(signature = (t_s, dt_s, dtheta, dv, config = None, step_index = None, moving = None,
-    schedule = None, settle_s = 0.0))]
+    schedule = None, settle_s = 0.0, sensor_axes = "flu"))]
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate_samples(
     py: Python<'_>,
@@ -72,8 +76,18 @@ pub fn calibrate_samples(
     moving: Option<&Bound<'_, PyAny>>,
     schedule: Option<&PySchedule>,
     settle_s: f64,
+    sensor_axes: &str,
 ) -> Result<PyCalibration> {
-    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    let axes: SensorAxes = sensor_axes
+        .parse()
+        .map_err(|e| crate::errors::axes_err(&e, sensor_axes))?;
+    let mut samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    if !axes.is_flu() {
+        for s in &mut samples {
+            s.dtheta_rad = axes.to_flu(&s.dtheta_rad);
+            s.dv_m_s = axes.to_flu(&s.dv_m_s);
+        }
+    }
     let n = samples.len();
     let mut pc = PipelineConfig::new(opt_config(config));
     pc.settle_s = settle_s;
