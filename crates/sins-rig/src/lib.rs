@@ -11,6 +11,8 @@
 //! - [`sim`]: the scenario and the streaming simulator with its truth, and the readings-level
 //!   model for fast Monte Carlo ([`sim::level`]).
 //! - [`noise`]: the simulator's random numbers (xoshiro256++, exact ziggurat normals).
+//! - [`plan`]: schedule design — the schedule that minimises a predicted σ within a time
+//!   budget, from the Cramér–Rao bound.
 //! - [`allan`]: Allan deviation, to check noise against datasheets.
 //!
 //! The samples go through `sins_core::pipeline` (with the table state, the positions from
@@ -52,6 +54,7 @@ pub mod allan;
 pub mod error;
 pub mod imu;
 pub mod noise;
+pub mod plan;
 pub mod schedule;
 pub(crate) mod serde_util;
 pub mod sim;

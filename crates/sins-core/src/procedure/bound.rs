@@ -28,6 +28,13 @@ pub struct Design {
     /// The duration of a turn of the series \[s\] (and of a repositioning turn, scaled by its
     /// angle); what gyro-measured turns integrate over.
     pub turn_s: f64,
+    /// The averaged time at the positions of series 1, 2 and 3 \[s\], when they differ
+    /// ([`Design::with_series_dwells`]); `None`: [`Design::dwell_s`] everywhere.
+    pub series_dwell_s: Option<[f64; 3]>,
+    /// Time the table stands still after every turn before the next position's averaging
+    /// starts (settling) \[s\]: no reading, but the slowly varying noise terms decorrelate
+    /// over it. Default 0.
+    pub settle_s: f64,
 }
 
 impl Design {
@@ -37,7 +44,28 @@ impl Design {
             initial_attitude,
             dwell_s,
             turn_s,
+            series_dwell_s: None,
+            settle_s: 0.0,
         }
+    }
+
+    /// The same design with its own dwell in each series \[s\] (series 1, 2, 3; the third is
+    /// unused without series 3).
+    pub fn with_series_dwells(mut self, dwell_s: [f64; 3]) -> Self {
+        self.series_dwell_s = Some(dwell_s);
+        self
+    }
+
+    /// The same design with `settle_s` of settling after every turn \[s\].
+    pub fn with_settle(mut self, settle_s: f64) -> Self {
+        self.settle_s = settle_s;
+        self
+    }
+
+    /// The dwell at the positions of `series` \[s\].
+    pub fn dwell_of(&self, series: Series) -> f64 {
+        self.series_dwell_s
+            .map_or(self.dwell_s, |d| d[series.index()])
     }
 }
 
@@ -92,6 +120,14 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
     if !(design.turn_s.is_finite() && design.turn_s > 0.0) {
         return Err(bad("design.turn_s", design.turn_s));
     }
+    if let Some(d) = design.series_dwell_s {
+        if let Some(&x) = d.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(bad("design.series_dwell_s", x));
+        }
+    }
+    if !(design.settle_s.is_finite() && design.settle_s >= 0.0) {
+        return Err(bad("design.settle_s", design.settle_s));
+    }
     let c = design.initial_attitude;
     if !c.iter().all(|x| x.is_finite())
         || (c.transpose() * c - Matrix3::identity()).abs().max() > 1e-9
@@ -138,15 +174,16 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
                 let g = c_next * exp_so3(&(-w_n * turn_s)) * c.transpose();
                 turn = Some(synthetic_turn(&g, turn_s, &(c * g_n)));
                 c = c_next;
-                t += turn_s;
+                t += turn_s + design.settle_s;
             }
             first = false;
+            let dwell_s = design.dwell_of(s);
             let r = PositionReading {
                 t_start_s: t,
-                t_end_s: t + design.dwell_s,
-                ..PositionReading::from_means(c * w_n, c * g_n, design.dwell_s)
+                t_end_s: t + dwell_s,
+                ..PositionReading::from_means(c * w_n, c * g_n, dwell_s)
             };
-            t += design.dwell_s;
+            t += dwell_s;
             p.feed_with_turn(PositionTag::new(s, i), &r, turn.as_ref())?;
         }
     }
@@ -198,6 +235,38 @@ mod tests {
             .euler()
             .heading_rad;
         (y, h)
+    }
+
+    /// Per-series dwells equal to the common dwell change nothing; a longer series 2 improves
+    /// the accelerometer biases it calibrates; settling alone (no slow noise) changes nothing.
+    #[test]
+    fn series_dwells_and_settling() {
+        let mut cfg = ProcedureConfig::default();
+        let mut pr = Priors::none();
+        pr.gyro_bias_rad_s = Some(0.01 * DEG_PER_HOUR);
+        cfg.priors = pr;
+        cfg.noise.gyro = TriadNoise::white(0.002 * DEG / 60.0);
+        cfg.noise.accel = TriadNoise::white(5e-6 * G0);
+        let c0 = Attitude::from_euler(
+            LocalFrame::Onhe,
+            crate::attitude::Euler::new(-90.0 * DEG, 0.0, 0.0),
+        )
+        .dcm();
+        let d = Design::new(c0, 60.0, 3.0);
+        let b = cramer_rao_bound(&cfg, &d).unwrap();
+        let same = cramer_rao_bound(&cfg, &d.with_series_dwells([60.0; 3])).unwrap();
+        assert_eq!(b, same);
+        let settled = cramer_rao_bound(&cfg, &d.with_settle(5.0)).unwrap();
+        assert_eq!(b, settled);
+        let long2 = cramer_rao_bound(&cfg, &d.with_series_dwells([60.0, 240.0, 60.0])).unwrap();
+        assert!(long2.accel_bias_m_s2[1] < 0.9 * b.accel_bias_m_s2[1]);
+        for bad in [0.0, -1.0, f64::NAN] {
+            assert!(cramer_rao_bound(&cfg, &d.with_series_dwells([60.0, bad, 60.0])).is_err());
+            assert!(
+                cramer_rao_bound(&cfg, &d.with_settle(if bad == 0.0 { -2.0 } else { bad }))
+                    .is_err()
+            );
+        }
     }
 
     proptest! {

@@ -6,5 +6,6 @@ mod files;
 mod noise_consistency;
 mod noise_stats;
 mod paper_schedule;
+mod plan;
 mod quantization;
 mod static_and_turns;

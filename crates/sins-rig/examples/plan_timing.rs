@@ -1,0 +1,59 @@
+//! Times `sins_rig::plan::plan` over the default family for every IMU grade (the ≤ 1 s goal
+//! of a plan): `cargo run --release -p sins-rig --example plan_timing [BUDGET_S]`.
+
+use std::time::Instant;
+
+use sins_core::procedure::ProcedureConfig;
+use sins_rig::imu::ImuErrors;
+use sins_rig::plan::{plan, Criterion, PlanFamily};
+use sins_rig::schedule::PaperSchedule;
+use sins_rig::sim::Scenario;
+
+fn main() {
+    let budget_s: f64 = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(600.0);
+    let family = PlanFamily::default();
+    for (name, imu) in [
+        ("navigation", ImuErrors::navigation_grade()),
+        ("tactical", ImuErrors::tactical_grade()),
+        ("industrial", ImuErrors::industrial_mems()),
+        ("consumer", ImuErrors::consumer_mems()),
+    ] {
+        let base = Scenario::paper(imu, PaperSchedule::default());
+        for criterion in [Criterion::HEADING, Criterion::All] {
+            let t0 = Instant::now();
+            let p = match plan(
+                &base,
+                &ProcedureConfig::default(),
+                &family,
+                criterion,
+                budget_s,
+            ) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("{name}: {e}");
+                    std::process::exit(1);
+                }
+            };
+            let dt = t0.elapsed().as_secs_f64();
+            let h = p.prediction.sigma("heading").unwrap_or(f64::NAN) / sins_core::units::ARCMIN;
+            let hp = p.paper.map_or(f64::NAN, |(_, q)| {
+                q.bound.euler_std.heading_rad / sins_core::units::ARCMIN
+            });
+            println!(
+                "{name:<10} {:<8} budget {budget_s} s: {:.3} s for {} bounds ({:.2} ms each); heading {h:.3}′ (paper {hp:.3}′); n={} δ={:.1}° s3={} repo={:.0}° dwell={:.1?}",
+                criterion.name(),
+                dt,
+                p.evaluations,
+                1e3 * dt / p.evaluations as f64,
+                p.design.n_turns,
+                p.design.delta_rad.to_degrees(),
+                p.design.series3,
+                p.design.reposition_rad.to_degrees(),
+                p.design.dwell_s,
+            );
+        }
+    }
+}
