@@ -4,7 +4,7 @@
 //! simulated rig, beside the paper's figures.
 
 use clap::{Parser, Subcommand};
-use sins_cli::cli::{align, calibrate, convert, info, mc, paper, simulate};
+use sins_cli::cli::{align, calibrate, convert, info, mc, paper, plan, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
@@ -33,6 +33,8 @@ enum Command {
     Mc(mc::McArgs),
     /// Initial alignment of a record on a standing (possibly disturbed) base.
     Align(align::AlignArgs),
+    /// Design a schedule: the best turns and dwells within a time budget (Cramér–Rao bound).
+    Plan(plan::PlanArgs),
 }
 
 fn main() {
@@ -46,6 +48,7 @@ fn main() {
         Some(Command::Info(a)) => info::run(a),
         Some(Command::Mc(a)) => mc::run(a),
         Some(Command::Align(a)) => align::run(a),
+        Some(Command::Plan(a)) => plan::run(a),
     };
     if let Err(e) = result {
         eprintln!("sins: {e}");

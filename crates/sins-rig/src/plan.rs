@@ -141,11 +141,16 @@ impl fmt::Display for PlanError {
                 target,
                 best,
                 budget_s,
-            } => write!(
-                f,
-                "{name} σ = {target:e} (SI) is not reached within {budget_s} s (best there: \
-                 {best:e})"
-            ),
+            } => {
+                let (unit, si) = quantity_index(name).map_or(("(SI)", 1.0), quantity_unit);
+                write!(
+                    f,
+                    "{name} σ = {} {unit} is not reached within {budget_s} s (the best schedule \
+                     there gives {:.4} {unit})",
+                    target / si,
+                    best / si
+                )
+            }
             PlanError::Rig(e) => write!(f, "{e}"),
             PlanError::Procedure(e) => write!(f, "{e}"),
         }
@@ -927,4 +932,60 @@ pub fn shortest_budget(
         }
     }
     Ok(at_hi)
+}
+
+/// One row of a plan's table, in display units ([`quantity_unit`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanRow {
+    /// The quantity ([`QUANTITIES`]).
+    pub name: &'static str,
+    /// Its display unit (`"arcmin"`, `"deg/h"`, `"ug"`, `"ppm"`, `"urad"`, `"deg/h/g"`).
+    pub unit: &'static str,
+    /// The plan's predicted σ.
+    pub plan: f64,
+    /// The paper's schedule's predicted σ at the same budget (NaN when it does not fit).
+    pub paper: f64,
+    /// The datasheet prior σ (NaN for the attitude or a flat prior; 0 for a term known zero).
+    pub prior: f64,
+}
+
+impl Plan {
+    /// The predicted σ of every quantity, the plan's beside the paper's, in display units.
+    pub fn table(&self) -> Vec<PlanRow> {
+        (0..QUANTITIES.len())
+            .map(|i| {
+                let (unit, si) = quantity_unit(i);
+                let s = &self.prediction.sigmas[i];
+                PlanRow {
+                    name: s.name,
+                    unit,
+                    plan: s.sigma_si / si,
+                    paper: self
+                        .paper
+                        .as_ref()
+                        .map_or(f64::NAN, |(_, p)| p.sigmas[i].sigma_si / si),
+                    prior: s.prior_si.map_or(f64::NAN, |p| p / si),
+                }
+            })
+            .collect()
+    }
+}
+
+/// Reads an IMU error model ([`crate::imu::ImuErrors`], SI fields) from a `.toml` or `.json`
+/// file.
+pub fn imu_from_path(path: impl AsRef<std::path::Path>) -> Result<crate::imu::ImuErrors, RigError> {
+    let (text, is_json) = crate::read_text(path.as_ref())?;
+    let imu: crate::imu::ImuErrors = if is_json {
+        serde_json::from_str(&text).map_err(|e| RigError::Parse {
+            format: "json",
+            message: e.to_string(),
+        })?
+    } else {
+        toml::from_str(&text).map_err(|e| RigError::Parse {
+            format: "toml",
+            message: e.to_string(),
+        })?
+    };
+    imu.validate()?;
+    Ok(imu)
 }

@@ -7,6 +7,7 @@ pub mod convert;
 pub mod info;
 pub mod mc;
 pub mod paper;
+pub mod plan;
 pub mod simulate;
 
 use indicatif::{ProgressBar, ProgressStyle};

@@ -4,3 +4,4 @@ mod align;
 mod calibrate_log;
 mod log_roundtrip;
 mod pipeline;
+mod plan_mc;
