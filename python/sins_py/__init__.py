@@ -106,6 +106,8 @@ from ._sins_py import (
     calibrate_samples,
     cramer_rao_bound,
     monte_carlo_scenario,
+    # schedule design
+    plan,
     # the paper's experiment
     monte_carlo,
     paper_experiment,
@@ -204,6 +206,7 @@ __all__ = [
     "AlignConfig",
     "Alignment",
     "align",
+    "plan",
     "plots",
 ]
 

@@ -485,3 +485,7 @@ class Alignment:
 def align(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike, site: Site, method: str = "kalman",
           start_s: Optional[float] = None, end_s: Optional[float] = None, sensor_axes: str = "flu",
           config: Optional[AlignConfig] = None) -> Alignment: ...
+
+def plan(imu: str = "navigation", budget_s: Optional[float] = None, *, table_accuracy_mrad: float = 0.0,
+         latitude_deg: float = 60.0, minimise: str = "heading", target: Optional[str] = None,
+         settle_s: float = 0.0) -> dict[str, Any]: ...

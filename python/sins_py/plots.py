@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals", "alignment"]
+__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals", "alignment", "accuracy_vs_time"]
 
 #: The proposed method's variants as ``monte_carlo`` names them, with their labels.
 PROPOSED = {
@@ -197,3 +197,53 @@ def alignment(alignment, truth=None, ax=None):
     fig.suptitle(f"{alignment.method} alignment on {s0:.1f}–{s1:.1f} s ({alignment.samples} samples, "
                  f"sensor axes {alignment.sensor_axes})")
     return fig
+
+
+#: The IMU grades of :func:`accuracy_vs_time`, with their colours.
+GRADES = {"navigation": "C0", "tactical": "C1", "industrial": "C2", "consumer": "C3"}
+
+
+def accuracy_vs_time(budgets_s=None, grades=("navigation", "tactical", "industrial", "consumer"),
+                     quantities=("heading", "accel_bias_x"), table_accuracy_mrad: float = 0.0,
+                     latitude_deg: float = 60.0, axes=None):
+    """Predicted 1σ (Cramér–Rao bound, :func:`sins_py.plan`) against the time budget: the
+    optimal schedule for each quantity (solid) and the paper's schedule at the same budget
+    (dashed), one curve per IMU grade, one panel per quantity (default: heading and the
+    x accelerometer bias). Returns ``(figure, data)`` with ``data[grade][quantity]`` the
+    ``(budgets_s, optimal, paper)`` arrays in the quantity's unit."""
+    import sins_py
+
+    plt = _pyplot()
+    if budgets_s is None:
+        budgets_s = np.geomspace(120.0, 4.0 * 3600.0, 14)
+    budgets_s = np.asarray(budgets_s, dtype=float)
+    if axes is None:
+        fig, axes = plt.subplots(1, len(quantities), figsize=(5.5 * len(quantities), 4.2), squeeze=False)
+        axes = axes[0]
+    else:
+        axes = np.atleast_1d(axes)
+        fig = axes[0].figure
+    data = {}
+    for g in grades:
+        data[g] = {}
+        for q, ax in zip(quantities, axes):
+            best, paper, unit = [], [], ""
+            for b in budgets_s:
+                r = sins_py.plan(g, float(b), minimise=q, table_accuracy_mrad=table_accuracy_mrad,
+                                 latitude_deg=latitude_deg)
+                row = next(x for x in r["quantities"] if x["name"] == q)
+                best.append(row["plan"])
+                paper.append(row["paper"])
+                unit = row["unit"]
+            best, paper = np.asarray(best), np.asarray(paper)
+            data[g][q] = (budgets_s, best, paper)
+            c = GRADES.get(g, None)
+            ax.loglog(budgets_s / 60.0, best, "-", color=c, label=f"{g}, optimal")
+            ax.loglog(budgets_s / 60.0, paper, "--", color=c, label=f"{g}, paper's schedule")
+            ax.set_xlabel("time budget (min)")
+            ax.set_ylabel(f"predicted 1σ of {q} ({unit})")
+            ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"Cramér–Rao bound vs time budget ({latitude_deg:g}° N, table {table_accuracy_mrad:g} mrad)")
+    fig.tight_layout()
+    return fig, data

@@ -17,6 +17,7 @@ mod experiment;
 mod frame;
 mod log;
 mod lsq;
+mod plan;
 mod procedure;
 mod rig;
 mod scenario_mc;
@@ -63,5 +64,6 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     log::register(m)?;
     errors::register_align(m)?;
     align::register(m)?;
+    plan::register(m)?;
     Ok(())
 }
