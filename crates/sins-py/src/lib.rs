@@ -19,6 +19,7 @@ mod json;
 mod log;
 mod lsq;
 mod pipeline;
+mod plan;
 mod procedure;
 mod rig;
 mod scenario_mc;
@@ -66,5 +67,6 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     log::register(m)?;
     errors::register_align(m)?;
     align::register(m)?;
+    plan::register(m)?;
     Ok(())
 }

@@ -5,3 +5,4 @@ mod broken_pipe;
 mod calibrate_log;
 mod log_roundtrip;
 mod pipeline;
+mod plan_mc;

@@ -9,5 +9,6 @@ mod golden_fingerprint;
 mod noise_consistency;
 mod noise_stats;
 mod paper_schedule;
+mod plan;
 mod quantization;
 mod static_and_turns;
