@@ -326,7 +326,7 @@ impl CalibrationReport {
     pub fn to_text(&self) -> String {
         let f = |p: &ParamReport| {
             let est = match (p.value, p.std_dev) {
-                (Some(v), Some(s)) => format!("{v:>12.6} ± {:<10}", significant(s)),
+                (Some(v), Some(s)) => format!("{v:>12.6} ± {:<10}", super::significant(s)),
                 _ => format!("{:>12} {:<12}", "unobservable", ""),
             };
             match (p.truth, p.error_sigmas) {
@@ -371,25 +371,11 @@ impl CalibrationReport {
                 d.positions,
                 d.rank,
                 d.unknowns,
-                significant(d.gyro_residual_rms_deg_h),
-                significant(d.accel_residual_rms_ug)
+                super::significant(d.gyro_residual_rms_deg_h),
+                super::significant(d.accel_residual_rms_ug)
             );
         }
         s
-    }
-}
-
-/// A number with four significant digits, in plain notation where that reads well
-/// (0.001 … 10⁵) and in scientific notation otherwise; zero as `0`.
-pub fn significant(x: f64) -> String {
-    let a = x.abs();
-    if x == 0.0 {
-        "0".into()
-    } else if (1e-3..1e5).contains(&a) {
-        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{x:.3e}")
     }
 }
 

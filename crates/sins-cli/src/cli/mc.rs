@@ -189,18 +189,5 @@ pub fn to_text(r: &McReport) -> String {
 
 /// Four significant digits, plain for ordinary magnitudes.
 fn fmt_num(x: f64) -> String {
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    let a = x.abs();
-    if a == 0.0 || (1e-3..1e5).contains(&a) {
-        let digits = if a == 0.0 {
-            3
-        } else {
-            (3 - a.log10().floor() as i32).clamp(0, 6) as usize
-        };
-        format!("{x:.digits$}")
-    } else {
-        format!("{x:.3e}")
-    }
+    super::significant(x)
 }

@@ -290,17 +290,8 @@ pub fn to_text(
 /// Four significant digits, plain for ordinary magnitudes, `-` for none.
 fn fmt_num(x: f64) -> String {
     if x.is_nan() {
-        return "-".into();
-    }
-    let a = x.abs();
-    if a == 0.0 || (1e-3..1e5).contains(&a) {
-        let digits = if a == 0.0 {
-            0
-        } else {
-            (3 - a.log10().floor() as i32).clamp(0, 6) as usize
-        };
-        format!("{x:.digits$}")
+        "-".into()
     } else {
-        format!("{x:.3e}")
+        super::significant(x)
     }
 }

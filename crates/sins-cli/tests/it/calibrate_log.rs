@@ -135,7 +135,7 @@ fn log_without_static_intervals() {
 
 #[test]
 fn numbers_read_as_numbers() {
-    use sins_cli::cli::calibrate::significant;
+    use sins_cli::cli::significant;
     assert_eq!(significant(0.0), "0");
     assert_eq!(significant(3.0291), "3.029");
     assert_eq!(significant(0.0012346), "0.001235");
