@@ -76,3 +76,43 @@ def test_read_psins(tmp_path, lasergyro_path):
     np.testing.assert_allclose(k, np.round(k), atol=1e-6)
     with pytest.raises(sp.LogError):
         sp.read_psins(ROOT / "README.md")
+
+
+def _sins_binary():
+    """The `sins` command built by `cargo test` / `cargo build` (``$CARGO_TARGET_DIR`` or
+    ``target/``); under ``CI=true`` its absence is a failure (the test script builds it)."""
+    import os
+
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    for profile in ("debug", "release"):
+        path = target / profile / "sins"
+        if path.exists():
+            return path
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"no sins binary under {target} (CI=true)")
+    pytest.skip(f"no sins binary under {target}; run cargo build -p sins-cli")
+
+
+def test_read_mcap_reads_the_table_state_and_the_truth(tmp_path):
+    """Every channel a simulated log holds reads back from Python, equal to the simulator's."""
+    import subprocess
+
+    path = tmp_path / "sim.mcap"
+    subprocess.run([str(_sins_binary()), "simulate", "--duration", "20", "--quiet", "-o", str(path)], check=True)
+    imu = sp.read_mcap(path)
+    table = sp.read_mcap(path, topic="/rig/table")
+    truth = sp.read_mcap(path, topic="/sim/truth")
+    n = len(imu["t_s"])
+    assert n == 2000 and len(table["t_s"]) == n and len(truth["t_s"]) == n
+    # `sins simulate` without a scenario is the paper's with a navigation-grade IMU, seed 0.
+    sim = sp.simulate(sp.Scenario.paper(sp.ImuErrors.navigation_grade()), max_samples=n)
+    for key in ("dcm", "rate_s", "specific_force_s", "gyro_bias_rad_s", "table_angle_actual_rad"):
+        np.testing.assert_array_equal(truth[key], sim[key], err_msg=key)
+    np.testing.assert_array_equal(table["step_index"], sim["step_index"])
+    np.testing.assert_array_equal(table["moving"], sim["moving"])
+    np.testing.assert_array_equal(table["angle_commanded_rad"], sim["table_angle_commanded_rad"])
+    assert truth["local_frame"] in ("ONHE", "NED", "ENU")
+    # A log without the truth says which channel it lacks.
+    sp.write_mcap(tmp_path / "plain.mcap", imu["t_s"], imu["dt_s"], imu["dtheta_rad"], imu["dv_m_s"])
+    with pytest.raises(sp.LogError, match="/sim/truth"):
+        sp.read_mcap(tmp_path / "plain.mcap", topic="/sim/truth")

@@ -5,23 +5,32 @@ use pyo3::types::PyDict;
 use sins_cli::records::scenario_record;
 use sins_log::{psins, read_imu, SessionWriter};
 
-use crate::array::out_vec3;
+use numpy::PyArray1;
+
+use crate::array::{out, out_vec3, rows3};
 use crate::errors::{Error, NonFiniteError, Result};
 use crate::pipeline::{samples_arg, samples_dict};
 use crate::rig::PyScenario;
 
-/// Reads the IMU samples of an MCAP file (a session log of this project, or any MCAP with a
-/// ``sensor_msgs/msg/Imu`` topic). The project's own logs come back bit for bit (from their
-/// increments channel); a plain Imu topic gives Δθ = ω dt, Δv = a dt. Runs with the GIL
-/// released.
+/// Reads a channel of an MCAP file: the IMU samples (a session log of this project, or any MCAP
+/// with a ``sensor_msgs/msg/Imu`` topic), or a simulated session's table state
+/// (``"/rig/table"``) or truth (``"/sim/truth"``). The project's own logs come back bit for bit
+/// (from their increments channel); a plain Imu topic gives Δθ = ω dt, Δv = a dt. Runs with the
+/// GIL released.
 ///
 /// Args:
 ///     path: the file.
-///     topic: the Imu topic; the only one in the file when None.
+///     topic: the Imu topic (the only one in the file when None), ``"/rig/table"`` or
+///         ``"/sim/truth"``.
 ///
 /// Returns:
-///     dict with ``t_s`` (N,) [s], ``dt_s`` (N,) [s], ``dtheta_rad`` (N, 3) [rad] and
-///     ``dv_m_s`` (N, 3) [m/s], sensor axes.
+///     dict. IMU: ``t_s`` (N,) [s], ``dt_s`` (N,) [s], ``dtheta_rad`` (N, 3) [rad] and
+///     ``dv_m_s`` (N, 3) [m/s], sensor axes. Table state: ``t_s``, ``angle_commanded_rad`` and
+///     ``angle_measured_rad`` (N, 3) per platform axis [rad], ``step_index``, ``series``,
+///     ``moving`` (N,). Truth: the keys of ``simulate``'s truth — ``t_s``, ``dcm`` (N, 3, 3)
+///     local frame → sensor, ``local_frame`` (its name), ``rate_s``, ``specific_force_s``,
+///     ``gyro_bias_rad_s``, ``accel_bias_m_s2``, ``table_angle_commanded_rad``,
+///     ``table_angle_actual_rad`` (N, 3), ``step_index``, ``series``, ``moving`` (N,).
 ///
 /// Raises:
 ///     LogError: the file cannot be read, is truncated or malformed, or the topic is not
@@ -33,8 +42,95 @@ pub fn read_mcap<'py>(
     path: std::path::PathBuf,
     topic: Option<String>,
 ) -> Result<Bound<'py, PyDict>> {
-    let samples = py.detach(move || read_imu(&path, topic.as_deref()))?;
-    samples_dict(py, &samples)
+    match topic.as_deref() {
+        Some(sins_log::TABLE_TOPIC) => {
+            let t = py.detach(move || sins_log::read_table(&path))?;
+            table_dict(py, &t)
+        }
+        Some(sins_log::TRUTH_TOPIC) => {
+            let t = py.detach(move || sins_log::read_truth(&path))?;
+            truth_dict(py, &t)
+        }
+        _ => {
+            let samples = py.detach(move || read_imu(&path, topic.as_deref()))?;
+            samples_dict(py, &samples)
+        }
+    }
+}
+
+/// (N, 3) columns of a vector field.
+fn vec3s<'py, T>(
+    py: Python<'py>,
+    rows: &[T],
+    f: impl Fn(&T) -> nalgebra::Vector3<f64>,
+) -> Result<Bound<'py, PyAny>> {
+    let data = rows
+        .iter()
+        .flat_map(|r| f(r).iter().copied().collect::<Vec<_>>())
+        .collect();
+    out(py, data, &[rows.len(), 3])
+}
+
+/// The table-state records as columns.
+fn table_dict<'py>(py: Python<'py>, t: &[sins_log::TableRecord]) -> Result<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item(
+        "t_s",
+        out(py, t.iter().map(|r| r.t_s).collect(), &[t.len()])?,
+    )?;
+    d.set_item(
+        "angle_commanded_rad",
+        vec3s(py, t, |r| r.angle_commanded_rad)?,
+    )?;
+    d.set_item(
+        "angle_measured_rad",
+        vec3s(py, t, |r| r.angle_measured_rad)?,
+    )?;
+    let step: Vec<u64> = t.iter().map(|r| r.step_index as u64).collect();
+    d.set_item("step_index", PyArray1::from_vec(py, step))?;
+    d.set_item(
+        "series",
+        PyArray1::from_vec(py, t.iter().map(|r| r.series).collect()),
+    )?;
+    d.set_item(
+        "moving",
+        PyArray1::from_vec(py, t.iter().map(|r| r.moving).collect()),
+    )?;
+    Ok(d)
+}
+
+/// The truth records as columns, with the keys of `simulate`.
+fn truth_dict<'py>(py: Python<'py>, t: &[sins_log::TruthRecord]) -> Result<Bound<'py, PyDict>> {
+    let n = t.len();
+    let d = PyDict::new(py);
+    d.set_item("t_s", out(py, t.iter().map(|r| r.t_s).collect(), &[n])?)?;
+    let dcm = t.iter().flat_map(|r| rows3(&r.attitude.dcm())).collect();
+    d.set_item("dcm", out(py, dcm, &[n, 3, 3])?)?;
+    let frame = t.first().map_or("ONHE", |r| r.attitude.frame().name());
+    d.set_item("local_frame", frame)?;
+    d.set_item("rate_s", vec3s(py, t, |r| r.rate_s)?)?;
+    d.set_item("specific_force_s", vec3s(py, t, |r| r.specific_force_s)?)?;
+    d.set_item("gyro_bias_rad_s", vec3s(py, t, |r| r.gyro_bias_rad_s)?)?;
+    d.set_item("accel_bias_m_s2", vec3s(py, t, |r| r.accel_bias_m_s2)?)?;
+    d.set_item(
+        "table_angle_commanded_rad",
+        vec3s(py, t, |r| r.table_angle_commanded_rad)?,
+    )?;
+    d.set_item(
+        "table_angle_actual_rad",
+        vec3s(py, t, |r| r.table_angle_actual_rad)?,
+    )?;
+    let step: Vec<u64> = t.iter().map(|r| r.step_index as u64).collect();
+    d.set_item("step_index", PyArray1::from_vec(py, step))?;
+    d.set_item(
+        "series",
+        PyArray1::from_vec(py, t.iter().map(|r| r.series).collect()),
+    )?;
+    d.set_item(
+        "moving",
+        PyArray1::from_vec(py, t.iter().map(|r| r.moving).collect()),
+    )?;
+    Ok(d)
 }
 
 /// Writes IMU samples as a session log (MCAP: ``/imu/data`` sensor_msgs/msg/Imu and the exact
