@@ -29,7 +29,12 @@ def test_plots_write_png(tmp_path):
     _png(sp.plots.error_histograms(mc), tmp_path / "hist.png")
     fig, ax = plt.subplots(1, 2)
     assert sp.plots.error_histograms(mc, ax=ax, proposed="paper") is fig
-    _png(sp.plots.error_vs_latitude([30.0, 60.0], trials=3), tmp_path / "lat.png")
+    lat = sp.plots.error_vs_latitude([30.0, 60.0], trials=3)
+    _png(lat, tmp_path / "lat.png")
+    # Lines that coincide (two methods at rounding level) stay distinguishable.
+    for a in lat.axes:
+        styles = {(ln.get_marker(), ln.get_linestyle(), ln.get_markersize()) for ln in a.get_lines()}
+        assert len(styles) == len(a.get_lines()) == 4
     sc = sp.Scenario.paper(sp.ImuErrors.paper(), sp.PaperSchedule(dwell_s=2.0))
     d = sp.simulate(sc)
     cal = sp.calibrate_samples(d["t_s"], d["dt_s"], d["dtheta_rad"], d["dv_m_s"], step_index=d["step_index"],

@@ -98,8 +98,11 @@ def error_vs_latitude(latitudes_deg, trials: int = 50, seed: int = 2018, table_e
         fig = axes[0].figure
     labels = {"two_vector": "two-vector", **PROPOSED}
     for a, key, title in zip(axes, ("azimuth_arcmin", "vertical_arcmin"), ("azimuth", "vertical")):
-        for method, label in labels.items():
-            a.plot(lat, [_rms(r[method][key]) for r in runs], marker="o", label=label)
+        # Methods at rounding level lie on top of each other at zero: each gets its own marker,
+        # size and dash so none hides another.
+        for k, (method, label) in enumerate(labels.items()):
+            a.plot(lat, [_rms(r[method][key]) for r in runs], marker="osD^"[k % 4],
+                   markersize=9 - 2 * k, linestyle=("-", "--", "-.", ":")[k % 4], label=label)
         a.set_xlabel("latitude [deg]")
         a.set_ylabel(f"RMS {title} error [arcmin]")
         a.set_yscale("symlog", linthresh=1e-3)
