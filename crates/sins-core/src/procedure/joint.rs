@@ -57,7 +57,13 @@
 //! `b_g`, `b_a` are the constant (turn-on) biases; the Gauss–Markov and random-walk terms are
 //! zero-mean noise around them (the random walk from 0 at the start of the first reading).
 
+mod blocks;
+#[cfg(test)]
+mod reference;
+
 use nalgebra::{Matrix3, Vector3};
+
+use blocks::{Partition, LOCAL_STORE, MAX_LOCAL};
 
 use super::priors::{Priors, TriadNoise};
 use super::{
@@ -383,9 +389,11 @@ fn turn_prior_cov(t: &super::TablePrior, l: &Layout, m: usize, n: usize) -> f64 
     c
 }
 
-/// Dense, row-major scratch of the solve. Sizes: `n` K×K, `h` max(6P×K, K×K) (the rows,
-/// whitened in place; after the last pass, L⁻¹), `y` 6P, `r` 6·P×P (the noise factors of
-/// the six axes).
+/// Row-major scratch of the solve, for P positions, K unknowns of which g are global and n_l
+/// local ([`blocks::Partition`]): `n` ≥ g·K (the global block g × g, then the local rows'
+/// couplings n_l × g), `h` ≥ max(P·(6g + n_l), g²) (each axis's rows over the positions,
+/// whitened in place; after the last pass, L_g⁻¹), `y` ≥ 6P, `r` ≥ 6P² (the noise factors
+/// of the six axes).
 pub(crate) struct Scratch<'s> {
     pub n: &'s mut [f64],
     pub h: &'s mut [f64],
@@ -393,15 +401,63 @@ pub(crate) struct Scratch<'s> {
     pub r: &'s mut [f64],
 }
 
-/// The fixed-size scratch of the allocation-free path (about 120 kB): [`crate::procedure::
-/// Procedure::finish`] keeps one on its stack; [`crate::procedure::Procedure::finish_in`]
-/// takes one the caller owns.
-pub struct JointWorkspace {
-    n: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
-    h: [f64; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
+impl Scratch<'_> {
+    /// Whether it holds the problem of `np` positions and partition `part`.
+    fn fits(&self, np: usize, part: &Partition) -> bool {
+        fits(self.n.len(), self.h.len(), np, part)
+    }
+}
+
+/// Whether buffers of `n` and `h` values (and the fixed `y`, `r`) hold the problem.
+fn fits(n: usize, h: usize, np: usize, part: &Partition) -> bool {
+    let (g, k) = (part.g, part.g + part.nl);
+    np <= MAX_FIXED_POSITIONS && n >= g * k && h >= (np * (6 * g + part.nl)).max(g * g)
+}
+
+/// Fixed-size buffers of a [`Scratch`].
+struct Buffers<const N: usize, const H: usize> {
+    n: [f64; N],
+    h: [f64; H],
     y: [f64; 6 * MAX_FIXED_POSITIONS],
     r: [f64; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
 }
+
+impl<const N: usize, const H: usize> Buffers<N, H> {
+    const N: usize = N;
+    const H: usize = H;
+
+    const fn new() -> Self {
+        Buffers {
+            n: [0.0; N],
+            h: [0.0; H],
+            y: [0.0; 6 * MAX_FIXED_POSITIONS],
+            r: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+        }
+    }
+
+    fn scratch(&mut self) -> Scratch<'_> {
+        Scratch {
+            n: &mut self.n,
+            h: &mut self.h,
+            y: &mut self.y,
+            r: &mut self.r,
+        }
+    }
+}
+
+/// The buffers of a [`JointWorkspace`]: any problem of the fixed-size path.
+type FullBuffers = Buffers<{ MAX_UNKNOWNS * MAX_UNKNOWNS }, { 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS }>;
+
+/// Buffers for the common problems (commanded turns, up to three series), which
+/// [`crate::procedure::Procedure::finish`] puts on its stack: zeroing the full workspace
+/// (120 kB) would cost more than the solve.
+type CompactBuffers = Buffers<1024, 2048>;
+
+/// The fixed-size scratch of the allocation-free path (about 120 kB):
+/// [`crate::procedure::Procedure::finish_in`] takes one the caller owns (reuse one across
+/// runs); [`crate::procedure::Procedure::finish`] keeps a smaller one on its stack when the
+/// problem fits it, else one of these.
+pub struct JointWorkspace(FullBuffers);
 
 impl Default for JointWorkspace {
     fn default() -> Self {
@@ -418,21 +474,11 @@ impl core::fmt::Debug for JointWorkspace {
 impl JointWorkspace {
     /// A zeroed workspace.
     pub const fn new() -> Self {
-        JointWorkspace {
-            n: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
-            h: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
-            y: [0.0; 6 * MAX_FIXED_POSITIONS],
-            r: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
-        }
+        JointWorkspace(Buffers::new())
     }
 
     pub(crate) fn scratch(&mut self) -> Scratch<'_> {
-        Scratch {
-            n: &mut self.n,
-            h: &mut self.h,
-            y: &mut self.y,
-            r: &mut self.r,
-        }
+        self.0.scratch()
     }
 }
 
@@ -476,18 +522,23 @@ pub(crate) struct Problem<'p, 'a> {
     pub g_n: Vector3<f64>,
 }
 
-/// Where [`Problem::fuse`] adds its rows: the lower triangle of N (when assembling) and the
-/// gradient.
+/// Where [`Problem::fuse`] adds its rows: the lower triangle of the global block (when
+/// assembling) and its gradient (solver order).
 pub(crate) struct Fusion<'n> {
-    n: &'n mut [f64],
-    rhs: &'n mut [f64; MAX_UNKNOWNS],
+    ngg: &'n mut [f64],
+    rhs: &'n mut [f64],
     assemble: bool,
 }
 
-/// Per-position quantities of one chain evaluation.
-#[derive(Debug, Clone, Copy)]
-struct ChainAt {
-    c: Matrix3<f64>,
+/// The readings' linearisation at one position: `Ĉω_n`, `Ĉg_n` and the sensitivity of the
+/// gyro and accelerometer readings to the attitude error Φ.
+struct Linearised {
+    cw: Vector3<f64>,
+    cg: Vector3<f64>,
+    /// −(K_g Ĉ [ω_n×] + G Ĉ [g_n×]).
+    gyro: Matrix3<f64>,
+    /// −K_a Ĉ [g_n×].
+    accel: Matrix3<f64>,
 }
 
 impl Problem<'_, '_> {
@@ -499,17 +550,20 @@ impl Problem<'_, '_> {
     }
 
     /// The attitude chain at the nominal point, with `visit(j, Ĉ_j, A_j)` at every position
-    /// (A_j: 3×K, `Φ_j = A_j x`, in scaled units) when `with_jacobian`.
+    /// (A_j: 3 × g over the global unknowns in solver order, `Φ_j = A_j x_g` in scaled units)
+    /// when `with_jacobian`. The local unknowns ([`Partition`]) never enter the chain.
     fn walk(
         &self,
         nom: &Nominal,
+        part: &Partition,
         with_jacobian: bool,
         mut fusion: Option<&mut Fusion<'_>>,
-        mut visit: impl FnMut(usize, &ChainAt, &[[f64; MAX_UNKNOWNS]; 3]),
+        mut visit: impl FnMut(usize, &Matrix3<f64>, &[[f64; MAX_UNKNOWNS]; 3]),
     ) {
         let cfg = self.cfg;
         let l = self.layout;
-        let k = l.k;
+        let g = part.g;
+        let si = &part.sidx;
         let q = cfg.q_sensor_from_platform;
         let w_n = self.w_n;
         let mut a = [[0.0f64; MAX_UNKNOWNS]; 3];
@@ -521,9 +575,9 @@ impl Problem<'_, '_> {
                     c = nom.c0;
                     if with_jacobian {
                         for (i, row) in a.iter_mut().enumerate() {
-                            row[..k].iter_mut().for_each(|x| *x = 0.0);
+                            row[..g].iter_mut().for_each(|x| *x = 0.0);
                             if let Some(col) = l.slot_col[PHI0 + i] {
-                                row[col] = l.unit[col];
+                                row[si[col]] = l.unit[col];
                             }
                         }
                     }
@@ -540,7 +594,7 @@ impl Problem<'_, '_> {
                             let a_s = q.column(axis).into_owned();
                             let v = c.transpose() * a_s;
                             for i in 0..3 {
-                                a[i][col] -= v[i] * l.unit[col];
+                                a[i][si[col]] -= v[i] * l.unit[col];
                             }
                         }
                     }
@@ -555,13 +609,14 @@ impl Problem<'_, '_> {
                     let e_earth = exp_so3(&(w_n * turn.duration_s));
                     let c_next = turn.rotation * exp_so3(&e_hat) * c * e_earth;
                     if with_jacobian {
-                        // D: ∂e/∂x (3×K) in scaled units, then A ← Eᵀ(A + Ĉᵀ D).
+                        // D: ∂e/∂x (3 × g) in scaled units, then A ← Eᵀ(A + Ĉᵀ D). The gyro
+                        // parameters are global when a turn is measured.
                         let ct = c.transpose();
                         let mut d = [[0.0f64; MAX_UNKNOWNS]; 3];
                         for m in 0..3 {
                             if let Some(cc) = l.slot_col[BG + m] {
                                 for i in 0..3 {
-                                    d[i][cc] += turn.bias_sensitivity_s[(i, m)] * l.unit[cc];
+                                    d[i][si[cc]] += turn.bias_sensitivity_s[(i, m)] * l.unit[cc];
                                 }
                             }
                         }
@@ -570,30 +625,30 @@ impl Problem<'_, '_> {
                                 // k_g[r][s] contributes W_s[:, r]; G[r][s] contributes V_s[:, r].
                                 if let Some(cc) = l.slot_col[KG + 3 * r + s] {
                                     for i in 0..3 {
-                                        d[i][cc] +=
+                                        d[i][si[cc]] +=
                                             turn.scale_sensitivity_rad[s][(i, r)] * l.unit[cc];
                                     }
                                 }
                                 if let Some(cc) = l.slot_col[GS + 3 * r + s] {
                                     for i in 0..3 {
-                                        d[i][cc] += turn.g_sensitivity_m_s[s][(i, r)] * l.unit[cc];
+                                        d[i][si[cc]] +=
+                                            turn.g_sensitivity_m_s[s][(i, r)] * l.unit[cc];
                                     }
                                 }
                             }
                         }
                         if let Some(col) = col {
                             for i in 0..3 {
-                                d[i][col + i] += l.unit[col + i];
+                                d[i][si[col + i]] += l.unit[col + i];
                             }
                         }
                         let et = e_earth.transpose();
                         if let (Some(fu), Some((axis, angle))) = (fusion.as_deref_mut(), commanded)
                         {
                             let wt = -skew(&(w_n * turn.duration_s));
-                            self.fuse(fu, &c, &c_next, &et, &d, &a, &wt, axis, angle);
+                            self.fuse(fu, g, &c, &c_next, &et, &d, &a, &wt, axis, angle);
                         }
-                        let mut na = [[0.0f64; MAX_UNKNOWNS]; 3];
-                        for cc in 0..k {
+                        for cc in 0..g {
                             let v = Vector3::new(
                                 a[0][cc]
                                     + ct[(0, 0)] * d[0][cc]
@@ -609,11 +664,10 @@ impl Problem<'_, '_> {
                                     + ct[(2, 2)] * d[2][cc],
                             );
                             let w = et * v;
-                            na[0][cc] = w[0];
-                            na[1][cc] = w[1];
-                            na[2][cc] = w[2];
+                            a[0][cc] = w[0];
+                            a[1][cc] = w[1];
+                            a[2][cc] = w[2];
                         }
-                        a = na;
                     }
                     c = c_next;
                 }
@@ -621,13 +675,13 @@ impl Problem<'_, '_> {
                     c = nom.free_c[j];
                     if with_jacobian {
                         for (i, row) in a.iter_mut().enumerate() {
-                            row[..k].iter_mut().for_each(|x| *x = 0.0);
-                            row[col + i] = l.unit[col + i];
+                            row[..g].iter_mut().for_each(|x| *x = 0.0);
+                            row[si[col + i]] = l.unit[col + i];
                         }
                     }
                 }
             }
-            visit(j, &ChainAt { c }, &a);
+            visit(j, &c, &a);
         }
     }
 
@@ -637,11 +691,12 @@ impl Problem<'_, '_> {
     /// (σ of the angle) and zero across it (σ of the axis), each floored at 10⁻⁸ rad. Its
     /// Jacobian is `Eᵀ Ĉ_{p−1}ᵀ D − [ω_n T×] A_{p−1}`: the measured turn's error
     /// sensitivities D, and the attitude error, through the Earth's rotation over the turn that
-    /// the gyros see and the table does not make.
+    /// the gyros see and the table does not make. D and A are over the `g` global unknowns.
     #[allow(clippy::too_many_arguments)]
     fn fuse(
         &self,
         fu: &mut Fusion<'_>,
+        g: usize,
         c_prev: &Matrix3<f64>,
         c_meas: &Matrix3<f64>,
         e_t: &Matrix3<f64>,
@@ -654,7 +709,6 @@ impl Problem<'_, '_> {
         let Some(tp) = self.cfg.priors.table else {
             return;
         };
-        let k = self.layout.k;
         let q = self.cfg.q_sensor_from_platform;
         let step = q * turn_matrix(axis, angle_rad) * q.transpose();
         let rho = log_so3(&((step * c_prev).transpose() * c_meas));
@@ -678,7 +732,7 @@ impl Problem<'_, '_> {
             let bm = m.transpose() * b; // bᵀ Eᵀ Ĉᵀ, as a column
             let bw = w_t.transpose() * b; // bᵀ [ω_n T×]
             let mut h = [0.0f64; MAX_UNKNOWNS];
-            for (cc, hc) in h.iter_mut().enumerate().take(k) {
+            for (cc, hc) in h.iter_mut().enumerate().take(g) {
                 *hc = (bm[0] * d[0][cc]
                     + bm[1] * d[1][cc]
                     + bm[2] * d[2][cc]
@@ -688,14 +742,15 @@ impl Problem<'_, '_> {
                     / sigma;
             }
             let y = -b.dot(&rho) / sigma;
-            for a in 0..k {
+            for a in 0..g {
                 if h[a] == 0.0 {
                     continue;
                 }
                 fu.rhs[a] += h[a] * y;
                 if fu.assemble {
-                    for bb in 0..=a {
-                        fu.n[a * k + bb] += h[a] * h[bb];
+                    let row = &mut fu.ngg[a * g..a * g + a + 1];
+                    for (x, hb) in row.iter_mut().zip(&h[..=a]) {
+                        *x += h[a] * hb;
                     }
                 }
             }
@@ -714,46 +769,63 @@ impl Problem<'_, '_> {
         )
     }
 
-    /// The row of sensor axis `axis` (0..3 gyro, 3..6 accel) at attitude `c` with Jacobian `a`
-    /// into `out[..K]` (scaled units).
+    /// The readings' linearisation at attitude `c` ([`Linearised`]).
+    fn linearised(&self, nom: &Nominal, c: &Matrix3<f64>) -> Linearised {
+        let (w_n, g_n) = (self.w_n, self.g_n);
+        let i3 = Matrix3::identity();
+        Linearised {
+            cw: c * w_n,
+            cg: c * g_n,
+            gyro: -((i3 + nom.kg) * c * skew(&w_n) + nom.gs * c * skew(&g_n)),
+            accel: -((i3 + nom.ka) * c * skew(&g_n)),
+        }
+    }
+
+    /// The row of sensor axis `axis` (0..3 gyro, 3..6 accel) with Jacobian `a` (3 × g) into
+    /// `out` (scaled units): the g global unknowns, then the axis's locals.
     fn row(
         &self,
-        nom: &Nominal,
+        part: &Partition,
         axis: usize,
-        c: &Matrix3<f64>,
+        lin: &Linearised,
         a: &[[f64; MAX_UNKNOWNS]; 3],
         out: &mut [f64],
     ) {
         let l = self.layout;
-        let k = l.k;
-        let (w_n, g_n) = (self.w_n, self.g_n);
-        let i3 = Matrix3::identity();
-        let (lin, bslot, kslot, v) = if axis < 3 {
-            // −(K_g Ĉ [ω_n×] + G Ĉ [g_n×]) Φ.
-            let m = -((i3 + nom.kg) * c * skew(&w_n) + nom.gs * c * skew(&g_n));
-            (m, BG + axis, KG + 3 * axis, c * w_n)
+        let g = part.g;
+        let (m, bslot, kslot, v) = if axis < 3 {
+            (&lin.gyro, BG + axis, KG + 3 * axis, &lin.cw)
         } else {
-            let m = -((i3 + nom.ka) * c * skew(&g_n));
-            (m, BA + axis - 3, KA + 3 * (axis - 3), c * g_n)
+            (&lin.accel, BA + axis - 3, KA + 3 * (axis - 3), &lin.cg)
         };
         let ax = axis % 3;
-        let (m0, m1, m2) = (lin[(ax, 0)], lin[(ax, 1)], lin[(ax, 2)]);
-        for cc in 0..k {
-            out[cc] = m0 * a[0][cc] + m1 * a[1][cc] + m2 * a[2][cc];
+        let (m0, m1, m2) = (m[(ax, 0)], m[(ax, 1)], m[(ax, 2)]);
+        for (cc, o) in out[..g].iter_mut().enumerate() {
+            *o = m0 * a[0][cc] + m1 * a[1][cc] + m2 * a[2][cc];
         }
+        out[g..].iter_mut().for_each(|x| *x = 0.0);
+        // A sensor column's place in the row: global, or among this axis's locals.
+        let off = part.off[axis];
+        let place = |cc: usize| {
+            let s = part.sidx[cc];
+            if s < g {
+                s
+            } else {
+                s - off
+            }
+        };
         if let Some(cc) = l.slot_col[bslot] {
-            out[cc] += l.unit[cc];
+            out[place(cc)] += l.unit[cc];
         }
         for jj in 0..3 {
             if let Some(cc) = l.slot_col[kslot + jj] {
-                out[cc] += v[jj] * l.unit[cc];
+                out[place(cc)] += v[jj] * l.unit[cc];
             }
         }
         if axis < 3 {
-            let cg = c * g_n;
             for jj in 0..3 {
                 if let Some(cc) = l.slot_col[GS + 3 * axis + jj] {
-                    out[cc] += cg[jj] * l.unit[cc];
+                    out[place(cc)] += lin.cg[jj] * l.unit[cc];
                 }
             }
         }
@@ -949,9 +1021,14 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Cholesky in place of the leading k×k of row-major `a` (stride k): the lower factor.
 fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
+    cholesky_in(a, k, k)
+}
+
+/// Cholesky in place of the leading k×k of row-major `a` with row stride `stride` (only the
+/// lower triangle is read): the lower factor.
+fn cholesky_in(a: &mut [f64], k: usize, stride: usize) -> Result<(), LsqError> {
     for j in 0..k {
-        let (done, rest) = a.split_at_mut(j * k);
-        let row_j = &mut rest[..k];
+        let row_j = &mut a[j * stride..j * stride + k];
         let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if !(d > 0.0 && d.is_finite()) {
             return Err(LsqError::NotPositiveDefinite {
@@ -961,13 +1038,12 @@ fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
         }
         let d = math::sqrt(d);
         row_j[j] = d;
-        let _ = done;
         let inv = 1.0 / d;
         // Column j below the diagonal: rows i > j use row j's first j entries.
-        let (upto, below) = a.split_at_mut((j + 1) * k);
-        let row_j = &upto[j * k..j * k + j];
+        let (upto, below) = a.split_at_mut((j + 1) * stride);
+        let row_j = &upto[j * stride..j * stride + j];
         for i in 0..k - j - 1 {
-            let row_i = &mut below[i * k..(i + 1) * k];
+            let row_i = &mut below[i * stride..i * stride + k];
             let s = row_i[j] - dot(&row_i[..j], row_j);
             row_i[j] = s * inv;
         }
@@ -990,9 +1066,11 @@ fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
     }
 }
 
-/// Runs the joint solve (`iterations` Gauss–Newton passes) and the covariance.
-pub(crate) fn solve_problem(
+/// Runs the joint solve (`iterations` Gauss–Newton passes) and the covariance, on the
+/// normal equations in blocks ([`blocks`]).
+fn solve_problem(
     pb: &Problem<'_, '_>,
+    part: &Partition,
     c0: Matrix3<f64>,
     free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
     iterations: usize,
@@ -1001,16 +1079,12 @@ pub(crate) fn solve_problem(
     let l = pb.layout;
     let k = l.k;
     let np = pb.np;
+    let g = part.g;
     let lsq = |source| ProcedureError::LeastSquares {
         series: None,
         source,
     };
-    if np > MAX_ALL_POSITIONS
-        || sc.h.len() < 6 * np * k
-        || sc.y.len() < 6 * np
-        || sc.r.len() < 6 * np * np
-        || sc.n.len() < k * k
-        || sc.h.len() < k * k
+    if np > MAX_FIXED_POSITIONS || !sc.fits(np, part) || sc.y.len() < 6 * np || sc.r.len() < 6 * np * np
     {
         return Err(ProcedureError::TooManyUnknowns {
             needed: np.max(k),
@@ -1029,20 +1103,29 @@ pub(crate) fn solve_problem(
         total: [0.0; MAX_UNKNOWNS],
     };
     // The noise factors L_a of the six axes (independent of the linearisation), and whether
-    // each is diagonal (no slow terms, no shared samples: whitening is a scaling).
+    // each is diagonal (no slow terms, no shared samples: whitening is a scaling). The three
+    // axes of a triad share one covariance when the white noise comes from the model (not
+    // from each axis's standard error): factor it once.
     let mut diagonal = [true; 6];
     let mut slow = [0.0f64; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS];
-    if np > MAX_FIXED_POSITIONS {
-        return Err(ProcedureError::TooManyUnknowns {
-            needed: np,
-            max: MAX_FIXED_POSITIONS,
-        });
-    }
-    for (axis, diag) in diagonal.iter_mut().enumerate() {
-        let r = &mut sc.r[axis * np * np..(axis + 1) * np * np];
+    let pp = np * np;
+    for axis in 0..6 {
+        let tn = if axis < 3 {
+            &pb.cfg.noise.gyro
+        } else {
+            &pb.cfg.noise.accel
+        };
+        if axis % 3 != 0 && (tn.white_density > 0.0 || pb.model_weights_only) {
+            let first = axis - axis % 3;
+            sc.r.copy_within(first * pp..(first + 1) * pp, axis * pp);
+            diagonal[axis] = diagonal[first];
+            continue;
+        }
+        let r = &mut sc.r[axis * pp..(axis + 1) * pp];
         pb.axis_covariance(axis, r, &mut slow, axis % 3 == 0);
-        *diag = (0..np).all(|j| (0..j).all(|m| r[j * np + m] == 0.0));
-        if *diag {
+        let diag = (0..np).all(|j| (0..j).all(|m| r[j * np + m] == 0.0));
+        diagonal[axis] = diag;
+        if diag {
             for j in 0..np {
                 let d = r[j * np + j];
                 if !(d > 0.0 && d.is_finite()) {
@@ -1060,72 +1143,106 @@ pub(crate) fn solve_problem(
     // The inverse of the commanded turns' prior block (once).
     let mut turn_inv = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
     let nt = turn_block_inverse(pb.cfg, l, &mut turn_inv)?;
+    // Each axis's rows: P rows of g + (its locals) values, one axis after the other.
+    let mut base = [0usize; 7];
+    for a in 0..6 {
+        base[a + 1] = base[a] + np * (g + part.len(a));
+    }
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
+    let mut dx = [0.0f64; MAX_UNKNOWNS];
+    let mut nll = [0.0f64; LOCAL_STORE];
     let mut cond = f64::NAN;
     let mut nz = [0usize; MAX_UNKNOWNS];
     for pass in 0..iterations.max(1) {
-        sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
+        let (ngg, nlg) = sc.n[..g * k].split_at_mut(g * g);
+        ngg.iter_mut().for_each(|x| *x = 0.0);
+        nlg.iter_mut().for_each(|x| *x = 0.0);
+        nll.iter_mut().for_each(|x| *x = 0.0);
         rhs[..k].iter_mut().for_each(|x| *x = 0.0);
-        // One walk: the rows and residuals of every position (row 6j + axis), and the
-        // measured turns' ties to the commanded ones straight into N.
+        // One walk: the rows and residuals of every position, and the measured turns' ties
+        // to the commanded ones straight into the global block.
         {
             let (h, y) = (&mut *sc.h, &mut *sc.y);
             let mut fu = Fusion {
-                n: &mut *sc.n,
-                rhs: &mut rhs,
+                ngg: &mut *ngg,
+                rhs: &mut rhs[..g],
                 assemble: true,
             };
-            pb.walk(&nom, true, Some(&mut fu), |j, at, a| {
-                let (wp, fp) = pb.predicted(&nom, &at.c);
+            pb.walk(&nom, part, true, Some(&mut fu), |j, c, a| {
+                let lin = pb.linearised(&nom, c);
+                let wp = (Matrix3::identity() + nom.kg) * lin.cw + nom.bg + nom.gs * lin.cg;
+                let fp = (Matrix3::identity() + nom.ka) * lin.cg + nom.ba;
                 let rd = pb.position(j).reading;
                 for axis in 0..6 {
-                    let row = 6 * j + axis;
-                    y[row] = if axis < 3 {
+                    let w = g + part.len(axis);
+                    y[axis * np + j] = if axis < 3 {
                         rd.rate_rad_s[axis] - wp[axis]
                     } else {
                         rd.specific_force_m_s2[axis - 3] - fp[axis - 3]
                     };
-                    pb.row(&nom, axis, &at.c, a, &mut h[row * k..(row + 1) * k]);
+                    let at = base[axis] + j * w;
+                    pb.row(part, axis, &lin, a, &mut h[at..at + w]);
                 }
             });
         }
+        // Whitening over the positions of each axis, and its rows into the blocks.
         for (axis, &diag) in diagonal.iter().enumerate() {
-            let r = &sc.r[axis * np * np..(axis + 1) * np * np];
+            let r = &sc.r[axis * pp..(axis + 1) * pp];
+            let w = g + part.len(axis);
+            let off = part.off[axis];
+            let rows = &mut sc.h[base[axis]..base[axis + 1]];
+            let y = &mut sc.y[axis * np..(axis + 1) * np];
             for j in 0..np {
-                let row = 6 * j + axis;
-                let (head, tail) = sc.h.split_at_mut(row * k);
-                let hr = &mut tail[..k];
+                let (head, tail) = rows.split_at_mut(j * w);
+                let hr = &mut tail[..w];
                 if !diag {
                     // Forward substitution over the positions of this axis.
                     for m in 0..j {
                         let lm = r[j * np + m];
                         if lm != 0.0 {
-                            let prev = 6 * m + axis;
-                            let zm = &head[prev * k..(prev + 1) * k];
+                            let zm = &head[m * w..(m + 1) * w];
                             for (x, z) in hr.iter_mut().zip(zm) {
                                 *x -= lm * z;
                             }
-                            sc.y[row] -= lm * sc.y[prev];
+                            y[j] -= lm * y[m];
                         }
                     }
                 }
                 let inv = 1.0 / r[j * np + j];
                 let mut nnz = 0;
+                let mut ng = 0;
                 for (c, x) in hr.iter_mut().enumerate() {
                     *x *= inv;
                     if *x != 0.0 {
                         nz[nnz] = c;
                         nnz += 1;
+                        if c < g {
+                            ng = nnz;
+                        }
                     }
                 }
-                sc.y[row] *= inv;
-                let yr = sc.y[row];
-                for (ia, &ca) in nz[..nnz].iter().enumerate() {
+                y[j] *= inv;
+                let yr = y[j];
+                let (nzg, nzl) = nz[..nnz].split_at(ng);
+                for (ia, &ca) in nzg.iter().enumerate() {
                     let za = hr[ca];
                     rhs[ca] += za * yr;
-                    let base = ca * k;
-                    for &cb in &nz[..=ia] {
-                        sc.n[base + cb] += za * hr[cb];
+                    let row = &mut ngg[ca * g..];
+                    for &cb in &nzg[..=ia] {
+                        row[cb] += za * hr[cb];
+                    }
+                }
+                for (ia, &ca) in nzl.iter().enumerate() {
+                    let za = hr[ca];
+                    let li = ca - g;
+                    rhs[g + off + li] += za * yr;
+                    let row = &mut nlg[(off + li) * g..(off + li + 1) * g];
+                    for &cb in nzg {
+                        row[cb] += za * hr[cb];
+                    }
+                    let block = &mut nll[axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL..];
+                    for &cb in &nzl[..=ia] {
+                        block[cb - g] += za * hr[cb];
                     }
                 }
             }
@@ -1133,100 +1250,94 @@ pub(crate) fn solve_problem(
         // Priors: the diagonal ones, the commanded turns' dense block; their gradient terms
         // −P₀⁻¹ x̂ act on the totals, not the increments.
         for c in 0..k {
-            sc.n[c * k + c] += l.info[c];
-            rhs[c] -= l.info[c] * nom.total[c];
+            let s = part.sidx[c];
+            if s < g {
+                ngg[s * g + s] += l.info[c];
+            } else {
+                let a = local_axis(part, s - g);
+                let li = s - g - part.off[a];
+                nll[a * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL + li] += l.info[c];
+            }
+            rhs[s] -= l.info[c] * nom.total[c];
         }
         for m in 0..nt {
-            let cm = l.turn_cols[m].0;
+            let sm = part.sidx[l.turn_cols[m].0];
             for n in 0..nt {
                 let cn = l.turn_cols[n].0;
+                let sn = part.sidx[cn];
                 let v = turn_inv[m * nt + n];
-                if cn <= cm {
-                    sc.n[cm * k + cn] += v;
+                if sn <= sm {
+                    ngg[sm * g + sn] += v;
                 }
-                rhs[cm] -= v * nom.total[cn];
+                rhs[sm] -= v * nom.total[cn];
             }
         }
-        for a in 0..k {
-            for b in 0..a {
-                sc.n[b * k + a] = sc.n[a * k + b];
-            }
+        cond = diag_ratio(part, ngg, &nll);
+        blocks::factor(part, ngg, nlg, &mut nll).map_err(lsq)?;
+        blocks::solve(part, ngg, nlg, &nll, &mut rhs[..k]);
+        for c in 0..k {
+            dx[c] = rhs[part.sidx[c]];
         }
-        cond = frobenius_diag_ratio(sc.n, k);
-        cholesky(sc.n, k).map_err(lsq)?;
-        cholesky_solve(sc.n, k, &mut rhs[..k]);
-        apply_step(pb, &mut nom, &rhs[..k]);
+        apply_step(pb, &mut nom, &dx[..k]);
         // Converged: Gauss–Newton squares the error each pass, so after a step below 10⁻⁵ of
         // the parameters' units another would move them by ~10⁻¹⁰ (rounding on noise-free
         // data): stop, the factor at this point gives the covariance.
-        if pass >= 1 && rhs[..k].iter().all(|d| d.abs() < 1e-5) {
+        if pass >= 1 && dx[..k].iter().all(|d| d.abs() < 1e-5) {
             break;
         }
     }
-    // Covariance N⁻¹ = L⁻ᵀ L⁻¹ (scaled): L⁻¹ by forward substitution, K³/6, into the rows'
-    // storage (no longer needed).
+    // The diagonal of N⁻¹ (scaled) and L_g⁻¹, into the rows' storage (no longer needed).
+    let (ngg, nlg) = sc.n[..g * k].split_at(g * g);
     let linv = &mut *sc.h;
-    linv[..k * k].iter_mut().for_each(|x| *x = 0.0);
-    for c in 0..k {
-        linv[c * k + c] = 1.0 / sc.n[c * k + c];
-        for i in c + 1..k {
-            let mut s = 0.0;
-            for m in c..i {
-                s += sc.n[i * k + m] * linv[m * k + c];
-            }
-            linv[i * k + c] = -s / sc.n[i * k + i];
-        }
-    }
-    let mut pdiag = [0.0f64; MAX_UNKNOWNS];
-    for (c, pd) in pdiag.iter_mut().enumerate().take(k) {
-        *pd = (c..k).map(|i| linv[i * k + c] * linv[i * k + c]).sum();
-    }
+    let mut sdiag = [0.0f64; MAX_UNKNOWNS];
+    blocks::inverse_diagonal(part, ngg, nlg, &nll, linv, &mut sdiag);
     let mut value = [0.0; N_SLOTS];
     let mut std = [0.0; N_SLOTS];
     let mut observable = [false; N_SLOTS];
     let mut estimated = [false; N_SLOTS];
-    // A_last (scaled) and the chain's last attitude at the solution.
+    // A_last (scaled, global) and the chain's last attitude at the solution.
     let mut a_last = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut c_last = nom.c0;
     let mut c_series0 = [Matrix3::identity(); 3];
     let mut sums = [(0.0f64, 0.0f64, 0usize); 3];
-    pb.walk(&nom, true, None, |j, at, a| {
+    pb.walk(&nom, part, true, None, |j, c, a| {
         let pj = pb.position(j);
         if pj.tag.index == 0 {
-            c_series0[pj.tag.series.index()] = at.c;
+            c_series0[pj.tag.series.index()] = *c;
         }
-        let (wp, fp) = pb.predicted(&nom, &at.c);
+        let (wp, fp) = pb.predicted(&nom, c);
         let e = &mut sums[pj.tag.series.index()];
         e.0 += (pj.reading.rate_rad_s - wp).norm_squared();
         e.1 += (pj.reading.specific_force_m_s2 - fp).norm_squared();
         e.2 += 3;
         if j + 1 == np {
             a_last = *a;
-            c_last = at.c;
+            c_last = *c;
         }
     });
-    // Σ_Φ = A N⁻¹ Aᵀ = (L⁻¹Aᵀ)ᵀ(L⁻¹Aᵀ).
+    // Σ_Φ = A N⁻¹ Aᵀ with A over the global unknowns only: (L_g⁻¹Aᵀ)ᵀ(L_g⁻¹Aᵀ).
     let mut la = [[0.0f64; MAX_UNKNOWNS]; 3];
     for i in 0..3 {
-        for r in 0..k {
-            la[i][r] = (0..=r).map(|c| linv[r * k + c] * a_last[i][c]).sum();
+        for r in 0..g {
+            la[i][r] = dot(&linv[r * g..r * g + r + 1], &a_last[i][..=r]);
         }
     }
     let mut phi_cov = Matrix3::zeros();
     for i in 0..3 {
         for m in 0..3 {
-            phi_cov[(i, m)] = (0..k).map(|r| la[i][r] * la[m][r]).sum();
+            phi_cov[(i, m)] = dot(&la[i][..g], &la[m][..g]);
         }
     }
     for slot in 0..N_SLOTS {
         if let Some(c) = l.slot_col[slot] {
+            let pd = sdiag[part.sidx[c]];
             estimated[slot] = true;
             value[slot] = slot_value(&nom, slot);
-            std[slot] = math::sqrt(pdiag[c].max(0.0)) * l.unit[c];
+            std[slot] = math::sqrt(pd.max(0.0)) * l.unit[c];
             // The data carry more information about it than its prior (or, flat, than its
             // expected size): posterior variance below half the reference variance.
             let reference = if l.flat[c] { 1.0 } else { 1.0 / l.info[c] };
-            observable[slot] = pdiag[c] < 0.5 * reference;
+            observable[slot] = pd < 0.5 * reference;
         }
     }
     let mut residual_rms = [(0.0, 0.0); 3];
@@ -1249,7 +1360,33 @@ pub(crate) fn solve_problem(
     })
 }
 
+/// The axis whose locals include local index `li`.
+fn local_axis(part: &Partition, li: usize) -> usize {
+    (0..6).find(|&a| li < part.off[a + 1]).unwrap_or(5)
+}
+
+/// A cheap conditioning figure of the normal matrix: max/min of its diagonal (scaled units),
+/// from the global block and the local ones.
+fn diag_ratio(part: &Partition, ngg: &[f64], nll: &[f64; LOCAL_STORE]) -> f64 {
+    let g = part.g;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    let mut see = |d: f64| {
+        lo = lo.min(d);
+        hi = hi.max(d);
+    };
+    for c in 0..g {
+        see(ngg[c * g + c]);
+    }
+    for a in 0..6 {
+        for i in 0..part.len(a) {
+            see(nll[a * MAX_LOCAL * MAX_LOCAL + i * MAX_LOCAL + i]);
+        }
+    }
+    math::sqrt(hi / lo)
+}
+
 /// A cheap conditioning figure of the normal matrix: max/min of its diagonal (scaled units).
+#[cfg(test)]
 fn frobenius_diag_ratio(n: &[f64], k: usize) -> f64 {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for c in 0..k {
@@ -1346,12 +1483,42 @@ fn apply_step(pb: &Problem<'_, '_>, nom: &mut Nominal, dx: &[f64]) {
 
 /// The joint problem of a procedure's readings solved with `iterations` passes; with
 /// `model_weights_only` the noise model alone weights the readings (the bound of the design).
+///
+/// `ws`: the caller's workspace, or None for one on the stack (compact when the problem fits).
 fn run_joint(
     p: &Procedure,
-    ws: &mut JointWorkspace,
+    ws: Option<&mut JointWorkspace>,
     model_weights_only: bool,
     iterations: usize,
 ) -> Result<JointSolution, ProcedureError> {
+    with_problem(p, model_weights_only, |pb, c0, free_c| {
+        let gyro_local = !pb.pos[..pb.np]
+            .iter()
+            .flatten()
+            .any(|q| matches!(q.link, Link::Measured { .. }));
+        let part = Partition::new(pb.layout, gyro_local);
+        match ws {
+            Some(ws) => solve_problem(pb, &part, c0, free_c, iterations, &mut ws.scratch()),
+            None if fits(CompactBuffers::N, CompactBuffers::H, pb.np, &part) => {
+                let mut b = CompactBuffers::new();
+                solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
+            }
+            None => solve_in_full(pb, &part, c0, free_c, iterations),
+        }
+    })
+}
+
+/// The problem of a procedure's readings and its starting point (the two-vector attitude at
+/// the first position and at every free link), handed to `f`.
+fn with_problem<R>(
+    p: &Procedure,
+    model_weights_only: bool,
+    f: impl FnOnce(
+        &Problem<'_, '_>,
+        Matrix3<f64>,
+        &[Matrix3<f64>; MAX_ALL_POSITIONS],
+    ) -> Result<R, ProcedureError>,
+) -> Result<R, ProcedureError> {
     let mut positions = [None; MAX_ALL_POSITIONS];
     let (np, layout) = build(p, &mut positions)?;
     if np > MAX_FIXED_POSITIONS {
@@ -1385,8 +1552,21 @@ fn run_joint(
         w_n: p.cfg.site.earth_rate(LocalFrame::Onhe),
         g_n: p.cfg.site.specific_force(LocalFrame::Onhe),
     };
-    let mut sc = ws.scratch();
-    solve_problem(&pb, c0, &free_c, iterations, &mut sc)
+    f(&pb, c0, &free_c)
+}
+
+/// [`solve_problem`] in a full workspace on the stack (out of line: the common path's frame
+/// stays small).
+#[inline(never)]
+fn solve_in_full(
+    pb: &Problem<'_, '_>,
+    part: &Partition,
+    c0: Matrix3<f64>,
+    free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
+    iterations: usize,
+) -> Result<JointSolution, ProcedureError> {
+    let mut ws = JointWorkspace::new();
+    solve_problem(pb, part, c0, free_c, iterations, &mut ws.scratch())
 }
 
 /// The `Joint` model on the readings of a procedure, written into the output of the models.
@@ -1394,14 +1574,22 @@ pub(super) fn solve(
     p: &Procedure,
     ws: &mut JointWorkspace,
 ) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
-    let sol = run_joint(p, ws, false, p.cfg.iterations)?;
+    let sol = run_joint(p, Some(ws), false, p.cfg.iterations)?;
+    Ok(output(p, &sol))
+}
+
+/// [`solve`] with a workspace of its own on the stack.
+pub(super) fn solve_on_stack(
+    p: &Procedure,
+) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
+    let sol = run_joint(p, None, false, p.cfg.iterations)?;
     Ok(output(p, &sol))
 }
 
 /// The Cramér–Rao bound of the procedure's design: the joint problem on the readings fed
 /// (noise-free, at the true attitudes), weighted by the noise model alone.
 pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, ProcedureError> {
-    let sol = run_joint(p, ws, true, 1)?;
+    let sol = run_joint(p, Some(ws), true, 1)?;
     Ok(output(p, &sol).1.bound)
 }
 
@@ -1591,15 +1779,15 @@ mod tests {
     }
 
     /// A small deterministic normal generator (xorshift64* + Box–Muller) for the tests.
-    struct Normal(u64, Option<f64>);
+    pub(super) struct Normal(pub u64, pub Option<f64>);
     impl Normal {
-        fn uniform(&mut self) -> f64 {
+        pub fn uniform(&mut self) -> f64 {
             self.0 ^= self.0 >> 12;
             self.0 ^= self.0 << 25;
             self.0 ^= self.0 >> 27;
             ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
         }
-        fn next(&mut self) -> f64 {
+        pub fn next(&mut self) -> f64 {
             if let Some(x) = self.1.take() {
                 return x;
             }
@@ -1609,10 +1797,10 @@ mod tests {
             self.1 = Some(r * t.sin());
             r * t.cos()
         }
-        fn v3(&mut self, s: f64) -> Vector3<f64> {
+        pub fn v3(&mut self, s: f64) -> Vector3<f64> {
             Vector3::new(self.next() * s, self.next() * s, self.next() * s)
         }
-        fn m3_off(&mut self, s: f64) -> Matrix3<f64> {
+        pub fn m3_off(&mut self, s: f64) -> Matrix3<f64> {
             let mut m = Matrix3::zeros();
             for (i, j) in OFF_DIAGONAL {
                 m[(i, j)] = self.next() * s;

@@ -1001,7 +1001,10 @@ impl Procedure {
         }
         // The joint workspace (~120 kB) only where a joint solve runs: zeroing it would cost
         // the `Paper` model more than its own solve.
-        if self.cfg.model == ObservationModel::Joint || self.cfg.report_crlb {
+        if self.cfg.model == ObservationModel::Joint {
+            let (out, extra) = joint::solve_on_stack(self)?;
+            self.joint_alignment(out, extra)
+        } else if self.cfg.report_crlb {
             let mut ws = JointWorkspace::new();
             self.finish_in(&mut ws)
         } else {
