@@ -389,49 +389,89 @@ fn turn_prior_cov(t: &super::TablePrior, l: &Layout, m: usize, n: usize) -> f64 
     c
 }
 
-/// Row-major scratch of the solve, for P positions, K unknowns of which g are global and n_l
-/// local ([`blocks::Partition`]): `n` ≥ g·K (the global block g × g, then the local rows'
-/// couplings n_l × g), `h` ≥ max(P·(6g + n_l), g²) (each axis's rows over the positions,
-/// whitened in place; after the last pass, L_g⁻¹), `y` ≥ 6P, `r` ≥ 6P² (the noise factors
-/// of the six axes).
+/// Scratch of the solve, for P positions, K unknowns of which g are global and n_l local
+/// ([`blocks::Partition`]): `n` ≥ g·K (row-major: the global block g × g, then the locals'
+/// couplings n_l × g), `h` ≥ max(P·(6g + 6 + n_l), g²) (the rows and residuals of each
+/// triad by columns over the positions, whitened in place; after the last pass, L_g⁻¹),
+/// `r` ≥ 6P² (the noise factors of the six axes).
 pub(crate) struct Scratch<'s> {
     pub n: &'s mut [f64],
     pub h: &'s mut [f64],
-    pub y: &'s mut [f64],
     pub r: &'s mut [f64],
 }
 
 impl Scratch<'_> {
     /// Whether it holds the problem of `np` positions and partition `part`.
     fn fits(&self, np: usize, part: &Partition) -> bool {
-        fits(self.n.len(), self.h.len(), np, part)
+        fits([self.n.len(), self.h.len(), self.r.len()], np, part)
     }
 }
 
-/// Whether buffers of `n` and `h` values (and the fixed `y`, `r`) hold the problem.
-fn fits(n: usize, h: usize, np: usize, part: &Partition) -> bool {
+/// Whether buffers of `[n, h, r]` values hold the problem.
+fn fits([n, h, r]: [usize; 3], np: usize, part: &Partition) -> bool {
     let (g, k) = (part.g, part.g + part.nl);
-    np <= MAX_FIXED_POSITIONS && n >= g * k && h >= (np * (6 * g + part.nl)).max(g * g)
+    let (rows, cols) = triad_layout(np, part);
+    // One triad's values by columns after the rows.
+    let by_cols = (rows[1] - rows[0]).max(rows[2] - rows[1]);
+    np <= MAX_FIXED_POSITIONS && n >= g * k && h >= (cols + by_cols).max(g * g) && r >= 6 * np * np
+}
+
+/// Where the triads' rows go in `h`: triad t's P rows in `rows[t]..rows[t + 1]`, the
+/// columns of one triad from the second value on.
+fn triad_layout(np: usize, part: &Partition) -> ([usize; 3], usize) {
+    let mut rows = [0usize; 3];
+    for t in 0..2 {
+        let locals = part.off[3 * t + 3] - part.off[3 * t];
+        rows[t + 1] = rows[t] + np * (3 * part.g + 3 + locals);
+    }
+    (rows, rows[2])
+}
+
+/// `m` (rows × cols, row-major) into `out` by columns (cols × rows).
+fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut [f64]) {
+    for (j, row) in m.chunks_exact(cols).take(rows).enumerate() {
+        for (q, &x) in row.iter().enumerate() {
+            out[q * rows + j] = x;
+        }
+    }
+}
+
+/// `M ← L⁻¹ M` over the positions (the rows of `m`, `v` values each) for the noise factor `l`
+/// (P × P, row-major; only its diagonal when `diagonal`).
+#[inline(never)]
+fn whiten_rows(m: &mut [f64], v: usize, l: &[f64], np: usize, diagonal: bool) {
+    for j in 0..np {
+        let (head, tail) = m.split_at_mut(j * v);
+        let row = &mut tail[..v];
+        if !diagonal {
+            for (mm, &lm) in l[j * np..j * np + j].iter().enumerate() {
+                if lm != 0.0 {
+                    for (x, z) in row.iter_mut().zip(&head[mm * v..(mm + 1) * v]) {
+                        *x -= lm * z;
+                    }
+                }
+            }
+        }
+        let inv = 1.0 / l[j * np + j];
+        row.iter_mut().for_each(|x| *x *= inv);
+    }
 }
 
 /// Fixed-size buffers of a [`Scratch`].
-struct Buffers<const N: usize, const H: usize> {
+struct Buffers<const N: usize, const H: usize, const R: usize> {
     n: [f64; N],
     h: [f64; H],
-    y: [f64; 6 * MAX_FIXED_POSITIONS],
-    r: [f64; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+    r: [f64; R],
 }
 
-impl<const N: usize, const H: usize> Buffers<N, H> {
-    const N: usize = N;
-    const H: usize = H;
+impl<const N: usize, const H: usize, const R: usize> Buffers<N, H, R> {
+    const SIZES: [usize; 3] = [N, H, R];
 
     const fn new() -> Self {
         Buffers {
             n: [0.0; N],
             h: [0.0; H],
-            y: [0.0; 6 * MAX_FIXED_POSITIONS],
-            r: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+            r: [0.0; R],
         }
     }
 
@@ -439,19 +479,27 @@ impl<const N: usize, const H: usize> Buffers<N, H> {
         Scratch {
             n: &mut self.n,
             h: &mut self.h,
-            y: &mut self.y,
             r: &mut self.r,
         }
     }
 }
 
 /// The buffers of a [`JointWorkspace`]: any problem of the fixed-size path.
-type FullBuffers = Buffers<{ MAX_UNKNOWNS * MAX_UNKNOWNS }, { 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS }>;
+type FullBuffers = Buffers<
+    { MAX_UNKNOWNS * MAX_UNKNOWNS },
+    FULL_H,
+    { 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS },
+>;
 
-/// Buffers for the common problems (commanded turns, up to three series), which
-/// [`crate::procedure::Procedure::finish`] puts on its stack: zeroing the full workspace
-/// (120 kB) would cost more than the solve.
-type CompactBuffers = Buffers<1024, 2048>;
+/// `h` of any problem of the fixed-size path: P·(2·(3g + 3) + n_l) rows and one triad's
+/// P·(3g + 3 + 3·7) by columns, with g + n_l ≤ K (largest at g = K).
+const FULL_H: usize = MAX_FIXED_POSITIONS * (9 * MAX_UNKNOWNS + 6 + 3 + 21);
+
+/// Buffers for the common problems, which [`crate::procedure::Procedure::finish`] puts on its
+/// stack (zeroing the full workspace would cost a good part of the solve): commanded turns in
+/// two series (26 kB), and in three (44 kB).
+type SmallBuffers = Buffers<640, 2048, 600>;
+type MediumBuffers = Buffers<1024, 3072, 1350>;
 
 /// The fixed-size scratch of the allocation-free path (about 120 kB):
 /// [`crate::procedure::Procedure::finish_in`] takes one the caller owns (reuse one across
@@ -781,52 +829,34 @@ impl Problem<'_, '_> {
         }
     }
 
-    /// The row of sensor axis `axis` (0..3 gyro, 3..6 accel) with Jacobian `a` (3 × g) into
-    /// `out` (scaled units): the g global unknowns, then the axis's locals.
-    fn row(
+    /// The rows of triad `t` (gyros 0, accelerometers 1) at one position with Jacobian `a`
+    /// (3 × g) into `out` (scaled units; see [`solve_problem`] for the order), except the
+    /// residuals.
+    fn triad_row(
         &self,
         part: &Partition,
-        axis: usize,
+        t: usize,
         lin: &Linearised,
         a: &[[f64; MAX_UNKNOWNS]; 3],
         out: &mut [f64],
     ) {
-        let l = self.layout;
         let g = part.g;
-        let (m, bslot, kslot, v) = if axis < 3 {
-            (&lin.gyro, BG + axis, KG + 3 * axis, &lin.cw)
+        let (m, v) = if t == 0 {
+            (&lin.gyro, &lin.cw)
         } else {
-            (&lin.accel, BA + axis - 3, KA + 3 * (axis - 3), &lin.cg)
+            (&lin.accel, &lin.cg)
         };
-        let ax = axis % 3;
-        let (m0, m1, m2) = (m[(ax, 0)], m[(ax, 1)], m[(ax, 2)]);
-        for (cc, o) in out[..g].iter_mut().enumerate() {
-            *o = m0 * a[0][cc] + m1 * a[1][cc] + m2 * a[2][cc];
-        }
-        out[g..].iter_mut().for_each(|x| *x = 0.0);
-        // A sensor column's place in the row: global, or among this axis's locals.
-        let off = part.off[axis];
-        let place = |cc: usize| {
-            let s = part.sidx[cc];
-            if s < g {
-                s
-            } else {
-                s - off
-            }
-        };
-        if let Some(cc) = l.slot_col[bslot] {
-            out[place(cc)] += l.unit[cc];
-        }
-        for jj in 0..3 {
-            if let Some(cc) = l.slot_col[kslot + jj] {
-                out[place(cc)] += v[jj] * l.unit[cc];
+        for (cc, o) in out[..3 * g].chunks_exact_mut(3).enumerate() {
+            let (a0, a1, a2) = (a[0][cc], a[1][cc], a[2][cc]);
+            for (i, x) in o.iter_mut().enumerate() {
+                *x = m[(i, 0)] * a0 + m[(i, 1)] * a1 + m[(i, 2)] * a2;
             }
         }
-        if axis < 3 {
-            for jj in 0..3 {
-                if let Some(cc) = l.slot_col[GS + 3 * axis + jj] {
-                    out[place(cc)] += lin.cg[jj] * l.unit[cc];
-                }
+        out[3 * g + 3..].iter_mut().for_each(|x| *x = 0.0);
+        let f = [1.0, v[0], v[1], v[2], lin.cg[0], lin.cg[1], lin.cg[2]];
+        for axis in 3 * t..3 * t + 3 {
+            for term in &part.terms[axis][..part.n_terms[axis]] {
+                out[term.at] += f[term.factor] * term.unit;
             }
         }
     }
@@ -1084,8 +1114,7 @@ fn solve_problem(
         series: None,
         source,
     };
-    if np > MAX_FIXED_POSITIONS || !sc.fits(np, part) || sc.y.len() < 6 * np || sc.r.len() < 6 * np * np
-    {
+    if np > MAX_FIXED_POSITIONS || !sc.fits(np, part) || sc.r.len() < 6 * np * np {
         return Err(ProcedureError::TooManyUnknowns {
             needed: np.max(k),
             max: MAX_UNKNOWNS,
@@ -1107,6 +1136,7 @@ fn solve_problem(
     // axes of a triad share one covariance when the white noise comes from the model (not
     // from each axis's standard error): factor it once.
     let mut diagonal = [true; 6];
+    let mut shared = [false; 2];
     let mut slow = [0.0f64; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS];
     let pp = np * np;
     for axis in 0..6 {
@@ -1119,6 +1149,7 @@ fn solve_problem(
             let first = axis - axis % 3;
             sc.r.copy_within(first * pp..(first + 1) * pp, axis * pp);
             diagonal[axis] = diagonal[first];
+            shared[axis / 3] = true;
             continue;
         }
         let r = &mut sc.r[axis * pp..(axis + 1) * pp];
@@ -1143,16 +1174,14 @@ fn solve_problem(
     // The inverse of the commanded turns' prior block (once).
     let mut turn_inv = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
     let nt = turn_block_inverse(pb.cfg, l, &mut turn_inv)?;
-    // Each axis's rows: P rows of g + (its locals) values, one axis after the other.
-    let mut base = [0usize; 7];
-    for a in 0..6 {
-        base[a + 1] = base[a] + np * (g + part.len(a));
-    }
+    // Each triad's rows: P rows (one per position) of V_t values — every global unknown for
+    // the three axes (index 3·column + axis), the three residuals, each axis's locals — and
+    // after both triads, room for one triad's values by columns (V_t columns of P values).
+    let (rows, cols) = triad_layout(np, part);
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
     let mut dx = [0.0f64; MAX_UNKNOWNS];
     let mut nll = [0.0f64; LOCAL_STORE];
     let mut cond = f64::NAN;
-    let mut nz = [0usize; MAX_UNKNOWNS];
     for pass in 0..iterations.max(1) {
         let (ngg, nlg) = sc.n[..g * k].split_at_mut(g * g);
         ngg.iter_mut().for_each(|x| *x = 0.0);
@@ -1162,7 +1191,7 @@ fn solve_problem(
         // One walk: the rows and residuals of every position, and the measured turns' ties
         // to the commanded ones straight into the global block.
         {
-            let (h, y) = (&mut *sc.h, &mut *sc.y);
+            let h = &mut *sc.h;
             let mut fu = Fusion {
                 ngg: &mut *ngg,
                 rhs: &mut rhs[..g],
@@ -1173,79 +1202,44 @@ fn solve_problem(
                 let wp = (Matrix3::identity() + nom.kg) * lin.cw + nom.bg + nom.gs * lin.cg;
                 let fp = (Matrix3::identity() + nom.ka) * lin.cg + nom.ba;
                 let rd = pb.position(j).reading;
-                for axis in 0..6 {
-                    let w = g + part.len(axis);
-                    y[axis * np + j] = if axis < 3 {
-                        rd.rate_rad_s[axis] - wp[axis]
-                    } else {
-                        rd.specific_force_m_s2[axis - 3] - fp[axis - 3]
-                    };
-                    let at = base[axis] + j * w;
-                    pb.row(part, axis, &lin, a, &mut h[at..at + w]);
+                for (t, residual) in [rd.rate_rad_s - wp, rd.specific_force_m_s2 - fp]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let v = (rows[t + 1] - rows[t]) / np;
+                    let out = &mut h[rows[t] + j * v..rows[t] + (j + 1) * v];
+                    pb.triad_row(part, t, &lin, a, out);
+                    out[3 * g..3 * g + 3].copy_from_slice(residual.as_slice());
                 }
             });
         }
-        // Whitening over the positions of each axis, and its rows into the blocks.
-        for (axis, &diag) in diagonal.iter().enumerate() {
-            let r = &sc.r[axis * pp..(axis + 1) * pp];
-            let w = g + part.len(axis);
-            let off = part.off[axis];
-            let rows = &mut sc.h[base[axis]..base[axis + 1]];
-            let y = &mut sc.y[axis * np..(axis + 1) * np];
-            for j in 0..np {
-                let (head, tail) = rows.split_at_mut(j * w);
-                let hr = &mut tail[..w];
-                if !diag {
-                    // Forward substitution over the positions of this axis.
-                    for m in 0..j {
-                        let lm = r[j * np + m];
-                        if lm != 0.0 {
-                            let zm = &head[m * w..(m + 1) * w];
-                            for (x, z) in hr.iter_mut().zip(zm) {
-                                *x -= lm * z;
-                            }
-                            y[j] -= lm * y[m];
-                        }
-                    }
-                }
-                let inv = 1.0 / r[j * np + j];
-                let mut nnz = 0;
-                let mut ng = 0;
-                for (c, x) in hr.iter_mut().enumerate() {
-                    *x *= inv;
-                    if *x != 0.0 {
-                        nz[nnz] = c;
-                        nnz += 1;
-                        if c < g {
-                            ng = nnz;
-                        }
-                    }
-                }
-                y[j] *= inv;
-                let yr = y[j];
-                let (nzg, nzl) = nz[..nnz].split_at(ng);
-                for (ia, &ca) in nzg.iter().enumerate() {
-                    let za = hr[ca];
-                    rhs[ca] += za * yr;
-                    let row = &mut ngg[ca * g..];
-                    for &cb in &nzg[..=ia] {
-                        row[cb] += za * hr[cb];
-                    }
-                }
-                for (ia, &ca) in nzl.iter().enumerate() {
-                    let za = hr[ca];
-                    let li = ca - g;
-                    rhs[g + off + li] += za * yr;
-                    let row = &mut nlg[(off + li) * g..(off + li + 1) * g];
-                    for &cb in nzg {
-                        row[cb] += za * hr[cb];
-                    }
-                    let block = &mut nll[axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL..];
-                    for &cb in &nzl[..=ia] {
-                        block[cb - g] += za * hr[cb];
-                    }
+        // Whitening by the axes' noise factors (forward substitution over the positions),
+        // then each triad's columns into the blocks as dot products.
+        for t in 0..2 {
+            let v = (rows[t + 1] - rows[t]) / np.max(1);
+            let (head, tail) = sc.h.split_at_mut(cols);
+            let rm = &mut head[rows[t]..rows[t + 1]];
+            let cm = &mut tail[..v * np];
+            if shared[t] {
+                // One factor for the triad: whole rows at once, then by columns.
+                let r = &sc.r[3 * t * pp..(3 * t + 1) * pp];
+                whiten_rows(rm, v, r, np, diagonal[3 * t]);
+                transpose(rm, np, v, cm);
+            } else {
+                transpose(rm, np, v, cm);
+                for q in 0..v {
+                    // Column q belongs to axis q mod 3 among the globals and residuals, else
+                    // to the axis whose locals hold it.
+                    let axis = if q < 3 * g + 3 {
+                        3 * t + q % 3
+                    } else {
+                        local_axis(part, q - 3 * g - 3 + part.off[3 * t])
+                    };
+                    let r = &sc.r[axis * pp..(axis + 1) * pp];
+                    whiten(&mut cm[q * np..(q + 1) * np], r, np, diagonal[axis]);
                 }
             }
+            accumulate_triad(part, t, np, cm, ngg, nlg, &mut nll, &mut rhs);
         }
         // Priors: the diagonal ones, the commanded turns' dense block; their gradient terms
         // −P₀⁻¹ x̂ act on the totals, not the increments.
@@ -1358,6 +1352,74 @@ fn solve_problem(
         unknowns: k,
         condition_number: cond,
     })
+}
+
+/// One triad's whitened columns (`region`, by columns over the positions: see
+/// [`solve_problem`]) into the blocks and the gradient (solver order), as dot products: the
+/// global columns over the three axes at once.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn accumulate_triad(
+    part: &Partition,
+    t: usize,
+    np: usize,
+    region: &[f64],
+    ngg: &mut [f64],
+    nlg: &mut [f64],
+    nll: &mut [f64; LOCAL_STORE],
+    rhs: &mut [f64; MAX_UNKNOWNS],
+) {
+    let g = part.g;
+    let col = |cc: usize| &region[cc * 3 * np..(cc + 1) * 3 * np];
+    let yt = col(g);
+    for ca in 0..g {
+        let u = col(ca);
+        rhs[ca] += dot(u, yt);
+        for (cb, x) in ngg[ca * g..ca * g + ca + 1].iter_mut().enumerate() {
+            *x += dot(u, col(cb));
+        }
+    }
+    for i in 0..3 {
+        let axis = 3 * t + i;
+        let off = part.off[axis];
+        let lb = (3 * g + 3 + off - part.off[3 * t]) * np;
+        let loc = |li: usize| &region[lb + li * np..lb + (li + 1) * np];
+        let (lo, hi) = (i * np, (i + 1) * np);
+        let yi = &yt[lo..hi];
+        for li in 0..part.len(axis) {
+            let u = loc(li);
+            rhs[g + off + li] += dot(u, yi);
+            for (cb, x) in nlg[(off + li) * g..(off + li + 1) * g]
+                .iter_mut()
+                .enumerate()
+            {
+                *x += dot(u, &col(cb)[lo..hi]);
+            }
+            let at = axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL;
+            for (lb2, x) in nll[at..at + li + 1].iter_mut().enumerate() {
+                *x += dot(u, loc(lb2));
+            }
+        }
+    }
+}
+
+/// `x ← L⁻¹ x` over the positions for the noise factor `l` (P × P, row-major; only its
+/// diagonal when `diagonal`).
+#[inline(never)]
+fn whiten(x: &mut [f64], l: &[f64], np: usize, diagonal: bool) {
+    if diagonal {
+        for (j, xj) in x.iter_mut().enumerate() {
+            *xj *= 1.0 / l[j * np + j];
+        }
+    } else {
+        // Leading zeros stay zero (a turn's column before the turn): start at the first
+        // nonzero.
+        let first = x.iter().position(|v| *v != 0.0).unwrap_or(np);
+        for j in first..np {
+            let s = x[j] - dot(&l[j * np + first..j * np + j], &x[first..j]);
+            x[j] = s * (1.0 / l[j * np + j]);
+        }
+    }
 }
 
 /// The axis whose locals include local index `li`.
@@ -1499,8 +1561,12 @@ fn run_joint(
         let part = Partition::new(pb.layout, gyro_local);
         match ws {
             Some(ws) => solve_problem(pb, &part, c0, free_c, iterations, &mut ws.scratch()),
-            None if fits(CompactBuffers::N, CompactBuffers::H, pb.np, &part) => {
-                let mut b = CompactBuffers::new();
+            None if fits(SmallBuffers::SIZES, pb.np, &part) => {
+                let mut b = SmallBuffers::new();
+                solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
+            }
+            None if fits(MediumBuffers::SIZES, pb.np, &part) => {
+                let mut b = MediumBuffers::new();
                 solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
             }
             None => solve_in_full(pb, &part, c0, free_c, iterations),

@@ -38,6 +38,22 @@ pub(super) struct Partition {
     pub col: [usize; MAX_UNKNOWNS],
     /// Axis a's locals are solver indices `g + off[a] .. g + off[a + 1]`.
     pub off: [usize; 7],
+    /// The sensor parameters in each axis's row: `terms[a][..n_terms[a]]`.
+    pub terms: [[SensorTerm; MAX_LOCAL]; 6],
+    pub n_terms: [usize; 6],
+}
+
+/// A sensor parameter's entry in the rows of one axis: `unit × factor` at `at`.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct SensorTerm {
+    /// Index in the triad's row (see `solve_problem`: global unknown c of axis i at 3c + i,
+    /// the three residuals, then the triad's locals in order).
+    pub at: usize,
+    /// SI per scaled unit of the parameter.
+    pub unit: f64,
+    /// Its factor: 0 for 1 (a bias), 1 + j for the j-th component of Ĉω_n (gyro) or Ĉg_n
+    /// (accelerometer) (a row of K), 4 + j for the j-th of Ĉg_n (a row of G).
+    pub factor: usize,
 }
 
 impl Partition {
@@ -47,6 +63,8 @@ impl Partition {
         let k = l.k;
         let mut is_local = [false; MAX_UNKNOWNS];
         let mut local_slots = [[None; MAX_LOCAL]; 6];
+        // Every axis's sensor slots, in the order of the row's terms.
+        let mut axis_slots = [[usize::MAX; MAX_LOCAL]; 6];
         for i in 0..3 {
             let gyro = [
                 BG + i,
@@ -58,6 +76,8 @@ impl Partition {
                 GS + 3 * i + 2,
             ];
             let accel = [BA + i, KA + 3 * i, KA + 3 * i + 1, KA + 3 * i + 2];
+            axis_slots[i] = gyro;
+            axis_slots[3 + i][..4].copy_from_slice(&accel);
             if gyro_local {
                 for (m, s) in gyro.into_iter().enumerate() {
                     local_slots[i][m] = l.slot_col[s];
@@ -76,6 +96,8 @@ impl Partition {
             sidx: [0; MAX_UNKNOWNS],
             col: [0; MAX_UNKNOWNS],
             off: [0; 7],
+            terms: [[SensorTerm::default(); MAX_LOCAL]; 6],
+            n_terms: [0; 6],
         };
         for c in (0..k).filter(|&c| !is_local[c]) {
             p.sidx[c] = p.g;
@@ -91,6 +113,26 @@ impl Partition {
             }
         }
         p.off[6] = p.nl;
+        for (a, slots) in axis_slots.iter().enumerate() {
+            for (factor, &slot) in slots.iter().enumerate() {
+                if let Some(c) = l.slot_col.get(slot).copied().flatten() {
+                    let s = p.sidx[c];
+                    // The triad's row: globals interleaved by axis, the residuals, then
+                    // the triad's locals.
+                    let t = a / 3;
+                    p.terms[a][p.n_terms[a]] = SensorTerm {
+                        at: if s < p.g {
+                            3 * s + a % 3
+                        } else {
+                            3 * p.g + 3 + s - p.g - p.off[3 * t]
+                        },
+                        unit: l.unit[c],
+                        factor,
+                    };
+                    p.n_terms[a] += 1;
+                }
+            }
+        }
         p
     }
 

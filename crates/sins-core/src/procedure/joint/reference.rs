@@ -229,7 +229,6 @@ impl Problem<'_, '_> {
         }
     }
 
-
     /// The row of sensor axis `axis` (0..3 gyro, 3..6 accel) at attitude `c` with Jacobian `a`
     /// into `out[..K]` (scaled units).
     fn row_dense(
@@ -363,7 +362,7 @@ pub(super) fn solve_problem_dense(
         {
             let (h, y) = (&mut *sc.h, &mut *sc.y);
             let mut fu = Fusion {
-                n: &mut *sc.n,
+                n: &mut sc.n,
                 rhs: &mut rhs,
                 assemble: true,
             };
@@ -639,7 +638,11 @@ mod tests {
         let (dwell, turn_s): (f64, f64) = (60.0, 3.0);
         let mut t = 0.0;
         let series = [Series::One, Series::Two, Series::Three];
-        for (k, s) in series.into_iter().take(if cfg.series3 { 3 } else { 2 }).enumerate() {
+        for (k, s) in series
+            .into_iter()
+            .take(if cfg.series3 { 3 } else { 2 })
+            .enumerate()
+        {
             for i in 0..=cfg.n_turns {
                 let mut turn = None;
                 if k > 0 || i > 0 {
@@ -742,7 +745,7 @@ mod tests {
     /// unknowns.
     #[test]
     fn block_solver_matches_dense_reference() {
-        let mut rng = Normal(0x5eed_0f_b10c_5u64, None);
+        let mut rng = Normal(0x05ee_d0fb_10c5_u64, None);
         let mut ws = JointWorkspace::new();
         let (mut measured, mut tight) = (0, 0);
         let designs = 60;
