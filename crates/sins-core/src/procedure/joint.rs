@@ -444,11 +444,21 @@ fn whiten_rows(m: &mut [f64], v: usize, l: &[f64], np: usize, diagonal: bool) {
         let (head, tail) = m.split_at_mut(j * v);
         let row = &mut tail[..v];
         if !diagonal {
-            for (mm, &lm) in l[j * np..j * np + j].iter().enumerate() {
-                if lm != 0.0 {
-                    for (x, z) in row.iter_mut().zip(&head[mm * v..(mm + 1) * v]) {
-                        *x -= lm * z;
-                    }
+            // Two earlier rows per sweep over this one (half the loads and stores of it).
+            let lj = &l[j * np..j * np + j];
+            let mut pairs = lj.chunks_exact(2);
+            for (q, lp) in (&mut pairs).enumerate() {
+                let (l0, l1) = (lp[0], lp[1]);
+                let z0 = &head[2 * q * v..(2 * q + 1) * v];
+                let z1 = &head[(2 * q + 1) * v..(2 * q + 2) * v];
+                for ((x, a), b) in row.iter_mut().zip(z0).zip(z1) {
+                    *x -= l0 * a + l1 * b;
+                }
+            }
+            if let [lm] = pairs.remainder() {
+                let z = &head[(j - 1) * v..j * v];
+                for (x, a) in row.iter_mut().zip(z) {
+                    *x -= lm * a;
                 }
             }
         }
@@ -1370,34 +1380,33 @@ fn accumulate_triad(
     rhs: &mut [f64; MAX_UNKNOWNS],
 ) {
     let g = part.g;
-    let col = |cc: usize| &region[cc * 3 * np..(cc + 1) * 3 * np];
-    let yt = col(g);
-    for ca in 0..g {
-        let u = col(ca);
+    let n3 = 3 * np;
+    let (globals, rest) = region.split_at(g * n3);
+    let (yt, locals) = rest.split_at(n3);
+    for (ca, u) in globals.chunks_exact(n3).enumerate() {
         rhs[ca] += dot(u, yt);
-        for (cb, x) in ngg[ca * g..ca * g + ca + 1].iter_mut().enumerate() {
-            *x += dot(u, col(cb));
+        let row = &mut ngg[ca * g..ca * g + ca + 1];
+        for (x, v) in row.iter_mut().zip(globals.chunks_exact(n3)) {
+            *x += dot(u, v);
         }
     }
+    let mut lb = 0;
     for i in 0..3 {
         let axis = 3 * t + i;
-        let off = part.off[axis];
-        let lb = (3 * g + 3 + off - part.off[3 * t]) * np;
-        let loc = |li: usize| &region[lb + li * np..lb + (li + 1) * np];
+        let (off, la) = (part.off[axis], part.len(axis));
         let (lo, hi) = (i * np, (i + 1) * np);
         let yi = &yt[lo..hi];
-        for li in 0..part.len(axis) {
-            let u = loc(li);
+        let mine = &locals[lb * np..(lb + la) * np];
+        lb += la;
+        for (li, u) in mine.chunks_exact(np).enumerate() {
             rhs[g + off + li] += dot(u, yi);
-            for (cb, x) in nlg[(off + li) * g..(off + li + 1) * g]
-                .iter_mut()
-                .enumerate()
-            {
-                *x += dot(u, &col(cb)[lo..hi]);
+            let cpl = &mut nlg[(off + li) * g..(off + li + 1) * g];
+            for (x, v) in cpl.iter_mut().zip(globals.chunks_exact(n3)) {
+                *x += dot(u, &v[lo..hi]);
             }
             let at = axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL;
-            for (lb2, x) in nll[at..at + li + 1].iter_mut().enumerate() {
-                *x += dot(u, loc(lb2));
+            for (x, v) in nll[at..at + li + 1].iter_mut().zip(mine.chunks_exact(np)) {
+                *x += dot(u, v);
             }
         }
     }
