@@ -47,11 +47,19 @@
 //! a scale error all of them).
 //!
 //! # Solution
-//! Gauss–Newton on the normal equations in scaled units: the first pass assembles and factors
-//! `N = Hᵀ R⁻¹ H + P₀⁻¹` (Cholesky); later passes re-evaluate the residuals and the gradient at
-//! the new linearisation point with the same factor (iterative refinement: from the two-vector
-//! start, |Φ| ≈ 10⁻³, each pass gains about three digits). The covariance is `N⁻¹`: with the
-//! noise model of the data it is the Cramér–Rao bound of the linearised model.
+//! Gauss–Newton on the normal equations in scaled units, `N = Hᵀ R⁻¹ H + P₀⁻¹`, assembled and
+//! factored (Cholesky) at every pass's linearisation point; it stops after a pass whose step is
+//! below 10⁻⁵ of every unknown's unit (from the second pass on), or after
+//! `ProcedureConfig::iterations`. The covariance is `N⁻¹` at the last point: with the noise
+//! model of the data it is the Cramér–Rao bound of the linearised model.
+//!
+//! The solve uses the problem's structure ([`blocks`]): a sensor axis's own parameters enter
+//! only that axis's readings, so N is block-arrowhead and their blocks are eliminated by a
+//! Schur complement onto the attitude and turn unknowns; the chain's Jacobian is carried over
+//! those global unknowns only; each triad's rows are whitened together when its three axes
+//! share one noise covariance (white noise from the model), and enter N as dot products over
+//! the positions. The dense solve it replaced is kept as the tests' reference
+//! (`joint::reference`, agreement to 10⁻⁹ on random designs).
 //!
 //! # Bias definition
 //! `b_g`, `b_a` are the constant (turn-on) biases; the Gauss–Markov and random-walk terms are
@@ -511,7 +519,7 @@ const FULL_H: usize = MAX_FIXED_POSITIONS * (9 * MAX_UNKNOWNS + 6 + 3 + 21);
 type SmallBuffers = Buffers<640, 2048, 600>;
 type MediumBuffers = Buffers<1024, 3072, 1350>;
 
-/// The fixed-size scratch of the allocation-free path (about 120 kB):
+/// The fixed-size scratch of the allocation-free path (about 150 kB):
 /// [`crate::procedure::Procedure::finish_in`] takes one the caller owns (reuse one across
 /// runs); [`crate::procedure::Procedure::finish`] keeps a smaller one on its stack when the
 /// problem fits it, else one of these.
@@ -616,6 +624,7 @@ impl Problem<'_, '_> {
         part: &Partition,
         with_jacobian: bool,
         mut fusion: Option<&mut Fusion<'_>>,
+        a: &mut [[f64; MAX_UNKNOWNS]; 3],
         mut visit: impl FnMut(usize, &Matrix3<f64>, &[[f64; MAX_UNKNOWNS]; 3]),
     ) {
         let cfg = self.cfg;
@@ -624,7 +633,6 @@ impl Problem<'_, '_> {
         let si = &part.sidx;
         let q = cfg.q_sensor_from_platform;
         let w_n = self.w_n;
-        let mut a = [[0.0f64; MAX_UNKNOWNS]; 3];
         let mut c = nom.c0;
         for j in 0..self.np {
             let pj = self.position(j);
@@ -704,7 +712,7 @@ impl Problem<'_, '_> {
                         if let (Some(fu), Some((axis, angle))) = (fusion.as_deref_mut(), commanded)
                         {
                             let wt = -skew(&(w_n * turn.duration_s));
-                            self.fuse(fu, g, &c, &c_next, &et, &d, &a, &wt, axis, angle);
+                            self.fuse(fu, g, &c, &c_next, &et, &d, a, &wt, axis, angle);
                         }
                         for cc in 0..g {
                             let v = Vector3::new(
@@ -739,7 +747,7 @@ impl Problem<'_, '_> {
                     }
                 }
             }
-            visit(j, &c, &a);
+            visit(j, &c, a);
         }
     }
 
@@ -1191,6 +1199,8 @@ fn solve_problem(
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
     let mut dx = [0.0f64; MAX_UNKNOWNS];
     let mut nll = [0.0f64; LOCAL_STORE];
+    // The chain's Jacobian, one storage for every walk.
+    let mut chain = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut cond = f64::NAN;
     for pass in 0..iterations.max(1) {
         let (ngg, nlg) = sc.n[..g * k].split_at_mut(g * g);
@@ -1207,7 +1217,7 @@ fn solve_problem(
                 rhs: &mut rhs[..g],
                 assemble: true,
             };
-            pb.walk(&nom, part, true, Some(&mut fu), |j, c, a| {
+            pb.walk(&nom, part, true, Some(&mut fu), &mut chain, |j, c, a| {
                 let lin = pb.linearised(&nom, c);
                 let wp = (Matrix3::identity() + nom.kg) * lin.cw + nom.bg + nom.gs * lin.cg;
                 let fp = (Matrix3::identity() + nom.ka) * lin.cg + nom.ba;
@@ -1304,7 +1314,7 @@ fn solve_problem(
     let mut c_last = nom.c0;
     let mut c_series0 = [Matrix3::identity(); 3];
     let mut sums = [(0.0f64, 0.0f64, 0usize); 3];
-    pb.walk(&nom, part, true, None, |j, c, a| {
+    pb.walk(&nom, part, true, None, &mut chain, |j, c, a| {
         let pj = pb.position(j);
         if pj.tag.index == 0 {
             c_series0[pj.tag.series.index()] = *c;
@@ -1315,7 +1325,9 @@ fn solve_problem(
         e.1 += (pj.reading.specific_force_m_s2 - fp).norm_squared();
         e.2 += 3;
         if j + 1 == np {
-            a_last = *a;
+            for (dst, src) in a_last.iter_mut().zip(a) {
+                dst[..g].copy_from_slice(&src[..g]);
+            }
             c_last = *c;
         }
     });

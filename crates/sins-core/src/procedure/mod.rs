@@ -999,8 +999,8 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
-        // The joint workspace (~120 kB) only where a joint solve runs: zeroing it would cost
-        // the `Paper` model more than its own solve.
+        // A joint workspace only where a joint solve runs (zeroing one would cost the `Paper`
+        // model more than its own solve); the joint model's own is sized for its problem.
         if self.cfg.model == ObservationModel::Joint {
             let (out, extra) = joint::solve_on_stack(self)?;
             self.joint_alignment(out, extra)
@@ -1024,7 +1024,7 @@ impl Procedure {
         self.final_alignment(out)
     }
 
-    /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 120 kB:
+    /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 150 kB:
     /// reuse one across runs, or keep it off a small stack).
     pub fn finish_in(&self, ws: &mut JointWorkspace) -> Result<Calibration, ProcedureError> {
         if let Some(missing) = self.next {

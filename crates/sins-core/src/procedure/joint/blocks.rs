@@ -252,6 +252,7 @@ pub(super) fn inverse_diagonal(
     for (c, pd) in pdiag.iter_mut().enumerate().take(g) {
         *pd = (c..g).map(|i| linv[i * g + c] * linv[i * g + c]).sum();
     }
+    let mut t = [0.0f64; MAX_UNKNOWNS];
     for a in 0..6 {
         let la = p.len(a);
         if la == 0 {
@@ -262,7 +263,7 @@ pub(super) fn inverse_diagonal(
         lower_inverse(s, la, MAX_LOCAL, &mut m);
         for i in 0..la {
             // t = W_aᵀ L_a⁻¹ e_i (g), then u = L_g⁻¹ t.
-            let mut t = [0.0f64; MAX_UNKNOWNS];
+            t[..g].iter_mut().for_each(|x| *x = 0.0);
             for mm in i..la {
                 let f = m[mm * MAX_LOCAL + i];
                 let wm = &nlg[(p.off[a] + mm) * g..(p.off[a] + mm + 1) * g];
@@ -270,7 +271,9 @@ pub(super) fn inverse_diagonal(
                     *x += w * f;
                 }
             }
-            let mut d: f64 = (i..la).map(|mm| m[mm * MAX_LOCAL + i].powi(2)).sum();
+            let mut d: f64 = (i..la)
+                .map(|mm| m[mm * MAX_LOCAL + i] * m[mm * MAX_LOCAL + i])
+                .sum();
             for r in 0..g {
                 let u = super::dot(&linv[r * g..r * g + r + 1], &t[..=r]);
                 d += u * u;
