@@ -654,10 +654,11 @@ impl Problem<'_, '_> {
                     col,
                 } => {
                     let eps = nom.link[j].x;
-                    let step = q * turn_matrix(axis, angle_rad + eps) * q.transpose();
+                    // Q ΔC(α + ε̂) Qᵀ: the turn about the sensor-axes vector a_s (Rodrigues).
+                    let a_s = q.column(axis).into_owned();
+                    let step = sensor_turn(&a_s, angle_rad + eps);
                     if with_jacobian {
                         if let Some(col) = col {
-                            let a_s = q.column(axis).into_owned();
                             let v = c.transpose() * a_s;
                             for i in 0..3 {
                                 a[i][si[col]] -= v[i] * l.unit[col];
@@ -838,12 +839,25 @@ impl Problem<'_, '_> {
     /// The readings' linearisation at attitude `c` ([`Linearised`]).
     fn linearised(&self, nom: &Nominal, c: &Matrix3<f64>) -> Linearised {
         let (w_n, g_n) = (self.w_n, self.g_n);
-        let i3 = Matrix3::identity();
+        // Ĉ [v×] row by row: row i is (Ĉ row i) × v.
+        let times_skew = |v: &Vector3<f64>| {
+            let mut m = Matrix3::zeros();
+            for i in 0..3 {
+                let r = Vector3::new(c[(i, 0)], c[(i, 1)], c[(i, 2)]).cross(v);
+                m.set_row(i, &r.transpose());
+            }
+            m
+        };
+        let (cw_x, cg_x) = (times_skew(&w_n), times_skew(&g_n));
+        let mut gyro = cw_x + nom.kg * cw_x;
+        if nom.gs != Matrix3::zeros() {
+            gyro += nom.gs * cg_x;
+        }
         Linearised {
             cw: c * w_n,
             cg: c * g_n,
-            gyro: -((i3 + nom.kg) * c * skew(&w_n) + nom.gs * c * skew(&g_n)),
-            accel: -((i3 + nom.ka) * c * skew(&g_n)),
+            gyro: -gyro,
+            accel: -(cg_x + nom.ka * cg_x),
         }
     }
 
@@ -1441,6 +1455,14 @@ fn whiten(x: &mut [f64], l: &[f64], np: usize, diagonal: bool) {
             x[j] = s * (1.0 / l[j * np + j]);
         }
     }
+}
+
+/// `Q ΔC(θ) Qᵀ` for the turn by θ about the unit vector `a` (sensor axes; `a` = Q's column
+/// of the platform axis): `cos θ I − sin θ [a×] + (1 − cos θ) a aᵀ`, the form of
+/// [`turn_matrix`] about any axis.
+fn sensor_turn(a: &Vector3<f64>, theta_rad: f64) -> Matrix3<f64> {
+    let (s, c) = (math::sin(theta_rad), math::cos(theta_rad));
+    Matrix3::identity() * c - skew(a) * s + a * a.transpose() * (1.0 - c)
 }
 
 /// The axis whose locals include local index `li`.
