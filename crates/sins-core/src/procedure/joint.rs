@@ -47,17 +47,31 @@
 //! a scale error all of them).
 //!
 //! # Solution
-//! Gauss–Newton on the normal equations in scaled units: the first pass assembles and factors
-//! `N = Hᵀ R⁻¹ H + P₀⁻¹` (Cholesky); later passes re-evaluate the residuals and the gradient at
-//! the new linearisation point with the same factor (iterative refinement: from the two-vector
-//! start, |Φ| ≈ 10⁻³, each pass gains about three digits). The covariance is `N⁻¹`: with the
-//! noise model of the data it is the Cramér–Rao bound of the linearised model.
+//! Gauss–Newton on the normal equations in scaled units, `N = Hᵀ R⁻¹ H + P₀⁻¹`, assembled and
+//! factored (Cholesky) at every pass's linearisation point; it stops after a pass whose step is
+//! below 10⁻⁵ of every unknown's unit (from the second pass on), or after
+//! `ProcedureConfig::iterations`. The covariance is `N⁻¹` at the last point: with the noise
+//! model of the data it is the Cramér–Rao bound of the linearised model.
+//!
+//! The solve uses the problem's structure ([`blocks`]): a sensor axis's own parameters enter
+//! only that axis's readings, so N is block-arrowhead and their blocks are eliminated by a
+//! Schur complement onto the attitude and turn unknowns; the chain's Jacobian is carried over
+//! those global unknowns only; each triad's rows are whitened together when its three axes
+//! share one noise covariance (white noise from the model), and enter N as dot products over
+//! the positions. The dense solve it replaced is kept as the tests' reference
+//! (`joint::reference`, agreement to 10⁻⁹ on random designs).
 //!
 //! # Bias definition
 //! `b_g`, `b_a` are the constant (turn-on) biases; the Gauss–Markov and random-walk terms are
 //! zero-mean noise around them (the random walk from 0 at the start of the first reading).
 
+mod blocks;
+#[cfg(test)]
+mod reference;
+
 use nalgebra::{Matrix3, Vector3};
+
+use blocks::{Partition, LOCAL_STORE, MAX_LOCAL};
 
 use super::priors::{Priors, TriadNoise};
 use super::{
@@ -383,25 +397,133 @@ fn turn_prior_cov(t: &super::TablePrior, l: &Layout, m: usize, n: usize) -> f64 
     c
 }
 
-/// Dense, row-major scratch of the solve. Sizes: `n` K×K, `h` max(6P×K, K×K) (the rows,
-/// whitened in place; after the last pass, L⁻¹), `y` 6P, `r` 6·P×P (the noise factors of
-/// the six axes).
+/// Scratch of the solve, for P positions, K unknowns of which g are global and n_l local
+/// ([`blocks::Partition`]): `n` ≥ g·K (row-major: the global block g × g, then the locals'
+/// couplings n_l × g), `h` ≥ max(P·(6g + 6 + n_l), g²) (the rows and residuals of each
+/// triad by columns over the positions, whitened in place; after the last pass, L_g⁻¹),
+/// `r` ≥ 6P² (the noise factors of the six axes).
 pub(crate) struct Scratch<'s> {
     pub n: &'s mut [f64],
     pub h: &'s mut [f64],
-    pub y: &'s mut [f64],
     pub r: &'s mut [f64],
 }
 
-/// The fixed-size scratch of the allocation-free path (about 120 kB): [`crate::procedure::
-/// Procedure::finish`] keeps one on its stack; [`crate::procedure::Procedure::finish_in`]
-/// takes one the caller owns.
-pub struct JointWorkspace {
-    n: [f64; MAX_UNKNOWNS * MAX_UNKNOWNS],
-    h: [f64; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
-    y: [f64; 6 * MAX_FIXED_POSITIONS],
-    r: [f64; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
+impl Scratch<'_> {
+    /// Whether it holds the problem of `np` positions and partition `part`.
+    fn fits(&self, np: usize, part: &Partition) -> bool {
+        fits([self.n.len(), self.h.len(), self.r.len()], np, part)
+    }
 }
+
+/// Whether buffers of `[n, h, r]` values hold the problem.
+fn fits([n, h, r]: [usize; 3], np: usize, part: &Partition) -> bool {
+    let (g, k) = (part.g, part.g + part.nl);
+    let (rows, cols) = triad_layout(np, part);
+    // One triad's values by columns after the rows.
+    let by_cols = (rows[1] - rows[0]).max(rows[2] - rows[1]);
+    np <= MAX_FIXED_POSITIONS && n >= g * k && h >= (cols + by_cols).max(g * g) && r >= 6 * np * np
+}
+
+/// Where the triads' rows go in `h`: triad t's P rows in `rows[t]..rows[t + 1]`, the
+/// columns of one triad from the second value on.
+fn triad_layout(np: usize, part: &Partition) -> ([usize; 3], usize) {
+    let mut rows = [0usize; 3];
+    for t in 0..2 {
+        let locals = part.off[3 * t + 3] - part.off[3 * t];
+        rows[t + 1] = rows[t] + np * (3 * part.g + 3 + locals);
+    }
+    (rows, rows[2])
+}
+
+/// `m` (rows × cols, row-major) into `out` by columns (cols × rows).
+fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut [f64]) {
+    for (j, row) in m.chunks_exact(cols).take(rows).enumerate() {
+        for (q, &x) in row.iter().enumerate() {
+            out[q * rows + j] = x;
+        }
+    }
+}
+
+/// `M ← L⁻¹ M` over the positions (the rows of `m`, `v` values each) for the noise factor `l`
+/// (P × P, row-major; only its diagonal when `diagonal`).
+#[inline(never)]
+fn whiten_rows(m: &mut [f64], v: usize, l: &[f64], np: usize, diagonal: bool) {
+    for j in 0..np {
+        let (head, tail) = m.split_at_mut(j * v);
+        let row = &mut tail[..v];
+        if !diagonal {
+            // Two earlier rows per sweep over this one (half the loads and stores of it).
+            let lj = &l[j * np..j * np + j];
+            let mut pairs = lj.chunks_exact(2);
+            for (q, lp) in (&mut pairs).enumerate() {
+                let (l0, l1) = (lp[0], lp[1]);
+                let z0 = &head[2 * q * v..(2 * q + 1) * v];
+                let z1 = &head[(2 * q + 1) * v..(2 * q + 2) * v];
+                for ((x, a), b) in row.iter_mut().zip(z0).zip(z1) {
+                    *x -= l0 * a + l1 * b;
+                }
+            }
+            if let [lm] = pairs.remainder() {
+                let z = &head[(j - 1) * v..j * v];
+                for (x, a) in row.iter_mut().zip(z) {
+                    *x -= lm * a;
+                }
+            }
+        }
+        let inv = 1.0 / l[j * np + j];
+        row.iter_mut().for_each(|x| *x *= inv);
+    }
+}
+
+/// Fixed-size buffers of a [`Scratch`].
+struct Buffers<const N: usize, const H: usize, const R: usize> {
+    n: [f64; N],
+    h: [f64; H],
+    r: [f64; R],
+}
+
+impl<const N: usize, const H: usize, const R: usize> Buffers<N, H, R> {
+    const SIZES: [usize; 3] = [N, H, R];
+
+    const fn new() -> Self {
+        Buffers {
+            n: [0.0; N],
+            h: [0.0; H],
+            r: [0.0; R],
+        }
+    }
+
+    fn scratch(&mut self) -> Scratch<'_> {
+        Scratch {
+            n: &mut self.n,
+            h: &mut self.h,
+            r: &mut self.r,
+        }
+    }
+}
+
+/// The buffers of a [`JointWorkspace`]: any problem of the fixed-size path.
+type FullBuffers = Buffers<
+    { MAX_UNKNOWNS * MAX_UNKNOWNS },
+    FULL_H,
+    { 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS },
+>;
+
+/// `h` of any problem of the fixed-size path: P·(2·(3g + 3) + n_l) rows and one triad's
+/// P·(3g + 3 + 3·7) by columns, with g + n_l ≤ K (largest at g = K).
+const FULL_H: usize = MAX_FIXED_POSITIONS * (9 * MAX_UNKNOWNS + 6 + 3 + 21);
+
+/// Buffers for the common problems, which [`crate::procedure::Procedure::finish`] puts on its
+/// stack (zeroing the full workspace would cost a good part of the solve): commanded turns in
+/// two series (26 kB), and in three (44 kB).
+type SmallBuffers = Buffers<640, 2048, 600>;
+type MediumBuffers = Buffers<1024, 3072, 1350>;
+
+/// The fixed-size scratch of the allocation-free path (about 150 kB):
+/// [`crate::procedure::Procedure::finish_in`] takes one the caller owns (reuse one across
+/// runs); [`crate::procedure::Procedure::finish`] keeps a smaller one on its stack when the
+/// problem fits it, else one of these.
+pub struct JointWorkspace(FullBuffers);
 
 impl Default for JointWorkspace {
     fn default() -> Self {
@@ -418,21 +540,11 @@ impl core::fmt::Debug for JointWorkspace {
 impl JointWorkspace {
     /// A zeroed workspace.
     pub const fn new() -> Self {
-        JointWorkspace {
-            n: [0.0; MAX_UNKNOWNS * MAX_UNKNOWNS],
-            h: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_UNKNOWNS],
-            y: [0.0; 6 * MAX_FIXED_POSITIONS],
-            r: [0.0; 6 * MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS],
-        }
+        JointWorkspace(Buffers::new())
     }
 
     pub(crate) fn scratch(&mut self) -> Scratch<'_> {
-        Scratch {
-            n: &mut self.n,
-            h: &mut self.h,
-            y: &mut self.y,
-            r: &mut self.r,
-        }
+        self.0.scratch()
     }
 }
 
@@ -476,18 +588,23 @@ pub(crate) struct Problem<'p, 'a> {
     pub g_n: Vector3<f64>,
 }
 
-/// Where [`Problem::fuse`] adds its rows: the lower triangle of N (when assembling) and the
-/// gradient.
+/// Where [`Problem::fuse`] adds its rows: the lower triangle of the global block (when
+/// assembling) and its gradient (solver order).
 pub(crate) struct Fusion<'n> {
-    n: &'n mut [f64],
-    rhs: &'n mut [f64; MAX_UNKNOWNS],
+    ngg: &'n mut [f64],
+    rhs: &'n mut [f64],
     assemble: bool,
 }
 
-/// Per-position quantities of one chain evaluation.
-#[derive(Debug, Clone, Copy)]
-struct ChainAt {
-    c: Matrix3<f64>,
+/// The readings' linearisation at one position: `Ĉω_n`, `Ĉg_n` and the sensitivity of the
+/// gyro and accelerometer readings to the attitude error Φ.
+struct Linearised {
+    cw: Vector3<f64>,
+    cg: Vector3<f64>,
+    /// −(K_g Ĉ [ω_n×] + G Ĉ [g_n×]).
+    gyro: Matrix3<f64>,
+    /// −K_a Ĉ [g_n×].
+    accel: Matrix3<f64>,
 }
 
 impl Problem<'_, '_> {
@@ -499,20 +616,23 @@ impl Problem<'_, '_> {
     }
 
     /// The attitude chain at the nominal point, with `visit(j, Ĉ_j, A_j)` at every position
-    /// (A_j: 3×K, `Φ_j = A_j x`, in scaled units) when `with_jacobian`.
+    /// (A_j: 3 × g over the global unknowns in solver order, `Φ_j = A_j x_g` in scaled units)
+    /// when `with_jacobian`. The local unknowns ([`Partition`]) never enter the chain.
     fn walk(
         &self,
         nom: &Nominal,
+        part: &Partition,
         with_jacobian: bool,
         mut fusion: Option<&mut Fusion<'_>>,
-        mut visit: impl FnMut(usize, &ChainAt, &[[f64; MAX_UNKNOWNS]; 3]),
+        a: &mut [[f64; MAX_UNKNOWNS]; 3],
+        mut visit: impl FnMut(usize, &Matrix3<f64>, &[[f64; MAX_UNKNOWNS]; 3]),
     ) {
         let cfg = self.cfg;
         let l = self.layout;
-        let k = l.k;
+        let g = part.g;
+        let si = &part.sidx;
         let q = cfg.q_sensor_from_platform;
         let w_n = self.w_n;
-        let mut a = [[0.0f64; MAX_UNKNOWNS]; 3];
         let mut c = nom.c0;
         for j in 0..self.np {
             let pj = self.position(j);
@@ -521,9 +641,9 @@ impl Problem<'_, '_> {
                     c = nom.c0;
                     if with_jacobian {
                         for (i, row) in a.iter_mut().enumerate() {
-                            row[..k].iter_mut().for_each(|x| *x = 0.0);
+                            row[..g].iter_mut().for_each(|x| *x = 0.0);
                             if let Some(col) = l.slot_col[PHI0 + i] {
-                                row[col] = l.unit[col];
+                                row[si[col]] = l.unit[col];
                             }
                         }
                     }
@@ -534,13 +654,14 @@ impl Problem<'_, '_> {
                     col,
                 } => {
                     let eps = nom.link[j].x;
-                    let step = q * turn_matrix(axis, angle_rad + eps) * q.transpose();
+                    // Q ΔC(α + ε̂) Qᵀ: the turn about the sensor-axes vector a_s (Rodrigues).
+                    let a_s = q.column(axis).into_owned();
+                    let step = sensor_turn(&a_s, angle_rad + eps);
                     if with_jacobian {
                         if let Some(col) = col {
-                            let a_s = q.column(axis).into_owned();
                             let v = c.transpose() * a_s;
                             for i in 0..3 {
-                                a[i][col] -= v[i] * l.unit[col];
+                                a[i][si[col]] -= v[i] * l.unit[col];
                             }
                         }
                     }
@@ -555,13 +676,14 @@ impl Problem<'_, '_> {
                     let e_earth = exp_so3(&(w_n * turn.duration_s));
                     let c_next = turn.rotation * exp_so3(&e_hat) * c * e_earth;
                     if with_jacobian {
-                        // D: ∂e/∂x (3×K) in scaled units, then A ← Eᵀ(A + Ĉᵀ D).
+                        // D: ∂e/∂x (3 × g) in scaled units, then A ← Eᵀ(A + Ĉᵀ D). The gyro
+                        // parameters are global when a turn is measured.
                         let ct = c.transpose();
                         let mut d = [[0.0f64; MAX_UNKNOWNS]; 3];
                         for m in 0..3 {
                             if let Some(cc) = l.slot_col[BG + m] {
                                 for i in 0..3 {
-                                    d[i][cc] += turn.bias_sensitivity_s[(i, m)] * l.unit[cc];
+                                    d[i][si[cc]] += turn.bias_sensitivity_s[(i, m)] * l.unit[cc];
                                 }
                             }
                         }
@@ -570,30 +692,30 @@ impl Problem<'_, '_> {
                                 // k_g[r][s] contributes W_s[:, r]; G[r][s] contributes V_s[:, r].
                                 if let Some(cc) = l.slot_col[KG + 3 * r + s] {
                                     for i in 0..3 {
-                                        d[i][cc] +=
+                                        d[i][si[cc]] +=
                                             turn.scale_sensitivity_rad[s][(i, r)] * l.unit[cc];
                                     }
                                 }
                                 if let Some(cc) = l.slot_col[GS + 3 * r + s] {
                                     for i in 0..3 {
-                                        d[i][cc] += turn.g_sensitivity_m_s[s][(i, r)] * l.unit[cc];
+                                        d[i][si[cc]] +=
+                                            turn.g_sensitivity_m_s[s][(i, r)] * l.unit[cc];
                                     }
                                 }
                             }
                         }
                         if let Some(col) = col {
                             for i in 0..3 {
-                                d[i][col + i] += l.unit[col + i];
+                                d[i][si[col + i]] += l.unit[col + i];
                             }
                         }
                         let et = e_earth.transpose();
                         if let (Some(fu), Some((axis, angle))) = (fusion.as_deref_mut(), commanded)
                         {
                             let wt = -skew(&(w_n * turn.duration_s));
-                            self.fuse(fu, &c, &c_next, &et, &d, &a, &wt, axis, angle);
+                            self.fuse(fu, g, &c, &c_next, &et, &d, a, &wt, axis, angle);
                         }
-                        let mut na = [[0.0f64; MAX_UNKNOWNS]; 3];
-                        for cc in 0..k {
+                        for cc in 0..g {
                             let v = Vector3::new(
                                 a[0][cc]
                                     + ct[(0, 0)] * d[0][cc]
@@ -609,11 +731,10 @@ impl Problem<'_, '_> {
                                     + ct[(2, 2)] * d[2][cc],
                             );
                             let w = et * v;
-                            na[0][cc] = w[0];
-                            na[1][cc] = w[1];
-                            na[2][cc] = w[2];
+                            a[0][cc] = w[0];
+                            a[1][cc] = w[1];
+                            a[2][cc] = w[2];
                         }
-                        a = na;
                     }
                     c = c_next;
                 }
@@ -621,13 +742,13 @@ impl Problem<'_, '_> {
                     c = nom.free_c[j];
                     if with_jacobian {
                         for (i, row) in a.iter_mut().enumerate() {
-                            row[..k].iter_mut().for_each(|x| *x = 0.0);
-                            row[col + i] = l.unit[col + i];
+                            row[..g].iter_mut().for_each(|x| *x = 0.0);
+                            row[si[col + i]] = l.unit[col + i];
                         }
                     }
                 }
             }
-            visit(j, &ChainAt { c }, &a);
+            visit(j, &c, a);
         }
     }
 
@@ -637,11 +758,12 @@ impl Problem<'_, '_> {
     /// (σ of the angle) and zero across it (σ of the axis), each floored at 10⁻⁸ rad. Its
     /// Jacobian is `Eᵀ Ĉ_{p−1}ᵀ D − [ω_n T×] A_{p−1}`: the measured turn's error
     /// sensitivities D, and the attitude error, through the Earth's rotation over the turn that
-    /// the gyros see and the table does not make.
+    /// the gyros see and the table does not make. D and A are over the `g` global unknowns.
     #[allow(clippy::too_many_arguments)]
     fn fuse(
         &self,
         fu: &mut Fusion<'_>,
+        g: usize,
         c_prev: &Matrix3<f64>,
         c_meas: &Matrix3<f64>,
         e_t: &Matrix3<f64>,
@@ -654,7 +776,6 @@ impl Problem<'_, '_> {
         let Some(tp) = self.cfg.priors.table else {
             return;
         };
-        let k = self.layout.k;
         let q = self.cfg.q_sensor_from_platform;
         let step = q * turn_matrix(axis, angle_rad) * q.transpose();
         let rho = log_so3(&((step * c_prev).transpose() * c_meas));
@@ -678,7 +799,7 @@ impl Problem<'_, '_> {
             let bm = m.transpose() * b; // bᵀ Eᵀ Ĉᵀ, as a column
             let bw = w_t.transpose() * b; // bᵀ [ω_n T×]
             let mut h = [0.0f64; MAX_UNKNOWNS];
-            for (cc, hc) in h.iter_mut().enumerate().take(k) {
+            for (cc, hc) in h.iter_mut().enumerate().take(g) {
                 *hc = (bm[0] * d[0][cc]
                     + bm[1] * d[1][cc]
                     + bm[2] * d[2][cc]
@@ -688,14 +809,15 @@ impl Problem<'_, '_> {
                     / sigma;
             }
             let y = -b.dot(&rho) / sigma;
-            for a in 0..k {
+            for a in 0..g {
                 if h[a] == 0.0 {
                     continue;
                 }
                 fu.rhs[a] += h[a] * y;
                 if fu.assemble {
-                    for bb in 0..=a {
-                        fu.n[a * k + bb] += h[a] * h[bb];
+                    let row = &mut fu.ngg[a * g..a * g + a + 1];
+                    for (x, hb) in row.iter_mut().zip(&h[..=a]) {
+                        *x += h[a] * hb;
                     }
                 }
             }
@@ -714,47 +836,59 @@ impl Problem<'_, '_> {
         )
     }
 
-    /// The row of sensor axis `axis` (0..3 gyro, 3..6 accel) at attitude `c` with Jacobian `a`
-    /// into `out[..K]` (scaled units).
-    fn row(
+    /// The readings' linearisation at attitude `c` ([`Linearised`]).
+    fn linearised(&self, nom: &Nominal, c: &Matrix3<f64>) -> Linearised {
+        let (w_n, g_n) = (self.w_n, self.g_n);
+        // Ĉ [v×] row by row: row i is (Ĉ row i) × v.
+        let times_skew = |v: &Vector3<f64>| {
+            let mut m = Matrix3::zeros();
+            for i in 0..3 {
+                let r = Vector3::new(c[(i, 0)], c[(i, 1)], c[(i, 2)]).cross(v);
+                m.set_row(i, &r.transpose());
+            }
+            m
+        };
+        let (cw_x, cg_x) = (times_skew(&w_n), times_skew(&g_n));
+        let mut gyro = cw_x + nom.kg * cw_x;
+        if nom.gs != Matrix3::zeros() {
+            gyro += nom.gs * cg_x;
+        }
+        Linearised {
+            cw: c * w_n,
+            cg: c * g_n,
+            gyro: -gyro,
+            accel: -(cg_x + nom.ka * cg_x),
+        }
+    }
+
+    /// The rows of triad `t` (gyros 0, accelerometers 1) at one position with Jacobian `a`
+    /// (3 × g) into `out` (scaled units; see [`solve_problem`] for the order), except the
+    /// residuals.
+    fn triad_row(
         &self,
-        nom: &Nominal,
-        axis: usize,
-        c: &Matrix3<f64>,
+        part: &Partition,
+        t: usize,
+        lin: &Linearised,
         a: &[[f64; MAX_UNKNOWNS]; 3],
         out: &mut [f64],
     ) {
-        let l = self.layout;
-        let k = l.k;
-        let (w_n, g_n) = (self.w_n, self.g_n);
-        let i3 = Matrix3::identity();
-        let (lin, bslot, kslot, v) = if axis < 3 {
-            // −(K_g Ĉ [ω_n×] + G Ĉ [g_n×]) Φ.
-            let m = -((i3 + nom.kg) * c * skew(&w_n) + nom.gs * c * skew(&g_n));
-            (m, BG + axis, KG + 3 * axis, c * w_n)
+        let g = part.g;
+        let (m, v) = if t == 0 {
+            (&lin.gyro, &lin.cw)
         } else {
-            let m = -((i3 + nom.ka) * c * skew(&g_n));
-            (m, BA + axis - 3, KA + 3 * (axis - 3), c * g_n)
+            (&lin.accel, &lin.cg)
         };
-        let ax = axis % 3;
-        let (m0, m1, m2) = (lin[(ax, 0)], lin[(ax, 1)], lin[(ax, 2)]);
-        for cc in 0..k {
-            out[cc] = m0 * a[0][cc] + m1 * a[1][cc] + m2 * a[2][cc];
-        }
-        if let Some(cc) = l.slot_col[bslot] {
-            out[cc] += l.unit[cc];
-        }
-        for jj in 0..3 {
-            if let Some(cc) = l.slot_col[kslot + jj] {
-                out[cc] += v[jj] * l.unit[cc];
+        for (cc, o) in out[..3 * g].chunks_exact_mut(3).enumerate() {
+            let (a0, a1, a2) = (a[0][cc], a[1][cc], a[2][cc]);
+            for (i, x) in o.iter_mut().enumerate() {
+                *x = m[(i, 0)] * a0 + m[(i, 1)] * a1 + m[(i, 2)] * a2;
             }
         }
-        if axis < 3 {
-            let cg = c * g_n;
-            for jj in 0..3 {
-                if let Some(cc) = l.slot_col[GS + 3 * axis + jj] {
-                    out[cc] += cg[jj] * l.unit[cc];
-                }
+        out[3 * g + 3..].iter_mut().for_each(|x| *x = 0.0);
+        let f = [1.0, v[0], v[1], v[2], lin.cg[0], lin.cg[1], lin.cg[2]];
+        for axis in 3 * t..3 * t + 3 {
+            for term in &part.terms[axis][..part.n_terms[axis]] {
+                out[term.at] += f[term.factor] * term.unit;
             }
         }
     }
@@ -949,9 +1083,14 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Cholesky in place of the leading k×k of row-major `a` (stride k): the lower factor.
 fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
+    cholesky_in(a, k, k)
+}
+
+/// Cholesky in place of the leading k×k of row-major `a` with row stride `stride` (only the
+/// lower triangle is read): the lower factor.
+fn cholesky_in(a: &mut [f64], k: usize, stride: usize) -> Result<(), LsqError> {
     for j in 0..k {
-        let (done, rest) = a.split_at_mut(j * k);
-        let row_j = &mut rest[..k];
+        let row_j = &mut a[j * stride..j * stride + k];
         let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if !(d > 0.0 && d.is_finite()) {
             return Err(LsqError::NotPositiveDefinite {
@@ -961,13 +1100,12 @@ fn cholesky(a: &mut [f64], k: usize) -> Result<(), LsqError> {
         }
         let d = math::sqrt(d);
         row_j[j] = d;
-        let _ = done;
         let inv = 1.0 / d;
         // Column j below the diagonal: rows i > j use row j's first j entries.
-        let (upto, below) = a.split_at_mut((j + 1) * k);
-        let row_j = &upto[j * k..j * k + j];
+        let (upto, below) = a.split_at_mut((j + 1) * stride);
+        let row_j = &upto[j * stride..j * stride + j];
         for i in 0..k - j - 1 {
-            let row_i = &mut below[i * k..(i + 1) * k];
+            let row_i = &mut below[i * stride..i * stride + k];
             let s = row_i[j] - dot(&row_i[..j], row_j);
             row_i[j] = s * inv;
         }
@@ -990,9 +1128,11 @@ fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
     }
 }
 
-/// Runs the joint solve (`iterations` Gauss–Newton passes) and the covariance.
-pub(crate) fn solve_problem(
+/// Runs the joint solve (`iterations` Gauss–Newton passes) and the covariance, on the
+/// normal equations in blocks ([`blocks`]).
+fn solve_problem(
     pb: &Problem<'_, '_>,
+    part: &Partition,
     c0: Matrix3<f64>,
     free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
     iterations: usize,
@@ -1001,17 +1141,12 @@ pub(crate) fn solve_problem(
     let l = pb.layout;
     let k = l.k;
     let np = pb.np;
+    let g = part.g;
     let lsq = |source| ProcedureError::LeastSquares {
         series: None,
         source,
     };
-    if np > MAX_ALL_POSITIONS
-        || sc.h.len() < 6 * np * k
-        || sc.y.len() < 6 * np
-        || sc.r.len() < 6 * np * np
-        || sc.n.len() < k * k
-        || sc.h.len() < k * k
-    {
+    if np > MAX_FIXED_POSITIONS || !sc.fits(np, part) || sc.r.len() < 6 * np * np {
         return Err(ProcedureError::TooManyUnknowns {
             needed: np.max(k),
             max: MAX_UNKNOWNS,
@@ -1029,20 +1164,31 @@ pub(crate) fn solve_problem(
         total: [0.0; MAX_UNKNOWNS],
     };
     // The noise factors L_a of the six axes (independent of the linearisation), and whether
-    // each is diagonal (no slow terms, no shared samples: whitening is a scaling).
+    // each is diagonal (no slow terms, no shared samples: whitening is a scaling). The three
+    // axes of a triad share one covariance when the white noise comes from the model (not
+    // from each axis's standard error): factor it once.
     let mut diagonal = [true; 6];
+    let mut shared = [false; 2];
     let mut slow = [0.0f64; MAX_FIXED_POSITIONS * MAX_FIXED_POSITIONS];
-    if np > MAX_FIXED_POSITIONS {
-        return Err(ProcedureError::TooManyUnknowns {
-            needed: np,
-            max: MAX_FIXED_POSITIONS,
-        });
-    }
-    for (axis, diag) in diagonal.iter_mut().enumerate() {
-        let r = &mut sc.r[axis * np * np..(axis + 1) * np * np];
+    let pp = np * np;
+    for axis in 0..6 {
+        let tn = if axis < 3 {
+            &pb.cfg.noise.gyro
+        } else {
+            &pb.cfg.noise.accel
+        };
+        if axis % 3 != 0 && (tn.white_density > 0.0 || pb.model_weights_only) {
+            let first = axis - axis % 3;
+            sc.r.copy_within(first * pp..(first + 1) * pp, axis * pp);
+            diagonal[axis] = diagonal[first];
+            shared[axis / 3] = true;
+            continue;
+        }
+        let r = &mut sc.r[axis * pp..(axis + 1) * pp];
         pb.axis_covariance(axis, r, &mut slow, axis % 3 == 0);
-        *diag = (0..np).all(|j| (0..j).all(|m| r[j * np + m] == 0.0));
-        if *diag {
+        let diag = (0..np).all(|j| (0..j).all(|m| r[j * np + m] == 0.0));
+        diagonal[axis] = diag;
+        if diag {
             for j in 0..np {
                 let d = r[j * np + j];
                 if !(d > 0.0 && d.is_finite()) {
@@ -1060,173 +1206,168 @@ pub(crate) fn solve_problem(
     // The inverse of the commanded turns' prior block (once).
     let mut turn_inv = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
     let nt = turn_block_inverse(pb.cfg, l, &mut turn_inv)?;
+    // Each triad's rows: P rows (one per position) of V_t values — every global unknown for
+    // the three axes (index 3·column + axis), the three residuals, each axis's locals — and
+    // after both triads, room for one triad's values by columns (V_t columns of P values).
+    let (rows, cols) = triad_layout(np, part);
     let mut rhs = [0.0f64; MAX_UNKNOWNS];
+    let mut dx = [0.0f64; MAX_UNKNOWNS];
+    let mut nll = [0.0f64; LOCAL_STORE];
+    // The chain's Jacobian, one storage for every walk.
+    let mut chain = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut cond = f64::NAN;
-    let mut nz = [0usize; MAX_UNKNOWNS];
     for pass in 0..iterations.max(1) {
-        sc.n[..k * k].iter_mut().for_each(|x| *x = 0.0);
+        let (ngg, nlg) = sc.n[..g * k].split_at_mut(g * g);
+        ngg.iter_mut().for_each(|x| *x = 0.0);
+        nlg.iter_mut().for_each(|x| *x = 0.0);
+        nll.iter_mut().for_each(|x| *x = 0.0);
         rhs[..k].iter_mut().for_each(|x| *x = 0.0);
-        // One walk: the rows and residuals of every position (row 6j + axis), and the
-        // measured turns' ties to the commanded ones straight into N.
+        // One walk: the rows and residuals of every position, and the measured turns' ties
+        // to the commanded ones straight into the global block.
         {
-            let (h, y) = (&mut *sc.h, &mut *sc.y);
+            let h = &mut *sc.h;
             let mut fu = Fusion {
-                n: &mut *sc.n,
-                rhs: &mut rhs,
+                ngg: &mut *ngg,
+                rhs: &mut rhs[..g],
                 assemble: true,
             };
-            pb.walk(&nom, true, Some(&mut fu), |j, at, a| {
-                let (wp, fp) = pb.predicted(&nom, &at.c);
+            pb.walk(&nom, part, true, Some(&mut fu), &mut chain, |j, c, a| {
+                let lin = pb.linearised(&nom, c);
+                let wp = (Matrix3::identity() + nom.kg) * lin.cw + nom.bg + nom.gs * lin.cg;
+                let fp = (Matrix3::identity() + nom.ka) * lin.cg + nom.ba;
                 let rd = pb.position(j).reading;
-                for axis in 0..6 {
-                    let row = 6 * j + axis;
-                    y[row] = if axis < 3 {
-                        rd.rate_rad_s[axis] - wp[axis]
-                    } else {
-                        rd.specific_force_m_s2[axis - 3] - fp[axis - 3]
-                    };
-                    pb.row(&nom, axis, &at.c, a, &mut h[row * k..(row + 1) * k]);
+                for (t, residual) in [rd.rate_rad_s - wp, rd.specific_force_m_s2 - fp]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let v = (rows[t + 1] - rows[t]) / np;
+                    let out = &mut h[rows[t] + j * v..rows[t] + (j + 1) * v];
+                    pb.triad_row(part, t, &lin, a, out);
+                    out[3 * g..3 * g + 3].copy_from_slice(residual.as_slice());
                 }
             });
         }
-        for (axis, &diag) in diagonal.iter().enumerate() {
-            let r = &sc.r[axis * np * np..(axis + 1) * np * np];
-            for j in 0..np {
-                let row = 6 * j + axis;
-                let (head, tail) = sc.h.split_at_mut(row * k);
-                let hr = &mut tail[..k];
-                if !diag {
-                    // Forward substitution over the positions of this axis.
-                    for m in 0..j {
-                        let lm = r[j * np + m];
-                        if lm != 0.0 {
-                            let prev = 6 * m + axis;
-                            let zm = &head[prev * k..(prev + 1) * k];
-                            for (x, z) in hr.iter_mut().zip(zm) {
-                                *x -= lm * z;
-                            }
-                            sc.y[row] -= lm * sc.y[prev];
-                        }
-                    }
-                }
-                let inv = 1.0 / r[j * np + j];
-                let mut nnz = 0;
-                for (c, x) in hr.iter_mut().enumerate() {
-                    *x *= inv;
-                    if *x != 0.0 {
-                        nz[nnz] = c;
-                        nnz += 1;
-                    }
-                }
-                sc.y[row] *= inv;
-                let yr = sc.y[row];
-                for (ia, &ca) in nz[..nnz].iter().enumerate() {
-                    let za = hr[ca];
-                    rhs[ca] += za * yr;
-                    let base = ca * k;
-                    for &cb in &nz[..=ia] {
-                        sc.n[base + cb] += za * hr[cb];
-                    }
+        // Whitening by the axes' noise factors (forward substitution over the positions),
+        // then each triad's columns into the blocks as dot products.
+        for t in 0..2 {
+            let v = (rows[t + 1] - rows[t]) / np.max(1);
+            let (head, tail) = sc.h.split_at_mut(cols);
+            let rm = &mut head[rows[t]..rows[t + 1]];
+            let cm = &mut tail[..v * np];
+            if shared[t] {
+                // One factor for the triad: whole rows at once, then by columns.
+                let r = &sc.r[3 * t * pp..(3 * t + 1) * pp];
+                whiten_rows(rm, v, r, np, diagonal[3 * t]);
+                transpose(rm, np, v, cm);
+            } else {
+                transpose(rm, np, v, cm);
+                for q in 0..v {
+                    // Column q belongs to axis q mod 3 among the globals and residuals, else
+                    // to the axis whose locals hold it.
+                    let axis = if q < 3 * g + 3 {
+                        3 * t + q % 3
+                    } else {
+                        local_axis(part, q - 3 * g - 3 + part.off[3 * t])
+                    };
+                    let r = &sc.r[axis * pp..(axis + 1) * pp];
+                    whiten(&mut cm[q * np..(q + 1) * np], r, np, diagonal[axis]);
                 }
             }
+            accumulate_triad(part, t, np, cm, ngg, nlg, &mut nll, &mut rhs);
         }
         // Priors: the diagonal ones, the commanded turns' dense block; their gradient terms
         // −P₀⁻¹ x̂ act on the totals, not the increments.
         for c in 0..k {
-            sc.n[c * k + c] += l.info[c];
-            rhs[c] -= l.info[c] * nom.total[c];
+            let s = part.sidx[c];
+            if s < g {
+                ngg[s * g + s] += l.info[c];
+            } else {
+                let a = local_axis(part, s - g);
+                let li = s - g - part.off[a];
+                nll[a * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL + li] += l.info[c];
+            }
+            rhs[s] -= l.info[c] * nom.total[c];
         }
         for m in 0..nt {
-            let cm = l.turn_cols[m].0;
+            let sm = part.sidx[l.turn_cols[m].0];
             for n in 0..nt {
                 let cn = l.turn_cols[n].0;
+                let sn = part.sidx[cn];
                 let v = turn_inv[m * nt + n];
-                if cn <= cm {
-                    sc.n[cm * k + cn] += v;
+                if sn <= sm {
+                    ngg[sm * g + sn] += v;
                 }
-                rhs[cm] -= v * nom.total[cn];
+                rhs[sm] -= v * nom.total[cn];
             }
         }
-        for a in 0..k {
-            for b in 0..a {
-                sc.n[b * k + a] = sc.n[a * k + b];
-            }
+        cond = diag_ratio(part, ngg, &nll);
+        blocks::factor(part, ngg, nlg, &mut nll).map_err(lsq)?;
+        blocks::solve(part, ngg, nlg, &nll, &mut rhs[..k]);
+        for c in 0..k {
+            dx[c] = rhs[part.sidx[c]];
         }
-        cond = frobenius_diag_ratio(sc.n, k);
-        cholesky(sc.n, k).map_err(lsq)?;
-        cholesky_solve(sc.n, k, &mut rhs[..k]);
-        apply_step(pb, &mut nom, &rhs[..k]);
+        apply_step(pb, &mut nom, &dx[..k]);
         // Converged: Gauss–Newton squares the error each pass, so after a step below 10⁻⁵ of
         // the parameters' units another would move them by ~10⁻¹⁰ (rounding on noise-free
         // data): stop, the factor at this point gives the covariance.
-        if pass >= 1 && rhs[..k].iter().all(|d| d.abs() < 1e-5) {
+        if pass >= 1 && dx[..k].iter().all(|d| d.abs() < 1e-5) {
             break;
         }
     }
-    // Covariance N⁻¹ = L⁻ᵀ L⁻¹ (scaled): L⁻¹ by forward substitution, K³/6, into the rows'
-    // storage (no longer needed).
+    // The diagonal of N⁻¹ (scaled) and L_g⁻¹, into the rows' storage (no longer needed).
+    let (ngg, nlg) = sc.n[..g * k].split_at(g * g);
     let linv = &mut *sc.h;
-    linv[..k * k].iter_mut().for_each(|x| *x = 0.0);
-    for c in 0..k {
-        linv[c * k + c] = 1.0 / sc.n[c * k + c];
-        for i in c + 1..k {
-            let mut s = 0.0;
-            for m in c..i {
-                s += sc.n[i * k + m] * linv[m * k + c];
-            }
-            linv[i * k + c] = -s / sc.n[i * k + i];
-        }
-    }
-    let mut pdiag = [0.0f64; MAX_UNKNOWNS];
-    for (c, pd) in pdiag.iter_mut().enumerate().take(k) {
-        *pd = (c..k).map(|i| linv[i * k + c] * linv[i * k + c]).sum();
-    }
+    let mut sdiag = [0.0f64; MAX_UNKNOWNS];
+    blocks::inverse_diagonal(part, ngg, nlg, &nll, linv, &mut sdiag);
     let mut value = [0.0; N_SLOTS];
     let mut std = [0.0; N_SLOTS];
     let mut observable = [false; N_SLOTS];
     let mut estimated = [false; N_SLOTS];
-    // A_last (scaled) and the chain's last attitude at the solution.
+    // A_last (scaled, global) and the chain's last attitude at the solution.
     let mut a_last = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut c_last = nom.c0;
     let mut c_series0 = [Matrix3::identity(); 3];
     let mut sums = [(0.0f64, 0.0f64, 0usize); 3];
-    pb.walk(&nom, true, None, |j, at, a| {
+    pb.walk(&nom, part, true, None, &mut chain, |j, c, a| {
         let pj = pb.position(j);
         if pj.tag.index == 0 {
-            c_series0[pj.tag.series.index()] = at.c;
+            c_series0[pj.tag.series.index()] = *c;
         }
-        let (wp, fp) = pb.predicted(&nom, &at.c);
+        let (wp, fp) = pb.predicted(&nom, c);
         let e = &mut sums[pj.tag.series.index()];
         e.0 += (pj.reading.rate_rad_s - wp).norm_squared();
         e.1 += (pj.reading.specific_force_m_s2 - fp).norm_squared();
         e.2 += 3;
         if j + 1 == np {
-            a_last = *a;
-            c_last = at.c;
+            for (dst, src) in a_last.iter_mut().zip(a) {
+                dst[..g].copy_from_slice(&src[..g]);
+            }
+            c_last = *c;
         }
     });
-    // Σ_Φ = A N⁻¹ Aᵀ = (L⁻¹Aᵀ)ᵀ(L⁻¹Aᵀ).
+    // Σ_Φ = A N⁻¹ Aᵀ with A over the global unknowns only: (L_g⁻¹Aᵀ)ᵀ(L_g⁻¹Aᵀ).
     let mut la = [[0.0f64; MAX_UNKNOWNS]; 3];
     for i in 0..3 {
-        for r in 0..k {
-            la[i][r] = (0..=r).map(|c| linv[r * k + c] * a_last[i][c]).sum();
+        for r in 0..g {
+            la[i][r] = dot(&linv[r * g..r * g + r + 1], &a_last[i][..=r]);
         }
     }
     let mut phi_cov = Matrix3::zeros();
     for i in 0..3 {
         for m in 0..3 {
-            phi_cov[(i, m)] = (0..k).map(|r| la[i][r] * la[m][r]).sum();
+            phi_cov[(i, m)] = dot(&la[i][..g], &la[m][..g]);
         }
     }
     for slot in 0..N_SLOTS {
         if let Some(c) = l.slot_col[slot] {
+            let pd = sdiag[part.sidx[c]];
             estimated[slot] = true;
             value[slot] = slot_value(&nom, slot);
-            std[slot] = math::sqrt(pdiag[c].max(0.0)) * l.unit[c];
+            std[slot] = math::sqrt(pd.max(0.0)) * l.unit[c];
             // The data carry more information about it than its prior (or, flat, than its
             // expected size): posterior variance below half the reference variance.
             let reference = if l.flat[c] { 1.0 } else { 1.0 / l.info[c] };
-            observable[slot] = pdiag[c] < 0.5 * reference;
+            observable[slot] = pd < 0.5 * reference;
         }
     }
     let mut residual_rms = [(0.0, 0.0); 3];
@@ -1249,7 +1390,108 @@ pub(crate) fn solve_problem(
     })
 }
 
+/// One triad's whitened columns (`region`, by columns over the positions: see
+/// [`solve_problem`]) into the blocks and the gradient (solver order), as dot products: the
+/// global columns over the three axes at once.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn accumulate_triad(
+    part: &Partition,
+    t: usize,
+    np: usize,
+    region: &[f64],
+    ngg: &mut [f64],
+    nlg: &mut [f64],
+    nll: &mut [f64; LOCAL_STORE],
+    rhs: &mut [f64; MAX_UNKNOWNS],
+) {
+    let g = part.g;
+    let n3 = 3 * np;
+    let (globals, rest) = region.split_at(g * n3);
+    let (yt, locals) = rest.split_at(n3);
+    for (ca, u) in globals.chunks_exact(n3).enumerate() {
+        rhs[ca] += dot(u, yt);
+        let row = &mut ngg[ca * g..ca * g + ca + 1];
+        for (x, v) in row.iter_mut().zip(globals.chunks_exact(n3)) {
+            *x += dot(u, v);
+        }
+    }
+    let mut lb = 0;
+    for i in 0..3 {
+        let axis = 3 * t + i;
+        let (off, la) = (part.off[axis], part.len(axis));
+        let (lo, hi) = (i * np, (i + 1) * np);
+        let yi = &yt[lo..hi];
+        let mine = &locals[lb * np..(lb + la) * np];
+        lb += la;
+        for (li, u) in mine.chunks_exact(np).enumerate() {
+            rhs[g + off + li] += dot(u, yi);
+            let cpl = &mut nlg[(off + li) * g..(off + li + 1) * g];
+            for (x, v) in cpl.iter_mut().zip(globals.chunks_exact(n3)) {
+                *x += dot(u, &v[lo..hi]);
+            }
+            let at = axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL;
+            for (x, v) in nll[at..at + li + 1].iter_mut().zip(mine.chunks_exact(np)) {
+                *x += dot(u, v);
+            }
+        }
+    }
+}
+
+/// `x ← L⁻¹ x` over the positions for the noise factor `l` (P × P, row-major; only its
+/// diagonal when `diagonal`).
+#[inline(never)]
+fn whiten(x: &mut [f64], l: &[f64], np: usize, diagonal: bool) {
+    if diagonal {
+        for (j, xj) in x.iter_mut().enumerate() {
+            *xj *= 1.0 / l[j * np + j];
+        }
+    } else {
+        // Leading zeros stay zero (a turn's column before the turn): start at the first
+        // nonzero.
+        let first = x.iter().position(|v| *v != 0.0).unwrap_or(np);
+        for j in first..np {
+            let s = x[j] - dot(&l[j * np + first..j * np + j], &x[first..j]);
+            x[j] = s * (1.0 / l[j * np + j]);
+        }
+    }
+}
+
+/// `Q ΔC(θ) Qᵀ` for the turn by θ about the unit vector `a` (sensor axes; `a` = Q's column
+/// of the platform axis): `cos θ I − sin θ [a×] + (1 − cos θ) a aᵀ`, the form of
+/// [`turn_matrix`] about any axis.
+fn sensor_turn(a: &Vector3<f64>, theta_rad: f64) -> Matrix3<f64> {
+    let (s, c) = (math::sin(theta_rad), math::cos(theta_rad));
+    Matrix3::identity() * c - skew(a) * s + a * a.transpose() * (1.0 - c)
+}
+
+/// The axis whose locals include local index `li`.
+fn local_axis(part: &Partition, li: usize) -> usize {
+    (0..6).find(|&a| li < part.off[a + 1]).unwrap_or(5)
+}
+
+/// A cheap conditioning figure of the normal matrix: max/min of its diagonal (scaled units),
+/// from the global block and the local ones.
+fn diag_ratio(part: &Partition, ngg: &[f64], nll: &[f64; LOCAL_STORE]) -> f64 {
+    let g = part.g;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    let mut see = |d: f64| {
+        lo = lo.min(d);
+        hi = hi.max(d);
+    };
+    for c in 0..g {
+        see(ngg[c * g + c]);
+    }
+    for a in 0..6 {
+        for i in 0..part.len(a) {
+            see(nll[a * MAX_LOCAL * MAX_LOCAL + i * MAX_LOCAL + i]);
+        }
+    }
+    math::sqrt(hi / lo)
+}
+
 /// A cheap conditioning figure of the normal matrix: max/min of its diagonal (scaled units).
+#[cfg(test)]
 fn frobenius_diag_ratio(n: &[f64], k: usize) -> f64 {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for c in 0..k {
@@ -1346,12 +1588,46 @@ fn apply_step(pb: &Problem<'_, '_>, nom: &mut Nominal, dx: &[f64]) {
 
 /// The joint problem of a procedure's readings solved with `iterations` passes; with
 /// `model_weights_only` the noise model alone weights the readings (the bound of the design).
+///
+/// `ws`: the caller's workspace, or None for one on the stack (compact when the problem fits).
 fn run_joint(
     p: &Procedure,
-    ws: &mut JointWorkspace,
+    ws: Option<&mut JointWorkspace>,
     model_weights_only: bool,
     iterations: usize,
 ) -> Result<JointSolution, ProcedureError> {
+    with_problem(p, model_weights_only, |pb, c0, free_c| {
+        let gyro_local = !pb.pos[..pb.np]
+            .iter()
+            .flatten()
+            .any(|q| matches!(q.link, Link::Measured { .. }));
+        let part = Partition::new(pb.layout, gyro_local);
+        match ws {
+            Some(ws) => solve_problem(pb, &part, c0, free_c, iterations, &mut ws.scratch()),
+            None if fits(SmallBuffers::SIZES, pb.np, &part) => {
+                let mut b = SmallBuffers::new();
+                solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
+            }
+            None if fits(MediumBuffers::SIZES, pb.np, &part) => {
+                let mut b = MediumBuffers::new();
+                solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
+            }
+            None => solve_in_full(pb, &part, c0, free_c, iterations),
+        }
+    })
+}
+
+/// The problem of a procedure's readings and its starting point (the two-vector attitude at
+/// the first position and at every free link), handed to `f`.
+fn with_problem<R>(
+    p: &Procedure,
+    model_weights_only: bool,
+    f: impl FnOnce(
+        &Problem<'_, '_>,
+        Matrix3<f64>,
+        &[Matrix3<f64>; MAX_ALL_POSITIONS],
+    ) -> Result<R, ProcedureError>,
+) -> Result<R, ProcedureError> {
     let mut positions = [None; MAX_ALL_POSITIONS];
     let (np, layout) = build(p, &mut positions)?;
     if np > MAX_FIXED_POSITIONS {
@@ -1385,8 +1661,21 @@ fn run_joint(
         w_n: p.cfg.site.earth_rate(LocalFrame::Onhe),
         g_n: p.cfg.site.specific_force(LocalFrame::Onhe),
     };
-    let mut sc = ws.scratch();
-    solve_problem(&pb, c0, &free_c, iterations, &mut sc)
+    f(&pb, c0, &free_c)
+}
+
+/// [`solve_problem`] in a full workspace on the stack (out of line: the common path's frame
+/// stays small).
+#[inline(never)]
+fn solve_in_full(
+    pb: &Problem<'_, '_>,
+    part: &Partition,
+    c0: Matrix3<f64>,
+    free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
+    iterations: usize,
+) -> Result<JointSolution, ProcedureError> {
+    let mut ws = JointWorkspace::new();
+    solve_problem(pb, part, c0, free_c, iterations, &mut ws.scratch())
 }
 
 /// The `Joint` model on the readings of a procedure, written into the output of the models.
@@ -1394,14 +1683,22 @@ pub(super) fn solve(
     p: &Procedure,
     ws: &mut JointWorkspace,
 ) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
-    let sol = run_joint(p, ws, false, p.cfg.iterations)?;
+    let sol = run_joint(p, Some(ws), false, p.cfg.iterations)?;
+    Ok(output(p, &sol))
+}
+
+/// [`solve`] with a workspace of its own on the stack.
+pub(super) fn solve_on_stack(
+    p: &Procedure,
+) -> Result<(super::SolveOutput, JointExtra), ProcedureError> {
+    let sol = run_joint(p, None, false, p.cfg.iterations)?;
     Ok(output(p, &sol))
 }
 
 /// The Cramér–Rao bound of the procedure's design: the joint problem on the readings fed
 /// (noise-free, at the true attitudes), weighted by the noise model alone.
 pub(super) fn bound(p: &Procedure, ws: &mut JointWorkspace) -> Result<Bound, ProcedureError> {
-    let sol = run_joint(p, ws, true, 1)?;
+    let sol = run_joint(p, Some(ws), true, 1)?;
     Ok(output(p, &sol).1.bound)
 }
 
@@ -1591,15 +1888,15 @@ mod tests {
     }
 
     /// A small deterministic normal generator (xorshift64* + Box–Muller) for the tests.
-    struct Normal(u64, Option<f64>);
+    pub(super) struct Normal(pub u64, pub Option<f64>);
     impl Normal {
-        fn uniform(&mut self) -> f64 {
+        pub fn uniform(&mut self) -> f64 {
             self.0 ^= self.0 >> 12;
             self.0 ^= self.0 << 25;
             self.0 ^= self.0 >> 27;
             ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
         }
-        fn next(&mut self) -> f64 {
+        pub fn next(&mut self) -> f64 {
             if let Some(x) = self.1.take() {
                 return x;
             }
@@ -1609,10 +1906,10 @@ mod tests {
             self.1 = Some(r * t.sin());
             r * t.cos()
         }
-        fn v3(&mut self, s: f64) -> Vector3<f64> {
+        pub fn v3(&mut self, s: f64) -> Vector3<f64> {
             Vector3::new(self.next() * s, self.next() * s, self.next() * s)
         }
-        fn m3_off(&mut self, s: f64) -> Matrix3<f64> {
+        pub fn m3_off(&mut self, s: f64) -> Matrix3<f64> {
             let mut m = Matrix3::zeros();
             for (i, j) in OFF_DIAGONAL {
                 m[(i, j)] = self.next() * s;
