@@ -29,9 +29,13 @@ def _align(rec, site, **kw):
 def _readme_table():
     """The README's table of ``sins align`` on the record: span → {method: (heading°, σ′)}."""
     text = (ROOT / "README.md").read_text(encoding="utf-8")
+    # The table under its own header, up to the first line that is not a table row.
+    header = "| span | two-vector | inertial | Kalman |"
+    assert text.count(header) == 1, "the README's sins align table header"
+    table = text.split(header, 1)[1].split("\n\n", 1)[0]
     rows = {}
-    for span, *cells in re.findall(r"^\| (0–300 s|0–600 s|whole record) \| (.+?) \| (.+?) \| (.+?) \|$", text,
-                                   flags=re.M):
+    for span, *cells in re.findall(r"^\| (0–300 s|0–600 s|whole record) \| ([^|]+?) \| ([^|]+?) \| ([^|]+?) \|$",
+                                   table, flags=re.M):
         vals = []
         for c in cells:
             m = re.fullmatch(r"([\d.]+)°(?: ± ([\d.]+)′)?", c.strip())
