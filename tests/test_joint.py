@@ -209,3 +209,19 @@ def test_monte_carlo_bad_inputs(kw, match):
 def test_bound_bad_inputs(kw, exc):
     with pytest.raises(exc):
         sp.cramer_rao_bound(_config(_scenario()), **kw)
+
+
+@pytest.mark.parametrize("edit, what", [
+    (lambda dur, err: (dur * 0.0, err), "duration_s"),
+    (lambda dur, err: (-dur, err), "duration_s"),
+    (lambda dur, err: (dur, err - 1e-9), "std_err"),
+    (lambda dur, err: (dur, err + 1e300), "std_err"),
+])
+def test_readings_no_static_position_gives_are_refused(edit, what):
+    """A zero or negative duration and negative or absurd standard errors are a
+    ProcedureError naming the field, not a calibration of nonsense (reliability issue)."""
+    sc = _scenario()
+    readings, dur, _ = _dwell_means(sp.simulate(sc))
+    dur, err = edit(np.asarray(dur, dtype=float), np.zeros_like(readings))
+    with pytest.raises(sp.ProcedureError, match=what):
+        sp.calibrate_readings(readings, _config(sc), duration_s=dur, std_err=err)

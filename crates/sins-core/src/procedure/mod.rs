@@ -464,6 +464,49 @@ impl ProcedureConfig {
     }
 }
 
+/// The largest angular rate (and rate standard error) a static position's reading may show
+/// \[rad/s\]: 57 deg/s, far beyond any gyro bias, far below a turn.
+pub const MAX_STATIC_RATE_RAD_S: f64 = 1.0;
+
+/// The largest specific force (and its standard error) a static position's reading may show
+/// \[m/s²\]: about 5 g.
+pub const MAX_STATIC_SPECIFIC_FORCE_M_S2: f64 = 50.0;
+
+/// The first field of `r` that no static position can give, with its value (see
+/// [`ProcedureError::ImplausibleReading`]); `None` for a plausible reading. Runs after the
+/// finiteness check.
+fn implausible(r: &PositionReading) -> Option<(&'static str, f64)> {
+    if !(r.duration_s > 0.0) {
+        return Some(("duration_s", r.duration_s));
+    }
+    let limits = [
+        (
+            "rate_std_err_rad_s",
+            &r.rate_std_err_rad_s,
+            MAX_STATIC_RATE_RAD_S,
+        ),
+        (
+            "specific_force_std_err_m_s2",
+            &r.specific_force_std_err_m_s2,
+            MAX_STATIC_SPECIFIC_FORCE_M_S2,
+        ),
+    ];
+    for (what, v, max) in limits {
+        if let Some(x) = v.iter().find(|x| !(**x >= 0.0 && **x <= max)) {
+            return Some((what, *x));
+        }
+    }
+    let w = r.rate_rad_s.norm();
+    if w > MAX_STATIC_RATE_RAD_S {
+        return Some(("|rate_rad_s|", w));
+    }
+    let f = r.specific_force_m_s2.norm();
+    if f > MAX_STATIC_SPECIFIC_FORCE_M_S2 {
+        return Some(("|specific_force_m_s2|", f));
+    }
+    None
+}
+
 /// What went wrong in the procedure. Every variant names the position or the setting.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -486,6 +529,17 @@ pub enum ProcedureError {
     NonFinite {
         /// The position.
         position: PositionTag,
+    },
+    /// A reading no static position can give: a duration that is not positive, a negative
+    /// standard error, or a rate, specific force or standard error beyond
+    /// [`MAX_STATIC_RATE_RAD_S`] / [`MAX_STATIC_SPECIFIC_FORCE_M_S2`].
+    ImplausibleReading {
+        /// The position.
+        position: PositionTag,
+        /// Which field (`"duration_s"`, `"rate_std_err_rad_s"`, …).
+        what: &'static str,
+        /// Its value (SI; for a vector, the offending component or the magnitude).
+        value: f64,
     },
     /// The readings show that a commanded turn did not happen (or went elsewhere).
     TurnNotDetected {
@@ -549,6 +603,12 @@ impl fmt::Display for ProcedureError {
             ProcedureError::NonFinite { position } => {
                 write!(f, "the reading of {position} contains NaN or infinity")
             }
+            ProcedureError::ImplausibleReading { position, what, value } => write!(
+                f,
+                "the reading of {position} is not one of a static position: {what} = {value:e} \
+                 (need a positive duration, standard errors ≥ 0, |rate| ≤ {MAX_STATIC_RATE_RAD_S} rad/s, \
+                 |specific force| ≤ {MAX_STATIC_SPECIFIC_FORCE_M_S2} m/s²)"
+            ),
             ProcedureError::TurnNotDetected { position, expected_rad, measured_rad } => write!(
                 f,
                 "the turn before {position} did not happen as commanded: expected {:.4} deg, measured {:.4} deg",
@@ -881,6 +941,13 @@ impl Procedure {
             })
         {
             return Err(ProcedureError::NonFinite { position: tag });
+        }
+        if let Some((what, value)) = implausible(reading) {
+            return Err(ProcedureError::ImplausibleReading {
+                position: tag,
+                what,
+                value,
+            });
         }
         if tag.index > 0 && turn.is_none() && self.cfg.turns == TurnSource::Measured {
             return Err(ProcedureError::MissingTurn { position: tag });

@@ -296,6 +296,34 @@ fn bad_input_names_the_position() {
     assert!(
         matches!(p.feed(PositionTag::new(Series::One, 1), &bad), Err(ProcedureError::NonFinite { position }) if position.index == 1)
     );
+    // Readings no static position gives (issue: "calibrate_readings accepts nonsense"): a
+    // duration of 0 or below, a negative or absurd standard error, an absurd rate.
+    let one = PositionTag::new(Series::One, 1);
+    for (what, edit) in [
+        (
+            "duration_s",
+            (|b: &mut PositionReading| b.duration_s = 0.0) as fn(&mut PositionReading),
+        ),
+        ("duration_s", |b| b.duration_s = -60.0),
+        ("rate_std_err_rad_s", |b| b.rate_std_err_rad_s.y = -1e-9),
+        ("rate_std_err_rad_s", |b| b.rate_std_err_rad_s.z = 1e300),
+        ("specific_force_std_err_m_s2", |b| {
+            b.specific_force_std_err_m_s2.x = 1e300
+        }),
+        ("|rate_rad_s|", |b| b.rate_rad_s.x = 3.0),
+        ("|specific_force_m_s2|", |b| b.specific_force_m_s2.z = 1e6),
+    ] {
+        let mut bad = r;
+        edit(&mut bad);
+        match p.feed(one, &bad) {
+            Err(ProcedureError::ImplausibleReading {
+                position, what: w, ..
+            }) => {
+                assert_eq!((position, w), (one, what));
+            }
+            other => panic!("{what}: {other:?}"),
+        }
+    }
     // A turn that did not happen: the same reading again.
     match p.feed(PositionTag::new(Series::One, 1), &r) {
         Err(ProcedureError::TurnNotDetected {
