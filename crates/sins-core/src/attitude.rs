@@ -18,6 +18,32 @@
 //! - **Euler errors** are estimated minus true (the convention of eq. 2). For a level attitude
 //!   with heading 0: δψ = −Φ_H, δϑ = Φ_E, δγ = Φ_N. Note the heading sign: ΔL's "Δψ" is a
 //!   counter-clockwise rotation about the vertical, eq. (2)'s δψ a clockwise heading error.
+//!
+//! # Examples
+//!
+//! Euler angles survive a round trip through the DCM and a change of local-level frame, and an
+//! error Φ applied to an estimate is recovered by [`Attitude::error_to`]:
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use sins_core::attitude::{Attitude, Euler};
+//! use sins_core::frame::LocalFrame;
+//! use sins_core::units::{ARCMIN, DEG};
+//!
+//! let e = Euler::new(30.0 * DEG, 2.0 * DEG, -1.0 * DEG);
+//! let est = Attitude::from_euler(LocalFrame::Onhe, e);
+//! let back = est.in_frame(LocalFrame::Ned).euler(); // the same physical angles
+//! assert!((back.heading_rad - e.heading_rad).abs() < 1e-12);
+//! assert!((back.pitch_rad - e.pitch_rad).abs() < 1e-12);
+//! assert!((back.roll_rad - e.roll_rad).abs() < 1e-12);
+//!
+//! // the truth is the estimate turned by 5 arcmin about the vertical (an azimuth error)
+//! let phi = Vector3::new(0.0, 5.0 * ARCMIN, 0.0);
+//! let truth = est.corrected_by(&phi);
+//! let err = est.error_to(&truth);
+//! assert!((err.vertical_rad() - 5.0 * ARCMIN).abs() < 1e-12);
+//! assert!(err.tilt_rad() < 1e-12);
+//! ```
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 

@@ -1,4 +1,21 @@
 //! The WGS-84 Earth: constants, Earth rate and normal gravity.
+//!
+//! # Examples
+//!
+//! Normal gravity grows from the equator to the poles, and the Earth turns by 15 deg/h:
+//!
+//! ```
+//! use sins_core::earth::{normal_gravity, EARTH_RATE_RAD_S, WGS84_GAMMA_E_M_S2};
+//! use sins_core::units::{DEG, DEG_PER_HOUR};
+//!
+//! let g_equator = normal_gravity(0.0, 0.0); // [m/s²]
+//! assert!((g_equator - 9.78).abs() < 1e-3);
+//! assert!((g_equator - WGS84_GAMMA_E_M_S2).abs() < 1e-12);
+//! assert!(normal_gravity(90.0 * DEG, 0.0) > normal_gravity(45.0 * DEG, 0.0));
+//! // gravity falls off with height (about 3.1e-6 m/s² per metre)
+//! assert!(normal_gravity(45.0 * DEG, 1000.0) < normal_gravity(45.0 * DEG, 0.0));
+//! assert!((EARTH_RATE_RAD_S / DEG_PER_HOUR - 15.04).abs() < 0.01);
+//! ```
 
 use crate::math;
 

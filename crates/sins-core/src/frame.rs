@@ -3,6 +3,33 @@
 //! The paper works in ONHE (north, up, east — right-handed). NED and ENU are offered because
 //! that is what most tools use. Internally everything physical is the same whatever frame the
 //! caller picks; only the components change.
+//!
+//! # Examples
+//!
+//! A site's specific force points up with the magnitude of normal gravity, and its Earth rate
+//! has the same length in every frame:
+//!
+//! ```
+//! use sins_core::earth::{normal_gravity, EARTH_RATE_RAD_S};
+//! use sins_core::frame::{LocalFrame, Site};
+//! use sins_core::units::DEG;
+//!
+//! let site = Site::new(55.0 * DEG, 150.0)?;
+//! assert_eq!(site.gravity_m_s2, normal_gravity(55.0 * DEG, 150.0));
+//! // NED: up is −z, so the specific force on a fixed base is (0, 0, −g)
+//! let f = site.specific_force(LocalFrame::Ned);
+//! assert!((f.z + site.gravity_m_s2).abs() < 1e-12);
+//! for frame in LocalFrame::ALL {
+//!     assert!((site.earth_rate(frame).norm() - EARTH_RATE_RAD_S).abs() < 1e-18);
+//! }
+//! assert!((site.horizontal_earth_rate() - EARTH_RATE_RAD_S * (55.0 * DEG).cos()).abs() < 1e-18);
+//! // ONHE → NED → ONHE is the identity
+//! let t = LocalFrame::Ned.to(LocalFrame::Onhe) * LocalFrame::Onhe.to(LocalFrame::Ned);
+//! assert!((t - nalgebra::Matrix3::identity()).norm() < 1e-15);
+//! // a site beyond the pole is refused
+//! assert!(Site::new(95.0 * DEG, 0.0).is_err());
+//! # Ok::<(), sins_core::error::Error>(())
+//! ```
 
 use nalgebra::{Matrix3, Vector3};
 

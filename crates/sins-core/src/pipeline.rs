@@ -14,6 +14,47 @@
 //! Both are generic over where the samples come from; the position of every step
 //! (`&[Option<PositionTag>]`) is the schedule's business (`sins_rig::schedule::Schedule`
 //! computes it). Needs the `std` feature (the detected path stores the intervals).
+//!
+//! # Examples
+//!
+//! The schedule's positions are checked before any sample is read, and a record with a single
+//! dwell is too short for the procedure's two series of n + 1 positions:
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use sins_core::pipeline::{calibrate_detected, check_positions, PipelineConfig, PipelineError};
+//! use sins_core::procedure::{PositionTag, ProcedureConfig, Series};
+//! use sins_core::sample::ImuSample;
+//! use sins_core::units::{DEG_PER_HOUR, G0};
+//!
+//! let cfg = ProcedureConfig::default(); // n = 4 turns per series
+//! // dwell, turn, dwell, … : the positions of series 1 and 2 at every other step
+//! let mut tags = Vec::new();
+//! for series in [Series::One, Series::Two] {
+//!     for i in 0..=cfg.n_turns {
+//!         tags.push(Some(PositionTag::new(series, i)));
+//!         tags.push(None);
+//!     }
+//! }
+//! assert!(check_positions(&tags, &cfg).is_ok());
+//! assert!(matches!(
+//!     check_positions(&tags[..10], &cfg),
+//!     Err(PipelineError::Positions { series: 2, found: 0, needed: 5, .. })
+//! ));
+//!
+//! // 20 s at rest at 100 Hz: one static interval, ten needed
+//! let dt_s = 0.01;
+//! let samples: Vec<ImuSample> = (1..=2000)
+//!     .map(|k| ImuSample {
+//!         t_s: k as f64 * dt_s,
+//!         dt_s,
+//!         dtheta_rad: Vector3::new(7.5, 13.0, 0.0) * DEG_PER_HOUR * dt_s,
+//!         dv_m_s: Vector3::new(0.0, 0.0, G0) * dt_s,
+//!     })
+//!     .collect();
+//! let err = calibrate_detected(&samples, &PipelineConfig::new(cfg)).unwrap_err();
+//! assert_eq!(err, PipelineError::TooFewPositions { found: 1, needed: 10 });
+//! ```
 
 use core::fmt;
 

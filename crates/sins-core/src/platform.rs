@@ -5,6 +5,25 @@
 //! `P` (`x_p = P x_n`) becomes `ΔC · P` with, for a turn by δ about OZ,
 //! `ΔC = [[cos δ, sin δ, 0], [−sin δ, cos δ, 0], [0, 0, 1]]` (the paper's eq. 5) and about OX
 //! `ΔC = [[1, 0, 0], [0, cos δ, sin δ], [0, −sin δ, cos δ]]` (eq. 11).
+//!
+//! # Examples
+//!
+//! A turn by δ about OZ leaves OZ where it is, and four quarter turns bring the platform back:
+//!
+//! ```
+//! use nalgebra::{Matrix3, Vector3};
+//! use sins_core::platform::PlatformAxis;
+//! use sins_core::units::DEG;
+//!
+//! let dc = PlatformAxis::Z.turn_matrix(30.0 * DEG);
+//! assert!((dc * Vector3::z() - Vector3::z()).norm() < 1e-15);
+//! assert!((dc[(0, 1)] - (30.0 * DEG).sin()).abs() < 1e-15); // eq. (5)
+//!
+//! let quarter = PlatformAxis::X.turn_matrix(90.0 * DEG);
+//! let full = quarter * quarter * quarter * quarter;
+//! assert!((full - Matrix3::identity()).norm() < 1e-12);
+//! assert_eq!(PlatformAxis::from_index(2), Some(PlatformAxis::Z));
+//! ```
 
 use core::fmt;
 

@@ -5,6 +5,63 @@
 //! IMU outputs — and hand on a [`PositionReading`] per static position: the input of
 //! [`crate::procedure`]. Neither allocates; both hold a fixed, small state whatever the length of
 //! the record.
+//!
+//! # Examples
+//!
+//! A synthetic record at 100 Hz: 12 s at rest, a 90° turn about the sensor z axis at 10 deg/s,
+//! 12 s at rest. The [`StaticDetector`] finds the two dwells, the [`PositionAverager`] of a
+//! dwell gives the mean of its increments, and the [`TurnIntegrator`] measures the turn:
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
+//! use sins_core::platform::PlatformAxis;
+//! use sins_core::units::{DEG, DEG_PER_HOUR, DEG_PER_S, G0};
+//!
+//! let dt_s = 0.01;
+//! let w_rest = Vector3::new(10.0, 0.0, 8.0) * DEG_PER_HOUR; // [rad/s]: the Earth rate
+//! let w_turn = Vector3::new(0.0, 0.0, 10.0 * DEG_PER_S);
+//! let f = Vector3::new(0.0, 0.0, G0); // [m/s²]
+//! let (n_rest, n_turn) = (1200, 900); // 12 s, 9 s
+//!
+//! let mut detector = StaticDetector::new(StaticDetectorConfig::default())?;
+//! let mut averager = PositionAverager::new();
+//! let mut turn = TurnIntegrator::new();
+//! let mut found = Vec::new();
+//! for k in 0..(2 * n_rest + n_turn) {
+//!     let t_s = (k + 1) as f64 * dt_s;
+//!     let moving = (n_rest..n_rest + n_turn).contains(&k);
+//!     let w = if moving { w_turn } else { w_rest };
+//!     let (dtheta, dv) = (w * dt_s, f * dt_s);
+//!     found.extend(detector.push(t_s, dt_s, &dtheta, &dv)?);
+//!     if k < n_rest {
+//!         averager.push(t_s, dt_s, &dtheta, &dv)?;
+//!     } else if moving {
+//!         turn.push(dt_s, &dtheta)?;
+//!     }
+//! }
+//! found.extend(detector.finish());
+//!
+//! // two dwells, each at least the detector's shortest interval, each at rest
+//! assert_eq!(found.len(), 2);
+//! for r in &found {
+//!     assert!(r.duration_s >= 5.0 && r.duration_s <= 12.0);
+//!     assert!((r.rate_rad_s - w_rest).norm() < 1e-12);
+//! }
+//! assert!(found[0].t_end_s <= 12.0 && found[1].t_start_s >= 21.0);
+//!
+//! // the mean of the first dwell is the mean of its input
+//! let first = averager.reading()?;
+//! assert_eq!(first.samples, 1200);
+//! assert!((first.duration_s - 12.0).abs() < 1e-9);
+//! assert!((first.rate_rad_s - w_rest).norm() < 1e-15);
+//! assert!((first.specific_force_m_s2 - f).norm() < 1e-12);
+//!
+//! // the gyros measured a right-handed turn by 90° about z
+//! let g = turn.turn().rotation;
+//! assert!((g - PlatformAxis::Z.turn_matrix(90.0 * DEG)).norm() < 1e-9);
+//! # Ok::<(), sins_core::filters::FilterError>(())
+//! ```
 
 mod averaging;
 mod static_detector;

@@ -38,6 +38,31 @@
 //! `C_true = C_est (I + [Φ×])`, Φ = (Φ_N, Φ_H, Φ_E) in ONHE (the paper's ΔL of eq. 6 with
 //! Φ = (Δγ, Δψ, Δϑ)); the turn matrices ΔC of eqs. (5) and (11) are passive right-handed
 //! rotations of the platform axes, `C_{i+1} = ΔC C_i`.
+//!
+//! # Examples
+//!
+//! The Cramér–Rao bound ([`cramer_rao_bound`]) of the paper's schedule for an IMU with white
+//! noise only: quadrupling the dwell at every position halves the best 1σ of the gyro biases.
+//! (The [`Procedure`] itself is fed readings position by position; see its example.)
+//!
+//! ```
+//! use sins_core::attitude::{Attitude, Euler};
+//! use sins_core::frame::LocalFrame;
+//! use sins_core::procedure::{cramer_rao_bound, Design, ProcedureConfig, TriadNoise};
+//! use sins_core::units::{DEG, DEG_PER_HOUR, DEG_PER_SQRT_HOUR, M_S_PER_SQRT_HOUR};
+//!
+//! let mut cfg = ProcedureConfig::default(); // δ = π/8, n = 4, series 1 and 2, 60° N
+//! cfg.noise.gyro = TriadNoise::white(0.005 * DEG_PER_SQRT_HOUR); // [rad/√s]
+//! cfg.noise.accel = TriadNoise::white(0.01 * M_S_PER_SQRT_HOUR); // [m/s/√s]
+//! // series 1 starts with OX west, OZ up
+//! let c0 = Attitude::from_euler(LocalFrame::Onhe, Euler::new(-90.0 * DEG, 0.0, 0.0)).dcm();
+//! let short = cramer_rao_bound(&cfg, &Design::new(c0, 30.0, 10.0))?; // 30 s dwells, 10 s turns
+//! let long = cramer_rao_bound(&cfg, &Design::new(c0, 120.0, 10.0))?;
+//! let (s, l) = (short.gyro_bias_rad_s[0], long.gyro_bias_rad_s[0]);
+//! assert!(s > 0.0 && s < 0.1 * DEG_PER_HOUR);
+//! assert!((s / l - 2.0).abs() < 0.1, "{}", s / l);
+//! # Ok::<(), sins_core::procedure::ProcedureError>(())
+//! ```
 
 mod bound;
 mod consistent;
