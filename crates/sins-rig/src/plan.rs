@@ -39,6 +39,28 @@
 //! The predicted σ are those of [`sins_core::procedure::cramer_rao_bound`] on the
 //! configuration [`Scenario::procedure_config`] gives for the scenario with the planned
 //! schedule — the same configuration `sins mc` runs the estimator with.
+//!
+//! # Examples
+//!
+//! The predicted σ of the paper's schedule for a navigation-grade IMU: longer dwells at the
+//! same positions cost time and buy a better bound on the heading.
+//!
+//! ```
+//! use sins_core::procedure::ProcedureConfig;
+//! use sins_rig::plan::{PlanError, ScheduleDesign};
+//! use sins_rig::prelude::*;
+//! use sins_rig::units::ARCMIN;
+//!
+//! let base = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+//! let model = ProcedureConfig::default();
+//! let (short, long) = (ScheduleDesign::paper(30.0, 0.0), ScheduleDesign::paper(120.0, 0.0));
+//! assert_eq!(short.schedule().steps.len(), 2 * 5 + 2 * 4 + 1); // 10 dwells, 9 turns
+//! assert!(long.duration_s(&base) > short.duration_s(&base));
+//! let h_short = short.predict(&base, &model)?.sigma("heading")?; // [rad]
+//! let h_long = long.predict(&base, &model)?.sigma("heading")?;
+//! assert!(h_long < h_short && h_short < 10.0 * ARCMIN);
+//! # Ok::<(), PlanError>(())
+//! ```
 
 use std::f64::consts::PI;
 use std::fmt;

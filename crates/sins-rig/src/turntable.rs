@@ -35,6 +35,25 @@
 //! `base_misleveling_rad` (right-handed about north and east) rotate the whole table, i.e. the
 //! scenario's nominal initial platform attitude `P₀` becomes `P₀ Bᵀ`,
 //! `B = exp([(m_N, 0, m_E)×]) exp([(0, −a, 0)×])` in ONHE (azimuth first, then the tilt).
+//!
+//! # Examples
+//!
+//! A turn by 90° on a table limited to 10 deg/s and 10 deg/s² accelerates for 1 s, cruises
+//! for 8 s and brakes for 1 s, and ends at rest on the commanded angle:
+//!
+//! ```
+//! use sins_rig::turntable::{TurnProfile, Turntable};
+//! use sins_rig::units::{DEG, DEG_PER_S};
+//!
+//! let p = TurnProfile::new(90.0 * DEG, 10.0 * DEG_PER_S, 10.0 * DEG_PER_S);
+//! assert!((p.duration_s() - 10.0).abs() < 1e-12);
+//! assert_eq!(p.breakpoints(), [1.0, 9.0]);
+//! let (angle, rate) = p.at(p.duration_s());
+//! assert!((angle - 90.0 * DEG).abs() < 1e-12 && rate == 0.0);
+//! assert_eq!(p.at(5.0).1, 10.0 * DEG_PER_S); // cruising
+//! // the ideal table has exactly these limits
+//! assert_eq!(Turntable::ideal().profile(90.0 * DEG), p);
+//! ```
 
 use nalgebra::{Matrix3, Vector3};
 use rand::Rng;

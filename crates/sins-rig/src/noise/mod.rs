@@ -13,6 +13,31 @@
 //!
 //! A trial's generator is keyed from its ChaCha8 noise stream ([`crate::sim::noise_rng`]), so
 //! trials stay independent and reproducible whatever the number of threads.
+//!
+//! # Examples
+//!
+//! A generator from a fixed state repeats itself, its uniforms lie in [0, 1) and its normals
+//! have mean 0 and variance 1:
+//!
+//! ```
+//! use sins_rig::noise::NoiseRng;
+//!
+//! let mut a = NoiseRng::from_state([1, 2, 3, 4]);
+//! let mut b = NoiseRng::from_state([1, 2, 3, 4]);
+//! assert_eq!(a.next_bits(), b.next_bits());
+//! let n = 20_000;
+//! let (mut sum, mut sum2) = (0.0, 0.0);
+//! for _ in 0..n {
+//!     let u = a.uniform01();
+//!     assert!((0.0..1.0).contains(&u));
+//!     let x = a.standard_normal();
+//!     sum += x;
+//!     sum2 += x * x;
+//! }
+//! let mean = sum / n as f64;
+//! let var = sum2 / n as f64 - mean * mean;
+//! assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+//! ```
 
 mod tables;
 

@@ -1,6 +1,34 @@
 //! The readings-level model: the exact mean readings of every dwell of a scenario's trial, from
 //! its truth and error model, without samples — the fast path of Monte Carlo. It gives the
 //! numbers of the sample path (`sins_core::pipeline`) on a noise-free scenario (tested).
+//!
+//! # Examples
+//!
+//! A level reading is the dwell's truth seen through the IMU's error model: here the paper's
+//! gyro bias of 0.01 deg/h and accelerometer bias of 2·10⁻⁴ g (scale factors off).
+//!
+//! ```
+//! use sins_core::procedure::ProcedureConfig;
+//! use sins_rig::prelude::*;
+//! use sins_rig::sim::{readings_level, LevelError};
+//! use sins_rig::units::DEG_PER_HOUR;
+//!
+//! let imu = ImuErrors::paper([1, 1, 1, 1, 1, 1, 0, 0, 0]);
+//! let sc = Scenario::paper(imu.clone(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
+//! let cfg = sc.procedure_config(ProcedureConfig::default())?;
+//! let readings = readings_level(&sc, &cfg)?;
+//! let dwells = Simulator::dwells(&sc)?;
+//! assert_eq!(readings.len(), 10);
+//! assert!(readings[0].turn.is_none() && readings[1].turn.is_some());
+//! for (r, d) in readings.iter().zip(&dwells) {
+//!     let gyro_err = r.reading.rate_rad_s - d.rate_s;
+//!     assert!((gyro_err - imu.gyro.bias).norm() < 1e-9 * DEG_PER_HOUR);
+//!     let accel_err = r.reading.specific_force_m_s2 - d.specific_force_s;
+//!     assert!((accel_err - imu.accel.bias).norm() < 1e-12);
+//!     assert_eq!(r.reading.duration_s, d.end_s - d.start_s);
+//! }
+//! # Ok::<(), LevelError>(())
+//! ```
 
 use std::fmt;
 

@@ -18,6 +18,34 @@
 //!
 //! The constant errors (turn-on biases, scale factors, misalignments) and the turntable's
 //! errors are those of the trial ([`ImuErrors::realise`], [`crate::sim::for_each_dwell`]).
+//!
+//! # Examples
+//!
+//! With white gyro noise only, every reading's standard error is the noise density over the
+//! square root of its dwell, and the readings scatter about the truth by that much:
+//!
+//! ```
+//! use sins_rig::prelude::*;
+//! use sins_rig::sim::level_noise::for_each_noisy_reading;
+//! use sins_rig::sim::LevelError;
+//! use sins_rig::units::DEG_PER_SQRT_HOUR;
+//!
+//! let imu = ImuErrors::none().gyro_arw_deg_sqrt_h(0.002);
+//! let sc = Scenario::paper(imu, PaperSchedule { dwell_s: 10.0, ..Default::default() });
+//! let dwells = Simulator::dwells(&sc)?;
+//! let sigma = 0.002 * DEG_PER_SQRT_HOUR / 10f64.sqrt(); // [rad/s]
+//! let mut k = 0;
+//! let truth = for_each_noisy_reading(&sc, |r| {
+//!     assert!((r.reading.rate_std_err_rad_s.x - sigma).abs() < 1e-12 * sigma);
+//!     let err = r.reading.rate_rad_s - dwells[k].rate_s;
+//!     assert!(err.amax() < 6.0 * sigma);
+//!     k += 1;
+//!     Ok(())
+//! })?;
+//! assert_eq!(k, 10);
+//! assert_eq!(truth.gyro_bias_mean_rad_s, nalgebra::Vector3::zeros());
+//! # Ok::<(), LevelError>(())
+//! ```
 
 use nalgebra::{Matrix3, Vector3};
 use sins_core::attitude::exp_so3;

@@ -44,6 +44,25 @@
 //! - `timeline`: the schedule laid out in time ([`for_each_dwell`] walks it without storing).
 //! - [`simulator`]: the streaming [`Simulator`].
 //! - [`level`]: the readings-level model (exact dwell means, no samples) for fast Monte Carlo.
+//!
+//! # Examples
+//!
+//! On an error-free IMU the first sample (the table at rest) is the truth's rate and specific
+//! force times the sample interval:
+//!
+//! ```
+//! use sins_rig::prelude::*;
+//!
+//! let sc = Scenario::paper(ImuErrors::none(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
+//! let mut sim = Simulator::new(&sc)?;
+//! let dt_s = sim.dt_s();
+//! assert_eq!(dt_s, 0.01); // 100 Hz
+//! let (s, truth) = sim.next().unwrap();
+//! assert!(!truth.moving && truth.t_s == s.t_s && s.dt_s == dt_s);
+//! assert!((s.dtheta_rad - truth.rate_s * dt_s).norm() < 1e-12 * (truth.rate_s * dt_s).norm());
+//! assert!((s.dv_m_s - truth.specific_force_s * dt_s).norm() < 1e-12 * s.dv_m_s.norm());
+//! # Ok::<(), RigError>(())
+//! ```
 
 pub mod base;
 mod kinematics;

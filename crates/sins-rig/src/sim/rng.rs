@@ -1,4 +1,22 @@
 //! The random streams of a trial: ChaCha8 keyed per `(seed, trial)`, one stream per purpose.
+//!
+//! # Examples
+//!
+//! A trial's streams are reproducible from `(seed, trial)`, and different trials or purposes
+//! draw different numbers:
+//!
+//! ```
+//! use rand::RngCore;
+//! use sins_rig::sim::{noise_rng, seed_for_trial, trial_rng, RngStream};
+//!
+//! assert_eq!(seed_for_trial(7, 3), seed_for_trial(7, 3));
+//! assert_ne!(seed_for_trial(7, 3), seed_for_trial(7, 4));
+//! let draw = |trial, stream| trial_rng(7, trial, stream).next_u64();
+//! assert_eq!(draw(3, RngStream::Noise), draw(3, RngStream::Noise));
+//! assert_ne!(draw(3, RngStream::Noise), draw(4, RngStream::Noise));
+//! assert_ne!(draw(3, RngStream::Noise), draw(3, RngStream::ImuConstants));
+//! assert_eq!(noise_rng(7, 3).next_bits(), noise_rng(7, 3).next_bits());
+//! ```
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -1,5 +1,23 @@
 //! The scenario: everything that defines a run, in a file-friendly form (TOML / JSON) —
 //! including, optionally, the motion of the base the rig stands on (`base`, [`super::base`]).
+//!
+//! # Examples
+//!
+//! A scenario survives a round trip through TOML, and its duration is that of its schedule:
+//!
+//! ```
+//! use sins_rig::prelude::*;
+//!
+//! let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+//! let back = Scenario::from_toml_str(&sc.to_toml_string()?)?;
+//! assert_eq!(back, sc);
+//! // 10 dwells of 60 s, 8 turns of 22.5° (3.25 s each) and one of 180° (19 s) at 10 deg/s
+//! assert!((sc.duration_s() - (600.0 + 8.0 * 3.25 + 19.0)).abs() < 1e-9);
+//! // a bad value is refused on reading
+//! let bad = sc.to_toml_string()?.replace("sample_rate_hz = 100.0", "sample_rate_hz = -1.0");
+//! assert!(Scenario::from_toml_str(&bad).is_err());
+//! # Ok::<(), RigError>(())
+//! ```
 
 use std::path::Path;
 

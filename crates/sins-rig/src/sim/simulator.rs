@@ -1,4 +1,24 @@
 //! The streaming simulator: an iterator of `(ImuSample, Truth)` over a scenario's schedule.
+//!
+//! # Examples
+//!
+//! The simulator knows its length in advance, starts at the attitude of the first dwell and
+//! ends at the end of the schedule:
+//!
+//! ```
+//! use sins_rig::prelude::*;
+//!
+//! let sc = Scenario::paper(ImuErrors::none(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
+//! let sim = Simulator::new(&sc)?;
+//! let n = sim.n_samples();
+//! assert_eq!(sim.len() as u64, n);
+//! assert!((n as f64 * sim.dt_s() - sc.duration_s()).abs() <= sim.dt_s());
+//! let first = Simulator::dwells(&sc)?[0];
+//! assert_eq!(sim.initial_attitude().dcm(), first.attitude.dcm());
+//! let (last, truth) = sim.last().unwrap();
+//! assert!((last.t_s - n as f64 * 0.01).abs() < 1e-9 && !truth.moving);
+//! # Ok::<(), RigError>(())
+//! ```
 
 use nalgebra::{Matrix3, Vector3};
 use sins_core::attitude::Attitude;

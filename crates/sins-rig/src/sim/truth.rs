@@ -1,4 +1,27 @@
 //! The truth beside the samples: per sample ([`Truth`]) and per dwell ([`DwellTruth`]).
+//!
+//! # Examples
+//!
+//! A dwell's truth is the Earth rate and the specific force of the site in the sensor axes of
+//! its attitude, and every sample of the dwell carries the same truth:
+//!
+//! ```
+//! use sins_core::frame::LocalFrame;
+//! use sins_core::pipeline::TableState;
+//! use sins_rig::prelude::*;
+//!
+//! let sc = Scenario::paper(ImuErrors::none(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
+//! let site = sc.site.site()?;
+//! let d = Simulator::dwells(&sc)?[0];
+//! let c = d.attitude.dcm();
+//! assert!((d.rate_s - c * site.earth_rate(LocalFrame::Onhe)).norm() < 1e-18);
+//! assert!((d.specific_force_s - c * site.specific_force(LocalFrame::Onhe)).norm() < 1e-12);
+//! let (_, t) = Simulator::new(&sc)?.nth(10).unwrap();
+//! assert!(t.t_s > d.start_s && t.t_s <= d.end_s && t.step_index == d.step_index);
+//! assert!((t.rate_s - d.rate_s).norm() < 1e-18);
+//! assert_eq!(TableState::from(&t), TableState { step_index: d.step_index, moving: false });
+//! # Ok::<(), RigError>(())
+//! ```
 
 use nalgebra::Vector3;
 use sins_core::attitude::Attitude;
