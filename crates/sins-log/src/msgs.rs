@@ -2,6 +2,32 @@
 //! 4-byte encapsulation header ROS 2 uses) by the `cdr` crate, and their `ros2msg` schema texts
 //! in the concatenated form rosbag2 and Foxglove expect (the main definition, then each
 //! dependency after a line of 80 `=` and a `MSG: package/Type` line).
+//!
+//! # Examples
+//!
+//! A message survives CDR encoding, which starts with the little-endian encapsulation header,
+//! and a time stamp keeps nanoseconds:
+//!
+//! ```
+//! use sins_log::msgs::{decode_with_header, encode, Header, ImuIncrementMsg, Time, Vector3Msg};
+//!
+//! let stamp = Time::from_secs(12.345_678_9);
+//! assert_eq!((stamp.sec, stamp.nanosec), (12, 345_678_900));
+//! assert_eq!(stamp.as_nanos(), 12_345_678_900);
+//! let msg = ImuIncrementMsg {
+//!     header: Header { stamp, frame_id: "imu".into() },
+//!     t_s: 12.345_678_9,
+//!     dt_s: 0.01,
+//!     dtheta_rad: Vector3Msg { x: 1e-7, y: 2e-7, z: 3e-7 },
+//!     dv_m_s: Vector3Msg { x: 0.0, y: 0.0, z: 0.098 },
+//! };
+//! let bytes = encode(&msg).unwrap();
+//! assert_eq!(&bytes[..4], &[0, 1, 0, 0]);
+//! let back: ImuIncrementMsg = decode_with_header(&bytes).unwrap();
+//! assert_eq!(back, msg);
+//! // a truncated message is an error, not a panic
+//! assert!(decode_with_header::<ImuIncrementMsg>(&bytes[..10]).is_err());
+//! ```
 
 use serde::{Deserialize, Serialize};
 

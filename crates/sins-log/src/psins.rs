@@ -3,6 +3,40 @@
 //! sampling interval and gravity; gyro and accelerometer LSBs), then one row of six integers
 //! per sample — gyro angle increments in gyro LSBs and accelerometer velocity increments in
 //! accelerometer LSBs, sensor axes X right, Y forward, Z up.
+//!
+//! # Examples
+//!
+//! A recording of two samples at 100 Hz, parsed from memory and read from a file; the
+//! increments come out in SI units, LSB times count:
+//!
+//! ```
+//! use sins_log::psins::{parse_psins, read_psins};
+//! use sins_core::units::{ARCSEC, DEG};
+//!
+//! let text = "% pitch roll yaw [deg], VE VN VU [m/s]\n\
+//!             0 0 -90.6 0 0 0\n\
+//!             34.2 108.9 380 0 10 9.78\n\
+//!             0.1 0.1 0.1 125 125 125\n\
+//!             0 0 2 0 0 80\n\
+//!             1 -1 7 0 2 80\n";
+//! let r = parse_psins(text.as_bytes())?;
+//! assert_eq!(r.samples.len(), 2);
+//! assert!((r.header.latitude_rad - 34.2 * DEG).abs() < 1e-15);
+//! assert!((r.header.ts_s - 0.01).abs() < 1e-15); // 10 ms
+//! assert!((r.samples[1].t_s - 0.02).abs() < 1e-15);
+//! assert!((r.samples[1].dtheta_rad.z - 7.0 * 0.1 * ARCSEC).abs() < 1e-18); // [rad]
+//! assert!((r.samples[0].dv_m_s.z - 80.0 * 125e-6 * 9.78).abs() < 1e-15); // [m/s]
+//!
+//! let path = std::env::temp_dir().join(format!("sins-log-doc-{}.imu", std::process::id()));
+//! std::fs::write(&path, text).unwrap();
+//! let from_file = read_psins(&path);
+//! std::fs::remove_file(&path).unwrap();
+//! assert_eq!(from_file?, r);
+//! // a bad row names its line
+//! let bad = text.replace("1 -1 7", "1 -1 x");
+//! assert!(matches!(parse_psins(bad.as_bytes()), Err(sins_log::LogError::BadLine { line: 6, .. })));
+//! # Ok::<(), sins_log::LogError>(())
+//! ```
 
 use std::path::Path;
 

@@ -8,6 +8,42 @@
 //! and map length against the body, before handing the body to `mcap::parse_record`. Memory is
 //! then bounded by the largest record the file really contains, and never more than
 //! [`MAX_RECORD_BYTES`]; a decompressed chunk may not exceed [`MAX_CHUNK_BYTES`].
+//!
+//! # Examples
+//!
+//! Walking a small session log: it opens with a Header record (opcode 0x01) and closes with a
+//! Footer (0x02), and a cut-off copy of it ends in an error instead of a huge allocation:
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use sins_core::sample::ImuSample;
+//! use sins_log::records::RecordWalker;
+//! use sins_log::{SessionWriter, WriterOptions};
+//!
+//! let mut w = SessionWriter::new(std::io::Cursor::new(Vec::new()), &WriterOptions::default())?;
+//! for k in 1..=3 {
+//!     let s = ImuSample {
+//!         t_s: 0.01 * k as f64,
+//!         dt_s: 0.01,
+//!         dtheta_rad: Vector3::new(1e-7, 2e-7, 3e-7),
+//!         dv_m_s: Vector3::new(0.0, 0.0, 0.098),
+//!     };
+//!     w.write_sample(&s)?;
+//! }
+//! let bytes = w.finish()?.into_inner();
+//!
+//! let records = RecordWalker::new(&bytes[..], bytes.len() as u64).collect::<Result<Vec<_>, _>>()?;
+//! assert_eq!(records.first().unwrap().opcode, 0x01);
+//! assert_eq!(records.last().unwrap().opcode, 0x02);
+//! for r in &records {
+//!     r.parse()?; // every body's lengths fit, and the mcap crate parses it
+//! }
+//!
+//! let cut = &bytes[..bytes.len() / 2];
+//! let walked: Result<Vec<_>, _> = RecordWalker::new(cut, cut.len() as u64).collect();
+//! assert!(walked.is_err());
+//! # Ok::<(), sins_log::LogError>(())
+//! ```
 
 use std::collections::BTreeMap;
 use std::io::Read;

@@ -1,6 +1,35 @@
 //! What a rig session puts beside the samples, as plain data: the turntable's state, the
 //! simulator's truth and the scenario (as JSON text). The rig's own types are converted to
 //! these by the caller (the `sins` command), so reading or writing a log links no simulator.
+//!
+//! # Examples
+//!
+//! Table records written to a session log read back unchanged:
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use sins_core::units::DEG;
+//! use sins_log::{read_table_from, SessionWriter, TableRecord, WriterOptions};
+//!
+//! let mut w = SessionWriter::new(std::io::Cursor::new(Vec::new()), &WriterOptions::default())?;
+//! let records: Vec<TableRecord> = (0..3)
+//!     .map(|k| TableRecord {
+//!         t_s: 0.01 * (k + 1) as f64,
+//!         angle_commanded_rad: Vector3::new(0.0, 0.0, 22.5 * DEG * k as f64),
+//!         angle_measured_rad: Vector3::new(0.0, 0.0, 22.5 * DEG * k as f64 + 1e-6),
+//!         step_index: 2 * k,
+//!         series: 1,
+//!         moving: false,
+//!     })
+//!     .collect();
+//! for r in &records {
+//!     w.write_table_state(r)?;
+//! }
+//! let bytes = w.finish()?.into_inner();
+//! let back = read_table_from(&mut std::io::Cursor::new(&bytes), bytes.len() as u64)?;
+//! assert_eq!(back, records);
+//! # Ok::<(), sins_log::LogError>(())
+//! ```
 
 use nalgebra::Vector3;
 use sins_core::attitude::Attitude;
