@@ -14,6 +14,29 @@
 //!   encoder: alternately +e and −e at the stops; systematic: every π/8 turn long by e);
 //! - *Monte Carlo*: each sensor error uniform within its bound, each turn (per-turn model),
 //!   stop (encoder) or the scale (systematic) uniform within its bound; the RMS over trials.
+//!
+//! # Examples
+//!
+//! One readings-level trial on a perfect table (no noise): the paper model finds the azimuth
+//! better than the two-vector method, and the consistent model, which keeps the terms the
+//! paper drops, recovers the attitude and the biases to rounding:
+//!
+//! ```
+//! use sins_cli::experiment::{run_methods, trial_scenario, Method, Mode, PaperConditions, TableErrorModel};
+//!
+//! let c = PaperConditions { mode: Mode::Readings, ..Default::default() };
+//! c.validate().unwrap();
+//! let (sc, sensors) = trial_scenario(&c, TableErrorModel::None, 0);
+//! let (errors, samples) = run_methods(&c, &sc, &sensors)?; // in Method::ALL order
+//! assert_eq!(samples, 0); // readings level
+//! assert_eq!(Method::ALL[..2], [Method::TwoVector, Method::Paper]);
+//! let (two_vector, paper, consistent) = (errors[0], errors[1], errors[2]);
+//! assert!(two_vector.gyro_bias_deg_h.is_none()); // it calibrates nothing
+//! assert!(paper.azimuth_arcmin < two_vector.azimuth_arcmin);
+//! assert!(consistent.azimuth_arcmin < 1e-9 && consistent.vertical_arcmin < 1e-9);
+//! assert!(consistent.gyro_bias_deg_h.unwrap() < 1e-12);
+//! # Ok::<(), sins_cli::experiment::ExperimentError>(())
+//! ```
 
 use std::f64::consts::PI;
 use std::fmt;

@@ -1,6 +1,29 @@
 //! The Monte Carlo driver: trials in parallel (rayon), in trial order, stopping at the first
 //! error. The paper's experiment, `sins paper` and the Python bindings all run their trials
 //! through [`run_trials`]; [`paper_trials`] is the experiment's trial loop.
+//!
+//! # Examples
+//!
+//! Trials come back in trial order whatever the thread that ran them; two readings-level
+//! trials of the paper's experiment on a perfect table, the paper model only:
+//!
+//! ```
+//! use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
+//! use sins_cli::montecarlo::{paper_trials, run_trials};
+//!
+//! let squares = run_trials(100, |k| Ok::<_, String>(k * k)).unwrap();
+//! assert_eq!(squares, (0..100).map(|k| k * k).collect::<Vec<u64>>());
+//! assert_eq!(run_trials(100, |k| if k == 7 { Err(k) } else { Ok(k) }), Err(7));
+//!
+//! let c = PaperConditions { mode: Mode::Readings, ..Default::default() };
+//! let trials = paper_trials(&c, TableErrorModel::None, 2, [false, true, false, false])?;
+//! assert_eq!(trials.len(), 2);
+//! for (errors, samples) in &trials {
+//!     assert!(errors[0].is_none() && errors[1].is_some()); // two-vector not run, paper model run
+//!     assert_eq!(*samples, 0); // readings level: no samples simulated
+//! }
+//! # Ok::<(), sins_cli::experiment::ExperimentError>(())
+//! ```
 
 use rayon::prelude::*;
 

@@ -1,4 +1,37 @@
 //! The rig's truth and scenario as the plain records of a session log (`sins_log::session`).
+//!
+//! # Examples
+//!
+//! A simulated session written with these records reads back with its samples and its
+//! scenario:
+//!
+//! ```
+//! use sins_cli::records::{read_record, scenario_record, table_record, truth_record};
+//! use sins_log::{SessionWriter, WriterOptions};
+//! use sins_rig::prelude::*;
+//!
+//! let sc = Scenario::paper(ImuErrors::none(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
+//! let path = std::env::temp_dir().join(format!("sins-cli-doc-{}.mcap", std::process::id()));
+//! let mut w = SessionWriter::create_with(&path, &WriterOptions::default())?;
+//! let mut samples = Vec::new();
+//! for (s, truth) in Simulator::new(&sc)?.take(50) {
+//!     w.write_sample(&s)?;
+//!     w.write_table_state(&table_record(&truth))?;
+//!     w.write_truth(&truth_record(&truth))?;
+//!     assert_eq!(table_record(&truth).step_index, truth.step_index);
+//!     samples.push(s);
+//! }
+//! w.set_scenario(&scenario_record(&sc, Some(0.5))?)?;
+//! w.finish()?;
+//!
+//! let r = read_record(&path, None);
+//! std::fs::remove_file(&path)?;
+//! let r = r?;
+//! assert_eq!(r.samples, samples);
+//! assert_eq!(r.scenario, Some(sc));
+//! assert!(!sins_cli::records::is_psins_path(&path));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use sins_log::{ScenarioRecord, TableRecord, TruthRecord};
 use sins_rig::sim::{Scenario, Truth};

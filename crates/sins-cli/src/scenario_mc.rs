@@ -9,6 +9,32 @@
 //!
 //! The truth of a bias is its **constant (turn-on) part**: the Gauss–Markov and random-walk
 //! terms are noise around it, as the joint estimator models them.
+//!
+//! # Examples
+//!
+//! Four readings-level trials of a short paper schedule with a navigation-grade IMU; the report
+//! is the same on every run (bit for bit, whatever the threads):
+//!
+//! ```
+//! use sins_cli::scenario_mc::{scenario_monte_carlo, McError, McMode};
+//! use sins_core::procedure::ProcedureConfig;
+//! use sins_rig::prelude::*;
+//!
+//! let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule { dwell_s: 10.0, ..Default::default() });
+//! let cfg = sc.procedure_config(ProcedureConfig::default())?;
+//! let report = scenario_monte_carlo(&sc, &cfg, 4, McMode::Readings, &|_| {})?;
+//! assert_eq!((report.schema, report.trials, report.model), ("sins.mc/1", 4, "joint"));
+//! let names: Vec<&str> = report.attitude.iter().map(|q| q.name.as_str()).collect();
+//! assert_eq!(names, ["heading", "pitch", "roll"]);
+//! assert!(report.attitude.iter().all(|q| q.unit == "arcmin" && q.rms.is_finite()));
+//! assert!(report.parameters.iter().any(|q| q.name == "gyro_bias_x"));
+//! assert_eq!(scenario_monte_carlo(&sc, &cfg, 4, McMode::Readings, &|_| {})?, report);
+//! assert!(matches!(
+//!     scenario_monte_carlo(&sc, &cfg, 0, McMode::Readings, &|_| {}),
+//!     Err(McError::NoTrials)
+//! ));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::fmt;
 
