@@ -71,6 +71,25 @@ fn vec3s<'py, T>(
     out(py, data, &[rows.len(), 3])
 }
 
+/// The `step_index`, `series` and `moving` columns of (step, series, moving) rows.
+fn set_steps(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    rows: impl Iterator<Item = (usize, u8, bool)> + Clone,
+) -> Result<()> {
+    let step: Vec<u64> = rows.clone().map(|r| r.0 as u64).collect();
+    d.set_item("step_index", PyArray1::from_vec(py, step))?;
+    d.set_item(
+        "series",
+        PyArray1::from_vec(py, rows.clone().map(|r| r.1).collect()),
+    )?;
+    d.set_item(
+        "moving",
+        PyArray1::from_vec(py, rows.map(|r| r.2).collect()),
+    )?;
+    Ok(())
+}
+
 /// The table-state records as columns.
 fn table_dict<'py>(py: Python<'py>, t: &[sins_log::TableRecord]) -> Result<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -86,16 +105,8 @@ fn table_dict<'py>(py: Python<'py>, t: &[sins_log::TableRecord]) -> Result<Bound
         "angle_measured_rad",
         vec3s(py, t, |r| r.angle_measured_rad)?,
     )?;
-    let step: Vec<u64> = t.iter().map(|r| r.step_index as u64).collect();
-    d.set_item("step_index", PyArray1::from_vec(py, step))?;
-    d.set_item(
-        "series",
-        PyArray1::from_vec(py, t.iter().map(|r| r.series).collect()),
-    )?;
-    d.set_item(
-        "moving",
-        PyArray1::from_vec(py, t.iter().map(|r| r.moving).collect()),
-    )?;
+    let steps = t.iter().map(|r| (r.step_index, r.series, r.moving));
+    set_steps(py, &d, steps)?;
     Ok(d)
 }
 
@@ -120,16 +131,8 @@ fn truth_dict<'py>(py: Python<'py>, t: &[sins_log::TruthRecord]) -> Result<Bound
         "table_angle_actual_rad",
         vec3s(py, t, |r| r.table_angle_actual_rad)?,
     )?;
-    let step: Vec<u64> = t.iter().map(|r| r.step_index as u64).collect();
-    d.set_item("step_index", PyArray1::from_vec(py, step))?;
-    d.set_item(
-        "series",
-        PyArray1::from_vec(py, t.iter().map(|r| r.series).collect()),
-    )?;
-    d.set_item(
-        "moving",
-        PyArray1::from_vec(py, t.iter().map(|r| r.moving).collect()),
-    )?;
+    let steps = t.iter().map(|r| (r.step_index, r.series, r.moving));
+    set_steps(py, &d, steps)?;
     Ok(d)
 }
 
