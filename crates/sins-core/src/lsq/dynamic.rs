@@ -4,6 +4,31 @@
 //! [`solve_batch`] and [`DynSqrtInfoAccumulator`] mirror [`super::solve_batch`] and
 //! [`super::SqrtInfoAccumulator`]; [`DynLsqSolution`] has the fields of [`LsqSolution`] with the
 //! same names and meaning, in `Vec`s and faer matrices.
+//!
+//! # Examples
+//! A line through three points, by the batch solve and by the streaming accumulator: the same
+//! estimate, and a rank-deficient design (two equal columns) reports its null space.
+//! ```
+//! use faer::Mat;
+//! use sins_core::lsq::dynamic::{solve_batch, DynSqrtInfoAccumulator};
+//! use sins_core::lsq::LsqConfig;
+//! let cfg = LsqConfig::default();
+//! // y = 2 + 3 t at t = 0, 1, 2.
+//! let h = Mat::from_fn(3, 2, |i, j| if j == 0 { 1.0 } else { i as f64 });
+//! let y = [2.0, 5.0, 8.0];
+//! let batch = solve_batch(h.as_ref(), &y, None, &cfg).unwrap();
+//! assert!((batch.x[0] - 2.0).abs() < 1e-12 && (batch.x[1] - 3.0).abs() < 1e-12);
+//! let mut acc = DynSqrtInfoAccumulator::new(2);
+//! for (i, yi) in y.iter().enumerate() {
+//!     acc.add_row(&[1.0, i as f64], *yi, 1.0).unwrap();
+//! }
+//! let streamed = acc.solve(&cfg).unwrap();
+//! assert!((streamed.x[1] - batch.x[1]).abs() < 1e-12);
+//! // Two equal columns: rank 1, and the null space is their difference.
+//! let twin = Mat::from_fn(3, 2, |_, _| 1.0);
+//! let s = solve_batch(twin.as_ref(), &y, None, &cfg).unwrap();
+//! assert_eq!((s.rank, s.nullity()), (1, 1));
+//! ```
 
 use faer::{Mat, MatRef};
 
