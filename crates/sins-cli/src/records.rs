@@ -205,7 +205,6 @@ pub fn samples_to_flu(
         return;
     }
     for s in samples {
-        s.dtheta_rad = axes.to_flu(&s.dtheta_rad);
-        s.dv_m_s = axes.to_flu(&s.dv_m_s);
+        *s = axes.sample_to_flu(s);
     }
 }

@@ -391,14 +391,8 @@ fn trial(
                 &t.schedule.position_tags(),
                 &PipelineConfig::new(*cfg),
             )?;
-            let mut last = nalgebra::Matrix3::identity();
-            let tags = t.schedule.position_tags();
-            for_each_dwell(&t, |d| -> Result<(), RigError> {
-                if tags.get(d.step_index).copied().flatten().is_some() {
-                    last = d.attitude.dcm();
-                }
-                Ok(())
-            })?;
+            let last =
+                last_position_attitude(&t)?.map_or_else(nalgebra::Matrix3::identity, |a| a.dcm());
             (cal, imu, last)
         }
     };
@@ -406,6 +400,20 @@ fn trial(
         .in_frame(cfg.output_frame)
         .euler();
     Ok((cal, imu, truth))
+}
+
+/// The true attitude at the last position of the procedure in the scenario's schedule (its
+/// last dwell with a position tag); `None` when the schedule has none.
+pub fn last_position_attitude(sc: &Scenario) -> Result<Option<Attitude>, RigError> {
+    let tags = sc.schedule.position_tags();
+    let mut last = None;
+    for_each_dwell(sc, |d| -> Result<(), RigError> {
+        if tags.get(d.step_index).copied().flatten().is_some() {
+            last = Some(d.attitude);
+        }
+        Ok(())
+    })?;
+    Ok(last)
 }
 
 /// Runs `trials` trials of the scenario (trial k is `sc.with_trial(k)`) with the procedure

@@ -137,6 +137,15 @@ impl SensorAxes {
         out
     }
 
+    /// A sample with its increments expressed in (forward, left, up) axes.
+    pub fn sample_to_flu(&self, s: &crate::sample::ImuSample) -> crate::sample::ImuSample {
+        crate::sample::ImuSample {
+            dtheta_rad: self.to_flu(&s.dtheta_rad),
+            dv_m_s: self.to_flu(&s.dv_m_s),
+            ..*s
+        }
+    }
+
     /// Whether this is the (forward, left, up) convention itself.
     pub fn is_flu(&self) -> bool {
         *self == SensorAxes::FLU
@@ -207,6 +216,15 @@ mod tests {
                             assert!((m.determinant() - 1.0).abs() < 1e-15, "{s:?}");
                             let x = Vector3::new(0.25, -1.5, 3.0);
                             assert_eq!(axes.to_flu(&x), m * x);
+                            let sample = crate::sample::ImuSample {
+                                t_s: 1.0,
+                                dt_s: 0.01,
+                                dtheta_rad: x,
+                                dv_m_s: -x,
+                            };
+                            let flu = axes.sample_to_flu(&sample);
+                            assert_eq!((flu.dtheta_rad, flu.dv_m_s), (m * x, -(m * x)));
+                            assert_eq!((flu.t_s, flu.dt_s), (1.0, 0.01));
                             assert_eq!(axes.as_str(), name);
                         }
                         Err(AxesError::Repeated) | Err(AxesError::LeftHanded) => {}

@@ -82,12 +82,7 @@ pub fn calibrate_samples(
         .parse()
         .map_err(|e| crate::errors::axes_err(&e, sensor_axes))?;
     let mut samples = samples_arg(t_s, dt_s, dtheta, dv)?;
-    if !axes.is_flu() {
-        for s in &mut samples {
-            s.dtheta_rad = axes.to_flu(&s.dtheta_rad);
-            s.dv_m_s = axes.to_flu(&s.dv_m_s);
-        }
-    }
+    sins_cli::records::samples_to_flu(&mut samples, axes);
     let n = samples.len();
     let mut pc = PipelineConfig::new(opt_config(config));
     pc.settle_s = settle_s;

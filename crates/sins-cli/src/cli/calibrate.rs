@@ -21,7 +21,7 @@ use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConf
 use sins_core::sample::ImuSample;
 use sins_log::{LogError, SessionWriter, WriterOptions};
 use sins_rig::imu::ImuErrors;
-use sins_rig::sim::{for_each_dwell, Scenario, Simulator};
+use sins_rig::sim::{Scenario, Simulator};
 use sins_rig::RigError;
 
 use crate::records::{is_psins_path, read_record_with, samples_to_flu, scenario_record, Record};
@@ -209,18 +209,11 @@ impl LogTruth {
     /// The truth of the scenario's trial.
     pub fn of(sc: &Scenario) -> Result<Self, RigError> {
         let imu = Simulator::new(sc)?.imu().clone();
-        let tags = sc.schedule.position_tags();
-        let mut last = None;
-        for_each_dwell(sc, |d| -> Result<(), RigError> {
-            if tags.get(d.step_index).copied().flatten().is_some() {
-                last = Some(d.attitude);
-            }
-            Ok(())
-        })?;
-        let last_attitude = last.ok_or_else(|| RigError::Invalid {
-            what: "schedule".into(),
-            reason: "it has no position of the procedure".into(),
-        })?;
+        let last_attitude =
+            crate::scenario_mc::last_position_attitude(sc)?.ok_or_else(|| RigError::Invalid {
+                what: "schedule".into(),
+                reason: "it has no position of the procedure".into(),
+            })?;
         Ok(LogTruth { imu, last_attitude })
     }
 }
