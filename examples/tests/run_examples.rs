@@ -53,6 +53,24 @@ fn paper_experiment() {
     );
 }
 
+/// The two preset scenario files are the presets they are named for (a preset that changes
+/// must change its file too).
+#[test]
+fn preset_scenario_files_are_the_presets() {
+    use sins_rig::imu::ImuErrors;
+    use sins_rig::schedule::PaperSchedule;
+    use sins_rig::sim::Scenario;
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    for (f, imu) in [
+        ("navigation_paper.toml", ImuErrors::navigation_grade()),
+        ("tactical_paper.toml", ImuErrors::tactical_grade()),
+    ] {
+        let file = Scenario::from_path(dir.join(f)).unwrap();
+        let preset = Scenario::paper(imu, PaperSchedule::default());
+        assert_eq!(file, preset, "{f}");
+    }
+}
+
 #[test]
 fn scenario_files() {
     for f in ["navigation_paper.toml", "tactical_paper.toml"] {

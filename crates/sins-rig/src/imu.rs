@@ -205,9 +205,14 @@ pub struct ImuErrors {
     pub gyro: TriadErrors,
     /// Accelerometer triad errors (m/s², m/s/√s, m/s²/√s, m/s).
     pub accel: TriadErrors,
-    /// Gyro g-sensitivity `G` (rate error per specific force, sensor axes) \[rad/s per m/s²\].
+    /// Gyro g-sensitivity `G` (rate error per specific force, sensor axes): its fixed part
+    /// \[rad/s per m/s²\].
     #[serde(with = "mat3_rows")]
     pub gyro_g_sensitivity_rad_s_per_m_s2: Matrix3<f64>,
+    /// The turn-on σ of every entry of `G`, drawn per unit (trial) and added to the fixed part
+    /// \[rad/s per m/s²\]. A datasheet's "g-sensitivity 1 deg/h/g" is this: a unit-to-unit
+    /// spread of every entry, not a known matrix.
+    pub gyro_g_sensitivity_sigma_rad_s_per_m_s2: f64,
 }
 
 impl ImuErrors {
@@ -222,6 +227,9 @@ impl ImuErrors {
         self.accel.validate("imu.accel")?;
         finite_all(self.gyro_g_sensitivity_rad_s_per_m_s2.iter(), || {
             "imu.gyro_g_sensitivity_rad_s_per_m_s2".into()
+        })?;
+        non_negative(self.gyro_g_sensitivity_sigma_rad_s_per_m_s2, || {
+            "imu.gyro_g_sensitivity_sigma_rad_s_per_m_s2".into()
         })
     }
 
@@ -255,9 +263,10 @@ impl ImuErrors {
     }
 
     /// This model with the random turn-on parts of both triads drawn from `rng` (18 normals,
-    /// gyro first). A model without random constants draws nothing: the draws would be
-    /// multiplied by 0 and nothing else uses this stream of a trial, so the result is the same
-    /// (the trial set-up of a Monte Carlo run with fixed sensor errors skips them).
+    /// gyro first), then the g-sensitivity's (9 normals, row by row, only when its σ is not 0).
+    /// A model without random constants draws nothing: the draws would be multiplied by 0 and
+    /// nothing else uses this stream of a trial, so the result is the same (the trial set-up of
+    /// a Monte Carlo run with fixed sensor errors skips them). The realised model's σ's are 0.
     pub fn realise<R: Rng + ?Sized>(&self, rng: &mut R) -> ImuErrors {
         let random = self.gyro.has_random_constants() || self.accel.has_random_constants();
         let mut n = || -> f64 {
@@ -267,10 +276,22 @@ impl ImuErrors {
                 0.0
             }
         };
+        let gyro = self.gyro.realise_with(&mut n);
+        let accel = self.accel.realise_with(&mut n);
+        let s = self.gyro_g_sensitivity_sigma_rad_s_per_m_s2;
+        let mut g = self.gyro_g_sensitivity_rad_s_per_m_s2;
+        if s > 0.0 {
+            for i in 0..3 {
+                for j in 0..3 {
+                    g[(i, j)] += s * rng.sample::<f64, _>(StandardNormal);
+                }
+            }
+        }
         ImuErrors {
-            gyro: self.gyro.realise_with(&mut n),
-            accel: self.accel.realise_with(&mut n),
-            gyro_g_sensitivity_rad_s_per_m_s2: self.gyro_g_sensitivity_rad_s_per_m_s2,
+            gyro,
+            accel,
+            gyro_g_sensitivity_rad_s_per_m_s2: g,
+            gyro_g_sensitivity_sigma_rad_s_per_m_s2: 0.0,
         }
     }
 
@@ -342,7 +363,7 @@ impl ImuErrors {
             .gyro_rrw_deg_h_sqrt_h(0.01)
             .gyro_scale_factor_sigma_ppm(150.0)
             .gyro_misalignment_sigma_rad(0.1 * MRAD)
-            .gyro_g_sensitivity_deg_h_per_g(Matrix3::identity() * 1.0)
+            .gyro_g_sensitivity_sigma_deg_h_per_g(1.0)
             .gyro_quantization_rad(2.0 * URAD)
             .accel_bias_sigma_ug(1000.0)
             .accel_bias_instability_ug(50.0, 300.0)
@@ -365,7 +386,7 @@ impl ImuErrors {
             .gyro_rrw_deg_h_sqrt_h(0.1)
             .gyro_scale_factor_sigma_ppm(2500.0)
             .gyro_misalignment_sigma_rad(1.0 * MRAD)
-            .gyro_g_sensitivity_deg_h_per_g(Matrix3::identity() * (0.009 * 3600.0))
+            .gyro_g_sensitivity_sigma_deg_h_per_g(0.009 * 3600.0)
             .gyro_quantization_rad(0.1 * URAD)
             .accel_bias_sigma_ug(3000.0)
             .accel_bias_instability_ug(3.2, 100.0)
@@ -388,7 +409,7 @@ impl ImuErrors {
             .gyro_rrw_deg_h_sqrt_h(5.0)
             .gyro_scale_factor_sigma_ppm(1e4)
             .gyro_misalignment_sigma_rad(10.0 * MRAD)
-            .gyro_g_sensitivity_deg_h_per_g(Matrix3::identity() * 360.0)
+            .gyro_g_sensitivity_sigma_deg_h_per_g(360.0)
             .gyro_quantization_rad(3.0 * URAD)
             .accel_bias_sigma_ug(40_000.0)
             .accel_bias_instability_ug(100.0, 50.0)
@@ -455,9 +476,14 @@ impl ImuErrors {
         self.gyro.quantization_lsb = lsb;
         self
     }
-    /// Gyro g-sensitivity matrix \[deg/h per g\] (g = [`G0`]).
+    /// Gyro g-sensitivity matrix, fixed part \[deg/h per g\] (g = [`G0`]).
     pub fn gyro_g_sensitivity_deg_h_per_g(mut self, g: Matrix3<f64>) -> Self {
         self.gyro_g_sensitivity_rad_s_per_m_s2 = g * (DEG_PER_HOUR / G0);
+        self
+    }
+    /// Gyro g-sensitivity, the turn-on σ of every entry \[deg/h per g\] (a datasheet figure).
+    pub fn gyro_g_sensitivity_sigma_deg_h_per_g(mut self, sigma: f64) -> Self {
+        self.gyro_g_sensitivity_sigma_rad_s_per_m_s2 = sigma * (DEG_PER_HOUR / G0);
         self
     }
     /// Fixed accelerometer bias \[µg\] in sensor axes.
@@ -677,8 +703,10 @@ impl ImuErrors {
             self.gyro.misalignment_sigma_rad,
             off(&self.gyro.misalignment_rad),
         );
-        p.gyro_g_sensitivity_rad_s_per_m_s2 =
-            sigma(0.0, self.gyro_g_sensitivity_rad_s_per_m_s2.iter().copied());
+        p.gyro_g_sensitivity_rad_s_per_m_s2 = sigma(
+            self.gyro_g_sensitivity_sigma_rad_s_per_m_s2,
+            self.gyro_g_sensitivity_rad_s_per_m_s2.iter().copied(),
+        );
         p.accel_bias_m_s2 = sigma(self.accel.bias_sigma, self.accel.bias.iter().copied());
         p.accel_scale = sigma(
             self.accel.scale_factor_sigma,
@@ -762,7 +790,12 @@ impl ImuErrors {
             site.earth_rate(sins_core::frame::LocalFrame::Onhe).norm(),
         );
         let gs = &self.gyro_g_sensitivity_rad_s_per_m_s2;
-        let g_sens = (0..3).fold(0.0f64, |a, i| a.max(gs.row(i).norm())) * g;
+        // A row's rate error per unit of specific force: the fixed row's norm and, for the
+        // random part, √3 σ (three independent entries).
+        let g_sens_sigma = self.gyro_g_sensitivity_sigma_rad_s_per_m_s2;
+        let g_sens = (0..3).fold(0.0f64, |a, i| {
+            a.max((gs.row(i).norm_squared() + 3.0 * sq(g_sens_sigma)).sqrt())
+        }) * g;
         let (accel_var, accel_rw) = triad(&self.accel, g);
         let mut cfg = base;
         cfg.gyro_arw_rad_sqrt_s = self.gyro.noise_density;
@@ -779,6 +812,46 @@ impl ImuErrors {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    /// A datasheet g-sensitivity is a per-unit draw of every entry: its spread over units is
+    /// the σ, the realised model carries no σ, the estimator's prior is that σ, and a model
+    /// that has none draws only the 18 triad normals (the other terms are unchanged by it).
+    #[test]
+    fn g_sensitivity_sigma_is_a_per_unit_draw_of_every_entry() {
+        let imu = ImuErrors::tactical_grade();
+        let s = imu.gyro_g_sensitivity_sigma_rad_s_per_m_s2;
+        assert!((s - DEG_PER_HOUR / G0).abs() < 1e-18);
+        assert_eq!(imu.priors().gyro_g_sensitivity_rad_s_per_m_s2, Some(s));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 4000;
+        let mut sum = Matrix3::<f64>::zeros();
+        let mut sq = Matrix3::<f64>::zeros();
+        for _ in 0..n {
+            let r = imu.realise(&mut rng);
+            assert_eq!(r.gyro_g_sensitivity_sigma_rad_s_per_m_s2, 0.0);
+            let g = r.gyro_g_sensitivity_rad_s_per_m_s2;
+            sum += g;
+            sq += g.component_mul(&g);
+        }
+        for k in 0..9 {
+            let mean = sum[k] / n as f64;
+            let rms = (sq[k] / n as f64).sqrt();
+            // 4000 draws: the mean scatters by σ/63, the RMS by 1.1 %.
+            assert!(mean.abs() < 0.06 * s, "entry {k}: mean {mean:e}");
+            assert!((rms / s - 1.0).abs() < 0.05, "entry {k}: rms/σ {}", rms / s);
+        }
+        // Without the σ the triads' draws are the same as before the g-sensitivity was drawn.
+        let mut without = imu.clone();
+        without.gyro_g_sensitivity_sigma_rad_s_per_m_s2 = 0.0;
+        let a = imu.realise(&mut rand_chacha::ChaCha8Rng::seed_from_u64(3));
+        let b = without.realise(&mut rand_chacha::ChaCha8Rng::seed_from_u64(3));
+        assert_eq!(a.gyro, b.gyro);
+        assert_eq!(a.accel, b.accel);
+        assert_eq!(b.gyro_g_sensitivity_rad_s_per_m_s2, Matrix3::zeros());
+        let mut bad = imu.clone();
+        bad.gyro_g_sensitivity_sigma_rad_s_per_m_s2 = -1.0;
+        assert!(matches!(bad.validate(), Err(RigError::Negative { .. })));
+    }
 
     #[test]
     fn paper_preset_values() {

@@ -1,6 +1,6 @@
 //! The planner's predicted σ against a Monte Carlo of the schedule it plans (`sins mc`'s
-//! driver): readings level with 256 trials within 12 % for heading and the biases, and a
-//! smaller sample-level check.
+//! driver): within 12 % for heading and the biases, readings level with 1000 trials and
+//! sample level with 400, for the navigation and the tactical grade.
 
 use sins_cli::scenario_mc::{scenario_monte_carlo, McMode, McReport};
 use sins_core::procedure::ProcedureConfig;
@@ -35,6 +35,7 @@ fn compare(p: &Plan, r: &McReport, names: &[&str], tol: f64) {
         let row = table.iter().find(|x| x.name == *name).unwrap();
         assert_eq!(q.unit, row.unit, "{name}");
         let ratio = q.rms / row.plan;
+        eprintln!("{name}: RMS/predicted σ {ratio:.3}");
         assert!(
             (ratio - 1.0).abs() < tol,
             "{name}: Monte Carlo RMS {} vs predicted {} {} (ratio {ratio:.3})",
@@ -58,36 +59,45 @@ const CHECKED: [&str; 7] = [
 #[test]
 fn predicted_sigma_matches_the_readings_level_monte_carlo() {
     assert!(CHECKED.iter().all(|n| QUANTITIES.contains(n)));
-    // Navigation grade only: for the tactical grade (900 s plan) the estimator's RMS falls
-    // below its own reported σ — which is the bound the plan predicts, to 4 digits — by 7 %
-    // (heading) and 15 % (gyro_bias_x): the joint model's noise weights over-state that
-    // grade's simulated noise, a matter of the estimator (joint.rs), not of the plan.
-    let base = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    let p = plan(
-        &base,
-        &ProcedureConfig::default(),
-        &PlanFamily::default(),
-        Criterion::HEADING,
-        1800.0,
-    )
-    .unwrap();
-    let r = mc_of(&p, &base, 256, McMode::Readings);
-    compare(&p, &r, &CHECKED, 0.12);
+    // Both grades the planner is most used for, each at a budget typical of it. (The tactical
+    // grade once fell 7–15 % below its σ: its g-sensitivity was simulated as a fixed diagonal
+    // while the prior spread every entry; it is now a per-unit draw, as the prior says.)
+    for (imu, budget_s) in [
+        (ImuErrors::navigation_grade(), 1800.0),
+        (ImuErrors::tactical_grade(), 900.0),
+    ] {
+        let base = Scenario::paper(imu, PaperSchedule::default());
+        let p = plan(
+            &base,
+            &ProcedureConfig::default(),
+            &PlanFamily::default(),
+            Criterion::HEADING,
+            budget_s,
+        )
+        .unwrap();
+        let r = mc_of(&p, &base, 1000, McMode::Readings);
+        compare(&p, &r, &CHECKED, 0.12);
+    }
 }
 
-/// Sample level (the simulator's samples through the filters), 40 trials of a short plan:
-/// within 35 % (the RMS of 40 trials scatters by ~11 %).
+/// Sample level (the simulator's samples through the filters and the static detector), 400
+/// trials of each grade's plan: within 12 % (the RMS of 400 trials scatters by ~3.5 %).
 #[test]
 fn predicted_sigma_matches_a_sample_level_monte_carlo() {
-    let base = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    let p = plan(
-        &base,
-        &ProcedureConfig::default(),
-        &PlanFamily::default(),
-        Criterion::HEADING,
-        300.0,
-    )
-    .unwrap();
-    let r = mc_of(&p, &base, 40, McMode::Samples);
-    compare(&p, &r, &["heading", "accel_bias_x", "accel_bias_y"], 0.35);
+    for (imu, budget_s) in [
+        (ImuErrors::navigation_grade(), 300.0),
+        (ImuErrors::tactical_grade(), 900.0),
+    ] {
+        let base = Scenario::paper(imu, PaperSchedule::default());
+        let p = plan(
+            &base,
+            &ProcedureConfig::default(),
+            &PlanFamily::default(),
+            Criterion::HEADING,
+            budget_s,
+        )
+        .unwrap();
+        let r = mc_of(&p, &base, 400, McMode::Samples);
+        compare(&p, &r, &CHECKED, 0.12);
+    }
 }
