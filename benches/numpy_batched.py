@@ -3,8 +3,9 @@ sample-level IMU error simulator, each vectorised over trials (or samples) the w
 knows numpy writes them.
 
 * :func:`calibrate_batched` — the procedure of ``numpy_baseline.calibrate`` (method.md §4) on K
-  trials at once: stacked H of shape (K, 3(n+1), 4) and (K, 3(n+1), 8), one batched SVD per
-  series (the pseudo-inverse and the null-space test from the same factorisation), the
+  trials at once: stacked H of shape (K, 3(n+1), 4) and (K, 3(n+1), 8), one batched factorisation per
+  series (the eigen-decomposition of the normal matrix, or the SVD as ``np.linalg.pinv``; the
+  pseudo-inverse and the null-space test from the same one), the
   two-vector alignment vectorised over (K, 3).
 * :func:`simulate_readings_batched` and :func:`monte_carlo_batched` — the readings-level trial
   (9 uniform sensor errors and 2n uniform per-turn table errors per trial, exact mean readings of
@@ -55,23 +56,40 @@ def _powers(m: np.ndarray, n: int) -> np.ndarray:
     return np.stack(out)
 
 
-def _solve(hd: np.ndarray, y: np.ndarray, units: np.ndarray, rcond=1e-8, null_tol=0.1):
-    """x = D (H D)⁺ y on a stack (K, m, p) and the observability mask (K, p): one SVD per trial
-    gives both (singular values below ``rcond`` of the largest are not inverted; a parameter is
-    observable when its share in the null space is at most ``null_tol``)."""
-    u, s, vt = np.linalg.svd(hd, full_matrices=False)
-    keep = s > rcond * s[:, :1]
-    uy = np.einsum("kmi,km->ki", u, y)
-    coef = np.where(keep, uy / np.where(keep, s, 1.0), 0.0)
-    x = units * np.einsum("kij,ki->kj", vt, coef)
-    share = np.sqrt(np.einsum("ki,kij->kj", ~keep, vt * vt))
+def _solve(hd: np.ndarray, y: np.ndarray, units: np.ndarray, rcond=1e-8, null_tol=0.1,
+           method="eigh"):
+    """x = D (H D)⁺ y on a stack (K, m, p) and the observability mask (K, p), from one
+    factorisation per trial: singular values below ``rcond`` of the largest are not inverted; a
+    parameter is observable when its share in the null space is at most ``null_tol``.
+
+    ``method="svd"``: the SVD of H D (what ``np.linalg.pinv`` does). ``"eigh"`` (the faster):
+    the eigen-decomposition of the normal matrix (H D)ᵀ H D: the same V and the squares of the
+    same singular values, cut at max(rcond, 1e-6) relative (the squares' rounding is ~1e-16);
+    the same minimum-norm solution when no singular value lies between ``rcond`` and 1e-6 (the
+    paper's H: kept ≥ 1.6e-3, null ≤ 1e-16 relative), at the squared conditioning (≤ 4e5
+    here: ~1e-11 relative).
+    """
+    if method == "svd":
+        u, s, vt = np.linalg.svd(hd, full_matrices=False)
+        keep = s > rcond * s[:, :1]
+        coef = np.einsum("kmi,km->ki", u, y)
+        coef = np.where(keep, coef / np.where(keep, s, 1.0), 0.0)
+        v = np.swapaxes(vt, -1, -2)
+    else:
+        ht = np.swapaxes(hd, -1, -2)
+        lam, v = np.linalg.eigh(ht @ hd)  # ascending
+        keep = lam > max(rcond, 1e-6) ** 2 * lam[:, -1:]
+        coef = np.einsum("kji,kj->ki", v, np.einsum("kjm,km->kj", ht, y))
+        coef = np.where(keep, coef / np.where(keep, lam, 1.0), 0.0)
+    x = units * np.einsum("kji,ki->kj", v, coef)
+    share = np.sqrt(np.einsum("ki,kji->kj", ~keep, v * v))
     return x, share <= null_tol
 
 
 def calibrate_batched(readings: np.ndarray, latitude_rad: float, gravity_m_s2: float,
                       delta_rad: float, n_turns: int,
-                      earth_rate_rad_s: float = EARTH_RATE_RAD_S) -> dict:
-    """The paper's procedure on K trials.
+                      earth_rate_rad_s: float = EARTH_RATE_RAD_S, method: str = "eigh") -> dict:
+    """The paper's procedure on K trials (``method``: the factorisation of :func:`_solve`).
 
     Args:
         readings: (K, 2, n+1, 2, 3): ``readings[k, s, i, 0]`` the mean rate [rad/s] and
@@ -94,7 +112,8 @@ def calibrate_batched(readings: np.ndarray, latitude_rad: float, gravity_m_s2: f
     h1 = np.concatenate((eye, -earth_rate_rad_s * np.cos(latitude_rad) * c[..., 2:3]), axis=-1)
     y1 = r[:, 0, :, 0] - c @ w_n
     u1 = np.array([GYRO_UNIT_RAD_S] * 3 + [ATTITUDE_UNIT_RAD])
-    x1, obs1 = _solve((h1 * u1).reshape(k, 3 * n1, 4), y1.reshape(k, 3 * n1), u1)
+    x1, obs1 = _solve((h1 * u1).reshape(k, 3 * n1, 4), y1.reshape(k, 3 * n1), u1,
+                      method=method)
 
     # Series 2 (eqs. 11, 13, 14): H_i = [E3 | −g C_i(:,1) | g C_i(:,3) | diag(g C_i(:,2))].
     c0 = two_vector(r[:, 1, 0, 1], r[:, 1, 0, 0])
@@ -103,7 +122,8 @@ def calibrate_batched(readings: np.ndarray, latitude_rad: float, gravity_m_s2: f
                         axis=-1)
     y2 = r[:, 1, :, 1] - c @ g_n
     u2 = np.array([ACCEL_UNIT_M_S2] * 3 + [ATTITUDE_UNIT_RAD] * 2 + [SCALE_UNIT] * 3)
-    x2, obs2 = _solve((h2 * u2).reshape(k, 3 * n1, 8), y2.reshape(k, 3 * n1), u2)
+    x2, obs2 = _solve((h2 * u2).reshape(k, 3 * n1, 8), y2.reshape(k, 3 * n1), u2,
+                      method=method)
 
     gyro = np.where(obs1[:, :3], x1[:, :3], np.nan)
     bias = np.where(obs2[:, :3], x2[:, :3], np.nan)

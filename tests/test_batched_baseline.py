@@ -41,8 +41,10 @@ def batch():
     return readings, truth, bb.calibrate_batched(readings, **P, earth_rate_rad_s=WE)
 
 
-def test_batched_procedure_equals_rust(batch):
-    readings, _, cal = batch
+@pytest.mark.parametrize("method", ["eigh", "svd"])
+def test_batched_procedure_equals_rust(batch, method):
+    readings = batch[0]
+    cal = bb.calibrate_batched(readings, **P, earth_rate_rad_s=WE, method=method)
     cfg = sp.ProcedureConfig(model="paper", site=SITE)
     for k in range(readings.shape[0]):
         rust = sp.calibrate_readings(readings[k].reshape(10, 2, 3), cfg)
