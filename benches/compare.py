@@ -1,14 +1,32 @@
-"""Side by side, in one run: the numpy baseline of the paper's procedure against the Rust
-Monte Carlo at the readings level, and the Python call overhead of sins_py.
+"""Side by side, in one run: sins against every baseline an analyst would write — the per-trial
+numpy loop (``numpy_baseline.py``), numpy vectorised over trials or samples
+(``numpy_batched.py``) and numba (``numba_baseline.py``, when numba is installed) — at the
+readings level (the paper's procedure alone, and the whole Monte Carlo trial: draws, readings,
+procedure, attitude error) and at the sample level (the IMU error simulator, every term on).
 
-    python benches/compare.py [--trials N] [--numpy-trials N] [--batch N]
+    python benches/compare.py [--rounds R] [--no-cargo] [--batch N]
 
-The Rust figures come from ``cargo run --release -p sins-benches --example mc_rate`` (the Paper
-model alone, like the baseline); ``sins_py.monte_carlo`` is timed with ``methods=["paper"]`` (the
-baseline's work) and with all four methods of the paper experiment per trial (two-vector, Paper,
-Consistent, Consistent with gyro turns). A numpy
-trial, like a Rust one, is the draw of the sensor and turn errors, the exact mean readings of
-the ten positions and the procedure; the procedure alone is timed too.
+Every figure is the best of 3 timings; the whole set is measured ``--rounds`` times (the
+baselines and sins alternating) and printed as the range over the rounds, each ratio computed
+within a round (sins against the best alternative of that round). One thread everywhere except
+the rows that say "all cores". With cargo, the Rust figures come from ``cargo run --release -p
+sins-benches --example mc_rate`` and ``cargo bench -p sins-benches --bench simulator``.
+
+What each side does:
+
+* procedure alone: the same (K, 2, 5, 2, 3) readings; sins through
+  ``sins_py.calibrate_readings`` one trial per call (its Python call included).
+* readings-level trial of the Paper model: 9 sensor errors and 8 per-turn table errors drawn
+  uniformly per trial, the exact mean readings of the 10 positions, the procedure, the attitude
+  error; sins: ``sins_py.monte_carlo(methods=["paper"], table_errors="per_turn", threads=1)``.
+* the default estimator (``joint``): ``sins_py.monte_carlo_scenario`` on the navigation-grade
+  paper scenario, readings level (noise drawn from the readings' exact laws); there is no numpy
+  baseline of the joint estimator, so no ratio.
+* sample level: the tactical-grade IMU with the accelerometer random walk on (the simulator
+  bench's terms: white noise, Gauss–Markov, random walk, g-sensitivity, quantization), the
+  paper's schedule with 60 s dwells and series 3 at 100 Hz. The baselines get the true
+  increments for free (precomputed); sins' figures include the kinematics, and
+  ``sins_py.simulate`` the truth columns and their copy to numpy.
 """
 
 from __future__ import annotations
@@ -17,6 +35,7 @@ import argparse
 import json
 import os
 import pathlib
+import re
 import subprocess
 import sys
 import time
@@ -26,9 +45,17 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benches"))
 import numpy_baseline as nb  # noqa: E402
+import numpy_batched as bb  # noqa: E402
+
+try:
+    import numba_baseline as nbb  # noqa: E402
+except ImportError:  # numba not installed
+    nbb = None
+
+P = bb.PAPER
 
 
-def _best(fn, repeat=5):
+def _best(fn, repeat=3):
     best = float("inf")
     for _ in range(repeat):
         t = time.perf_counter()
@@ -37,24 +64,8 @@ def _best(fn, repeat=5):
     return best
 
 
-def numpy_rates(trials: int) -> tuple[float, float]:
-    lat, g, delta, n = np.radians(60.0), 9.819176953070151, np.pi / 8, 4
-    nb.monte_carlo(5)
-    full = _best(lambda: nb.monte_carlo(trials), repeat=3)
-    rng = np.random.default_rng(1)
-    rs = [nb.simulate_readings(rng, lat, g, delta, n, 0.01 * np.pi / 180 / 3600,
-                               2e-4 * 9.80665, 1e-5, 1e-4) for _ in range(trials)]
-    proc = _best(lambda: [nb.calibrate(r, lat, g, delta, n) for r in rs], repeat=3)
-    return trials / full, trials / proc
-
-
-def rust_rates(trials: int, batch: int) -> dict:
-    out = subprocess.run(
-        ["cargo", "run", "--quiet", "--release", "-p", "sins-benches", "--example", "mc_rate",
-         "--", str(trials), str(batch)],
-        cwd=ROOT, check=True, capture_output=True, text=True, env=os.environ,
-    ).stdout
-    return json.loads(out)
+def _rate(fn, n, repeat=3):
+    return n / _best(fn, repeat)
 
 
 def _sins_py():
@@ -69,82 +80,211 @@ def _sins_py():
     return sp
 
 
-def sins_py_rates(trials: int) -> dict | None:
-    """Trials/s of ``sins_py.monte_carlo`` at the readings level: the Paper model alone (the
-    baseline's work) and all four methods per trial, one thread and all cores."""
-    sp = _sins_py()
-    if sp is None:
-        return None
-    sp.monte_carlo(trials=4, threads=1)
-    out = {}
-    for key, methods, n in [("paper", ["paper"], 20 * trials), ("all4", None, trials)]:
-        # The loop variables bound as defaults: each lambda is timed within its own iteration.
-        one = _best(lambda n=n, m=methods: sp.monte_carlo(trials=n, threads=1, methods=m), repeat=3)
-        allc = _best(lambda n=n, m=methods: sp.monte_carlo(trials=n, methods=m), repeat=3)
-        out[key] = (n / one, n / allc)
+def _readings(k, seed=1):
+    return bb.simulate_readings_batched(bb.draw_trials(np.random.default_rng(seed), k), **P)[0]
+
+
+def procedure_round(sp, k_loop=300, k_batch=20000, k_sins=3000):
+    """Trials/s of the Paper procedure alone on given readings."""
+    r = _readings(max(k_batch, k_loop, k_sins))
+    loop_in = [{(s + 1, i): (r[t, s, i, 0], r[t, s, i, 1]) for s in range(2) for i in range(5)}
+               for t in range(k_loop)]
+    out = {"numpy loop": _rate(lambda: [nb.calibrate(x, P["latitude_rad"], P["gravity_m_s2"],
+                                                     P["delta_rad"], 4) for x in loop_in], k_loop),
+           "numpy batched (eigh)": _rate(lambda: bb.calibrate_batched(r[:k_batch], **P), k_batch),
+           "numpy batched (svd)": _rate(lambda: bb.calibrate_batched(r[:k_batch], **P,
+                                                                     method="svd"), k_batch)}
+    if nbb is not None:
+        out["numba"] = _rate(lambda: nbb.calibrate_many(r[:k_batch], **P), k_batch)
+    if sp is not None:
+        site = sp.Site(P["latitude_rad"], 0.0, gravity_m_s2=P["gravity_m_s2"])
+        cfg = sp.ProcedureConfig(model="paper", site=site)
+        flat = r[:k_sins].reshape(k_sins, 10, 2, 3)
+        out["sins_py.calibrate_readings (1 call/trial)"] = _rate(
+            lambda: [sp.calibrate_readings(flat[t], cfg) for t in range(k_sins)], k_sins)
     return out
 
 
-def python_overhead(batch: int) -> dict | None:
+def trial_round(sp, rust, k_loop=300, k_batch=20000, k_sins=100_000):
+    """Trials/s of the whole readings-level trial of the Paper model."""
+    out = {"numpy loop": _rate(lambda: nb.monte_carlo(k_loop), k_loop),
+           "numpy batched": _rate(lambda: bb.monte_carlo_batched(k_batch), k_batch)}
+    if nbb is not None:
+        out["numba"] = _rate(lambda: nbb.monte_carlo(k_batch), k_batch)
+    if sp is not None:
+        def mc(threads):
+            return sp.monte_carlo(trials=k_sins, table_errors="per_turn", methods=["paper"],
+                                  threads=threads)
+        out["sins_py.monte_carlo, 1 thread"] = _rate(lambda: mc(1), k_sins)
+        out["sins_py.monte_carlo, all cores"] = _rate(lambda: mc(None), k_sins)
+    if rust is not None:
+        out["Rust mc_rate, 1 thread"] = rust["paper_trials_per_s_1"]
+        out["Rust mc_rate, all cores"] = rust["paper_trials_per_s_all"]
+    return out
+
+
+def other_models_round(sp, rust, k=3000):
+    """The default estimator (joint) and the Consistent model: sins only."""
+    out = {}
+    if sp is not None:
+        sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade())
+        cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None))
+        out["joint: sins_py.monte_carlo_scenario, 1 thread"] = _rate(
+            lambda: sp.monte_carlo_scenario(sc, k, threads=1), k)
+        flat = _readings(200).reshape(200, 10, 2, 3)
+        t = _best(lambda: [sp.calibrate_readings(x, cfg, duration_s=60.0) for x in flat]) / 200
+        out["joint: sins_py.calibrate_readings [µs/call]"] = t * 1e6
+    if rust is not None:
+        out["consistent: Rust mc_rate, 1 thread"] = rust["consistent_trials_per_s_1"]
+    return out
+
+
+def simulator_round(sp, criterion):
+    """Samples/s of the IMU error simulator, every term on."""
+    out = {}
+    if sp is None:
+        return out, 0
+    sched = sp.PaperSchedule(dwell_s=60.0, series3=True)
+    imu = sp.ImuErrors.tactical_grade().to_dict()
+    imu["accel"]["random_walk"] = 1e-7
+    truth = sp.simulate(sp.Scenario.paper(sp.ImuErrors(), sched))
+    n = len(truth["t_s"])
+    dth, dv, dt = truth["dtheta_rad"], truth["dv_m_s"], float(truth["dt_s"][0])
+    rng = np.random.default_rng(0)
+    out["numpy (lfilter, cumsum, rounding)"] = _rate(
+        lambda: bb.simulate_imu_errors(dth, dv, dt, imu, rng=rng), n)
+    if nbb is not None:
+        nbb.simulate_imu_errors(dth[:10], dv[:10], dt, imu, rng=rng)
+        out["numba (per-sample loop)"] = _rate(
+            lambda: nbb.simulate_imu_errors(dth, dv, dt, imu, rng=rng), n)
+    sc = sp.Scenario.paper(sp.ImuErrors.from_dict(imu), sched)
+    out["sins_py.simulate (with truth, to numpy)"] = _rate(lambda: sp.simulate(sc), n)
+    out.update(criterion)
+    return out, n
+
+
+def rust_rates(trials: int, batch: int) -> dict | None:
     try:
-        import sins_py as sp
-    except ImportError:
-        sys.path.insert(0, str(ROOT / "python"))
-        try:
-            import sins_py as sp
-        except ImportError:
-            return None
+        out = subprocess.run(
+            ["cargo", "run", "-j", "1", "--quiet", "--release", "-p", "sins-benches", "--example",
+             "mc_rate", "--", str(trials), str(batch)],
+            cwd=ROOT, check=True, capture_output=True, text=True, env=os.environ,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"(Rust figures skipped: {e})")
+        return None
+    return json.loads(out)
+
+
+def criterion_simulator() -> dict:
+    """Samples/s of the Rust simulator from its criterion bench (median throughput)."""
+    try:
+        out = subprocess.run(
+            ["cargo", "bench", "-j", "1", "--quiet", "-p", "sins-benches", "--bench", "simulator",
+             "--", "--warm-up-time", "1", "--measurement-time", "3", "all_errors_100hz"],
+            cwd=ROOT, check=True, capture_output=True, text=True, env=os.environ,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"(criterion skipped: {e})")
+        return {}
+    res = {}
+    unit = {"Kelem/s": 1e3, "Melem/s": 1e6, "Gelem/s": 1e9}
+    for m in re.finditer(r"simulator/(\S+)\s+time:.*?\n\s+thrpt:\s+\[\S+ \S+ (\S+) (\S+)", out):
+        if m.group(1) in ("all_errors_100hz", "all_errors_100hz_samples_only"):
+            label = "Rust Simulator (criterion), " + (
+                "samples only" if m.group(1).endswith("only") else "with truth")
+            res[label] = float(m.group(2)) * unit[m.group(3)]
+    return res
+
+
+def python_overhead(sp, batch: int) -> dict:
     k = np.arange(batch) % 100
     f = np.column_stack((1e-3 * k, np.full(batch, 9.8), np.zeros(batch)))
     w = np.column_stack((np.full(batch, 3.6e-5), np.full(batch, 6.3e-5), 1e-6 * k))
     sp.two_vector(f[:10], w[:10])
-    t_batch = _best(lambda: sp.two_vector(f, w))
+    t_batch = _best(lambda: sp.two_vector(f, w), 5)
     n_single = min(batch, 20_000)
-    t_single = _best(lambda: [sp.two_vector(f[i], w[i]) for i in range(n_single)], repeat=3)
+    t_single = _best(lambda: [sp.two_vector(f[i], w[i]) for i in range(n_single)])
     return {"batch_s": t_batch, "single_call_s": t_single / n_single}
+
+
+def _is_sins(label: str) -> bool:
+    return label.startswith(("sins", "Rust", "joint", "consistent"))
+
+
+def _print_group(title, rounds, unit, ratio_to=None):
+    """Range over the rounds of every row; for sins rows, the range of the per-round ratio to
+    the best baseline of the round."""
+    print(f"\n{title}")
+    print(f"{'':50s}{unit:>22s}{'× best baseline':>20s}")
+    for label in rounds[0]:
+        vals = [r[label] for r in rounds if label in r]
+        lo, hi = min(vals), max(vals)
+        cell = f"{lo:,.0f}" if lo == hi else f"{lo:,.0f}–{hi:,.0f}"
+        if unit.startswith("µs"):
+            cell = f"{lo:.1f}–{hi:.1f}"
+        ratio = ""
+        if _is_sins(label) and ratio_to is not None:
+            rs = [r[label] / max(r[b] for b in r if not _is_sins(b)) for r in rounds]
+            ratio = f"{min(rs):.1f}–{max(rs):.1f}" if len(rs) > 1 else f"{rs[0]:.1f}"
+        elif not _is_sins(label) and ratio_to is not None:
+            ratio = "(baseline)"
+        print(f"{label:50s}{cell:>22s}{ratio:>20s}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=4000, help="Rust Monte Carlo trials")
-    ap.add_argument("--numpy-trials", type=int, default=300, help="numpy Monte Carlo trials")
+    ap.add_argument("--rounds", type=int, default=3, help="measurement rounds (ranges printed)")
+    ap.add_argument("--trials", type=int, default=20000, help="Rust mc_rate trials")
     ap.add_argument("--batch", type=int, default=100_000, help="two-vector batch size")
+    ap.add_argument("--no-cargo", action="store_true", help="skip the Rust (cargo) figures")
     a = ap.parse_args()
 
-    np_full, np_proc = numpy_rates(a.numpy_trials)
-    r = rust_rates(a.trials, a.batch)
-    print(f"Monte Carlo of the paper's procedure, readings level ({r['cores']} cores)")
-    print(f"{'':46s}{'trials/s':>12s}{'× numpy':>10s}")
-    print(f"{'numpy baseline (draw + readings + proc)':46s}{np_full:12.0f}{1.0:10.1f}")
-    print(f"{'numpy baseline (procedure only)':46s}{np_proc:12.0f}{np_proc / np_full:10.1f}")
-    for key, label in [("paper_trials_per_s_1", "sins Paper model, 1 thread"),
-                       ("paper_trials_per_s_all", "sins Paper model, all cores"),
-                       ("consistent_trials_per_s_1", "sins Consistent model, 1 thread"),
-                       ("consistent_trials_per_s_all", "sins Consistent model, all cores")]:
-        print(f"{label:46s}{r[key]:12.0f}{r[key] / np_full:10.1f}")
-    spr = sins_py_rates(max(a.numpy_trials, 50))
-    if spr is None:
+    sp = _sins_py()
+    if sp is None:
         print("sins_py not importable: build it with `maturin develop --release`")
-    else:
-        for key, what in [("paper", "Paper model"), ("all4", "4 methods")]:
-            for i, threads in enumerate(["1 thread", "all cores"]):
-                rate = spr[key][i]
-                label = f"sins_py.monte_carlo ({what}), {threads}"
-                print(f"{label:46s}{rate:12.0f}{rate / np_full:10.1f}")
-    ov = python_overhead(a.batch)
-    n = r["two_vector_batch"]
-    rust_s = r["two_vector_batch_rust_s"]
-    print(f"\nPython call overhead: two-vector alignment of {n} readings")
-    print(f"  Rust loop                        {rust_s * 1e3:9.3f} ms  ({rust_s / n * 1e9:6.1f} ns/reading)")
-    if ov is None:
-        print("  sins_py not importable: build it with `maturin develop --release`")
-    else:
-        b = ov["batch_s"]
-        print(f"  sins_py.two_vector, one batch    {b * 1e3:9.3f} ms  ({b / n * 1e9:6.1f} ns/reading,"
-              f" ×{b / rust_s:.2f} of Rust)")
-        s = ov["single_call_s"]
-        print(f"  sins_py.two_vector, one call     {s * 1e9:9.0f} ns per call (×{s / (rust_s / n):.0f}"
-              " of Rust's per-reading time)")
+    if nbb is None:
+        print("numba not installed: the numba baselines are skipped")
+    # Warm-up: numba compiles (cached), the first calls of everything.
+    bb.monte_carlo_batched(10)
+    if nbb is not None:
+        nbb.monte_carlo(10)
+        nbb.calibrate_many(_readings(4), **P)
+    if sp is not None:
+        sp.monte_carlo(trials=10, threads=1)
+    proc, trial, other, sim, rust_all = [], [], [], [], []
+    n_samples = 0
+    for _ in range(a.rounds):
+        rust = None if a.no_cargo else rust_rates(a.trials, a.batch)
+        crit = {} if a.no_cargo else criterion_simulator()
+        proc.append(procedure_round(sp))
+        trial.append(trial_round(sp, rust))
+        other.append(other_models_round(sp, rust))
+        s, n_samples = simulator_round(sp, crit)
+        sim.append(s)
+        rust_all.append(rust)
+    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
+                if line.startswith("model name")), "?") if os.path.exists("/proc/cpuinfo") else "?"
+    print(f"{a.rounds} rounds, best of 3 each; {os.cpu_count()} cores ({cpu}); "
+          f"load average {os.getloadavg()[0]:.1f} at the end")
+    _print_group("Paper procedure alone, readings in (trials/s)", proc, "trials/s", True)
+    _print_group("Readings-level Monte Carlo trial, Paper model: draws + readings + procedure "
+                 "+ error", trial, "trials/s", True)
+    print("\nOther estimators (no numpy baseline of them)")
+    for label in other[0]:
+        vals = [r[label] for r in other]
+        unit = "" if "µs" in label else " trials/s"
+        print(f"{label:50s}{min(vals):>12,.1f}–{max(vals):,.1f}{unit}")
+    _print_group(f"Sample-level IMU error simulator, all terms ({n_samples} samples, 100 Hz)",
+                 sim, "samples/s", True)
+    if sp is not None and rust_all[-1] is not None:
+        ov = python_overhead(sp, a.batch)
+        n, rust_s = rust_all[-1]["two_vector_batch"], rust_all[-1]["two_vector_batch_rust_s"]
+        b, s = ov["batch_s"], ov["single_call_s"]
+        print(f"\nPython call overhead: two-vector alignment of {n} readings")
+        print(f"  Rust loop                        {rust_s * 1e3:9.3f} ms")
+        print(f"  sins_py.two_vector, one batch    {b * 1e3:9.3f} ms (×{b / rust_s:.2f} of Rust)")
+        print(f"  sins_py.two_vector, one call     {s * 1e9:9.0f} ns per call")
 
 
 if __name__ == "__main__":

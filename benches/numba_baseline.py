@@ -190,3 +190,63 @@ def monte_carlo(trials: int, seed: int = 2018, latitude_rad: float = np.radians(
     return _monte_carlo(trials, seed, latitude_rad, gravity_m_s2, delta_rad, n_turns,
                         EARTH_RATE_RAD_S, 0.01 * np.pi / 180 / 3600, 2e-4 * 9.80665, 1e-5, 1e-4,
                         _U1, _U2)
+
+
+# --- The sample-level IMU error simulator, one sample after the other ----------------------
+
+@njit(cache=True)
+def _triad_loop(x, k, bias, dt, extra, white_sigma, phi, drive, gm0, rw_step, lsb,
+                white, gmz, rwz):
+    n = x.shape[0]
+    y = np.empty((n, 3))
+    b_out = np.empty((n, 3))
+    gm = gm0.copy()
+    rw = np.zeros(3)
+    rem = np.zeros(3)
+    for j in range(n):
+        for a in range(3):
+            v = k[a, 0] * x[j, 0] + k[a, 1] * x[j, 1] + k[a, 2] * x[j, 2] + bias[a] * dt
+            v += extra[j, a]
+            b_out[j, a] = bias[a] + gm[a] + rw[a]
+            v += (gm[a] + rw[a]) * dt
+            v += white_sigma * white[j, a]
+            gm[a] = gm[a] * phi + drive * gmz[j, a]
+            rw[a] += rw_step * rwz[j, a]
+            if lsb > 0.0:
+                v += rem[a]
+                q = np.round(v / lsb) * lsb
+                rem[a] = v - q
+                v = q
+            y[j, a] = v
+    return y, b_out
+
+
+def simulate_imu_errors(dtheta, dv, dt, imu, rng=None, draws=None):
+    """``numpy_batched.simulate_imu_errors`` as a compiled per-sample loop (the recursion of
+    ``sins_rig::imu::TriadState::finish``, the remainder carried explicitly); the same
+    arguments and results."""
+    from numpy_batched import triad_params
+
+    n = dtheta.shape[0]
+    if draws is None:
+        rng = np.random.default_rng() if rng is None else rng
+
+        def normals():
+            z = rng.standard_normal((3 * n + 1, 3))
+            return {"white": z[:n], "gm": z[n:2 * n], "rw": z[2 * n:3 * n], "gm0": z[-1]}
+
+        draws = {"gyro": normals(), "accel": normals()}
+    gs = np.asarray(imu["gyro_g_sensitivity_rad_s_per_m_s2"], dtype=float)
+    out = []
+    for key, x, extra in (("gyro", dtheta, dv @ gs.T), ("accel", dv, np.zeros_like(dv))):
+        p, d = triad_params(imu[key]), draws[key]
+        on = p["gm_sigma"] > 0.0
+        phi = float(np.exp(-dt / p["gm_tau_s"])) if on else 0.0
+        drive = p["gm_sigma"] * np.sqrt(1.0 - phi * phi) if on else 0.0
+        gm0 = p["gm_sigma"] * np.asarray(d["gm0"], dtype=float) if on else np.zeros(3)
+        out.append(_triad_loop(np.ascontiguousarray(x, dtype=float), p["k"], p["bias"], dt,
+                               np.ascontiguousarray(extra), p["noise_density"] * np.sqrt(dt),
+                               phi, drive, gm0, p["random_walk"] * np.sqrt(dt), p["lsb"],
+                               np.ascontiguousarray(d["white"]), np.ascontiguousarray(d["gm"]),
+                               np.ascontiguousarray(d["rw"])))
+    return out[0][0], out[1][0], out[0][1], out[1][1]

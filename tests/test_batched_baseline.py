@@ -196,3 +196,25 @@ def test_white_noise_level_equals_the_datasheet_on_both_sides(truth):
             assert abs(z.std() - 1) < 0.03 and abs(z.mean()) < 0.03
             lag1 = np.mean(z[1:] * z[:-1]) / np.mean(z * z)
             assert abs(lag1) < 0.05
+
+
+def test_numba_simulator_equals_numpy(truth):
+    pytest.importorskip("numba")
+    import numba_baseline as nbb
+
+    imu = _imu(gm=True, rw=True, white=True)
+    imu["gyro_g_sensitivity_rad_s_per_m_s2"] = [[5e-7, 0, 0], [0, 5e-7, 1e-7], [0, 0, 5e-7]]
+    rng = np.random.default_rng(4)
+    n = len(truth["t_s"])
+    draws = {key: {"white": rng.standard_normal((n, 3)), "gm": rng.standard_normal((n, 3)),
+                   "rw": rng.standard_normal((n, 3)), "gm0": rng.standard_normal(3)}
+             for key in ("gyro", "accel")}
+    dt = float(truth["dt_s"][0])
+    a = bb.simulate_imu_errors(truth["dtheta_rad"], truth["dv_m_s"], dt, imu, draws=draws)
+    b = nbb.simulate_imu_errors(truth["dtheta_rad"], truth["dv_m_s"], dt, imu, draws=draws)
+    for x, y, lsb in zip(a[:2], b[:2], (imu["gyro"]["quantization_lsb"],
+                                          imu["accel"]["quantization_lsb"])):
+        assert np.mean(np.abs(x - y) > 1e-6 * lsb) < 1e-3
+        assert np.abs(np.cumsum(x - y, axis=0)).max() <= lsb * (1 + 1e-9)
+    np.testing.assert_allclose(a[2], b[2], rtol=1e-9, atol=1e-18)
+    np.testing.assert_allclose(a[3], b[3], rtol=1e-9, atol=1e-15)
