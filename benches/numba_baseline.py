@@ -65,17 +65,20 @@ def _turn(axis, delta):
 
 @njit(cache=True)
 def _solve(hd, y, units, x, obs):
-    u, s, vt = np.linalg.svd(hd, full_matrices=False)
-    p = s.shape[0]
-    coef = u.T @ y
+    # The normal matrix's eigen-decomposition (numpy_batched._solve, method="eigh"): the same
+    # V, the squares of the singular values, cut at (1e-6)² relative.
+    lam, v = np.linalg.eigh(hd.T @ hd)
+    p = lam.shape[0]
+    coef = v.T @ (hd.T @ y)
+    cut = 1e-12 * lam[p - 1]
     for i in range(p):
-        coef[i] = coef[i] / s[i] if s[i] > 1e-8 * s[0] else 0.0
-    xs = vt.T @ coef
+        coef[i] = coef[i] / lam[i] if lam[i] > cut else 0.0
+    xs = v @ coef
     for j in range(p):
         share = 0.0
         for i in range(p):
-            if not s[i] > 1e-8 * s[0]:
-                share += vt[i, j] * vt[i, j]
+            if not lam[i] > cut:
+                share += v[j, i] * v[j, i]
         x[j] = units[j] * xs[j]
         obs[j] = np.sqrt(share) <= 0.1
 
