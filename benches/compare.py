@@ -18,7 +18,8 @@ What each side does:
   ``sins_py.calibrate_readings`` one trial per call (its Python call included).
 * readings-level trial of the Paper model: 9 sensor errors and 8 per-turn table errors drawn
   uniformly per trial, the exact mean readings of the 10 positions, the procedure, the attitude
-  error; sins: ``sins_py.monte_carlo(methods=["paper"], table_errors="per_turn", threads=1)``.
+  error; sins: ``sins_py.monte_carlo(methods=["paper"], table_errors="per_turn", threads=1)``
+  (the Rust ``mc_rate`` rows draw the turn errors from a normal law of the same σ instead).
 * the default estimator (``joint``): ``sins_py.monte_carlo_scenario`` on the navigation-grade
   paper scenario, readings level (noise drawn from the readings' exact laws); there is no numpy
   baseline of the joint estimator, so no ratio.
