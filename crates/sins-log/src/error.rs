@@ -113,6 +113,59 @@ pub enum LogError {
         /// This message's time \[s\].
         t_s: f64,
     },
+    /// An interval between IMU stamps is longer than the nominal sample period allows: samples
+    /// are missing (a time gap). It is not folded into one long increment, which would move
+    /// the result without a word. The nominal period is the median of the first intervals;
+    /// the tolerance is [`INTERVAL_TOLERANCE`](crate::INTERVAL_TOLERANCE).
+    TimeGap {
+        /// The topic (`"<psins>"` for a PSINS file).
+        topic: String,
+        /// Index of the sample (= message on the topic, 0-based) that ends the gap.
+        index: u64,
+        /// Its time \[s\].
+        t_s: f64,
+        /// The interval since the previous sample \[s\].
+        dt_s: f64,
+        /// The nominal (median) sample period \[s\].
+        nominal_dt_s: f64,
+    },
+    /// An interval between IMU stamps is shorter than the nominal sample period allows: the
+    /// sample rate changed (or stamps are jammed together).
+    RateChange {
+        /// The topic.
+        topic: String,
+        /// Index of the sample (= message on the topic, 0-based).
+        index: u64,
+        /// Its time \[s\].
+        t_s: f64,
+        /// The interval since the previous sample \[s\].
+        dt_s: f64,
+        /// The nominal (median) sample period \[s\].
+        nominal_dt_s: f64,
+    },
+    /// A number (a PSINS header field, a sample time) is outside the range the logs can hold
+    /// or the physics allows.
+    OutOfRange {
+        /// What the number is, with its unit (`"latitude [deg]"`, `"t_s [s] of sample 3"`).
+        field: String,
+        /// Its value.
+        value: f64,
+        /// The smallest allowed value.
+        min: f64,
+        /// The largest allowed value.
+        max: f64,
+        /// 1-based line of a text file, when it comes from one.
+        line: Option<usize>,
+    },
+    /// A line of a text file is longer than the reader's limit
+    /// ([`psins::MAX_LINE_BYTES`](crate::psins::MAX_LINE_BYTES)): it is rejected before it is
+    /// read whole, so memory stays bounded.
+    LineTooLong {
+        /// 1-based line number.
+        line: usize,
+        /// The limit \[bytes\].
+        limit: usize,
+    },
     /// A line of a text file (PSINS) could not be parsed.
     BadLine {
         /// 1-based line number.
@@ -176,6 +229,26 @@ impl fmt::Display for LogError {
                 "message {message} on {topic:?}: time {t_s} s does not follow the previous \
                  message's {previous_s} s (timestamps must increase)"
             ),
+            LogError::TimeGap { topic, index, t_s, dt_s, nominal_dt_s } => write!(
+                f,
+                "sample {index} on {topic:?} at {t_s} s: a time gap of {dt_s} s after the \
+                 previous sample, the nominal sample period being {nominal_dt_s} s (samples are \
+                 missing; split the recording at the gap)"
+            ),
+            LogError::RateChange { topic, index, t_s, dt_s, nominal_dt_s } => write!(
+                f,
+                "sample {index} on {topic:?} at {t_s} s: an interval of {dt_s} s, much shorter \
+                 than the nominal sample period {nominal_dt_s} s (the sample rate changed)"
+            ),
+            LogError::OutOfRange { field, value, min, max, line } => {
+                if let Some(l) = line {
+                    write!(f, "line {l}: ")?;
+                }
+                write!(f, "{field} = {value} is outside [{min}, {max}]")
+            }
+            LogError::LineTooLong { line, limit } => {
+                write!(f, "line {line}: longer than the limit of {limit} bytes")
+            }
             LogError::BadLine { line, reason } => write!(f, "line {line}: {reason}"),
             LogError::Write { reason } => write!(f, "cannot write the log: {reason}"),
         }

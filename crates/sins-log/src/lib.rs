@@ -81,3 +81,38 @@ pub const SOURCE_METADATA: &str = "sins.source";
 pub const SCENARIO_METADATA: &str = "sins.scenario";
 /// Channel metadata key of an increments channel naming its `Imu` twin topic.
 pub const IMU_TOPIC_META: &str = "imu_topic";
+
+/// The earliest time a log holds \[s\]: an MCAP `log_time` is unsigned nanoseconds, so a
+/// negative time would be clamped to 0 (and reorder the samples).
+pub const MIN_TIME_S: f64 = 0.0;
+/// The latest time a log holds \[s\]: a ROS `builtin_interfaces/Time` stamp has `int32`
+/// seconds, so a later time would be pinned at 2147483647 s.
+pub const MAX_TIME_S: f64 = i32::MAX as f64;
+
+/// How far an interval between IMU stamps may stray from the nominal sample period, relative
+/// to it: an interval in `[nominal / (1 + tol), nominal × (1 + tol)]` is accepted, a longer
+/// one is a [`LogError::TimeGap`] (one lost sample already doubles it), a shorter one a
+/// [`LogError::RateChange`]. Wide enough for the jitter of host-stamped ROS messages.
+pub const INTERVAL_TOLERANCE: f64 = 0.5;
+/// How many intervals at the start of a stream give the nominal sample period (their median,
+/// the lower one for an even count): a gap among them is an outlier the median ignores.
+pub const NOMINAL_PERIOD_WINDOW: usize = 32;
+
+/// A time a log can hold, or [`LogError::OutOfRange`] naming `field`.
+pub(crate) fn check_time_range(
+    t_s: f64,
+    field: impl FnOnce() -> String,
+    line: Option<usize>,
+) -> Result<(), LogError> {
+    if (MIN_TIME_S..=MAX_TIME_S).contains(&t_s) {
+        Ok(())
+    } else {
+        Err(LogError::OutOfRange {
+            field: field(),
+            value: t_s,
+            min: MIN_TIME_S,
+            max: MAX_TIME_S,
+            line,
+        })
+    }
+}

@@ -38,13 +38,26 @@
 //! # Ok::<(), sins_log::LogError>(())
 //! ```
 
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
 use nalgebra::Vector3;
 use sins_core::units::{ARCSEC, DEG};
 
 use crate::error::LogError;
-use crate::ImuSample;
+use crate::{ImuSample, MAX_TIME_S, MIN_TIME_S};
+
+/// Longest line the reader accepts \[bytes\]: a sample row is some 60 bytes, a comment a
+/// few hundred. A longer line is rejected ([`LogError::LineTooLong`]) after reading at most
+/// this many bytes of it, so a file without newlines cannot make the reader grow without bound.
+pub const MAX_LINE_BYTES: usize = 64 << 10;
+
+/// Shortest sample interval accepted \[s\] (1 MHz): shorter ones are not a real IMU and
+/// underflow the nanosecond stamps of a log.
+pub const MIN_SAMPLE_PERIOD_S: f64 = 1e-6;
+/// Longest sample interval accepted \[s\].
+pub const MAX_SAMPLE_PERIOD_S: f64 = 60.0;
 
 /// The three header rows of a PSINS file, in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,85 +115,249 @@ fn numbers(line: &str, n: usize, lineno: usize, what: &str) -> Result<Vec<f64>, 
     Ok(v)
 }
 
-/// Reads a PSINS `.imu` file.
+/// `value` within `[min, max]`, or [`LogError::OutOfRange`] naming `field` and the line.
+fn in_range(field: &str, value: f64, min: f64, max: f64, line: usize) -> Result<(), LogError> {
+    if (min..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(LogError::OutOfRange {
+            field: field.into(),
+            value,
+            min,
+            max,
+            line: Some(line),
+        })
+    }
+}
+
+/// Checks the second header row (site, start time, interval, gravity), read on `line`:
+/// values a log cannot hold (times past a ROS stamp's range, negative log times) or no place
+/// on Earth has are refused here, naming the field, rather than clamped downstream.
+fn check_site_row(b: &[f64], line: usize) -> Result<(), LogError> {
+    in_range("latitude [deg]", b[0], -90.0, 90.0, line)?;
+    in_range("longitude [deg]", b[1], -360.0, 360.0, line)?;
+    in_range("height [m]", b[2], -12e3, 1e5, line)?;
+    in_range("t0 [s]", b[3], MIN_TIME_S, MAX_TIME_S, line)?;
+    in_range(
+        "ts [ms]",
+        b[4],
+        MIN_SAMPLE_PERIOD_S * 1e3,
+        MAX_SAMPLE_PERIOD_S * 1e3,
+        line,
+    )?;
+    in_range("g [m/s²]", b[5], 1.0, 30.0, line)?;
+    Ok(())
+}
+
+/// Streams the samples of a PSINS file from any [`BufRead`]: the header is read by
+/// [`PsinsReader::new`], then each [`next`](Iterator::next) reads one row. Memory: one line
+/// (at most [`MAX_LINE_BYTES`]), whatever the file's size. After an error the iterator ends.
+///
+/// PSINS rows carry no time: sample `k` ends at `t0_s + (k + 1) ts_s`, so a PSINS stream
+/// cannot have a time gap; a sample time past [`MAX_TIME_S`] is a
+/// [`LogError::OutOfRange`].
+pub struct PsinsReader<R: BufRead> {
+    src: R,
+    header: PsinsHeader,
+    line_buf: Vec<u8>,
+    /// 1-based number of the last line read.
+    line: usize,
+    samples: u64,
+    bytes_read: u64,
+    done: bool,
+}
+
+impl PsinsReader<BufReader<File>> {
+    /// Opens `path` and reads its header.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self, LogError> {
+        let path = path.as_ref();
+        let f = File::open(path).map_err(|e| LogError::io(path, &e))?;
+        Self::new(BufReader::with_capacity(1 << 16, f)).map_err(|e| match e {
+            LogError::Io { message, .. } => LogError::Io {
+                path: path.display().to_string(),
+                message,
+            },
+            e => e,
+        })
+    }
+}
+
+/// One line from `src` into `buf` (without the newline), at most [`MAX_LINE_BYTES`]; `false`
+/// at the end of the input.
+fn read_line<R: BufRead>(
+    src: &mut R,
+    buf: &mut Vec<u8>,
+    lineno: usize,
+    bytes_read: &mut u64,
+) -> Result<bool, LogError> {
+    buf.clear();
+    let limit = MAX_LINE_BYTES as u64 + 1;
+    let n = src
+        .by_ref()
+        .take(limit)
+        .read_until(b'\n', buf)
+        .map_err(|e| LogError::Io {
+            path: format!("line {lineno}"),
+            message: e.to_string(),
+        })?;
+    *bytes_read += n as u64;
+    if n == 0 {
+        return Ok(false);
+    }
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+    } else if buf.len() > MAX_LINE_BYTES {
+        return Err(LogError::LineTooLong {
+            line: lineno,
+            limit: MAX_LINE_BYTES,
+        });
+    }
+    Ok(true)
+}
+
+/// The trimmed text of a line, or `None` for a blank or comment line.
+fn content(raw: &[u8], lineno: usize) -> Result<Option<&str>, LogError> {
+    let line = std::str::from_utf8(raw)
+        .map_err(|e| LogError::BadLine {
+            line: lineno,
+            reason: format!("not UTF-8 text: {e}"),
+        })?
+        .trim();
+    Ok((!line.is_empty() && !line.starts_with('%')).then_some(line))
+}
+
+impl<R: BufRead> PsinsReader<R> {
+    /// Reads the header rows from `src`.
+    pub fn new(mut src: R) -> Result<Self, LogError> {
+        let mut rows: Vec<Vec<f64>> = Vec::with_capacity(3);
+        let mut buf = Vec::new();
+        let (mut line, mut bytes_read) = (0usize, 0u64);
+        while rows.len() < 3 {
+            line += 1;
+            if !read_line(&mut src, &mut buf, line, &mut bytes_read)? {
+                if bytes_read == 0 {
+                    return Err(LogError::Empty);
+                }
+                return Err(LogError::BadLine {
+                    line,
+                    reason: format!("the file ends after {} of the 3 header rows", rows.len()),
+                });
+            }
+            let Some(text) = content(&buf, line)? else {
+                continue;
+            };
+            let what = match rows.len() {
+                0 => "header row 1 (pitch roll yaw [deg], VE VN VU [m/s])",
+                1 => "header row 2 (lat lon [deg], h [m], t0 [s], ts [ms], g [m/s²])",
+                _ => "header row 3 (gyro LSB x3 [arcsec], accelerometer LSB x3 [µg·s])",
+            };
+            let v = numbers(text, 6, line, what)?;
+            if rows.len() == 1 {
+                check_site_row(&v, line)?;
+            }
+            rows.push(v);
+        }
+        let (a, b, c) = (&rows[0], &rows[1], &rows[2]);
+        let g = b[5];
+        let header = PsinsHeader {
+            pitch_roll_yaw0_rad: Vector3::new(a[0], a[1], a[2]) * DEG,
+            velocity0_enu_m_s: Vector3::new(a[3], a[4], a[5]),
+            latitude_rad: b[0] * DEG,
+            longitude_rad: b[1] * DEG,
+            height_m: b[2],
+            t0_s: b[3],
+            ts_s: b[4] * 1e-3,
+            g_m_s2: g,
+            gyro_lsb_rad: Vector3::new(c[0], c[1], c[2]) * ARCSEC,
+            accel_lsb_m_s: Vector3::new(c[3], c[4], c[5]) * (1e-6 * g),
+        };
+        Ok(PsinsReader {
+            src,
+            header,
+            line_buf: buf,
+            line,
+            samples: 0,
+            bytes_read,
+            done: false,
+        })
+    }
+
+    /// The header.
+    pub fn header(&self) -> &PsinsHeader {
+        &self.header
+    }
+
+    /// Bytes of the input consumed so far (for progress).
+    pub fn bytes_read(&self) -> u64 {
+        self.bytes_read
+    }
+
+    fn next_sample(&mut self) -> Result<Option<ImuSample>, LogError> {
+        loop {
+            self.line += 1;
+            let lineno = self.line;
+            if !read_line(
+                &mut self.src,
+                &mut self.line_buf,
+                lineno,
+                &mut self.bytes_read,
+            )? {
+                return Ok(None);
+            }
+            let Some(text) = content(&self.line_buf, lineno)? else {
+                continue;
+            };
+            let v = numbers(text, 6, lineno, "sample row (dtheta x3, dv x3)")?;
+            let h = &self.header;
+            let t_s = h.t0_s + (self.samples as f64 + 1.0) * h.ts_s;
+            if t_s > MAX_TIME_S {
+                return Err(LogError::OutOfRange {
+                    field: format!("time [s] of sample {}", self.samples),
+                    value: t_s,
+                    min: MIN_TIME_S,
+                    max: MAX_TIME_S,
+                    line: Some(lineno),
+                });
+            }
+            self.samples += 1;
+            return Ok(Some(ImuSample {
+                t_s,
+                dt_s: h.ts_s,
+                dtheta_rad: Vector3::new(v[0], v[1], v[2]).component_mul(&h.gyro_lsb_rad),
+                dv_m_s: Vector3::new(v[3], v[4], v[5]).component_mul(&h.accel_lsb_m_s),
+            }));
+        }
+    }
+}
+
+impl<R: BufRead> Iterator for PsinsReader<R> {
+    type Item = Result<ImuSample, LogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        let r = self.next_sample().transpose();
+        if !matches!(r, Some(Ok(_))) {
+            self.done = true;
+        }
+        r
+    }
+}
+
+/// Reads a PSINS `.imu` file whole (the samples are kept; [`PsinsReader`] streams them).
 pub fn read_psins(path: impl AsRef<Path>) -> Result<PsinsRecording, LogError> {
-    let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| LogError::io(path, &e))?;
-    parse_psins(&bytes)
+    collect(PsinsReader::open(path)?)
 }
 
 /// Parses the text of a PSINS `.imu` file.
 pub fn parse_psins(bytes: &[u8]) -> Result<PsinsRecording, LogError> {
-    if bytes.is_empty() {
-        return Err(LogError::Empty);
-    }
-    let mut header_rows: Vec<Vec<f64>> = Vec::with_capacity(3);
-    let mut header: Option<PsinsHeader> = None;
-    let mut samples = Vec::new();
-    for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
-        let lineno = i + 1;
-        let line = std::str::from_utf8(raw)
-            .map_err(|e| LogError::BadLine {
-                line: lineno,
-                reason: format!("not UTF-8 text: {e}"),
-            })?
-            .trim();
-        if line.is_empty() || line.starts_with('%') {
-            continue;
-        }
-        let Some(h) = header else {
-            let (n, what) = match header_rows.len() {
-                0 => (6, "header row 1 (pitch roll yaw [deg], VE VN VU [m/s])"),
-                1 => (
-                    6,
-                    "header row 2 (lat lon [deg], h [m], t0 [s], ts [ms], g [m/s²])",
-                ),
-                _ => (
-                    6,
-                    "header row 3 (gyro LSB x3 [arcsec], accelerometer LSB x3 [µg·s])",
-                ),
-            };
-            header_rows.push(numbers(line, n, lineno, what)?);
-            if header_rows.len() == 3 {
-                let (a, b, c) = (&header_rows[0], &header_rows[1], &header_rows[2]);
-                if !(b[4] > 0.0) || !(b[5] > 0.0) {
-                    return Err(LogError::BadLine {
-                        line: lineno - 1,
-                        reason: format!("ts = {} ms and g = {} must be positive", b[4], b[5]),
-                    });
-                }
-                let g = b[5];
-                header = Some(PsinsHeader {
-                    pitch_roll_yaw0_rad: Vector3::new(a[0], a[1], a[2]) * DEG,
-                    velocity0_enu_m_s: Vector3::new(a[3], a[4], a[5]),
-                    latitude_rad: b[0] * DEG,
-                    longitude_rad: b[1] * DEG,
-                    height_m: b[2],
-                    t0_s: b[3],
-                    ts_s: b[4] * 1e-3,
-                    g_m_s2: g,
-                    gyro_lsb_rad: Vector3::new(c[0], c[1], c[2]) * ARCSEC,
-                    accel_lsb_m_s: Vector3::new(c[3], c[4], c[5]) * (1e-6 * g),
-                });
-            }
-            continue;
-        };
-        let v = numbers(line, 6, lineno, "sample row (dtheta x3, dv x3)")?;
-        let k = samples.len() as f64;
-        samples.push(ImuSample {
-            t_s: h.t0_s + (k + 1.0) * h.ts_s,
-            dt_s: h.ts_s,
-            dtheta_rad: Vector3::new(v[0], v[1], v[2]).component_mul(&h.gyro_lsb_rad),
-            dv_m_s: Vector3::new(v[3], v[4], v[5]).component_mul(&h.accel_lsb_m_s),
-        });
-    }
-    let header = header.ok_or_else(|| LogError::BadLine {
-        line: bytes.split(|&b| b == b'\n').count(),
-        reason: format!(
-            "the file ends after {} of the 3 header rows",
-            header_rows.len()
-        ),
-    })?;
+    collect(PsinsReader::new(bytes)?)
+}
+
+fn collect<R: BufRead>(r: PsinsReader<R>) -> Result<PsinsRecording, LogError> {
+    let header = *r.header();
+    let samples = r.collect::<Result<Vec<_>, _>>()?;
     Ok(PsinsRecording { header, samples })
 }
 

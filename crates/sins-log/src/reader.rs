@@ -12,7 +12,119 @@ use nalgebra::Vector3;
 use crate::error::LogError;
 use crate::msgs::{self, ImuIncrementMsg, ImuMsg, IMU_SCHEMA, INCREMENT_SCHEMA};
 use crate::records::{RawRecord, RecordWalker};
-use crate::{ImuSample, IMU_TOPIC_META, SCENARIO_METADATA};
+use crate::{
+    ImuSample, IMU_TOPIC_META, INTERVAL_TOLERANCE, NOMINAL_PERIOD_WINDOW, SCENARIO_METADATA,
+};
+
+/// Checks the intervals between consecutive sample times against the nominal sample period
+/// (see [`INTERVAL_TOLERANCE`]). The first [`NOMINAL_PERIOD_WINDOW`] + 1 samples are held back
+/// until their median interval is known, so memory stays bounded.
+#[derive(Debug)]
+pub(crate) struct Cadence {
+    topic: String,
+    nominal_dt_s: Option<f64>,
+    held: Vec<ImuSample>,
+    /// Time and index of the last sample checked.
+    last: Option<(f64, u64)>,
+    next_index: u64,
+}
+
+impl Cadence {
+    pub(crate) fn new(topic: impl Into<String>) -> Self {
+        Cadence {
+            topic: topic.into(),
+            nominal_dt_s: None,
+            held: Vec::new(),
+            last: None,
+            next_index: 0,
+        }
+    }
+
+    fn check(&self, index: u64, t_s: f64, dt_s: f64, nominal_dt_s: f64) -> Result<(), LogError> {
+        let factor = 1.0 + INTERVAL_TOLERANCE;
+        let err = |gap: bool| {
+            let (topic, index) = (self.topic.clone(), index);
+            if gap {
+                LogError::TimeGap {
+                    topic,
+                    index,
+                    t_s,
+                    dt_s,
+                    nominal_dt_s,
+                }
+            } else {
+                LogError::RateChange {
+                    topic,
+                    index,
+                    t_s,
+                    dt_s,
+                    nominal_dt_s,
+                }
+            }
+        };
+        if dt_s > nominal_dt_s * factor {
+            Err(err(true))
+        } else if dt_s < nominal_dt_s / factor {
+            Err(err(false))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Checks the held samples against their median interval and hands them out.
+    fn settle(&mut self, out: &mut VecDeque<ImuSample>) -> Result<(), LogError> {
+        let mut dts: Vec<f64> = self.held.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
+        if dts.is_empty() {
+            out.extend(self.held.drain(..));
+            return Ok(());
+        }
+        dts.sort_by(f64::total_cmp);
+        let nominal = dts[(dts.len() - 1) / 2];
+        let first = self.next_index - self.held.len() as u64;
+        for (k, w) in self.held.windows(2).enumerate() {
+            self.check(first + k as u64 + 1, w[1].t_s, w[1].t_s - w[0].t_s, nominal)?;
+        }
+        self.nominal_dt_s = Some(nominal);
+        out.extend(self.held.drain(..));
+        Ok(())
+    }
+
+    /// Takes the next sample (times already strictly increasing): checked and moved to `out`,
+    /// or held while the nominal period is not known yet.
+    pub(crate) fn push(
+        &mut self,
+        s: ImuSample,
+        out: &mut VecDeque<ImuSample>,
+    ) -> Result<(), LogError> {
+        let index = self.next_index;
+        self.next_index += 1;
+        match self.nominal_dt_s {
+            Some(nominal) => {
+                if let Some((prev, _)) = self.last {
+                    self.check(index, s.t_s, s.t_s - prev, nominal)?;
+                }
+                self.last = Some((s.t_s, index));
+                out.push_back(s);
+            }
+            None => {
+                self.last = Some((s.t_s, index));
+                self.held.push(s);
+                if self.held.len() > NOMINAL_PERIOD_WINDOW {
+                    self.settle(out)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The end of the stream: a short stream is checked against its own median.
+    pub(crate) fn finish(&mut self, out: &mut VecDeque<ImuSample>) -> Result<(), LogError> {
+        if self.nominal_dt_s.is_none() {
+            self.settle(out)?;
+        }
+        Ok(())
+    }
+}
 
 /// A channel of an MCAP file with its schema.
 #[derive(Debug, Clone, PartialEq)]
@@ -208,6 +320,7 @@ pub struct ImuReader<R: Read> {
     count: u64,
     previous: Option<(f64, Vector3<f64>, Vector3<f64>)>,
     first_pending: bool,
+    cadence: Cadence,
     out: VecDeque<ImuSample>,
     failed: bool,
 }
@@ -242,6 +355,7 @@ impl<R: Read + Seek> ImuReader<R> {
             walker: RecordWalker::new(src, len),
             channel,
             kind,
+            cadence: Cadence::new(topic.clone()),
             topic,
             count: 0,
             previous: None,
@@ -294,13 +408,17 @@ impl<R: Read> ImuReader<R> {
             Kind::Increments => {
                 let m: ImuIncrementMsg = msgs::decode_with_header(data).map_err(|r| self.bad(r))?;
                 self.check_time(m.t_s)?;
+                if !(m.dt_s > 0.0 && m.dt_s.is_finite()) {
+                    return Err(self.bad(format!("dt_s = {} is not a positive interval", m.dt_s)));
+                }
                 self.previous = Some((m.t_s, Vector3::zeros(), Vector3::zeros()));
-                self.out.push_back(ImuSample {
+                let s = ImuSample {
                     t_s: m.t_s,
                     dt_s: m.dt_s,
                     dtheta_rad: m.dtheta_rad.into(),
                     dv_m_s: m.dv_m_s.into(),
-                });
+                };
+                self.cadence.push(s, &mut self.out)?;
             }
             Kind::Imu => {
                 let m: ImuMsg = msgs::decode_with_header(data).map_err(|r| self.bad(r))?;
@@ -312,20 +430,24 @@ impl<R: Read> ImuReader<R> {
                     let dt = t_s - prev;
                     if self.first_pending {
                         // The first sample's interval is unknown: take the next one's.
-                        self.out.push_back(ImuSample {
+                        let s = ImuSample {
                             t_s: prev,
                             dt_s: dt,
                             dtheta_rad: w0 * dt,
                             dv_m_s: a0 * dt,
-                        });
+                        };
+                        self.cadence.push(s, &mut self.out)?;
                         self.first_pending = false;
                     }
-                    self.out.push_back(ImuSample {
+                    // The interval is checked before it becomes an increment: a gap folded
+                    // into one would silently move the result.
+                    let s = ImuSample {
                         t_s,
                         dt_s: dt,
                         dtheta_rad: w * dt,
                         dv_m_s: a * dt,
-                    });
+                    };
+                    self.cadence.push(s, &mut self.out)?;
                 }
                 self.previous = Some((t_s, w, a));
             }
@@ -339,6 +461,7 @@ impl<R: Read> ImuReader<R> {
             if self.kind == Kind::Imu && self.first_pending && self.previous.is_some() {
                 return Err(self.bad("one Imu message alone does not give a sample interval"));
             }
+            self.cadence.finish(&mut self.out)?;
             return Ok(false);
         };
         let rec = rec?;
@@ -393,8 +516,12 @@ impl<R: Read> Iterator for ImuReader<R> {
 /// bit. From a plain `Imu` topic, `t_s` is `header.stamp`, `dt_s` the interval since the
 /// previous message (the first sample takes the second's), `Δθ = ω dt`, `Δv = a dt`.
 ///
-/// Timestamps must strictly increase; the whole file is checked (truncation, lengths, CRCs of
-/// chunks) as it is read.
+/// Timestamps must strictly increase ([`LogError::TimeNotIncreasing`] for a duplicated or
+/// reversed stamp), and every interval between them must be within
+/// [`INTERVAL_TOLERANCE`](crate::INTERVAL_TOLERANCE) of the nominal (median) sample period:
+/// a longer one is a [`LogError::TimeGap`], a shorter one a [`LogError::RateChange`] —
+/// never one long increment. The whole file is checked (truncation, lengths, CRCs of chunks)
+/// as it is read.
 pub fn read_imu(path: impl AsRef<Path>, topic: Option<&str>) -> Result<Vec<ImuSample>, LogError> {
     ImuReader::open(path, topic)?.collect()
 }

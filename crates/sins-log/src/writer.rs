@@ -13,7 +13,7 @@ use sins_core::frame::LocalFrame;
 use crate::error::LogError;
 use crate::msgs::{self, *};
 use crate::session::{ScenarioRecord, TableRecord, TruthRecord};
-use crate::{ImuSample, IMU_TOPIC_META, SCENARIO_METADATA};
+use crate::{check_time_range, ImuSample, IMU_TOPIC_META, SCENARIO_METADATA};
 
 /// Topic of the `sensor_msgs/msg/Imu` stream.
 pub const IMU_TOPIC: &str = "/imu/data";
@@ -145,6 +145,13 @@ impl<W: Write + Seek> SessionWriter<W> {
     }
 
     fn put(&mut self, channel: u16, t_s: f64, data: &[u8]) -> Result<(), LogError> {
+        // Outside this range the stamp would saturate and the log time clamp: refuse rather
+        // than write times that are silently not the caller's.
+        check_time_range(
+            t_s,
+            || format!("t_s [s] of a message on channel {channel}"),
+            None,
+        )?;
         let seq = self.seq.entry(channel).or_insert(0);
         *seq = seq.wrapping_add(1);
         let log_time = Time::from_secs(t_s).as_nanos();
@@ -160,7 +167,9 @@ impl<W: Write + Seek> SessionWriter<W> {
     }
 
     /// Writes one sample: a `sensor_msgs/msg/Imu` (rates Δθ/dt, Δv/dt) on [`IMU_TOPIC`] and the
-    /// exact increments on [`INCREMENT_TOPIC`]. Times must increase; `dt_s` must be positive.
+    /// exact increments on [`INCREMENT_TOPIC`]. Times must increase and lie in
+    /// \[[`MIN_TIME_S`](crate::MIN_TIME_S), [`MAX_TIME_S`](crate::MAX_TIME_S)\] (else
+    /// [`LogError::OutOfRange`]); `dt_s` must be positive.
     pub fn write_sample(&mut self, s: &ImuSample) -> Result<(), LogError> {
         if !(s.dt_s > 0.0) || !s.t_s.is_finite() {
             return Err(LogError::Write {
@@ -170,6 +179,8 @@ impl<W: Write + Seek> SessionWriter<W> {
                 ),
             });
         }
+        let k = self.samples;
+        check_time_range(s.t_s, || format!("t_s [s] of sample {k}"), None)?;
         if let Some(prev) = self.last_t_s {
             if s.t_s <= prev {
                 return Err(LogError::Write {

@@ -142,7 +142,7 @@ fn record_length_larger_than_the_file() {
 }
 
 /// An MCAP with an Imu-named topic written by hand with `mcap` directly.
-fn foreign(schema_name: &str, stamps: &[f64], frame_id_len: Option<u32>) -> Vec<u8> {
+pub(crate) fn foreign(schema_name: &str, stamps: &[f64], frame_id_len: Option<u32>) -> Vec<u8> {
     let mut w = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();
     let schema = w
         .add_schema(schema_name, "ros2msg", msgs::imu_msgdef().as_bytes())
@@ -246,9 +246,25 @@ fn timestamps_going_backwards() {
         }
         e => panic!("{e}"),
     }
-    // A plain Imu topic becomes increments over the stamp intervals.
-    let ok = read(&foreign("sensor_msgs/msg/Imu", &[0.01, 0.02, 0.04], None)).unwrap();
+    // A plain Imu topic becomes increments over the stamp intervals (jitter within the
+    // tolerance of the nominal period is kept as it is).
+    let ok = read(&foreign("sensor_msgs/msg/Imu", &[0.01, 0.02, 0.032], None)).unwrap();
     assert_eq!(ok.len(), 3);
-    assert!((ok[0].dt_s - 0.01).abs() < 1e-12 && (ok[2].dt_s - 0.02).abs() < 1e-12);
-    assert!((ok[2].dv_m_s.z - 9.8 * 0.02).abs() < 1e-12);
+    assert!((ok[0].dt_s - 0.01).abs() < 1e-12 && (ok[2].dt_s - 0.012).abs() < 1e-12);
+    assert!((ok[2].dv_m_s.z - 9.8 * 0.012).abs() < 1e-12);
+    // An interval twice the nominal period (a lost sample) is a gap, not one long increment
+    // (issue 15 item 3; this read used to fold it into dt = 0.02 s).
+    match read(&foreign("sensor_msgs/msg/Imu", &[0.01, 0.02, 0.04], None)).unwrap_err() {
+        LogError::TimeGap {
+            topic,
+            index: 2,
+            dt_s,
+            nominal_dt_s,
+            ..
+        } => {
+            assert_eq!(topic, "/imu");
+            assert!((dt_s - 0.02).abs() < 1e-12 && (nominal_dt_s - 0.01).abs() < 1e-12);
+        }
+        e => panic!("{e}"),
+    }
 }
