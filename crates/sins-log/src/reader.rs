@@ -568,7 +568,8 @@ pub struct LogInfo {
     pub profile: String,
     /// Header library (the writer).
     pub library: String,
-    /// Channels in id order.
+    /// Channels in id order: those of the data section and those declared only in the
+    /// summary (with 0 messages).
     pub channels: Vec<ChannelSummary>,
     /// Metadata records: name → key/value map.
     pub metadata: Vec<(String, BTreeMap<String, String>)>,
@@ -576,7 +577,8 @@ pub struct LogInfo {
     pub attachments: Vec<AttachmentInfo>,
     /// Chunk compressions seen (`zstd`, `lz4`, `""` for none) and chunk count.
     pub chunks: BTreeMap<String, u64>,
-    /// Whether there is a summary section (statistics, indexes).
+    /// Whether there is a summary section: any record between the data end and the footer
+    /// (statistics, indexes, repeated schemas or channels, summary offsets).
     pub has_summary: bool,
     /// Number of message-index records.
     pub message_indexes: u64,
@@ -636,6 +638,15 @@ pub fn info_from<R: Read>(src: R, len: u64) -> Result<LogInfo, LogError> {
             Record::Schema { .. } | Record::Channel(_) if !in_summary => {
                 ch.add(&rec, &parsed)?;
             }
+            // The summary repeats the data section's schemas and channels, and may declare
+            // channels that carry no message (rosbag2 lists every topic of the bag there):
+            // those are channels of the file too. A repeat does not replace the first.
+            Record::Schema { header, .. } if !ch.schemas.contains_key(&header.id) => {
+                ch.add(&rec, &parsed)?;
+            }
+            Record::Channel(c) if !ch.channels.contains_key(&c.id) => {
+                ch.add(&rec, &parsed)?;
+            }
             Record::Message { header, .. } => {
                 if !ch.channels.contains_key(&header.channel_id) {
                     return Err(rec.bad(format!(
@@ -661,10 +672,12 @@ pub fn info_from<R: Read>(src: R, len: u64) -> Result<LogInfo, LogError> {
             }),
             Record::MessageIndex(_) => info.message_indexes += 1,
             Record::DataEnd(_) => in_summary = true,
-            Record::Statistics(_) | Record::ChunkIndex(_) | Record::SummaryOffset(_) => {
-                info.has_summary = true
-            }
             _ => {}
+        }
+        // Any record between the data end and the footer is a summary section, be it only
+        // repeated schemas or an attachment index.
+        if in_summary && !matches!(rec.opcode, op::DATA_END | op::FOOTER) {
+            info.has_summary = true;
         }
     }
     info.chunks = walker.chunk_compressions().clone();

@@ -1,14 +1,15 @@
-//! `sins convert`: a PSINS `.imu` recording to a session MCAP file.
+//! `sins convert`: a PSINS `.imu` recording to a session MCAP file, streamed: one line is
+//! read and one sample written at a time, so memory does not grow with the file.
 
 use std::collections::BTreeMap;
 use std::error::Error;
 use std::path::PathBuf;
 
 use sins_core::units::{ARCSEC, DEG};
-use sins_log::psins::read_psins;
+use sins_log::psins::PsinsReader;
 use sins_log::{SessionWriter, WriterOptions};
 
-use super::{progress, CompressionArg, PROGRESS_STEP};
+use super::{progress_of, CompressionArg, PROGRESS_STEP};
 
 pub use sins_log::SOURCE_METADATA;
 
@@ -30,7 +31,9 @@ pub struct ConvertArgs {
 
 /// Runs `sins convert`.
 pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
-    let rec = read_psins(&args.input).map_err(|e| crate::records::in_file(&args.input, e))?;
+    let in_file = |e| crate::records::in_file(&args.input, e);
+    let mut reader = PsinsReader::open(&args.input).map_err(in_file)?;
+    let input_bytes = std::fs::metadata(&args.input).map_or(0, |m| m.len());
     let out = args
         .output
         .clone()
@@ -40,7 +43,7 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
         chunk_size: 1 << 20,
     };
     let mut w = SessionWriter::create_with(&out, &opts)?;
-    let h = &rec.header;
+    let h = *reader.header();
     let v3 = |v: nalgebra::Vector3<f64>, k: f64| format!("{} {} {}", v.x / k, v.y / k, v.z / k);
     let meta = BTreeMap::from([
         ("format".to_string(), "PSINS text (.imu)".to_string()),
@@ -70,11 +73,12 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
         ("sensor_axes".to_string(), "rfu".to_string()),
     ]);
     w.write_metadata(SOURCE_METADATA, meta)?;
-    let pb = progress(rec.samples.len() as u64, args.quiet, "convert");
-    for s in &rec.samples {
-        w.write_sample(s)?;
+    // The sample count is not known before the end: the bar counts bytes of the input.
+    let pb = progress_of(input_bytes, args.quiet, "convert", "bytes");
+    while let Some(s) = reader.next() {
+        w.write_sample(&s.map_err(in_file)?)?;
         if w.samples() % PROGRESS_STEP == 0 {
-            pb.set_position(w.samples());
+            pb.set_position(reader.bytes_read());
         }
     }
     let n = w.samples();

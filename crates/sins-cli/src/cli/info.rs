@@ -1,5 +1,7 @@
 //! `sins info`: what an MCAP file holds — channels, message counts, time span, sample rate,
-//! metadata, attachments — after reading and checking the whole file.
+//! metadata, attachments — after reading and checking the whole file. The file is streamed
+//! (one record at a time), so memory does not grow with its size; only `--json --samples`
+//! holds the samples, to print them.
 
 use std::error::Error;
 use std::path::PathBuf;
@@ -29,6 +31,32 @@ fn secs(ns: u64) -> f64 {
     ns as f64 * 1e-9
 }
 
+/// Integer nanoseconds as exact decimal seconds (an `f64` of them is off by up to a few
+/// hundred ns at today's epoch times).
+pub fn exact_secs(ns: u64) -> String {
+    format!("{}.{:09}", ns / 1_000_000_000, ns % 1_000_000_000)
+}
+
+/// What `sins info` reports of the IMU stream as the project reads it.
+struct ImuSummary {
+    topic: String,
+    lossless: bool,
+    count: u64,
+    first_t_s: Option<f64>,
+    last_t_s: Option<f64>,
+    /// Every sample, only with `--json --samples`.
+    data: Vec<sins_core::sample::ImuSample>,
+}
+
+impl ImuSummary {
+    fn rate_hz(&self) -> Option<f64> {
+        match (self.first_t_s, self.last_t_s) {
+            (Some(a), Some(b)) if self.count > 1 => Some((self.count - 1) as f64 / (b - a)),
+            _ => None,
+        }
+    }
+}
+
 fn to_json(i: &LogInfo) -> Value {
     json!({
         "file_bytes": i.file_bytes,
@@ -38,6 +66,7 @@ fn to_json(i: &LogInfo) -> Value {
         "message_indexes": i.message_indexes,
         "chunks": i.chunks,
         "time_span_s": i.time_span_ns().map(|(a, b)| [secs(a), secs(b)]),
+        "time_span_ns": i.time_span_ns().map(|(a, b)| [a, b]),
         "channels": i.channels.iter().map(|c| json!({
             "id": c.channel.id,
             "topic": c.channel.topic,
@@ -47,6 +76,7 @@ fn to_json(i: &LogInfo) -> Value {
             "metadata": c.channel.metadata,
             "messages": c.messages,
             "time_span_s": c.log_time_ns.map(|(a, b)| [secs(a), secs(b)]),
+            "time_span_ns": c.log_time_ns.map(|(a, b)| [a, b]),
             "rate_hz": c.rate_hz(),
         })).collect::<Vec<_>>(),
         "metadata": i.metadata.iter().map(|(n, m)| json!({"name": n, "metadata": m})).collect::<Vec<_>>(),
@@ -60,38 +90,46 @@ fn to_json(i: &LogInfo) -> Value {
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
     let path = &args.file;
     let i = info(path).map_err(|e| crate::records::in_file(path, e))?;
-    // The IMU stream as the project reads it (absent is not an error for `info`).
+    // The IMU stream as the project reads it (absent is not an error for `info`; a gap or a
+    // bad message in it is). Streamed: a count and the first and last time.
     let imu = match ImuReader::open(path, args.topic.as_deref()) {
         Ok(r) => {
-            let topic = r.topic().to_string();
-            let lossless = r.is_lossless();
-            let samples: Vec<_> = r
-                .collect::<Result<_, _>>()
-                .map_err(|e| crate::records::in_file(path, e))?;
-            Some((topic, lossless, samples))
+            let mut sum = ImuSummary {
+                topic: r.topic().to_string(),
+                lossless: r.is_lossless(),
+                count: 0,
+                first_t_s: None,
+                last_t_s: None,
+                data: Vec::new(),
+            };
+            for s in r {
+                let s = s.map_err(|e| crate::records::in_file(path, e))?;
+                sum.count += 1;
+                sum.first_t_s.get_or_insert(s.t_s);
+                sum.last_t_s = Some(s.t_s);
+                if args.samples {
+                    sum.data.push(s);
+                }
+            }
+            Some(sum)
         }
         Err(e) if args.topic.is_some() => return Err(crate::records::in_file(path, e).into()),
         Err(_) => None,
     };
     if args.json {
         let mut v = to_json(&i);
-        if let Some((topic, lossless, samples)) = &imu {
-            let span = match (samples.first(), samples.last()) {
-                (Some(a), Some(b)) => Some([a.t_s, b.t_s]),
-                _ => None,
-            };
-            let rate = (samples.len() > 1).then(|| {
-                (samples.len() - 1) as f64 / (samples[samples.len() - 1].t_s - samples[0].t_s)
-            });
+        if let Some(sum) = &imu {
+            let span = sum.first_t_s.zip(sum.last_t_s).map(|(a, b)| [a, b]);
             let mut imu = json!({
-                "topic": topic,
-                "lossless": lossless,
-                "samples": samples.len(),
+                "topic": sum.topic,
+                "lossless": sum.lossless,
+                "samples": sum.count,
                 "time_span_s": span,
-                "rate_hz": rate,
+                "rate_hz": sum.rate_hz(),
             });
             if args.samples {
-                imu["data"] = samples
+                imu["data"] = sum
+                    .data
                     .iter()
                     .map(|s| {
                         json!({
@@ -131,10 +169,10 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
     );
     if let Some((a, b)) = i.time_span_ns() {
         outln!(
-            "time span   {:.9} s … {:.9} s ({:.3} s)",
-            secs(a),
-            secs(b),
-            secs(b - a)
+            "time span   {} s … {} s ({} s)",
+            exact_secs(a),
+            exact_secs(b),
+            exact_secs(b - a)
         );
     }
     outln!("channels");
@@ -156,19 +194,17 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
             c.rate_hz().map_or("-".into(), |r| format!("{r:.3}"))
         );
     }
-    if let Some((topic, lossless, samples)) = &imu {
-        let rate = (samples.len() > 1).then(|| {
-            (samples.len() - 1) as f64 / (samples[samples.len() - 1].t_s - samples[0].t_s)
-        });
+    if let Some(sum) = &imu {
         outln!(
-            "imu         {topic} ({}): {} samples, {}",
-            if *lossless {
+            "imu         {} ({}): {} samples, {}",
+            sum.topic,
+            if sum.lossless {
                 "exact increments"
             } else {
                 "increments from rates"
             },
-            samples.len(),
-            rate.map_or("-".into(), |r| format!("{r:.6} Hz"))
+            sum.count,
+            sum.rate_hz().map_or("-".into(), |r| format!("{r:.6} Hz"))
         );
     }
     if !i.metadata.is_empty() {

@@ -3,6 +3,7 @@
 mod align;
 mod broken_pipe;
 mod calibrate_log;
+mod issue15;
 mod log_roundtrip;
 mod pipeline;
 mod plan_mc;

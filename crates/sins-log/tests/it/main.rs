@@ -1,5 +1,6 @@
 //! The integration tests of sins-log, one binary with a module per subject.
 
+mod conformance;
 mod issue15;
 mod log_bad_files;
 mod log_psins;
