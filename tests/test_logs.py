@@ -116,3 +116,45 @@ def test_read_mcap_reads_the_table_state_and_the_truth(tmp_path):
     sp.write_mcap(tmp_path / "plain.mcap", imu["t_s"], imu["dt_s"], imu["dtheta_rad"], imu["dv_m_s"])
     with pytest.raises(sp.LogError, match="/sim/truth"):
         sp.read_mcap(tmp_path / "plain.mcap", topic="/sim/truth")
+
+
+def test_issue15_item3_time_gap_raises_log_error(tmp_path):
+    """A 1-h gap in a session log is a LogError naming the sample, on both IMU topics — not
+    one 3600-s increment (issue 15 item 3); a change of rate likewise."""
+    n = 400
+    t = np.arange(1, n + 1) * 0.01
+    t[200:] += 3600.0
+    dt = np.full(n, 0.01)
+    z = np.zeros((n, 3))
+    path = tmp_path / "gap.mcap"
+    sp.write_mcap(path, t, dt, z, z)
+    for topic in (None, "/imu/data"):
+        with pytest.raises(sp.LogError, match="sample 200.*time gap"):
+            sp.read_mcap(path, topic=topic)
+    t = np.concatenate([np.arange(1, 101) * 0.01, 1.0 + np.arange(1, 101) * 0.0025])
+    sp.write_mcap(tmp_path / "rate.mcap", t, np.full(200, 0.01), z[:200], z[:200])
+    with pytest.raises(sp.LogError, match="sample 100.*rate changed"):
+        sp.read_mcap(tmp_path / "rate.mcap")
+
+
+def test_issue15_item7_out_of_range_times_and_header_fields_raise_log_error(tmp_path):
+    """Times a log cannot hold and PSINS header fields out of range are LogErrors naming the
+    field and the value (issue 15 item 7), not pinned or clamped stamps."""
+    t = np.arange(1, 6) * 0.01
+    dt = np.full(5, 0.01)
+    z = np.zeros((5, 3))
+    with pytest.raises(sp.LogError, match=r"t_s \[s\] of sample 0 = 100000000000"):
+        sp.write_mcap(tmp_path / "late.mcap", t + 1e11, dt, z, z)
+    with pytest.raises(sp.LogError, match="outside"):
+        sp.write_mcap(tmp_path / "early.mcap", t - 1.0, dt, z, z)
+    rows = "0 0 2 0 0 80\n1 -1 7 0 2 80\n"
+    for row2, field in [
+        ("34.2 108.9 380 1e11 10 9.78", r"t0 \[s\] = 100000000000"),
+        ("34.2 108.9 380 -1 10 9.78", r"t0 \[s\] = -1"),
+        ("34.2 108.9 380 0 1e-300 9.78", r"ts \[ms\] = 1e-300"),
+        ("134 108.9 380 0 10 9.78", r"line 2: latitude \[deg\] = 134"),
+    ]:
+        path = tmp_path / "bad.imu"
+        path.write_text(f"0 0 -90.6 0 0 0\n{row2}\n0.1 0.1 0.1 125 125 125\n{rows}")
+        with pytest.raises(sp.LogError, match=field):
+            sp.read_psins(path)

@@ -244,7 +244,13 @@ impl fmt::Display for LogError {
                 if let Some(l) = line {
                     write!(f, "line {l}: ")?;
                 }
-                write!(f, "{field} = {value} is outside [{min}, {max}]")
+                write!(
+                    f,
+                    "{field} = {} is outside [{}, {}]",
+                    num(*value),
+                    num(*min),
+                    num(*max)
+                )
             }
             LogError::LineTooLong { line, limit } => {
                 write!(f, "line {line}: longer than the limit of {limit} bytes")
@@ -252,6 +258,16 @@ impl fmt::Display for LogError {
             LogError::BadLine { line, reason } => write!(f, "line {line}: {reason}"),
             LogError::Write { reason } => write!(f, "cannot write the log: {reason}"),
         }
+    }
+}
+
+/// A number as people read it: plain decimals in a usual range, else exponent notation
+/// (Rust's `{}` would print 1e-300 with 300 zeros).
+fn num(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 

@@ -25,7 +25,11 @@
 //! # Reading
 //! [`read_imu`] / [`ImuReader`] read any MCAP with `sensor_msgs/msg/Imu` (see [`read_imu`] for
 //! how the topic is chosen and how rates become increments); [`info`] summarises a file;
-//! [`psins::read_psins`] reads the PSINS text format. The table state, the truth and the
+//! [`psins::read_psins`] reads the PSINS text format ([`psins::PsinsReader`] streams it).
+//! Sample times must be strictly increasing and evenly spaced: a time gap or a change of rate
+//! is a [`LogError::TimeGap`] / [`LogError::RateChange`] (tolerance [`INTERVAL_TOLERANCE`]
+//! about the median period), never folded into one increment; times a log cannot hold are
+//! [`LogError::OutOfRange`]. The table state, the truth and the
 //! scenario are written from the plain records of [`session`]; this crate depends on
 //! `sins-core` alone. Bad files give a [`LogError`] that says
 //! what is wrong and where; memory is bounded (see [`records`]'s limits

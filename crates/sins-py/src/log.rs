@@ -34,7 +34,9 @@ use crate::rig::PyScenario;
 ///
 /// Raises:
 ///     LogError: the file cannot be read, is truncated or malformed, or the topic is not
-///         there (the message says what and where).
+///         there (the message says what and where); IMU stamps that repeat or go back, a
+///         time gap or a change of sample rate (an interval outside ±50 % of the median
+///         period; the message names the sample — split the recording at the gap).
 #[pyfunction]
 #[pyo3(signature = (path, topic = None))]
 pub fn read_mcap<'py>(
@@ -152,7 +154,8 @@ fn truth_dict<'py>(py: Python<'py>, t: &[sins_log::TruthRecord]) -> Result<Bound
 /// Raises:
 ///     ShapeError: arrays of the wrong or mismatched shapes.
 ///     NonFiniteError: NaN or infinity in the increments.
-///     LogError: the file cannot be written, times not increasing, a non-positive interval.
+///     LogError: the file cannot be written, times not increasing, a non-positive interval,
+///         a time outside [0, 2147483647] s (what a log's stamps hold).
 #[pyfunction]
 #[pyo3(signature = (path, t_s, dt_s, dtheta, dv, scenario = None))]
 pub fn write_mcap(
@@ -202,7 +205,10 @@ pub fn write_mcap(
 ///     ``t0_s``, ``ts_s``, ``g_m_s2``, ``gyro_lsb_rad`` (3,), ``accel_lsb_m_s`` (3,).
 ///
 /// Raises:
-///     LogError: the file cannot be read or a line is malformed (the message gives the line).
+///     LogError: the file cannot be read, a line is malformed or longer than 64 KiB, or a
+///         header field is out of range (latitude outside [-90, 90] deg, t0 outside
+///         [0, 2147483647] s, ts outside [1e-3, 6e4] ms, ...; the message gives the line,
+///         the field and its value).
 #[pyfunction]
 pub fn read_psins<'py>(py: Python<'py>, path: std::path::PathBuf) -> Result<Bound<'py, PyDict>> {
     let rec = py.detach(move || psins::read_psins(&path))?;

@@ -198,6 +198,13 @@ fn issue15_item7_out_of_range_psins_header_fields_are_errors() {
             other => panic!("{row2}: {other:?}"),
         }
     }
+    // A tiny value prints as one (not as 300 zeros).
+    let e = parse_psins(psins("34.2 108.9 380 0 1e-300 9.78").as_bytes()).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("line 2: ts [ms] = 1e-300 is outside"),
+        "{e}"
+    );
     // The edges are valid.
     let r = parse_psins(psins("-90 -180 0 0 10 9.78").as_bytes()).unwrap();
     assert_eq!(r.samples.len(), 2);
