@@ -75,13 +75,25 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
     w.write_metadata(SOURCE_METADATA, meta)?;
     // The sample count is not known before the end: the bar counts bytes of the input.
     let pb = progress_of(input_bytes, args.quiet, "convert", "bytes");
-    while let Some(s) = reader.next() {
-        w.write_sample(&s.map_err(in_file)?)?;
-        if w.samples() % PROGRESS_STEP == 0 {
-            pb.set_position(reader.bytes_read());
+    let mut copy = || -> Result<u64, Box<dyn Error>> {
+        while let Some(s) = reader.next() {
+            w.write_sample(&s.map_err(in_file)?)?;
+            if w.samples() % PROGRESS_STEP == 0 {
+                pb.set_position(reader.bytes_read());
+            }
         }
-    }
-    let n = w.samples();
+        Ok(w.samples())
+    };
+    // Streaming finds a bad row only once the output is half written: remove that unfinished
+    // file rather than leave a log without its end (which readers reject as truncated).
+    let n = match copy() {
+        Ok(n) => n,
+        Err(e) => {
+            drop(w);
+            let _ = std::fs::remove_file(&out);
+            return Err(e);
+        }
+    };
     w.finish()?;
     pb.finish_and_clear();
     if !args.quiet {

@@ -1,8 +1,10 @@
 //! Regression tests of issue 15 at the command line: a time gap makes `sins calibrate`,
 //! `sins align` and `sins info` fail with a message naming it (item 3); `sins convert` and
-//! `sins info` stream, with a peak RSS that does not grow with the file (item 6); `sins info`
-//! reports a summary holding only repeated records, channels declared only in the summary,
-//! and the time span in exact nanoseconds (item 9).
+//! `sins info` stream, with a peak RSS that does not grow with the file, and a bad row met
+//! while streaming leaves no half-written log (item 6); an out-of-range PSINS header field
+//! stops `sins convert` and `sins calibrate` naming it (item 7); `sins info` reports a summary
+//! holding only repeated records, channels declared only in the summary, and the time span in
+//! exact nanoseconds (item 9).
 
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Cursor, Write};
@@ -236,5 +238,70 @@ fn issue15_item9_info_reports_a_summary_of_repeated_records_and_exact_times() {
     assert_eq!(v["time_span_ns"][0].as_u64(), Some(t_ns));
     assert_eq!(v["time_span_ns"][1].as_u64(), Some(t_ns + 1));
     assert_eq!(v["channels"].as_array().unwrap().len(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn issue15_item7_psins_header_out_of_range_fails_convert_and_calibrate() {
+    // The PSINS path: a bad header field stops `sins convert` and `sins calibrate` with the
+    // field, its value and the line, and no log with pinned stamps is left behind.
+    let dir = temp_dir("psins-range");
+    for (row2, field) in [
+        ("34.2 108.9 380 1e11 10 9.78", "t0 [s] = 100000000000"),
+        ("34.2 108.9 380 0 1e-300 9.78", "ts [ms] = 1e-300"),
+        ("134 108.9 380 0 10 9.78", "latitude [deg] = 134"),
+    ] {
+        let imu = dir.join("bad.imu");
+        std::fs::write(
+            &imu,
+            format!("0 0 -90.6 0 0 0\n{row2}\n0.1 0.1 0.1 125 125 125\n0 0 2 0 0 80\n"),
+        )
+        .unwrap();
+        let mcap = dir.join("bad.mcap");
+        let _ = std::fs::remove_file(&mcap);
+        for args in [
+            vec!["convert", "-q", "-o", mcap.to_str().unwrap()],
+            vec!["calibrate"],
+        ] {
+            let out = sins().args(&args).arg(&imu).output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success(), "{args:?} {row2}: succeeded");
+            assert!(
+                err.contains(field) && err.contains("line 2"),
+                "{args:?}: {err}"
+            );
+        }
+        assert!(!mcap.exists(), "{row2}: convert left {}", mcap.display());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn issue15_item6_streamed_convert_of_a_bad_row_leaves_no_partial_log() {
+    // Streaming meets a bad row after the output is begun: the error names the line and the
+    // unfinished output is removed.
+    let dir = temp_dir("bad-row");
+    let imu = dir.join("rows.imu");
+    let mut text =
+        String::from("0 0 -90.6 0 0 0\n34.2 108.9 380 0 10 9.78\n0.1 0.1 0.1 125 125 125\n");
+    for k in 0..20_000 {
+        text.push_str(&format!("{} 0 2 0 0 80\n", k % 9));
+    }
+    text.push_str("1 -1 x 0 2 80\n");
+    std::fs::write(&imu, text).unwrap();
+    let mcap = dir.join("rows.mcap");
+    let out = sins()
+        .args(["convert", "-q", "-o"])
+        .arg(&mcap)
+        .arg(&imu)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("line 20004") && err.contains("rows.imu"),
+        "{err}"
+    );
+    assert!(!mcap.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
