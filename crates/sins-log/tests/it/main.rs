@@ -1,5 +1,7 @@
 //! The integration tests of sins-log, one binary with a module per subject.
 
+mod conformance;
+mod issue15;
 mod log_bad_files;
 mod log_psins;
 mod real_data;
