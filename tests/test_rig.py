@@ -74,38 +74,6 @@ def test_bad_configurations():
         sp.Scenario.from_dict(d)
 
 
-def _two_runs(sc, threaded):
-    if not threaded:
-        t0 = time.perf_counter()
-        sp.simulate(sc)
-        sp.simulate(sc.with_trial(1))
-        return time.perf_counter() - t0
-    threads = [threading.Thread(target=sp.simulate, args=(sc.with_trial(i),)) for i in range(2)]
-    t0 = time.perf_counter()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    return time.perf_counter() - t0
-
-
-def test_simulate_releases_the_gil():
-    """Two threads simulating at once finish faster than the same two runs one after the other
-    (with the GIL held they could not overlap). The machine may be shared: the best ratio of
-    three attempts counts."""
-    import os
-    if os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5:
-        pytest.skip(f"no idle core to run a second thread on (load {os.getloadavg()[0]:.1f})")
-    sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade(), sp.PaperSchedule(dwell_s=30.0))
-    sp.simulate(sc, max_samples=100)  # warm up
-    ratios = []
-    for _ in range(3):
-        ratios.append(_two_runs(sc, True) / _two_runs(sc, False))
-        if ratios[-1] < 0.85:
-            break
-    assert min(ratios) < 0.85, ratios
-
-
 def test_python_runs_while_simulate_runs():
     """The GIL release without needing a free core: while one thread is inside simulate, the
     main thread keeps executing Python bytecode (with the GIL held it would be frozen until the
