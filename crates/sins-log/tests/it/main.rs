@@ -6,3 +6,4 @@ mod log_bad_files;
 mod log_psins;
 mod real_data;
 mod rig_channels;
+mod rosbag2;
