@@ -55,16 +55,16 @@ impl fmt::Display for Error {
             Error::NearlyParallel { angle_rad, min_angle_rad } => write!(
                 f,
                 "specific force and angular rate are nearly parallel: {:.6} deg apart, need at least {:.6} deg",
-                angle_rad.to_degrees(),
-                min_angle_rad.to_degrees()
+                Num(angle_rad.to_degrees()),
+                Num(min_angle_rad.to_degrees())
             ),
             Error::PolarLatitude { latitude_rad, max_latitude_rad } => write!(
                 f,
                 "latitude {:.6} deg is too close to a pole: the horizontal Earth rate vanishes (limit ±{:.6} deg)",
-                latitude_rad.to_degrees(),
-                max_latitude_rad.to_degrees()
+                Num(latitude_rad.to_degrees()),
+                Num(max_latitude_rad.to_degrees())
             ),
-            Error::InvalidSite { what, value } => write!(f, "invalid site: {what} = {value}"),
+            Error::InvalidSite { what, value } => write!(f, "invalid site: {what} = {}", Num(value)),
             Error::NotRotation { what, deviation } => {
                 write!(f, "{what} is not a rotation matrix (deviation {deviation:.3e})")
             }
@@ -73,6 +73,31 @@ impl fmt::Display for Error {
 }
 
 impl core::error::Error for Error {}
+
+/// An `f64` for a message: as `{}` (or `{:.p}`) for magnitudes in \[1e-4, 1e6), in exponent
+/// form otherwise, so an absurd input never prints as 300 digits. NaN and ±inf as `{}`.
+///
+/// ```
+/// use sins_core::error::Num;
+/// assert_eq!(Num(0.25).to_string(), "0.25");
+/// assert_eq!(Num(1e300).to_string(), "1e300");
+/// assert_eq!(format!("{:.2}", Num(1e-9)), "1.00e-9");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let plain = !x.is_finite() || x == 0.0 || (1e-4..1e6).contains(&x.abs());
+        match (plain, f.precision()) {
+            (true, Some(p)) => write!(f, "{x:.p$}"),
+            (true, None) => write!(f, "{x}"),
+            (false, Some(p)) => write!(f, "{x:.p$e}"),
+            (false, None) => write!(f, "{x:e}"),
+        }
+    }
+}
 
 /// `Err(NonFinite)` unless every element is finite.
 pub(crate) fn check_finite<const R: usize, const C: usize>(

@@ -396,3 +396,38 @@ fn feed_detected(
     *last = Some(*r);
     Ok(())
 }
+
+#[cfg(test)]
+mod huge_input_tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    /// Issue 15 item 1: a record with one sample of 1e308 rad increments hung `calibrate`. It
+    /// is now the typed error of that sample, on both paths.
+    #[test]
+    fn huge_increment_is_an_error_not_a_hang() {
+        let dt_s = 0.01;
+        let mut samples: Vec<ImuSample> = (1..=3000)
+            .map(|k| ImuSample {
+                t_s: k as f64 * dt_s,
+                dt_s,
+                dtheta_rad: Vector3::new(1e-7, 0.0, 0.0),
+                dv_m_s: Vector3::new(0.0, 0.0, 9.8 * dt_s),
+            })
+            .collect();
+        samples[1234].dtheta_rad = Vector3::new(1e308, 1e308, 1e308);
+        let cfg = PipelineConfig::new(ProcedureConfig::default());
+        let e = calibrate_detected(&samples, &cfg).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                PipelineError::Sample {
+                    index: 1234,
+                    source: FilterError::Implausible { .. }
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().len() < 300, "{e}");
+    }
+}

@@ -3,6 +3,7 @@
 use core::fmt;
 
 use super::AlignMethod;
+use crate::error::Num;
 
 /// What went wrong in an alignment. Every variant names the offending input or quantity.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,7 +127,7 @@ impl fmt::Display for AlignError {
                 method.name()
             ),
             AlignError::InvalidConfig { what, value } => {
-                write!(f, "invalid alignment configuration: {what} = {value}")
+                write!(f, "invalid alignment configuration: {what} = {}", Num(value))
             }
             AlignError::Attitude(e) => write!(f, "alignment: {e}"),
             AlignError::EmptyRecord => write!(f, "the record has no samples"),
@@ -136,7 +137,9 @@ impl fmt::Display for AlignError {
                 previous_s,
             } => write!(
                 f,
-                "sample {sample}: time t_s = {t_s} s does not follow the previous sample's {previous_s} s"
+                "sample {sample}: time t_s = {} s does not follow the previous sample's {} s",
+                Num(t_s),
+                Num(previous_s)
             ),
             AlignError::SpanOutsideRecord {
                 start_s,
@@ -144,7 +147,10 @@ impl fmt::Display for AlignError {
                 record_s,
             } => write!(
                 f,
-                "span {start_s}–{end_s} s is outside the record: need 0 ≤ start < end ≤ {record_s:.3} s"
+                "span {}–{} s is outside the record: need 0 ≤ start < end ≤ {:.3} s",
+                Num(start_s),
+                Num(end_s),
+                Num(record_s)
             ),
         }
     }

@@ -165,8 +165,8 @@ impl PositionAverager {
 
     /// Adds one sample: increments `dtheta_rad`, `dv_m_s` over `dt_s`, ending at `t_s`.
     ///
-    /// Errors (the state is unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`]
-    /// (the sample index is the number of samples added so far).
+    /// Errors (the state is unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`],
+    /// [`FilterError::Implausible`] (the sample index is the number of samples added so far).
     pub fn push(
         &mut self,
         t_s: f64,
@@ -175,13 +175,8 @@ impl PositionAverager {
         dv_m_s: &Vector3<f64>,
     ) -> Result<(), FilterError> {
         let n = self.samples.n;
-        if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(FilterError::BadInterval { sample: n, dt_s });
-        }
-        if !(t_s.is_finite()
-            && dtheta_rad.iter().all(|x| x.is_finite())
-            && dv_m_s.iter().all(|x| x.is_finite()))
-        {
+        super::check_sample(n, dt_s, dtheta_rad, dv_m_s)?;
+        if !t_s.is_finite() {
             return Err(FilterError::NonFinite { sample: n });
         }
         if n == 0 {

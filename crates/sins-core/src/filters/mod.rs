@@ -98,6 +98,88 @@ pub enum FilterError {
         /// Its value.
         value: f64,
     },
+    /// A finite sample no strapdown IMU gives: an angular rate above
+    /// [`MAX_SAMPLE_RATE_RAD_S`], a specific force above [`MAX_SAMPLE_SPECIFIC_FORCE_M_S2`] or
+    /// an interval above [`MAX_SAMPLE_INTERVAL_S`]. Refused before it enters a filter, where
+    /// it would overflow the sums into NaN.
+    Implausible {
+        /// Index of the sample (0-based).
+        sample: u64,
+        /// Which quantity (`"|dtheta|/dt [rad/s]"`, `"|dv|/dt [m/s²]"`, `"dt_s"`).
+        what: &'static str,
+        /// Its value (SI).
+        value: f64,
+    },
+}
+
+/// The largest angular rate of one sample the filters accept \[rad/s\] (≈ 5700 deg/s, beyond
+/// the range of any strapdown gyro): a larger |Δθ|/dt is a corrupt record.
+pub const MAX_SAMPLE_RATE_RAD_S: f64 = 100.0;
+
+/// The largest specific force of one sample the filters accept \[m/s²\] (≈ 1000 g, beyond the
+/// range of any navigation accelerometer).
+pub const MAX_SAMPLE_SPECIFIC_FORCE_M_S2: f64 = 1.0e4;
+
+/// The longest sample interval the filters accept \[s\]: an hour between two samples is a
+/// gap in the record, not an IMU output rate.
+pub const MAX_SAMPLE_INTERVAL_S: f64 = 3600.0;
+
+/// Checks one sample where it enters a filter: the interval finite, > 0 and at most
+/// [`MAX_SAMPLE_INTERVAL_S`], the increments finite and within [`MAX_SAMPLE_RATE_RAD_S`] /
+/// [`MAX_SAMPLE_SPECIFIC_FORCE_M_S2`] of the interval. Past this check no sum of a filter can
+/// overflow, so no NaN reaches the re-orthonormalisation of a turn or the procedure.
+pub(crate) fn check_sample(
+    sample: u64,
+    dt_s: f64,
+    dtheta_rad: &nalgebra::Vector3<f64>,
+    dv_m_s: &nalgebra::Vector3<f64>,
+) -> Result<(), FilterError> {
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(FilterError::BadInterval { sample, dt_s });
+    }
+    if !dtheta_rad
+        .iter()
+        .chain(dv_m_s.iter())
+        .all(|x| x.is_finite())
+    {
+        return Err(FilterError::NonFinite { sample });
+    }
+    if dt_s > MAX_SAMPLE_INTERVAL_S {
+        return Err(FilterError::Implausible {
+            sample,
+            what: "dt_s",
+            value: dt_s,
+        });
+    }
+    // amax first: |v| of a vector near 1e200 would overflow to inf (and still be refused, but
+    // with inf as the value in the message).
+    let rate = scaled_norm(dtheta_rad) / dt_s;
+    if !(rate <= MAX_SAMPLE_RATE_RAD_S) {
+        return Err(FilterError::Implausible {
+            sample,
+            what: "|dtheta|/dt [rad/s]",
+            value: rate,
+        });
+    }
+    let force = scaled_norm(dv_m_s) / dt_s;
+    if !(force <= MAX_SAMPLE_SPECIFIC_FORCE_M_S2) {
+        return Err(FilterError::Implausible {
+            sample,
+            what: "|dv|/dt [m/s²]",
+            value: force,
+        });
+    }
+    Ok(())
+}
+
+/// |v| without overflow for any finite v.
+fn scaled_norm(v: &nalgebra::Vector3<f64>) -> f64 {
+    let m = v.amax();
+    if m > 0.0 {
+        m * (v / m).norm()
+    } else {
+        0.0
+    }
 }
 
 impl fmt::Display for FilterError {
@@ -109,13 +191,23 @@ impl fmt::Display for FilterError {
             FilterError::BadInterval { sample, dt_s } => {
                 write!(
                     f,
-                    "sample {sample} has a bad interval dt = {dt_s} s (must be finite and > 0)"
+                    "sample {sample} has a bad interval dt = {dt_s:e} s (must be finite and > 0)"
                 )
             }
             FilterError::Empty => write!(f, "no samples were averaged"),
             FilterError::InvalidConfig { what, value } => {
-                write!(f, "invalid filter configuration: {what} = {value}")
+                write!(f, "invalid filter configuration: {what} = {value:e}")
             }
+            FilterError::Implausible {
+                sample,
+                what,
+                value,
+            } => write!(
+                f,
+                "sample {sample} is implausible: {what} = {value:.4e} (accepted: rate ≤ \
+                 {MAX_SAMPLE_RATE_RAD_S} rad/s, specific force ≤ \
+                 {MAX_SAMPLE_SPECIFIC_FORCE_M_S2} m/s², dt ≤ {MAX_SAMPLE_INTERVAL_S} s)"
+            ),
         }
     }
 }

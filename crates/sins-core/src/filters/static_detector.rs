@@ -101,6 +101,7 @@ impl StaticDetector {
     /// Adds one sample; returns the reading of a static interval when this sample closed one.
     ///
     /// Errors (the sample is not used): [`FilterError::NonFinite`], [`FilterError::BadInterval`],
+    /// [`FilterError::Implausible`],
     /// with the index of the sample in the whole stream.
     pub fn push(
         &mut self,
@@ -117,6 +118,11 @@ impl StaticDetector {
                 FilterError::BadInterval { dt_s, .. } => FilterError::BadInterval {
                     sample: index,
                     dt_s,
+                },
+                FilterError::Implausible { what, value, .. } => FilterError::Implausible {
+                    sample: index,
+                    what,
+                    value,
                 },
                 other => other,
             })?;

@@ -123,7 +123,8 @@ impl TurnIntegrator {
     /// Adds one gyro increment `dtheta_rad` (sensor axes) over `dt_s`, without the velocity
     /// increment (the g-sensitivity of the turn stays zero; see [`Self::push_increments`]).
     ///
-    /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`].
+    /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`],
+    /// [`FilterError::Implausible`].
     pub fn push(&mut self, dt_s: f64, dtheta_rad: &Vector3<f64>) -> Result<(), FilterError> {
         self.push_increments(dt_s, dtheta_rad, &Vector3::zeros())
     }
@@ -132,28 +133,17 @@ impl TurnIntegrator {
     /// \[m/s\] (sensor axes) over `dt_s`. The velocity increment only feeds the g-sensitivity
     /// of the turn ([`MeasuredTurn::g_sensitivity_m_s`]).
     ///
-    /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`].
+    /// Errors (state unchanged): [`FilterError::NonFinite`], [`FilterError::BadInterval`],
+    /// [`FilterError::Implausible`].
     pub fn push_increments(
         &mut self,
         dt_s: f64,
         dtheta_rad: &Vector3<f64>,
         dv_m_s: &Vector3<f64>,
     ) -> Result<(), FilterError> {
-        if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(FilterError::BadInterval {
-                sample: self.samples,
-                dt_s,
-            });
-        }
-        if !dtheta_rad
-            .iter()
-            .chain(dv_m_s.iter())
-            .all(|x| x.is_finite())
-        {
-            return Err(FilterError::NonFinite {
-                sample: self.samples,
-            });
-        }
+        // Bounded increments: the sums below stay finite, so `turn` never re-orthonormalises a
+        // NaN matrix.
+        super::check_sample(self.samples, dt_s, dtheta_rad, dv_m_s)?;
         let phi = dtheta_rad + self.prev.cross(dtheta_rad) / 12.0;
         self.prev = *dtheta_rad;
         // Passive: a body rotation by φ turns fixed vectors by −φ in body axes.
@@ -212,5 +202,46 @@ mod tests {
             t.push(0.0, &Vector3::zeros()),
             Err(FilterError::BadInterval { .. })
         ));
+    }
+
+    /// Issue 15 item 1: one sample of 1e308 rad made the sums NaN and the re-orthonormalisation
+    /// of the turn loop for ever. It is refused where it enters, naming the sample.
+    #[test]
+    fn huge_increment_is_an_error_not_a_hang() {
+        let mut t = TurnIntegrator::new();
+        t.push(0.01, &Vector3::new(0.0, 0.0, 1e-3)).unwrap();
+        for huge in [1e308, 1e154, -1e30, 2.0] {
+            let e = t.push(0.01, &Vector3::new(huge, 0.0, 0.0));
+            assert!(
+                matches!(
+                    e,
+                    Err(FilterError::Implausible {
+                        sample: 1,
+                        what: "|dtheta|/dt [rad/s]",
+                        ..
+                    })
+                ),
+                "{huge}: {e:?}"
+            );
+        }
+        let e = t.push_increments(0.01, &Vector3::zeros(), &Vector3::new(0.0, 1e300, 0.0));
+        assert!(matches!(e, Err(FilterError::Implausible { sample: 1, .. })));
+        let e = t.push(1e300, &Vector3::zeros());
+        assert!(matches!(
+            e,
+            Err(FilterError::Implausible { what: "dt_s", .. })
+        ));
+        // The state is unchanged and the turn is still a rotation.
+        let m = t.turn();
+        assert!(m.rotation.iter().all(|x| x.is_finite()));
+        assert!((m.duration_s - 0.01).abs() < 1e-15);
+        // The message prints the value in exponent form, not 300 digits.
+        let msg = FilterError::Implausible {
+            sample: 1,
+            what: "|dtheta|/dt [rad/s]",
+            value: 1e308 / 0.01,
+        }
+        .to_string();
+        assert!(msg.len() < 200 && msg.contains("e"), "{msg}");
     }
 }

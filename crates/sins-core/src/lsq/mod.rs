@@ -68,6 +68,7 @@ use core::fmt;
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::error::Num;
 use crate::math;
 
 mod greville;
@@ -151,11 +152,12 @@ impl fmt::Display for LsqError {
                 write!(f, "{what} contains NaN or infinity in row {row}")
             }
             LsqError::NegativeWeight { row, weight } => {
-                write!(f, "negative weight {weight} in row {row}")
+                write!(f, "negative weight {} in row {row}", Num(weight))
             }
             LsqError::InvalidStdDev { row, std_dev } => write!(
                 f,
-                "prior standard deviation of parameter {row} is {std_dev}, must be positive"
+                "prior standard deviation of parameter {row} is {}, must be positive",
+                Num(std_dev)
             ),
             LsqError::DimensionMismatch {
                 what,
@@ -166,7 +168,7 @@ impl fmt::Display for LsqError {
             }
             LsqError::NoObservations => write!(f, "no observation rows to solve from"),
             LsqError::InvalidConfig { what, value } => {
-                write!(f, "invalid least-squares setting: {what} = {value}")
+                write!(f, "invalid least-squares setting: {what} = {}", Num(value))
             }
             LsqError::NoConvergence { what } => write!(f, "{what} did not converge"),
             LsqError::NotPositiveDefinite { what, column } => write!(

@@ -80,6 +80,7 @@ use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::attitude::{Attitude, AttitudeError, Euler};
 use crate::error::Error as AttitudeMathError;
+use crate::error::Num;
 use crate::filters::{MeasuredTurn, PositionReading};
 use crate::frame::{LocalFrame, Site};
 use crate::lsq::LsqError;
@@ -617,7 +618,7 @@ impl fmt::Display for ProcedureError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ProcedureError::InvalidConfig { what, value } => {
-                write!(f, "invalid procedure configuration: {what} = {value}")
+                write!(f, "invalid procedure configuration: {what} = {}", Num(*value))
             }
             ProcedureError::OutOfOrder { expected: Some(e), got } => {
                 write!(f, "reading for {got} out of order: expected {e}")
@@ -637,8 +638,8 @@ impl fmt::Display for ProcedureError {
             ProcedureError::TurnNotDetected { position, expected_rad, measured_rad } => write!(
                 f,
                 "the turn before {position} did not happen as commanded: expected {:.4} deg, measured {:.4} deg",
-                expected_rad.to_degrees(),
-                measured_rad.to_degrees()
+                Num(expected_rad.to_degrees()),
+                Num(measured_rad.to_degrees())
             ),
             ProcedureError::MissingTurn { position } => {
                 write!(f, "no measured turn came with the reading of {position} (turns = Measured)")
