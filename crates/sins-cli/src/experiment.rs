@@ -74,7 +74,9 @@ impl fmt::Display for ConditionsError {
         write!(
             f,
             "{}: expected {}, got {}",
-            self.what, self.expected, self.value
+            self.what,
+            self.expected,
+            sins_core::error::Num(self.value)
         )
     }
 }
@@ -190,10 +192,19 @@ pub struct PaperConditions {
     pub mode: Mode,
 }
 
+/// The longest dwell of the experiment \[s\]: an hour at every position.
+pub const MAX_DWELL_S: f64 = 3600.0;
+
+/// The sample budget of one run in samples mode (its samples are kept for the four methods,
+/// about 80 bytes each: 0.8 GB at most per worker).
+pub const MAX_RUN_SAMPLES: u64 = 10_000_000;
+
 impl PaperConditions {
     /// Checks the conditions once, for every caller (`sins paper`, the Python bindings,
     /// [`run`]): latitude within ±89°, error bounds finite and ≥ 0, dwell and sample rate
-    /// finite and > 0.
+    /// finite and > 0, the dwell at most [`MAX_DWELL_S`], the rate at most
+    /// [`sins_rig::sim::MAX_SAMPLE_RATE_HZ`]. (A samples-mode run is also held to
+    /// [`MAX_RUN_SAMPLES`].)
     pub fn validate(&self) -> Result<(), ConditionsError> {
         let bad = |what, value, expected| {
             Err(ConditionsError {
@@ -222,6 +233,12 @@ impl PaperConditions {
             if !(v.is_finite() && v > 0.0) {
                 return bad(what, v, "a finite value > 0");
             }
+        }
+        if self.dwell_s > MAX_DWELL_S {
+            return bad("dwell_s", self.dwell_s, "at most 3600 s");
+        }
+        if self.sample_rate_hz > sins_rig::sim::MAX_SAMPLE_RATE_HZ {
+            return bad("sample_rate_hz", self.sample_rate_hz, "at most 1e5 Hz");
         }
         Ok(())
     }
@@ -545,7 +562,7 @@ pub fn run_selected(
     })?;
     let truth = truth.ok_or(ExperimentError::NoDwell)?;
     let samples: Vec<_> = match c.mode {
-        Mode::Samples => Simulator::new(sc)?
+        Mode::Samples => Simulator::with_max_samples(sc, MAX_RUN_SAMPLES)?
             .map(|(s, t)| (s, TableState::from(&t)))
             .collect(),
         Mode::Readings => Vec::new(),

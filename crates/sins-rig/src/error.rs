@@ -2,6 +2,8 @@
 
 use std::fmt;
 
+use sins_core::error::Num;
+
 /// What went wrong building a scenario, a schedule or a simulator. Every variant names the
 /// offending input (`what`, e.g. `"schedule step 3: duration_s"`).
 #[derive(Debug, Clone, PartialEq)]
@@ -60,13 +62,22 @@ pub enum RigError {
     },
     /// The site was rejected by `sins-core`.
     Site(sins_core::Error),
+    /// The run needs more samples than the budget allows (a long schedule, a high rate or a
+    /// slow table): raise the budget ([`crate::sim::Simulator::with_max_samples`], `sins
+    /// simulate --max-samples`, `simulate(sample_budget=…)` in Python) or shorten the run.
+    TooManySamples {
+        /// Samples the run needs (as f64: it may exceed any integer type).
+        samples: f64,
+        /// The budget.
+        max_samples: u64,
+    },
 }
 
 impl fmt::Display for RigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             RigError::Negative { what, value } => {
-                write!(f, "{what} must not be negative (got {value})")
+                write!(f, "{what} must not be negative (got {})", Num(*value))
             }
             RigError::NonFinite { what } => write!(f, "{what} contains NaN or infinity"),
             RigError::NotOrthonormal { what, deviation } => {
@@ -81,12 +92,27 @@ impl fmt::Display for RigError {
                 min,
                 max,
             } => {
-                write!(f, "{what} = {value} is outside [{min}, {max}]")
+                write!(
+                    f,
+                    "{what} = {} is outside [{}, {}]",
+                    Num(*value),
+                    Num(*min),
+                    Num(*max)
+                )
             }
             RigError::Invalid { what, reason } => write!(f, "invalid {what}: {reason}"),
             RigError::Parse { format, message } => write!(f, "cannot parse {format}: {message}"),
             RigError::Io { path, message } => write!(f, "cannot read {path}: {message}"),
             RigError::Site(e) => write!(f, "invalid site: {e}"),
+            RigError::TooManySamples {
+                samples,
+                max_samples,
+            } => write!(
+                f,
+                "the run needs {} samples, more than the budget of {max_samples} (raise the \
+                 sample budget or shorten the schedule)",
+                Num(*samples)
+            ),
         }
     }
 }
@@ -124,6 +150,25 @@ pub(crate) fn non_negative(x: f64, what: impl FnOnce() -> String) -> Result<(), 
         return Err(RigError::Negative {
             what: what(),
             value: x,
+        });
+    }
+    Ok(())
+}
+
+/// `Err` unless `x` is finite and within `[min, max]` (`NonFinite` or `OutOfRange` naming it).
+pub(crate) fn in_range(
+    x: f64,
+    min: f64,
+    max: f64,
+    what: impl Fn() -> String,
+) -> Result<(), RigError> {
+    finite(x, &what)?;
+    if x < min || x > max {
+        return Err(RigError::OutOfRange {
+            what: what(),
+            value: x,
+            min,
+            max,
         });
     }
     Ok(())

@@ -32,7 +32,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite_all, non_negative, RigError};
+use crate::error::{finite_all, in_range, non_negative, RigError};
 use crate::noise::{round, NoiseRng};
 use crate::serde_util::mat3_rows;
 use crate::units::*;
@@ -69,6 +69,25 @@ impl GaussMarkov {
         v.max(0.0).sqrt()
     }
 }
+
+/// The largest gyro bias (fixed, σ, Gauss–Markov σ), noise density, rate random walk and
+/// quantum the simulator accepts, in the gyro unit of each (\[rad/s\], \[rad/√s\], …): 1 rad/s is
+/// 57 deg/s, far beyond the worst consumer MEMS; beyond it the samples leave the range of the
+/// filters (`sins_core::filters::MAX_SAMPLE_RATE_RAD_S`).
+pub const MAX_GYRO_ERROR: f64 = 1.0;
+
+/// The largest accelerometer bias, noise density, random walk and quantum, in the
+/// accelerometer unit of each (\[m/s²\], \[m/s/√s\], …): about 5 g.
+pub const MAX_ACCEL_ERROR: f64 = 50.0;
+
+/// The largest |scale-factor error| and |misalignment| of a triad (and their σ) \[1\], \[rad\].
+pub const MAX_MATRIX_ERROR: f64 = 1.0;
+
+/// The largest Gauss–Markov correlation time \[s\] (about 30 years).
+pub const MAX_TAU_S: f64 = 1.0e9;
+
+/// The largest |gyro g-sensitivity| \[rad/s per m/s²\] (≈ 5700 deg/h per g × 100).
+pub const MAX_G_SENSITIVITY: f64 = 0.1;
 
 /// The errors of one sensor triad (three gyros or three accelerometers). `Default` is error-free.
 ///
@@ -170,6 +189,44 @@ impl TriadErrors {
         Ok(())
     }
 
+    /// [`Self::validate`] and the physical ranges: every bias, noise and quantum term at most
+    /// `max` in its unit ([`MAX_GYRO_ERROR`], [`MAX_ACCEL_ERROR`]), scale factor and
+    /// misalignment at most [`MAX_MATRIX_ERROR`], τ at most [`MAX_TAU_S`].
+    fn validate_ranges(&self, name: &str, max: f64) -> Result<(), RigError> {
+        self.validate(name)?;
+        for (k, v) in self.bias.iter().enumerate() {
+            in_range(*v, -max, max, || format!("{name}.bias[{k}]"))?;
+        }
+        for (v, what) in [
+            (self.bias_sigma, "bias_sigma"),
+            (self.noise_density, "noise_density"),
+            (self.gauss_markov.sigma, "gauss_markov.sigma"),
+            (self.random_walk, "random_walk"),
+            (self.quantization_lsb, "quantization_lsb"),
+        ] {
+            in_range(v, 0.0, max, || format!("{name}.{what}"))?;
+        }
+        let m = MAX_MATRIX_ERROR;
+        for (k, v) in self.scale_factor.iter().enumerate() {
+            in_range(*v, -m, m, || format!("{name}.scale_factor[{k}]"))?;
+        }
+        for v in self.misalignment_rad.iter() {
+            in_range(*v, -m, m, || format!("{name}.misalignment_rad"))?;
+        }
+        for (v, what) in [
+            (self.scale_factor_sigma, "scale_factor_sigma"),
+            (self.misalignment_sigma_rad, "misalignment_sigma_rad"),
+        ] {
+            in_range(v, 0.0, m, || format!("{name}.{what}"))?;
+        }
+        if self.gauss_markov.is_on() {
+            in_range(self.gauss_markov.tau_s, 0.0, MAX_TAU_S, || {
+                format!("{name}.gauss_markov.tau_s")
+            })?;
+        }
+        Ok(())
+    }
+
     /// This triad with the random turn-on parts drawn from `rng` and added to the fixed values
     /// (the sigmas are then 0). Draws nine normals whatever is on, so the stream of a trial does
     /// not depend on which terms are enabled.
@@ -216,13 +273,21 @@ impl ImuErrors {
         Self::default()
     }
 
-    /// Checks both triads and the g-sensitivity.
+    /// Checks both triads and the g-sensitivity: finite, and within the physical ranges
+    /// ([`MAX_GYRO_ERROR`], [`MAX_ACCEL_ERROR`], [`MAX_MATRIX_ERROR`], [`MAX_TAU_S`],
+    /// [`MAX_G_SENSITIVITY`]) beyond which the simulated samples would overflow.
     pub fn validate(&self) -> Result<(), RigError> {
-        self.gyro.validate("imu.gyro")?;
-        self.accel.validate("imu.accel")?;
+        self.gyro.validate_ranges("imu.gyro", MAX_GYRO_ERROR)?;
+        self.accel.validate_ranges("imu.accel", MAX_ACCEL_ERROR)?;
         finite_all(self.gyro_g_sensitivity_rad_s_per_m_s2.iter(), || {
             "imu.gyro_g_sensitivity_rad_s_per_m_s2".into()
-        })
+        })?;
+        for v in self.gyro_g_sensitivity_rad_s_per_m_s2.iter() {
+            in_range(*v, -MAX_G_SENSITIVITY, MAX_G_SENSITIVITY, || {
+                "imu.gyro_g_sensitivity_rad_s_per_m_s2".into()
+            })?;
+        }
+        Ok(())
     }
 
     /// The noise-free mean readings `(ω̃, f̃)` for a true rate `w_s` \[rad/s\] and specific force

@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 use sins_core::pipeline::{check_position_counts, PipelineError};
 use sins_core::procedure::{PositionTag, ProcedureConfig, Series};
 
-use crate::error::{finite, non_negative, RigError};
+use crate::error::{in_range, non_negative, RigError};
 
 pub use sins_core::platform::PlatformAxis;
 
@@ -132,6 +132,16 @@ impl fmt::Display for SeriesTag {
 
 /// The label of steps that belong to no series.
 pub const NO_SERIES: SeriesTag = SeriesTag::NONE;
+
+/// The longest dwell of a schedule \[s\] (about 116 days): longer is a typo, not a test.
+pub const MAX_DWELL_S: f64 = 1.0e7;
+
+/// The largest |angle| of one turn step \[rad\] (about 160 revolutions).
+pub const MAX_TURN_ANGLE_RAD: f64 = 1.0e3;
+
+/// The most turns per series of [`Schedule::paper`] (a schedule of about 3000 steps; the
+/// procedure itself uses at most `sins_core::procedure::MAX_TURNS`).
+pub const MAX_PAPER_TURNS: u32 = 1000;
 
 /// One step of a schedule.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -297,6 +307,38 @@ pub struct PaperSchedule {
     pub roll_offset_rad: f64,
 }
 
+impl PaperSchedule {
+    /// Checks every field: 1 ≤ n ≤ [`MAX_PAPER_TURNS`], |δ| ≤ [`MAX_TURN_ANGLE_RAD`], the
+    /// dwell within \[0, [`MAX_DWELL_S`]\], the offsets within ±2π. [`Schedule::paper`] of
+    /// unchecked parameters may allocate without bound (one step per turn).
+    pub fn validate(&self) -> Result<(), RigError> {
+        if !(1..=MAX_PAPER_TURNS).contains(&self.n) {
+            return Err(RigError::OutOfRange {
+                what: "schedule.n".into(),
+                value: f64::from(self.n),
+                min: 1.0,
+                max: f64::from(MAX_PAPER_TURNS),
+            });
+        }
+        in_range(
+            self.delta_rad,
+            -MAX_TURN_ANGLE_RAD,
+            MAX_TURN_ANGLE_RAD,
+            || "schedule.delta_rad".into(),
+        )?;
+        non_negative(self.dwell_s, || "schedule.dwell_s".into())?;
+        in_range(self.dwell_s, 0.0, MAX_DWELL_S, || "schedule.dwell_s".into())?;
+        for (v, what) in [
+            (self.heading_offset_rad, "schedule.heading_offset_rad"),
+            (self.pitch_offset_rad, "schedule.pitch_offset_rad"),
+            (self.roll_offset_rad, "schedule.roll_offset_rad"),
+        ] {
+            in_range(v, -2.0 * PI, 2.0 * PI, || what.into())?;
+        }
+        Ok(())
+    }
+}
+
 impl Default for PaperSchedule {
     fn default() -> Self {
         PaperSchedule {
@@ -372,15 +414,20 @@ impl Schedule {
         }
     }
 
-    /// Checks every step: durations finite and ≥ 0, angles finite.
+    /// Checks every step: durations within \[0, [`MAX_DWELL_S`]\], |angles| at most
+    /// [`MAX_TURN_ANGLE_RAD`].
     pub fn validate(&self) -> Result<(), RigError> {
         for (i, s) in self.steps.iter().enumerate() {
             match *s {
                 Step::Dwell { duration_s, .. } => {
-                    non_negative(duration_s, || format!("schedule step {i}: duration_s"))?
+                    let what = || format!("schedule step {i}: duration_s");
+                    non_negative(duration_s, what)?;
+                    in_range(duration_s, 0.0, MAX_DWELL_S, what)?
                 }
                 Step::Turn { angle_rad, .. } => {
-                    finite(angle_rad, || format!("schedule step {i}: angle_rad"))?
+                    in_range(angle_rad, -MAX_TURN_ANGLE_RAD, MAX_TURN_ANGLE_RAD, || {
+                        format!("schedule step {i}: angle_rad")
+                    })?
                 }
             }
         }

@@ -63,7 +63,7 @@ use sins_core::attitude::{exp_so3, Attitude, Euler};
 use sins_core::frame::LocalFrame;
 use sins_core::platform::PlatformAxis;
 
-use crate::error::{finite, finite_all, non_negative, rotation, RigError};
+use crate::error::{finite_all, in_range, non_negative, rotation, RigError};
 use crate::schedule::{PaperSchedule, Schedule, Step};
 use crate::serde_util::mat3_rows;
 use crate::units::DEG;
@@ -145,6 +145,21 @@ impl InitialPlatform {
     }
 }
 
+/// The largest error angle of a turntable the simulator accepts \[rad\] (≈ 5.7°: a thousand
+/// times a poor table): per-turn and encoder σ, fixed turn errors, axis misalignment, wobble.
+/// Beyond it the quadrature of a turn needs unbounded work per sample.
+pub const MAX_TABLE_ERROR_RAD: f64 = 0.1;
+
+/// The largest |angle-scale error| of a turntable \[1\].
+pub const MAX_TABLE_SCALE_ERROR: f64 = 0.1;
+
+/// The range of the table's rate limit \[rad/s\]: from 1e-4 (0.006 deg/s) to the filters'
+/// largest plausible rate (`sins_core::filters::MAX_SAMPLE_RATE_RAD_S`).
+pub const TABLE_RATE_RANGE_RAD_S: (f64, f64) = (1.0e-4, 100.0);
+
+/// The range of the table's acceleration limit \[rad/s²\].
+pub const TABLE_ACCEL_RANGE_RAD_S2: (f64, f64) = (1.0e-4, 1.0e4);
+
 /// The errors of the rotary device. `Default` is a perfect table. See the [module docs](self).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -172,32 +187,39 @@ impl TurntableErrors {
         }
     }
 
-    /// Checks every field.
+    /// Checks every field: the σ and the wobble within \[0, [`MAX_TABLE_ERROR_RAD`]\], the
+    /// fixed errors and the axis misalignment within ±[`MAX_TABLE_ERROR_RAD`], the scale
+    /// error within ±[`MAX_TABLE_SCALE_ERROR`].
     pub fn validate(&self) -> Result<(), RigError> {
-        non_negative(self.per_turn_sigma_rad, || {
-            "turntable.errors.per_turn_sigma_rad".into()
-        })?;
-        non_negative(self.encoder_sigma_rad, || {
-            "turntable.errors.encoder_sigma_rad".into()
-        })?;
-        non_negative(self.wobble_amplitude_rad, || {
-            "turntable.errors.wobble_amplitude_rad".into()
-        })?;
-        finite(self.scale_error, || "turntable.errors.scale_error".into())?;
-        if self.scale_error <= -1.0 {
-            return Err(RigError::OutOfRange {
-                what: "turntable.errors.scale_error".into(),
-                value: self.scale_error,
-                min: -1.0,
-                max: f64::INFINITY,
-            });
+        let m = MAX_TABLE_ERROR_RAD;
+        for (v, what) in [
+            (self.per_turn_sigma_rad, "per_turn_sigma_rad"),
+            (self.encoder_sigma_rad, "encoder_sigma_rad"),
+            (self.wobble_amplitude_rad, "wobble_amplitude_rad"),
+        ] {
+            non_negative(v, || format!("turntable.errors.{what}"))?;
+            in_range(v, 0.0, m, || format!("turntable.errors.{what}"))?;
         }
-        finite_all(self.fixed_turn_errors_rad.iter(), || {
-            "turntable.errors.fixed_turn_errors_rad".into()
-        })?;
-        finite_all(self.axis_misalignment_rad.iter().flatten(), || {
-            "turntable.errors.axis_misalignment_rad".into()
-        })?;
+        in_range(
+            self.scale_error,
+            -MAX_TABLE_SCALE_ERROR,
+            MAX_TABLE_SCALE_ERROR,
+            || "turntable.errors.scale_error".into(),
+        )?;
+        for (k, v) in self.fixed_turn_errors_rad.iter().enumerate() {
+            in_range(*v, -m, m, || {
+                format!("turntable.errors.fixed_turn_errors_rad[{k}]")
+            })?;
+        }
+        for (k, v) in self.axis_misalignment_rad.iter().flatten().enumerate() {
+            in_range(*v, -m, m, || {
+                format!(
+                    "turntable.errors.axis_misalignment_rad[{}][{}]",
+                    k / 2,
+                    k % 2
+                )
+            })?;
+        }
         Ok(())
     }
 
@@ -389,9 +411,17 @@ impl Turntable {
         rotation(&self.q_sensor_from_platform, 1e-9, || {
             "turntable.q_sensor_from_platform".into()
         })?;
-        for (v, what) in [
-            (self.max_rate_rad_s, "turntable.max_rate_rad_s"),
-            (self.max_accel_rad_s2, "turntable.max_accel_rad_s2"),
+        for (v, what, (lo, hi)) in [
+            (
+                self.max_rate_rad_s,
+                "turntable.max_rate_rad_s",
+                TABLE_RATE_RANGE_RAD_S,
+            ),
+            (
+                self.max_accel_rad_s2,
+                "turntable.max_accel_rad_s2",
+                TABLE_ACCEL_RANGE_RAD_S2,
+            ),
         ] {
             non_negative(v, || what.into())?;
             if v == 0.0 {
@@ -400,13 +430,19 @@ impl Turntable {
                     reason: "must be > 0".into(),
                 });
             }
+            in_range(v, lo, hi, || what.into())?;
         }
-        finite(self.base_azimuth_rad, || {
-            "turntable.base_azimuth_rad".into()
-        })?;
-        finite_all(self.base_misleveling_rad.iter(), || {
-            "turntable.base_misleveling_rad".into()
-        })?;
+        in_range(
+            self.base_azimuth_rad,
+            -2.0 * std::f64::consts::PI,
+            2.0 * std::f64::consts::PI,
+            || "turntable.base_azimuth_rad".into(),
+        )?;
+        for (k, v) in self.base_misleveling_rad.iter().enumerate() {
+            in_range(*v, -MAX_TABLE_ERROR_RAD, MAX_TABLE_ERROR_RAD, || {
+                format!("turntable.base_misleveling_rad[{k}]")
+            })?;
+        }
         self.errors.validate()
     }
 

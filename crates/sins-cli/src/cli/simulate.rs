@@ -3,10 +3,11 @@
 use std::error::Error;
 use std::path::PathBuf;
 
+use sins_core::error::Num;
 use sins_log::{SessionWriter, WriterOptions};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule};
-use sins_rig::sim::{Scenario, Simulator};
+use sins_rig::sim::{Scenario, Simulator, DEFAULT_MAX_SAMPLES};
 
 use crate::records::{scenario_record, table_record, truth_record};
 
@@ -34,6 +35,10 @@ pub struct SimulateArgs {
     /// Sample rate (Hz) (overrides the scenario's).
     #[arg(long)]
     pub rate: Option<f64>,
+    /// The sample budget: a run (or --duration) needing more samples is refused before
+    /// anything is written. The default, 1e8, is 11.6 days at 100 Hz (a log of about 6 GB).
+    #[arg(long, default_value_t = DEFAULT_MAX_SAMPLES)]
+    pub max_samples: u64,
     /// Output MCAP file.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -76,11 +81,27 @@ pub fn scenario(args: &SimulateArgs) -> Result<Scenario, Box<dyn Error>> {
 pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     if let Some(d) = args.duration {
         if !(d > 0.0) {
-            return Err(format!("--duration must be positive (got {d})").into());
+            return Err(format!("--duration must be positive (got {})", Num(d)).into());
         }
     }
     let sc = scenario(args)?;
-    let sim = Simulator::new(&sc)?;
+    // The budget applies to what is written: a --duration shorter than the schedule may fit
+    // where the whole schedule does not.
+    let sim = match Simulator::with_max_samples(&sc, args.max_samples) {
+        Err(sins_rig::RigError::TooManySamples { .. }) if args.duration.is_some() => {
+            let d = args.duration.unwrap_or(0.0);
+            let needed = (d * sc.sample_rate_hz).ceil();
+            if needed > args.max_samples as f64 {
+                return Err(sins_rig::RigError::TooManySamples {
+                    samples: needed,
+                    max_samples: args.max_samples,
+                }
+                .into());
+            }
+            Simulator::with_max_samples(&sc, u64::MAX)?
+        }
+        other => other?,
+    };
     let full = sim.duration_s();
     let duration = args.duration.map_or(full, |d| d.min(full));
     // Half a sample of slack so a duration that is a whole number of samples keeps the last.

@@ -1,6 +1,7 @@
 //! The integration tests of sins-cli, one binary with a module per subject.
 
 mod align;
+mod bad_input;
 mod broken_pipe;
 mod calibrate_log;
 mod log_roundtrip;

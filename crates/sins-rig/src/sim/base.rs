@@ -46,7 +46,7 @@ use nalgebra::{Matrix3, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative, RigError};
+use crate::error::{finite, in_range, non_negative, RigError};
 use crate::units::{ARCSEC, DEG};
 
 /// An axis of the local-level frame, named for what it points at (the components of the
@@ -299,20 +299,25 @@ impl BaseMotion {
             }
             freq(s.frequency_hz, what("frequency_hz"))?;
         }
+        // Drifts beyond 1 rad/s and displacements beyond 1 m are no standing base; beyond
+        // them the sums of a sample overflow.
         for (i, r) in self.tilt_drift_rad_s.iter().enumerate() {
             finite(*r, || format!("base.tilt_drift_rad_s[{i}]"))?;
+            in_range(*r, -1.0, 1.0, || format!("base.tilt_drift_rad_s[{i}]"))?;
         }
-        finite(self.heading_drift_rad_s, || {
+        in_range(self.heading_drift_rad_s, -1.0, 1.0, || {
             "base.heading_drift_rad_s".into()
         })?;
         for (i, v) in self.vibration.iter().enumerate() {
             let what = |f: &str| format!("base.vibration[{i}].{f}");
             non_negative(v.amplitude_m, || what("amplitude_m"))?;
+            in_range(v.amplitude_m, 0.0, 1.0, || what("amplitude_m"))?;
             freq(v.frequency_hz, what("frequency_hz"))?;
         }
         for (i, r) in self.random_vibration.iter().enumerate() {
             let what = |f: &str| format!("base.random_vibration[{i}].{f}");
             non_negative(r.rms_m, || what("rms_m"))?;
+            in_range(r.rms_m, 0.0, 1.0, || what("rms_m"))?;
             freq(r.low_hz, what("low_hz"))?;
             freq(r.high_hz, what("high_hz"))?;
             if r.high_hz < r.low_hz {

@@ -94,9 +94,22 @@ struct BaseSim {
 /// The two positive abscissae of `GL5`.
 const GL5_X: [f64; 2] = [GL5[2].0, GL5[4].0];
 
+/// The sample budget of [`Simulator::new`]: 1e8 samples (11.6 days at 100 Hz, about 6 GB
+/// of log). A longer run is refused before it starts ([`RigError::TooManySamples`]); raise
+/// the budget with [`Simulator::with_max_samples`].
+pub const DEFAULT_MAX_SAMPLES: u64 = 100_000_000;
+
 impl Simulator {
-    /// Validate the scenario, draw the trial's turntable errors and IMU constants, and set up.
+    /// Validate the scenario, draw the trial's turntable errors and IMU constants, and set up;
+    /// at most [`DEFAULT_MAX_SAMPLES`] samples ([`RigError::TooManySamples`] otherwise).
     pub fn new(sc: &Scenario) -> Result<Simulator, RigError> {
+        Self::with_max_samples(sc, DEFAULT_MAX_SAMPLES)
+    }
+
+    /// [`Simulator::new`] with a sample budget of `max_samples`: a scenario that needs more
+    /// samples (duration × rate) is refused with [`RigError::TooManySamples`] before anything
+    /// is generated, so a typo in a dwell or a rate cannot run for days.
+    pub fn with_max_samples(sc: &Scenario, max_samples: u64) -> Result<Simulator, RigError> {
         sc.validate()?;
         let site = sc.site.site()?;
         let w_n = site.earth_rate(LocalFrame::Onhe);
@@ -132,7 +145,15 @@ impl Simulator {
             }
         }
         finite(tl.duration_s, || "schedule duration".into())?;
-        let n_samples = (tl.duration_s * sc.sample_rate_hz - 1e-6).ceil().max(0.0) as u64;
+        // In f64 first: the product may exceed any integer, and `as u64` would saturate.
+        let samples = (tl.duration_s * sc.sample_rate_hz - 1e-6).ceil().max(0.0);
+        if !(samples <= max_samples as f64) {
+            return Err(RigError::TooManySamples {
+                samples,
+                max_samples,
+            });
+        }
+        let n_samples = samples as u64;
         let base = match &sc.base {
             Some(b) if !b.is_still() => {
                 let mut r = b.realise(&mut trial_rng(sc.seed, sc.trial, RngStream::Base));

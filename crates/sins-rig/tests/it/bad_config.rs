@@ -135,3 +135,119 @@ fn bad_files() {
         .unwrap_err();
     message_names(&e, "bias_sgima");
 }
+
+/// Issue 15 item 5: fields far outside any physical range made the simulator run until killed
+/// (a 1e12 s dwell, a 1e12 rad turn, a table at 1e-300 rad/s), spin inside one sample (σ or
+/// scale errors of 1e300) or write NaN samples (a wobble of 1e300). Each is refused by
+/// validation, naming the field, in a short message.
+#[test]
+fn simulate_has_bounds_on_every_scenario_field() {
+    type Edit = fn(&mut Scenario);
+    let cases: Vec<(&str, Edit)> = vec![
+        ("schedule step 0: duration_s", |sc| {
+            sc.schedule.steps[0] = Step::dwell(1e12, 1)
+        }),
+        ("schedule step 1: angle_rad", |sc| {
+            sc.schedule.steps[1] = Step::turn(PlatformAxis::Z, 1e12, 1)
+        }),
+        ("turntable.max_rate_rad_s", |sc| {
+            sc.turntable.max_rate_rad_s = 1e-300
+        }),
+        ("turntable.max_accel_rad_s2", |sc| {
+            sc.turntable.max_accel_rad_s2 = 1e300
+        }),
+        ("turntable.errors.per_turn_sigma_rad", |sc| {
+            sc.turntable.errors.per_turn_sigma_rad = 1e300
+        }),
+        ("turntable.errors.encoder_sigma_rad", |sc| {
+            sc.turntable.errors.encoder_sigma_rad = 1e300
+        }),
+        ("turntable.errors.scale_error", |sc| {
+            sc.turntable.errors.scale_error = 1e300
+        }),
+        ("turntable.errors.wobble_amplitude_rad", |sc| {
+            sc.turntable.errors.wobble_amplitude_rad = 1e300
+        }),
+        ("turntable.errors.fixed_turn_errors_rad[1]", |sc| {
+            sc.turntable.errors.fixed_turn_errors_rad = vec![0.0, 1e300]
+        }),
+        ("imu.gyro.bias[0]", |sc| sc.imu.gyro.bias.x = 1e300),
+        ("imu.accel.noise_density", |sc| {
+            sc.imu.accel.noise_density = 1e300
+        }),
+        ("imu.gyro.scale_factor[2]", |sc| {
+            sc.imu.gyro.scale_factor.z = -1e300
+        }),
+        ("imu.gyro_g_sensitivity_rad_s_per_m_s2", |sc| {
+            sc.imu.gyro_g_sensitivity_rad_s_per_m_s2[(0, 1)] = 1e300
+        }),
+    ];
+    for (what, edit) in cases {
+        let mut sc = base();
+        edit(&mut sc);
+        let e = err_of(&sc);
+        assert!(
+            matches!(e, RigError::OutOfRange { .. } | RigError::Invalid { .. }),
+            "{what}: {e:?}"
+        );
+        message_names(&e, what);
+        assert!(e.to_string().len() < 200, "{e}");
+    }
+}
+
+/// Issue 15 items 2 and 5: a run longer than the sample budget is refused before a sample is
+/// generated; the budget can be raised.
+#[test]
+fn sample_budget_refuses_a_long_run() {
+    let mut sc = base();
+    sc.schedule.steps[0] = Step::dwell(9e6, 1);
+    sc.sample_rate_hz = 1000.0;
+    let e = Simulator::new(&sc).unwrap_err();
+    assert!(
+        matches!(e, RigError::TooManySamples { max_samples, samples }
+            if max_samples == sins_rig::sim::DEFAULT_MAX_SAMPLES && samples > 9e9),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("budget"), "{e}");
+    assert!(matches!(
+        Simulator::with_max_samples(&base(), 10),
+        Err(RigError::TooManySamples {
+            max_samples: 10,
+            ..
+        })
+    ));
+    let n = Simulator::new(&base()).unwrap().n_samples();
+    assert_eq!(
+        Simulator::with_max_samples(&base(), n).unwrap().n_samples(),
+        n
+    );
+}
+
+/// Issue 15 item 2: `Schedule.paper(PaperSchedule(n=10**9))` grew until the OOM killer came.
+#[test]
+fn paper_schedule_parameters_are_bounded() {
+    let big = PaperSchedule {
+        n: 1_000_000_000,
+        ..Default::default()
+    };
+    let e = big.validate().unwrap_err();
+    assert!(matches!(e, RigError::OutOfRange { .. }), "{e:?}");
+    message_names(&e, "schedule.n");
+    assert!(PaperSchedule::default().validate().is_ok());
+    for p in [
+        PaperSchedule {
+            n: 0,
+            ..Default::default()
+        },
+        PaperSchedule {
+            dwell_s: f64::NAN,
+            ..Default::default()
+        },
+        PaperSchedule {
+            delta_rad: 1e300,
+            ..Default::default()
+        },
+    ] {
+        assert!(p.validate().is_err(), "{p:?}");
+    }
+}
