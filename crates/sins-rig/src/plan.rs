@@ -65,6 +65,7 @@
 use std::f64::consts::PI;
 use std::fmt;
 
+use sins_core::error::Num;
 use sins_core::procedure::{
     cramer_rao_bound, Bound, Design, ObservationModel, ProcedureConfig, ProcedureError,
 };
@@ -136,7 +137,8 @@ impl fmt::Display for PlanError {
             PlanError::InvalidBudget { budget_s } => {
                 write!(
                     f,
-                    "the time budget must be finite and > 0 s (got {budget_s})"
+                    "the time budget must be finite and > 0 s (got {})",
+                    Num(*budget_s)
                 )
             }
             PlanError::BudgetTooShort {
@@ -144,11 +146,13 @@ impl fmt::Display for PlanError {
                 shortest_s,
             } => write!(
                 f,
-                "a budget of {budget_s} s is too short: the shortest schedule of the family \
-                 (turns, settling and {MIN_DWELL_S} s per position) takes {shortest_s:.1} s"
+                "a budget of {} s is too short: the shortest schedule of the family \
+                 (turns, settling and {MIN_DWELL_S} s per position) takes {:.1} s",
+                Num(*budget_s),
+                Num(*shortest_s)
             ),
             PlanError::InvalidFamily { what, value } => {
-                write!(f, "invalid schedule family: {what} = {value}")
+                write!(f, "invalid schedule family: {what} = {}", Num(*value))
             }
             PlanError::UnknownQuantity { name } => write!(
                 f,
@@ -167,10 +171,11 @@ impl fmt::Display for PlanError {
                 let (unit, si) = quantity_index(name).map_or(("(SI)", 1.0), quantity_unit);
                 write!(
                     f,
-                    "{name} σ = {} {unit} is not reached within {budget_s} s (the best schedule \
+                    "{name} σ = {} {unit} is not reached within {} s (the best schedule \
                      there gives {:.4} {unit})",
-                    target / si,
-                    best / si
+                    Num(target / si),
+                    Num(*budget_s),
+                    Num(best / si)
                 )
             }
             PlanError::Rig(e) => write!(f, "{e}"),

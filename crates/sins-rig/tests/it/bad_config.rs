@@ -251,3 +251,21 @@ fn paper_schedule_parameters_are_bounded() {
         assert!(p.validate().is_err(), "{p:?}");
     }
 }
+
+/// A device that never ends (or any file far beyond a configuration's size) is refused after
+/// a bounded read instead of filling the memory.
+#[test]
+fn endless_config_file_is_an_io_error_not_a_memory_hog() {
+    if !std::path::Path::new("/dev/zero").exists() {
+        return;
+    }
+    let t0 = std::time::Instant::now();
+    for e in [
+        Scenario::from_path("/dev/zero").unwrap_err(),
+        Schedule::from_path("/dev/zero").unwrap_err(),
+    ] {
+        assert!(matches!(e, RigError::Io { .. }), "{e:?}");
+        message_names(&e, "larger than");
+    }
+    assert!(t0.elapsed().as_secs_f64() < 10.0);
+}
