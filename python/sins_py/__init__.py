@@ -14,7 +14,9 @@ Conventions (see the project README):
 - Attitude error Φ (eq. 6): ``C_true = C_est (I + [Φ×])``, components about north, up, east.
 - Quaternions are scalar first, (w, x, y, z).
 
-Errors are subclasses of :class:`SinsError`, itself a :class:`ValueError`.
+Errors are subclasses of :class:`SinsError`, itself a :class:`ValueError`; an input beyond a
+documented maximum (a sample budget, a batch size, a number of threads) is a
+:class:`LimitError`, a :class:`ConfigError`.
 
 The native module ``sins_py._sins_py`` is private; everything public is re-exported here.
 ``sins_py.plots`` (matplotlib, the ``plots`` extra) is imported on demand.
@@ -31,6 +33,7 @@ from ._sins_py import (
     NotRotationError,
     RankDeficientError,
     ConfigError,
+    LimitError,
     ConvergenceError,
     LogError,
     ProcedureError,
@@ -131,6 +134,7 @@ __all__ = [
     "NotRotationError",
     "RankDeficientError",
     "ConfigError",
+    "LimitError",
     "ConvergenceError",
     "LogError",
     "ProcedureError",

@@ -233,7 +233,7 @@ fn checked(c: AlignConfig) -> Result<PyAlignConfig> {
     let a = c.two_vector.min_angle_rad;
     if !(a.is_finite() && (0.0..=std::f64::consts::FRAC_PI_2).contains(&a)) {
         return Err(config(format!(
-            "invalid alignment configuration: two_vector_min_angle_rad must be within [0, π/2], got {a}"
+            "invalid alignment configuration: two_vector_min_angle_rad must be within [0, π/2], got {}", sins_core::error::Num(a)
         )));
     }
     c.validate()?;

@@ -9,7 +9,38 @@ use numpy::prelude::*;
 use numpy::{PyArray1, PyArrayDyn, PyUntypedArray};
 use pyo3::prelude::*;
 
-use crate::errors::{shape, DTypeError, Error, NonFiniteError, Result};
+use crate::errors::{limit, shape, DTypeError, Error, NonFiniteError, Result};
+
+/// The most elements of one array argument: 2²⁸ (2 GB of float64). Every input is copied
+/// before the GIL is released; a larger one is refused before the copy with a `LimitError`.
+pub const MAX_ARRAY_ELEMENTS: usize = 1 << 28;
+
+/// The most readings of one batch call (two_vector, euler_to_dcm, ...): its result holds nine
+/// floats per reading, 720 MB at this size.
+pub const MAX_BATCH: usize = 10_000_000;
+
+/// `Err(LimitError)` naming the argument when a batch of `n` readings exceeds [`MAX_BATCH`].
+pub fn check_batch(n: usize, name: &str) -> Result<()> {
+    if n > MAX_BATCH {
+        return Err(limit(format!(
+            "{name}: a batch of {n} readings, at most {MAX_BATCH} per call (split it)"
+        )));
+    }
+    Ok(())
+}
+
+/// An empty buffer for `len` floats, or a `LimitError` naming `what` when the machine refuses
+/// the memory (instead of the abort of a failed infallible allocation).
+pub fn buffer(len: usize, what: &str) -> Result<Vec<f64>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| {
+        limit(format!(
+            "{what}: cannot allocate {len} floats ({:.1} GB)",
+            len as f64 * 8e-9
+        ))
+    })?;
+    Ok(v)
+}
 
 /// A float64 array copied out of Python: row-major data and its shape.
 pub struct Arr {
@@ -43,6 +74,12 @@ pub fn to_arr(obj: &Bound<'_, PyAny>, name: &str) -> Result<Arr> {
             })?
     };
     let ua = a.cast::<PyUntypedArray>().map_err(PyErr::from)?;
+    if ua.len() > MAX_ARRAY_ELEMENTS {
+        return Err(limit(format!(
+            "{name}: {} elements, at most {MAX_ARRAY_ELEMENTS} per array argument",
+            ua.len()
+        )));
+    }
     let dt = ua.dtype();
     let kind = dt.kind();
     if !matches!(kind, b'b' | b'i' | b'u' | b'f') {
@@ -58,7 +95,8 @@ pub fn to_arr(obj: &Bound<'_, PyAny>, name: &str) -> Result<Arr> {
     };
     let arr = a.cast::<PyArrayDyn<f64>>().map_err(PyErr::from)?.readonly();
     let shape = arr.shape().to_vec();
-    let data = arr.as_array().iter().copied().collect();
+    let mut data = buffer(arr.len(), name)?;
+    data.extend(arr.as_array().iter().copied());
     Ok(Arr { data, shape })
 }
 

@@ -250,6 +250,7 @@ fn batch_of(a: &crate::array::Arr, name: &str, item: &[usize]) -> Result<Option<
         return Ok(None);
     }
     if a.ndim() == nd + 1 && a.shape[1..] == *item {
+        crate::array::check_batch(a.shape[0], name)?;
         return Ok(Some(a.shape[0]));
     }
     let it: Vec<String> = item.iter().map(|d| d.to_string()).collect();
@@ -388,7 +389,9 @@ pub fn quaternion_to_dcm<'py>(py: Python<'py>, q: &Bound<'py, PyAny>) -> Result<
 /// `[v×]`, the cross-product matrix (3, 3) of a vector (3,): `[v×] w = v × w`.
 #[pyfunction]
 pub fn skew<'py>(py: Python<'py>, v: &Bound<'py, PyAny>) -> Result<Bound<'py, PyAny>> {
-    out_mat3(py, &att::skew(&vec3(v, "v")?))
+    let v = vec3(v, "v")?;
+    check_finite3(&v, "v")?;
+    out_mat3(py, &att::skew(&v))
 }
 
 /// The rotation `exp([φ×])` (3, 3) of a rotation vector φ (3,) [rad] (Rodrigues).
@@ -407,8 +410,11 @@ pub fn log_so3<'py>(py: Python<'py>, r: &Bound<'py, PyAny>) -> Result<Bound<'py,
     Ok(out_vec3(py, &att::log_so3(&m.dcm())).into_any())
 }
 
-/// An angle [rad] wrapped to (−π, π].
+/// An angle [rad] wrapped to (−π, π]; NaN or infinity is a NonFiniteError.
 #[pyfunction]
-pub fn wrap_pi(angle_rad: f64) -> f64 {
-    att::wrap_pi(angle_rad)
+pub fn wrap_pi(angle_rad: f64) -> Result<f64> {
+    if !angle_rad.is_finite() {
+        return Err(core_err_named("angle_rad"));
+    }
+    Ok(att::wrap_pi(angle_rad))
 }

@@ -64,6 +64,15 @@ create_exception!(
 );
 create_exception!(
     sins_py,
+    LimitError,
+    ConfigError,
+    "An input asks for more work or memory than a documented budget or the machine allows: \
+     more samples than the sample budget, an array or a batch larger than accepted, a result \
+     that cannot be allocated. The message names the input and the limit (raise it where one \
+     is offered, e.g. simulate(sample_budget=...))."
+);
+create_exception!(
+    sins_py,
     ConvergenceError,
     SinsError,
     "An iterative decomposition did not converge (not expected for finite input)."
@@ -179,6 +188,8 @@ impl From<sins_core::pipeline::PipelineError> for Error {
             E::Sample { source, .. } => match source {
                 F::NonFinite { .. } => NonFiniteError::new_err(msg),
                 F::InvalidConfig { .. } => ConfigError::new_err(msg),
+                // A corrupt sample, like an implausible reading: the procedure cannot use it.
+                F::Implausible { .. } => ProcedureError::new_err(msg),
                 _ => ProcedureError::new_err(msg),
             },
             E::Procedure(p) => procedure_err(p),
@@ -201,6 +212,7 @@ impl From<sins_rig::RigError> for Error {
             }
             E::Parse { .. } | E::Io { .. } => LogError::new_err(msg),
             E::Site(c) => core_err(c, "invalid site: "),
+            E::TooManySamples { .. } => LimitError::new_err(msg),
             _ => SinsError::new_err(msg),
         })
     }
@@ -266,6 +278,11 @@ pub fn config(msg: impl Into<String>) -> Error {
     Error(ConfigError::new_err(msg.into()))
 }
 
+/// A [`LimitError`] with the message `msg`.
+pub fn limit(msg: impl Into<String>) -> Error {
+    Error(LimitError::new_err(msg.into()))
+}
+
 /// Adds the exception classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -280,6 +297,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("NotRotationError", py.get_type::<NotRotationError>())?;
     m.add("RankDeficientError", py.get_type::<RankDeficientError>())?;
     m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("LimitError", py.get_type::<LimitError>())?;
     m.add("ConvergenceError", py.get_type::<ConvergenceError>())?;
     m.add("LogError", py.get_type::<LogError>())?;
     m.add("ProcedureError", py.get_type::<ProcedureError>())?;
@@ -384,6 +402,7 @@ mod tests {
             sample(FilterError::BadInterval { sample: 3, dt_s: -1.0 }) => "ProcedureError",
             sample(FilterError::Empty) => "ProcedureError",
             sample(FilterError::InvalidConfig { what: "window", value: 0.0 }) => "ConfigError",
+            sample(FilterError::Implausible { sample: 3, what: "dt_s", value: 1e300 }) => "ProcedureError",
             PipelineError::Procedure(bad_cfg) => "ConfigError",
             PipelineError::Positions { series: 1, found: 3, needed: 5, n_turns: 4 } => "ConfigError",
             PipelineError::NoStaticIntervals => "ProcedureError",
@@ -395,6 +414,8 @@ mod tests {
             RigError::Invalid { what: "schedule".into(), reason: "empty".into() } => "ConfigError",
             RigError::Parse { format: "toml", message: "x".into() } => "LogError",
             RigError::Io { path: "/x".into(), message: "gone".into() } => "LogError",
+            RigError::TooManySamples { samples: 1e12, max_samples: 10 } => "LimitError",
+            McError::Rig(RigError::TooManySamples { samples: 1e12, max_samples: 10 }) => "LimitError",
             RigError::Site(sins_core::Error::PolarLatitude { latitude_rad: 1.57, max_latitude_rad: 1.55 }) => "DegenerateGeometryError",
             LevelError::Rig(rig_bad()) => "ConfigError",
             LevelError::Pipeline(PipelineError::NoStaticIntervals) => "ProcedureError",
@@ -430,6 +451,7 @@ mod tests {
         check(vec![
             ("shape".into(), shape("x"), "ShapeError"),
             ("config".into(), config("x"), "ConfigError"),
+            ("limit".into(), limit("x"), "LimitError"),
             (
                 "json".into(),
                 json_err(serde_json::from_str::<f64>("x").unwrap_err()),

@@ -7,7 +7,24 @@ use pyo3::types::PyDict;
 use sins_cli::experiment::{run, Errors, Method, Mode, PaperConditions, TableErrorModel};
 use sins_cli::montecarlo::paper_trials;
 
+use crate::args::{int_in, opt_int_in, threads_arg};
 use crate::errors::{config, Error, Result, SinsError};
+
+/// Most Monte Carlo trials one call accepts.
+pub const MAX_TRIALS: u64 = 100_000_000;
+
+/// `trials` and `seed` as Python ints in range (defaults 100 and 2018).
+fn trials_seed(
+    trials: Option<&Bound<'_, PyAny>>,
+    seed: Option<&Bound<'_, PyAny>>,
+) -> Result<(usize, u64)> {
+    let trials = opt_int_in(trials, "trials", 0, MAX_TRIALS)?.unwrap_or(100) as usize;
+    let seed = match seed.filter(|s| !s.is_none()) {
+        None => 2018,
+        Some(s) => int_in(s, "seed", 0, u64::MAX)?,
+    };
+    Ok((trials, seed))
+}
 
 fn table_model(name: &str) -> Result<TableErrorModel> {
     let key = name.to_ascii_lowercase().replace('-', "_");
@@ -64,12 +81,11 @@ fn conditions(
     Ok(c)
 }
 
-/// Runs `f` on a pool of `threads` threads (rayon's global pool when None).
-fn on_pool<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+/// Runs `f` on a pool of `threads` threads (rayon's global pool when 0, i.e. None).
+fn on_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T> {
     match threads {
-        None => Ok(f()),
-        Some(0) => Err(config("threads: expected at least 1")),
-        Some(n) => rayon::ThreadPoolBuilder::new()
+        0 => Ok(f()),
+        n => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
             .map(|p| p.install(f))
@@ -122,7 +138,7 @@ fn selected_methods(names: Option<&[String]>) -> Result<[bool; 4]> {
 ///     table_errors: "none", "per_turn", "encoder" or "systematic".
 ///     mode: "readings" (exact mean readings of every dwell, fast) or "samples" (simulated
 ///         samples through the filters).
-///     threads: worker threads (rayon's default pool, one per core, when None).
+///     threads: worker threads, 1..=4 × the cores (rayon's default pool, one per core, when None).
 ///     latitude_deg: latitude [deg] (60).
 ///     gyro_bias_deg_h: bound of the gyro biases [deg/h] (0.01).
 ///     accel_bias_g: bound of the accelerometer biases [g] (2e-4).
@@ -144,18 +160,21 @@ fn selected_methods(names: Option<&[String]>) -> Result<[bool; 4]> {
 /// Raises:
 ///     ConfigError: a bound, latitude, mode, table-error model or method name out of range.
 #[pyfunction]
-#[pyo3(signature = (trials = 100, seed = 2018, table_errors = "none", mode = "readings",
+#[pyo3(signature = (trials = None, seed = None, table_errors = "none", mode = "readings",
     threads = None, latitude_deg = None, gyro_bias_deg_h = None, accel_bias_g = None,
     accel_scale = None, turn_error_mrad = None, dwell_s = None, sample_rate_hz = None,
-    methods = None))]
+    methods = None),
+    text_signature = "(trials=100, seed=2018, table_errors='none', mode='readings', \
+    threads=None, latitude_deg=None, gyro_bias_deg_h=None, accel_bias_g=None, \
+    accel_scale=None, turn_error_mrad=None, dwell_s=None, sample_rate_hz=None, methods=None)")]
 #[allow(clippy::too_many_arguments)]
 pub fn monte_carlo<'py>(
     py: Python<'py>,
-    trials: usize,
-    seed: u64,
+    trials: Option<&Bound<'py, PyAny>>,
+    seed: Option<&Bound<'py, PyAny>>,
     table_errors: &str,
     mode: &str,
-    threads: Option<usize>,
+    threads: Option<&Bound<'py, PyAny>>,
     latitude_deg: Option<f64>,
     gyro_bias_deg_h: Option<f64>,
     accel_bias_g: Option<f64>,
@@ -165,6 +184,8 @@ pub fn monte_carlo<'py>(
     sample_rate_hz: Option<f64>,
     methods: Option<Vec<String>>,
 ) -> Result<Bound<'py, PyDict>> {
+    let (trials, seed) = trials_seed(trials, seed)?;
+    let threads = threads_arg(threads)?;
     let model = table_model(table_errors)?;
     let selected = selected_methods(methods.as_deref())?;
     let c = conditions(
@@ -221,7 +242,7 @@ pub fn monte_carlo<'py>(
 ///     fast: readings-level mode (same numbers as the sample path, much faster).
 ///     latitude_deg: latitude [deg] (60).
 ///     turn_error_mrad: bound of the table's angle errors [mrad] (0.1).
-///     threads: worker threads (rayon's default pool when None).
+///     threads: worker threads, 1..=4 × the cores (rayon's default pool when None).
 ///
 /// Returns:
 ///     dict: the JSON report (schema ``sins.paper/1``, see the README) parsed by ``json``:
@@ -230,17 +251,21 @@ pub fn monte_carlo<'py>(
 /// Raises:
 ///     ConfigError: a latitude or bound out of range.
 #[pyfunction]
-#[pyo3(signature = (trials = 100, seed = 2018, fast = true, latitude_deg = None,
-    turn_error_mrad = None, threads = None))]
+#[pyo3(signature = (trials = None, seed = None, fast = true, latitude_deg = None,
+    turn_error_mrad = None, threads = None),
+    text_signature = "(trials=100, seed=2018, fast=True, latitude_deg=None, \
+    turn_error_mrad=None, threads=None)")]
 pub fn paper_experiment<'py>(
     py: Python<'py>,
-    trials: usize,
-    seed: u64,
+    trials: Option<&Bound<'py, PyAny>>,
+    seed: Option<&Bound<'py, PyAny>>,
     fast: bool,
     latitude_deg: Option<f64>,
     turn_error_mrad: Option<f64>,
-    threads: Option<usize>,
+    threads: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
+    let (trials, seed) = trials_seed(trials, seed)?;
+    let threads = threads_arg(threads)?;
     let mode = if fast { Mode::Readings } else { Mode::Samples };
     let c = conditions(
         trials,

@@ -55,10 +55,16 @@ pub fn register_constants(m: &Bound<'_, PyModule>) -> PyResult<()> {
 ///
 /// Returns:
 ///     The magnitude of normal gravity [m/s²].
+///
+/// Raises:
+///     ConfigError: a latitude outside [-π/2, π/2] or a height beyond ±100 km (NaN included),
+///         the ranges of `Site` (the formula would return NaN or an absurd value).
 #[pyfunction]
 #[pyo3(signature = (latitude_rad, height_m = 0.0))]
-pub fn normal_gravity(latitude_rad: f64, height_m: f64) -> f64 {
-    earth::normal_gravity(latitude_rad, height_m)
+pub fn normal_gravity(latitude_rad: f64, height_m: f64) -> Result<f64> {
+    // The site's validation: the same ranges and messages as `Site(...)`.
+    sins_core::frame::Site::new(latitude_rad, height_m)?;
+    Ok(earth::normal_gravity(latitude_rad, height_m))
 }
 
 /// A local-level (navigation) frame: `LocalFrame.ONHE` (the paper's north, up, east),
@@ -116,7 +122,7 @@ pub fn frame_arg(obj: &Bound<'_, PyAny>) -> Result<LocalFrame> {
     }
     Err(config(format!(
         "frame: expected a LocalFrame or one of 'ONHE', 'NED', 'ENU', got {}",
-        obj.repr()?
+        crate::args::short_repr(obj)
     )))
 }
 

@@ -7,9 +7,9 @@ use serde_json::{Map, Number, Value};
 
 use crate::errors::{config, Result};
 
-/// `repr(v)`, `?` if even that fails.
+/// `repr(v)` cut to 40 characters for a message, `?` if even that fails.
 pub fn repr(v: &Bound<'_, PyAny>) -> String {
-    v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+    crate::args::short_repr(v)
 }
 
 /// A plain Python value as JSON: None, bool, int, float (numpy scalars included: anything with

@@ -10,6 +10,7 @@
 #![allow(clippy::wrong_self_convention, clippy::type_complexity)]
 
 mod align;
+mod args;
 mod array;
 mod attitude;
 mod errors;

@@ -9,7 +9,7 @@ use sins_core::lsq::dynamic::{self, DynLsqSolution, DynSqrtInfoAccumulator};
 use sins_core::lsq::{default_tolerance_of, greville_dyn, LsqConfig};
 
 use crate::array::{expect_finite, expect_shape, out, to_arr, Arr};
-use crate::errors::{config, shape, Error, RankDeficientError, Result};
+use crate::errors::{shape, Error, RankDeficientError, Result};
 
 /// Greville on the matrix `a` (any size), through the core's dynamic-size recursion:
 /// `(pinv (n×m, row-major), rank, dependent)`.
@@ -85,7 +85,10 @@ pub fn py_greville<'py>(
 /// Raises:
 ///     ShapeError: m or n is 0.
 #[pyfunction]
-pub fn greville_default_tolerance(m: usize, n: usize) -> Result<f64> {
+pub fn greville_default_tolerance(m: &Bound<'_, PyAny>, n: &Bound<'_, PyAny>) -> Result<f64> {
+    let hi = u64::from(u32::MAX);
+    let m = crate::args::int_in(m, "m", 0, hi)? as usize;
+    let n = crate::args::int_in(n, "n", 0, hi)? as usize;
     if m == 0 || n == 0 {
         return Err(shape(format!(
             "greville takes non-empty matrices, got ({m}, {n})"
@@ -293,6 +296,13 @@ impl PyLsqSolution {
     }
     /// The covariance (K, K) for another noise level `sigma` of a unit-weight observation.
     fn covariance_with_sigma<'py>(&self, py: Python<'py>, sigma: f64) -> Result<Bound<'py, PyAny>> {
+        // σ² must be finite: 1e300 would fill the matrix with inf, NaN with NaN.
+        if !(sigma >= 0.0 && (sigma * sigma).is_finite()) {
+            return Err(crate::errors::config(format!(
+                "sigma must be finite and >= 0 (with a finite square), got {}",
+                sins_core::error::Num(sigma)
+            )));
+        }
         let k = self.0.unknowns();
         out(py, mat_rows(&self.0.covariance_with_sigma(sigma)), &[k, k])
     }
@@ -401,22 +411,24 @@ pub fn lsq_solve(
     check_rank(sol, require_full_rank)
 }
 
+/// The most unknowns of a [`PySqrtInfoAccumulator`]: its triangle holds (K + 1)² floats, 32 MB
+/// at this size (and the solve is an SVD of K × K).
+pub const MAX_ACCUMULATOR_UNKNOWNS: u64 = 2000;
+
 /// A square-root information accumulator: rows (or blocks, or priors) of `H x ≈ y` fed one at
 /// a time, memory independent of their number, then a rank-revealing solve.
 ///
 /// Args:
-///     unknowns: the number of parameters K (≥ 1).
+///     unknowns: the number of parameters K, 1..=2000.
 #[pyclass(name = "SqrtInfoAccumulator", module = "sins_py")]
 pub struct PySqrtInfoAccumulator(DynSqrtInfoAccumulator);
 
 #[pymethods]
 impl PySqrtInfoAccumulator {
     #[new]
-    fn new(unknowns: usize) -> Result<Self> {
-        if unknowns == 0 {
-            return Err(config("unknowns must be at least 1"));
-        }
-        Ok(Self(DynSqrtInfoAccumulator::new(unknowns)))
+    fn new(unknowns: &Bound<'_, PyAny>) -> Result<Self> {
+        let k = crate::args::int_in(unknowns, "unknowns", 1, MAX_ACCUMULATOR_UNKNOWNS)?;
+        Ok(Self(DynSqrtInfoAccumulator::new(k as usize)))
     }
 
     /// The number of unknowns K.

@@ -24,7 +24,8 @@ fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
                 Ok(x as usize)
             } else {
                 Err(config(format!(
-                    "{name}[{i}]: expected a non-negative integer, got {x}"
+                    "{name}[{i}]: expected a non-negative integer, got {}",
+                    sins_core::error::Num(x)
                 )))
             }
         })
@@ -120,7 +121,10 @@ pub fn calibrate_samples(
 }
 
 fn config_settle(v: f64) -> Error {
-    config(format!("settle_s: expected a finite value >= 0, got {v}"))
+    config(format!(
+        "settle_s: expected a finite value >= 0, got {}",
+        sins_core::error::Num(v)
+    ))
 }
 
 /// IMU samples from column arrays, shapes checked.

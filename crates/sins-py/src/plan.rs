@@ -81,7 +81,8 @@ pub fn plan<'py>(
 ) -> Result<Bound<'py, PyDict>> {
     if !(table_accuracy_mrad.is_finite() && table_accuracy_mrad >= 0.0) {
         return Err(Error::from(ConfigError::new_err(format!(
-            "table_accuracy_mrad = {table_accuracy_mrad}: must be finite and >= 0"
+            "table_accuracy_mrad = {}: must be finite and >= 0",
+            sins_core::error::Num(table_accuracy_mrad)
         ))));
     }
     let mut sc = Scenario::paper(imu_of(imu)?, PaperSchedule::default());

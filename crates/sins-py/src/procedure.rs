@@ -483,11 +483,9 @@ fn turn_arg(obj: &Bound<'_, PyAny>, name: &str) -> Result<MeasuredTurn> {
     Ok(turn)
 }
 
-fn series_arg(series: u8) -> Result<Series> {
-    match series {
-        1..=3 => Ok(Series::from_index(usize::from(series) - 1).unwrap_or(Series::One)),
-        _ => Err(config(format!("series: expected 1, 2 or 3, got {series}"))),
-    }
+fn series_arg(series: &Bound<'_, PyAny>) -> Result<Series> {
+    let s = crate::args::int_in(series, "series", 1, 3)?;
+    Ok(Series::from_index(s as usize - 1).unwrap_or(Series::One))
 }
 
 /// The procedure as a state machine: feed the averaged readings of every static position in
@@ -527,13 +525,14 @@ impl PyProcedure {
     ///     ProcedureError: out of order, a turn not detected, a measured turn missing.
     ///     NonFiniteError: NaN or infinity in the reading.
     ///     ShapeError: a vector of the wrong shape.
+    ///     ConfigError: series not an int 1..=3, index not an int ≥ 0.
     #[pyo3(signature = (series, index, rate_rad_s, specific_force_m_s2, duration_s,
         rate_std_err = None, force_std_err = None, turn = None))]
     #[allow(clippy::too_many_arguments)]
     fn feed(
         &mut self,
-        series: u8,
-        index: usize,
+        series: &Bound<'_, PyAny>,
+        index: &Bound<'_, PyAny>,
         rate_rad_s: &Bound<'_, PyAny>,
         specific_force_m_s2: &Bound<'_, PyAny>,
         duration_s: f64,
@@ -556,6 +555,8 @@ impl PyProcedure {
             .filter(|t| !t.is_none())
             .map(|t| turn_arg(t, "turn"))
             .transpose()?;
+        // Past the largest n the procedure takes no position: the error of `feed` names it.
+        let index = crate::args::int_in(index, "index", 0, u32::MAX.into())? as usize;
         let tag = PositionTag::new(series_arg(series)?, index);
         Ok(self.0.feed_with_turn(tag, &r, turn.as_ref())?)
     }

@@ -2,35 +2,16 @@
 //! against the truth, its reported σ and the Cramér–Rao bound, beside the two-vector method.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyInt};
 use sins_cli::scenario_mc::{scenario_monte_carlo, McMode};
 use sins_core::procedure::ProcedureConfig;
 
+use crate::args::{int_in, threads_arg};
 use crate::errors::{config as config_err, Result, SinsError};
 use crate::procedure::PyProcedureConfig;
 use crate::rig::{loads, to_json, PyScenario};
 
 /// Most trials one call accepts.
-pub const MAX_TRIALS: u64 = 100_000_000;
-/// Most worker threads one call accepts.
-pub const MAX_THREADS: u64 = 4096;
-
-/// An int argument in `lo..=hi`, a `ConfigError` naming it otherwise (never an OverflowError).
-fn bounded_int(v: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> Result<u64> {
-    let msg = || {
-        config_err(format!(
-            "{name}: expected an int in {lo}..={hi}, got {}",
-            v.repr().map_or_else(|_| "?".into(), |r| r.to_string())
-        ))
-    };
-    if !v.is_instance_of::<PyInt>() || v.is_instance_of::<PyBool>() {
-        return Err(msg());
-    }
-    if v.lt(lo)? || v.gt(hi)? {
-        return Err(msg());
-    }
-    Ok(v.extract::<u64>()?)
-}
+pub const MAX_TRIALS: u64 = crate::experiment::MAX_TRIALS;
 
 /// Runs ``trials`` trials of ``scenario`` (trial k is ``scenario.with_trial(k)``) through the
 /// procedure and reports, per parameter and for heading/pitch/roll, the RMS error against the
@@ -46,7 +27,7 @@ fn bounded_int(v: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> Result<u64
 ///         ``scenario.procedure_config(ProcedureConfig(turn_check_rtol=None))`` (the joint
 ///         model with the datasheet's priors and noise, commanded turns). Build another with
 ///         ``scenario.procedure_config(ProcedureConfig(turns="measured", turn_check_rtol=None))``.
-///     threads: worker threads, 1..=4096; all cores when None. The result does not depend on it.
+///     threads: worker threads, 1..=4 × the cores; all cores when None. The result does not depend on it.
 ///     mode: "readings" (dwell means and measured turns drawn from their exact laws, fast) or
 ///         "samples" (the simulator's samples through the filters).
 ///
@@ -70,11 +51,8 @@ pub fn monte_carlo_scenario<'py>(
     threads: Option<&Bound<'py, PyAny>>,
     mode: &str,
 ) -> Result<Bound<'py, PyAny>> {
-    let trials = bounded_int(trials, "trials", 1, MAX_TRIALS)?;
-    let threads = match threads.filter(|t| !t.is_none()) {
-        None => 0,
-        Some(t) => bounded_int(t, "threads", 1, MAX_THREADS)? as usize,
-    };
+    let trials = int_in(trials, "trials", 1, MAX_TRIALS)?;
+    let threads = threads_arg(threads)?;
     let mode = match mode {
         "readings" => McMode::Readings,
         "samples" => McMode::Samples,

@@ -19,7 +19,8 @@ fn cfg(min_angle_rad: Option<f64>) -> Result<TwoVectorConfig> {
     if let Some(a) = min_angle_rad {
         if !(a.is_finite() && (0.0..=std::f64::consts::FRAC_PI_2).contains(&a)) {
             return Err(config(format!(
-                "min_angle_rad must be within [0, π/2], got {a}"
+                "min_angle_rad must be within [0, π/2], got {}",
+                sins_core::error::Num(a)
             )));
         }
         c.min_angle_rad = a;
@@ -90,8 +91,10 @@ pub fn two_vector<'py>(
         }
         (Some(a), _) | (None, Some(a)) => a,
     };
-    let run = || -> std::result::Result<Vec<f64>, (usize, sins_core::Error)> {
-        let mut data = Vec::with_capacity(n * 9);
+    crate::array::check_batch(n, "f_s and w_s")?;
+    // Allocated here, fallibly, before the GIL is released.
+    let mut data = crate::array::buffer(n * 9, "two_vector result")?;
+    let run = move || -> std::result::Result<Vec<f64>, (usize, sins_core::Error)> {
         for i in 0..n {
             let fi = if nf.is_some() { i * 3 } else { 0 };
             let wi = if nw.is_some() { i * 3 } else { 0 };

@@ -26,12 +26,34 @@ serde_class!(PyImuErrors, "ImuErrors", ImuErrors, |v| v.validate(), {
     /// scale factors ±10⁻⁵, no noise; `signs` (9 values of ±1) choose the corner: gyro x, y, z,
     /// accelerometer bias x, y, z, scale factor x, y, z.
     #[classmethod]
-    #[pyo3(signature = (signs = [1, 1, 1, 1, 1, 1, 1, 1, 1]))]
-    fn paper(_cls: &Bound<'_, PyType>, signs: [i8; 9]) -> Result<Self> {
-        if signs.iter().any(|s| s.abs() != 1) {
-            return Err(crate::errors::config("signs: every entry must be +1 or -1"));
+    #[pyo3(signature = (signs = None), text_signature = "(signs=...)")]
+    fn paper(_cls: &Bound<'_, PyType>, signs: Option<&Bound<'_, PyAny>>) -> Result<Self> {
+        let mut out = [1i8; 9];
+        if let Some(signs) = signs.filter(|s| !s.is_none()) {
+            // Compared as Python objects: an entry of 300 or 10**30 is a ConfigError, not the
+            // OverflowError of a conversion to i8.
+            let bad = || {
+                crate::errors::config(format!(
+                    "signs: expected 9 ints, each +1 or -1, got {}",
+                    crate::args::short_repr(signs)
+                ))
+            };
+            let items: Vec<Bound<'_, PyAny>> = match signs.try_iter() {
+                Ok(it) => it.take(10).collect::<PyResult<_>>().map_err(|_| bad())?,
+                Err(_) => return Err(bad()),
+            };
+            if items.len() != 9 {
+                return Err(bad());
+            }
+            for (o, s) in out.iter_mut().zip(&items) {
+                *o = match crate::args::int_in(s, "signs", 0, 1) {
+                    Ok(1) => 1,
+                    _ if s.is_instance_of::<pyo3::types::PyInt>() && s.eq(-1)? => -1,
+                    _ => return Err(bad()),
+                };
+            }
         }
-        Ok(PyImuErrors(ImuErrors::paper(signs)))
+        Ok(PyImuErrors(ImuErrors::paper(out)))
     }
     /// A navigation-grade (ring-laser / fibre-optic) IMU.
     #[classmethod]

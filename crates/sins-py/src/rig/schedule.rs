@@ -17,31 +17,38 @@ serde_class!(
     PyPaperSchedule,
     "PaperSchedule",
     PaperSchedule,
-    |_| Ok(()),
+    |p| p.validate(),
     {
+        /// Raises:
+        ///     ConfigError: n outside 1..=1000, a dwell outside [0, 1e7] s, |δ| above 1000 rad,
+        ///         an offset beyond ±2π (NonFiniteError for NaN or infinity).
         #[new]
         #[pyo3(signature = (delta_rad = None, n = None, dwell_s = None, series3 = None,
         heading_offset_rad = None, pitch_offset_rad = None, roll_offset_rad = None))]
         #[allow(clippy::too_many_arguments)]
         fn new(
             delta_rad: Option<f64>,
-            n: Option<u32>,
+            n: Option<&Bound<'_, PyAny>>,
             dwell_s: Option<f64>,
             series3: Option<bool>,
             heading_offset_rad: Option<f64>,
             pitch_offset_rad: Option<f64>,
             roll_offset_rad: Option<f64>,
-        ) -> Self {
+        ) -> Result<Self> {
             let d = PaperSchedule::default();
-            PyPaperSchedule(PaperSchedule {
+            let max_n = u64::from(sins_rig::schedule::MAX_PAPER_TURNS);
+            let n = crate::args::opt_int_in(n, "n", 1, max_n)?.map_or(d.n, |n| n as u32);
+            let p = PaperSchedule {
                 delta_rad: delta_rad.unwrap_or(d.delta_rad),
-                n: n.unwrap_or(d.n),
+                n,
                 dwell_s: dwell_s.unwrap_or(d.dwell_s),
                 series3: series3.unwrap_or(d.series3),
                 heading_offset_rad: heading_offset_rad.unwrap_or(d.heading_offset_rad),
                 pitch_offset_rad: pitch_offset_rad.unwrap_or(d.pitch_offset_rad),
                 roll_offset_rad: roll_offset_rad.unwrap_or(d.roll_offset_rad),
-            })
+            };
+            p.validate()?;
+            Ok(PyPaperSchedule(p))
         }
     }
 );
@@ -55,10 +62,12 @@ serde_class!(PySchedule, "Schedule", Schedule, |v| v.validate(), {
     /// The paper's schedule (series 1 about OZ, series 2 about OX, optionally series 3).
     #[classmethod]
     #[pyo3(signature = (params = None))]
-    fn paper(_cls: &Bound<'_, PyType>, params: Option<&PyPaperSchedule>) -> Self {
-        PySchedule(Schedule::paper(
-            params.map_or_else(PaperSchedule::default, |p| p.0),
-        ))
+    fn paper(_cls: &Bound<'_, PyType>, params: Option<&PyPaperSchedule>) -> Result<Self> {
+        let p = params.map_or_else(PaperSchedule::default, |p| p.0);
+        // Validated on construction already; checked again so the step count stays bounded
+        // whatever path built the parameters.
+        p.validate()?;
+        Ok(PySchedule(Schedule::paper(p)))
     }
     /// The classic two-position schedule with dwells of `dwell_s` [s].
     #[classmethod]

@@ -73,15 +73,16 @@ serde_class!(PyScenario, "Scenario", Scenario, |v| v.validate(), {
         cfg.validate()?;
         Ok(crate::procedure::PyProcedureConfig(cfg))
     }
-    /// The same scenario as Monte Carlo trial `trial`.
-    fn with_trial(&self, trial: u64) -> Self {
-        PyScenario(self.0.with_trial(trial))
+    /// The same scenario as Monte Carlo trial `trial` (an int in 0..=2**64 - 1).
+    fn with_trial(&self, trial: &Bound<'_, PyAny>) -> Result<Self> {
+        let trial = crate::args::int_in(trial, "trial", 0, u64::MAX)?;
+        Ok(PyScenario(self.0.with_trial(trial)))
     }
-    /// The same scenario with another seed.
-    fn with_seed(&self, seed: u64) -> Self {
+    /// The same scenario with another seed (an int in 0..=2**64 - 1).
+    fn with_seed(&self, seed: &Bound<'_, PyAny>) -> Result<Self> {
         let mut s = self.0.clone();
-        s.seed = seed;
-        PyScenario(s)
+        s.seed = crate::args::int_in(seed, "seed", 0, u64::MAX)?;
+        Ok(PyScenario(s))
     }
     /// The same scenario with another sample rate [Hz].
     fn with_sample_rate(&self, sample_rate_hz: f64) -> Result<Self> {
@@ -146,16 +147,77 @@ struct Columns {
     angle_act: Vec<f64>,
 }
 
-fn run(sc: &Scenario, max_samples: Option<u64>) -> std::result::Result<Columns, RigError> {
-    let sim = Simulator::new(sc)?;
-    let n = max_samples.map_or(sim.n_samples(), |m| m.min(sim.n_samples())) as usize;
+/// The default sample budget of `simulate`: 1e7 samples (27.8 h at 100 Hz), about 3 GB of
+/// columns at 314 bytes a sample.
+pub const DEFAULT_SAMPLE_BUDGET: u64 = 10_000_000;
+
+/// Bytes of the columns per sample (t, dt, 3 + 3 increments, 9 DCM, 3 + 3 truth, step, series,
+/// moving, 3 + 3 biases, 3 + 3 table angles).
+const BYTES_PER_SAMPLE: u64 = 8 * (2 + 6 + 9 + 6 + 1 + 6 + 6) + 2;
+
+/// A column of `n` elements, or the error of an allocation the machine refuses.
+fn column<T>(n: usize) -> std::result::Result<Vec<T>, std::collections::TryReserveError> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n)?;
+    Ok(v)
+}
+
+/// What can stop a run: the scenario, or the memory for its columns.
+enum RunError {
+    Rig(RigError),
+    Memory { samples: u64 },
+}
+
+impl From<RigError> for RunError {
+    fn from(e: RigError) -> Self {
+        RunError::Rig(e)
+    }
+}
+
+impl From<RunError> for crate::errors::Error {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Rig(r) => r.into(),
+            RunError::Memory { samples } => crate::errors::limit(format!(
+                "simulate: cannot allocate the columns of {samples} samples ({:.1} GB); \
+                 pass max_samples to simulate fewer",
+                samples as f64 * BYTES_PER_SAMPLE as f64 / 1e9
+            )),
+        }
+    }
+}
+
+fn run(
+    sc: &Scenario,
+    max_samples: Option<u64>,
+    budget: u64,
+) -> std::result::Result<Columns, RunError> {
+    // The budget applies to what is returned: the first max_samples samples of a run too
+    // long for the budget are fine.
+    let sim = match Simulator::with_max_samples(sc, budget) {
+        Err(RigError::TooManySamples { .. }) if max_samples.is_some_and(|m| m <= budget) => {
+            Simulator::with_max_samples(sc, u64::MAX)?
+        }
+        other => other?,
+    };
+    let n64 = max_samples.map_or(sim.n_samples(), |m| m.min(sim.n_samples()));
+    let n = n64 as usize;
+    let mem = |_| RunError::Memory { samples: n64 };
     let mut c = Columns {
-        t: Vec::with_capacity(n),
-        dt: Vec::with_capacity(n),
-        dtheta: Vec::with_capacity(3 * n),
-        dv: Vec::with_capacity(3 * n),
-        dcm: Vec::with_capacity(9 * n),
-        ..Default::default()
+        t: column(n).map_err(mem)?,
+        dt: column(n).map_err(mem)?,
+        dtheta: column(n.saturating_mul(3)).map_err(mem)?,
+        dv: column(n.saturating_mul(3)).map_err(mem)?,
+        dcm: column(n.saturating_mul(9)).map_err(mem)?,
+        rate: column(n.saturating_mul(3)).map_err(mem)?,
+        f: column(n.saturating_mul(3)).map_err(mem)?,
+        step: column(n).map_err(mem)?,
+        series: column(n).map_err(mem)?,
+        moving: column(n).map_err(mem)?,
+        gyro_bias: column(n.saturating_mul(3)).map_err(mem)?,
+        accel_bias: column(n.saturating_mul(3)).map_err(mem)?,
+        angle_cmd: column(n.saturating_mul(3)).map_err(mem)?,
+        angle_act: column(n.saturating_mul(3)).map_err(mem)?,
     };
     for (s, tr) in sim.take(n) {
         c.t.push(s.t_s);
@@ -181,7 +243,10 @@ fn run(sc: &Scenario, max_samples: Option<u64>) -> std::result::Result<Columns, 
 ///
 /// Args:
 ///     scenario: the Scenario.
-///     max_samples: stop after this many samples; the whole schedule when None.
+///     max_samples: stop after this many samples (an int ≥ 0); the whole schedule when None.
+///     sample_budget: the most samples one call returns (default 10_000_000, about 3 GB of
+///         arrays): a longer run is refused before it starts, with a LimitError. Raise it for
+///         a long run that fits in memory.
 ///
 /// Returns:
 ///     dict with the IMU output — ``t_s`` (N,) end of each sample interval [s], ``dt_s`` (N,)
@@ -193,16 +258,22 @@ fn run(sc: &Scenario, max_samples: Option<u64>) -> std::result::Result<Columns, 
 ///     and ``table_angle_actual_rad`` (N, 3) per platform axis X, Y, Z.
 ///
 /// Raises:
-///     ConfigError, NonFiniteError, NotRotationError: an invalid scenario.
+///     ConfigError, NonFiniteError, NotRotationError: an invalid scenario (every field is
+///         checked against a physical range), max_samples or sample_budget not an int ≥ 0.
+///     LimitError: more samples than sample_budget, or more than the memory can hold.
 #[pyfunction]
-#[pyo3(signature = (scenario, max_samples = None))]
+#[pyo3(signature = (scenario, max_samples = None, *, sample_budget = None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    max_samples: Option<u64>,
+    max_samples: Option<&Bound<'py, PyAny>>,
+    sample_budget: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyDict>> {
+    let max_samples = crate::args::opt_int_in(max_samples, "max_samples", 0, u64::MAX)?;
+    let budget = crate::args::opt_int_in(sample_budget, "sample_budget", 0, u64::MAX)?
+        .unwrap_or(DEFAULT_SAMPLE_BUDGET);
     let sc = scenario.0.clone();
-    let c = py.detach(move || run(&sc, max_samples))?;
+    let c = py.detach(move || run(&sc, max_samples, budget))?;
     let n = c.t.len();
     let d = PyDict::new(py);
     d.set_item("t_s", out(py, c.t, &[n])?)?;

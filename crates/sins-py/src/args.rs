@@ -1,0 +1,63 @@
+//! Integer arguments taken as Python ints and range-checked: a value outside the documented
+//! range is a `ConfigError` naming the argument and the range, never the `OverflowError` of a
+//! conversion to a fixed-width Rust integer.
+
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyInt};
+
+use crate::errors::{config, Result};
+
+/// The Python int `v` if it lies in `lo..=hi`; a `ConfigError` naming `name` and the range
+/// otherwise (also for a bool, a float or any other type: an int is documented).
+pub fn int_in(v: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> Result<u64> {
+    let msg = || {
+        config(format!(
+            "{name}: expected an int in {lo}..={hi}, got {}",
+            short_repr(v)
+        ))
+    };
+    if !v.is_instance_of::<PyInt>() || v.is_instance_of::<PyBool>() {
+        return Err(msg());
+    }
+    // Compared as Python ints: 10**30 or -1 never reach a u64 conversion.
+    if v.lt(lo)? || v.gt(hi)? {
+        return Err(msg());
+    }
+    Ok(v.extract::<u64>()?)
+}
+
+/// [`int_in`] of an optional argument (None stays None).
+pub fn opt_int_in(
+    v: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    lo: u64,
+    hi: u64,
+) -> Result<Option<u64>> {
+    v.filter(|v| !v.is_none())
+        .map(|v| int_in(v, name, lo, hi))
+        .transpose()
+}
+
+/// The `repr` of an argument for a message, cut to 40 characters (an int of 10**300 would
+/// print 300 digits, an array thousands).
+pub fn short_repr(v: &Bound<'_, PyAny>) -> String {
+    let r = v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
+    if r.chars().count() > 40 {
+        let head: String = r.chars().take(36).collect();
+        format!("{head}...")
+    } else {
+        r
+    }
+}
+
+/// The most worker threads one call accepts: four per core the machine reports (a pool of a
+/// million threads would not start in any useful time).
+pub fn max_threads() -> u64 {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    4 * cores as u64
+}
+
+/// The worker-thread argument: None (all cores, 0 for rayon) or an int in 1..=[`max_threads`].
+pub fn threads_arg(v: Option<&Bound<'_, PyAny>>) -> Result<usize> {
+    Ok(opt_int_in(v, "threads", 1, max_threads())?.unwrap_or(0) as usize)
+}
