@@ -110,3 +110,50 @@ pub(crate) fn check_finite<const R: usize, const C: usize>(
         Err(Error::NonFinite { what })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::string::ToString;
+
+    /// Issue 15 item 11: messages printed 300-digit numbers (`{}` of a huge f64).
+    #[test]
+    fn error_messages_print_huge_numbers_in_exponent_form() {
+        use crate::lsq::LsqError;
+        use crate::procedure::ProcedureError;
+        let msgs = [
+            Error::InvalidSite {
+                what: "height_m",
+                value: 1e300,
+            }
+            .to_string(),
+            Error::NearlyParallel {
+                angle_rad: 1e300,
+                min_angle_rad: f64::NAN,
+            }
+            .to_string(),
+            ProcedureError::InvalidConfig {
+                what: "delta_rad",
+                value: -1e300,
+            }
+            .to_string(),
+            LsqError::InvalidConfig {
+                what: "rank_rtol",
+                value: 1e300,
+            }
+            .to_string(),
+            crate::filters::FilterError::BadInterval {
+                sample: 0,
+                dt_s: 1e300,
+            }
+            .to_string(),
+        ];
+        for m in msgs {
+            assert!(m.len() < 200 && !m.contains("0000000000"), "{m}");
+        }
+        assert_eq!(Num(1.5).to_string(), "1.5");
+        assert_eq!(Num(-2e-9).to_string(), "-2e-9");
+        assert_eq!(std::format!("{:.3}", Num(1e300)), "1.000e300");
+    }
+}
