@@ -16,6 +16,7 @@ walk resumes after it.
 
 from __future__ import annotations
 
+import atexit
 import inspect
 import json
 import math
@@ -23,6 +24,7 @@ import os
 import pathlib
 import re
 import select
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -121,6 +123,7 @@ def _fixtures():
         dur.append(t)
     fx["readings"], fx["durations"] = np.array(out), np.array(dur)
     fx["tmp"] = tempfile.mkdtemp(prefix="sins-bad-input-")
+    atexit.register(shutil.rmtree, fx["tmp"], True)
     fx["mcap"] = os.path.join(fx["tmp"], "run.mcap")
     n = 300
     sp.write_mcap(fx["mcap"], d["t_s"][:n], d["dt_s"][:n], d["dtheta_rad"][:n], d["dv_m_s"][:n])
@@ -379,9 +382,11 @@ def _walk():
     """Runs the walk in children; returns (failures, slowest) with the cases named."""
     failures, times = [], []
     start, total = 0, None
+    # In a scratch directory: a bad path such as 'x' given to write_mcap is a valid file name.
+    scratch = tempfile.mkdtemp(prefix="sins-bad-input-cwd-")
     while total is None or start < total:
         p = subprocess.Popen([sys.executable, str(HERE), "--child", str(start)], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+                             stderr=subprocess.PIPE, text=True, cwd=scratch)
         current = None
         try:
             while True:
@@ -416,6 +421,7 @@ def _walk():
             raise RuntimeError(f"the child did not start: {p.stderr.read()}")
         last = max([i for i, _ in failures if i is not None] + [i for _, i in times] + [start - 1])
         start = last + 1
+    shutil.rmtree(scratch, ignore_errors=True)
     return failures, sorted(times, reverse=True)[:5]
 
 
