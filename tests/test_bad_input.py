@@ -202,9 +202,8 @@ def _entries(fx):
         "write_mcap": Entry(lambda: sp.write_mcap,
                             [os.path.join(fx["tmp"], "w.mcap"), d["t_s"][:10], d["dt_s"][:10],
                              d["dtheta_rad"][:10], d["dv_m_s"][:10]], {"scenario": None}),
-        # Not '/dev/zero': sins_log::psins::read_psins reads the whole file before parsing, so
-        # an endless device fills the memory (sins-log is another engineer's; reported there).
-        "read_psins": Entry(lambda: sp.read_psins, [fx["psins"]], extra=PATHS, skip={(0, "'/dev/zero'")}),
+        # '/dev/zero' included: the reader streams lines of at most 64 KiB (LineTooLong).
+        "read_psins": Entry(lambda: sp.read_psins, [fx["psins"]], extra=PATHS),
         "align": Entry(lambda: sp.align, [t, dt, dth, dv, fx["site"]],
                        {"method": "two-vector", "start_s": 0.0, "end_s": 50.0, "sensor_axes": "flu",
                         "config": None}),
