@@ -112,6 +112,8 @@ def _imu(gm=False, rw=False, white=False, quant=True):
     """Tactical-grade noise levels, fixed constant errors (the turn-on σ off, so that both
     sides know K and b), the chosen time-varying terms on."""
     d = sp.ImuErrors.tactical_grade().to_dict()
+    # The g-sensitivity is the preset's fixed matrix (its turn-on draw off, as for K and b).
+    d["gyro_g_sensitivity_sigma_rad_s_per_m_s2"] = 0.0
     for t, b, s in ((d["gyro"], 2e-6, 1e-4), (d["accel"], 3e-3, 2e-4)):
         t["bias"] = [b, -0.5 * b, 0.25 * b]
         t["scale_factor"] = [s, -s, 0.5 * s]
