@@ -52,3 +52,16 @@ def test_accuracy_vs_time_plot():
     assert (best <= paper).all()
     assert best[1] < best[0]
     assert len(fig.axes) == 2
+
+
+def test_per_series_turns_and_per_position_dwells():
+    r = sins_py.plan("tactical", 900.0)
+    d = r["design"]
+    assert len(d["n_turns"]) == d["series"] == len(d["delta_deg"]) == len(d["dwell_s"])
+    assert all(len(row) == n + 1 for row, n in zip(d["dwell_s"], d["n_turns"]))
+    assert abs(sum(map(sum, d["dwell_s"])) - 900.0) < 900.0  # dwells are part of the budget
+    u = sins_py.plan("tactical", 900.0, uniform=True)
+    du = u["design"]
+    assert len(set(du["n_turns"])) == 1 and len(set(du["delta_deg"])) == 1
+    assert all(len(set(row)) == 1 for row in du["dwell_s"])
+    assert _row(r, "heading")["plan"] <= _row(u, "heading")["plan"]

@@ -97,7 +97,7 @@ pub enum PipelineError {
         found: usize,
         /// Positions the procedure needs (`n_turns + 1`).
         needed: usize,
-        /// The procedure's turns per series n.
+        /// The procedure's turns in that series n ([`ProcedureConfig::turns_in`]).
         n_turns: usize,
     },
     /// No static interval was found in the samples.
@@ -153,7 +153,8 @@ impl From<ProcedureError> for PipelineError {
     }
 }
 
-/// Checks that every series the procedure needs has `n_turns + 1` positions among `tags` (the
+/// Checks that every series the procedure needs has n + 1 positions among `tags` (n its turns,
+/// [`ProcedureConfig::turns_in`]; the
 /// position of every schedule step, `None` for turns and dwells outside a series).
 pub fn check_positions(
     tags: &[Option<PositionTag>],
@@ -171,14 +172,16 @@ pub fn check_position_counts(
     count: &[usize; 3],
     cfg: &ProcedureConfig,
 ) -> Result<(), PipelineError> {
-    let needed = cfg.n_turns + 1;
+    let series = [Series::One, Series::Two, Series::Three];
     for (k, &found) in count.iter().enumerate() {
+        let n_turns = cfg.turns_in(series[k]).n_turns;
+        let needed = n_turns + 1;
         if (k < 2 || cfg.series3) && found != needed {
             return Err(PipelineError::Positions {
                 series: k + 1,
                 found,
                 needed,
-                n_turns: cfg.n_turns,
+                n_turns,
             });
         }
     }
@@ -323,11 +326,12 @@ pub fn calibrate_detected(
         return Err(PipelineError::NoStaticIntervals);
     }
     let pc = &cfg.procedure;
-    let per_series = pc.n_turns + 1;
+    // Series 3 starts where series 2 ended: the detector sees one interval for both.
+    let per_series = |s| pc.turns_in(s).n_turns + 1;
     let needed = if pc.series3 {
-        3 * per_series - 1
+        per_series(Series::One) + per_series(Series::Two) + per_series(Series::Three) - 1
     } else {
-        2 * per_series
+        per_series(Series::One) + per_series(Series::Two)
     };
     if intervals.len() < needed {
         return Err(PipelineError::TooFewPositions {

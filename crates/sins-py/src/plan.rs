@@ -43,11 +43,14 @@ fn design_dict<'py>(
     sc: &Scenario,
 ) -> PyResult<Bound<'py, PyDict>> {
     let o = PyDict::new(py);
-    o.set_item("n_turns", d.n_turns)?;
-    o.set_item("delta_deg", d.delta_rad / DEG)?;
-    o.set_item("series", d.n_series())?;
+    let k = d.n_series();
+    o.set_item("n_turns", d.n_turns[..k].to_vec())?;
+    let delta_deg: Vec<f64> = d.delta_rad[..k].iter().map(|x| x / DEG).collect();
+    o.set_item("delta_deg", delta_deg)?;
+    o.set_item("series", k)?;
     o.set_item("reposition_deg", d.reposition_rad / DEG)?;
-    o.set_item("dwell_s", d.dwell_s[..d.n_series()].to_vec())?;
+    let dwells: Vec<Vec<f64>> = (0..k).map(|s| d.series_dwells(s)).collect();
+    o.set_item("dwell_s", dwells)?;
     o.set_item("settle_s", d.settle_s)?;
     o.set_item("duration_s", d.duration_s(sc))?;
     Ok(o)
@@ -60,14 +63,18 @@ fn design_dict<'py>(
 /// (e.g. ``"heading=1arcmin"``) the shortest whole-second budget that reaches it (searched up
 /// to ``budget_s``, default 48 h).
 ///
-/// Returns a dict: ``budget_s``, ``criterion``, ``design`` and ``paper`` (n_turns, delta_deg,
-/// series, reposition_deg, dwell_s, settle_s, duration_s; ``paper`` None when it does not
-/// fit), ``schedule_toml`` (what ``sins simulate --schedule`` runs), ``quantities`` (name,
+/// Each series may have its own n and δ and each position its own dwell; ``uniform=True``
+/// keeps one n and δ for all series and one dwell per series.
+///
+/// Returns a dict: ``budget_s``, ``criterion``, ``design`` and ``paper`` (``n_turns`` and
+/// ``delta_deg``: one per series; ``series``, ``reposition_deg``; ``dwell_s``: per series a
+/// list of the dwell at each position; ``settle_s``, ``duration_s``; ``paper`` None when it
+/// does not fit), ``schedule_toml`` (what ``sins simulate --schedule`` runs), ``quantities`` (name,
 /// unit, plan, paper, prior — predicted 1σ in the unit given; NaN where there is none) and
 /// ``evaluations``. Raises ConfigError for a bad budget, name or target, or an unreachable
 /// target.
 #[pyfunction]
-#[pyo3(signature = (imu="navigation", budget_s=None, *, table_accuracy_mrad=0.0, latitude_deg=60.0, minimise="heading", target=None, settle_s=0.0))]
+#[pyo3(signature = (imu="navigation", budget_s=None, *, table_accuracy_mrad=0.0, latitude_deg=60.0, minimise="heading", target=None, settle_s=0.0, uniform=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn plan<'py>(
     py: Python<'py>,
@@ -78,6 +85,7 @@ pub fn plan<'py>(
     minimise: &str,
     target: Option<&str>,
     settle_s: f64,
+    uniform: bool,
 ) -> Result<Bound<'py, PyDict>> {
     if !(table_accuracy_mrad.is_finite() && table_accuracy_mrad >= 0.0) {
         return Err(Error::from(ConfigError::new_err(format!(
@@ -94,6 +102,9 @@ pub fn plan<'py>(
     sc.validate()?;
     let mut family = PlanFamily::default();
     family.settle_s = settle_s;
+    if uniform {
+        family = family.uniform();
+    }
     let model = ProcedureConfig::default();
     let p = py.detach(|| -> std::result::Result<_, PlanError> {
         match target {

@@ -1,5 +1,5 @@
 //! Times `sins_rig::plan::plan` over the default family for every IMU grade (the ≤ 1 s goal
-//! of a plan): `cargo run --release -p sins-rig --example plan_timing [BUDGET_S]`.
+//! of a plan): `cargo run --release -p sins-rig --example plan_timing [BUDGET_S] [--uniform]`.
 
 use std::time::Instant;
 
@@ -11,10 +11,16 @@ use sins_rig::sim::Scenario;
 
 fn main() {
     let budget_s: f64 = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
+        .skip(1)
+        .find_map(|a| a.parse().ok())
         .unwrap_or(600.0);
-    let family = PlanFamily::default();
+    // `--uniform`: one n and δ for every series, one dwell per series (stage 1 alone).
+    let uniform = std::env::args().any(|a| a == "--uniform");
+    let family = if uniform {
+        PlanFamily::default().uniform()
+    } else {
+        PlanFamily::default()
+    };
     for (name, imu) in [
         ("navigation", ImuErrors::navigation_grade()),
         ("tactical", ImuErrors::tactical_grade()),
@@ -43,16 +49,21 @@ fn main() {
                 q.bound.euler_std.heading_rad / sins_core::units::ARCMIN
             });
             println!(
-                "{name:<10} {:<8} budget {budget_s} s: {:.3} s for {} bounds ({:.2} ms each); heading {h:.3}′ (paper {hp:.3}′); n={} δ={:.1}° s3={} repo={:.0}° dwell={:.1?}",
+                "{name:<10} {:<8} budget {budget_s} s: {:.3} s for {} bounds ({:.2} ms each); heading {h:.3}′ (paper {hp:.3}′); n={:?} δ={:.1?}° s3={} repo={:.0}° dwell={:.1?}",
                 criterion.name(),
                 dt,
                 p.evaluations,
                 1e3 * dt / p.evaluations as f64,
-                p.design.n_turns,
-                p.design.delta_rad.to_degrees(),
+                &p.design.n_turns[..p.design.n_series()],
+                p.design.delta_rad[..p.design.n_series()]
+                    .iter()
+                    .map(|d| d.to_degrees())
+                    .collect::<Vec<_>>(),
                 p.design.series3,
                 p.design.reposition_rad.to_degrees(),
-                p.design.dwell_s,
+                (0..p.design.n_series())
+                    .map(|k| p.design.series_dwells(k))
+                    .collect::<Vec<_>>(),
             );
         }
     }

@@ -4,29 +4,44 @@
 //! anything: "with this IMU, how long, and which turns?".
 //!
 //! # The family
-//! A [`ScheduleDesign`] is the paper's shape with its free choices opened up, as far as the
-//! estimator supports them ([`sins_core::procedure`]): series 1 turns about the platform's
-//! vertical OZ, series 2 about the horizontal OX, the optional series 3 about OZ (horizontal
-//! after series 2). Free are the turn angle δ and the number of turns n per series, series 3,
-//! the repositioning turn about OZ between series 1 and 2 (π points OX north for series 2 as in
-//! the paper; π/2 points it east — which horizontal direction series 2 turns about), and the
-//! dwell of every series (the dwell of series 1 against that of series 2 and 3). The rig's
-//! turn rate and acceleration (the table's profile) and a settling time after every turn are
-//! inputs: they cost time and give nothing.
+//! A [`ScheduleDesign`] is the paper's shape with its free choices opened up: series 1 turns
+//! about the platform's vertical OZ, series 2 about the horizontal OX, the optional series 3
+//! about OZ (horizontal after series 2). Free are, for every series, its number of turns n and
+//! turn angle δ; series 3; the repositioning turn about OZ between series 1 and 2 (π points OX
+//! north for series 2 as in the paper; π/2 points it east — which horizontal direction series
+//! 2 turns about); and the dwell of every position. The rig's turn rate and acceleration (the
+//! table's profile) and a settling time after every turn are inputs: they cost time and give
+//! nothing. Different n or δ per series need the joint estimator (the paper's eq. 13 is
+//! written for one of each), which is the one the planner predicts for.
 //!
 //! A [`PlanFamily`] is the grid of the integer and discrete choices.
 //!
 //! # The optimiser and why
 //! The space is small and mixed: a few hundred discrete cells (n × δ × series 3 ×
-//! repositioning) and, in each, one continuous variable once the budget is spent — the share u
-//! of the dwell time given to series 1 (the rest shared equally by the positions of series 2
-//! and 3; the dwell of every position follows from the budget after the turns and settling).
-//! So: **exhaustive enumeration of the cells, and in each a golden-section search on u**
-//! (unimodal in practice: more gyro-series time trades against accelerometer-series time),
-//! plus the equal-dwell point u = 1/series, which is always evaluated. Enumeration is exact
-//! over the grid, needs no gradient of the bound and cannot stall in a local optimum of the
-//! discrete choices; the paper's schedule is a cell of the default grid with its equal dwell,
-//! so the optimum is never worse than it at the same budget.
+//! repositioning, one n and δ for all series) and, in each, one continuous variable once the
+//! budget is spent — the share u of the dwell time given to series 1 (the rest shared equally
+//! by the positions of series 2 and 3; the dwell of every position follows from the budget
+//! after the turns and settling). So, in three stages:
+//!
+//! 1. **exhaustive enumeration of the cells, and in each a golden-section search on u**
+//!    (unimodal in practice: more gyro-series time trades against accelerometer-series time),
+//!    plus the equal-dwell point, which is always evaluated. Enumeration is exact over the
+//!    grid, needs no gradient of the bound and cannot stall in a local optimum of the discrete
+//!    choices; the paper's schedule is a cell of the default grid with its equal dwell, so the
+//!    optimum is never worse than it at the same budget;
+//! 2. **coordinate descent over each series' own (n, δ)** ([`PlanFamily::per_series_turns`]):
+//!    from the best cell, every (n, δ) of the grid for one series with the others held, each
+//!    candidate a cell with its split searched. The full product (25² or 25³ cells with the
+//!    default grid) would cost 25 to 600 times stage 1; the series calibrate different
+//!    parameters (series 1 the gyros, series 2 the accelerometers), so their choices interact
+//!    weakly and one round reaches what a second would;
+//! 3. **coordinate descent over the dwell of every position** ([`PlanFamily::per_position_dwell`]):
+//!    each position's dwell scaled by a golden-section search on ln f, f ∈ [¼, 4], the others
+//!    rescaled to keep the total. Positions of a series are not equivalent once the noise has
+//!    slowly varying terms and the attitude is reported at the last one.
+//!
+//! Stages 2 and 3 only ever replace the best design by a better one, so the guarantee of stage
+//! 1 holds for the result.
 //!
 //! # Criteria
 //! [`Criterion::Sigma`]: the bound σ of one named quantity (`heading`, `pitch`, `roll`, or a
@@ -68,6 +83,7 @@ use std::fmt;
 use sins_core::error::Num;
 use sins_core::procedure::{
     cramer_rao_bound, Bound, Design, ObservationModel, ProcedureConfig, ProcedureError,
+    MAX_POSITIONS,
 };
 use sins_core::units::{ARCMIN, ARCSEC, DEG, DEG_PER_HOUR, G0, MICRO_G};
 
@@ -211,16 +227,20 @@ impl From<ProcedureError> for PlanError {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct ScheduleDesign {
-    /// Turns per series n.
-    pub n_turns: usize,
-    /// Turn angle δ of every turn in a series \[rad\].
-    pub delta_rad: f64,
+    /// Turns n of series 1, 2 and 3 (the third unused without series 3).
+    pub n_turns: [usize; 3],
+    /// Turn angle δ of the turns of series 1, 2 and 3 \[rad\].
+    pub delta_rad: [f64; 3],
     /// Whether series 3 is run.
     pub series3: bool,
     /// The repositioning turn about OZ between series 1 and 2 \[rad\] (π: the paper's).
     pub reposition_rad: f64,
-    /// The dwell at every position of series 1, 2 and 3 \[s\].
+    /// The dwell at every position of series 1, 2 and 3 \[s\] (without
+    /// [`position_dwell_s`](Self::position_dwell_s)).
     pub dwell_s: [f64; 3],
+    /// The dwell at each position, `[series][position]` \[s\], when the positions of a
+    /// series differ ([`ScheduleDesign::with_position_dwells`]); `None`: [`dwell_s`](Self::dwell_s).
+    pub position_dwell_s: Option<[[f64; MAX_POSITIONS]; 3]>,
     /// Settling after every turn, before the next position \[s\] (a dwell in no series).
     pub settle_s: f64,
 }
@@ -229,17 +249,10 @@ impl ScheduleDesign {
     /// The paper's schedule (δ = π/8, n = 4, two series, π between them) with `dwell_s` at
     /// every position and `settle_s` after every turn.
     pub fn paper(dwell_s: f64, settle_s: f64) -> Self {
-        ScheduleDesign {
-            n_turns: 4,
-            delta_rad: PI / 8.0,
-            series3: false,
-            reposition_rad: PI,
-            dwell_s: [dwell_s; 3],
-            settle_s,
-        }
+        Self::new(4, PI / 8.0, false, PI, [dwell_s; 3], settle_s)
     }
 
-    /// A design from its parts.
+    /// A design from its parts, with the same n and δ in every series.
     pub fn new(
         n_turns: usize,
         delta_rad: f64,
@@ -249,13 +262,32 @@ impl ScheduleDesign {
         settle_s: f64,
     ) -> Self {
         ScheduleDesign {
-            n_turns,
-            delta_rad,
+            n_turns: [n_turns; 3],
+            delta_rad: [delta_rad; 3],
             series3,
             reposition_rad,
             dwell_s,
+            position_dwell_s: None,
             settle_s,
         }
+    }
+
+    /// The same design with `n_turns` turns of `delta_rad` in series `series` (0, 1, 2 for
+    /// series 1, 2, 3).
+    ///
+    /// # Panics
+    /// If `series > 2`.
+    pub fn with_series_turns(mut self, series: usize, n_turns: usize, delta_rad: f64) -> Self {
+        self.n_turns[series] = n_turns;
+        self.delta_rad[series] = delta_rad;
+        self
+    }
+
+    /// The same design with its own dwell at every position, `[series][position]` \[s\]
+    /// (the entries beyond a series' n + 1 positions are unused).
+    pub fn with_position_dwells(mut self, dwell_s: [[f64; MAX_POSITIONS]; 3]) -> Self {
+        self.position_dwell_s = Some(dwell_s);
+        self
     }
 
     /// The number of series (2 or 3).
@@ -265,6 +297,32 @@ impl ScheduleDesign {
         } else {
             2
         }
+    }
+
+    /// Whether every series run has the same n and δ.
+    pub fn uniform_turns(&self) -> bool {
+        (1..self.n_series())
+            .all(|k| self.n_turns[k] == self.n_turns[0] && self.delta_rad[k] == self.delta_rad[0])
+    }
+
+    /// The number of positions of series `k` (0, 1, 2): n + 1.
+    pub fn positions(&self, k: usize) -> usize {
+        self.n_turns[k] + 1
+    }
+
+    /// The dwell at position `i` of series `k` (0, 1, 2) \[s\].
+    pub fn dwell_at(&self, k: usize, i: usize) -> f64 {
+        match &self.position_dwell_s {
+            Some(d) => d[k][i],
+            None => self.dwell_s[k],
+        }
+    }
+
+    /// The dwells of series `k` (0, 1, 2), one per position \[s\].
+    pub fn series_dwells(&self, k: usize) -> Vec<f64> {
+        (0..self.positions(k))
+            .map(|i| self.dwell_at(k, i))
+            .collect()
     }
 
     /// The steps: series 1 (dwell, n × (turn δ about OZ, settle, dwell)), the repositioning
@@ -277,27 +335,22 @@ impl ScheduleDesign {
                 steps.push(Step::dwell(self.settle_s, NO_SERIES));
             }
         };
-        let series = |steps: &mut Vec<Step>, axis, tag: SeriesTag, dwell_s: f64| {
-            steps.push(Step::dwell(dwell_s, tag));
-            for _ in 0..self.n_turns {
-                steps.push(Step::turn(axis, self.delta_rad, tag));
+        let series = |steps: &mut Vec<Step>, axis, tag: SeriesTag, k: usize| {
+            steps.push(Step::dwell(self.dwell_at(k, 0), tag));
+            for i in 1..=self.n_turns[k] {
+                steps.push(Step::turn(axis, self.delta_rad[k], tag));
                 settle(steps);
-                steps.push(Step::dwell(dwell_s, tag));
+                steps.push(Step::dwell(self.dwell_at(k, i), tag));
             }
         };
-        series(&mut steps, PlatformAxis::Z, SeriesTag::ONE, self.dwell_s[0]);
+        series(&mut steps, PlatformAxis::Z, SeriesTag::ONE, 0);
         if self.reposition_rad != 0.0 {
             steps.push(Step::turn(PlatformAxis::Z, self.reposition_rad, NO_SERIES));
             settle(&mut steps);
         }
-        series(&mut steps, PlatformAxis::X, SeriesTag::TWO, self.dwell_s[1]);
+        series(&mut steps, PlatformAxis::X, SeriesTag::TWO, 1);
         if self.series3 {
-            series(
-                &mut steps,
-                PlatformAxis::Z,
-                SeriesTag::THREE,
-                self.dwell_s[2],
-            );
+            series(&mut steps, PlatformAxis::Z, SeriesTag::THREE, 2);
         }
         Schedule::new(steps)
     }
@@ -310,9 +363,11 @@ impl ScheduleDesign {
     /// The time of the turns and the settling \[s\].
     fn overhead_s(&self, base: &Scenario) -> f64 {
         let t = &base.turntable;
-        let series = self.n_series() as f64;
-        let n = self.n_turns as f64;
-        let mut o = series * n * (t.profile(self.delta_rad).duration_s() + self.settle_s);
+        let mut o: f64 = (0..self.n_series())
+            .map(|k| {
+                self.n_turns[k] as f64 * (t.profile(self.delta_rad[k]).duration_s() + self.settle_s)
+            })
+            .sum();
         if self.reposition_rad != 0.0 {
             o += t.profile(self.reposition_rad).duration_s() + self.settle_s;
         }
@@ -321,8 +376,13 @@ impl ScheduleDesign {
 
     /// The total averaged time \[s\].
     fn dwell_total_s(&self) -> f64 {
-        let p = (self.n_turns + 1) as f64;
-        p * (0..self.n_series()).map(|s| self.dwell_s[s]).sum::<f64>()
+        (0..self.n_series())
+            .map(|k| {
+                (0..self.positions(k))
+                    .map(|i| self.dwell_at(k, i))
+                    .sum::<f64>()
+            })
+            .sum()
     }
 
     /// The scenario `base` with this schedule.
@@ -353,10 +413,14 @@ impl ScheduleDesign {
         cfg: &ProcedureConfig,
         c0: &nalgebra::Matrix3<f64>,
     ) -> Result<Bound, PlanError> {
-        let turn_s = base.turntable.profile(self.delta_rad).duration_s();
-        let d = Design::new(*c0, self.dwell_s[0], turn_s)
+        let profile = |k: usize| base.turntable.profile(self.delta_rad[k]).duration_s();
+        let mut d = Design::new(*c0, self.dwell_s[0], profile(0))
             .with_series_dwells(self.dwell_s)
+            .with_series_turn_times([profile(0), profile(1), profile(2)])
             .with_settle(self.settle_s);
+        if let Some(p) = self.position_dwell_s {
+            d = d.with_position_dwells(p);
+        }
         Ok(cramer_rao_bound(cfg, &d)?)
     }
 }
@@ -627,11 +691,20 @@ pub struct PlanFamily {
     pub settle_s: f64,
     /// Golden-section steps of the dwell split per cell.
     pub split_steps: usize,
+    /// Whether each series may have its own n and δ (from the lists above): after the cells
+    /// with one n and δ, a coordinate descent over each series' own (n, δ).
+    pub per_series_turns: bool,
+    /// Whether the positions of a series may have their own dwells: a last coordinate descent
+    /// over the dwell of every position of the best schedule, the total kept.
+    pub per_position_dwell: bool,
+    /// Rounds of each coordinate descent (over the series, over the positions).
+    pub refine_rounds: usize,
 }
 
 impl Default for PlanFamily {
     /// n ∈ 2..=6, δ ∈ {π/8, π/6, π/4, π/3, π/2}, series 3 off and on, repositioning π or π/2,
-    /// split dwell with 8 golden-section steps, no settling.
+    /// split dwell with 8 golden-section steps, no settling; own n and δ per series and own
+    /// dwell per position, one round of descent each.
     fn default() -> Self {
         PlanFamily {
             n_turns: (2..=6).collect(),
@@ -641,6 +714,9 @@ impl Default for PlanFamily {
             split_dwell: true,
             settle_s: 0.0,
             split_steps: 8,
+            per_series_turns: true,
+            per_position_dwell: true,
+            refine_rounds: 1,
         }
     }
 }
@@ -654,8 +730,18 @@ impl PlanFamily {
             series3: vec![false],
             reposition_rad: vec![PI],
             split_dwell: false,
+            per_series_turns: false,
+            per_position_dwell: false,
             ..Default::default()
         }
+    }
+
+    /// The family with one n and δ for every series and one dwell per series (the grid and
+    /// the split alone, no coordinate descent).
+    pub fn uniform(mut self) -> Self {
+        self.per_series_turns = false;
+        self.per_position_dwell = false;
+        self
     }
 
     fn validate(&self) -> Result<(), PlanError> {
@@ -688,6 +774,9 @@ impl PlanFamily {
         }
         if self.split_steps > 64 {
             return bad("split_steps", self.split_steps as f64);
+        }
+        if self.refine_rounds > 16 {
+            return bad("refine_rounds", self.refine_rounds as f64);
         }
         Ok(())
     }
@@ -729,15 +818,185 @@ struct Cell {
 }
 
 impl Cell {
+    /// Positions of series 1, and of series 2 and 3 together.
+    fn positions(&self) -> (f64, f64) {
+        let d = &self.proto;
+        let others: usize = (1..d.n_series()).map(|k| d.positions(k)).sum();
+        (d.positions(0) as f64, others as f64)
+    }
+
     fn design(&self, u: f64) -> ScheduleDesign {
-        let p = (self.proto.n_turns + 1) as f64;
-        let others = (self.proto.n_series() - 1) as f64;
-        let d1 = u * self.dwell_total_s / p;
-        let d2 = (1.0 - u) * self.dwell_total_s / (p * others);
+        let (p1, others) = self.positions();
+        let d1 = u * self.dwell_total_s / p1;
+        let d2 = (1.0 - u) * self.dwell_total_s / others;
         ScheduleDesign {
             dwell_s: [d1, d2, d2],
+            position_dwell_s: None,
             ..self.proto
         }
+    }
+}
+
+/// The search state: the best design so far and the counts.
+struct Search<'a> {
+    base: &'a Scenario,
+    model: &'a ProcedureConfig,
+    c0: nalgebra::Matrix3<f64>,
+    criterion: Criterion,
+    budget_s: f64,
+    best: Option<(f64, ScheduleDesign, Bound, ProcedureConfig)>,
+    evaluations: usize,
+    skipped: usize,
+    shortest_s: f64,
+}
+
+impl Search<'_> {
+    /// The criterion of `d` (∞ when not finite), recorded if best.
+    fn eval(&mut self, d: &ScheduleDesign, cfg: &ProcedureConfig) -> Result<f64, PlanError> {
+        let b = d.bound_with(self.base, cfg, &self.c0)?;
+        self.evaluations += 1;
+        let v = Prediction::new(b, cfg).criterion(&self.criterion);
+        if !v.is_finite() {
+            return Ok(f64::INFINITY);
+        }
+        if self.best.as_ref().is_none_or(|(bv, ..)| v < *bv) {
+            self.best = Some((v, *d, b, *cfg));
+        }
+        Ok(v)
+    }
+
+    fn best_design(&self) -> Option<ScheduleDesign> {
+        self.best.as_ref().map(|(_, d, ..)| *d)
+    }
+
+    /// The cell of `proto`'s turns (its dwells are replaced): the equal-dwell point and, with
+    /// `split`, the golden-section search of the dwell share of series 1. A cell that does not
+    /// fit the budget, or that the bound's fixed-size path cannot judge, is left out.
+    fn cell(&mut self, proto: ScheduleDesign, split: bool, steps: usize) -> Result<(), PlanError> {
+        let proto = ScheduleDesign {
+            dwell_s: [MIN_DWELL_S; 3],
+            position_dwell_s: None,
+            ..proto
+        };
+        let min_s = proto.duration_s(self.base);
+        self.shortest_s = self.shortest_s.min(min_s);
+        if min_s > self.budget_s {
+            return Ok(());
+        }
+        let cfg = plan_config(&proto.scenario(self.base), self.model)?;
+        let cell = Cell {
+            proto,
+            dwell_total_s: self.budget_s - proto.overhead_s(self.base),
+            cfg,
+        };
+        // Shares that keep every dwell ≥ MIN_DWELL_S.
+        let (p1, others) = cell.positions();
+        let u_lo = p1 * MIN_DWELL_S / cell.dwell_total_s;
+        let u_hi = 1.0 - others * MIN_DWELL_S / cell.dwell_total_s;
+        let u_eq = (p1 / (p1 + others)).clamp(u_lo, u_hi);
+        match self.eval(&cell.design(u_eq), &cell.cfg) {
+            // A cell beyond the bound's fixed-size path (more than MAX_FIXED_POSITIONS
+            // positions) is outside the family it can judge.
+            Err(PlanError::Procedure(ProcedureError::TooManyUnknowns { .. })) => {
+                self.skipped += 1;
+                return Ok(());
+            }
+            r => {
+                r?;
+            }
+        }
+        if split && u_hi > u_lo {
+            golden_section(u_lo, u_hi, steps, &mut |u| {
+                self.eval(&cell.design(u), &cell.cfg)
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Coordinate descent over each series' own n and δ from the best design, every candidate
+    /// a cell with its split searched.
+    fn refine_series_turns(&mut self, family: &PlanFamily) -> Result<(), PlanError> {
+        for _ in 0..family.refine_rounds {
+            let Some(start) = self.best_design() else {
+                return Ok(());
+            };
+            for k in 0..start.n_series() {
+                let Some(cur) = self.best_design() else {
+                    return Ok(());
+                };
+                for &n in &family.n_turns {
+                    for &delta in &family.delta_rad {
+                        if (n, delta) != (cur.n_turns[k], cur.delta_rad[k]) {
+                            let proto = cur.with_series_turns(k, n, delta);
+                            self.cell(proto, family.split_dwell, family.split_steps)?;
+                        }
+                    }
+                }
+            }
+            if self.best_design() == Some(start) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Coordinate descent over the dwell of every position of the best design: position j's
+    /// dwell scaled by f (golden-section search on ln f within [¼, 4]), the other positions'
+    /// scaled to keep the total, every dwell ≥ [`MIN_DWELL_S`].
+    fn refine_position_dwells(&mut self, family: &PlanFamily) -> Result<(), PlanError> {
+        let Some((_, start, _, cfg)) = self.best else {
+            return Ok(());
+        };
+        let total = start.dwell_total_s();
+        let mut dw = [[0.0; MAX_POSITIONS]; 3];
+        for (k, row) in dw.iter_mut().enumerate().take(start.n_series()) {
+            for (i, x) in row.iter_mut().enumerate().take(start.positions(k)) {
+                *x = start.dwell_at(k, i);
+            }
+        }
+        let slots: Vec<(usize, usize)> = (0..start.n_series())
+            .flat_map(|k| (0..start.positions(k)).map(move |i| (k, i)))
+            .collect();
+        let scaled = |dw: &[[f64; MAX_POSITIONS]; 3], (k, i): (usize, usize), f: f64| {
+            let mut out = *dw;
+            let dj = dw[k][i];
+            let rest = (total - f * dj) / (total - dj);
+            for &(a, b) in &slots {
+                out[a][b] *= rest;
+            }
+            out[k][i] = f * dj;
+            out
+        };
+        for _ in 0..family.refine_rounds {
+            let before = self.best_design();
+            for &j in &slots {
+                let (k, i) = j;
+                let dj = dw[k][i];
+                let min_other = slots
+                    .iter()
+                    .filter(|&&s| s != j)
+                    .map(|&(a, b)| dw[a][b])
+                    .fold(f64::INFINITY, f64::min);
+                // f·dj ≥ MIN and (total − f·dj)/(total − dj)·min_other ≥ MIN.
+                let f_hi = (total - (total - dj) * MIN_DWELL_S / min_other) / dj;
+                let (lo, hi) = ((MIN_DWELL_S / dj).max(0.25).ln(), f_hi.min(4.0).ln());
+                if !(hi > lo) {
+                    continue;
+                }
+                let cur = dw;
+                golden_section(lo, hi, family.split_steps, &mut |lnf| {
+                    let d = start.with_position_dwells(scaled(&cur, j, lnf.exp()));
+                    self.eval(&d, &cfg)
+                })?;
+                if let Some(p) = self.best_design().and_then(|d| d.position_dwell_s) {
+                    dw = p;
+                }
+            }
+            if self.best_design() == before {
+                break;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -760,15 +1019,18 @@ pub fn plan(
     family.validate()?;
     base.validate()?;
     let c0 = initial_attitude(base)?;
-    let mut best: Option<(f64, ScheduleDesign, Bound, ProcedureConfig)> = None;
-    let mut evaluations = 0;
-    let mut skipped = 0;
-    let mut shortest = f64::INFINITY;
-    let mut consider = |v: f64, d: ScheduleDesign, b: Bound, cfg: &ProcedureConfig| {
-        if v.is_finite() && best.as_ref().is_none_or(|(bv, ..)| v < *bv) {
-            best = Some((v, d, b, *cfg));
-        }
+    let mut search = Search {
+        base,
+        model,
+        c0,
+        criterion,
+        budget_s,
+        best: None,
+        evaluations: 0,
+        skipped: 0,
+        shortest_s: f64::INFINITY,
     };
+    // The grid of cells with one n and δ in every series.
     for &series3 in &family.series3 {
         for &n_turns in &family.n_turns {
             for &delta_rad in &family.delta_rad {
@@ -781,53 +1043,21 @@ pub fn plan(
                         [MIN_DWELL_S; 3],
                         family.settle_s,
                     );
-                    let min_s = proto.duration_s(base);
-                    shortest = shortest.min(min_s);
-                    if min_s > budget_s {
-                        continue;
-                    }
-                    let cfg = plan_config(&proto.scenario(base), model)?;
-                    let cell = Cell {
-                        proto,
-                        dwell_total_s: budget_s - proto.overhead_s(base),
-                        cfg,
-                    };
-                    // Shares that keep every dwell ≥ MIN_DWELL_S.
-                    let p = (n_turns + 1) as f64;
-                    let others = (proto.n_series() - 1) as f64;
-                    let u_lo = p * MIN_DWELL_S / cell.dwell_total_s;
-                    let u_hi = 1.0 - p * others * MIN_DWELL_S / cell.dwell_total_s;
-                    let mut eval = |u: f64| -> Result<f64, PlanError> {
-                        let d = cell.design(u);
-                        let b = d.bound_with(base, &cell.cfg, &c0)?;
-                        evaluations += 1;
-                        let v = Prediction::new(b, &cell.cfg).criterion(&criterion);
-                        consider(v, d, b, &cell.cfg);
-                        Ok(if v.is_finite() { v } else { f64::INFINITY })
-                    };
-                    let u_eq = (1.0 / proto.n_series() as f64).clamp(u_lo, u_hi);
-                    match eval(u_eq) {
-                        // A cell beyond the bound's fixed-size path (more than
-                        // MAX_FIXED_POSITIONS positions) is outside the family it can judge.
-                        Err(PlanError::Procedure(ProcedureError::TooManyUnknowns { .. })) => {
-                            skipped += 1;
-                            continue;
-                        }
-                        r => {
-                            r?;
-                        }
-                    }
-                    if family.split_dwell && u_hi > u_lo {
-                        golden_section(u_lo, u_hi, family.split_steps, &mut eval)?;
-                    }
+                    search.cell(proto, family.split_dwell, family.split_steps)?;
                 }
             }
         }
     }
-    let Some((_, design, bound, cfg)) = best else {
+    if family.per_series_turns {
+        search.refine_series_turns(family)?;
+    }
+    if family.per_position_dwell {
+        search.refine_position_dwells(family)?;
+    }
+    let Some((_, design, bound, cfg)) = search.best else {
         return Err(PlanError::BudgetTooShort {
             budget_s,
-            shortest_s: shortest,
+            shortest_s: search.shortest_s,
         });
     };
     let paper = paper_at(base, model, budget_s, family.settle_s, &c0)?;
@@ -837,8 +1067,8 @@ pub fn plan(
         design,
         prediction: Prediction::new(bound, &cfg),
         paper,
-        evaluations,
-        skipped_cells: skipped,
+        evaluations: search.evaluations,
+        skipped_cells: search.skipped,
     })
 }
 
@@ -851,7 +1081,7 @@ fn paper_at(
     c0: &nalgebra::Matrix3<f64>,
 ) -> Result<Option<(ScheduleDesign, Prediction)>, PlanError> {
     let proto = ScheduleDesign::paper(1.0, settle_s);
-    let dwell = (budget_s - proto.overhead_s(base)) / (2.0 * (proto.n_turns + 1) as f64);
+    let dwell = (budget_s - proto.overhead_s(base)) / (2.0 * proto.positions(0) as f64);
     if dwell < MIN_DWELL_S {
         return Ok(None);
     }

@@ -40,7 +40,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use sins_core::pipeline::{check_position_counts, PipelineError};
-use sins_core::procedure::{PositionTag, ProcedureConfig, Series};
+use sins_core::procedure::{PositionTag, ProcedureConfig, Series, SeriesTurns};
 
 use crate::error::{in_range, non_negative, RigError};
 
@@ -448,21 +448,35 @@ impl Schedule {
     }
 
     /// δ, n and whether there is a series 3, as the procedure needs them: the turns of series
-    /// 1 about OZ give δ (the first one's angle) and n (their number).
+    /// 1 about OZ give δ (the first one's angle) and n (their number); those of series 2 about
+    /// OX and of series 3 about OZ give each series' own n and δ.
     pub fn procedure_shape(&self) -> ProcedureShape {
-        let mut turns1 = self.steps.iter().filter_map(|s| match *s {
-            Step::Turn {
-                angle_rad,
-                series: SeriesTag::ONE,
-                axis: PlatformAxis::Z,
-            } => Some(angle_rad),
-            _ => None,
+        let series_turns = [
+            (SeriesTag::ONE, PlatformAxis::Z),
+            (SeriesTag::TWO, PlatformAxis::X),
+            (SeriesTag::THREE, PlatformAxis::Z),
+        ]
+        .map(|(tag, ax)| {
+            let mut turns = self.steps.iter().filter_map(|s| match *s {
+                Step::Turn {
+                    angle_rad,
+                    series,
+                    axis,
+                } if series == tag && axis == ax => Some(angle_rad),
+                _ => None,
+            });
+            let delta_rad = turns.next()?;
+            Some(SeriesTurns {
+                n_turns: 1 + turns.count(),
+                delta_rad,
+            })
         });
-        let delta_rad = turns1.next();
+        let first = series_turns[0];
         ProcedureShape {
-            delta_rad,
-            n_turns: delta_rad.map_or(0, |_| 1 + turns1.count()),
+            delta_rad: first.map(|t| t.delta_rad),
+            n_turns: first.map_or(0, |t| t.n_turns),
             series3: self.steps.iter().any(|s| s.series() == SeriesTag::THREE),
+            series_turns,
         }
     }
 
@@ -511,16 +525,28 @@ pub struct ProcedureShape {
     pub n_turns: usize,
     /// Whether any step belongs to series 3.
     pub series3: bool,
+    /// The turns of series 1 (about OZ), 2 (about OX) and 3 (about OZ): their number and the
+    /// first one's angle; `None` for a series without turns about its axis.
+    pub series_turns: [Option<SeriesTurns>; 3],
 }
 
 impl ProcedureShape {
-    /// Sets δ and n (when the schedule gives them) and series 3 of `cfg`.
+    /// Sets δ and n (series 1's, when the schedule gives them), series 3, and the own turns
+    /// of series 2 and 3 where they differ from series 1's
+    /// ([`ProcedureConfig::series_turns`]) on `cfg`.
     pub fn apply_to(&self, cfg: &mut ProcedureConfig) {
         if let Some(d) = self.delta_rad {
             cfg.delta_rad = d;
             cfg.n_turns = self.n_turns;
         }
         cfg.series3 = self.series3;
+        let common = SeriesTurns {
+            n_turns: cfg.n_turns,
+            delta_rad: cfg.delta_rad,
+        };
+        cfg.series_turns = self
+            .series_turns
+            .map(|t| t.filter(|t| self.delta_rad.is_some() && *t != common));
     }
 }
 

@@ -56,7 +56,11 @@ pub struct PlanArgs {
     /// Turntable acceleration limit (deg/s²).
     #[arg(long, default_value_t = 10.0)]
     pub accel_deg_s2: f64,
-    /// Print JSON (schema `sins.plan/1`, `docs/schemas/sins.plan-1.schema.json`).
+    /// Plan with one n and δ for every series and one dwell per series (the grid and the
+    /// dwell split only, without the per-series and per-position descent).
+    #[arg(long)]
+    pub uniform: bool,
+    /// Print JSON (schema `sins.plan/2`, `docs/schemas/sins.plan-2.schema.json`).
     #[arg(long)]
     pub json: bool,
     /// Write the planned schedule (TOML; `sins simulate --schedule` runs it).
@@ -110,6 +114,9 @@ pub fn make_plan(args: &PlanArgs) -> Result<(Scenario, Plan, Option<Target>), Bo
     let sc = base_scenario(args)?;
     let mut family = PlanFamily::default();
     family.settle_s = args.settle_s;
+    if args.uniform {
+        family = family.uniform();
+    }
     let model = ProcedureConfig::default();
     match &args.target {
         Some(t) => {
@@ -153,18 +160,19 @@ pub fn run(args: &PlanArgs) -> Result<(), Box<dyn Error>> {
 }
 
 fn design_json(d: &ScheduleDesign, sc: &Scenario) -> serde_json::Value {
+    let k = d.n_series();
     json!({
-        "n_turns": d.n_turns,
-        "delta_deg": d.delta_rad / DEG,
-        "series": d.n_series(),
+        "n_turns": &d.n_turns[..k],
+        "delta_deg": d.delta_rad[..k].iter().map(|x| x / DEG).collect::<Vec<_>>(),
+        "series": k,
         "reposition_deg": d.reposition_rad / DEG,
-        "dwell_s": &d.dwell_s[..d.n_series()],
+        "dwell_s": (0..k).map(|s| d.series_dwells(s)).collect::<Vec<_>>(),
         "settle_s": d.settle_s,
         "duration_s": d.duration_s(sc),
     })
 }
 
-/// The `sins.plan/1` document.
+/// The `sins.plan/2` document.
 pub fn to_json(
     args: &PlanArgs,
     sc: &Scenario,
@@ -187,7 +195,7 @@ pub fn to_json(
         })
         .collect();
     json!({
-        "schema": "sins.plan/1",
+        "schema": "sins.plan/2",
         "imu": args.imu,
         "budget_s": p.budget_s,
         "criterion": p.criterion.name(),
@@ -206,17 +214,36 @@ pub fn to_json(
     })
 }
 
+/// One line per series: its turns and its dwells (one figure when they are equal).
 fn describe(d: &ScheduleDesign) -> String {
-    let dw = &d.dwell_s[..d.n_series()];
-    format!(
-        "{} series, n = {} turns of δ = {:.1}°, repositioning {:.0}° about OZ, dwell {} s per position{}",
+    let axis = ["OZ", "OX", "OZ"];
+    let mut out = format!(
+        "{} series, repositioning {:.0}° about OZ{}",
         d.n_series(),
-        d.n_turns,
-        d.delta_rad / DEG,
         d.reposition_rad / DEG,
-        dw.iter().map(|x| format!("{x:.1}")).collect::<Vec<_>>().join(" / "),
-        if d.settle_s > 0.0 { format!(", settling {} s", d.settle_s) } else { String::new() }
-    )
+        if d.settle_s > 0.0 {
+            format!(", settling {} s after every turn", d.settle_s)
+        } else {
+            String::new()
+        }
+    );
+    for k in 0..d.n_series() {
+        let dw = d.series_dwells(k);
+        let dwells = if dw.iter().all(|x| (x - dw[0]).abs() <= 1e-9 * dw[0]) {
+            format!("{:.1} s at each of {} positions", dw[0], dw.len())
+        } else {
+            let list: Vec<_> = dw.iter().map(|x| format!("{x:.1}")).collect();
+            format!("{} s", list.join(" / "))
+        };
+        out += &format!(
+            "\n         series {}: n = {} turns of δ = {:.1}° about {}, dwell {dwells}",
+            k + 1,
+            d.n_turns[k],
+            d.delta_rad[k] / DEG,
+            axis[k]
+        );
+    }
+    out
 }
 
 /// The plan as text.

@@ -7,4 +7,5 @@ mod calibrate_log;
 mod issue15;
 mod log_roundtrip;
 mod pipeline;
+mod plan_cli;
 mod plan_mc;

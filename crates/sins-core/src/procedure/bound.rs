@@ -11,7 +11,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{turn_matrix, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series};
+use super::{
+    turn_matrix, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
+    MAX_POSITIONS,
+};
 use crate::attitude::{exp_so3, log_so3};
 use crate::filters::{MeasuredTurn, PositionReading, TurnIntegrator};
 use crate::frame::LocalFrame;
@@ -35,6 +38,14 @@ pub struct Design {
     /// starts (settling) \[s\]: no reading, but the slowly varying noise terms decorrelate
     /// over it. Default 0.
     pub settle_s: f64,
+    /// The duration of a turn of series 1, 2 and 3 \[s\], when their angles differ
+    /// ([`ProcedureConfig::series_turns`], [`Design::with_series_turn_times`]); `None`:
+    /// [`Design::turn_s`] everywhere.
+    pub series_turn_s: Option<[f64; 3]>,
+    /// The averaged time at every position \[s\] (`[series][position]`), when the positions
+    /// of a series differ ([`Design::with_position_dwells`]); `None`: the series' dwell. Takes
+    /// precedence over [`Design::series_dwell_s`].
+    pub position_dwell_s: Option<[[f64; MAX_POSITIONS]; 3]>,
 }
 
 impl Design {
@@ -46,6 +57,8 @@ impl Design {
             turn_s,
             series_dwell_s: None,
             settle_s: 0.0,
+            series_turn_s: None,
+            position_dwell_s: None,
         }
     }
 
@@ -62,10 +75,37 @@ impl Design {
         self
     }
 
-    /// The dwell at the positions of `series` \[s\].
+    /// The same design with its own turn duration in each series \[s\] (series 1, 2, 3).
+    pub fn with_series_turn_times(mut self, turn_s: [f64; 3]) -> Self {
+        self.series_turn_s = Some(turn_s);
+        self
+    }
+
+    /// The same design with its own dwell at every position \[s\] (`[series][position]`;
+    /// the entries beyond a series' n + 1 positions are unused).
+    pub fn with_position_dwells(mut self, dwell_s: [[f64; MAX_POSITIONS]; 3]) -> Self {
+        self.position_dwell_s = Some(dwell_s);
+        self
+    }
+
+    /// The dwell at the positions of `series` \[s\] (without per-position dwells).
     pub fn dwell_of(&self, series: Series) -> f64 {
         self.series_dwell_s
             .map_or(self.dwell_s, |d| d[series.index()])
+    }
+
+    /// The dwell at position `tag` \[s\].
+    pub fn dwell_at(&self, tag: PositionTag) -> f64 {
+        match self.position_dwell_s {
+            Some(d) if tag.index < MAX_POSITIONS => d[tag.series.index()][tag.index],
+            _ => self.dwell_of(tag.series),
+        }
+    }
+
+    /// The duration of a turn of `series` \[s\].
+    pub fn turn_s_of(&self, series: Series) -> f64 {
+        self.series_turn_s
+            .map_or(self.turn_s, |t| t[series.index()])
     }
 }
 
@@ -125,6 +165,11 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
             return Err(bad("design.series_dwell_s", x));
         }
     }
+    if let Some(t) = design.series_turn_s {
+        if let Some(&x) = t.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+            return Err(bad("design.series_turn_s", x));
+        }
+    }
     if !(design.settle_s.is_finite() && design.settle_s >= 0.0) {
         return Err(bad("design.settle_s", design.settle_s));
     }
@@ -150,9 +195,10 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
         &[Series::One, Series::Two]
     };
     for &s in series {
-        for i in 0..=cfg.n_turns {
+        let turns = cfg.turns_in(s);
+        for i in 0..=turns.n_turns {
             let (axis, angle) = if i > 0 {
-                (s.turn_axis(), cfg.delta_rad)
+                (s.turn_axis(), turns.delta_rad)
             } else if !first {
                 match cfg.reposition[s.index() - 1] {
                     Some(r) => (r.axis, r.angle_rad),
@@ -164,8 +210,9 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
             let mut turn = None;
             if !first {
                 let step = q * turn_matrix(axis, angle) * q.transpose();
-                let turn_s = if i > 0 || cfg.delta_rad == 0.0 {
-                    design.turn_s
+                // A repositioning turn takes the common turn's time scaled by its angle.
+                let turn_s = if i > 0 {
+                    design.turn_s_of(s)
                 } else {
                     design.turn_s * (angle / cfg.delta_rad).abs().max(1e-3)
                 };
@@ -177,7 +224,10 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
                 t += turn_s + design.settle_s;
             }
             first = false;
-            let dwell_s = design.dwell_of(s);
+            let dwell_s = design.dwell_at(PositionTag::new(s, i));
+            if !(dwell_s.is_finite() && dwell_s > 0.0) {
+                return Err(bad("design.position_dwell_s", dwell_s));
+            }
             let r = PositionReading {
                 t_start_s: t,
                 t_end_s: t + dwell_s,
@@ -214,9 +264,10 @@ mod tests {
         let mut y = Vec::new();
         let mut eps = 36;
         for s in [Series::One, Series::Two] {
-            for i in 0..=cfg.n_turns {
+            let turns = cfg.turns_in(s);
+            for i in 0..=turns.n_turns {
                 let (axis, angle) = if i > 0 {
-                    (s.turn_axis(), cfg.delta_rad)
+                    (s.turn_axis(), turns.delta_rad)
                 } else if s == Series::Two {
                     (2, core::f64::consts::PI)
                 } else {
@@ -269,6 +320,134 @@ mod tests {
         }
     }
 
+    /// The σ of `b` against the inverse Fisher information assembled from the numerically
+    /// differentiated, independent forward model, with the priors of the test and white
+    /// noise over each position's dwell (`dwells`, in feeding order).
+    #[allow(clippy::too_many_arguments)]
+    fn check_against_fisher(
+        cfg: &ProcedureConfig,
+        c0: &Matrix3<f64>,
+        b: &Bound,
+        dwells: &[f64],
+        (arw, vrw): (f64, f64),
+        (sbg, sba, ssa, ssg, smis, sturn): (f64, f64, f64, f64, f64, f64),
+    ) -> Result<(), TestCaseError> {
+        // φ₀ 3, b_g 3, b_a 3, k_a 9, k_g 9, one error per turn (repositioning included).
+        let turns = cfg.turns_in(Series::One).n_turns + cfg.turns_in(Series::Two).n_turns + 1;
+        let n = 36 + turns;
+        let mut sig = std::vec![0.0; n];
+        for s in &mut sig[3..6] {
+            *s = sbg;
+        }
+        for s in &mut sig[6..9] {
+            *s = sba;
+        }
+        for i in 0..9 {
+            sig[9 + i] = if i % 4 == 0 { ssa } else { smis };
+            sig[18 + i] = if i % 4 == 0 { ssg } else { smis };
+        }
+        for s in sig.iter_mut().skip(36) {
+            *s = sturn;
+        }
+        // Numerical Jacobian (central differences) of readings and heading.
+        let th0 = std::vec![0.0; n];
+        let (y0, _) = forward(cfg, c0, &th0);
+        let m = y0.len();
+        prop_assert_eq!(m, 6 * dwells.len());
+        let mut j = DMatrix::<f64>::zeros(m, n);
+        let mut gh = DMatrix::<f64>::zeros(1, n);
+        for k in 0..n {
+            let step = if k < 3 {
+                1e-6
+            } else {
+                1e-3 * sig[k].max(1e-12)
+            };
+            let (mut tp, mut tm) = (th0.clone(), th0.clone());
+            tp[k] += step;
+            tm[k] -= step;
+            let (yp, hp) = forward(cfg, c0, &tp);
+            let (ym, hm) = forward(cfg, c0, &tm);
+            for r in 0..m {
+                j[(r, k)] = (yp[r] - ym[r]) / (2.0 * step);
+            }
+            gh[(0, k)] = crate::attitude::wrap_pi(hp - hm) / (2.0 * step);
+        }
+        // Weights: white noise over the dwell and the floors (as the model's rows).
+        let mut fisher = DMatrix::<f64>::zeros(n, n);
+        for r in 0..m {
+            let gyro = r % 6 < 3;
+            let (d, fl) = if gyro {
+                (arw, cfg.gyro_floor_rad_s)
+            } else {
+                (vrw, cfg.accel_floor_m_s2)
+            };
+            let w = 1.0 / (d * d / dwells[r / 6] + fl * fl);
+            let jr = j.row(r);
+            fisher += jr.transpose() * jr * w;
+        }
+        for k in 3..n {
+            fisher[(k, k)] += 1.0 / (sig[k] * sig[k]);
+        }
+        let p = fisher.try_inverse().unwrap();
+        let sh = (&gh * &p * gh.transpose())[(0, 0)].sqrt();
+        prop_assert!(
+            (b.euler_std.heading_rad / sh - 1.0).abs() < 2e-3,
+            "heading {} vs {}",
+            b.euler_std.heading_rad,
+            sh
+        );
+        for i in 0..3 {
+            let s = p[(3 + i, 3 + i)].sqrt();
+            prop_assert!(
+                (b.gyro_bias_rad_s[i] / s - 1.0).abs() < 2e-3,
+                "gyro {i}: {} vs {}",
+                b.gyro_bias_rad_s[i],
+                s
+            );
+            let s = p[(6 + i, 6 + i)].sqrt();
+            prop_assert!(
+                (b.accel_bias_m_s2[i] / s - 1.0).abs() < 2e-3,
+                "accel {i}: {} vs {}",
+                b.accel_bias_m_s2[i],
+                s
+            );
+            let s = p[(9 + 4 * i, 9 + 4 * i)].sqrt();
+            prop_assert!(
+                (b.accel_scale[i] / s - 1.0).abs() < 2e-3,
+                "accel scale {i}: {} vs {}",
+                b.accel_scale[i],
+                s
+            );
+        }
+        Ok(())
+    }
+
+    /// The test's IMU: white noise (ARW, VRW) and the priors (b_g, b_a, k_a, k_g, δ, turn).
+    const NOISE: (f64, f64) = (0.002 * DEG / 60.0, 5e-6 * G0);
+    const PRIORS: (f64, f64, f64, f64, f64, f64) =
+        (0.01 * DEG_PER_HOUR, 25e-6 * G0, 20e-6, 5e-6, 10e-6, 1e-4);
+
+    fn test_config(lat_deg: f64) -> ProcedureConfig {
+        let (arw, vrw) = NOISE;
+        let (sbg, sba, ssa, ssg, smis, sturn) = PRIORS;
+        let mut cfg = ProcedureConfig {
+            site: crate::frame::Site::new(lat_deg * DEG, 0.0).unwrap(),
+            ..Default::default()
+        };
+        let mut pr = Priors::none();
+        pr.gyro_bias_rad_s = Some(sbg);
+        pr.accel_bias_m_s2 = Some(sba);
+        pr.accel_scale = Some(ssa);
+        pr.gyro_scale = Some(ssg);
+        pr.gyro_misalignment_rad = Some(smis);
+        pr.accel_misalignment_rad = Some(smis);
+        pr.table = Some(TablePrior::new(sturn, 0.0, 0.0));
+        cfg.priors = pr;
+        cfg.noise.gyro = TriadNoise::white(arw);
+        cfg.noise.accel = TriadNoise::white(vrw);
+        cfg
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(8))]
         /// The bound equals the inverse Fisher information assembled from a numerically
@@ -279,73 +458,96 @@ mod tests {
             heading0 in -100.0f64..-80.0,
             dwell in 30.0f64..300.0,
         ) {
-            let (arw, vrw) = (0.002 * DEG / 60.0, 5e-6 * G0);
-            let (sbg, sba, ssa, ssg, smis, sturn) = (0.01 * DEG_PER_HOUR, 25e-6 * G0, 20e-6, 5e-6, 10e-6, 1e-4);
-            let mut cfg = ProcedureConfig {
-                site: crate::frame::Site::new(lat * DEG, 0.0).unwrap(),
-                ..Default::default()
-            };
-            let mut pr = Priors::none();
-            pr.gyro_bias_rad_s = Some(sbg);
-            pr.accel_bias_m_s2 = Some(sba);
-            pr.accel_scale = Some(ssa);
-            pr.gyro_scale = Some(ssg);
-            pr.gyro_misalignment_rad = Some(smis);
-            pr.accel_misalignment_rad = Some(smis);
-            pr.table = Some(TablePrior::new(sturn, 0.0, 0.0));
-            cfg.priors = pr;
-            cfg.noise.gyro = TriadNoise::white(arw);
-            cfg.noise.accel = TriadNoise::white(vrw);
+            let cfg = test_config(lat);
             let c0 = Attitude::from_euler(LocalFrame::Onhe, crate::attitude::Euler::new(heading0 * DEG, 0.2 * DEG, -0.1 * DEG)).dcm();
             let b = cramer_rao_bound(&cfg, &Design::new(c0, dwell, 3.0)).unwrap();
-
-            // Prior σ of every parameter (φ₀ flat).
-            let n = 45;
-            let mut sig = std::vec![0.0; n];
-            for i in 3..6 { sig[i] = sbg; }
-            for i in 6..9 { sig[i] = sba; }
-            for i in 0..9 {
-                sig[9 + i] = if i % 4 == 0 { ssa } else { smis };
-                sig[18 + i] = if i % 4 == 0 { ssg } else { smis };
-            }
-            for s in sig.iter_mut().skip(36) { *s = sturn; }
-            // Numerical Jacobian (central differences) of readings and heading.
-            let th0 = std::vec![0.0; n];
-            let (y0, _) = forward(&cfg, &c0, &th0);
-            let m = y0.len();
-            let mut j = DMatrix::<f64>::zeros(m, n);
-            let mut gh = DMatrix::<f64>::zeros(1, n);
-            for k in 0..n {
-                let step = if k < 3 { 1e-6 } else { 1e-3 * sig[k].max(1e-12) };
-                let (mut tp, mut tm) = (th0.clone(), th0.clone());
-                tp[k] += step;
-                tm[k] -= step;
-                let (yp, hp) = forward(&cfg, &c0, &tp);
-                let (ym, hm) = forward(&cfg, &c0, &tm);
-                for r in 0..m { j[(r, k)] = (yp[r] - ym[r]) / (2.0 * step); }
-                gh[(0, k)] = crate::attitude::wrap_pi(hp - hm) / (2.0 * step);
-            }
-            // Weights: white noise over the dwell and the floors (as the model's rows).
-            let mut fisher = DMatrix::<f64>::zeros(n, n);
-            for r in 0..m {
-                let gyro = r % 6 < 3;
-                let (d, fl) = if gyro { (arw, cfg.gyro_floor_rad_s) } else { (vrw, cfg.accel_floor_m_s2) };
-                let w = 1.0 / (d * d / dwell + fl * fl);
-                let jr = j.row(r);
-                fisher += jr.transpose() * jr * w;
-            }
-            for k in 3..n { fisher[(k, k)] += 1.0 / (sig[k] * sig[k]); }
-            let p = fisher.try_inverse().unwrap();
-            let sh = (&gh * &p * gh.transpose())[(0, 0)].sqrt();
-            prop_assert!((b.euler_std.heading_rad / sh - 1.0).abs() < 2e-3, "heading {} vs {}", b.euler_std.heading_rad, sh);
-            for i in 0..3 {
-                let s = p[(3 + i, 3 + i)].sqrt();
-                prop_assert!((b.gyro_bias_rad_s[i] / s - 1.0).abs() < 2e-3, "gyro {i}: {} vs {}", b.gyro_bias_rad_s[i], s);
-                let s = p[(6 + i, 6 + i)].sqrt();
-                prop_assert!((b.accel_bias_m_s2[i] / s - 1.0).abs() < 2e-3, "accel {i}: {} vs {}", b.accel_bias_m_s2[i], s);
-                let s = p[(9 + 4 * i, 9 + 4 * i)].sqrt();
-                prop_assert!((b.accel_scale[i] / s - 1.0).abs() < 2e-3, "accel scale {i}: {} vs {}", b.accel_scale[i], s);
-            }
+            let dwells = std::vec![dwell; 2 * (cfg.n_turns + 1)];
+            check_against_fisher(&cfg, &c0, &b, &dwells, NOISE, PRIORS)?;
         }
+
+        /// The same with each series' own n and δ and each position's own dwell (what the
+        /// planner's stages 2 and 3 design).
+        #[test]
+        fn bound_with_own_turns_and_dwells_is_the_inverse_fisher_information(
+            lat in 20.0f64..70.0,
+            n1 in 1usize..=6,
+            n2 in 1usize..=5,
+            d1 in prop_oneof![Just(core::f64::consts::FRAC_PI_8), Just(core::f64::consts::FRAC_PI_2), 0.3f64..2.0],
+            d2 in prop_oneof![Just(core::f64::consts::FRAC_PI_4), 0.3f64..2.0],
+            dwell_seed in proptest::collection::vec(20.0f64..400.0, 13),
+        ) {
+            let mut cfg = test_config(lat);
+            cfg.model = super::super::ObservationModel::Joint;
+            cfg.n_turns = n1;
+            cfg.delta_rad = d1;
+            cfg.series_turns[1] = Some(super::super::SeriesTurns { n_turns: n2, delta_rad: d2 });
+            let c0 = Attitude::from_euler(LocalFrame::Onhe, crate::attitude::Euler::new(-95.0 * DEG, 0.2 * DEG, -0.1 * DEG)).dcm();
+            let mut pd = [[0.0; MAX_POSITIONS]; 3];
+            let mut dwells = std::vec::Vec::new();
+            let mut it = dwell_seed.iter();
+            for (k, n) in [n1, n2].into_iter().enumerate() {
+                for slot in pd[k].iter_mut().take(n + 1) {
+                    *slot = *it.next().unwrap();
+                    dwells.push(*slot);
+                }
+            }
+            let d = Design::new(c0, 60.0, 3.0).with_series_turn_times([3.0, 5.0, 3.0]).with_position_dwells(pd);
+            let b = cramer_rao_bound(&cfg, &d).unwrap();
+            check_against_fisher(&cfg, &c0, &b, &dwells, NOISE, PRIORS)?;
+        }
+    }
+
+    /// Own turns equal to the common ones and per-position dwells equal to the series' dwell
+    /// change nothing; the `Paper` and `Consistent` models refuse series of other shapes.
+    #[test]
+    fn own_turns_and_dwells_equal_to_the_common_change_nothing() {
+        let cfg = test_config(50.0);
+        let c0 = Attitude::from_euler(
+            LocalFrame::Onhe,
+            crate::attitude::Euler::new(-90.0 * DEG, 0.0, 0.0),
+        )
+        .dcm();
+        let d = Design::new(c0, 60.0, 3.0).with_series_dwells([60.0, 90.0, 60.0]);
+        let b = cramer_rao_bound(&cfg, &d).unwrap();
+        let mut same = cfg;
+        same.series_turns = [Some(super::super::SeriesTurns {
+            n_turns: cfg.n_turns,
+            delta_rad: cfg.delta_rad,
+        }); 3];
+        assert!(same.uniform_turns());
+        let mut pd = [[60.0; MAX_POSITIONS]; 3];
+        pd[1] = [90.0; MAX_POSITIONS];
+        let d2 = d.with_position_dwells(pd).with_series_turn_times([3.0; 3]);
+        assert_eq!(cramer_rao_bound(&same, &d2).unwrap(), b);
+        let mut other = cfg;
+        other.series_turns[1] = Some(super::super::SeriesTurns {
+            n_turns: 3,
+            delta_rad: 0.5,
+        });
+        assert!(!other.uniform_turns());
+        for m in [
+            super::super::ObservationModel::Paper,
+            super::super::ObservationModel::Consistent,
+        ] {
+            other.model = m;
+            assert!(matches!(
+                other.validate(),
+                Err(ProcedureError::InvalidConfig { what, .. }) if what.starts_with("series_turns")
+            ));
+        }
+        other.model = super::super::ObservationModel::Joint;
+        assert!(other.validate().is_ok());
+        // Series 3 off: its own turns do not matter.
+        let mut s3 = cfg;
+        s3.model = super::super::ObservationModel::Paper;
+        s3.series_turns[2] = Some(super::super::SeriesTurns {
+            n_turns: 2,
+            delta_rad: 0.5,
+        });
+        assert!(s3.validate().is_ok());
+        let mut pd_bad = pd;
+        pd_bad[0][2] = -1.0;
+        assert!(cramer_rao_bound(&cfg, &d.with_position_dwells(pd_bad)).is_err());
+        assert!(cramer_rao_bound(&cfg, &d.with_series_turn_times([3.0, f64::NAN, 3.0])).is_err());
     }
 }

@@ -231,14 +231,15 @@ pub(crate) fn build<'a>(
     let mut np = 0;
     for s in p.series_run() {
         let d = &p.data[s.index()];
-        for i in 0..=cfg.n_turns {
+        let turns = cfg.turns_in(s);
+        for i in 0..=turns.n_turns {
             let tag = PositionTag::new(s, i);
             let measured = match (cfg.turns, d.turns[i].as_ref()) {
                 (TurnSource::Measured, Some(t)) if np > 0 => Some(t),
                 _ => None,
             };
             let commanded = if i > 0 {
-                Some((s.turn_axis(), cfg.delta_rad))
+                Some((s.turn_axis(), turns.delta_rad))
             } else if np > 0 {
                 cfg.reposition[s.index() - 1].map(|r| (r.axis, r.angle_rad))
             } else {
@@ -256,7 +257,7 @@ pub(crate) fn build<'a>(
             } else if i > 0 {
                 Link::Commanded {
                     axis: s.turn_axis(),
-                    angle_rad: cfg.delta_rad,
+                    angle_rad: turns.delta_rad,
                     col: None,
                 }
             } else {
@@ -1052,6 +1053,8 @@ pub(crate) struct JointSolution {
     pub std: [f64; N_SLOTS],
     pub observable: [bool; N_SLOTS],
     pub estimated: [bool; N_SLOTS],
+    /// Whether the slot has a datasheet (not flat) prior.
+    pub proper_prior: [bool; N_SLOTS],
     /// Attitude at position 0 of each series.
     pub c_series0: [Matrix3<f64>; 3],
     /// Residual RMS per series (gyro rad/s, accel m/s²).
@@ -1323,6 +1326,7 @@ fn solve_problem(
     let mut std = [0.0; N_SLOTS];
     let mut observable = [false; N_SLOTS];
     let mut estimated = [false; N_SLOTS];
+    let mut proper_prior = [false; N_SLOTS];
     // A_last (scaled, global) and the chain's last attitude at the solution.
     let mut a_last = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut c_last = nom.c0;
@@ -1368,6 +1372,7 @@ fn solve_problem(
             // expected size): posterior variance below half the reference variance.
             let reference = if l.flat[c] { 1.0 } else { 1.0 / l.info[c] };
             observable[slot] = pd < 0.5 * reference;
+            proper_prior[slot] = !l.flat[c];
         }
     }
     let mut residual_rms = [(0.0, 0.0); 3];
@@ -1383,6 +1388,7 @@ fn solve_problem(
         std,
         observable,
         estimated,
+        proper_prior,
         c_series0,
         residual_rms,
         unknowns: k,
@@ -1719,11 +1725,15 @@ fn output(p: &Procedure, s: &JointSolution) -> (super::SolveOutput, JointExtra) 
     let est = |slot: usize| -> Estimate {
         if !s.estimated[slot] {
             Estimate::NOT_ESTIMATED
-        } else if s.observable[slot] {
+        } else if s.observable[slot] || s.proper_prior[slot] {
+            // With a datasheet prior the posterior mean is never worse than the prior's (its
+            // error has the posterior σ reported): withholding it when the data add little
+            // would leave the prior's σ while σ says less. `observable` still tells whether
+            // the data dominate.
             Estimate {
                 value: Some(s.value[slot]),
                 std_dev: s.std[slot],
-                observable: true,
+                observable: s.observable[slot],
             }
         } else {
             Estimate {
@@ -1771,7 +1781,7 @@ fn output(p: &Procedure, s: &JointSolution) -> (super::SolveOutput, JointExtra) 
             .unwrap_or(s.c_series0[k]);
         series[k] = Some(SeriesDiagnostics {
             series: sr,
-            positions: p.cfg.n_turns + 1,
+            positions: p.cfg.turns_in(sr).n_turns + 1,
             rank: s.unknowns,
             unknowns: s.unknowns,
             condition_number: s.condition_number,
@@ -1848,9 +1858,10 @@ mod tests {
             if series == Series::Two {
                 c = turn_matrix(2, core::f64::consts::PI) * c;
             }
-            for i in 0..=cfg.n_turns {
+            let turns = cfg.turns_in(series);
+            for i in 0..=turns.n_turns {
                 if i > 0 {
-                    c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+                    c = turn_matrix(series.turn_axis(), turns.delta_rad) * c;
                 }
                 let f =
                     (Matrix3::identity() + Matrix3::from_diagonal(&scale_a)) * (c * g_n) + bias_a;
@@ -1885,6 +1896,79 @@ mod tests {
         assert!(err.angle_rad() < 1e-8 * ARCMIN, "{:?}", err);
         let b = cal.crlb.unwrap();
         assert!(b.euler_std.heading_rad > 0.0);
+    }
+
+    /// A parameter with a datasheet prior that the data barely inform keeps its posterior
+    /// mean (never worse than the prior's) and says `observable: false`; one without a prior
+    /// that the data cannot determine has no value.
+    #[test]
+    fn weakly_informed_prior_parameter_keeps_its_value() {
+        let mut cfg = ProcedureConfig::default();
+        let mut pr = crate::procedure::Priors::none();
+        pr.gyro_bias_rad_s = Some(0.01 * DEG_PER_HOUR);
+        pr.gyro_scale = Some(1e-5);
+        cfg.priors = pr;
+        cfg.gyro_floor_rad_s = 1.0 * DEG_PER_HOUR; // readings 100× noisier than the prior
+        let mut p = Procedure::new(cfg).unwrap();
+        let _ = feed_paper(&mut p, Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        let cal = p.finish().unwrap();
+        for e in cal.gyro_bias_rad_s {
+            assert!(!e.observable);
+            assert!(e.value.is_some());
+            assert!(e.std_dev <= 0.01 * DEG_PER_HOUR * (1.0 + 1e-9) && e.std_dev > 0.0);
+        }
+    }
+
+    /// Series of their own n and δ (3 turns of 90° about OZ, 5 of 30° about OX): the joint
+    /// model is exact on noise-free readings, and the procedure expects each series' own
+    /// number of positions.
+    #[test]
+    fn noise_free_own_series_turns_are_exact() {
+        let mut cfg = ProcedureConfig {
+            n_turns: 3,
+            delta_rad: core::f64::consts::FRAC_PI_2,
+            ..Default::default()
+        };
+        cfg.series_turns[1] = Some(crate::procedure::SeriesTurns {
+            n_turns: 5,
+            delta_rad: core::f64::consts::FRAC_PI_6,
+        });
+        let mut p = Procedure::new(cfg).unwrap();
+        let bw = Vector3::new(0.01, -0.02, 0.015) * DEG_PER_HOUR;
+        let ba = Vector3::new(2e-4, -1e-4, -2e-4) * G0;
+        let sa = Vector3::new(1e-5, -2e-5, 1e-5);
+        let c = feed_paper(&mut p, bw, ba, sa);
+        assert_eq!(p.expected(), None);
+        let cal = p.finish().unwrap();
+        let truth = Attitude::from_dcm(LocalFrame::Onhe, c).unwrap();
+        assert!(cal.attitude.error_to(&truth).angle_rad() < 1e-8 * ARCMIN);
+        for j in 0..3 {
+            let e = cal.gyro_bias_rad_s[j].value.unwrap() - bw[j];
+            assert!(e.abs() < 1e-9 * DEG_PER_HOUR, "gyro {j}: {e}");
+            let e = cal.accel_bias_m_s2[j].value.unwrap() - ba[j];
+            assert!(e.abs() < 1e-9 * G0, "accel {j}: {e}");
+        }
+        let s = cal.series[1].unwrap();
+        assert_eq!(s.positions, 6);
+        assert_eq!(cal.series[0].unwrap().positions, 4);
+        // Fed as the common shape, series 2 runs out of order at its fifth position.
+        let mut q = Procedure::new(ProcedureConfig {
+            series_turns: [None; 3],
+            turn_check_rtol: None,
+            ..cfg
+        })
+        .unwrap();
+        let r = PositionReading::from_means(Vector3::zeros(), Vector3::new(0.0, 0.0, 9.8), 1.0);
+        for i in 0..=3 {
+            q.feed(PositionTag::new(Series::One, i), &r).unwrap();
+        }
+        for i in 0..=3 {
+            q.feed(PositionTag::new(Series::Two, i), &r).unwrap();
+        }
+        assert!(matches!(
+            q.feed(PositionTag::new(Series::Two, 4), &r),
+            Err(ProcedureError::OutOfOrder { .. })
+        ));
     }
 
     /// A small deterministic normal generator (xorshift64* + Box–Muller) for the tests.

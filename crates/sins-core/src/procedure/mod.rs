@@ -220,6 +220,16 @@ pub struct Reposition {
     pub angle_rad: f64,
 }
 
+/// The turns of one series: their number and angle ([`ProcedureConfig::series_turns`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SeriesTurns {
+    /// Turns in the series n (1..=[`MAX_TURNS`]); the series has n + 1 positions.
+    pub n_turns: usize,
+    /// Angle δ of every turn of the series about its axis \[rad\].
+    pub delta_rad: f64,
+}
+
 /// The expected size of each unknown: the unit in which it is solved for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -293,10 +303,18 @@ pub struct ProcedureConfig {
     pub site: Site,
     /// The observation model.
     pub model: ObservationModel,
-    /// Turn angle δ of every turn \[rad\]. Default π/8.
+    /// Turn angle δ of every turn \[rad\] (of the series without their own in
+    /// [`series_turns`](Self::series_turns)). Default π/8.
     pub delta_rad: f64,
-    /// Turns per series n (1..=[`MAX_TURNS`]). Default 4.
+    /// Turns per series n (1..=[`MAX_TURNS`]; of the series without their own). Default 4.
     pub n_turns: usize,
+    /// The turns of series 1, 2 and 3 where they differ from the common
+    /// [`n_turns`](Self::n_turns) and [`delta_rad`](Self::delta_rad) (`None`: the common ones;
+    /// [`ProcedureConfig::turns_in`] reads them). Only the `Joint` model and the bound take
+    /// series of different shapes: the `Paper` and `Consistent` models' equations (13) are
+    /// written for one δ and n, and [`validate`](Self::validate) refuses them anything else.
+    /// Default `[None; 3]`.
+    pub series_turns: [Option<SeriesTurns>; 3],
     /// Mount matrix Q, platform → sensor: `x_s = Q x_p`. Default identity.
     pub q_sensor_from_platform: Matrix3<f64>,
     /// Whether series 3 is run. Default `false` (the paper's two series).
@@ -371,6 +389,7 @@ impl Default for ProcedureConfig {
             model: ObservationModel::default(),
             delta_rad: core::f64::consts::FRAC_PI_8,
             n_turns: 4,
+            series_turns: [None; 3],
             q_sensor_from_platform: Matrix3::identity(),
             series3: false,
             turns: TurnSource::Commanded,
@@ -406,6 +425,29 @@ impl Default for ProcedureConfig {
 }
 
 impl ProcedureConfig {
+    /// The turns of `series`: its own ([`series_turns`](Self::series_turns)) or the common n
+    /// and δ.
+    #[inline]
+    pub fn turns_in(&self, series: Series) -> SeriesTurns {
+        self.series_turns[series.index()].unwrap_or(SeriesTurns {
+            n_turns: self.n_turns,
+            delta_rad: self.delta_rad,
+        })
+    }
+
+    /// Whether every series run has the common n and δ (the shape the `Paper` and
+    /// `Consistent` models need).
+    pub fn uniform_turns(&self) -> bool {
+        let common = SeriesTurns {
+            n_turns: self.n_turns,
+            delta_rad: self.delta_rad,
+        };
+        let run = if self.series3 { 3 } else { 2 };
+        [Series::One, Series::Two, Series::Three][..run]
+            .iter()
+            .all(|s| self.turns_in(*s) == common)
+    }
+
     /// Checks every option: the error names the first field out of range
     /// ([`ProcedureError::InvalidConfig`]). [`Procedure::new`] calls it.
     pub fn validate(&self) -> Result<(), ProcedureError> {
@@ -419,6 +461,24 @@ impl ProcedureConfig {
         }
         if cfg.n_turns == 0 || cfg.n_turns > MAX_TURNS {
             return bad("n_turns", cfg.n_turns as f64);
+        }
+        for t in cfg.series_turns.iter().flatten() {
+            if !(t.delta_rad.is_finite()
+                && t.delta_rad.abs() > 1e-6
+                && t.delta_rad.abs() < core::f64::consts::PI)
+            {
+                return bad("series_turns.delta_rad", t.delta_rad);
+            }
+            if t.n_turns == 0 || t.n_turns > MAX_TURNS {
+                return bad("series_turns.n_turns", t.n_turns as f64);
+            }
+        }
+        if cfg.model != ObservationModel::Joint && !cfg.uniform_turns() {
+            return bad(
+                "series_turns (the Paper and Consistent models take one n and δ for every \
+                 series; the Joint model takes series of different shapes)",
+                f64::NAN,
+            );
         }
         let q = cfg.q_sensor_from_platform;
         if !q.iter().all(|x| x.is_finite()) {
@@ -671,12 +731,15 @@ impl core::error::Error for ProcedureError {}
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Estimate {
-    /// The estimate (SI); `None` when the data cannot determine it.
+    /// The estimate (SI); `None` when the data cannot determine it and no datasheet prior
+    /// does (the `Joint` model with a prior always gives its posterior mean, which is never
+    /// worse than the prior's).
     pub value: Option<f64>,
     /// Its standard deviation (SI) from the standard errors of the readings (with the floors of
-    /// [`ProcedureConfig`]); infinite when unobservable.
+    /// [`ProcedureConfig`]) and the prior; infinite when unobservable without a prior.
     pub std_dev: f64,
-    /// Whether the data determine it.
+    /// Whether the data determine it (`Joint` model: its posterior variance is below half
+    /// its prior's, or below its expected size squared without a prior).
     pub observable: bool,
 }
 
@@ -979,6 +1042,7 @@ impl Procedure {
             return Err(ProcedureError::MissingTurn { position: tag });
         }
         let k = tag.series.index();
+        let turns = self.cfg.turns_in(tag.series);
         let mut deviation = 0.0;
         if tag.index > 0 {
             if let Some(rtol) = self.cfg.turn_check_rtol {
@@ -988,11 +1052,11 @@ impl Procedure {
                     None => self.measured_turn(tag.series, prev, reading),
                 };
                 if let Some(measured) = measured {
-                    deviation = (measured - self.cfg.delta_rad).abs();
-                    if deviation > rtol * self.cfg.delta_rad.abs() {
+                    deviation = (measured - turns.delta_rad).abs();
+                    if deviation > rtol * turns.delta_rad.abs() {
                         return Err(ProcedureError::TurnNotDetected {
                             position: tag,
-                            expected_rad: self.cfg.delta_rad,
+                            expected_rad: turns.delta_rad,
                             measured_rad: measured,
                         });
                     }
@@ -1010,7 +1074,7 @@ impl Procedure {
             None
         };
         d.fed = tag.index + 1;
-        self.next = if tag.index < self.cfg.n_turns {
+        self.next = if tag.index < turns.n_turns {
             Some(PositionTag::new(tag.series, tag.index + 1))
         } else {
             match tag.series {
@@ -1075,7 +1139,7 @@ impl Procedure {
         }
         // 1σ of the angle from the standard errors; too noisy to judge δ → no verdict.
         let sigma = math::sqrt((ea.norm_squared()) / (na * na) + eb.norm_squared() / (nb * nb));
-        if sigma > 0.1 * self.cfg.delta_rad.abs() {
+        if sigma > 0.1 * self.cfg.turns_in(series).delta_rad.abs() {
             return None;
         }
         // Passive turn by +δ: the fixed vector appears to turn by −δ in platform (sensor) axes.
@@ -1152,8 +1216,9 @@ impl Procedure {
         extra: joint::JointExtra,
     ) -> Result<Calibration, ProcedureError> {
         let last = self.series_run().last().unwrap_or(Series::Two);
-        let tag = PositionTag::new(last, self.cfg.n_turns);
-        let r = self.reading(last, self.cfg.n_turns);
+        let n_last = self.cfg.turns_in(last).n_turns;
+        let tag = PositionTag::new(last, n_last);
+        let r = self.reading(last, n_last);
         let frame = self.cfg.output_frame;
         let attitude =
             Attitude::from_dcm_unchecked(LocalFrame::Onhe, extra.attitude).in_frame(frame);
@@ -1229,11 +1294,12 @@ impl Procedure {
         gyro_bias_rad_s: &Vector3<f64>,
     ) -> ([Matrix3<f64>; MAX_POSITIONS], [Matrix3<f64>; MAX_POSITIONS]) {
         let q = self.cfg.q_sensor_from_platform;
-        let step = q * turn_matrix(series.turn_axis(), self.cfg.delta_rad) * q.transpose();
+        let turns = self.cfg.turns_in(series);
+        let step = q * turn_matrix(series.turn_axis(), turns.delta_rad) * q.transpose();
         let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
         let mut c = [*c0; MAX_POSITIONS];
         let mut e = [Matrix3::identity(); MAX_POSITIONS];
-        for i in 1..=self.cfg.n_turns {
+        for i in 1..=turns.n_turns {
             // The Paper model is eq. (5) as printed: commanded turns whatever `turns` says (its
             // eqs. 7 and 13 have no room for the Earth's rotation over a measured turn, and its
             // rank decisions break on the chain that carries it).
@@ -1271,8 +1337,9 @@ impl Procedure {
 
     fn final_alignment(&self, out: SolveOutput) -> Result<Calibration, ProcedureError> {
         let last = self.series_run().last().unwrap_or(Series::Two);
-        let tag = PositionTag::new(last, self.cfg.n_turns);
-        let r = self.reading(last, self.cfg.n_turns);
+        let n_last = self.cfg.turns_in(last).n_turns;
+        let tag = PositionTag::new(last, n_last);
+        let r = self.reading(last, n_last);
         let mut w = r.rate_rad_s;
         let mut f = r.specific_force_m_s2;
         for j in 0..3 {

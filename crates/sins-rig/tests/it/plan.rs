@@ -2,7 +2,7 @@
 //! shortest budget of a target, the schedule it writes, and its typed errors.
 
 use proptest::prelude::*;
-use sins_core::procedure::ProcedureConfig;
+use sins_core::procedure::{ProcedureConfig, Series};
 use sins_core::units::{ARCMIN, MICRO_G};
 use sins_rig::imu::ImuErrors;
 use sins_rig::plan::{
@@ -135,14 +135,80 @@ fn written_schedule_round_trips() {
     let back = Schedule::from_toml_str(&toml).unwrap();
     assert_eq!(back, p.schedule());
     let shape = back.procedure_shape();
-    assert_eq!(shape.n_turns, p.design.n_turns);
+    assert_eq!(shape.n_turns, p.design.n_turns[0]);
     assert_eq!(shape.series3, p.design.series3);
-    assert_eq!(shape.delta_rad, Some(p.design.delta_rad));
+    assert_eq!(shape.delta_rad, Some(p.design.delta_rad[0]));
+    for k in 0..p.design.n_series() {
+        let t = shape.series_turns[k].expect("every series turns");
+        assert_eq!(
+            (t.n_turns, t.delta_rad),
+            (p.design.n_turns[k], p.design.delta_rad[k])
+        );
+    }
     let tags = back.position_tags();
-    assert_eq!(
-        tags.iter().flatten().count(),
-        p.design.n_series() * (p.design.n_turns + 1)
-    );
+    let positions: usize = (0..p.design.n_series())
+        .map(|k| p.design.positions(k))
+        .sum();
+    assert_eq!(tags.iter().flatten().count(), positions);
+    // The estimator's configuration of the written schedule has the planned turns per series.
+    let cfg = Scenario {
+        schedule: back,
+        ..sc.clone()
+    }
+    .procedure_config(ProcedureConfig {
+        model: sins_core::procedure::ObservationModel::Joint,
+        ..Default::default()
+    })
+    .unwrap();
+    for (k, s) in [Series::One, Series::Two, Series::Three]
+        .into_iter()
+        .take(p.design.n_series())
+        .enumerate()
+    {
+        let t = cfg.turns_in(s);
+        assert_eq!(
+            (t.n_turns, t.delta_rad),
+            (p.design.n_turns[k], p.design.delta_rad[k])
+        );
+    }
+}
+
+/// The per-series turns and per-position dwells (stages 2 and 3) never lose against the grid
+/// with one n, δ and dwell per series, and over grades and budgets they do find better
+/// schedules (the descent is not a no-op); every dwell stays ≥ MIN_DWELL_S.
+#[test]
+fn per_series_and_per_position_never_worse_than_uniform() {
+    let cfg = ProcedureConfig::default();
+    let mut gains = 0;
+    for (g, budget, crit) in [
+        (0, 900.0, "heading"),
+        (1, 1800.0, "heading"),
+        (0, 1200.0, "all"),
+        (2, 600.0, "accel_bias_x"),
+        (3, 600.0, "gyro_bias_z"),
+    ] {
+        let sc = base(g, 0.0);
+        let c = Criterion::parse(crit).unwrap();
+        let full = plan(&sc, &cfg, &PlanFamily::default(), c, budget).unwrap();
+        let uni = plan(&sc, &cfg, &PlanFamily::default().uniform(), c, budget).unwrap();
+        let (a, b) = (full.prediction.criterion(&c), uni.prediction.criterion(&c));
+        assert!(a <= b, "grade {g} {crit}: {a} > uniform {b}");
+        assert!(uni.design.uniform_turns() && uni.design.position_dwell_s.is_none());
+        if a < b * (1.0 - 1e-6) {
+            gains += 1;
+        }
+        let d = &full.design;
+        for k in 0..d.n_series() {
+            for x in d.series_dwells(k) {
+                assert!(x >= sins_rig::plan::MIN_DWELL_S - 1e-9, "{x}");
+            }
+        }
+        assert!((d.duration_s(&sc) / budget - 1.0).abs() < 1e-9);
+        // What the plan reports is what its design predicts on its own.
+        let again = d.predict(&sc, &cfg).unwrap().criterion(&c);
+        assert!((again / a - 1.0).abs() < 1e-12, "{again} vs {a}");
+    }
+    assert!(gains >= 3, "the descent improved only {gains} of 5 plans");
 }
 
 /// Bad input: typed errors, no panic.

@@ -476,6 +476,7 @@ pub(super) fn solve_problem_dense(
     let mut std = [0.0; N_SLOTS];
     let mut observable = [false; N_SLOTS];
     let mut estimated = [false; N_SLOTS];
+    let mut proper_prior = [false; N_SLOTS];
     // A_last (scaled) and the chain's last attitude at the solution.
     let mut a_last = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut c_last = nom.c0;
@@ -518,6 +519,7 @@ pub(super) fn solve_problem_dense(
             // expected size): posterior variance below half the reference variance.
             let reference = if l.flat[c] { 1.0 } else { 1.0 / l.info[c] };
             observable[slot] = pdiag[c] < 0.5 * reference;
+            proper_prior[slot] = !l.flat[c];
         }
     }
     let mut residual_rms = [(0.0, 0.0); 3];
@@ -533,6 +535,7 @@ pub(super) fn solve_problem_dense(
         std,
         observable,
         estimated,
+        proper_prior,
         c_series0,
         residual_rms,
         unknowns: k,
