@@ -59,7 +59,7 @@ def test_per_series_turns_and_per_position_dwells():
     d = r["design"]
     assert len(d["n_turns"]) == d["series"] == len(d["delta_deg"]) == len(d["dwell_s"])
     assert all(len(row) == n + 1 for row, n in zip(d["dwell_s"], d["n_turns"]))
-    assert abs(sum(map(sum, d["dwell_s"])) - 900.0) < 900.0  # dwells are part of the budget
+    assert 0.5 * 900.0 < sum(map(sum, d["dwell_s"])) < 900.0  # the turns take the rest
     u = sins_py.plan("tactical", 900.0, uniform=True)
     du = u["design"]
     assert len(set(du["n_turns"])) == 1 and len(set(du["delta_deg"])) == 1
