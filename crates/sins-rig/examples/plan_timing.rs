@@ -1,5 +1,5 @@
 //! Times `sins_rig::plan::plan` over the default family for every IMU grade (the ≤ 1 s goal
-//! of a plan): `cargo run --release -p sins-rig --example plan_timing [BUDGET_S] [--uniform]`.
+//! of a plan): `cargo run --release -p sins-rig --example plan_timing [BUDGET_S] [--uniform] [--rounds=N]`.
 
 use std::time::Instant;
 
@@ -16,11 +16,15 @@ fn main() {
         .unwrap_or(600.0);
     // `--uniform`: one n and δ for every series, one dwell per series (stage 1 alone).
     let uniform = std::env::args().any(|a| a == "--uniform");
-    let family = if uniform {
+    let mut family = if uniform {
         PlanFamily::default().uniform()
     } else {
         PlanFamily::default()
     };
+    // `--rounds=N`: rounds of each coordinate descent (default 1).
+    if let Some(r) = std::env::args().find_map(|a| a.strip_prefix("--rounds=")?.parse().ok()) {
+        family.refine_rounds = r;
+    }
     for (name, imu) in [
         ("navigation", ImuErrors::navigation_grade()),
         ("tactical", ImuErrors::tactical_grade()),
@@ -49,11 +53,12 @@ fn main() {
                 q.bound.euler_std.heading_rad / sins_core::units::ARCMIN
             });
             println!(
-                "{name:<10} {:<8} budget {budget_s} s: {:.3} s for {} bounds ({:.2} ms each); heading {h:.3}′ (paper {hp:.3}′); n={:?} δ={:.1?}° s3={} repo={:.0}° dwell={:.1?}",
+                "{name:<10} {:<8} budget {budget_s} s: {:.3} s for {} bounds ({:.2} ms each); criterion {:.6}; heading {h:.3}′ (paper {hp:.3}′); n={:?} δ={:.1?}° s3={} repo={:.0}° dwell={:.1?}",
                 criterion.name(),
                 dt,
                 p.evaluations,
                 1e3 * dt / p.evaluations as f64,
+                p.prediction.criterion(&criterion),
                 &p.design.n_turns[..p.design.n_series()],
                 p.design.delta_rad[..p.design.n_series()]
                     .iter()

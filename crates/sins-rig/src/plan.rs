@@ -34,7 +34,8 @@
 //!    candidate a cell with its split searched. The full product (25² or 25³ cells with the
 //!    default grid) would cost 25 to 600 times stage 1; the series calibrate different
 //!    parameters (series 1 the gyros, series 2 the accelerometers), so their choices interact
-//!    weakly and one round reaches what a second would;
+//!    weakly: three rounds instead of one ([`PlanFamily::refine_rounds`]) improve the heading
+//!    σ of the grades' 600–7200 s plans by at most 1.4 %, at up to twice the time;
 //! 3. **coordinate descent over the dwell of every position** ([`PlanFamily::per_position_dwell`]):
 //!    each position's dwell scaled by a golden-section search on ln f, f ∈ [¼, 4], the others
 //!    rescaled to keep the total. Positions of a series are not equivalent once the noise has
