@@ -428,7 +428,7 @@ impl PySqrtInfoAccumulator {
     #[new]
     fn new(unknowns: &Bound<'_, PyAny>) -> Result<Self> {
         let k = crate::args::int_in(unknowns, "unknowns", 1, MAX_ACCUMULATOR_UNKNOWNS)?;
-        Ok(Self(DynSqrtInfoAccumulator::new(k as usize)))
+        Ok(Self(DynSqrtInfoAccumulator::try_new(k as usize)?))
     }
 
     /// The number of unknowns K.

@@ -171,8 +171,15 @@ pub struct DynSqrtInfoAccumulator {
     scratch: Vec<f64>,
 }
 
+/// The most unknowns [`DynSqrtInfoAccumulator::try_new`] accepts: the triangle of K² floats is
+/// 512 MiB at this size, and the solve is an SVD of K × K (minutes).
+pub const MAX_DYN_UNKNOWNS: usize = 8192;
+
 impl DynSqrtInfoAccumulator {
     /// An accumulator for `k` unknowns with no information.
+    ///
+    /// For a `k` that comes from outside the program use [`try_new`](Self::try_new): this
+    /// allocates K² floats whatever K is, and a failed allocation aborts.
     pub fn new(k: usize) -> Self {
         Self {
             r: Mat::zeros(k, k),
@@ -181,6 +188,18 @@ impl DynSqrtInfoAccumulator {
             rows: 0,
             scratch: vec![0.0; k],
         }
+    }
+
+    /// An accumulator for `k` unknowns, 1..=[`MAX_DYN_UNKNOWNS`]; beyond,
+    /// [`LsqError::InvalidConfig`] naming `unknowns` (before anything is allocated).
+    pub fn try_new(k: usize) -> Result<Self, LsqError> {
+        if k == 0 || k > MAX_DYN_UNKNOWNS {
+            return Err(LsqError::InvalidConfig {
+                what: "unknowns (1..=8192)",
+                value: k as f64,
+            });
+        }
+        Ok(Self::new(k))
     }
 
     /// The number of unknowns K.

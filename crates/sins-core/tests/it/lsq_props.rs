@@ -907,3 +907,19 @@ fn zero_matrix_solution_has_no_nan() {
     assert!((sol.residual_rms - 2.0).abs() < 1e-15);
     assert_eq!(sol.nullity(), 3);
 }
+
+/// Issue 15 (left after its Python bound): a size from outside gets a typed error before any
+/// allocation, not an abort on 10⁵ × 10⁵ floats.
+#[cfg(feature = "faer")]
+#[test]
+fn dyn_accumulator_size_is_bounded() {
+    use sins_core::lsq::dynamic::{DynSqrtInfoAccumulator, MAX_DYN_UNKNOWNS};
+    use sins_core::lsq::LsqError;
+    for k in [0, MAX_DYN_UNKNOWNS + 1, 100_000, usize::MAX] {
+        assert!(matches!(
+            DynSqrtInfoAccumulator::try_new(k),
+            Err(LsqError::InvalidConfig { what, .. }) if what.starts_with("unknowns")
+        ));
+    }
+    assert_eq!(DynSqrtInfoAccumulator::try_new(3).unwrap().unknowns(), 3);
+}
