@@ -474,10 +474,19 @@ impl ProcedureConfig {
             }
         }
         if cfg.model != ObservationModel::Joint && !cfg.uniform_turns() {
+            // The value is the first series whose turns differ from the common ones.
+            let common = SeriesTurns {
+                n_turns: cfg.n_turns,
+                delta_rad: cfg.delta_rad,
+            };
+            let series = [Series::One, Series::Two, Series::Three]
+                .iter()
+                .position(|s| cfg.turns_in(*s) != common)
+                .map_or(0, |k| k + 1);
             return bad(
-                "series_turns (the Paper and Consistent models take one n and δ for every \
-                 series; the Joint model takes series of different shapes)",
-                f64::NAN,
+                "series_turns: the Paper and Consistent models take one n and δ for every \
+                 series (the Joint model takes series of different shapes); it differs in series",
+                series as f64,
             );
         }
         let q = cfg.q_sensor_from_platform;
