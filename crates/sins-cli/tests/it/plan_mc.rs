@@ -56,16 +56,10 @@ const CHECKED: [&str; 7] = [
     "accel_bias_z",
 ];
 
-#[test]
-fn predicted_sigma_matches_the_readings_level_monte_carlo() {
-    assert!(CHECKED.iter().all(|n| QUANTITIES.contains(n)));
-    // Both grades the planner is most used for, each at a budget typical of it. (The tactical
-    // grade once fell 7–15 % below its σ: its g-sensitivity was simulated as a fixed diagonal
-    // while the prior spread every entry; it is now a per-unit draw, as the prior says.)
-    for (imu, budget_s) in [
-        (ImuErrors::navigation_grade(), 1800.0),
-        (ImuErrors::tactical_grade(), 900.0),
-    ] {
+/// For each (IMU, budget): the heading-optimal plan of the default family, a Monte Carlo of
+/// `trials` trials of it in `mode`, every checked quantity within 12 % of its predicted σ.
+fn check_plans(cases: [(ImuErrors, f64); 2], trials: u64, mode: McMode) {
+    for (imu, budget_s) in cases {
         let base = Scenario::paper(imu, PaperSchedule::default());
         let p = plan(
             &base,
@@ -75,29 +69,39 @@ fn predicted_sigma_matches_the_readings_level_monte_carlo() {
             budget_s,
         )
         .unwrap();
-        let r = mc_of(&p, &base, 1000, McMode::Readings);
+        let r = mc_of(&p, &base, trials, mode);
         compare(&p, &r, &CHECKED, 0.12);
     }
+}
+
+#[test]
+fn predicted_sigma_matches_the_readings_level_monte_carlo() {
+    assert!(CHECKED.iter().all(|n| QUANTITIES.contains(n)));
+    // Both grades the planner is most used for, each at a budget typical of it. (The tactical
+    // grade once fell 7–15 % below its σ: its g-sensitivity was simulated as a fixed diagonal
+    // while the prior spread every entry; it is now a per-unit draw, as the prior says. Its
+    // plans with series of different shapes once gave gyro-bias RMS/σ 1.37: the joint model
+    // withheld the posterior mean of a parameter the data barely inform; it keeps it now.)
+    check_plans(
+        [
+            (ImuErrors::navigation_grade(), 1800.0),
+            (ImuErrors::tactical_grade(), 900.0),
+        ],
+        1000,
+        McMode::Readings,
+    );
 }
 
 /// Sample level (the simulator's samples through the filters and the static detector), 400
 /// trials of each grade's plan: within 12 % (the RMS of 400 trials scatters by ~3.5 %).
 #[test]
 fn predicted_sigma_matches_a_sample_level_monte_carlo() {
-    for (imu, budget_s) in [
-        (ImuErrors::navigation_grade(), 300.0),
-        (ImuErrors::tactical_grade(), 900.0),
-    ] {
-        let base = Scenario::paper(imu, PaperSchedule::default());
-        let p = plan(
-            &base,
-            &ProcedureConfig::default(),
-            &PlanFamily::default(),
-            Criterion::HEADING,
-            budget_s,
-        )
-        .unwrap();
-        let r = mc_of(&p, &base, 400, McMode::Samples);
-        compare(&p, &r, &CHECKED, 0.12);
-    }
+    check_plans(
+        [
+            (ImuErrors::navigation_grade(), 300.0),
+            (ImuErrors::tactical_grade(), 900.0),
+        ],
+        400,
+        McMode::Samples,
+    );
 }

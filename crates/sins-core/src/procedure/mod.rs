@@ -453,24 +453,26 @@ impl ProcedureConfig {
     pub fn validate(&self) -> Result<(), ProcedureError> {
         let cfg = self;
         let bad = |what, value: f64| Err(ProcedureError::InvalidConfig { what, value });
-        if !(cfg.delta_rad.is_finite()
-            && cfg.delta_rad.abs() > 1e-6
-            && cfg.delta_rad.abs() < core::f64::consts::PI)
-        {
-            return bad("delta_rad", cfg.delta_rad);
-        }
-        if cfg.n_turns == 0 || cfg.n_turns > MAX_TURNS {
-            return bad("n_turns", cfg.n_turns as f64);
-        }
-        for t in cfg.series_turns.iter().flatten() {
-            if !(t.delta_rad.is_finite()
-                && t.delta_rad.abs() > 1e-6
-                && t.delta_rad.abs() < core::f64::consts::PI)
-            {
-                return bad("series_turns.delta_rad", t.delta_rad);
+        // The common turns, then each series' own: 0 < |δ| < π, 1 ≤ n ≤ MAX_TURNS.
+        let common = (
+            SeriesTurns {
+                n_turns: cfg.n_turns,
+                delta_rad: cfg.delta_rad,
+            },
+            ("delta_rad", "n_turns"),
+        );
+        let own = cfg
+            .series_turns
+            .iter()
+            .flatten()
+            .map(|t| (*t, ("series_turns.delta_rad", "series_turns.n_turns")));
+        for (t, (what_delta, what_n)) in core::iter::once(common).chain(own) {
+            let d = t.delta_rad;
+            if !(d.is_finite() && d.abs() > 1e-6 && d.abs() < core::f64::consts::PI) {
+                return bad(what_delta, d);
             }
             if t.n_turns == 0 || t.n_turns > MAX_TURNS {
-                return bad("series_turns.n_turns", t.n_turns as f64);
+                return bad(what_n, t.n_turns as f64);
             }
         }
         if cfg.model != ObservationModel::Joint && !cfg.uniform_turns() {
