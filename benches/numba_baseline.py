@@ -228,17 +228,11 @@ def simulate_imu_errors(dtheta, dv, dt, imu, rng=None, draws=None):
     """``numpy_batched.simulate_imu_errors`` as a compiled per-sample loop (the recursion of
     ``sins_rig::imu::TriadState::finish``, the remainder carried explicitly); the same
     arguments and results."""
-    from numpy_batched import triad_params
+    from numpy_batched import standard_draws, triad_params
 
     n = dtheta.shape[0]
     if draws is None:
-        rng = np.random.default_rng() if rng is None else rng
-
-        def normals():
-            z = rng.standard_normal((3 * n + 1, 3))
-            return {"white": z[:n], "gm": z[n:2 * n], "rw": z[2 * n:3 * n], "gm0": z[-1]}
-
-        draws = {"gyro": normals(), "accel": normals()}
+        draws = standard_draws(n, np.random.default_rng() if rng is None else rng)
     gs = np.asarray(imu["gyro_g_sensitivity_rad_s_per_m_s2"], dtype=float)
     out = []
     for key, x, extra in (("gyro", dtheta, dv @ gs.T), ("accel", dv, np.zeros_like(dv))):

@@ -246,6 +246,17 @@ def _triad(x, p, dt, extra, draws):
     return y, p["bias"] + varying
 
 
+def standard_draws(n: int, rng: np.random.Generator) -> dict:
+    """The standard normals of ``simulate_imu_errors`` for ``n`` samples: per triad ``white``,
+    ``gm``, ``rw`` (n, 3) and ``gm0`` (3,), gyro first."""
+
+    def normals():
+        z = rng.standard_normal((3 * n + 1, 3))
+        return {"white": z[:n], "gm": z[n:2 * n], "rw": z[2 * n:3 * n], "gm0": z[-1]}
+
+    return {"gyro": normals(), "accel": normals()}
+
+
 def simulate_imu_errors(dtheta: np.ndarray, dv: np.ndarray, dt: float, imu: dict,
                         rng: np.random.Generator | None = None, draws: dict | None = None):
     """The IMU error model of ``sins_rig::imu`` on (N, 3) true angle and velocity increments.
@@ -260,13 +271,7 @@ def simulate_imu_errors(dtheta: np.ndarray, dv: np.ndarray, dt: float, imu: dict
     """
     n = dtheta.shape[0]
     if draws is None:
-        rng = np.random.default_rng() if rng is None else rng
-
-        def normals():
-            z = rng.standard_normal((3 * n + 1, 3))
-            return {"white": z[:n], "gm": z[n:2 * n], "rw": z[2 * n:3 * n], "gm0": z[-1]}
-
-        draws = {"gyro": normals(), "accel": normals()}
+        draws = standard_draws(n, np.random.default_rng() if rng is None else rng)
     gs = np.asarray(imu["gyro_g_sensitivity_rad_s_per_m_s2"], dtype=float)
     extra = dv @ gs.T if np.any(gs) else None
     out_g, bias_g = _triad(dtheta, triad_params(imu["gyro"]), dt, extra, draws["gyro"])

@@ -33,6 +33,7 @@ import traceback
 
 import numpy as np
 import pytest
+from test_procedure import _dwell_means  # the dwell means of a simulated run, as there
 
 import sins_py as sp
 from sins_py import _sins_py
@@ -113,15 +114,7 @@ def _fixtures():
     fx["cfg"] = sp.ProcedureConfig(model="paper")
     d = sp.simulate(sc)
     fx["run"] = d
-    out, dur = [], []
-    for k, step in enumerate(sc.schedule.to_dict()["steps"]):
-        if step["kind"] != "dwell" or step["series"] not in (1, 2):
-            continue
-        sel = (d["step_index"] == k) & ~d["moving"]
-        t = d["dt_s"][sel].sum()
-        out.append([d["dtheta_rad"][sel].sum(0) / t, d["dv_m_s"][sel].sum(0) / t])
-        dur.append(t)
-    fx["readings"], fx["durations"] = np.array(out), np.array(dur)
+    fx["readings"], fx["durations"] = _dwell_means(sc, d)
     fx["tmp"] = tempfile.mkdtemp(prefix="sins-bad-input-")
     atexit.register(shutil.rmtree, fx["tmp"], True)
     fx["mcap"] = os.path.join(fx["tmp"], "run.mcap")

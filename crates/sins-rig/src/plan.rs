@@ -83,7 +83,7 @@ use std::fmt;
 
 use sins_core::error::Num;
 use sins_core::procedure::{
-    cramer_rao_bound, Bound, Design, ObservationModel, ProcedureConfig, ProcedureError,
+    cramer_rao_bound, Bound, Design, ObservationModel, ProcedureConfig, ProcedureError, Series,
     MAX_POSITIONS,
 };
 use sins_core::units::{ARCMIN, ARCSEC, DEG, DEG_PER_HOUR, G0, MICRO_G};
@@ -273,14 +273,10 @@ impl ScheduleDesign {
         }
     }
 
-    /// The same design with `n_turns` turns of `delta_rad` in series `series` (0, 1, 2 for
-    /// series 1, 2, 3).
-    ///
-    /// # Panics
-    /// If `series > 2`.
-    pub fn with_series_turns(mut self, series: usize, n_turns: usize, delta_rad: f64) -> Self {
-        self.n_turns[series] = n_turns;
-        self.delta_rad[series] = delta_rad;
+    /// The same design with `n_turns` turns of `delta_rad` in `series`.
+    pub fn with_series_turns(mut self, series: Series, n_turns: usize, delta_rad: f64) -> Self {
+        self.n_turns[series.index()] = n_turns;
+        self.delta_rad[series.index()] = delta_rad;
         self
     }
 
@@ -928,7 +924,8 @@ impl Search<'_> {
                 for &n in &family.n_turns {
                     for &delta in &family.delta_rad {
                         if (n, delta) != (cur.n_turns[k], cur.delta_rad[k]) {
-                            let proto = cur.with_series_turns(k, n, delta);
+                            let series = [Series::One, Series::Two, Series::Three][k];
+                            let proto = cur.with_series_turns(series, n, delta);
                             self.cell(proto, family.split_dwell, family.split_steps)?;
                         }
                     }

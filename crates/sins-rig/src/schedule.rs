@@ -540,10 +540,7 @@ impl ProcedureShape {
             cfg.n_turns = self.n_turns;
         }
         cfg.series3 = self.series3;
-        let common = SeriesTurns {
-            n_turns: cfg.n_turns,
-            delta_rad: cfg.delta_rad,
-        };
+        let common = cfg.common_turns();
         cfg.series_turns = self
             .series_turns
             .map(|t| t.filter(|t| self.delta_rad.is_some() && *t != common));

@@ -429,23 +429,31 @@ impl ProcedureConfig {
     /// and δ.
     #[inline]
     pub fn turns_in(&self, series: Series) -> SeriesTurns {
-        self.series_turns[series.index()].unwrap_or(SeriesTurns {
+        self.series_turns[series.index()].unwrap_or(self.common_turns())
+    }
+
+    /// The common n and δ ([`n_turns`](Self::n_turns), [`delta_rad`](Self::delta_rad)).
+    #[inline]
+    pub fn common_turns(&self) -> SeriesTurns {
+        SeriesTurns {
             n_turns: self.n_turns,
             delta_rad: self.delta_rad,
-        })
+        }
     }
 
     /// Whether every series run has the common n and δ (the shape the `Paper` and
     /// `Consistent` models need).
     pub fn uniform_turns(&self) -> bool {
-        let common = SeriesTurns {
-            n_turns: self.n_turns,
-            delta_rad: self.delta_rad,
-        };
+        self.first_other_series().is_none()
+    }
+
+    /// The first series run whose turns differ from the common ones.
+    fn first_other_series(&self) -> Option<Series> {
         let run = if self.series3 { 3 } else { 2 };
         [Series::One, Series::Two, Series::Three][..run]
             .iter()
-            .all(|s| self.turns_in(*s) == common)
+            .copied()
+            .find(|s| self.turns_in(*s) != self.common_turns())
     }
 
     /// Checks every option: the error names the first field out of range
@@ -454,13 +462,7 @@ impl ProcedureConfig {
         let cfg = self;
         let bad = |what, value: f64| Err(ProcedureError::InvalidConfig { what, value });
         // The common turns, then each series' own: 0 < |δ| < π, 1 ≤ n ≤ MAX_TURNS.
-        let common = (
-            SeriesTurns {
-                n_turns: cfg.n_turns,
-                delta_rad: cfg.delta_rad,
-            },
-            ("delta_rad", "n_turns"),
-        );
+        let common = (cfg.common_turns(), ("delta_rad", "n_turns"));
         let own = cfg
             .series_turns
             .iter()
@@ -475,21 +477,15 @@ impl ProcedureConfig {
                 return bad(what_n, t.n_turns as f64);
             }
         }
-        if cfg.model != ObservationModel::Joint && !cfg.uniform_turns() {
-            // The value is the first series whose turns differ from the common ones.
-            let common = SeriesTurns {
-                n_turns: cfg.n_turns,
-                delta_rad: cfg.delta_rad,
-            };
-            let series = [Series::One, Series::Two, Series::Three]
-                .iter()
-                .position(|s| cfg.turns_in(*s) != common)
-                .map_or(0, |k| k + 1);
-            return bad(
-                "series_turns: the Paper and Consistent models take one n and δ for every \
-                 series (the Joint model takes series of different shapes); it differs in series",
-                series as f64,
-            );
+        if let Some(s) = cfg.first_other_series() {
+            if cfg.model != ObservationModel::Joint {
+                return bad(
+                    "series_turns: the Paper and Consistent models take one n and δ for every \
+                     series (the Joint model takes series of different shapes); it differs in \
+                     series",
+                    (s.index() + 1) as f64,
+                );
+            }
         }
         let q = cfg.q_sensor_from_platform;
         if !q.iter().all(|x| x.is_finite()) {

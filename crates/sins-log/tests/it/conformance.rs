@@ -12,8 +12,10 @@
 use std::collections::BTreeMap;
 use std::io::Cursor;
 
-use sins_log::msgs::{self, Header, ImuMsg, QuaternionMsg, Time, Vector3Msg};
+use sins_log::msgs::{self, ImuMsg, Time};
 use sins_log::{info_from, read_imu_bytes, LogInfo};
+
+use crate::log_bad_files::still_imu;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Input {
@@ -97,33 +99,14 @@ const DT_NS: u64 = 10_000_001;
 
 fn imu_message(k: u64) -> Vec<u8> {
     let t = T0_NS + k * DT_NS;
+    let stamp = Time {
+        sec: (t / 1_000_000_000) as i32,
+        nanosec: (t % 1_000_000_000) as u32,
+    };
     let msg = ImuMsg {
-        header: Header {
-            stamp: Time {
-                sec: (t / 1_000_000_000) as i32,
-                nanosec: (t % 1_000_000_000) as u32,
-            },
-            frame_id: "imu".into(),
-        },
-        orientation: QuaternionMsg {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 1.0,
-        },
+        // "No orientation estimate", as ROS 2 spells it.
         orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        angular_velocity: Vector3Msg {
-            x: 1e-5,
-            y: 0.0,
-            z: 7e-5,
-        },
-        angular_velocity_covariance: [0.0; 9],
-        linear_acceleration: Vector3Msg {
-            x: 0.0,
-            y: 0.0,
-            z: 9.8,
-        },
-        linear_acceleration_covariance: [0.0; 9],
+        ..still_imu(stamp, [1e-5, 0.0, 7e-5])
     };
     msgs::encode(&msg).unwrap()
 }

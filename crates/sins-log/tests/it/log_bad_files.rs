@@ -141,6 +141,36 @@ fn record_length_larger_than_the_file() {
     assert!(e.to_string().contains("profile"), "{e}");
 }
 
+/// A `sensor_msgs/Imu` of a still sensor at `stamp`: `rate_rad_s`, 9.8 m/s² up, no
+/// orientation, zero covariances.
+pub(crate) fn still_imu(stamp: Time, rate_rad_s: [f64; 3]) -> ImuMsg {
+    ImuMsg {
+        header: Header {
+            stamp,
+            frame_id: "imu".into(),
+        },
+        orientation: QuaternionMsg {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        },
+        orientation_covariance: [0.0; 9],
+        angular_velocity: Vector3Msg {
+            x: rate_rad_s[0],
+            y: rate_rad_s[1],
+            z: rate_rad_s[2],
+        },
+        angular_velocity_covariance: [0.0; 9],
+        linear_acceleration: Vector3Msg {
+            x: 0.0,
+            y: 0.0,
+            z: 9.8,
+        },
+        linear_acceleration_covariance: [0.0; 9],
+    }
+}
+
 /// An MCAP with an Imu-named topic written by hand with `mcap` directly.
 pub(crate) fn foreign(schema_name: &str, stamps: &[f64], frame_id_len: Option<u32>) -> Vec<u8> {
     let mut w = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();
@@ -151,31 +181,7 @@ pub(crate) fn foreign(schema_name: &str, stamps: &[f64], frame_id_len: Option<u3
         .add_channel(schema, "/imu", "cdr", &BTreeMap::new())
         .unwrap();
     for (k, &t) in stamps.iter().enumerate() {
-        let msg = ImuMsg {
-            header: Header {
-                stamp: Time::from_secs(t),
-                frame_id: "imu".into(),
-            },
-            orientation: QuaternionMsg {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-                w: 1.0,
-            },
-            orientation_covariance: [0.0; 9],
-            angular_velocity: Vector3Msg {
-                x: 1e-5,
-                y: 0.0,
-                z: 0.0,
-            },
-            angular_velocity_covariance: [0.0; 9],
-            linear_acceleration: Vector3Msg {
-                x: 0.0,
-                y: 0.0,
-                z: 9.8,
-            },
-            linear_acceleration_covariance: [0.0; 9],
-        };
+        let msg = still_imu(Time::from_secs(t), [1e-5, 0.0, 0.0]);
         let mut data = msgs::encode(&msg).unwrap();
         if let Some(l) = frame_id_len {
             data[12..16].copy_from_slice(&l.to_le_bytes());
