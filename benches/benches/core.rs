@@ -12,11 +12,14 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use sins_benches::{paper_trial, procedure_config, readings, rerun_procedure, run_procedure, Fed};
 use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
+use sins_core::lanes::Simd;
 use sins_core::lsq::{
     default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
 };
+use sins_core::procedure::batch::PaperBatch;
 use sins_core::procedure::{
-    JointWorkspace, ObservationModel, Procedure, ProcedureConfig, Series, TurnSource,
+    JointWorkspace, ObservationModel, Procedure, ProcedureConfig, ProcedureError, Series,
+    TurnSource,
 };
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
 use sins_rig::imu::ImuErrors;
@@ -260,11 +263,55 @@ fn bench_procedure(c: &mut Criterion) {
     g.finish();
 }
 
+/// The `Paper` model on 4096 trials of the paper's Monte Carlo (their readings built outside
+/// the timed region) by `PaperBatch`, on every instruction set this CPU has, beside the same
+/// trials through one reused `Procedure`; throughput in trials.
+fn bench_paper_batch(c: &mut Criterion) {
+    const TRIALS: u64 = 4096;
+    let (sc, _) = paper_trial(2018, 0);
+    let cfg = procedure_config(&sc, ObservationModel::Paper, false).unwrap();
+    let mut all = Vec::new();
+    let mut fed = Vec::new();
+    for t in 0..TRIALS {
+        let (sc, _) = paper_trial(2018, t);
+        let f = readings(&sc, &cfg).unwrap();
+        all.extend(f.iter().map(|(_, r, _)| *r));
+        fed.push(f);
+    }
+    let mut g = c.benchmark_group("procedure/paper_batch");
+    g.throughput(Throughput::Elements(TRIALS));
+    let mut p = Procedure::new(cfg).unwrap();
+    g.bench_function("procedure_reused", |b| {
+        b.iter(|| {
+            for f in black_box(&fed) {
+                black_box(rerun_procedure(&mut p, f).unwrap());
+            }
+        })
+    });
+    let batch = PaperBatch::new(cfg).unwrap();
+    let mut out = vec![
+        Err(ProcedureError::Incomplete {
+            missing: batch.tags()[0]
+        });
+        TRIALS as usize
+    ];
+    for simd in Simd::ALL {
+        let Ok(b) = batch.clone().with_simd(simd) else {
+            continue;
+        };
+        g.bench_function(simd.name(), |bn| {
+            bn.iter(|| b.solve(black_box(&all), &mut out).unwrap())
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
     bench_two_vector,
     bench_lsq,
     bench_filters,
-    bench_procedure
+    bench_procedure,
+    bench_paper_batch
 );
 criterion_main!(benches);

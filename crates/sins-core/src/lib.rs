@@ -56,6 +56,7 @@ pub mod earth;
 pub mod error;
 pub mod filters;
 pub mod frame;
+pub mod lanes;
 pub mod lsq;
 pub(crate) mod math;
 #[cfg(feature = "std")]

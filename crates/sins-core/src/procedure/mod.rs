@@ -64,6 +64,7 @@
 //! # Ok::<(), sins_core::procedure::ProcedureError>(())
 //! ```
 
+pub mod batch;
 mod bound;
 mod consistent;
 mod joint;

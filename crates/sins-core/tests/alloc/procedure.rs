@@ -125,3 +125,35 @@ fn two_vector_and_filters_allocate_nothing() {
     });
     assert_eq!(n, 0);
 }
+
+/// The batch of the `Paper` model allocates nothing either: on every instruction set this CPU
+/// has, for whole chunks of lanes, a remainder, and a spoiled trial the procedure takes over.
+#[test]
+fn paper_batch_allocates_nothing() {
+    use sins_core::lanes::Simd;
+    use sins_core::procedure::batch::PaperBatch;
+    let cfg = ProcedureConfig {
+        model: ObservationModel::Paper,
+        ..Default::default()
+    };
+    let one: Vec<PositionReading> = readings(&cfg).into_iter().map(|(_, r)| r).collect();
+    let mut all: Vec<PositionReading> = (0..19).flat_map(|_| one.iter().copied()).collect();
+    all[3 * one.len() + 4].duration_s = -1.0;
+    let batch = PaperBatch::new(cfg).unwrap();
+    let mut out = vec![
+        Err(ProcedureError::Incomplete {
+            missing: batch.tags()[0]
+        });
+        19
+    ];
+    for simd in Simd::ALL {
+        let Ok(b) = batch.clone().with_simd(simd) else {
+            continue;
+        };
+        let mut left = 0;
+        let n = allocations_of(|| left = b.solve(&all, &mut out).unwrap());
+        assert_eq!(n, 0, "{}", simd.name());
+        assert_eq!(left, 1, "{}", simd.name());
+        assert!(out[3].is_err() && out.iter().filter(|o| o.is_ok()).count() == 18);
+    }
+}

@@ -1,5 +1,6 @@
 //! The integration tests of sins-core, one binary with a module per subject.
 
+mod batch;
 mod lsq_props;
 mod procedure;
 mod two_vector_props;

@@ -1,0 +1,46 @@
+//! Runs `PaperBatch` on the readings of the paper's Monte Carlo trials many times, for
+//! profiling: `perf record target/profiling/examples/profile_batch avx512 200`.
+//!
+//! Arguments: the instruction set (`scalar` | `lanes2` | `avx2` | `avx512`, default: the
+//! one `Simd::detect` picks), the number of runs over 4096 trials (default 100). Prints the trials
+//! per second of the runs.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use sins_benches::{paper_trial, procedure_config, readings};
+use sins_core::lanes::Simd;
+use sins_core::procedure::batch::PaperBatch;
+use sins_core::procedure::{ObservationModel, ProcedureError};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let simd = Simd::ALL
+        .into_iter()
+        .find(|s| args.get(1).map(String::as_str) == Some(s.name()))
+        .unwrap_or_else(Simd::detect);
+    let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let (sc, _) = paper_trial(2018, 0);
+    let cfg = procedure_config(&sc, ObservationModel::Paper, false).expect("paper site");
+    let trials = 4096;
+    let mut all = Vec::new();
+    for t in 0..trials {
+        let (sc, _) = paper_trial(2018, t);
+        all.extend(readings(&sc, &cfg).expect("readings").iter().map(|f| f.1));
+    }
+    let b = PaperBatch::new(cfg)
+        .and_then(|b| b.with_simd(simd))
+        .expect("batch");
+    let mut out = vec![
+        Err(ProcedureError::Incomplete {
+            missing: b.tags()[0]
+        });
+        trials as usize
+    ];
+    let t = Instant::now();
+    for _ in 0..runs {
+        black_box(b.solve(black_box(&all), &mut out).expect("solve"));
+    }
+    let rate = (runs as u64 * trials) as f64 / t.elapsed().as_secs_f64();
+    println!("{}: {rate:.0} trials/s", simd.name());
+}
