@@ -15,11 +15,14 @@ sins-benches --example mc_rate`` and ``cargo bench -p sins-benches --bench simul
 What each side does:
 
 * procedure alone: the same (K, 2, 5, 2, 3) readings; sins through
-  ``sins_py.calibrate_readings`` one trial per call (its Python call included).
+  ``sins_py.calibrate_readings`` one trial per call (its Python call included), and through
+  ``sins_py.calibrate_readings_batch`` on all K at once (the Paper model in SIMD lanes).
 * readings-level trial of the Paper model: 9 sensor errors and 8 per-turn table errors drawn
   uniformly per trial, the exact mean readings of the 10 positions, the procedure, the attitude
-  error; sins: ``sins_py.monte_carlo(methods=["paper"], table_errors="per_turn", threads=1)``
-  (the Rust ``mc_rate`` rows draw the turn errors from a normal law of the same σ instead).
+  error; sins: ``sins_py.monte_carlo(methods=["paper"], table_errors="per_turn", threads=1)``,
+  and in Rust ``paper_trials`` (the same function, without Python; both run the Paper model in
+  SIMD lanes); the Rust ``mc_rate`` rows run the trial by trial path (one ``Procedure`` per
+  trial) and draw the turn errors from a normal law of the same σ instead.
 * the default estimator (``joint``): ``sins_py.monte_carlo_scenario`` on the navigation-grade
   paper scenario, readings level (noise drawn from the readings' exact laws); there is no numpy
   baseline of the joint estimator, so no ratio.
@@ -103,6 +106,9 @@ def procedure_round(sp, k_loop=300, k_batch=20000, k_sins=3000):
         flat = r[:k_sins].reshape(k_sins, 10, 2, 3)
         out["sins_py.calibrate_readings (1 call/trial)"] = _rate(
             lambda: [sp.calibrate_readings(flat[t], cfg) for t in range(k_sins)], k_sins)
+        many = r[:k_batch].reshape(k_batch, 10, 2, 3)
+        out["sins_py.calibrate_readings_batch (SIMD lanes)"] = _rate(
+            lambda: sp.calibrate_readings_batch(many, cfg), k_batch)
     return out
 
 
@@ -121,6 +127,8 @@ def trial_round(sp, rust, k_loop=300, k_batch=20000, k_sins=100_000):
     if rust is not None:
         out["Rust mc_rate, 1 thread"] = rust["paper_trials_per_s_1"]
         out["Rust mc_rate, all cores"] = rust["paper_trials_per_s_all"]
+        out["Rust paper_trials (SIMD lanes), 1 thread"] = rust["paper_lanes_trials_per_s_1"]
+        out["Rust paper_trials (SIMD lanes), all cores"] = rust["paper_lanes_trials_per_s_all"]
     return out
 
 

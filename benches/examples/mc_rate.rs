@@ -1,6 +1,8 @@
 //! Monte Carlo trials per second of the paper's experiment at the readings level
 //! (`calibrate_readings_level`: trial draw, dwell truth, readings, procedure), single thread and
-//! all cores, the trial set-up alone (`readings_only_trials_per_s_1`: the readings of built
+//! all cores; the same through `sins_cli::montecarlo::paper_trials` (what `sins paper` and
+//! `sins_py.monte_carlo` run: the Paper model in SIMD lanes, per-turn table errors; the
+//! `paper_lanes_*` fields); the trial set-up alone (`readings_only_trials_per_s_1`: the readings of built
 //! trial scenarios, no procedure), and the Rust time of the two-vector batch that `compare.py`
 //! calls from Python.
 //! Prints one JSON object.
@@ -12,6 +14,8 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 use sins_benches::{all_cores, mc_run, paper_trial, procedure_config};
+use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
+use sins_cli::montecarlo::paper_trials;
 use sins_core::frame::LocalFrame;
 use sins_core::procedure::ObservationModel;
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
@@ -22,6 +26,26 @@ fn rate(trials: u64, threads: usize, model: ObservationModel) -> f64 {
     let t = Instant::now();
     black_box(mc_run(2018, trials, threads, model).expect("Monte Carlo"));
     trials as f64 / t.elapsed().as_secs_f64()
+}
+
+/// Trials/s of `paper_trials` (readings level, Paper model only, per-turn table errors) on a
+/// pool of `threads` threads.
+fn lanes_rate(trials: u64, threads: usize) -> f64 {
+    let c = PaperConditions {
+        mode: Mode::Readings,
+        ..Default::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
+    let sel = [false, true, false, false];
+    pool.install(|| {
+        paper_trials(&c, TableErrorModel::PerTurn, trials.min(500), sel).expect("warm-up");
+        let t = Instant::now();
+        black_box(paper_trials(&c, TableErrorModel::PerTurn, trials, sel).expect("Monte Carlo"));
+        trials as f64 / t.elapsed().as_secs_f64()
+    })
 }
 
 fn main() {
@@ -51,6 +75,14 @@ fn main() {
             rate(n, cores, model)
         ));
     }
+    fields.push(format!(
+        "\"paper_lanes_trials_per_s_1\": {:.1}",
+        lanes_rate(trials, 1)
+    ));
+    fields.push(format!(
+        "\"paper_lanes_trials_per_s_all\": {:.1}",
+        lanes_rate(trials, cores)
+    ));
     // The trial set-up alone: the readings of built trial scenarios, no procedure.
     let scenarios: Vec<_> = (0..trials).map(|t| paper_trial(2018, t).0).collect();
     let cfg = procedure_config(&scenarios[0], ObservationModel::Paper, false).expect("config");

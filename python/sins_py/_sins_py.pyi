@@ -462,6 +462,9 @@ def calibrate_readings(readings: ArrayLike, config: Optional[ProcedureConfig] = 
                        duration_s: Optional[ArrayLike] = None, std_err: Optional[ArrayLike] = None,
                        turns: Optional[Sequence[Optional[Turn]]] = None,
                        t_start_s: Optional[ArrayLike] = None) -> Calibration: ...
+def calibrate_readings_batch(readings: ArrayLike, config: Optional[ProcedureConfig] = None,
+                             duration_s: Optional[ArrayLike] = None,
+                             std_err: Optional[ArrayLike] = None) -> dict[str, Any]: ...
 def calibrate_samples(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
                       config: Optional[ProcedureConfig] = None, step_index: Optional[ArrayLike] = None,
                       moving: Optional[ArrayLike] = None, schedule: Optional[Schedule] = None,

@@ -45,6 +45,7 @@ use rand::Rng;
 use serde::Serialize;
 use sins_core::attitude::Attitude;
 use sins_core::pipeline::{calibrate_with_table, PipelineConfig, PipelineError, TableState};
+use sins_core::procedure::batch::{BatchCalibration, PaperBatch};
 use sins_core::procedure::{Calibration, ObservationModel, Procedure, ProcedureConfig, TurnSource};
 use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, MRAD};
 use sins_rig::imu::ImuErrors;
@@ -338,7 +339,7 @@ impl Method {
         }
     }
 
-    fn procedure(self, base: &ProcedureConfig) -> ProcedureConfig {
+    pub(crate) fn procedure(self, base: &ProcedureConfig) -> ProcedureConfig {
         match self {
             Method::TwoVector | Method::Paper => ProcedureConfig {
                 model: ObservationModel::Paper,
@@ -600,8 +601,133 @@ pub fn run_selected(
     Ok((out, samples.len() as u64))
 }
 
+/// Readings-level trials `trials` of the experiment under `model`, as [`run_selected`] runs
+/// them one by one, with the `Paper` model (and the two-vector attitude that comes with it)
+/// solved for all of them at once in SIMD lanes by [`PaperBatch`]: the same errors, bit for
+/// bit (`PaperBatch` is `Procedure`'s arithmetic). The other selected methods run per trial.
+/// The first error in trial order (and, within a trial, in method order) is returned.
+pub(crate) fn run_level_chunk(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    mi: usize,
+    steps: &[Step],
+    trials: std::ops::Range<u64>,
+    selected: [bool; 4],
+) -> Result<Vec<crate::montecarlo::TrialResult>, ExperimentError> {
+    struct Prepared {
+        sensors: SensorDraw,
+        /// The true attitude at the last dwell (`None` once the trial has failed).
+        truth: Option<Attitude>,
+        /// Errors of the methods run here; `Err` stops the chunk at this trial.
+        others: Result<[Option<Errors>; 4], ExperimentError>,
+        /// Whether the trial's readings went into the batch (else `others` holds every method).
+        batched: bool,
+    }
+    let len = (trials.end - trials.start) as usize;
+    let mut prepared: Vec<Prepared> = Vec::with_capacity(len);
+    let mut batch: Option<PaperBatch> = None;
+    let mut readings = Vec::new();
+    for trial in trials {
+        let (sc, sensors) = trial_scenario_in(c, model, mi, steps, trial);
+        let mut truth = None;
+        let others = (|| {
+            let base = ProcedureConfig {
+                site: sc.site.site()?,
+                ..Default::default()
+            };
+            let mut t = None;
+            for_each_dwell(&sc, |d| {
+                t = Some(d.attitude);
+                Ok::<(), RigError>(())
+            })?;
+            let t = t.ok_or(ExperimentError::NoDwell)?;
+            truth = Some(t);
+            let level = readings_level(&sc, &base)?;
+            let paper = Method::Paper.procedure(&base);
+            if batch.as_ref().is_none_or(|b| b.config() != &paper) {
+                batch = Some(PaperBatch::new(paper)?);
+            }
+            let b = batch.as_ref().expect("set above");
+            let fits = level.len() == b.positions_per_trial()
+                && level.iter().zip(b.tags()).all(|(r, t)| r.tag == *t);
+            let mut errs = [None; 4];
+            for (k, m) in Method::ALL.iter().enumerate() {
+                if !selected[k] || (k < 2 && fits) {
+                    continue;
+                }
+                let mut p = Procedure::new(m.procedure(&base))?;
+                for r in &level {
+                    p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+                }
+                errs[k] = Some(errors_of(*m, &p.finish()?, &t, &sensors));
+            }
+            if fits {
+                readings.extend(level.iter().map(|r| r.reading));
+            }
+            Ok((errs, fits))
+        })();
+        let stop = others.is_err();
+        let (others, batched) = match others {
+            Ok((e, fits)) => (Ok(e), fits),
+            Err(e) => (Err(e), false),
+        };
+        prepared.push(Prepared {
+            sensors,
+            truth,
+            others,
+            batched,
+        });
+        if stop {
+            break;
+        }
+    }
+    let mut solved = Vec::new();
+    if let Some(b) = &batch {
+        let k = readings.len() / b.positions_per_trial();
+        solved = vec![
+            Err(sins_core::procedure::ProcedureError::Incomplete {
+                missing: b.tags()[0]
+            });
+            k
+        ];
+        b.solve(&readings, &mut solved)?;
+    }
+    let mut solved = solved.into_iter();
+    let mut out = Vec::with_capacity(prepared.len());
+    for p in prepared {
+        let mut errs = [None; 4];
+        if let (true, Some(truth)) = (p.batched, &p.truth) {
+            let cal = solved.next().expect("one result per batched trial")?;
+            for k in 0..2 {
+                if selected[k] {
+                    errs[k] = Some(errors_of_batch(Method::ALL[k], &cal, truth, &p.sensors));
+                }
+            }
+        }
+        let others = p.others?;
+        for k in 0..4 {
+            if others[k].is_some() {
+                errs[k] = others[k];
+            }
+        }
+        out.push((errs, 0));
+    }
+    Ok(out)
+}
+
 /// The errors of a calibration against the truth.
 pub fn errors_of(method: Method, cal: &Calibration, truth: &Attitude, s: &SensorDraw) -> Errors {
+    errors_of_batch(method, &BatchCalibration::from(cal), truth, s)
+}
+
+/// [`errors_of`] for the estimates and attitudes of a [`BatchCalibration`] (which a
+/// [`Calibration`] converts to).
+pub fn errors_of_batch(
+    method: Method,
+    cal: &BatchCalibration,
+    truth: &Attitude,
+    s: &SensorDraw,
+) -> Errors {
     let att = if method == Method::TwoVector {
         &cal.two_vector_attitude
     } else {

@@ -28,9 +28,13 @@
 use rayon::prelude::*;
 
 use crate::experiment::{
-    paper_steps, run_selected, trial_scenario_in, Errors, ExperimentError, PaperConditions,
-    TableErrorModel,
+    paper_steps, run_level_chunk, run_selected, trial_scenario_in, Errors, ExperimentError, Mode,
+    PaperConditions, TableErrorModel,
 };
+
+/// Trials per batch of the readings-level runs: a few chunks of the widest lanes, small enough
+/// that the parallel runs stay balanced.
+const CHUNK: u64 = 64;
 
 /// `f(0), …, f(trials − 1)` in parallel on the current rayon pool, collected in trial order;
 /// the first error stops the run.
@@ -70,6 +74,23 @@ pub fn paper_trials_observed(
     c.validate()?;
     let steps = paper_steps(c);
     let mi = model.index();
+    if c.mode == Mode::Readings && (selected[0] || selected[1]) {
+        // The Paper model (and the two-vector attitude) of CHUNK trials at a time in SIMD
+        // lanes; the same errors as trial by trial.
+        let chunks = trials.div_ceil(CHUNK);
+        let runs: Result<Vec<Vec<TrialResult>>, ExperimentError> = (0..chunks)
+            .into_par_iter()
+            .map(|k| {
+                let range = k * CHUNK..((k + 1) * CHUNK).min(trials);
+                let r = run_level_chunk(c, model, mi, &steps, range, selected);
+                if let Ok(r) = &r {
+                    r.iter().for_each(|_| tick());
+                }
+                r
+            })
+            .collect();
+        return Ok(runs?.into_iter().flatten().collect());
+    }
     run_trials(trials, |trial| {
         let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial);
         let r = run_selected(c, &sc, &s, selected);

@@ -143,8 +143,13 @@ pub fn core_err(e: &sins_core::Error, prefix: &str) -> PyErr {
 
 /// The Python exception of a procedure error (the Rust message, which names the position).
 pub fn procedure_err(e: &sins_core::procedure::ProcedureError) -> PyErr {
+    procedure_err_in(e, "")
+}
+
+/// [`procedure_err`] with its message prefixed by `prefix` (e.g. the trial of a batch).
+pub fn procedure_err_in(e: &sins_core::procedure::ProcedureError, prefix: &str) -> PyErr {
     use sins_core::procedure::ProcedureError as E;
-    let msg = e.to_string();
+    let msg = format!("{prefix}{e}");
     match e {
         E::InvalidConfig { .. } => ConfigError::new_err(msg),
         E::NonFinite { .. } => NonFiniteError::new_err(msg),

@@ -13,6 +13,7 @@ mod align;
 mod args;
 mod array;
 mod attitude;
+mod batch;
 mod errors;
 mod experiment;
 mod frame;
@@ -62,6 +63,7 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<lsq::PySqrtInfoAccumulator>()?;
     rig::register(m)?;
     procedure::register(m)?;
+    batch::register(m)?;
     pipeline::register(m)?;
     experiment::register(m)?;
     scenario_mc::register(m)?;

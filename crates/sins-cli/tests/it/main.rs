@@ -2,6 +2,7 @@
 
 mod align;
 mod bad_input;
+mod batched_trials;
 mod broken_pipe;
 mod calibrate_log;
 mod issue15;
