@@ -88,7 +88,7 @@ def _readings(k, seed=1):
     return bb.simulate_readings_batched(bb.draw_trials(np.random.default_rng(seed), k), **P)[0]
 
 
-def procedure_round(sp, k_loop=300, k_batch=20000, k_sins=3000):
+def procedure_round(sp, rust, k_loop=300, k_batch=20000, k_sins=3000):
     """Trials/s of the Paper procedure alone on given readings."""
     r = _readings(max(k_batch, k_loop, k_sins))
     loop_in = [{(s + 1, i): (r[t, s, i, 0], r[t, s, i, 1]) for s in range(2) for i in range(5)}
@@ -109,6 +109,9 @@ def procedure_round(sp, k_loop=300, k_batch=20000, k_sins=3000):
         many = r[:k_batch].reshape(k_batch, 10, 2, 3)
         out["sins_py.calibrate_readings_batch (SIMD lanes)"] = _rate(
             lambda: sp.calibrate_readings_batch(many, cfg), k_batch)
+    if rust is not None:
+        out["Rust PaperBatch (SIMD lanes, " + rust["paper_batch_simd"] + ")"] = (
+            rust["paper_batch_trials_per_s_1"])
     return out
 
 
@@ -266,7 +269,7 @@ def main() -> None:
     for _ in range(a.rounds):
         rust = None if a.no_cargo else rust_rates(a.trials, a.batch)
         crit = {} if a.no_cargo else criterion_simulator()
-        proc.append(procedure_round(sp))
+        proc.append(procedure_round(sp, rust))
         trial.append(trial_round(sp, rust))
         other.append(other_models_round(sp, rust))
         s, n_samples = simulator_round(sp, crit)

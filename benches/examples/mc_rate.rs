@@ -17,7 +17,8 @@ use sins_benches::{all_cores, mc_run, paper_trial, procedure_config};
 use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
 use sins_cli::montecarlo::paper_trials;
 use sins_core::frame::LocalFrame;
-use sins_core::procedure::ObservationModel;
+use sins_core::procedure::batch::PaperBatch;
+use sins_core::procedure::{ObservationModel, ProcedureError};
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
 use sins_rig::sim::level::for_each_level_reading;
 
@@ -86,6 +87,33 @@ fn main() {
     // The trial set-up alone: the readings of built trial scenarios, no procedure.
     let scenarios: Vec<_> = (0..trials).map(|t| paper_trial(2018, t).0).collect();
     let cfg = procedure_config(&scenarios[0], ObservationModel::Paper, false).expect("config");
+    // The Paper model alone in SIMD lanes (`PaperBatch`) on the readings of those trials.
+    let mut all = Vec::new();
+    for sc in &scenarios {
+        for_each_level_reading(sc, &cfg, |r| {
+            all.push(r.reading);
+            Ok(())
+        })
+        .expect("readings");
+    }
+    let paper = PaperBatch::new(cfg).expect("batch");
+    let mut out = vec![
+        Err(ProcedureError::Incomplete {
+            missing: paper.tags()[0]
+        });
+        scenarios.len()
+    ];
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t = Instant::now();
+        black_box(paper.solve(black_box(&all), &mut out).expect("batch"));
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    fields.push(format!(
+        "\"paper_batch_trials_per_s_1\": {:.1}",
+        scenarios.len() as f64 / best
+    ));
+    fields.push(format!("\"paper_batch_simd\": \"{}\"", paper.simd().name()));
     let t = Instant::now();
     let mut acc = 0.0;
     for sc in &scenarios {

@@ -3,18 +3,45 @@
 //!
 //! Arguments: the instruction set (`scalar` | `lanes2` | `avx2` | `avx512`, default: the
 //! one `Simd::detect` picks), the number of runs over 4096 trials (default 100). Prints the trials
-//! per second of the runs.
+//! per second of the runs. `profile_batch mc K` instead runs K readings-level trials of the
+//! paper's experiment through `paper_trials` (Paper model only, per-turn table errors) on one
+//! thread: the whole Monte Carlo trial with the batch inside.
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use sins_benches::{paper_trial, procedure_config, readings};
+use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
+use sins_cli::montecarlo::paper_trials;
 use sins_core::lanes::Simd;
 use sins_core::procedure::batch::PaperBatch;
 use sins_core::procedure::{ObservationModel, ProcedureError};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("mc") {
+        let k: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+        let c = PaperConditions {
+            mode: Mode::Readings,
+            ..Default::default()
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("pool");
+        let t = Instant::now();
+        pool.install(|| {
+            black_box(paper_trials(
+                &c,
+                TableErrorModel::PerTurn,
+                k,
+                [false, true, false, false],
+            ))
+            .expect("trials")
+        });
+        println!("mc: {:.0} trials/s", k as f64 / t.elapsed().as_secs_f64());
+        return;
+    }
     let simd = Simd::ALL
         .into_iter()
         .find(|s| args.get(1).map(String::as_str) == Some(s.name()))

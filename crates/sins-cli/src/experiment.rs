@@ -627,6 +627,7 @@ pub(crate) fn run_level_chunk(
     let mut prepared: Vec<Prepared> = Vec::with_capacity(len);
     let mut batch: Option<PaperBatch> = None;
     let mut readings = Vec::new();
+    let dwells = steps.iter().filter(|s| s.is_dwell()).count();
     for trial in trials {
         let (sc, sensors) = trial_scenario_in(c, model, mi, steps, trial);
         let mut truth = None;
@@ -635,14 +636,21 @@ pub(crate) fn run_level_chunk(
                 site: sc.site.site()?,
                 ..Default::default()
             };
-            let mut t = None;
-            for_each_dwell(&sc, |d| {
-                t = Some(d.attitude);
-                Ok::<(), RigError>(())
-            })?;
-            let t = t.ok_or(ExperimentError::NoDwell)?;
-            truth = Some(t);
             let level = readings_level(&sc, &base)?;
+            // The truth is the attitude of the last dwell (as `run_selected` takes it): the
+            // last reading's when every dwell is a position, else from a walk of its own.
+            let t = match level.last() {
+                Some(r) if level.len() == dwells => r.attitude,
+                _ => {
+                    let mut t = None;
+                    for_each_dwell(&sc, |d| {
+                        t = Some(d.attitude);
+                        Ok::<(), RigError>(())
+                    })?;
+                    t.ok_or(ExperimentError::NoDwell)?
+                }
+            };
+            truth = Some(t);
             let paper = Method::Paper.procedure(&base);
             if batch.as_ref().is_none_or(|b| b.config() != &paper) {
                 batch = Some(PaperBatch::new(paper)?);

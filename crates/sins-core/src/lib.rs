@@ -10,6 +10,8 @@
 //! ## Data path
 //! samples → [`filters`] (averaging, static detection) → per-position readings →
 //! [`lsq`] (least squares) inside [`procedure`] → calibration + attitude ([`attitude`]).
+//! For Monte Carlo runs, [`procedure::batch`] runs the `Paper` model on many trials at once in
+//! SIMD lanes ([`lanes`], the instruction set chosen at run time).
 //!
 //! ## Notation (the paper's, see `docs/method.md` of the project)
 //! | symbol | meaning | code |

@@ -32,7 +32,7 @@
 
 use std::fmt;
 
-use sins_core::attitude::exp_so3;
+use sins_core::attitude::{exp_so3, Attitude};
 use sins_core::filters::{MeasuredTurn, PositionReading};
 use sins_core::frame::LocalFrame;
 use sins_core::pipeline::PipelineError;
@@ -99,6 +99,9 @@ pub struct LevelReading {
     pub reading: PositionReading,
     /// The exact turn from the previous position (`None` at the first position).
     pub turn: Option<MeasuredTurn>,
+    /// The true attitude of the dwell (local-level → sensor): what an estimate at this
+    /// position is compared with.
+    pub attitude: Attitude,
 }
 
 /// The exact mean readings of every dwell of the scenario's trial (no samples, no noise): the
@@ -160,7 +163,12 @@ pub fn for_each_level_reading(
             _ => None,
         };
         prev = Some((c, d.end_s));
-        f(&LevelReading { tag, reading, turn })
+        f(&LevelReading {
+            tag,
+            reading,
+            turn,
+            attitude: d.attitude,
+        })
     })
 }
 

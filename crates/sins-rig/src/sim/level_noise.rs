@@ -262,7 +262,12 @@ pub fn for_each_noisy_reading(
         prev = Some((c, d.end_s, d.step_index));
         t_now = d.end_s;
         last = c;
-        f(&LevelReading { tag, reading, turn })
+        f(&LevelReading {
+            tag,
+            reading,
+            turn,
+            attitude: d.attitude,
+        })
     })?;
     let n = sum_t.max(f64::MIN_POSITIVE);
     Ok(LevelTruth {
