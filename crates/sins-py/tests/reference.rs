@@ -16,30 +16,7 @@ use sins_core::frame::{LocalFrame, Site};
 use sins_core::lsq::{default_tolerance, dynamic, greville, LsqConfig};
 use sins_core::two_vector::{two_vector, two_vector_error_model, TwoVectorConfig};
 use sins_core::units::{DEG, DEG_PER_HOUR, MICRO_G};
-
-/// SplitMix64: a tiny seeded generator, enough for test inputs.
-struct Gen(u64);
-
-impl Gen {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [lo, hi).
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn vec3(&mut self, s: f64) -> Vector3<f64> {
-        Vector3::new(
-            self.uniform(-s, s),
-            self.uniform(-s, s),
-            self.uniform(-s, s),
-        )
-    }
-}
+use sins_testkit::gen::SplitMix64;
 
 fn v3(v: &Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
@@ -61,7 +38,7 @@ fn num(x: f64) -> Value {
     }
 }
 
-fn two_vector_cases(g: &mut Gen) -> Value {
+fn two_vector_cases(g: &mut SplitMix64) -> Value {
     let cfg = TwoVectorConfig::default();
     let mut cases = Vec::new();
     for frame in LocalFrame::ALL {
@@ -119,11 +96,11 @@ fn greville_case<const M: usize, const N: usize>(a: SMatrix<f64, M, N>) -> Value
     })
 }
 
-fn random<const M: usize, const N: usize>(g: &mut Gen) -> SMatrix<f64, M, N> {
+fn random<const M: usize, const N: usize>(g: &mut SplitMix64) -> SMatrix<f64, M, N> {
     SMatrix::from_fn(|_, _| g.uniform(-1.0, 1.0))
 }
 
-fn lsq_case(g: &mut Gen) -> Value {
+fn lsq_case(g: &mut SplitMix64) -> Value {
     // A series-2-like design: 15 rows, 8 unknowns, columns 6 and 7 copies of 0 and 1 scaled, so
     // rank 6; per-row weights.
     let mut h: SMatrix<f64, 15, 8> = random(g);
@@ -224,7 +201,7 @@ fn calibration(c: &sins_core::procedure::Calibration) -> Value {
 
 /// The procedure on exact readings (the true attitudes of the paper's schedule with random
 /// biases and scale-factor errors), for both models and with series 3.
-fn procedure_cases(g: &mut Gen) -> Value {
+fn procedure_cases(g: &mut SplitMix64) -> Value {
     use sins_core::filters::PositionReading;
     use sins_core::procedure::{turn_matrix, ObservationModel, PositionTag, Procedure};
     use sins_core::procedure::{ProcedureConfig, Series};
@@ -323,7 +300,7 @@ fn pipeline_case() -> Value {
 
 #[test]
 fn write_core_reference() {
-    let mut g = Gen(20180601);
+    let mut g = SplitMix64(20180601);
     let mut dup: SMatrix<f64, 15, 8> = random(&mut g);
     for i in 0..15 {
         dup[(i, 5)] = dup[(i, 2)] - dup[(i, 3)];

@@ -5,6 +5,7 @@
 //!
 //! - [`alloc`]: the counting global allocator of the allocation-freedom tests;
 //! - [`data`]: the shared real recording (`$SINS_DATA_DIR`);
+//! - [`gen`]: a tiny seeded generator (SplitMix64) for test inputs;
 //! - `fixtures` (feature `rig`): the shared turntable-error table, the simulator's dwell means
 //!   and a strapdown integrator to check the truth against;
 //! - [`readings`]: exact per-position readings of the paper's schedule from a true attitude,
@@ -19,5 +20,6 @@ pub mod alloc;
 pub mod data;
 #[cfg(feature = "rig")]
 pub mod fixtures;
+pub mod gen;
 pub mod readings;
 pub mod strategies;

@@ -6,9 +6,10 @@
 //! the lanes of [`F64s<L>`](crate::lanes::F64s), so every instruction does the work of
 //! `L` trials (`L` = 8 with AVX2 or AVX-512, chosen at run time by [`Simd::detect`]).
 //!
-//! The lanes compute what [`Procedure`] computes, in the same order of operations where the
-//! scalar code fixes it, so every lane width gives the same bits as [`Simd::Scalar`] and the
-//! estimates agree with [`Procedure`]'s to rounding (the tests check both). Where a decision of
+//! The lanes compute what [`Procedure`] computes with the same operations in the same order
+//! (the entries Greville's recursion knows to be zero are skipped, which adds exact zeros), so
+//! every lane width gives the same bits as [`Simd::Scalar`], and those are [`Procedure`]'s:
+//! the tests compare every estimate, σ and attitude with `==`. Where a decision of
 //! the procedure could go either way — an invalid or implausible reading, a turn the readings do
 //! not show, nearly parallel vectors in the two-vector method, a rank or observability decision
 //! or a choice between series within 10⁻⁶ of its threshold — the lane is flagged and that trial
@@ -48,7 +49,7 @@
 //! let one = Procedure::run(cfg, batch.tags().iter().zip(&readings[90..]).map(|(t, r)| (*t, *r, None)))?;
 //! let last = out[9].as_ref().unwrap();
 //! let d = last.gyro_bias_rad_s[2].value.unwrap() - one.gyro_bias_rad_s[2].value.unwrap();
-//! assert!(d.abs() < 1e-12 * DEG_PER_HOUR);
+//! assert_eq!(d, 0.0); // the same operations in the same order: the same bits
 //! # use sins_core::procedure::{ObservationModel, ProcedureError};
 //! # Ok::<(), ProcedureError>(())
 //! ```

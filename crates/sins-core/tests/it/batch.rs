@@ -9,48 +9,35 @@ use sins_core::lanes::Simd;
 use sins_core::prelude::*;
 use sins_core::procedure::batch::{BatchCalibration, PaperBatch};
 use sins_core::procedure::*;
+use sins_testkit::gen::SplitMix64;
 use sins_testkit::readings::{PaperReadings, SensorErrors};
-
-/// A small deterministic generator (SplitMix64) for the trials' draws.
-struct Draws(u64);
-
-impl Draws {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-}
 
 /// `trials` trials of `cfg`'s schedule: a random heading and tilt, the paper's error sizes
 /// drawn uniformly, per-turn table errors of ±1 mrad, white noise on the means with its
 /// standard errors, and (with `quantize`) the standard errors of a quantized record.
 fn trials(cfg: &ProcedureConfig, trials: usize, seed: u64) -> Vec<PositionReading> {
-    let mut d = Draws(seed);
+    let mut d = SplitMix64(seed);
     let mut out = Vec::new();
     for _ in 0..trials {
         let euler = Euler::new(
-            -90.0 * DEG + 20.0 * DEG * d.next(),
-            0.5 * DEG * d.next(),
-            0.5 * DEG * d.next(),
+            -90.0 * DEG + 20.0 * DEG * d.signed(),
+            0.5 * DEG * d.signed(),
+            0.5 * DEG * d.signed(),
         );
         let c0 = Attitude::from_euler(LocalFrame::Onhe, euler).dcm();
         let errors = SensorErrors::new(
-            Vector3::new(d.next(), d.next(), d.next()) * 0.01 * DEG_PER_HOUR,
-            Vector3::new(d.next(), d.next(), d.next()) * 2e-4 * G0,
-            Vector3::new(d.next(), d.next(), d.next()) * 1e-4,
+            Vector3::new(d.signed(), d.signed(), d.signed()) * 0.01 * DEG_PER_HOUR,
+            Vector3::new(d.signed(), d.signed(), d.signed()) * 2e-4 * G0,
+            Vector3::new(d.signed(), d.signed(), d.signed()) * 1e-4,
         );
-        let te: Vec<f64> = (0..3 * MAX_POSITIONS).map(|_| 1e-3 * d.next()).collect();
+        let te: Vec<f64> = (0..3 * MAX_POSITIONS).map(|_| 1e-3 * d.signed()).collect();
         for p in PaperReadings::new(cfg, c0, errors, 60.0, |k| te[k]) {
             let mut r = p.reading;
             let (sw, sa) = (1e-4 * DEG_PER_HOUR, 1e-6 * G0);
-            r.rate_rad_s += Vector3::new(d.next(), d.next(), d.next()) * sw;
-            r.specific_force_m_s2 += Vector3::new(d.next(), d.next(), d.next()) * sa;
-            r.rate_std_err_rad_s = Vector3::repeat(sw * (1.0 + 0.2 * d.next()));
-            r.specific_force_std_err_m_s2 = Vector3::repeat(sa * (1.0 + 0.2 * d.next()));
+            r.rate_rad_s += Vector3::new(d.signed(), d.signed(), d.signed()) * sw;
+            r.specific_force_m_s2 += Vector3::new(d.signed(), d.signed(), d.signed()) * sa;
+            r.rate_std_err_rad_s = Vector3::repeat(sw * (1.0 + 0.2 * d.signed()));
+            r.specific_force_std_err_m_s2 = Vector3::repeat(sa * (1.0 + 0.2 * d.signed()));
             out.push(r);
         }
     }
