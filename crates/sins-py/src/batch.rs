@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use sins_core::filters::PositionReading;
 use sins_core::procedure::batch::{BatchCalibration, PaperBatch};
-use sins_core::procedure::{Estimate, ProcedureError};
+use sins_core::procedure::ProcedureError;
 
 use crate::array::{expect_shape, out, to_arr};
 use crate::errors::{procedure_err_in, shape, Error, Result};
@@ -87,82 +87,113 @@ pub fn calibrate_readings_batch<'py>(
         })
         .transpose()?;
     let v = |d: &[f64], p: usize, j: usize| Vector3::from_column_slice(&d[6 * p + 3 * j..][..3]);
-    let all: Vec<PositionReading> = (0..k * n)
-        .map(|p| {
-            let mut x = PositionReading::from_means(v(&r.data, p, 0), v(&r.data, p, 1), dur[p]);
-            if let Some(s) = &se {
-                x.rate_std_err_rad_s = v(&s.data, p, 0);
-                x.specific_force_std_err_m_s2 = v(&s.data, p, 1);
-            }
-            x
-        })
-        .collect();
-    let (res, scalar) = py.detach(|| {
-        let mut res = vec![
-            Err(ProcedureError::Incomplete {
-                missing: batch.tags()[0]
-            });
-            k
-        ];
-        let scalar = batch.solve(&all, &mut res);
-        (res, scalar)
-    });
-    let scalar = scalar?;
-    let mut ok: Vec<BatchCalibration> = Vec::with_capacity(k);
-    for (t, x) in res.into_iter().enumerate() {
-        match x {
-            Ok(c) => ok.push(c),
-            Err(e) => return Err(Error::from(procedure_err_in(&e, &format!("trial {t}: ")))),
+    let reading = |p: usize| {
+        let mut x = PositionReading::from_means(v(&r.data, p, 0), v(&r.data, p, 1), dur[p]);
+        if let Some(s) = &se {
+            x.rate_std_err_rad_s = v(&s.data, p, 0);
+            x.specific_force_std_err_m_s2 = v(&s.data, p, 1);
         }
-    }
-    let d = PyDict::new(py);
-    let est = |f: &dyn Fn(&BatchCalibration) -> [Estimate; 3]| {
-        let v: Vec<f64> = ok
-            .iter()
-            .flat_map(|c| f(c).map(|e| e.value.unwrap_or(f64::NAN)))
-            .collect();
-        let s: Vec<f64> = ok.iter().flat_map(|c| f(c).map(|e| e.std_dev)).collect();
-        (v, s)
+        x
     };
-    for (name, f) in [
-        (
-            "gyro_bias_rad_s",
-            &(|c: &BatchCalibration| c.gyro_bias_rad_s) as &dyn Fn(&BatchCalibration) -> _,
-        ),
-        ("accel_bias_m_s2", &|c: &BatchCalibration| c.accel_bias_m_s2),
-        ("accel_scale", &|c: &BatchCalibration| c.accel_scale),
+    // Blocks of trials through one small reused buffer (it stays in cache, and the memory of
+    // all K trials' readings is never touched), the results straight into the output columns.
+    let solved = py.detach(
+        || -> std::result::Result<(Columns, usize), (usize, ProcedureError)> {
+            const BLOCK: usize = 512;
+            let mut cols = Columns::with_capacity(k);
+            let mut buf = Vec::with_capacity(BLOCK * n);
+            let mut res = vec![
+                Err(ProcedureError::Incomplete {
+                    missing: batch.tags()[0]
+                });
+                BLOCK
+            ];
+            let mut scalar = 0;
+            for start in (0..k).step_by(BLOCK) {
+                let m = BLOCK.min(k - start);
+                buf.clear();
+                buf.extend((start * n..(start + m) * n).map(reading));
+                scalar += batch.solve(&buf, &mut res[..m]).map_err(|e| (start, e))?;
+                for (t, x) in res[..m].iter().enumerate() {
+                    match x {
+                        Ok(c) => cols.push(c),
+                        Err(e) => return Err((start + t, *e)),
+                    }
+                }
+            }
+            Ok((cols, scalar))
+        },
+    );
+    let (cols, scalar) =
+        solved.map_err(|(t, e)| Error::from(procedure_err_in(&e, &format!("trial {t}: "))))?;
+    let d = PyDict::new(py);
+    for (name, (v, s)) in [
+        ("gyro_bias_rad_s", cols.gyro),
+        ("accel_bias_m_s2", cols.accel_bias),
+        ("accel_scale", cols.accel_scale),
     ] {
-        let (v, s) = est(f);
         d.set_item(name, out(py, v, &[k, 3])?)?;
         d.set_item(format!("{name}_std"), out(py, s, &[k, 3])?)?;
     }
-    let dcm = |f: &dyn Fn(&BatchCalibration) -> nalgebra::Matrix3<f64>| -> Vec<f64> {
-        ok.iter()
-            .flat_map(|c| {
-                let m = f(c);
-                (0..9).map(move |i| m[(i / 3, i % 3)])
-            })
-            .collect()
-    };
-    d.set_item(
-        "attitude_dcm",
-        out(py, dcm(&|c| c.attitude.dcm()), &[k, 3, 3])?,
-    )?;
-    d.set_item(
-        "two_vector_dcm",
-        out(py, dcm(&|c| c.two_vector_attitude.dcm()), &[k, 3, 3])?,
-    )?;
-    let euler: Vec<f64> = ok
-        .iter()
-        .flat_map(|c| {
-            let e = c.attitude.euler();
-            [e.heading_rad, e.pitch_rad, e.roll_rad]
-        })
-        .collect();
-    d.set_item("euler_rad", out(py, euler, &[k, 3])?)?;
+    d.set_item("attitude_dcm", out(py, cols.attitude, &[k, 3, 3])?)?;
+    d.set_item("two_vector_dcm", out(py, cols.two_vector, &[k, 3, 3])?)?;
+    d.set_item("euler_rad", out(py, cols.euler, &[k, 3])?)?;
     d.set_item("simd", batch.simd().name())?;
     d.set_item("scalar_trials", scalar)?;
     Ok(d)
+}
+
+/// The result arrays, row-major, filled trial by trial.
+struct Columns {
+    /// (values, σ) of the gyro biases, accelerometer biases and scale factors, (K, 3) each.
+    gyro: (Vec<f64>, Vec<f64>),
+    accel_bias: (Vec<f64>, Vec<f64>),
+    accel_scale: (Vec<f64>, Vec<f64>),
+    /// (K, 3, 3).
+    attitude: Vec<f64>,
+    two_vector: Vec<f64>,
+    /// (K, 3): heading, pitch, roll of `attitude`.
+    euler: Vec<f64>,
+}
+
+impl Columns {
+    fn with_capacity(k: usize) -> Self {
+        let v3 = || (Vec::with_capacity(3 * k), Vec::with_capacity(3 * k));
+        Columns {
+            gyro: v3(),
+            accel_bias: v3(),
+            accel_scale: v3(),
+            attitude: Vec::with_capacity(9 * k),
+            two_vector: Vec::with_capacity(9 * k),
+            euler: Vec::with_capacity(3 * k),
+        }
+    }
+
+    fn push(&mut self, c: &BatchCalibration) {
+        for ((v, s), e) in [
+            (&mut self.gyro, &c.gyro_bias_rad_s),
+            (&mut self.accel_bias, &c.accel_bias_m_s2),
+            (&mut self.accel_scale, &c.accel_scale),
+        ] {
+            for x in e {
+                v.push(x.value.unwrap_or(f64::NAN));
+                s.push(x.std_dev);
+            }
+        }
+        for (out, m) in [
+            (&mut self.attitude, c.attitude.dcm()),
+            (&mut self.two_vector, c.two_vector_attitude.dcm()),
+        ] {
+            for i in 0..3 {
+                for j in 0..3 {
+                    out.push(m[(i, j)]);
+                }
+            }
+        }
+        let e = c.attitude.euler();
+        self.euler
+            .extend_from_slice(&[e.heading_rad, e.pitch_rad, e.roll_rad]);
+    }
 }
 
 /// Registers the function.
