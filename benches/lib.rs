@@ -85,6 +85,25 @@ pub fn readings(sc: &Scenario, cfg: &ProcedureConfig) -> Result<Vec<Fed>, LevelE
         .collect())
 }
 
+/// The `Paper` model's options and the readings of trials `0..trials` of the paper's Monte
+/// Carlo ([`paper_trial`] with `seed`), trial by trial: the input of the `PaperBatch` benches
+/// (flattened) and of their one-`Procedure`-per-trial comparison.
+pub fn paper_trials_readings(
+    seed: u64,
+    trials: u64,
+) -> Result<(ProcedureConfig, Vec<Vec<Fed>>), LevelError> {
+    let cfg = procedure_config(&paper_trial(seed, 0).0, ObservationModel::Paper, false)?;
+    let fed = (0..trials)
+        .map(|t| readings(&paper_trial(seed, t).0, &cfg))
+        .collect::<Result<_, _>>()?;
+    Ok((cfg, fed))
+}
+
+/// The readings alone of [`paper_trials_readings`], one trial after another.
+pub fn flat_readings(fed: &[Vec<Fed>]) -> Vec<PositionReading> {
+    fed.iter().flatten().map(|(_, r, _)| *r).collect()
+}
+
 /// The procedure from per-position readings: construct, feed every position, finish.
 pub fn run_procedure(cfg: &ProcedureConfig, fed: &[Fed]) -> Result<Calibration, ProcedureError> {
     let mut p = Procedure::new(*cfg)?;

@@ -9,7 +9,10 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use faer::Mat;
 use nalgebra::{SMatrix, SVector, Vector3};
-use sins_benches::{paper_trial, procedure_config, readings, rerun_procedure, run_procedure, Fed};
+use sins_benches::{
+    flat_readings, paper_trial, paper_trials_readings, procedure_config, readings, rerun_procedure,
+    run_procedure, Fed,
+};
 use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
 use sins_core::lanes::Simd;
@@ -268,16 +271,8 @@ fn bench_procedure(c: &mut Criterion) {
 /// trials through one reused `Procedure`; throughput in trials.
 fn bench_paper_batch(c: &mut Criterion) {
     const TRIALS: u64 = 4096;
-    let (sc, _) = paper_trial(2018, 0);
-    let cfg = procedure_config(&sc, ObservationModel::Paper, false).unwrap();
-    let mut all = Vec::new();
-    let mut fed = Vec::new();
-    for t in 0..TRIALS {
-        let (sc, _) = paper_trial(2018, t);
-        let f = readings(&sc, &cfg).unwrap();
-        all.extend(f.iter().map(|(_, r, _)| *r));
-        fed.push(f);
-    }
+    let (cfg, fed) = paper_trials_readings(2018, TRIALS).unwrap();
+    let all = flat_readings(&fed);
     let mut g = c.benchmark_group("procedure/paper_batch");
     g.throughput(Throughput::Elements(TRIALS));
     let mut p = Procedure::new(cfg).unwrap();

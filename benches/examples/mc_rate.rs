@@ -13,7 +13,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use sins_benches::{all_cores, mc_run, paper_trial, procedure_config};
+use sins_benches::{
+    all_cores, flat_readings, mc_run, paper_trial, paper_trials_readings, procedure_config,
+};
 use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
 use sins_cli::montecarlo::paper_trials;
 use sins_core::frame::LocalFrame;
@@ -88,14 +90,7 @@ fn main() {
     let scenarios: Vec<_> = (0..trials).map(|t| paper_trial(2018, t).0).collect();
     let cfg = procedure_config(&scenarios[0], ObservationModel::Paper, false).expect("config");
     // The Paper model alone in SIMD lanes (`PaperBatch`) on the readings of those trials.
-    let mut all = Vec::new();
-    for sc in &scenarios {
-        for_each_level_reading(sc, &cfg, |r| {
-            all.push(r.reading);
-            Ok(())
-        })
-        .expect("readings");
-    }
+    let all = flat_readings(&paper_trials_readings(2018, trials).expect("readings").1);
     let paper = PaperBatch::new(cfg).expect("batch");
     let mut out = vec![
         Err(ProcedureError::Incomplete {

@@ -10,12 +10,12 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use sins_benches::{paper_trial, procedure_config, readings};
+use sins_benches::{flat_readings, paper_trials_readings};
 use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
 use sins_cli::montecarlo::paper_trials;
 use sins_core::lanes::Simd;
 use sins_core::procedure::batch::PaperBatch;
-use sins_core::procedure::{ObservationModel, ProcedureError};
+use sins_core::procedure::ProcedureError;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -47,14 +47,9 @@ fn main() {
         .find(|s| args.get(1).map(String::as_str) == Some(s.name()))
         .unwrap_or_else(Simd::detect);
     let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
-    let (sc, _) = paper_trial(2018, 0);
-    let cfg = procedure_config(&sc, ObservationModel::Paper, false).expect("paper site");
     let trials = 4096;
-    let mut all = Vec::new();
-    for t in 0..trials {
-        let (sc, _) = paper_trial(2018, t);
-        all.extend(readings(&sc, &cfg).expect("readings").iter().map(|f| f.1));
-    }
+    let (cfg, fed) = paper_trials_readings(2018, trials).expect("readings");
+    let all = flat_readings(&fed);
     let b = PaperBatch::new(cfg)
         .and_then(|b| b.with_simd(simd))
         .expect("batch");

@@ -51,8 +51,8 @@ use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, MRAD};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule, Step};
 use sins_rig::sim::{
-    for_each_dwell, readings_level, trial_rng, LevelError, RngStream, Scenario, Simulator,
-    SiteConfig,
+    for_each_dwell, readings_level, trial_rng, LevelError, LevelReading, RngStream, Scenario,
+    Simulator, SiteConfig,
 };
 use sins_rig::turntable::{Turntable, TurntableErrors};
 use sins_rig::RigError;
@@ -556,12 +556,7 @@ pub fn run_selected(
         site,
         ..Default::default()
     };
-    let mut truth = None;
-    for_each_dwell(sc, |d| {
-        truth = Some(d.attitude);
-        Ok::<(), RigError>(())
-    })?;
-    let truth = truth.ok_or(ExperimentError::NoDwell)?;
+    let truth = last_dwell_attitude(sc)?;
     let samples: Vec<_> = match c.mode {
         Mode::Samples => Simulator::with_max_samples(sc, MAX_RUN_SAMPLES)?
             .map(|(s, t)| (s, TableState::from(&t)))
@@ -588,17 +583,34 @@ pub fn run_selected(
                 let pc = PipelineConfig::new(cfg);
                 calibrate_with_table(samples.iter().copied(), &tags, &pc)?
             }
-            Mode::Readings => {
-                let mut p = Procedure::new(cfg)?;
-                for r in &level {
-                    p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
-                }
-                p.finish()?
-            }
+            Mode::Readings => calibrate_level(cfg, &level)?,
         };
         out[k] = Some(errors_of(*m, &cal, &truth, sensors));
     }
     Ok((out, samples.len() as u64))
+}
+
+/// The true attitude of the scenario's last dwell: what the methods' attitudes are compared
+/// with.
+fn last_dwell_attitude(sc: &Scenario) -> Result<Attitude, ExperimentError> {
+    let mut truth = None;
+    for_each_dwell(sc, |d| {
+        truth = Some(d.attitude);
+        Ok::<(), RigError>(())
+    })?;
+    truth.ok_or(ExperimentError::NoDwell)
+}
+
+/// The procedure with `cfg` on readings-level readings (with their exact turns).
+fn calibrate_level(
+    cfg: ProcedureConfig,
+    level: &[LevelReading],
+) -> Result<Calibration, ExperimentError> {
+    let mut p = Procedure::new(cfg)?;
+    for r in level {
+        p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+    }
+    Ok(p.finish()?)
 }
 
 /// Readings-level trials `trials` of the experiment under `model`, as [`run_selected`] runs
@@ -641,14 +653,7 @@ pub(crate) fn run_level_chunk(
             // last reading's when every dwell is a position, else from a walk of its own.
             let t = match level.last() {
                 Some(r) if level.len() == dwells => r.attitude,
-                _ => {
-                    let mut t = None;
-                    for_each_dwell(&sc, |d| {
-                        t = Some(d.attitude);
-                        Ok::<(), RigError>(())
-                    })?;
-                    t.ok_or(ExperimentError::NoDwell)?
-                }
+                _ => last_dwell_attitude(&sc)?,
             };
             truth = Some(t);
             let paper = Method::Paper.procedure(&base);
@@ -663,11 +668,8 @@ pub(crate) fn run_level_chunk(
                 if !selected[k] || (k < 2 && fits) {
                     continue;
                 }
-                let mut p = Procedure::new(m.procedure(&base))?;
-                for r in &level {
-                    p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
-                }
-                errs[k] = Some(errors_of(*m, &p.finish()?, &t, &sensors));
+                let cal = calibrate_level(m.procedure(&base), &level)?;
+                errs[k] = Some(errors_of(*m, &cal, &t, &sensors));
             }
             if fits {
                 readings.extend(level.iter().map(|r| r.reading));

@@ -10,7 +10,7 @@ use sins_core::procedure::ProcedureError;
 
 use crate::array::{expect_shape, out, to_arr};
 use crate::errors::{procedure_err_in, shape, Error, Result};
-use crate::procedure::{opt_config, PyProcedureConfig};
+use crate::procedure::PyProcedureConfig;
 
 /// Runs the ``paper`` model on K trials at once, several per SIMD register (AVX2 or AVX-512
 /// chosen at run time, a scalar path elsewhere): the same numbers as ``calibrate_readings`` on
@@ -49,13 +49,13 @@ pub fn calibrate_readings_batch<'py>(
     duration_s: Option<&Bound<'py, PyAny>>,
     std_err: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyDict>> {
-    let cfg = match config {
-        Some(c) => opt_config(Some(c)),
-        None => sins_core::procedure::ProcedureConfig {
+    let cfg = config.map_or_else(
+        || sins_core::procedure::ProcedureConfig {
             model: sins_core::procedure::ObservationModel::Paper,
             ..Default::default()
         },
-    };
+        |c| c.0,
+    );
     let batch = PaperBatch::new(cfg)?;
     let n = batch.positions_per_trial();
     let r = to_arr(readings, "readings")?;

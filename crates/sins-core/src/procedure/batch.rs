@@ -225,7 +225,7 @@ impl PaperBatch {
 
     /// Solves `out.len()` trials from their readings (`positions_per_trial()` each, trial after
     /// trial); trial k's result or error goes to `out[k]`. Each equals what [`Procedure`] fed
-    /// the same readings returns (the estimates to rounding, the errors exactly). Returns how
+    /// the same readings returns, bit for bit, its errors included. Returns how
     /// many trials were left to [`Procedure`] (errors, and decisions near their thresholds).
     ///
     /// Errors: [`ProcedureError::InvalidConfig`] when `readings.len()` is not
@@ -277,6 +277,11 @@ impl PaperBatch {
             scalar += self.chunk::<1, R>(&readings[t * p..(t + 1) * p], o);
         }
         scalar
+    }
+
+    /// The readings of trial `l` of a chunk.
+    fn trial<'a>(&self, readings: &'a [PositionReading], l: usize) -> &'a [PositionReading] {
+        &readings[l * self.positions..(l + 1) * self.positions]
     }
 
     /// The trial the procedure itself runs.
@@ -340,7 +345,10 @@ impl PaperBatch {
             }
         }
         if flag.all() {
-            return self.finish_lanes::<L>(readings, &lanes[self.positions - 1], out, flag, None);
+            for (l, o) in out.iter_mut().enumerate() {
+                *o = self.scalar(self.trial(readings, l));
+            }
+            return L;
         }
 
         let site = &cfg.site;
@@ -416,13 +424,7 @@ impl PaperBatch {
             accel[s.index() - 1] =
                 Some(self.solve_series::<L, R, 8>(&h, &y, &sig, &scale2, rows, &mut flag));
         }
-        self.finish_lanes::<L>(
-            readings,
-            &lanes[self.positions - 1],
-            out,
-            flag,
-            Some((s1, accel)),
-        )
+        self.finish_lanes::<L>(readings, &lanes[self.positions - 1], out, flag, s1, accel)
     }
 
     /// The series run, in order.
@@ -441,25 +443,10 @@ impl PaperBatch {
         last: &Lane<L>,
         out: &mut [Result<BatchCalibration, ProcedureError>],
         mut flag: Mask<L>,
-        sol: Option<(LaneSeries<L, 4>, [Option<LaneSeries<L, 8>>; 2])>,
+        s1: LaneSeries<L, 4>,
+        accel: [Option<LaneSeries<L, 8>>; 2],
     ) -> usize {
-        let Some((s1, accel)) = sol else {
-            for (l, o) in out.iter_mut().enumerate() {
-                *o = self.scalar(&readings[l * self.positions..(l + 1) * self.positions]);
-            }
-            return L;
-        };
-        let est = |x: f64, std: f64, obs: bool| {
-            if obs {
-                Estimate {
-                    value: Some(x),
-                    std_dev: std,
-                    observable: true,
-                }
-            } else {
-                Estimate::UNOBSERVABLE
-            }
-        };
+        let est = super::paper::estimate;
         let mut gyro = [[Estimate::UNOBSERVABLE; 3]; L];
         let mut ab = [[Estimate::UNOBSERVABLE; 3]; L];
         let mut ad = [[Estimate::UNOBSERVABLE; 3]; L];
@@ -510,7 +497,7 @@ impl PaperBatch {
             let finite = a.iter().chain(b.iter()).all(|x| x.is_finite());
             *o = if flag.0[l] || !finite {
                 scalar += 1;
-                self.scalar(&readings[l * self.positions..(l + 1) * self.positions])
+                self.scalar(self.trial(readings, l))
             } else {
                 Ok(BatchCalibration {
                     gyro_bias_rad_s: gyro[l],
@@ -862,6 +849,7 @@ fn dotk<const L: usize, const N: usize>(x: &[F64s<L>; N], y: &[F64s<L>; N], k: u
 
 /// The run-time choice of the instruction set: the same generic code compiled with AVX2 or
 /// AVX-512F enabled, called only where the CPU reports them.
+#[allow(unsafe_code)]
 mod dispatch {
     use super::{BatchCalibration, PaperBatch, PositionReading, ProcedureError, Simd};
 
@@ -871,10 +859,12 @@ mod dispatch {
         out: &mut [Result<BatchCalibration, ProcedureError>],
     ) -> usize {
         match b.simd {
+            // SAFETY: the arm is taken only where the CPU reports AVX-512F.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx512 if Simd::Avx512.is_available() => x86::avx512(b, readings, out),
+            Simd::Avx512 if Simd::Avx512.is_available() => unsafe { avx512(b, readings, out) },
+            // SAFETY: the arm is taken only where the CPU reports AVX2.
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 if Simd::Avx2.is_available() => x86::avx2(b, readings, out),
+            Simd::Avx2 if Simd::Avx2.is_available() => unsafe { avx2(b, readings, out) },
             Simd::Scalar => b.run::<1>(readings, out),
             // Lanes2, and a wider set on a CPU without it (which `with_simd` refuses).
             _ => b.run::<2>(readings, out),
@@ -882,48 +872,24 @@ mod dispatch {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[allow(unsafe_code)]
-    mod x86 {
-        use super::{BatchCalibration, PaperBatch, PositionReading, ProcedureError, Simd};
+    #[target_feature(enable = "avx512f")]
+    unsafe fn avx512(
+        b: &PaperBatch,
+        readings: &[PositionReading],
+        out: &mut [Result<BatchCalibration, ProcedureError>],
+    ) -> usize {
+        b.run::<8>(readings, out)
+    }
 
-        pub(super) fn avx512(
-            b: &PaperBatch,
-            readings: &[PositionReading],
-            out: &mut [Result<BatchCalibration, ProcedureError>],
-        ) -> usize {
-            debug_assert!(Simd::Avx512.is_available());
-            // SAFETY: called only when `Simd::Avx512.is_available()`: the CPU has AVX-512F.
-            unsafe { run_avx512(b, readings, out) }
-        }
-
-        pub(super) fn avx2(
-            b: &PaperBatch,
-            readings: &[PositionReading],
-            out: &mut [Result<BatchCalibration, ProcedureError>],
-        ) -> usize {
-            debug_assert!(Simd::Avx2.is_available());
-            // SAFETY: called only when `Simd::Avx2.is_available()`: the CPU has AVX2.
-            unsafe { run_avx2(b, readings, out) }
-        }
-
-        #[target_feature(enable = "avx512f")]
-        unsafe fn run_avx512(
-            b: &PaperBatch,
-            readings: &[PositionReading],
-            out: &mut [Result<BatchCalibration, ProcedureError>],
-        ) -> usize {
-            b.run::<8>(readings, out)
-        }
-
-        // Eight lanes, two 256-bit registers per value: two independent chains of adds and
-        // multiplies hide their latency (measured 5–10 % faster than four lanes).
-        #[target_feature(enable = "avx2")]
-        unsafe fn run_avx2(
-            b: &PaperBatch,
-            readings: &[PositionReading],
-            out: &mut [Result<BatchCalibration, ProcedureError>],
-        ) -> usize {
-            b.run::<8>(readings, out)
-        }
+    // Eight lanes, two 256-bit registers per value: two independent chains of adds and
+    // multiplies hide their latency (measured 5–10 % faster than four lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn avx2(
+        b: &PaperBatch,
+        readings: &[PositionReading],
+        out: &mut [Result<BatchCalibration, ProcedureError>],
+    ) -> usize {
+        b.run::<8>(readings, out)
     }
 }

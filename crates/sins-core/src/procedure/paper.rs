@@ -90,7 +90,8 @@ fn solve_series<const R: usize, const N: usize>(
     })
 }
 
-fn estimate(value: f64, std: f64, observable: bool) -> Estimate {
+/// An estimate with its σ, or [`Estimate::UNOBSERVABLE`].
+pub(super) fn estimate(value: f64, std: f64, observable: bool) -> Estimate {
     if observable {
         Estimate {
             value: Some(value),
