@@ -9,14 +9,14 @@
 //! [`ProcedureConfig::priors`]. It depends on the attitudes (through the Earth rate and gravity
 //! in sensor axes), hence on the initial attitude, but on no measured value.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 use super::{
-    turn_matrix, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
-    MAX_POSITIONS,
+    synthetic_turn, turn_matrix, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError,
+    Series, MAX_POSITIONS,
 };
-use crate::attitude::{exp_so3, log_so3};
-use crate::filters::{MeasuredTurn, PositionReading, TurnIntegrator};
+use crate::attitude::exp_so3;
+use crate::filters::PositionReading;
 use crate::frame::LocalFrame;
 
 /// The timing of a schedule of the paper's shape ([`ProcedureConfig`]'s δ, n, series 3 and
@@ -106,43 +106,6 @@ impl Design {
     pub fn turn_s_of(&self, series: Series) -> f64 {
         self.series_turn_s
             .map_or(self.turn_s, |t| t[series.index()])
-    }
-}
-
-/// The turn a perfect gyro triad would measure for the true rotation `g_true` (passive, sensor
-/// axes, as [`MeasuredTurn::rotation`]) over `duration_s` at a constant rate, with the
-/// specific force `f0_s` (sensor axes at the start, inertially fixed): the rotation and the
-/// error sensitivities M, W, V integrated along the turn.
-pub fn synthetic_turn(g_true: &Matrix3<f64>, duration_s: f64, f0_s: &Vector3<f64>) -> MeasuredTurn {
-    synthetic_turn_along(g_true, duration_s, f0_s, |tau| tau)
-}
-
-/// [`synthetic_turn`] along a profile: `frac(τ)` is the fraction of the angle turned at the
-/// normalised time τ ∈ [0, 1] (0 at 0, 1 at 1), e.g. a turntable's accelerate–cruise–brake.
-pub fn synthetic_turn_along(
-    g_true: &Matrix3<f64>,
-    duration_s: f64,
-    f0_s: &Vector3<f64>,
-    frac: impl Fn(f64) -> f64,
-) -> MeasuredTurn {
-    const STEPS: usize = 64;
-    let theta = -log_so3(g_true);
-    let dt = (duration_s / STEPS as f64).max(f64::MIN_POSITIVE);
-    let mut ti = TurnIntegrator::new();
-    let mut prev = 0.0;
-    for k in 1..=STEPS {
-        let fk = frac(k as f64 / STEPS as f64);
-        // The specific force seen by the turned axes at mid-step: x_s(t) = exp(−[θ(t)×]) x_s(0).
-        let fm = frac((k as f64 - 0.5) / STEPS as f64);
-        let dv = exp_so3(&(-theta * fm)) * f0_s * dt;
-        // Finite increments and dt > 0 by construction.
-        let _ = ti.push_increments(dt, &(theta * (fk - prev)), &dv);
-        prev = fk;
-    }
-    MeasuredTurn {
-        rotation: *g_true,
-        duration_s,
-        ..ti.turn()
     }
 }
 
@@ -248,7 +211,7 @@ mod tests {
     use crate::attitude::Attitude;
     use crate::procedure::{Priors, TablePrior, TriadNoise};
     use crate::units::{DEG, DEG_PER_HOUR, G0};
-    use nalgebra::DMatrix;
+    use nalgebra::{DMatrix, Vector3};
     use proptest::prelude::*;
     use std::vec::Vec;
 

@@ -70,10 +70,12 @@ mod consistent;
 mod joint;
 mod paper;
 mod priors;
+mod synthetic_turn;
 
-pub use bound::{cramer_rao_bound, synthetic_turn, synthetic_turn_along, Design};
+pub use bound::{cramer_rao_bound, Design};
 pub use joint::{JointWorkspace, MAX_FIXED_POSITIONS, MAX_UNKNOWNS};
 pub use priors::{Priors, SensorNoise, TablePrior, TriadNoise};
+pub use synthetic_turn::{synthetic_turn, synthetic_turn_along};
 
 use core::fmt;
 

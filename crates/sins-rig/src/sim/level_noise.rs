@@ -212,14 +212,23 @@ pub fn for_each_noisy_reading(
                         let prof = sc.turntable.profile(angle_rad);
                         let dur = prof.duration_s();
                         let total = prof.at(dur).0;
-                        synthetic_turn_along(&g_true, t, &f0, |tau| {
-                            let tt = tau * t;
-                            if tt >= dur || total == 0.0 {
-                                1.0
-                            } else {
-                                prof.at(tt).0 / total
-                            }
-                        })
+                        // The profile's phases: accelerate, cruise, brake, rest.
+                        let (ta, tc) = (prof.t_accel_s, prof.t_cruise_s);
+                        let knots = [ta / t, (ta + tc) / t, dur / t];
+                        synthetic_turn_along(
+                            &g_true,
+                            t,
+                            &f0,
+                            |tau| {
+                                let tt = tau * t;
+                                if tt >= dur || total == 0.0 {
+                                    1.0
+                                } else {
+                                    prof.at(tt).0 / total
+                                }
+                            },
+                            &knots,
+                        )
                     }
                     _ => synthetic_turn(&g_true, t, &f0),
                 };
