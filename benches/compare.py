@@ -23,9 +23,11 @@ What each side does:
   and in Rust ``paper_trials`` (the same function, without Python; both run the Paper model in
   SIMD lanes); the Rust ``mc_rate`` rows run the trial by trial path (one ``Procedure`` per
   trial) and draw the turn errors from a normal law of the same σ instead.
-* the default estimator (``joint``): ``sins_py.monte_carlo_scenario`` on the navigation-grade
-  paper scenario, readings level (noise drawn from the readings' exact laws); there is no numpy
-  baseline of the joint estimator, so no ratio.
+* the default estimator (``joint``) on the navigation-grade paper scenario: the readings-level
+  trial (the IMU's constant errors from the datasheet σ, the noise from the readings' exact
+  laws, the estimator, the errors) — numpy batched (``numpy_joint.py``) against
+  ``sins_py.monte_carlo_scenario``; and the estimator alone on the same readings — numpy batched
+  against ``sins_py.calibrate_readings``, one trial per call.
 * sample level: the tactical-grade IMU with the accelerometer random walk on (the simulator
   bench's terms: white noise, Gauss–Markov, random walk, g-sensitivity, quantization), the
   paper's schedule with 60 s dwells and series 3 at 100 Hz. The baselines get the true
@@ -50,6 +52,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benches"))
 import numpy_baseline as nb  # noqa: E402
 import numpy_batched as bb  # noqa: E402
+import numpy_joint as nj  # noqa: E402
 
 try:
     import numba_baseline as nbb  # noqa: E402
@@ -135,21 +138,41 @@ def trial_round(sp, rust, k_loop=300, k_batch=20000, k_sins=100_000):
     return out
 
 
-def other_models_round(sp, rust, k=3000):
-    """The default estimator (joint) and the Consistent model: sins only."""
+def joint_round(sp, k=4096, k_sins=1000):
+    """Trials/s of the default estimator (``joint``): the readings-level trial, and the
+    estimator alone on given readings, on the navigation-grade paper scenario."""
+    trial, alone = {}, {}
+    if sp is None:
+        return trial, alone
+    sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade())
+    cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None))
+    d, imu = cfg.to_dict(), sp.ImuErrors.navigation_grade().to_dict()
+    trial["numpy batched"] = _rate(
+        lambda: nj.monte_carlo_joint_batched(k, imu, d, nb.C_START[1]), k)
+    trial["sins_py.monte_carlo_scenario, 1 thread"] = _rate(
+        lambda: sp.monte_carlo_scenario(sc, k, threads=1), k)
+    trial["sins_py.monte_carlo_scenario, all cores"] = _rate(
+        lambda: sp.monte_carlo_scenario(sc, k), k)
+    p = 2 * (d["n_turns"] + 1)
+    dur, t0 = np.full(p, 60.0), np.arange(p) * 60.0
+    turns = nj.schedule_turns(d["n_turns"], d["delta_rad"])
+    noise = nj.noise_covariance(d, t0, dur)
+    r = nj.simulate_joint_readings(np.random.default_rng(1), k, imu, d, noise, turns,
+                                   nb.C_START[1])[0]
+    alone["numpy batched"] = _rate(
+        lambda: nj.calibrate_joint_batched(r, d, t0, dur, turns, noise=noise), k)
+    alone["sins_py.calibrate_readings (1 call/trial)"] = _rate(
+        lambda: [sp.calibrate_readings(r[i], cfg, duration_s=dur, t_start_s=t0)
+                 for i in range(k_sins)], k_sins)
+    return trial, alone
+
+
+def other_models_round(sp, rust):
+    """The Consistent model: sins only."""
     out = {}
-    if sp is not None:
-        sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade())
-        cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None))
-        out["joint: sins_py.monte_carlo_scenario, 1 thread"] = _rate(
-            lambda: sp.monte_carlo_scenario(sc, k, threads=1), k)
-        flat = _readings(200).reshape(200, 10, 2, 3)
-        t = _best(lambda: [sp.calibrate_readings(x, cfg, duration_s=60.0) for x in flat]) / 200
-        out["joint: sins_py.calibrate_readings [µs/call]"] = t * 1e6
     if rust is not None:
         out["consistent: Rust mc_rate, 1 thread"] = rust["consistent_trials_per_s_1"]
     return out
-
 
 def simulator_round(sp, criterion):
     """Samples/s of the IMU error simulator, every term on."""
@@ -264,13 +287,16 @@ def main() -> None:
         nbb.calibrate_many(_readings(4), **P)
     if sp is not None:
         sp.monte_carlo(trials=10, threads=1)
-    proc, trial, other, sim, rust_all = [], [], [], [], []
+    proc, trial, joint, joint_alone, other, sim, rust_all = [], [], [], [], [], [], []
     n_samples = 0
     for _ in range(a.rounds):
         rust = None if a.no_cargo else rust_rates(a.trials, a.batch)
         crit = {} if a.no_cargo else criterion_simulator()
         proc.append(procedure_round(sp, rust))
         trial.append(trial_round(sp, rust))
+        jt, ja = joint_round(sp)
+        joint.append(jt)
+        joint_alone.append(ja)
         other.append(other_models_round(sp, rust))
         s, n_samples = simulator_round(sp, crit)
         sim.append(s)
@@ -282,6 +308,11 @@ def main() -> None:
     _print_group("Paper procedure alone, readings in (trials/s)", proc, "trials/s", True)
     _print_group("Readings-level Monte Carlo trial, Paper model: draws + readings + procedure "
                  "+ error", trial, "trials/s", True)
+    if joint[0]:
+        _print_group("Readings-level Monte Carlo trial, the default estimator (joint), "
+                     "navigation grade", joint, "trials/s", True)
+        _print_group("The default estimator (joint) alone, readings in", joint_alone,
+                     "trials/s", True)
     print("\nOther estimators (no numpy baseline of them)")
     for label in other[0]:
         vals = [r[label] for r in other]
