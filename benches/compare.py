@@ -27,7 +27,8 @@ What each side does:
   trial (the IMU's constant errors from the datasheet σ, the noise from the readings' exact
   laws, the estimator, the errors) — numpy batched (``numpy_joint.py``) against
   ``sins_py.monte_carlo_scenario``; and the estimator alone on the same readings — numpy batched
-  against ``sins_py.calibrate_readings``, one trial per call.
+  against ``sins_py.calibrate_readings``, one trial per call, and ``calibrate_readings_batch``
+  on all of them.
 * sample level: the tactical-grade IMU with the accelerometer random walk on (the simulator
   bench's terms: white noise, Gauss–Markov, random walk, g-sensitivity, quantization), the
   paper's schedule with 60 s dwells and series 3 at 100 Hz. The baselines get the true
@@ -164,6 +165,8 @@ def joint_round(sp, k=4096, k_sins=1000):
     alone["sins_py.calibrate_readings (1 call/trial)"] = _rate(
         lambda: [sp.calibrate_readings(r[i], cfg, duration_s=dur, t_start_s=t0)
                  for i in range(k_sins)], k_sins)
+    alone["sins_py.calibrate_readings_batch (one call)"] = _rate(
+        lambda: sp.calibrate_readings_batch(r, cfg, duration_s=60.0, t_start_s=t0), k)
     return trial, alone
 
 

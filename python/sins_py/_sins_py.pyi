@@ -464,7 +464,8 @@ def calibrate_readings(readings: ArrayLike, config: Optional[ProcedureConfig] = 
                        t_start_s: Optional[ArrayLike] = None) -> Calibration: ...
 def calibrate_readings_batch(readings: ArrayLike, config: Optional[ProcedureConfig] = None,
                              duration_s: Optional[ArrayLike] = None,
-                             std_err: Optional[ArrayLike] = None) -> dict[str, Any]: ...
+                             std_err: Optional[ArrayLike] = None,
+                             t_start_s: Optional[ArrayLike] = None) -> dict[str, Any]: ...
 def calibrate_samples(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
                       config: Optional[ProcedureConfig] = None, step_index: Optional[ArrayLike] = None,
                       moving: Optional[ArrayLike] = None, schedule: Optional[Schedule] = None,

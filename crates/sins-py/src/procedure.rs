@@ -447,7 +447,7 @@ procedure_config_methods! {
     }
 }
 
-fn positions(c: &ProcedureConfig) -> usize {
+pub(crate) fn positions(c: &ProcedureConfig) -> usize {
     (c.n_turns + 1) * if c.series3 { 3 } else { 2 }
 }
 
