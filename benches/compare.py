@@ -250,24 +250,32 @@ def _is_sins(label: str) -> bool:
     return label.startswith(("sins", "Rust", "joint", "consistent"))
 
 
-def _print_group(title, rounds, unit, ratio_to=None):
+def _print_group(title, rounds, unit, ratio_to=None, numpy_label=None):
     """Range over the rounds of every row; for sins rows, the range of the per-round ratio to
-    the best baseline of the round."""
+    the best baseline of the round and, with ``numpy_label``, to that vectorised numpy row (the
+    reference of the issue's targets)."""
     print(f"\n{title}")
-    print(f"{'':50s}{unit:>22s}{'× best baseline':>20s}")
+    extra = f"{'× numpy batched':>18s}" if numpy_label else ""
+    print(f"{'':50s}{unit:>22s}{'× best baseline':>20s}{extra}")
+
+    def span(rs):
+        return f"{min(rs):.1f}–{max(rs):.1f}" if len(rs) > 1 else f"{rs[0]:.1f}"
+
     for label in rounds[0]:
         vals = [r[label] for r in rounds if label in r]
         lo, hi = min(vals), max(vals)
         cell = f"{lo:,.0f}" if lo == hi else f"{lo:,.0f}–{hi:,.0f}"
         if unit.startswith("µs"):
             cell = f"{lo:.1f}–{hi:.1f}"
-        ratio = ""
+        ratio, vs_numpy = "", ""
         if _is_sins(label) and ratio_to is not None:
-            rs = [r[label] / max(r[b] for b in r if not _is_sins(b)) for r in rounds]
-            ratio = f"{min(rs):.1f}–{max(rs):.1f}" if len(rs) > 1 else f"{rs[0]:.1f}"
+            ratio = span([r[label] / max(r[b] for b in r if not _is_sins(b)) for r in rounds])
+            if numpy_label:
+                vs_numpy = span([r[label] / r[numpy_label] for r in rounds])
         elif not _is_sins(label) and ratio_to is not None:
             ratio = "(baseline)"
-        print(f"{label:50s}{cell:>22s}{ratio:>20s}")
+        print(f"{label:50s}{cell:>22s}{ratio:>20s}{vs_numpy:>18s}" if numpy_label
+              else f"{label:50s}{cell:>22s}{ratio:>20s}")
 
 
 def main() -> None:
@@ -308,21 +316,22 @@ def main() -> None:
                 if line.startswith("model name")), "?") if os.path.exists("/proc/cpuinfo") else "?"
     print(f"{a.rounds} rounds, best of 3 each; {os.cpu_count()} cores ({cpu}); "
           f"load average {os.getloadavg()[0]:.1f} at the end")
-    _print_group("Paper procedure alone, readings in (trials/s)", proc, "trials/s", True)
+    _print_group("Paper procedure alone, readings in (trials/s)", proc, "trials/s", True,
+                 "numpy batched (eigh)")
     _print_group("Readings-level Monte Carlo trial, Paper model: draws + readings + procedure "
-                 "+ error", trial, "trials/s", True)
+                 "+ error", trial, "trials/s", True, "numpy batched")
     if joint[0]:
         _print_group("Readings-level Monte Carlo trial, the default estimator (joint), "
-                     "navigation grade", joint, "trials/s", True)
+                     "navigation grade", joint, "trials/s", True, "numpy batched")
         _print_group("The default estimator (joint) alone, readings in", joint_alone,
-                     "trials/s", True)
+                     "trials/s", True, "numpy batched")
     print("\nOther estimators (no numpy baseline of them)")
     for label in other[0]:
         vals = [r[label] for r in other]
         unit = "" if "µs" in label else " trials/s"
         print(f"{label:50s}{min(vals):>12,.1f}–{max(vals):,.1f}{unit}")
     _print_group(f"Sample-level IMU error simulator, all terms ({n_samples} samples, 100 Hz)",
-                 sim, "samples/s", True)
+                 sim, "samples/s", True, "numpy (lfilter, cumsum, rounding)")
     if sp is not None and rust_all[-1] is not None:
         ov = python_overhead(sp, a.batch)
         n, rust_s = rust_all[-1]["two_vector_batch"], rust_all[-1]["two_vector_batch_rust_s"]
