@@ -51,8 +51,8 @@ use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, MRAD};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule, Step};
 use sins_rig::sim::{
-    for_each_dwell, readings_level, trial_rng, LevelError, LevelReading, RngStream, Scenario,
-    Simulator, SiteConfig,
+    for_each_dwell, for_each_level_mean, readings_level, trial_rng, LevelError, LevelReading,
+    RngStream, Scenario, Simulator, SiteConfig,
 };
 use sins_rig::turntable::{Turntable, TurntableErrors};
 use sins_rig::RigError;
@@ -648,6 +648,38 @@ pub(crate) fn run_level_chunk(
                 site: sc.site.site()?,
                 ..Default::default()
             };
+            let paper = Method::Paper.procedure(&base);
+            if batch.as_ref().is_none_or(|b| b.config() != &paper) {
+                batch = Some(PaperBatch::new(paper)?);
+            }
+            let b = batch.as_ref().expect("set above");
+            if !selected[2] && !selected[3] {
+                // Only the batched methods: the readings straight into the batch's buffer,
+                // without the exact turns (commanded turns need none).
+                let start = readings.len();
+                let (mut n, mut fits, mut last) = (0, true, None);
+                for_each_level_mean(&sc, &base, |tag, r, att| {
+                    fits &= b.tags().get(n) == Some(&tag);
+                    if fits {
+                        readings.push(*r);
+                    }
+                    n += 1;
+                    last = Some(*att);
+                    Ok(())
+                })?;
+                fits &= n == b.positions_per_trial();
+                // The truth as below: the last reading's attitude when every dwell is a
+                // position.
+                let t = match last {
+                    Some(a) if n == dwells => a,
+                    _ => last_dwell_attitude(&sc)?,
+                };
+                truth = Some(t);
+                if fits {
+                    return Ok(([None; 4], true));
+                }
+                readings.truncate(start);
+            }
             let level = readings_level(&sc, &base)?;
             // The truth is the attitude of the last dwell (as `run_selected` takes it): the
             // last reading's when every dwell is a position, else from a walk of its own.
@@ -656,11 +688,6 @@ pub(crate) fn run_level_chunk(
                 _ => last_dwell_attitude(&sc)?,
             };
             truth = Some(t);
-            let paper = Method::Paper.procedure(&base);
-            if batch.as_ref().is_none_or(|b| b.config() != &paper) {
-                batch = Some(PaperBatch::new(paper)?);
-            }
-            let b = batch.as_ref().expect("set above");
             let fits = level.len() == b.positions_per_trial()
                 && level.iter().zip(b.tags()).all(|(r, t)| r.tag == *t);
             let mut errs = [None; 4];

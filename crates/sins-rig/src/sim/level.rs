@@ -129,15 +129,52 @@ pub fn for_each_level_reading(
     cfg: &ProcedureConfig,
     mut f: impl FnMut(&LevelReading) -> Result<(), LevelError>,
 ) -> Result<(), LevelError> {
+    let mut prev: Option<(nalgebra::Matrix3<f64>, f64)> = None;
+    let mut earth = (f64::NAN, nalgebra::Matrix3::identity());
+    let mut w_n = None;
+    for_each_level_mean(sc, cfg, |tag, reading, attitude| {
+        let c = attitude.dcm();
+        // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ. The turns of a
+        // series mostly take the same time: the Earth's rotation over it is kept.
+        let turn = match prev {
+            Some((c_prev, t_prev)) => {
+                let t = reading.t_start_s - t_prev;
+                if earth.0 != t {
+                    let w = match w_n {
+                        Some(w) => w,
+                        None => *w_n.insert(sc.site.site()?.earth_rate(LocalFrame::Onhe)),
+                    };
+                    earth = (t, exp_so3(&(-w * t)));
+                }
+                Some(MeasuredTurn::exact(c * earth.1 * c_prev.transpose(), t))
+            }
+            _ => None,
+        };
+        prev = Some((c, reading.t_end_s));
+        f(&LevelReading {
+            tag,
+            reading: *reading,
+            turn,
+            attitude: *attitude,
+        })
+    })
+}
+
+/// [`for_each_level_reading`] without the exact turns between the positions: `f(tag,
+/// reading, true attitude)` for every position, which is all that a procedure with commanded
+/// turns (and the Monte Carlo's truth) needs.
+pub fn for_each_level_mean(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+    mut f: impl FnMut(PositionTag, &PositionReading, &Attitude) -> Result<(), LevelError>,
+) -> Result<(), LevelError> {
     check_level_positions(sc, cfg)?;
     // An invalid site or model is reported by for_each_dwell's validation before `f` runs.
-    let w_n = sc.site.site()?.earth_rate(LocalFrame::Onhe);
+    sc.site.site()?;
     let imu = sc
         .imu
         .realise(&mut trial_rng(sc.seed, sc.trial, RngStream::ImuConstants));
     let mut count = PositionCounter::default();
-    let mut prev: Option<(nalgebra::Matrix3<f64>, f64)> = None;
-    let mut earth = (f64::NAN, nalgebra::Matrix3::identity());
     let mean = imu.mean_model();
     for_each_dwell(sc, |d| {
         let Some(tag) = count.next_tag(&sc.schedule.steps[d.step_index]) else {
@@ -149,26 +186,7 @@ pub fn for_each_level_reading(
             t_end_s: d.end_s,
             ..PositionReading::from_means(w, fs, d.end_s - d.start_s)
         };
-        let c = d.attitude.dcm();
-        // C_i = G C_{i−1} exp([ω_n×] T)  ⇒  G = C_i exp(−[ω_n×] T) C_{i−1}ᵀ. The turns of a
-        // series mostly take the same time: the Earth's rotation over it is kept.
-        let turn = match prev {
-            Some((c_prev, t_prev)) => {
-                let t = d.start_s - t_prev;
-                if earth.0 != t {
-                    earth = (t, exp_so3(&(-w_n * t)));
-                }
-                Some(MeasuredTurn::exact(c * earth.1 * c_prev.transpose(), t))
-            }
-            _ => None,
-        };
-        prev = Some((c, d.end_s));
-        f(&LevelReading {
-            tag,
-            reading,
-            turn,
-            attitude: d.attitude,
-        })
+        f(tag, &reading, &d.attitude)
     })
 }
 
@@ -200,4 +218,50 @@ pub fn calibrate_readings_level(
         Ok(())
     })?;
     Ok(proc.finish()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::imu::ImuErrors;
+    use crate::schedule::PaperSchedule;
+    use crate::turntable::TurntableErrors;
+
+    /// The positions without the turns are those with them, and the exact turns carry each
+    /// position's attitude to the next (`C_i = G C_{i−1} exp([ω_n×] T)`).
+    #[test]
+    fn means_are_the_readings_without_their_turns() {
+        let mut sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+        sc.turntable.errors = TurntableErrors {
+            per_turn_sigma_rad: 1e-4,
+            ..Default::default()
+        };
+        sc.trial = 3;
+        let cfg = ProcedureConfig {
+            site: sc.site.site().unwrap(),
+            ..Default::default()
+        };
+        let full = readings_level(&sc, &cfg).unwrap();
+        let mut k = 0;
+        for_each_level_mean(&sc, &cfg, |tag, r, att| {
+            assert_eq!(tag, full[k].tag);
+            assert_eq!(*r, full[k].reading);
+            assert_eq!(att.dcm(), full[k].attitude.dcm());
+            k += 1;
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(k, full.len());
+        let w_n = sc.site.site().unwrap().earth_rate(LocalFrame::Onhe);
+        for w in full.windows(2) {
+            let turn = w[1].turn.expect("a turn between positions");
+            let c = turn.propagate(&w[0].attitude.dcm(), &w_n);
+            assert!((c - w[1].attitude.dcm()).abs().max() < 1e-12);
+            assert_eq!(
+                turn.duration_s,
+                w[1].reading.t_start_s - w[0].reading.t_end_s
+            );
+        }
+        assert!(full[0].turn.is_none());
+    }
 }

@@ -76,7 +76,8 @@ pub mod truth;
 
 pub use base::{BaseMotion, BaseRealisation, BaseState, LevelAxis};
 pub use level::{
-    calibrate_readings_level, for_each_level_reading, readings_level, LevelError, LevelReading,
+    calibrate_readings_level, for_each_level_mean, for_each_level_reading, readings_level,
+    LevelError, LevelReading,
 };
 pub use rng::{noise_rng, seed_for_trial, trial_rng, RngStream};
 pub use scenario::{Scenario, SiteConfig, MAX_SAMPLE_RATE_HZ};
