@@ -668,25 +668,14 @@ pub(crate) fn run_level_chunk(
                     Ok(())
                 })?;
                 fits &= n == b.positions_per_trial();
-                // The truth as below: the last reading's attitude when every dwell is a
-                // position.
-                let t = match last {
-                    Some(a) if n == dwells => a,
-                    _ => last_dwell_attitude(&sc)?,
-                };
-                truth = Some(t);
+                truth = Some(level_truth(&sc, last, n, dwells)?);
                 if fits {
                     return Ok(([None; 4], true));
                 }
                 readings.truncate(start);
             }
             let level = readings_level(&sc, &base)?;
-            // The truth is the attitude of the last dwell (as `run_selected` takes it): the
-            // last reading's when every dwell is a position, else from a walk of its own.
-            let t = match level.last() {
-                Some(r) if level.len() == dwells => r.attitude,
-                _ => last_dwell_attitude(&sc)?,
-            };
+            let t = level_truth(&sc, level.last().map(|r| r.attitude), level.len(), dwells)?;
             truth = Some(t);
             let fits = level.len() == b.positions_per_trial()
                 && level.iter().zip(b.tags()).all(|(r, t)| r.tag == *t);
@@ -750,6 +739,21 @@ pub(crate) fn run_level_chunk(
         out.push((errs, 0));
     }
     Ok(out)
+}
+
+/// The truth of a readings-level trial: the attitude of the last dwell (as `run_selected` takes
+/// it) — the last of its `positions` readings' when every one of the `dwells` is a position
+/// (`last`), else from a walk of its own.
+fn level_truth(
+    sc: &Scenario,
+    last: Option<Attitude>,
+    positions: usize,
+    dwells: usize,
+) -> Result<Attitude, ExperimentError> {
+    match last {
+        Some(a) if positions == dwells => Ok(a),
+        _ => last_dwell_attitude(sc),
+    }
 }
 
 /// The errors of a calibration against the truth.
