@@ -6,7 +6,7 @@
 //! as [`sins_rig::sim::level::calibrate_readings_level`] computes them) and a Monte Carlo driver
 //! for single-thread and all-core trial rates.
 
-use sins_cli::experiment::{PaperConditions, SensorDraw};
+use sins_lab::experiment::{PaperConditions, SensorDraw};
 use sins_core::filters::{MeasuredTurn, PositionReading};
 use sins_core::procedure::{
     Calibration, ObservationModel, PositionTag, Procedure, ProcedureConfig, ProcedureError,

@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example paper_experiment [TRIALS]`
 
-use sins_cli::experiment::{run, Mode, PaperConditions};
+use sins_lab::experiment::{run, Mode, PaperConditions};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let trials = std::env::args().nth(1).map_or(Ok(100), |s| s.parse())?;

@@ -1,6 +1,6 @@
 //! Monte Carlo trials per second of the paper's experiment at the readings level
 //! (`calibrate_readings_level`: trial draw, dwell truth, readings, procedure), single thread and
-//! all cores; the same through `sins_cli::montecarlo::paper_trials` (what `sins paper` and
+//! all cores; the same through `sins_lab::montecarlo::paper_trials` (what `sins paper` and
 //! `sins_py.monte_carlo` run: the Paper model in SIMD lanes, per-turn table errors; the
 //! `paper_lanes_*` fields); the trial set-up alone (`readings_only_trials_per_s_1`: the readings of built
 //! trial scenarios, no procedure), and the Rust time of the two-vector batch that `compare.py`
@@ -16,8 +16,8 @@ use nalgebra::Vector3;
 use sins_benches::{
     all_cores, flat_readings, mc_run, paper_trial, paper_trials_readings, procedure_config,
 };
-use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
-use sins_cli::montecarlo::paper_trials;
+use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
+use sins_lab::montecarlo::paper_trials;
 use sins_core::frame::LocalFrame;
 use sins_core::procedure::batch::PaperBatch;
 use sins_core::procedure::{ObservationModel, ProcedureError};

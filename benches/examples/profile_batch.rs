@@ -11,8 +11,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use sins_benches::{flat_readings, paper_trials_readings};
-use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
-use sins_cli::montecarlo::paper_trials;
+use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
+use sins_lab::montecarlo::paper_trials;
 use sins_core::lanes::Simd;
 use sins_core::procedure::batch::PaperBatch;
 use sins_core::procedure::ProcedureError;

@@ -1,22 +1,7 @@
 //! # sins-cli
 //!
-//! The `sins` command and what it drives: the paper's experiment on the simulated rig
-//! ([`experiment`], one validated [`experiment::PaperConditions`]), the one Monte Carlo
-//! driver ([`montecarlo`]), and the conversion of the rig's truth and scenario into the
-//! records of a session log ([`records`]).
-//!
-//! # Feature flags
-//! - `cli` (default): the command line ([`cli`]: clap, indicatif) and the `sins` binary.
-//!   Without it the library links neither (the Python bindings use it so).
+//! The `sins` command: argument parsing (clap), progress bars (indicatif) and printing, over
+//! the harness of [`sins_lab`] and the library crates. The subcommands are in [`cli`]; the
+//! binary (`src/main.rs`) wires them into one command line.
 
-#[cfg(feature = "cli")]
 pub mod cli;
-pub mod experiment;
-pub mod montecarlo;
-pub mod records;
-pub mod scenario_mc;
-
-/// The README's Rust examples, compiled and run as doc-tests.
-#[cfg(doctest)]
-#[doc = include_str!("../../../README.md")]
-pub struct ReadmeDoctests;

@@ -234,9 +234,9 @@ impl From<sins_rig::sim::LevelError> for Error {
     }
 }
 
-impl From<sins_cli::scenario_mc::McError> for Error {
-    fn from(e: sins_cli::scenario_mc::McError) -> Self {
-        use sins_cli::scenario_mc::McError as E;
+impl From<sins_lab::scenario_mc::McError> for Error {
+    fn from(e: sins_lab::scenario_mc::McError) -> Self {
+        use sins_lab::scenario_mc::McError as E;
         match e {
             E::Rig(r) => Error::from(r),
             E::Level(l) => Error::from(l),
@@ -248,9 +248,9 @@ impl From<sins_cli::scenario_mc::McError> for Error {
     }
 }
 
-impl From<sins_cli::experiment::ExperimentError> for Error {
-    fn from(e: sins_cli::experiment::ExperimentError) -> Self {
-        use sins_cli::experiment::ExperimentError as E;
+impl From<sins_lab::experiment::ExperimentError> for Error {
+    fn from(e: sins_lab::experiment::ExperimentError) -> Self {
+        use sins_lab::experiment::ExperimentError as E;
         match e {
             E::Conditions(c) => config(c.to_string()),
             E::Rig(r) => Error::from(r),
@@ -312,8 +312,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sins_cli::experiment::{ExperimentError, PaperConditions};
-    use sins_cli::scenario_mc::McError;
+    use sins_lab::experiment::{ExperimentError, PaperConditions};
+    use sins_lab::scenario_mc::McError;
     use sins_core::filters::FilterError;
     use sins_core::pipeline::PipelineError;
     use sins_core::procedure::{PositionTag, ProcedureError as PE, Series};

@@ -1,11 +1,11 @@
-//! The paper's experiment (`sins_cli::experiment`): Monte Carlo trials returned as numpy arrays
+//! The paper's experiment (`sins_lab::experiment`): Monte Carlo trials returned as numpy arrays
 //! (parallel over trials, GIL released) and the full report of `sins paper --json`.
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sins_cli::experiment::{run, Errors, Method, Mode, PaperConditions, TableErrorModel};
-use sins_cli::montecarlo::paper_trials;
+use sins_lab::experiment::{run, Errors, Method, Mode, PaperConditions, TableErrorModel};
+use sins_lab::montecarlo::paper_trials;
 
 use crate::args::{int_in, opt_int_in, threads_arg};
 use crate::errors::{config, Error, Result, SinsError};

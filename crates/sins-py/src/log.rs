@@ -2,7 +2,7 @@
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sins_cli::records::scenario_record;
+use sins_lab::records::scenario_record;
 use sins_log::{psins, read_imu, SessionWriter};
 
 use numpy::PyArray1;

@@ -83,7 +83,7 @@ pub fn calibrate_samples(
         .parse()
         .map_err(|e| crate::errors::axes_err(&e, sensor_axes))?;
     let mut samples = samples_arg(t_s, dt_s, dtheta, dv)?;
-    sins_cli::records::samples_to_flu(&mut samples, axes);
+    sins_lab::records::samples_to_flu(&mut samples, axes);
     let n = samples.len();
     let mut pc = PipelineConfig::new(opt_config(config));
     pc.settle_s = settle_s;

@@ -1,8 +1,8 @@
-//! The Monte Carlo of a scenario with noise (`sins_cli::scenario_mc`): the procedure's errors
+//! The Monte Carlo of a scenario with noise (`sins_lab::scenario_mc`): the procedure's errors
 //! against the truth, its reported σ and the Cramér–Rao bound, beside the two-vector method.
 
 use pyo3::prelude::*;
-use sins_cli::scenario_mc::{scenario_monte_carlo, McMode};
+use sins_lab::scenario_mc::{scenario_monte_carlo, McMode};
 use sins_core::procedure::ProcedureConfig;
 
 use crate::args::{int_in, threads_arg};

@@ -10,7 +10,7 @@ use sins_core::axes::SensorAxes;
 use sins_core::frame::{LocalFrame, Site};
 use sins_core::units::{ARCMIN, DEG};
 
-use crate::records::{read_record, Record};
+use sins_lab::records::{read_record, Record};
 
 /// The method, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -24,7 +24,7 @@ use sins_rig::imu::ImuErrors;
 use sins_rig::sim::{Scenario, Simulator};
 use sins_rig::RigError;
 
-use crate::records::{is_psins_path, read_record_with, samples_to_flu, scenario_record, Record};
+use sins_lab::records::{is_psins_path, read_record_with, samples_to_flu, scenario_record, Record};
 
 /// The observation model, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -210,7 +210,7 @@ impl LogTruth {
     pub fn of(sc: &Scenario) -> Result<Self, RigError> {
         let imu = Simulator::new(sc)?.imu().clone();
         let last_attitude =
-            crate::scenario_mc::last_position_attitude(sc)?.ok_or_else(|| RigError::Invalid {
+            sins_lab::scenario_mc::last_position_attitude(sc)?.ok_or_else(|| RigError::Invalid {
                 what: "schedule".into(),
                 reason: "it has no position of the procedure".into(),
             })?;
@@ -412,7 +412,7 @@ pub fn procedure_config(
 
 /// The scenario stored in a simulated log, if any.
 pub fn stored_scenario(path: &Path) -> Result<Option<Scenario>, LogError> {
-    Ok(crate::records::stored_scenario(&sins_log::info(path)?))
+    Ok(sins_lab::records::stored_scenario(&sins_log::info(path)?))
 }
 
 /// A record without the rig's turns (one static interval, or the first turn missing) is a

@@ -31,7 +31,7 @@ pub struct ConvertArgs {
 
 /// Runs `sins convert`.
 pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
-    let in_file = |e| crate::records::in_file(&args.input, e);
+    let in_file = |e| sins_lab::records::in_file(&args.input, e);
     let mut reader = PsinsReader::open(&args.input).map_err(in_file)?;
     let input_bytes = std::fs::metadata(&args.input).map_or(0, |m| m.len());
     let out = args

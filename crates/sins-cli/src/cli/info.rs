@@ -89,7 +89,7 @@ fn to_json(i: &LogInfo) -> Value {
 /// Runs `sins info`.
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
     let path = &args.file;
-    let i = info(path).map_err(|e| crate::records::in_file(path, e))?;
+    let i = info(path).map_err(|e| sins_lab::records::in_file(path, e))?;
     // The IMU stream as the project reads it (absent is not an error for `info`; a gap or a
     // bad message in it is). Streamed: a count and the first and last time.
     let imu = match ImuReader::open(path, args.topic.as_deref()) {
@@ -103,7 +103,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
                 data: Vec::new(),
             };
             for s in r {
-                let s = s.map_err(|e| crate::records::in_file(path, e))?;
+                let s = s.map_err(|e| sins_lab::records::in_file(path, e))?;
                 sum.count += 1;
                 sum.first_t_s.get_or_insert(s.t_s);
                 sum.last_t_s = Some(s.t_s);
@@ -113,7 +113,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
             }
             Some(sum)
         }
-        Err(e) if args.topic.is_some() => return Err(crate::records::in_file(path, e).into()),
+        Err(e) if args.topic.is_some() => return Err(sins_lab::records::in_file(path, e).into()),
         Err(_) => None,
     };
     if args.json {

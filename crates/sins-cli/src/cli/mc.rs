@@ -1,6 +1,6 @@
 //! `sins mc`: Monte Carlo of a scenario with noise — the procedure's errors against the truth,
 //! its reported σ and the Cramér–Rao bound, beside the two-vector method
-//! ([`crate::scenario_mc`]).
+//! ([`sins_lab::scenario_mc`]).
 
 use std::error::Error;
 use std::io::IsTerminal;
@@ -12,7 +12,7 @@ use sins_rig::schedule::PaperSchedule;
 use sins_rig::sim::Scenario;
 
 use super::calibrate::{ModelArg, TurnsArg};
-use crate::scenario_mc::{scenario_monte_carlo, McMode, McReport};
+use sins_lab::scenario_mc::{scenario_monte_carlo, McMode, McReport};
 
 /// The IMU of the default scenario, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

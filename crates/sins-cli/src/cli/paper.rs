@@ -1,7 +1,7 @@
 //! `sins paper`: the paper's experiment on the simulated rig (the main job; also the default run
-//! of `sins`). See [`crate::experiment`].
+//! of `sins`). See [`sins_lab::experiment`].
 
-use crate::experiment::{self, Mode, PaperConditions};
+use sins_lab::experiment::{self, Mode, PaperConditions};
 
 /// Options of `sins paper`; `Default` gives the same values as the command line's defaults.
 #[derive(Debug, Clone, clap::Args)]

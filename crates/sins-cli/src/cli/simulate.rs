@@ -9,7 +9,7 @@ use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule};
 use sins_rig::sim::{Scenario, Simulator, DEFAULT_MAX_SAMPLES};
 
-use crate::records::{scenario_record, table_record, truth_record};
+use sins_lab::records::{scenario_record, table_record, truth_record};
 
 use super::{progress, CompressionArg, PROGRESS_STEP};
 

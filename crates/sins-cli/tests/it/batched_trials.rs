@@ -3,8 +3,8 @@
 //! every turntable-error model, every choice of methods and a trial count that leaves a part
 //! chunk.
 
-use sins_cli::experiment::{run_selected, trial_scenario, Mode, PaperConditions, TableErrorModel};
-use sins_cli::montecarlo::paper_trials;
+use sins_lab::experiment::{run_selected, trial_scenario, Mode, PaperConditions, TableErrorModel};
+use sins_lab::montecarlo::paper_trials;
 
 #[test]
 fn batched_trials_equal_the_trial_by_trial_path() {

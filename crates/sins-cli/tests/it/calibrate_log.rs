@@ -5,7 +5,7 @@
 use sins_cli::cli::calibrate::{
     procedure_config, stored_scenario, CalibrateArgs, ModelArg, TurnsArg,
 };
-use sins_cli::records::scenario_record;
+use sins_lab::records::scenario_record;
 use sins_core::pipeline::{
     calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
@@ -150,7 +150,7 @@ fn numbers_read_as_numbers() {
 #[test]
 fn simulated_log_uses_its_table_state_and_truth() {
     use sins_cli::cli::calibrate::calibrate;
-    use sins_cli::records::{table_record, truth_record};
+    use sins_lab::records::{table_record, truth_record};
     // The paper's schedule (60-s dwells): every bias observable.
     let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
     let dir = std::env::temp_dir().join(format!("sins-cal-truth-{}", std::process::id()));

@@ -3,7 +3,7 @@
 
 use std::io::Cursor;
 
-use sins_cli::records::{scenario_record, table_record, truth_record};
+use sins_lab::records::{scenario_record, table_record, truth_record};
 use sins_core::sample::ImuSample;
 use sins_log::{
     info_from, read_imu_bytes, Compression, ImuReader, SessionWriter, WriterOptions, IMU_TOPIC,

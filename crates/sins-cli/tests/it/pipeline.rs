@@ -2,7 +2,7 @@
 //! detection), and the readings-level shortcut give the same calibration; bad input gets an
 //! error naming the position or the sample.
 
-use sins_cli::experiment::{run_methods, Method, Mode, PaperConditions, SensorDraw};
+use sins_lab::experiment::{run_methods, Method, Mode, PaperConditions, SensorDraw};
 use sins_core::pipeline::*;
 use sins_core::procedure::{ObservationModel, ProcedureConfig, ProcedureError, TurnSource};
 use sins_core::units::*;

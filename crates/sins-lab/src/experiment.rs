@@ -22,7 +22,7 @@
 //! paper drops, recovers the attitude and the biases to rounding:
 //!
 //! ```
-//! use sins_cli::experiment::{run_methods, trial_scenario, Method, Mode, PaperConditions, TableErrorModel};
+//! use sins_lab::experiment::{run_methods, trial_scenario, Method, Mode, PaperConditions, TableErrorModel};
 //!
 //! let c = PaperConditions { mode: Mode::Readings, ..Default::default() };
 //! c.validate().unwrap();
@@ -35,7 +35,7 @@
 //! assert!(paper.azimuth_arcmin < two_vector.azimuth_arcmin);
 //! assert!(consistent.azimuth_arcmin < 1e-9 && consistent.vertical_arcmin < 1e-9);
 //! assert!(consistent.gyro_bias_deg_h.unwrap() < 1e-12);
-//! # Ok::<(), sins_cli::experiment::ExperimentError>(())
+//! # Ok::<(), sins_lab::experiment::ExperimentError>(())
 //! ```
 
 use std::f64::consts::PI;

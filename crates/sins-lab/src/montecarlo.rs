@@ -8,8 +8,8 @@
 //! trials of the paper's experiment on a perfect table, the paper model only:
 //!
 //! ```
-//! use sins_cli::experiment::{Mode, PaperConditions, TableErrorModel};
-//! use sins_cli::montecarlo::{paper_trials, run_trials};
+//! use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
+//! use sins_lab::montecarlo::{paper_trials, run_trials};
 //!
 //! let squares = run_trials(100, |k| Ok::<_, String>(k * k)).unwrap();
 //! assert_eq!(squares, (0..100).map(|k| k * k).collect::<Vec<u64>>());
@@ -22,7 +22,7 @@
 //!     assert!(errors[0].is_none() && errors[1].is_some()); // two-vector not run, paper model run
 //!     assert_eq!(*samples, 0); // readings level: no samples simulated
 //! }
-//! # Ok::<(), sins_cli::experiment::ExperimentError>(())
+//! # Ok::<(), sins_lab::experiment::ExperimentError>(())
 //! ```
 
 use rayon::prelude::*;

@@ -16,7 +16,7 @@
 //! is the same on every run (bit for bit, whatever the threads):
 //!
 //! ```
-//! use sins_cli::scenario_mc::{scenario_monte_carlo, McError, McMode};
+//! use sins_lab::scenario_mc::{scenario_monte_carlo, McError, McMode};
 //! use sins_core::procedure::ProcedureConfig;
 //! use sins_rig::prelude::*;
 //!

@@ -6,7 +6,7 @@
 //! scenario:
 //!
 //! ```
-//! use sins_cli::records::{read_record, scenario_record, table_record, truth_record};
+//! use sins_lab::records::{read_record, scenario_record, table_record, truth_record};
 //! use sins_log::{SessionWriter, WriterOptions};
 //! use sins_rig::prelude::*;
 //!
@@ -29,7 +29,7 @@
 //! let r = r?;
 //! assert_eq!(r.samples, samples);
 //! assert_eq!(r.scenario, Some(sc));
-//! assert!(!sins_cli::records::is_psins_path(&path));
+//! assert!(!sins_lab::records::is_psins_path(&path));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

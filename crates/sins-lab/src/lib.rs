@@ -1,0 +1,25 @@
+//! # sins-lab
+//!
+//! The evaluation harness of the toolkit — what the `sins` command, the Python bindings, the
+//! benches and the examples share, with no command line in it:
+//!
+//! - [`experiment`]: the paper's experiment on the simulated rig (one validated
+//!   [`experiment::PaperConditions`]);
+//! - [`montecarlo`]: the one Monte Carlo driver of the paper's trials;
+//! - [`scenario_mc`]: the Monte Carlo of a scenario with noise (errors, σ, Cramér–Rao bound);
+//! - [`records`]: the rig's truth and scenario as the records of a session log, and a record
+//!   file read with what it states about itself.
+//!
+//! The data path it drives is the library's: samples (`sins_rig`'s simulator or a log read by
+//! `sins_log`) → filters → per-position readings → estimator (`sins_core::procedure`) →
+//! calibration and attitude → the report types here.
+
+pub mod experiment;
+pub mod montecarlo;
+pub mod records;
+pub mod scenario_mc;
+
+/// The README's Rust examples, compiled and run as doc-tests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
