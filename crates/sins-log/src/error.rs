@@ -173,6 +173,45 @@ pub enum LogError {
         /// What is wrong.
         reason: String,
     },
+    /// A CRC stored in the file does not match the bytes it covers: the file is corrupt (a
+    /// flipped bit, a bad copy). Checked for every CRC the MCAP format has — the data section's
+    /// (Data End record), the summary's (Footer), each chunk's and each attachment's — when it
+    /// is nonzero (zero means "not computed" in the specification).
+    BadCrc {
+        /// The record holding the CRC: `"DataEnd"`, `"Footer"`, `"Chunk"` or `"Attachment"`.
+        record: &'static str,
+        /// Byte offset of that record in the file.
+        offset: u64,
+        /// What the CRC covers (`"the data section"`, …).
+        covers: &'static str,
+        /// The CRC stored in the file.
+        stored: u32,
+        /// The CRC of the bytes as read.
+        computed: u32,
+    },
+    /// The input asks for more memory than the machine gives (a fallible allocation failed,
+    /// or a size read from the input exceeds what can be addressed): refused with this error
+    /// rather than an abort.
+    OutOfMemory {
+        /// What was being allocated.
+        what: String,
+        /// The bytes asked for.
+        bytes: u64,
+    },
+    /// The input is none of the formats the record reader accepts.
+    UnknownFormat {
+        /// The path.
+        path: String,
+        /// What the reader found instead.
+        found: String,
+    },
+    /// A rosbag2 folder whose storage is not MCAP (`.db3`, sqlite3): not read.
+    UnsupportedStorage {
+        /// The folder.
+        path: String,
+        /// The storage identifier or the file that shows it (`sqlite3`, `rosbag2_0.db3`).
+        storage: String,
+    },
     /// The writer was given something it cannot store.
     Write {
         /// What is wrong.
@@ -256,6 +295,27 @@ impl fmt::Display for LogError {
                 write!(f, "line {line}: longer than the limit of {limit} bytes")
             }
             LogError::BadLine { line, reason } => write!(f, "line {line}: {reason}"),
+            LogError::BadCrc { record, offset, covers, stored, computed } => write!(
+                f,
+                "corrupt file: the {record} record at byte {offset} stores the CRC {stored:08x} \
+                 of {covers}, but those bytes give {computed:08x}"
+            ),
+            LogError::OutOfMemory { what, bytes } => write!(
+                f,
+                "cannot allocate {bytes} bytes for {what}: more than the memory available"
+            ),
+            LogError::UnknownFormat { path, found } => write!(
+                f,
+                "{path}: not a record this reader accepts ({found}); accepted: an MCAP file \
+                 (ROS 2 / Foxglove, magic 0x89 MCAP0), a rosbag2 folder (metadata.yaml with \
+                 .mcap storage), a PSINS .imu text record, a CSV file with a header row"
+            ),
+            LogError::UnsupportedStorage { path, storage } => write!(
+                f,
+                "{path}: a rosbag2 folder with {storage} storage, which is not read; convert it \
+                 to MCAP first (`ros2 bag convert -i {path} -o out.yaml`, out.yaml holding \
+                 `output_bags: [{{uri: converted, storage_id: mcap}}]`) and read the new folder"
+            ),
             LogError::Write { reason } => write!(f, "cannot write the log: {reason}"),
         }
     }

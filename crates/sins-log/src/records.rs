@@ -60,6 +60,26 @@ pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
 
 const OPCODE_LEN: u64 = 9;
 
+/// An empty vector with room for `len` bytes, or [`LogError::OutOfMemory`].
+fn alloc_probe(len: u64, what: &str) -> Result<Vec<u8>, LogError> {
+    let oom = || LogError::OutOfMemory {
+        what: what.into(),
+        bytes: len,
+    };
+    let n = usize::try_from(len).map_err(|_| oom())?;
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| oom())?;
+    Ok(v)
+}
+
+/// A zeroed buffer of `len` bytes, allocated fallibly: [`LogError::OutOfMemory`] naming
+/// `what` when the machine refuses (a size from the input must not abort the process).
+pub(crate) fn alloc_bytes(len: u64, what: &str) -> Result<Vec<u8>, LogError> {
+    let mut v = alloc_probe(len, what)?;
+    v.resize(len as usize, 0);
+    Ok(v)
+}
+
 /// One record, its body copied out of the file or the decompressed chunk.
 #[derive(Debug, Clone)]
 pub struct RawRecord {
@@ -90,7 +110,16 @@ impl RawRecord {
     /// Checks the body's layout, then parses it with the `mcap` crate.
     pub fn parse(&self) -> Result<mcap::records::Record<'_>, LogError> {
         check_layout(self.opcode, &self.body).map_err(|r| self.bad(r))?;
-        mcap::parse_record(self.opcode, &self.body).map_err(|e| self.bad(e.to_string()))
+        mcap::parse_record(self.opcode, &self.body).map_err(|e| match e {
+            mcap::McapError::BadAttachmentCrc { saved, calculated } => LogError::BadCrc {
+                record: "Attachment",
+                offset: self.offset,
+                covers: "the attachment",
+                stored: saved,
+                computed: calculated,
+            },
+            e => self.bad(e.to_string()),
+        })
     }
 }
 
@@ -134,6 +163,11 @@ pub struct RecordWalker<R: Read> {
     chunk: Option<ChunkCursor>,
     seen_header: bool,
     compressions: BTreeMap<String, u64>,
+    /// CRC of the data section so far (from the leading magic), while in it and read from
+    /// the start of the file.
+    data_crc: Option<crc32fast::Hasher>,
+    /// CRC of the summary so far (from the record after the Data End), once there.
+    summary_crc: Option<crc32fast::Hasher>,
 }
 
 impl<R: Read> RecordWalker<R> {
@@ -148,10 +182,14 @@ impl<R: Read> RecordWalker<R> {
             chunk: None,
             seen_header: false,
             compressions: BTreeMap::new(),
+            data_crc: Some(crc32fast::Hasher::new()),
+            summary_crc: None,
         }
     }
 
     /// A walker over the records from byte `start` (where `src` is positioned) to the footer.
+    /// When `start` is the footer's `summary_start`, the summary CRC is checked; the data
+    /// section's is not (its bytes are not read).
     pub fn at(src: R, len: u64, start: u64) -> Self {
         RecordWalker {
             src,
@@ -162,6 +200,15 @@ impl<R: Read> RecordWalker<R> {
             chunk: None,
             seen_header: true,
             compressions: BTreeMap::new(),
+            data_crc: None,
+            summary_crc: Some(crc32fast::Hasher::new()),
+        }
+    }
+
+    /// Feeds bytes of the file to the CRC of the section they belong to.
+    fn hash(&mut self, bytes: &[u8]) {
+        if let Some(h) = self.data_crc.as_mut().or(self.summary_crc.as_mut()) {
+            h.update(bytes);
         }
     }
 
@@ -213,6 +260,7 @@ impl<R: Read> RecordWalker<R> {
                     if m != mcap::MAGIC {
                         return Err(LogError::BadMagic { offset: 0 });
                     }
+                    self.hash(&m);
                     self.phase = Phase::Records;
                 }
                 Phase::EndMagic => {
@@ -293,8 +341,9 @@ impl<R: Read> RecordWalker<R> {
                         });
                     }
                     self.seen_header = true;
-                    let mut body = vec![0u8; length as usize];
+                    let mut body = alloc_bytes(length, "a record body")?;
                     self.read_exact(&mut body, "a record body")?;
+                    self.check_crcs(opcode, offset, &h, &body)?;
                     let rec = RawRecord {
                         opcode,
                         body,
@@ -309,6 +358,62 @@ impl<R: Read> RecordWalker<R> {
                 }
             }
         }
+    }
+
+    /// Feeds a top-level record to the section CRCs and checks them at the Data End and the
+    /// Footer (a stored 0 means "not computed").
+    fn check_crcs(
+        &mut self,
+        opcode: u8,
+        offset: u64,
+        head: &[u8; 9],
+        body: &[u8],
+    ) -> Result<(), LogError> {
+        let stored_at = |at: usize| {
+            body.get(at..at + 4)
+                .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+        };
+        match opcode {
+            op::DATA_END => {
+                // The data section: from the leading magic to the Data End record, excluded.
+                let computed = self.data_crc.take().map(crc32fast::Hasher::finalize);
+                self.summary_crc = Some(crc32fast::Hasher::new());
+                if let (Some(computed), Some(stored)) = (computed, stored_at(0)) {
+                    if stored != 0 && stored != computed {
+                        return Err(LogError::BadCrc {
+                            record: "DataEnd",
+                            offset,
+                            covers: "the data section",
+                            stored,
+                            computed,
+                        });
+                    }
+                }
+            }
+            op::FOOTER => {
+                // The summary: from the record after the Data End through the Footer's
+                // summary_offset_start field.
+                if let (Some(mut h), Some(stored)) = (self.summary_crc.take(), stored_at(16)) {
+                    h.update(head);
+                    h.update(&body[..16]);
+                    let computed = h.finalize();
+                    if stored != 0 && stored != computed {
+                        return Err(LogError::BadCrc {
+                            record: "Footer",
+                            offset,
+                            covers: "the summary section",
+                            stored,
+                            computed,
+                        });
+                    }
+                }
+            }
+            _ => {
+                self.hash(head);
+                self.hash(body);
+            }
+        }
+        Ok(())
     }
 
     fn start_chunk(&mut self, rec: RawRecord) -> Result<(), LogError> {
@@ -342,10 +447,13 @@ impl<R: Read> RecordWalker<R> {
             if header.uncompressed_crc != 0 {
                 let calculated = crc32fast::hash(&data);
                 if calculated != header.uncompressed_crc {
-                    return Err(rec.bad(format!(
-                        "chunk CRC mismatch: stored {:08x}, computed {calculated:08x}",
-                        header.uncompressed_crc
-                    )));
+                    return Err(LogError::BadCrc {
+                        record: "Chunk",
+                        offset: rec.offset,
+                        covers: "the chunk's records",
+                        stored: header.uncompressed_crc,
+                        computed: calculated,
+                    });
                 }
             }
             let records = data.into_owned();
@@ -356,7 +464,19 @@ impl<R: Read> RecordWalker<R> {
             });
             return Ok(());
         }
-        let mut bytes = Vec::with_capacity(rec.body.len() + 9);
+        // The decompressor allocates the declared size inside the `mcap` crate (infallibly):
+        // probe for it here so that a size the machine cannot give is an error, not an abort.
+        drop(alloc_probe(
+            header.uncompressed_size,
+            "a decompressed chunk",
+        )?);
+        let mut bytes = Vec::new();
+        bytes
+            .try_reserve_exact(rec.body.len() + 9)
+            .map_err(|_| LogError::OutOfMemory {
+                what: "a chunk".into(),
+                bytes: rec.body.len() as u64 + 9,
+            })?;
         bytes.push(op::CHUNK);
         bytes.extend_from_slice(&(rec.body.len() as u64).to_le_bytes());
         bytes.extend_from_slice(&rec.body);
@@ -365,6 +485,9 @@ impl<R: Read> RecordWalker<R> {
                 .with_skip_start_magic(true)
                 .with_skip_end_magic(true)
                 .with_validate_chunk_crcs(true)
+                // The whole chunk is checked before its first record is handed out: a
+                // corrupt message is a CRC error, not a wrong sample or a decoding error.
+                .with_prevalidate_chunk_crcs(true)
                 .with_record_length_limit(MAX_RECORD_BYTES as usize),
         );
         self.chunk = Some(ChunkCursor::Compressed {
@@ -433,6 +556,15 @@ impl<R: Read> RecordWalker<R> {
                     None => {
                         *chunk = None;
                         return Ok(None);
+                    }
+                    Some(Err(mcap::McapError::BadChunkCrc { saved, calculated })) => {
+                        return Err(LogError::BadCrc {
+                            record: "Chunk",
+                            offset: *offset,
+                            covers: "the chunk's decompressed records",
+                            stored: saved,
+                            computed: calculated,
+                        })
                     }
                     Some(Err(e)) => {
                         return Err(LogError::BadRecord {

@@ -1,6 +1,7 @@
 //! The integration tests of sins-log, one binary with a module per subject.
 
 mod conformance;
+mod crc;
 mod issue15;
 mod log_bad_files;
 mod log_psins;
