@@ -14,6 +14,35 @@ def test_import_is_lazy():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+@pytest.fixture
+def no_matplotlib(monkeypatch):
+    """matplotlib as if it were not installed: ``None`` in ``sys.modules`` makes its import fail."""
+    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)
+
+
+def test_missing_matplotlib_names_the_install_command(no_matplotlib):
+    class NoSeries:
+        series = []
+
+    calls = {
+        "error_histograms": lambda: sp.plots.error_histograms({}),
+        "error_vs_latitude": lambda: sp.plots.error_vs_latitude([30.0], trials=1),
+        "calibration_residuals": lambda: sp.plots.calibration_residuals(NoSeries()),
+        "alignment": lambda: sp.plots.alignment(None),
+        "accuracy_vs_time": lambda: sp.plots.accuracy_vs_time(budgets_s=[600.0]),
+    }
+    assert sorted(calls) == sorted(sp.plots.__all__), "every plotting function is checked"
+    for name, call in calls.items():
+        with pytest.raises(ImportError) as e:
+            call()
+        msg = str(e.value)
+        assert "matplotlib" in msg and 'pip install ".[plots]"' in msg and "sins_py[plots]" in msg, (name, msg)
+        assert e.value.name == "matplotlib", name
+
+
 def _png(fig, path):
     fig.savefig(path)
     data = path.read_bytes()

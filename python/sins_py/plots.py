@@ -1,7 +1,8 @@
 """Plotting helpers for the paper's experiment, calibration results and alignments.
 
 matplotlib (the ``plots`` extra) is imported inside each function, so ``import sins_py.plots``
-works without it; every function returns the matplotlib ``Figure`` (drawn on ``ax`` when one is
+works without it (a function called without it raises ``ImportError`` with the command that
+installs it); every function returns the matplotlib ``Figure`` (drawn on ``ax`` when one is
 given) and leaves showing or saving it to the caller.
 """
 
@@ -19,9 +20,16 @@ PROPOSED = {
 }
 
 
-def _pyplot():
-    import matplotlib.pyplot as plt
+#: What to run when matplotlib is missing (the package's ``plots`` extra).
+_INSTALL_HINT = 'pip install "sins_py[plots]" (from a clone: pip install ".[plots]"), or pip install matplotlib'
 
+
+def _pyplot():
+    try:
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ImportError(f"sins_py.plots needs matplotlib, which is not installed: {_INSTALL_HINT}",
+                          name="matplotlib") from e
     return plt
 
 
@@ -87,10 +95,10 @@ def error_vs_latitude(latitudes_deg, trials: int = 50, seed: int = 2018, table_e
     """
     from . import monte_carlo
 
+    plt = _pyplot()  # before the Monte Carlo runs: without matplotlib they would be wasted
     lat = np.asarray(latitudes_deg, dtype=float).ravel()
     runs = [monte_carlo(trials=trials, seed=seed, table_errors=table_errors, latitude_deg=float(p),
                         threads=threads, **conditions) for p in lat]
-    plt = _pyplot()
     if ax is None:
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     else:
