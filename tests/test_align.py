@@ -1,5 +1,5 @@
-"""Alignment from Python (``sp.align``): the real record against the README's ``sins align``
-figures, spans that agree within their σ, a synthetic fixed base against its truth, the Kalman
+"""Alignment from Python (``sp.align``): the real record against the ``sins align`` table of
+docs/results.md, spans that agree within their σ, a synthetic fixed base against its truth, the Kalman
 history, every error class, the configuration and the plot."""
 
 import json
@@ -26,12 +26,12 @@ def _align(rec, site, **kw):
     return sp.align(rec["t_s"], rec["dt_s"], rec["dtheta_rad"], rec["dv_m_s"], site, sensor_axes="rfu", **kw)
 
 
-def _readme_table():
-    """The README's table of ``sins align`` on the record: span → {method: (heading°, σ′)}."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+def _results_table():
+    """docs/results.md's table of ``sins align`` on the record: span → {method: (heading°, σ′)}."""
+    text = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
     # The table under its own header, up to the first line that is not a table row.
     header = "| span | two-vector | inertial | Kalman |"
-    assert text.count(header) == 1, "the README's sins align table header"
+    assert text.count(header) == 1, "the sins align table header of docs/results.md"
     table = text.split(header, 1)[1].split("\n\n", 1)[0]
     rows = {}
     for span, *cells in re.findall(r"^\| (0–300 s|0–600 s|whole record) \| ([^|]+?) \| ([^|]+?) \| ([^|]+?) \|$",
@@ -51,11 +51,11 @@ SPANS = {"0–300 s": 300.0, "0–600 s": 600.0, "whole record": None}
 
 def test_real_record_gives_the_figures_of_sins_align(record):
     rec, site = record
-    for span, methods in _readme_table().items():
+    for span, methods in _results_table().items():
         for method, (heading_deg, sigma_arcmin) in methods.items():
             a = _align(rec, site, method=method, end_s=SPANS[span])
             assert a.method == method
-            # The README rounds to 0.001° and 0.1′.
+            # docs/results.md rounds to 0.001° and 0.1′.
             assert a.heading_pitch_roll_deg[0] == pytest.approx(heading_deg, abs=0.01), (span, method)
             if sigma_arcmin is not None:
                 assert a.std_dev_rad[0] / sp.ARCMIN == pytest.approx(sigma_arcmin, abs=0.051), (span, method)
