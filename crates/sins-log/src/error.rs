@@ -265,19 +265,27 @@ impl fmt::Display for LogError {
             }
             LogError::TimeNotIncreasing { topic, message, previous_s, t_s } => write!(
                 f,
-                "message {message} on {topic:?}: time {t_s} s does not follow the previous \
-                 message's {previous_s} s (timestamps must increase)"
+                "message {message} on {topic:?}: time {} s does not follow the previous \
+                 message's {} s (timestamps must increase)",
+                num(*t_s),
+                num(*previous_s)
             ),
             LogError::TimeGap { topic, index, t_s, dt_s, nominal_dt_s } => write!(
                 f,
-                "sample {index} on {topic:?} at {t_s} s: a time gap of {dt_s} s after the \
-                 previous sample, the nominal sample period being {nominal_dt_s} s (samples are \
-                 missing; split the recording at the gap)"
+                "sample {index} on {topic:?} at {} s: a time gap of {} s after the \
+                 previous sample, the nominal sample period being {} s (samples are \
+                 missing; split the recording at the gap)",
+                num(*t_s),
+                num(*dt_s),
+                num(*nominal_dt_s)
             ),
             LogError::RateChange { topic, index, t_s, dt_s, nominal_dt_s } => write!(
                 f,
-                "sample {index} on {topic:?} at {t_s} s: an interval of {dt_s} s, much shorter \
-                 than the nominal sample period {nominal_dt_s} s (the sample rate changed)"
+                "sample {index} on {topic:?} at {} s: an interval of {} s, much shorter \
+                 than the nominal sample period {} s (the sample rate changed)",
+                num(*t_s),
+                num(*dt_s),
+                num(*nominal_dt_s)
             ),
             LogError::OutOfRange { field, value, min, max, line } => {
                 if let Some(l) = line {
@@ -323,7 +331,7 @@ impl fmt::Display for LogError {
 
 /// A number as people read it: plain decimals in a usual range, else exponent notation
 /// (Rust's `{}` would print 1e-300 with 300 zeros).
-fn num(x: f64) -> String {
+pub(crate) fn num(x: f64) -> String {
     if x == 0.0 || (1e-4..1e16).contains(&x.abs()) {
         format!("{x}")
     } else {
@@ -332,6 +340,35 @@ fn num(x: f64) -> String {
 }
 
 impl std::error::Error for LogError {}
+
+/// Longest excerpt of the input an error message echoes \[characters\].
+pub(crate) const EXCERPT_CHARS: usize = 60;
+
+/// `text` as an error message quotes it: at most [`EXCERPT_CHARS`] characters, with the
+/// length of what was cut (a 400-KB line is not echoed whole).
+pub(crate) fn excerpt(text: &str) -> String {
+    let n = text.chars().count();
+    if n <= EXCERPT_CHARS {
+        format!("{text:?}")
+    } else {
+        let head: String = text.chars().take(EXCERPT_CHARS).collect();
+        format!("{head:?}… ({n} characters)")
+    }
+}
+
+/// Appends `x` to `v`, growing it fallibly: [`LogError::OutOfMemory`] naming `what` when the
+/// machine refuses (a record of more samples than the memory holds must not abort).
+pub(crate) fn try_push<T>(v: &mut Vec<T>, x: T, what: &str) -> Result<(), LogError> {
+    if v.len() == v.capacity() {
+        // `try_reserve` grows geometrically, as `push` does.
+        v.try_reserve(1).map_err(|_| LogError::OutOfMemory {
+            what: what.into(),
+            bytes: (v.capacity().max(4) as u64).saturating_mul(2 * std::mem::size_of::<T>() as u64),
+        })?;
+    }
+    v.push(x);
+    Ok(())
+}
 
 impl LogError {
     pub(crate) fn io(path: &std::path::Path, e: &std::io::Error) -> Self {

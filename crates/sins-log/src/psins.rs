@@ -45,7 +45,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use sins_core::units::{ARCSEC, DEG};
 
-use crate::error::LogError;
+use crate::error::{try_push, LogError};
 use crate::{ImuSample, MAX_TIME_S, MIN_TIME_S};
 
 /// Longest line the reader accepts \[bytes\]: a sample row is some 60 bytes, a comment a
@@ -58,6 +58,16 @@ pub const MAX_LINE_BYTES: usize = 64 << 10;
 pub const MIN_SAMPLE_PERIOD_S: f64 = 1e-6;
 /// Longest sample interval accepted \[s\].
 pub const MAX_SAMPLE_PERIOD_S: f64 = 60.0;
+
+/// Smallest gyro LSB accepted \[arcsec\]: a zero (or negative) LSB would turn every count
+/// into no angle (or a mirrored one).
+pub const MIN_GYRO_LSB_ARCSEC: f64 = 1e-9;
+/// Largest gyro LSB accepted \[arcsec\]: one degree per count is no gyro.
+pub const MAX_GYRO_LSB_ARCSEC: f64 = 3600.0;
+/// Smallest accelerometer LSB accepted \[µg·s\].
+pub const MIN_ACCEL_LSB_UG_S: f64 = 1e-9;
+/// Largest accelerometer LSB accepted \[µg·s\]: 1 g·s per count is no accelerometer.
+pub const MAX_ACCEL_LSB_UG_S: f64 = 1e6;
 
 /// The three header rows of a PSINS file, in SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -149,13 +159,41 @@ fn check_site_row(b: &[f64], line: usize) -> Result<(), LogError> {
     Ok(())
 }
 
+/// Checks the third header row (the LSBs), read on `line`: a zero, negative or absurd LSB
+/// gives increments that are no IMU's, so it is refused naming the axis.
+fn check_lsb_row(c: &[f64], line: usize) -> Result<(), LogError> {
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        in_range(
+            &format!("gyro LSB {axis} [arcsec]"),
+            c[k],
+            MIN_GYRO_LSB_ARCSEC,
+            MAX_GYRO_LSB_ARCSEC,
+            line,
+        )?;
+    }
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        in_range(
+            &format!("accelerometer LSB {axis} [µg·s]"),
+            c[3 + k],
+            MIN_ACCEL_LSB_UG_S,
+            MAX_ACCEL_LSB_UG_S,
+            line,
+        )?;
+    }
+    Ok(())
+}
+
 /// Streams the samples of a PSINS file from any [`BufRead`]: the header is read by
 /// [`PsinsReader::new`], then each [`next`](Iterator::next) reads one row. Memory: one line
 /// (at most [`MAX_LINE_BYTES`]), whatever the file's size. After an error the iterator ends.
 ///
 /// PSINS rows carry no time: sample `k` ends at `t0_s + (k + 1) ts_s`, so a PSINS stream
 /// cannot have a time gap; a sample time past [`MAX_TIME_S`] is a
-/// [`LogError::OutOfRange`].
+/// [`LogError::OutOfRange`]. For the same reason a blank line *between* sample rows is a
+/// [`LogError::BadLine`] naming it (a lost row would shift every later sample's time without
+/// a word); blank lines before the first sample row (the real record has one after its
+/// comment block) and after the last one are skipped, as are `%` comment lines anywhere. A
+/// UTF-8 byte-order mark at the start of the file is skipped.
 pub struct PsinsReader<R: BufRead> {
     src: R,
     header: PsinsHeader,
@@ -165,6 +203,8 @@ pub struct PsinsReader<R: BufRead> {
     samples: u64,
     bytes_read: u64,
     done: bool,
+    /// A blank line met after the first sample row: an error if another row follows.
+    blank_line: Option<usize>,
 }
 
 impl PsinsReader<BufReader<File>> {
@@ -215,8 +255,16 @@ fn read_line<R: BufRead>(
     Ok(true)
 }
 
+/// The UTF-8 byte-order mark some editors put at the start of a text file.
+pub(crate) const BOM: &[u8] = b"\xEF\xBB\xBF";
+
 /// The trimmed text of a line, or `None` for a blank or comment line.
 fn content(raw: &[u8], lineno: usize) -> Result<Option<&str>, LogError> {
+    let raw = if lineno == 1 {
+        raw.strip_prefix(BOM).unwrap_or(raw)
+    } else {
+        raw
+    };
     let line = std::str::from_utf8(raw)
         .map_err(|e| LogError::BadLine {
             line: lineno,
@@ -255,6 +303,9 @@ impl<R: BufRead> PsinsReader<R> {
             if rows.len() == 1 {
                 check_site_row(&v, line)?;
             }
+            if rows.len() == 2 {
+                check_lsb_row(&v, line)?;
+            }
             rows.push(v);
         }
         let (a, b, c) = (&rows[0], &rows[1], &rows[2]);
@@ -279,6 +330,7 @@ impl<R: BufRead> PsinsReader<R> {
             samples: 0,
             bytes_read,
             done: false,
+            blank_line: None,
         })
     }
 
@@ -305,8 +357,21 @@ impl<R: BufRead> PsinsReader<R> {
                 return Ok(None);
             }
             let Some(text) = content(&self.line_buf, lineno)? else {
+                let blank = self.line_buf.iter().all(u8::is_ascii_whitespace);
+                if blank && self.samples > 0 && self.blank_line.is_none() {
+                    self.blank_line = Some(lineno);
+                }
                 continue;
             };
+            if let Some(blank) = self.blank_line {
+                return Err(LogError::BadLine {
+                    line: blank,
+                    reason: "a blank line between sample rows: PSINS rows carry no time, so a \
+                             lost row would shift every later sample; remove the line if no \
+                             sample is missing there, else split the record at it"
+                        .into(),
+                });
+            }
             let v = numbers(text, 6, lineno, "sample row (dtheta x3, dv x3)")?;
             let h = &self.header;
             let t_s = h.t0_s + (self.samples as f64 + 1.0) * h.ts_s;
@@ -355,9 +420,19 @@ pub fn parse_psins(bytes: &[u8]) -> Result<PsinsRecording, LogError> {
     collect(PsinsReader::new(bytes)?)
 }
 
+/// Reads a PSINS recording whole from any [`BufRead`]. The samples are kept in a vector
+/// grown fallibly: a record larger than the memory is [`LogError::OutOfMemory`], not an
+/// abort.
+pub fn read_psins_from<R: BufRead>(src: R) -> Result<PsinsRecording, LogError> {
+    collect(PsinsReader::new(src)?)
+}
+
 fn collect<R: BufRead>(r: PsinsReader<R>) -> Result<PsinsRecording, LogError> {
     let header = *r.header();
-    let samples = r.collect::<Result<Vec<_>, _>>()?;
+    let mut samples = Vec::new();
+    for s in r {
+        try_push(&mut samples, s?, "the samples of a PSINS record")?;
+    }
     Ok(PsinsRecording { header, samples })
 }
 

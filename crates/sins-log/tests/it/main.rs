@@ -5,6 +5,7 @@ mod crc;
 mod issue15;
 mod log_bad_files;
 mod log_psins;
+mod psins_rows;
 mod real_data;
 mod rig_channels;
 mod rosbag2;
