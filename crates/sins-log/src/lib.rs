@@ -54,8 +54,10 @@
 //! # Ok::<(), sins_log::LogError>(())
 //! ```
 
+pub mod annotate;
 mod error;
 pub mod msgs;
+pub mod output;
 pub mod psins;
 mod reader;
 pub mod records;

@@ -12,6 +12,7 @@ use sins_core::frame::LocalFrame;
 
 use crate::error::LogError;
 use crate::msgs::{self, *};
+use crate::output::TempOutput;
 use crate::session::{ScenarioRecord, TableRecord, TruthRecord};
 use crate::{check_time_range, ImuSample, IMU_TOPIC_META, SCENARIO_METADATA};
 
@@ -85,6 +86,9 @@ pub struct SessionWriter<W: Write + Seek> {
     last_t_s: Option<f64>,
     samples: u64,
     path: Option<PathBuf>,
+    /// The file being written beside `path`, renamed into place by `finish`
+    /// ([`crate::output`]).
+    output: Option<TempOutput>,
 }
 
 impl SessionWriter<BufWriter<File>> {
@@ -93,12 +97,17 @@ impl SessionWriter<BufWriter<File>> {
         Self::create_with(path, &WriterOptions::default())
     }
 
-    /// Creates `path` with `opts`.
+    /// Creates `path` with `opts`. The log is written to a temporary file beside `path` and
+    /// renamed to `path` by [`finish`](Self::finish): until then a file already at `path` is
+    /// untouched, and a writer dropped unfinished (an error, an interrupt) leaves no file
+    /// ([`crate::output`]).
     pub fn create_with(path: impl AsRef<Path>, opts: &WriterOptions) -> Result<Self, LogError> {
         let path = path.as_ref();
-        let f = File::create(path).map_err(|e| LogError::io(path, &e))?;
+        let mut t = TempOutput::create(path)?;
+        let f = t.file().try_clone().map_err(|e| LogError::io(path, &e))?;
         let mut w = Self::new(BufWriter::with_capacity(1 << 16, f), opts)?;
         w.path = Some(path.to_path_buf());
+        w.output = Some(t);
         Ok(w)
     }
 }
@@ -141,6 +150,7 @@ impl<W: Write + Seek> SessionWriter<W> {
             last_t_s: None,
             samples: 0,
             path: None,
+            output: None,
         })
     }
 
@@ -341,7 +351,8 @@ impl<W: Write + Seek> SessionWriter<W> {
     }
 
     /// Writes the summary (statistics, chunk and message indexes) and the footer, and returns
-    /// the sink.
+    /// the sink; a log created by [`create_with`](SessionWriter::create_with) is renamed into
+    /// place only now.
     pub fn finish(mut self) -> Result<W, LogError> {
         self.w.finish().map_err(LogError::write)?;
         let mut sink = self.w.into_inner();
@@ -352,6 +363,9 @@ impl<W: Write + Seek> SessionWriter<W> {
                 .map_or("<sink>".into(), |p| p.display().to_string()),
             message: e.to_string(),
         })?;
+        if let Some(t) = self.output.take() {
+            t.commit()?;
+        }
         Ok(sink)
     }
 }

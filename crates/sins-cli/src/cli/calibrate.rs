@@ -4,8 +4,9 @@
 //! detector (the log need not carry the table state), the turns between them integrated from
 //! the gyros. The procedure's settings come from the scenario stored in a simulated log
 //! (latitude, series 3, δ, n) or from the options. The result is printed (text or JSON) and, with
-//! `--output`, written with the samples into a new log as the attachment
-//! `results/calibration.json`.
+//! `--output`, written into a new log as the attachment `results/calibration.json`: an MCAP
+//! input is copied whole (every channel, metadata record and attachment,
+//! [`sins_log::annotate`]), a PSINS record becomes a log of its samples.
 
 use std::error::Error;
 use std::path::{Path, PathBuf};
@@ -24,7 +25,7 @@ use sins_rig::imu::ImuErrors;
 use sins_rig::sim::{Scenario, Simulator};
 use sins_rig::RigError;
 
-use sins_lab::records::{is_psins_path, read_record_with, samples_to_flu, scenario_record, Record};
+use sins_lab::records::{is_psins_path, read_record_with, samples_to_flu, Record};
 
 /// The observation model, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -105,8 +106,9 @@ pub struct CalibrateArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Write the samples, the log's table state and truth, and the result into this new MCAP
-    /// file.
+    /// Write a new MCAP log: the input's every channel, metadata record and attachment (a
+    /// PSINS record: its samples) and the result. An existing file is replaced, only once the
+    /// new one is complete; the input itself is refused.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Detect the static positions from the samples even when the log has the table state.
@@ -210,9 +212,11 @@ impl LogTruth {
     pub fn of(sc: &Scenario) -> Result<Self, RigError> {
         let imu = Simulator::new(sc)?.imu().clone();
         let last_attitude =
-            sins_lab::scenario_mc::last_position_attitude(sc)?.ok_or_else(|| RigError::Invalid {
-                what: "schedule".into(),
-                reason: "it has no position of the procedure".into(),
+            sins_lab::scenario_mc::last_position_attitude(sc)?.ok_or_else(|| {
+                RigError::Invalid {
+                    what: "schedule".into(),
+                    reason: "it has no position of the procedure".into(),
+                }
             })?;
         Ok(LogTruth { imu, last_attitude })
     }
@@ -461,6 +465,10 @@ fn table_states(path: &Path, samples: &[ImuSample]) -> Option<Vec<TableState>> {
 
 /// The calibration of a log as the arguments say (and, with `--output`, the new log).
 pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Error>> {
+    // Refused before the work, not after it: `-o` naming the input would replace the only copy.
+    if let Some(out) = &args.output {
+        sins_log::output::check_not_input(out, &[&args.file])?;
+    }
     let Record {
         mut samples,
         site,
@@ -505,7 +513,7 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
         report = report.with_truth(&cal, &LogTruth::of(sc)?);
     }
     if let Some(out) = &args.output {
-        write_output(out, &args.file, &samples, scenario.as_ref(), &report)?;
+        write_output(out, &args.file, &samples, &report)?;
     }
     Ok(report)
 }
@@ -521,53 +529,23 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// The new log of `calibrate --output`: the samples, the input's table state and truth (when
-/// it has them), its scenario and the result.
+/// The new log of `calibrate --output`: an MCAP input copied whole with the result attached;
+/// a PSINS record's samples (in forward-left-up axes) with the result.
 fn write_output(
     out: &Path,
     input: &Path,
     samples: &[ImuSample],
-    scenario: Option<&Scenario>,
     report: &CalibrationReport,
 ) -> Result<(), Box<dyn Error>> {
-    let mcap = !is_psins_path(input);
-    let table = if mcap {
-        sins_log::read_table(input).ok()
-    } else {
-        None
-    };
-    let truth = if mcap {
-        sins_log::read_truth(input).ok()
-    } else {
-        None
-    };
+    if !is_psins_path(input) {
+        let result = sins_log::annotate::ResultAttachment::json("calibration", report)?;
+        sins_log::annotate::copy_with_results(input, out, &[result])?;
+        return Ok(());
+    }
+    // A PSINS record has no table state, truth or scenario: its samples and the result.
     let mut w = SessionWriter::create_with(out, &WriterOptions::default())?;
-    // The channels interleave by time as they were written: one table state and one truth
-    // record per sample.
-    let (mut ti, mut ri) = (0, 0);
     for s in samples {
         w.write_sample(s)?;
-        if let Some(t) = &table {
-            while ti < t.len() && t[ti].t_s <= s.t_s {
-                w.write_table_state(&t[ti])?;
-                ti += 1;
-            }
-        }
-        if let Some(r) = &truth {
-            while ri < r.len() && r[ri].t_s <= s.t_s {
-                w.write_truth(&r[ri])?;
-                ri += 1;
-            }
-        }
-    }
-    for t in table.iter().flat_map(|t| &t[ti..]) {
-        w.write_table_state(t)?;
-    }
-    for r in truth.iter().flat_map(|r| &r[ri..]) {
-        w.write_truth(r)?;
-    }
-    if let Some(sc) = scenario {
-        w.set_scenario(&scenario_record(sc, None)?)?;
     }
     w.write_result("calibration", report)?;
     w.finish()?;

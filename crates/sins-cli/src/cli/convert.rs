@@ -18,7 +18,8 @@ pub use sins_log::SOURCE_METADATA;
 pub struct ConvertArgs {
     /// Input PSINS text file (.imu).
     pub input: PathBuf,
-    /// Output MCAP file (default: the input with extension .mcap).
+    /// Output MCAP file (default: the input with extension .mcap). An existing file is
+    /// replaced, only once the new one is complete; the input itself is refused.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Chunk compression.
@@ -32,12 +33,15 @@ pub struct ConvertArgs {
 /// Runs `sins convert`.
 pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
     let in_file = |e| sins_lab::records::in_file(&args.input, e);
-    let mut reader = PsinsReader::open(&args.input).map_err(in_file)?;
-    let input_bytes = std::fs::metadata(&args.input).map_or(0, |m| m.len());
     let out = args
         .output
         .clone()
         .unwrap_or_else(|| args.input.with_extension("mcap"));
+    // Before anything is read or written: `sins convert a.imu -o a.imu` (or a PSINS file
+    // named `rec.mcap` converted to its default output) would replace the only copy.
+    sins_log::output::check_not_input(&out, &[&args.input])?;
+    let mut reader = PsinsReader::open(&args.input).map_err(in_file)?;
+    let input_bytes = std::fs::metadata(&args.input).map_or(0, |m| m.len());
     let opts = WriterOptions {
         compression: args.compression.into(),
         chunk_size: 1 << 20,
@@ -84,16 +88,9 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
         }
         Ok(w.samples())
     };
-    // Streaming finds a bad row only once the output is half written: remove that unfinished
-    // file rather than leave a log without its end (which readers reject as truncated).
-    let n = match copy() {
-        Ok(n) => n,
-        Err(e) => {
-            drop(w);
-            let _ = std::fs::remove_file(&out);
-            return Err(e);
-        }
-    };
+    // Streaming finds a bad row only once the output is half written: the unfinished log is a
+    // temporary file that dropping the writer removes, and a file already at `out` stays.
+    let n = copy()?;
     w.finish()?;
     pb.finish_and_clear();
     if !args.quiet {

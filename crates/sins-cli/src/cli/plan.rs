@@ -63,7 +63,8 @@ pub struct PlanArgs {
     /// Print JSON (schema `sins.plan/2`, `docs/schemas/sins.plan-2.schema.json`).
     #[arg(long)]
     pub json: bool,
-    /// Write the planned schedule (TOML; `sins simulate --schedule` runs it).
+    /// Write the planned schedule (TOML; `sins simulate --schedule` runs it). An existing file
+    /// is replaced, only once the new one is complete.
     #[arg(short = 'o', long)]
     pub output: Option<PathBuf>,
     /// Write the whole scenario (IMU, turntable, site, planned schedule; TOML) for
@@ -137,16 +138,29 @@ pub fn make_plan(args: &PlanArgs) -> Result<(Scenario, Plan, Option<Target>), Bo
 
 /// Runs the planner and prints (and writes) the result.
 pub fn run(args: &PlanArgs) -> Result<(), Box<dyn Error>> {
+    // Outputs are written whole or not at all (sins_log::output) and never over an input.
+    let imu_file = std::path::Path::new(&args.imu);
+    for o in args.output.iter().chain(&args.scenario_out) {
+        sins_log::output::check_not_input(o, &[imu_file])?;
+    }
+    if let (Some(a), Some(b)) = (&args.output, &args.scenario_out) {
+        if a == b {
+            return Err(format!(
+                "-o and --scenario-out name the same file {}: give two paths",
+                a.display()
+            )
+            .into());
+        }
+    }
     let t0 = std::time::Instant::now();
     let (sc, p, target) = make_plan(args)?;
     let elapsed = t0.elapsed().as_secs_f64();
     if let Some(o) = &args.output {
-        std::fs::write(o, p.schedule().to_toml_string())
-            .map_err(|e| format!("cannot write {}: {e}", o.display()))?;
+        sins_log::output::write_atomic(o, p.schedule().to_toml_string().as_bytes())?;
     }
     if let Some(o) = &args.scenario_out {
         let s = p.design.scenario(&sc).to_toml_string()?;
-        std::fs::write(o, s).map_err(|e| format!("cannot write {}: {e}", o.display()))?;
+        sins_log::output::write_atomic(o, s.as_bytes())?;
     }
     if args.json {
         println!(

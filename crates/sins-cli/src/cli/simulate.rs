@@ -39,7 +39,8 @@ pub struct SimulateArgs {
     /// anything is written. The default, 1e8, is 11.6 days at 100 Hz (a log of about 6 GB).
     #[arg(long, default_value_t = DEFAULT_MAX_SAMPLES)]
     pub max_samples: u64,
-    /// Output MCAP file.
+    /// Output MCAP file (replaced if it exists, only once the new one is complete; an input
+    /// file is refused).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Leave out the truth stream (/sim/truth).
@@ -84,6 +85,15 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
             return Err(format!("--duration must be positive (got {})", Num(d)).into());
         }
     }
+    // The output is written beside its path and renamed into place when complete; it must
+    // not be one of the inputs (sins_log::output).
+    let inputs: Vec<&std::path::Path> = args
+        .scenario
+        .iter()
+        .chain(&args.schedule)
+        .map(|p| p.as_path())
+        .collect();
+    sins_log::output::check_not_input(&args.output, &inputs)?;
     let sc = scenario(args)?;
     // The budget applies to what is written: a --duration shorter than the schedule may fit
     // where the whole schedule does not.

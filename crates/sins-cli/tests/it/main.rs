@@ -5,6 +5,7 @@ mod bad_input;
 mod batched_trials;
 mod broken_pipe;
 mod calibrate_log;
+mod data_safety;
 mod issue15;
 mod log_roundtrip;
 mod pipeline;
