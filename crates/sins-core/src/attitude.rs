@@ -133,8 +133,13 @@ pub fn exp_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
 /// The rotation vector φ with `exp([φ×]) = r` (|φ| ≤ π).
 ///
 /// Accurate to machine precision near the identity (where the trace alone loses half the
-/// digits): the angle comes from `atan2(|vee(R − Rᵀ)|/2, (tr R − 1)/2)`.
+/// digits): the angle comes from `atan2(|vee(R − Rᵀ)|/2, (tr R − 1)/2)`. Beyond a quarter turn
+/// the axis comes from the symmetric part instead, so it stays accurate up to and including a
+/// half turn (where the antisymmetric part vanishes). At exactly θ = π both φ and −φ are valid;
+/// the sign then follows the (noise-level) antisymmetric part, else the largest axis component
+/// is positive.
 pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
+    // vee((R − Rᵀ)/2) = sin θ · u (Rodrigues: R = I + sin θ [u×] + (1 − cos θ) [u×]²).
     let v = 0.5
         * Vector3::new(
             r[(2, 1)] - r[(1, 2)],
@@ -145,13 +150,73 @@ pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
     let c = 0.5 * (r.trace() - 1.0);
     let theta = math::atan2(s, c);
     if theta < 1e-8 {
+        // sin θ / θ = 1 to within θ²/6 < 1e-16.
         v
-    } else if theta < core::f64::consts::PI - 1e-3 {
+    } else if c >= 0.0 {
+        // θ ≤ π/2: sin θ ≥ 1/√2, so the antisymmetric part carries the axis to full precision.
         v * (theta / s)
     } else {
-        // Near π the antisymmetric part vanishes; the axis comes from the symmetric part.
-        Rotation3::from_matrix_unchecked(*r).scaled_axis()
+        theta * half_turn_side_axis(r, c, &v)
     }
+}
+
+/// The unit axis u of a rotation beyond a quarter turn (cos θ = `c` < 0) from the symmetric
+/// part: `(R + Rᵀ)/2 = cos θ I + (1 − cos θ) u uᵀ`, so `B = ((R + Rᵀ)/2 − cos θ I)/(1 − cos θ)
+/// = u uᵀ`; its column of largest diagonal is the best-conditioned multiple of u (its relative
+/// error is ε/(1 − cos θ) ≤ ε, against ε/sin θ from the antisymmetric part, which is unbounded
+/// at π). The sign is that of `v = sin θ u` where `v` is not zero.
+fn half_turn_side_axis(r: &Matrix3<f64>, c: f64, v: &Vector3<f64>) -> Vector3<f64> {
+    let sym = 0.5 * (r + r.transpose());
+    let b = (sym - Matrix3::identity() * c) / (1.0 - c);
+    let k = (0..3)
+        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
+        .unwrap_or(0);
+    let col = b.column(k).into_owned();
+    let n = col.norm();
+    if !(n > 0.0) {
+        // Not reachable for a rotation (the largest diagonal of u uᵀ is ≥ 1/3); keep a finite
+        // answer for a non-rotation instead of a NaN.
+        return Vector3::zeros();
+    }
+    let u = col / n;
+    if u.dot(v) < 0.0 {
+        -u
+    } else {
+        u
+    }
+}
+
+/// The tolerance of [`Attitude::from_dcm`]: a DCM is a rotation when ‖CᵀC − I‖_max and
+/// |det C − 1| are at most this.
+pub const DCM_TOLERANCE: f64 = 1e-9;
+
+/// The tolerance for a DCM stored in single precision: float32 rounding leaves a rotation up
+/// to a few ε₃₂ ≈ 1.2e-7 from orthonormal (3.6e-8 was seen in practice), so 1e-6 accepts every
+/// rounded rotation and still refuses anything that is not one.
+pub const DCM_TOLERANCE_F32: f64 = 1e-6;
+
+/// `Ok(deviation)` when `m` is a rotation to `tolerance`: finite, ‖mᵀm − I‖_max ≤ `tolerance`
+/// and |det m − 1| ≤ `tolerance` (which refuses reflections, −I, 2·I and the zero matrix);
+/// the deviation returned is the larger of the two. Otherwise [`Error::NotRotation`] naming
+/// `what` (or [`Error::NonFinite`]).
+pub fn check_rotation(m: &Matrix3<f64>, what: &'static str, tolerance: f64) -> Result<f64, Error> {
+    check_finite(m, what)?;
+    let dev = (m.transpose() * m - Matrix3::identity()).abs().max();
+    if !(dev <= tolerance) {
+        return Err(Error::NotRotation {
+            what,
+            deviation: dev,
+        });
+    }
+    // Orthonormal to `tolerance` leaves det = ±1: the determinant separates reflections.
+    let det_dev = (m.determinant() - 1.0).abs();
+    if !(det_dev <= tolerance) {
+        return Err(Error::NotRotation {
+            what,
+            deviation: det_dev,
+        });
+    }
+    Ok(dev.max(det_dev))
 }
 
 /// DCM from FLU body (x forward, y left, z up) to FRD body (x forward, y right, z down).
@@ -184,24 +249,37 @@ impl Attitude {
         // about the local-level axes; Euler increments follow from the kinematics d = M⁻¹ Φ.
         m.try_inverse().map(|mi| mi * LocalFrame::Ned.from_onhe())
     }
-    /// The attitude from a DCM `C` (`x_s = C x_n`), checked to be a rotation to 1e-9.
+    /// The attitude from a DCM `C` (`x_s = C x_n`), checked to be a rotation to
+    /// [`DCM_TOLERANCE`] (1e-9).
     pub fn from_dcm(frame: LocalFrame, dcm: Matrix3<f64>) -> Result<Self, Error> {
-        check_finite(&dcm, "attitude DCM")?;
-        let dev = (dcm.transpose() * dcm - Matrix3::identity()).abs().max();
-        if dev > 1e-9 {
-            return Err(Error::NotRotation {
-                what: "attitude DCM",
-                deviation: dev,
-            });
-        }
-        let det = dcm.determinant();
-        if (det - 1.0).abs() > 1e-9 {
-            return Err(Error::NotRotation {
-                what: "attitude DCM",
-                deviation: (det - 1.0).abs(),
-            });
-        }
+        check_rotation(&dcm, "attitude DCM", DCM_TOLERANCE)?;
         Ok(Attitude { frame, dcm })
+    }
+
+    /// The attitude from a DCM known only to a coarser precision (e.g. one stored in single
+    /// precision: [`DCM_TOLERANCE_F32`]), checked to be a rotation to `tolerance`. A matrix
+    /// within [`DCM_TOLERANCE`] is kept as given (the same attitude as [`Attitude::from_dcm`]);
+    /// a coarser one is replaced by the nearest rotation, so that an `Attitude` always holds a
+    /// rotation to 1e-9. A `tolerance` that is NaN refuses every matrix.
+    pub fn from_dcm_within(
+        frame: LocalFrame,
+        dcm: Matrix3<f64>,
+        tolerance: f64,
+    ) -> Result<Self, Error> {
+        let dev = check_rotation(&dcm, "attitude DCM", tolerance)?;
+        if dev <= DCM_TOLERANCE {
+            return Ok(Attitude { frame, dcm });
+        }
+        // Shepperd's quaternion is within O(dev) of the input; a few iterations of the
+        // nearest-rotation fixed point (nalgebra's `from_matrix_eps`) from it finish the job.
+        // (`from_rotation_matrix` does not normalise what it builds from a non-rotation.)
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(dcm));
+        let guess = UnitQuaternion::new_normalize(q.into_inner()).to_rotation_matrix();
+        let r = Rotation3::from_matrix_eps(&dcm, f64::EPSILON, 32, guess);
+        Ok(Attitude {
+            frame,
+            dcm: r.into_inner(),
+        })
     }
 
     /// Without the orthonormality check (the caller guarantees a rotation).
@@ -420,5 +498,175 @@ mod huge_input_tests {
         let r = exp_so3(&Vector3::new(1e160, 0.0, 0.0));
         assert!(r.iter().all(|x| x.is_finite()));
         assert!((r.transpose() * r - Matrix3::identity()).abs().max() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod log_tests {
+    //! Issue 29 item 8: `log_so3` returned zero for every exact half turn and the wrong axis
+    //! near π; `dcm_to_*` paths accepted non-rotations.
+    use super::*;
+    use core::f64::consts::PI;
+    use proptest::prelude::*;
+
+    /// A unit axis from spherical angles (covers every direction).
+    fn axis(az: f64, el: f64) -> Vector3<f64> {
+        Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin())
+    }
+
+    /// `exp(log R) = R` to `tol` (the round trip that holds for every rotation, at π too).
+    fn assert_round_trip(r: &Matrix3<f64>, tol: f64) {
+        let phi = log_so3(r);
+        assert!(phi.norm() <= PI + 1e-15, "|φ| = {} > π", phi.norm());
+        let back = exp_so3(&phi);
+        let d = (back - r).abs().max();
+        assert!(d < tol, "exp(log R) − R = {d:e} for R = {r}, φ = {phi}");
+    }
+
+    #[test]
+    fn exact_half_turns_about_the_frame_axes() {
+        // diag(1, −1, −1) is the FLU ↔ FRD flip, a half turn about x.
+        for (k, d) in [
+            Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)),
+            Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, -1.0)),
+            Matrix3::from_diagonal(&Vector3::new(-1.0, -1.0, 1.0)),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let phi = log_so3(d);
+            assert!((phi.norm() - PI).abs() < 1e-15, "{phi}");
+            let mut want = Vector3::zeros();
+            want[k] = PI;
+            // ±π e_k are both right; the sign convention makes the axis component positive.
+            assert!((phi - want).norm() < 1e-15, "axis {k}: {phi}");
+            assert_round_trip(d, 1e-15);
+        }
+        assert!(FRD_FROM_FLU == Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)));
+    }
+
+    #[test]
+    fn exact_half_turns_about_random_axes() {
+        // u uᵀ·2 − I is the exact half turn about u (no sin term at all).
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200 {
+            let u = axis(2.0 * PI * next(), PI * (next() - 0.5));
+            let r = 2.0 * u * u.transpose() - Matrix3::identity();
+            let phi = log_so3(&r);
+            assert!((phi.norm() - PI).abs() < 1e-14, "{phi}");
+            // parallel to u, either sign
+            assert!(phi.normalize().dot(&u).abs() > 1.0 - 1e-14, "{phi} vs {u}");
+            assert_round_trip(&r, 1e-14);
+        }
+    }
+
+    #[test]
+    fn near_half_turn_axis_and_angle_are_accurate() {
+        let u = axis(0.7, -0.3);
+        for delta in [1e-3, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12] {
+            for sign in [1.0, -1.0] {
+                let v = sign * (PI - delta) * u;
+                let phi = log_so3(&exp_so3(&v));
+                // Before the fix the axis came from R − Rᵀ = 2 sin θ [u×], relative error
+                // ε/δ: 1e-4 at δ = 1e-12.
+                assert!((phi - v).norm() < 1e-14, "δ = {delta:e}: {phi} vs {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn error_to_of_a_half_turn_is_a_half_turn() {
+        let a = Attitude::from_euler(LocalFrame::Ned, Euler::default());
+        let b = Attitude::from_dcm(LocalFrame::Ned, a.dcm() * FRD_FROM_FLU).unwrap();
+        let e = a.error_to(&b);
+        assert!((e.angle_rad() - PI).abs() < 1e-15, "{e:?}");
+    }
+
+    proptest! {
+        /// log(exp(v)) = v for |v| < π (there the logarithm is unique).
+        #[test]
+        fn log_inverts_exp_below_pi(
+            az in 0.0..2.0 * PI,
+            el in -PI / 2.0..PI / 2.0,
+            theta in 0.0..PI,
+        ) {
+            let v = theta * axis(az, el);
+            let phi = log_so3(&exp_so3(&v));
+            prop_assert!((phi - v).norm() < 2e-14 * (1.0 + theta), "{} vs {}", phi, v);
+        }
+
+        /// Up to π inclusive: within 1e-9 of π the logarithm is ±v (both valid at π), and
+        /// exp(log R) = R always.
+        #[test]
+        fn log_inverts_exp_up_to_pi(
+            az in 0.0..2.0 * PI,
+            el in -PI / 2.0..PI / 2.0,
+            k in 0u32..13,
+        ) {
+            let delta = if k == 12 { 0.0 } else { 10f64.powi(-(k as i32)) };
+            let v = (PI - delta) * axis(az, el);
+            let r = exp_so3(&v);
+            let phi = log_so3(&r);
+            if delta > 1e-9 {
+                prop_assert!((phi - v).norm() < 1e-13, "{} vs {}", phi, v);
+            } else {
+                prop_assert!(
+                    (phi - v).norm() < 1e-8 || (phi + v).norm() < 1e-8,
+                    "{} vs ±{}", phi, v
+                );
+            }
+            prop_assert!((exp_so3(&phi) - r).abs().max() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn non_rotations_are_refused_by_the_check() {
+        let reflection = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+        for (m, name) in [
+            (reflection, "reflection"),
+            (-Matrix3::identity(), "−I"),
+            (2.0 * Matrix3::identity(), "2·I"),
+            (Matrix3::zeros(), "zero"),
+        ] {
+            assert!(
+                matches!(
+                    check_rotation(&m, "dcm", DCM_TOLERANCE_F32),
+                    Err(Error::NotRotation { what: "dcm", .. })
+                ),
+                "{name}"
+            );
+            assert!(Attitude::from_dcm_within(LocalFrame::Onhe, m, DCM_TOLERANCE_F32).is_err());
+        }
+        assert!(matches!(
+            check_rotation(&Matrix3::identity(), "dcm", f64::NAN),
+            Err(Error::NotRotation { .. })
+        ));
+    }
+
+    #[test]
+    fn a_single_precision_rotation_is_accepted_and_made_orthonormal() {
+        let r = exp_so3(&Vector3::new(0.3, -1.2, 2.0));
+        // rounded to f32 like a float32 numpy array
+        let r32 = r.map(|x| x as f32 as f64);
+        let dev = (r32.transpose() * r32 - Matrix3::identity()).abs().max();
+        assert!(
+            dev > DCM_TOLERANCE,
+            "the test needs a rounded matrix ({dev:e})"
+        );
+        assert!(Attitude::from_dcm(LocalFrame::Onhe, r32).is_err());
+        let a = Attitude::from_dcm_within(LocalFrame::Onhe, r32, DCM_TOLERANCE_F32).unwrap();
+        let c = a.dcm();
+        let orth = (c.transpose() * c - Matrix3::identity()).abs().max();
+        assert!(orth < 1e-15, "{orth:e}");
+        assert!((c - r).abs().max() < 1e-7, "{}", (c - r).abs().max());
+        // an f64 rotation within 1e-9 is kept bit for bit
+        let b = Attitude::from_dcm_within(LocalFrame::Onhe, r, DCM_TOLERANCE_F32).unwrap();
+        assert_eq!(b.dcm(), r);
     }
 }

@@ -2,6 +2,8 @@
 //! error Φ, and batch conversions between them.
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use numpy::prelude::*;
+use numpy::PyUntypedArray;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
 use sins_core::attitude::{self as att, Attitude, AttitudeError, Euler};
@@ -18,6 +20,22 @@ fn quat_wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
+/// The rotation tolerance for a DCM argument: [`att::DCM_TOLERANCE_F32`] (1e-6) when it is a
+/// numpy array of a float type of at most 4 bytes (float32 rounding leaves a rotation a few
+/// 1e-8 from orthonormal), [`att::DCM_TOLERANCE`] (1e-9) otherwise.
+fn dcm_tolerance(obj: &Bound<'_, PyAny>) -> f64 {
+    match obj.cast::<PyUntypedArray>() {
+        Ok(a) if a.dtype().kind() == b'f' && a.dtype().itemsize() <= 4 => att::DCM_TOLERANCE_F32,
+        _ => att::DCM_TOLERANCE,
+    }
+}
+
+/// The attitude of one DCM of an argument, checked to be a rotation to `tol`, the error message
+/// prefixed by `prefix` (the argument and, in a batch, the index).
+fn checked(frame: LocalFrame, m: Matrix3<f64>, tol: f64, prefix: &str) -> Result<Attitude> {
+    Attitude::from_dcm_within(frame, m, tol).map_err(|e| core_err(&e, prefix).into())
+}
+
 /// A unit quaternion from scalar-first (w, x, y, z) components, normalised.
 fn quat_from_wxyz(q: &[f64], name: &str) -> Result<UnitQuaternion<f64>> {
     let raw = Quaternion::new(q[0], q[1], q[2], q[3]);
@@ -32,7 +50,8 @@ fn quat_from_wxyz(q: &[f64], name: &str) -> Result<UnitQuaternion<f64>> {
 /// `Attitude.from_quaternion(...)`.
 ///
 /// Args:
-///     dcm: (3, 3) rotation matrix C, checked orthonormal with determinant +1 to 1e-9.
+///     dcm: (3, 3) rotation matrix C, checked orthonormal with determinant +1 to 1e-9 (to 1e-6
+///         for a float32 array, then made orthonormal).
 ///     frame: the local-level frame ("ONHE", "NED", "ENU" or a LocalFrame); ONHE when None.
 ///
 /// Raises:
@@ -48,7 +67,11 @@ impl PyAttitude {
     #[pyo3(signature = (dcm, frame = None))]
     fn new(dcm: &Bound<'_, PyAny>, frame: Option<&Bound<'_, PyAny>>) -> Result<Self> {
         let m = mat3(dcm, "dcm")?;
-        Ok(PyAttitude(Attitude::from_dcm(opt_frame(frame)?, m)?))
+        Ok(PyAttitude(Attitude::from_dcm_within(
+            opt_frame(frame)?,
+            m,
+            dcm_tolerance(dcm),
+        )?))
     }
 
     /// From heading ψ (clockwise from north), pitch ϑ (nose up) and roll γ (right side down)
@@ -261,6 +284,14 @@ fn batch_of(a: &crate::array::Arr, name: &str, item: &[usize]) -> Result<Option<
     )))
 }
 
+/// The message prefix of item `i` of a DCM argument: `dcm[i]: ` in a batch, `dcm: ` alone.
+fn item_prefix(n: Option<usize>, i: usize) -> String {
+    match n {
+        Some(_) => format!("dcm[{i}]: "),
+        None => "dcm: ".to_string(),
+    }
+}
+
 fn out_batch<'py>(
     py: Python<'py>,
     data: Vec<f64>,
@@ -301,15 +332,21 @@ pub fn euler_to_dcm<'py>(
     out_batch(py, data, n, &[3, 3])
 }
 
-/// (heading, pitch, roll) [rad] of DCMs C (`x_s = C x_n`). The matrices are taken as given
-/// (not checked for orthonormality; use `Attitude(dcm)` for a checked conversion).
+/// (heading, pitch, roll) [rad] of DCMs C (`x_s = C x_n`), each checked to be a rotation as
+/// `Attitude(dcm)` checks it.
 ///
 /// Args:
-///     dcm: (3, 3) or (N, 3, 3).
+///     dcm: (3, 3) or (N, 3, 3) rotations, orthonormal with determinant +1 to 1e-9 (to 1e-6
+///         for a float32 array).
 ///     frame: the local-level frame of C; ONHE when None.
 ///
 /// Returns:
 ///     (3,) or (N, 3).
+///
+/// Raises:
+///     NotRotationError: a matrix that is not a rotation (a reflection, −I, 2·I, zero, ...);
+///         the message names its index in a batch.
+///     NonFiniteError: NaN or infinity.
 #[pyfunction]
 #[pyo3(signature = (dcm, frame = None))]
 pub fn dcm_to_euler<'py>(
@@ -318,47 +355,54 @@ pub fn dcm_to_euler<'py>(
     frame: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
     let f = opt_frame(frame)?;
+    let tol = dcm_tolerance(dcm);
     let a = to_arr(dcm, "dcm")?;
     let n = batch_of(&a, "dcm", &[3, 3])?;
     expect_finite(&a, "dcm")?;
-    let data = py.detach(|| {
-        a.data
-            .chunks_exact(9)
-            .flat_map(|m| {
-                let c = Matrix3::from_row_slice(m);
-                let e = Attitude::from_dcm_unchecked(f, c).euler();
-                [e.heading_rad, e.pitch_rad, e.roll_rad]
-            })
-            .collect()
+    let data: Result<Vec<f64>> = py.detach(|| {
+        let mut data = crate::array::buffer(a.data.len() / 3, "dcm_to_euler result")?;
+        for (i, m) in a.data.chunks_exact(9).enumerate() {
+            let e = checked(f, Matrix3::from_row_slice(m), tol, &item_prefix(n, i))?.euler();
+            data.extend([e.heading_rad, e.pitch_rad, e.roll_rad]);
+        }
+        Ok(data)
     });
-    out_batch(py, data, n, &[3])
+    out_batch(py, data?, n, &[3])
 }
 
-/// Unit quaternions (w, x, y, z), scalar first, of DCMs (taken as given, not checked).
+/// Unit quaternions (w, x, y, z), scalar first, of DCMs, each checked to be a rotation as
+/// `Attitude(dcm)` checks it.
 ///
 /// Args:
-///     dcm: (3, 3) or (N, 3, 3).
+///     dcm: (3, 3) or (N, 3, 3) rotations, orthonormal with determinant +1 to 1e-9 (to 1e-6
+///         for a float32 array, then made orthonormal, so the quaternion is a unit one).
 ///
 /// Returns:
 ///     (4,) or (N, 4).
+///
+/// Raises:
+///     NotRotationError: a matrix that is not a rotation (a reflection, −I, 2·I, zero, ...);
+///         the message names its index in a batch.
+///     NonFiniteError: NaN or infinity.
 #[pyfunction]
 pub fn dcm_to_quaternion<'py>(
     py: Python<'py>,
     dcm: &Bound<'py, PyAny>,
 ) -> Result<Bound<'py, PyAny>> {
+    let tol = dcm_tolerance(dcm);
     let a = to_arr(dcm, "dcm")?;
     let n = batch_of(&a, "dcm", &[3, 3])?;
     expect_finite(&a, "dcm")?;
-    let data = py.detach(|| {
-        a.data
-            .chunks_exact(9)
-            .flat_map(|m| {
-                let c = Matrix3::from_row_slice(m);
-                quat_wxyz(&Attitude::from_dcm_unchecked(LocalFrame::Onhe, c).quaternion())
-            })
-            .collect()
+    let data: Result<Vec<f64>> = py.detach(|| {
+        let mut data = crate::array::buffer(a.data.len() / 9 * 4, "dcm_to_quaternion result")?;
+        for (i, m) in a.data.chunks_exact(9).enumerate() {
+            let c = Matrix3::from_row_slice(m);
+            let att = checked(LocalFrame::Onhe, c, tol, &item_prefix(n, i))?;
+            data.extend(quat_wxyz(&att.quaternion()));
+        }
+        Ok(data)
     });
-    out_batch(py, data, n, &[4])
+    out_batch(py, data?, n, &[4])
 }
 
 /// DCMs of quaternions (w, x, y, z), scalar first (normalised before use).
@@ -406,7 +450,7 @@ pub fn exp_so3<'py>(py: Python<'py>, phi: &Bound<'py, PyAny>) -> Result<Bound<'p
 #[pyfunction]
 pub fn log_so3<'py>(py: Python<'py>, r: &Bound<'py, PyAny>) -> Result<Bound<'py, PyAny>> {
     let m = mat3(r, "r")?;
-    let m = Attitude::from_dcm(LocalFrame::Onhe, m).map_err(|e| core_err(&e, "r: "))?;
+    let m = checked(LocalFrame::Onhe, m, dcm_tolerance(r), "r: ")?;
     Ok(out_vec3(py, &att::log_so3(&m.dcm())).into_any())
 }
 
