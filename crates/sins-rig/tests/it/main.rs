@@ -1,6 +1,7 @@
 //! The integration tests of sins-rig, one binary with a module per subject.
 
 mod align_disturbed;
+mod allan;
 mod bad_config;
 mod base_motion;
 mod error_model;
