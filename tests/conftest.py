@@ -2,6 +2,7 @@
 
 import os
 import pathlib
+import subprocess
 
 import pytest
 
@@ -19,3 +20,18 @@ def lasergyro_path() -> pathlib.Path:
             pytest.fail(f"{path} is missing (CI=true)")
         pytest.skip(f"{path} not found; set SINS_DATA_DIR")
     return path
+
+
+@pytest.fixture(scope="session")
+def sins_bin() -> str:
+    """The ``sins`` binary: ``$SINS_BIN``, else ``cargo build --release -p sins-cli --bin sins``
+    (respecting ``$CARGO_TARGET_DIR``)."""
+    if os.environ.get("SINS_BIN"):
+        return os.environ["SINS_BIN"]
+    subprocess.run(
+        ["cargo", "build", "--release", "-p", "sins-cli", "--bin", "sins"], cwd=ROOT, check=True
+    )
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    if not target.is_absolute():
+        target = ROOT / target
+    return str(target / "release" / "sins")

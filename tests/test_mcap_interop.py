@@ -12,7 +12,6 @@ The ``sins`` binary: ``$SINS_BIN``, else ``cargo build --release -p sins-cli --b
 """
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
@@ -51,19 +50,6 @@ float64 x
 float64 y
 float64 z
 """
-
-
-@pytest.fixture(scope="module")
-def sins_bin():
-    if os.environ.get("SINS_BIN"):
-        return os.environ["SINS_BIN"]
-    subprocess.run(
-        ["cargo", "build", "--release", "-p", "sins-cli", "--bin", "sins"], cwd=ROOT, check=True
-    )
-    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    if not target.is_absolute():
-        target = ROOT / target
-    return str(target / "release" / "sins")
 
 
 def sins_json(sins_bin, path, *extra):

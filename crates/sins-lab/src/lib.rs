@@ -8,7 +8,9 @@
 //! - [`montecarlo`]: the one Monte Carlo driver of the paper's trials;
 //! - [`scenario_mc`]: the Monte Carlo of a scenario with noise (errors, σ, Cramér–Rao bound);
 //! - [`records`]: the rig's truth and scenario as the records of a session log, and a record
-//!   file read with what it states about itself.
+//!   file read with what it states about itself;
+//! - [`report`]: the report types of the JSON documents (`sins.calibration/1`, …), so every
+//!   front end writes the same document.
 //!
 //! The data path it drives is the library's: samples (`sins_rig`'s simulator or a log read by
 //! `sins_log`) → filters → per-position readings → estimator (`sins_core::procedure`) →
@@ -17,6 +19,7 @@
 pub mod experiment;
 pub mod montecarlo;
 pub mod records;
+pub mod report;
 pub mod scenario_mc;
 
 /// The README's Rust examples, compiled and run as doc-tests.

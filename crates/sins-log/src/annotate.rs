@@ -170,24 +170,21 @@ pub fn copy_with_results(
             });
         };
         match record {
-            Record::Schema { header, data } => {
-                if header.id != 0 && schemas.insert(header.id) {
-                    w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
-                        .map_err(LogError::write)?;
-                }
-            }
-            Record::Channel(c) => {
-                if channels.insert(c.id) {
-                    w.add_channel_with_id(
-                        c.id,
-                        c.schema_id,
-                        &c.topic,
-                        &c.message_encoding,
-                        &c.metadata,
-                    )
+            // Schemas and channels repeat (in every chunk a writer starts): add each once.
+            Record::Schema { header, data } if header.id != 0 && schemas.insert(header.id) => {
+                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data)
                     .map_err(LogError::write)?;
-                    counts.channels += 1;
-                }
+            }
+            Record::Channel(c) if channels.insert(c.id) => {
+                w.add_channel_with_id(
+                    c.id,
+                    c.schema_id,
+                    &c.topic,
+                    &c.message_encoding,
+                    &c.metadata,
+                )
+                .map_err(LogError::write)?;
+                counts.channels += 1;
             }
             Record::Message { header, data } => {
                 w.write_to_known_channel(&header, &data)
@@ -199,18 +196,16 @@ pub fn copy_with_results(
                 w.write_metadata(&m).map_err(LogError::write)?;
                 counts.metadata += 1;
             }
-            Record::Attachment { header, data, .. } => {
-                if !replaced.contains(&header.name) {
-                    w.attach(&mcap::Attachment {
-                        log_time: header.log_time,
-                        create_time: header.create_time,
-                        name: header.name,
-                        media_type: header.media_type,
-                        data,
-                    })
-                    .map_err(LogError::write)?;
-                    counts.attachments += 1;
-                }
+            Record::Attachment { header, data, .. } if !replaced.contains(&header.name) => {
+                w.attach(&mcap::Attachment {
+                    log_time: header.log_time,
+                    create_time: header.create_time,
+                    name: header.name,
+                    media_type: header.media_type,
+                    data,
+                })
+                .map_err(LogError::write)?;
+                counts.attachments += 1;
             }
             Record::DataEnd(_) => in_summary = true,
             _ => {}

@@ -87,18 +87,4 @@ pub fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
         .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
-/// A number with four significant digits, in plain notation where that reads well
-/// (0.001 … 10⁵) and in scientific notation otherwise; zero as `0`.
-pub fn significant(x: f64) -> String {
-    let a = x.abs();
-    if !x.is_finite() {
-        format!("{x}")
-    } else if x == 0.0 {
-        "0".into()
-    } else if (1e-3..1e5).contains(&a) {
-        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{x:.3e}")
-    }
-}
+pub use sins_lab::report::significant;
