@@ -212,6 +212,23 @@ pub enum LogError {
         /// The storage identifier or the file that shows it (`sqlite3`, `rosbag2_0.db3`).
         storage: String,
     },
+    /// A time stamp of a text record (a CSV time column) does not follow the previous row's.
+    TimeBackwards {
+        /// 1-based line of the row.
+        line: usize,
+        /// The previous row's time \[s\].
+        previous_s: f64,
+        /// This row's time \[s\].
+        t_s: f64,
+    },
+    /// The options of a reader are not usable (a unit that does not parse, a rate out of
+    /// range, a time column and a rate both given).
+    BadOption {
+        /// The option (`"accel unit"`, `"rate [Hz]"`, …).
+        option: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// The writer was given something it cannot store.
     Write {
         /// What is wrong.
@@ -324,6 +341,14 @@ impl fmt::Display for LogError {
                  to MCAP first (`ros2 bag convert -i {path} -o out.yaml`, out.yaml holding \
                  `output_bags: [{{uri: converted, storage_id: mcap}}]`) and read the new folder"
             ),
+            LogError::TimeBackwards { line, previous_s, t_s } => write!(
+                f,
+                "line {line}: time {} s does not follow the previous row's {} s (time stamps \
+                 must increase)",
+                num(*t_s),
+                num(*previous_s)
+            ),
+            LogError::BadOption { option, reason } => write!(f, "{option}: {reason}"),
             LogError::Write { reason } => write!(f, "cannot write the log: {reason}"),
         }
     }

@@ -55,6 +55,7 @@
 //! ```
 
 pub mod annotate;
+pub mod csv;
 mod error;
 pub mod msgs;
 pub mod output;

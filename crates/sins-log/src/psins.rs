@@ -224,7 +224,7 @@ impl PsinsReader<BufReader<File>> {
 
 /// One line from `src` into `buf` (without the newline), at most [`MAX_LINE_BYTES`]; `false`
 /// at the end of the input.
-fn read_line<R: BufRead>(
+pub(crate) fn read_line<R: BufRead>(
     src: &mut R,
     buf: &mut Vec<u8>,
     lineno: usize,

@@ -2,6 +2,7 @@
 
 mod conformance;
 mod crc;
+mod csv_files;
 mod issue15;
 mod log_bad_files;
 mod log_psins;
