@@ -11,7 +11,7 @@
 //! samples → [`filters`] (averaging, static detection) → per-position readings →
 //! [`lsq`] (least squares) inside [`procedure`] → calibration + attitude ([`attitude`]).
 //! For Monte Carlo runs, [`procedure::batch`] runs the `Paper` model on many trials at once in
-//! SIMD lanes ([`lanes`], the instruction set chosen at run time).
+//! SIMD lanes (the instruction set, [`procedure::batch::Simd`], chosen at run time).
 //!
 //! ## Notation (the paper's, see `docs/method.md` of the project)
 //! | symbol | meaning | code |
@@ -58,9 +58,10 @@ pub mod earth;
 pub mod error;
 pub mod filters;
 pub mod frame;
-pub mod lanes;
+pub(crate) mod lanes;
 pub mod lsq;
 pub(crate) mod math;
+pub mod params;
 #[cfg(feature = "std")]
 pub mod pipeline;
 pub mod platform;
