@@ -8,7 +8,15 @@ use sins_cli::cli::{align, calibrate, convert, info, mc, paper, plan, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
-#[command(name = "sins", version, about, args_conflicts_with_subcommands = true)]
+// Negative numbers are values, not flags: `--latitude-deg -33` (the southern hemisphere),
+// `--height-m -20`.
+#[command(
+    name = "sins",
+    version,
+    about,
+    args_conflicts_with_subcommands = true,
+    allow_negative_numbers = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -20,20 +28,28 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Reproduce the paper's experiment on the simulated rig (the default run).
+    #[command(allow_negative_numbers = true)]
     Paper(paper::PaperArgs),
     /// Run the autocalibration and alignment procedure on a session log.
+    #[command(allow_negative_numbers = true)]
     Calibrate(calibrate::CalibrateArgs),
     /// Simulate a rig session and record it as an MCAP file.
+    #[command(allow_negative_numbers = true)]
     Simulate(simulate::SimulateArgs),
     /// Convert a PSINS .imu recording to an MCAP file.
+    #[command(allow_negative_numbers = true)]
     Convert(convert::ConvertArgs),
     /// Show what an MCAP file holds: channels, counts, time span, sample rate, metadata.
+    #[command(allow_negative_numbers = true)]
     Info(info::InfoArgs),
     /// Monte Carlo of a scenario with noise: errors against the truth, σ, Cramér–Rao bound.
+    #[command(allow_negative_numbers = true)]
     Mc(mc::McArgs),
     /// Initial alignment of a record on a standing (possibly disturbed) base.
+    #[command(allow_negative_numbers = true)]
     Align(align::AlignArgs),
     /// Design a schedule: the best turns and dwells within a time budget (Cramér–Rao bound).
+    #[command(allow_negative_numbers = true)]
     Plan(plan::PlanArgs),
 }
 
@@ -54,7 +70,9 @@ fn main() {
         if sins_cli::cli::is_broken_pipe(e.as_ref()) {
             return;
         }
-        eprintln!("sins: {e}");
+        // A closed stderr must not turn an error into a panic (exit 101): the exit code says it.
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "sins: {e}");
         std::process::exit(1);
     }
 }

@@ -9,6 +9,7 @@
 //! - [`scenario_mc`]: the Monte Carlo of a scenario with noise (errors, σ, Cramér–Rao bound);
 //! - [`records`]: the rig's truth and scenario as the records of a session log, and a record
 //!   file read with what it states about itself;
+//! - [`limits`]: the sizes every front end accepts (trials, threads);
 //! - [`report`]: the report types of the JSON documents (`sins.calibration/1`, …), so every
 //!   front end writes the same document.
 //!
@@ -17,6 +18,7 @@
 //! calibration and attitude → the report types here.
 
 pub mod experiment;
+pub mod limits;
 pub mod montecarlo;
 pub mod records;
 pub mod report;

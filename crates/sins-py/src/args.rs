@@ -50,11 +50,10 @@ pub fn short_repr(v: &Bound<'_, PyAny>) -> String {
     }
 }
 
-/// The most worker threads one call accepts: four per core the machine reports (a pool of a
-/// million threads would not start in any useful time).
+/// The most worker threads one call accepts: the command line's rule,
+/// [`sins_lab::limits::max_threads`] (four per core).
 pub fn max_threads() -> u64 {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    4 * cores as u64
+    sins_lab::limits::max_threads()
 }
 
 /// The worker-thread argument: None (all cores, 0 for rayon) or an int in 1..=[`max_threads`].

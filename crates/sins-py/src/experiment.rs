@@ -10,8 +10,8 @@ use sins_lab::montecarlo::paper_trials;
 use crate::args::{int_in, opt_int_in, threads_arg};
 use crate::errors::{config, Error, Result, SinsError};
 
-/// Most Monte Carlo trials one call accepts.
-pub const MAX_TRIALS: u64 = 100_000_000;
+/// Most trials one call accepts: the command line's rule, [`sins_lab::limits::MAX_TRIALS`].
+pub const MAX_TRIALS: u64 = sins_lab::limits::MAX_TRIALS;
 
 /// `trials` and `seed` as Python ints in range (defaults 100 and 2018).
 fn trials_seed(

@@ -94,7 +94,7 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
     w.finish()?;
     pb.finish_and_clear();
     if !args.quiet {
-        eprintln!("sins: wrote {n} samples to {}", out.display());
+        errln!("sins: wrote {n} samples to {}", out.display());
     }
     Ok(())
 }

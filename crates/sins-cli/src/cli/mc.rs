@@ -65,7 +65,7 @@ pub struct McArgs {
     /// readings level.
     #[arg(long)]
     pub samples: bool,
-    /// Worker threads (default: all cores).
+    /// Worker threads, 1 to four per core (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Print JSON (schema `sins.mc/1`, `docs/schemas/sins.mc-1.schema.json`).
@@ -96,10 +96,8 @@ pub fn run(args: &McArgs) -> Result<(), Box<dyn Error>> {
     // The bound of the data for every model, so that each estimator's gap to it shows.
     base.report_crlb = true;
     let cfg = sc.procedure_config(base)?;
-    let threads = args.threads.unwrap_or(0);
-    if threads > 4096 {
-        return Err(format!("--threads {threads}: at most 4096").into());
-    }
+    let threads = sins_lab::limits::threads(args.threads.map(|t| t as u64))?;
+    sins_lab::limits::trials(args.trials, 1)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

@@ -14,6 +14,15 @@ macro_rules! outln {
     }};
 }
 
+/// `eprintln!` that ignores a closed stderr (`sins convert … 2>&-`) instead of panicking: the
+/// line is a courtesy, the exit code says whether the command worked.
+macro_rules! errln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($t)*);
+    }};
+}
+
 /// `print!` that returns the write error (see `outln!`).
 macro_rules! out {
     ($($t:tt)*) => {{

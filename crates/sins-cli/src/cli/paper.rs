@@ -64,6 +64,7 @@ impl PaperArgs {
 
 /// Runs the experiment and prints the report.
 pub fn run(args: &PaperArgs) -> Result<(), Box<dyn std::error::Error>> {
+    sins_lab::limits::trials(args.trials as u64, 0)?;
     let c = args.conditions();
     c.validate()?;
     let pb = super::progress_of(experiment::trial_count(&c), args.quiet, "paper", "trials");

@@ -163,12 +163,12 @@ pub fn run(args: &PlanArgs) -> Result<(), Box<dyn Error>> {
         sins_log::output::write_atomic(o, s.as_bytes())?;
     }
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&to_json(args, &sc, &p, target, elapsed))?
         );
     } else {
-        print!("{}", to_text(args, &sc, &p, target, elapsed));
+        out!("{}", to_text(args, &sc, &p, target, elapsed));
     }
     Ok(())
 }

@@ -141,7 +141,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     w.finish()?;
     pb.finish_and_clear();
     if !args.quiet {
-        eprintln!(
+        errln!(
             "sins: wrote {written} samples ({duration} s at {} Hz, seed {}) to {}",
             sc.sample_rate_hz,
             sc.seed,

@@ -45,3 +45,42 @@ fn simulate_refuses_a_run_beyond_max_samples() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Negative numbers are values (the southern hemisphere without `=`); thread and trial counts
+/// follow one rule with the Python bindings (`sins_lab::limits`).
+#[test]
+fn negative_values_and_one_rule_for_sizes() {
+    let out = Command::new(env!("CARGO_BIN_EXE_sins"))
+        .args([
+            "plan",
+            "--budget-s",
+            "1200",
+            "--latitude-deg",
+            "-33",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = doc.to_string();
+    assert!(text.contains("\"latitude_deg\":-33.0"), "{text}");
+    for bad in [
+        &["mc", "--threads", "0", "--trials", "10"][..],
+        &["mc", "--threads", "100000", "--trials", "10"][..],
+        &["mc", "--trials", "1000000000000"][..],
+        &["paper", "--trials", "1000000000"][..],
+    ] {
+        let (ok, err) = sins(bad);
+        assert!(!ok, "{bad:?} accepted");
+        assert!(
+            err.contains("expected 1..=") || err.contains("expected 0..="),
+            "{bad:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

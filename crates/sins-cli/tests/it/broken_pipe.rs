@@ -23,3 +23,32 @@ fn closed_stdout_is_not_a_panic() {
         assert!(out.status.success(), "{args:?}: {:?} {stderr}", out.status);
     }
 }
+
+/// `sins plan` on a closed stdout, `convert` and `simulate` (without `-q`) on a closed stderr:
+/// no panic (exit 101); the command's own result decides the exit code.
+#[cfg(unix)]
+#[test]
+fn closed_streams_are_not_a_panic() {
+    let bin = env!("CARGO_BIN_EXE_sins");
+    let mut child = Command::new(bin)
+        .args(["plan", "--budget-s", "1200"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+
+    let dir = std::env::temp_dir().join(format!("sins-closed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("run.mcap");
+    // `2>&-` closes stderr for the command (a shell is the one portable way to do it).
+    let sim = format!("'{bin}' simulate --duration 2 -o '{}' 2>&-", log.display());
+    let st = Command::new("sh").args(["-c", &sim]).status().unwrap();
+    assert_eq!(st.code(), Some(0), "simulate with stderr closed");
+    assert!(log.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
