@@ -15,7 +15,7 @@ use sins_benches::{
 };
 use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
-use sins_core::lanes::Simd;
+use sins_core::procedure::batch::Simd;
 use sins_core::lsq::{
     default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
 };
@@ -57,7 +57,7 @@ fn paper_h() -> (
     let mut h1 = SMatrix::<f64, 15, 4>::zeros();
     let mut h2 = SMatrix::<f64, 15, 8>::zeros();
     let (mut y1, mut y2) = (SVector::<f64, 15>::zeros(), SVector::<f64, 15>::zeros());
-    for (series, axis) in [(Series::One, 2), (Series::Two, 0)] {
+    for series in [Series::One, Series::Two] {
         let pos: Vec<_> = fed.iter().filter(|f| f.0.series == series).collect();
         let r0 = &pos[0].1;
         let mut c = two_vector(
@@ -68,7 +68,7 @@ fn paper_h() -> (
         )
         .unwrap()
         .dcm();
-        let step = sins_core::procedure::turn_matrix(axis, cfg.delta_rad);
+        let step = series.turn_axis().turn_matrix(cfg.delta_rad);
         for (i, (_, r, _)) in pos.iter().enumerate() {
             for j in 0..3 {
                 let row = 3 * i + j;

@@ -13,7 +13,7 @@ use std::time::Instant;
 use sins_benches::{flat_readings, paper_trials_readings};
 use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
 use sins_lab::montecarlo::paper_trials;
-use sins_core::lanes::Simd;
+use sins_core::procedure::batch::Simd;
 use sins_core::procedure::batch::PaperBatch;
 use sins_core::procedure::ProcedureError;
 

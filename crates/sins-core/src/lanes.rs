@@ -14,16 +14,9 @@
 //! on one `f64`: every lane width gives the same bits (the tests of
 //! [`crate::procedure::batch`] check it lane by lane).
 //!
-//! ```
-//! use sins_core::lanes::{F64s, Simd};
-//! let a = F64s([1.0, 4.0, 9.0, 16.0]);
-//! let b = (a * F64s::splat(2.0)).sqrt();
-//! assert_eq!(b.0[1], 8.0f64.sqrt());
-//! let m = a.gt(F64s::splat(5.0));
-//! assert_eq!(F64s::select(m, a, F64s::splat(0.0)).0, [0.0, 0.0, 9.0, 16.0]);
-//! // Whatever the CPU, the detected set is available on it.
-//! assert!(Simd::detect().is_available());
-//! ```
+//! The module is internal: its one public item, [`Simd`], is re-exported by
+//! [`crate::procedure::batch`], whose [`PaperBatch`](crate::procedure::batch::PaperBatch) takes
+//! it.
 
 use core::ops::{
     Add, AddAssign, BitAnd, BitOr, BitOrAssign, Div, Mul, MulAssign, Neg, Not, Sub, SubAssign,
@@ -357,6 +350,26 @@ fn has_avx2() -> bool {
 #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
 fn has_avx512() -> bool {
     cfg!(all(target_arch = "x86_64", target_feature = "avx512f"))
+}
+
+#[cfg(test)]
+mod usage_tests {
+    use super::*;
+
+    /// What the module docs used to show: lane-wise arithmetic, comparison and selection.
+    #[test]
+    fn lanes_act_lane_by_lane() {
+        let a = F64s([1.0, 4.0, 9.0, 16.0]);
+        let b = (a * F64s::splat(2.0)).sqrt();
+        assert_eq!(b.0[1], 8.0f64.sqrt());
+        let m = a.gt(F64s::splat(5.0));
+        assert_eq!(
+            F64s::select(m, a, F64s::splat(0.0)).0,
+            [0.0, 0.0, 9.0, 16.0]
+        );
+        // Whatever the CPU, the detected set is available on it.
+        assert!(Simd::detect().is_available());
+    }
 }
 
 #[cfg(test)]

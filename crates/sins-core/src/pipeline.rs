@@ -89,6 +89,19 @@ pub enum PipelineError {
     },
     /// The procedure rejected a reading or could not finish.
     Procedure(ProcedureError),
+    /// The pipeline's configuration is out of range (of the static detector or the averager):
+    /// no sample is at fault.
+    InvalidConfig {
+        /// What is wrong with it.
+        source: FilterError,
+    },
+    /// The reading of a position could not be formed from its samples (none reached it).
+    Position {
+        /// The position.
+        position: PositionTag,
+        /// Why.
+        source: FilterError,
+    },
     /// A series of the schedule has another number of positions than the procedure needs.
     Positions {
         /// The series (1, 2 or 3).
@@ -116,6 +129,12 @@ impl fmt::Display for PipelineError {
         match self {
             PipelineError::Sample { index, source } => write!(f, "sample {index}: {source}"),
             PipelineError::Procedure(e) => write!(f, "{e}"),
+            PipelineError::InvalidConfig { source } => {
+                write!(f, "invalid pipeline configuration: {source}")
+            }
+            PipelineError::Position { position, source } => {
+                write!(f, "the reading of {position}: {source}")
+            }
             PipelineError::Positions {
                 series,
                 found,
@@ -140,7 +159,9 @@ impl fmt::Display for PipelineError {
 impl core::error::Error for PipelineError {
     fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
         match self {
-            PipelineError::Sample { source, .. } => Some(source),
+            PipelineError::Sample { source, .. }
+            | PipelineError::InvalidConfig { source }
+            | PipelineError::Position { source, .. } => Some(source),
             PipelineError::Procedure(e) => Some(e),
             _ => None,
         }
@@ -291,7 +312,10 @@ fn feed(proc: &mut Procedure, o: &OpenPosition) -> Result<(), PipelineError> {
     let r = o
         .averager
         .reading()
-        .map_err(|source| PipelineError::Sample { index: 0, source })?;
+        .map_err(|source| PipelineError::Position {
+            position: o.tag,
+            source,
+        })?;
     // Every position after the very first comes with the turn since the previous one (the
     // repositioning between series too: the joint model ties the series with it).
     let first = o.tag.index == 0 && o.tag.series == Series::One;
@@ -310,7 +334,7 @@ pub fn calibrate_detected(
 ) -> Result<Calibration, PipelineError> {
     // Pass 1: where the static intervals are.
     let mut det = StaticDetector::new(cfg.detector)
-        .map_err(|source| PipelineError::Sample { index: 0, source })?;
+        .map_err(|source| PipelineError::InvalidConfig { source })?;
     let mut intervals = Vec::new();
     for (index, s) in samples.iter().enumerate() {
         let r = det
@@ -433,5 +457,37 @@ mod huge_input_tests {
             "{e:?}"
         );
         assert!(e.to_string().len() < 300, "{e}");
+    }
+}
+
+#[cfg(test)]
+mod error_tests {
+    use super::*;
+    use core::error::Error as _;
+    use nalgebra::Vector3;
+
+    /// Issue 24 item 3: a bad detector configuration was reported as an error of "sample 0".
+    #[test]
+    fn a_configuration_error_is_not_a_sample_error() {
+        let mut cfg = PipelineConfig::new(ProcedureConfig::default());
+        cfg.detector.block_s = -1.0;
+        let samples = [ImuSample {
+            t_s: 0.01,
+            dt_s: 0.01,
+            dtheta_rad: Vector3::zeros(),
+            dv_m_s: Vector3::new(0.0, 0.0, 0.098),
+        }];
+        let e = calibrate_detected(&samples, &cfg).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                PipelineError::InvalidConfig {
+                    source: FilterError::InvalidConfig { .. }
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(!e.to_string().contains("sample"), "{e}");
+        assert!(e.source().is_some());
     }
 }

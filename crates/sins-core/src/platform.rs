@@ -92,6 +92,32 @@ impl From<PlatformAxis> for usize {
     }
 }
 
+/// A platform-axis index that is not 0, 1 or 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InvalidAxisIndex {
+    /// The index given.
+    pub index: usize,
+}
+
+impl fmt::Display for InvalidAxisIndex {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "platform axis index {} (expected 0 = OX, 1 = OY or 2 = OZ)",
+            self.index
+        )
+    }
+}
+
+impl core::error::Error for InvalidAxisIndex {}
+
+impl TryFrom<usize> for PlatformAxis {
+    type Error = InvalidAxisIndex;
+    fn try_from(index: usize) -> Result<Self, InvalidAxisIndex> {
+        PlatformAxis::from_index(index).ok_or(InvalidAxisIndex { index })
+    }
+}
+
 impl fmt::Display for PlatformAxis {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
@@ -116,12 +142,13 @@ mod tests {
             let mut e = nalgebra::Vector3::zeros();
             e[a.index()] = -d;
             assert!((crate::attitude::exp_so3(&e) - a.turn_matrix(d)).norm() < 1e-15);
-            assert_eq!(
-                a.turn_matrix(d),
-                crate::procedure::turn_matrix(a.index(), d)
-            );
             assert_eq!(PlatformAxis::from_index(a.index()), Some(a));
         }
         assert_eq!(PlatformAxis::from_index(3), None);
+        assert_eq!(
+            PlatformAxis::try_from(7),
+            Err(InvalidAxisIndex { index: 7 })
+        );
+        assert_eq!(PlatformAxis::try_from(1), Ok(PlatformAxis::Y));
     }
 }

@@ -198,7 +198,8 @@ impl From<sins_core::pipeline::PipelineError> for Error {
                 _ => ProcedureError::new_err(msg),
             },
             E::Procedure(p) => procedure_err(p),
-            E::Positions { .. } => ConfigError::new_err(msg),
+            E::Positions { .. } | E::InvalidConfig { .. } => ConfigError::new_err(msg),
+            E::Position { .. } => ProcedureError::new_err(msg),
             E::NoStaticIntervals | E::TooFewPositions { .. } => ProcedureError::new_err(msg),
             _ => SinsError::new_err(msg),
         })

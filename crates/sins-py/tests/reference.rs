@@ -203,7 +203,8 @@ fn calibration(c: &sins_core::procedure::Calibration) -> Value {
 /// biases and scale-factor errors), for both models and with series 3.
 fn procedure_cases(g: &mut SplitMix64) -> Value {
     use sins_core::filters::PositionReading;
-    use sins_core::procedure::{turn_matrix, ObservationModel, PositionTag, Procedure};
+    use sins_core::platform::PlatformAxis;
+    use sins_core::procedure::{ObservationModel, PositionTag, Procedure};
     use sins_core::procedure::{ProcedureConfig, Series};
     use sins_core::units::G0;
     let mut cases = Vec::new();
@@ -237,12 +238,12 @@ fn procedure_cases(g: &mut SplitMix64) -> Value {
         };
         for &s in series {
             if s == Series::Two {
-                c = turn_matrix(2, std::f64::consts::PI) * c;
+                c = PlatformAxis::Z.turn_matrix(std::f64::consts::PI) * c;
             }
             for i in 0..=cfg.n_turns {
                 // Series 3 starts where series 2 ended: the table does not move in between.
                 if i > 0 {
-                    c = turn_matrix(s.turn_axis(), cfg.delta_rad) * c;
+                    c = s.turn_axis().turn_matrix(cfg.delta_rad) * c;
                 }
                 let w = c * w_n + bias_w;
                 let f = (c * g_n).component_mul(&(Vector3::repeat(1.0) + scale)) + bias_a;

@@ -4,7 +4,8 @@
 use nalgebra::{Matrix3, Vector3};
 use sins_core::filters::{MeasuredTurn, PositionReading};
 use sins_core::frame::LocalFrame;
-use sins_core::procedure::{turn_matrix, PositionTag, ProcedureConfig, Series};
+use sins_core::platform::PlatformAxis;
+use sins_core::procedure::{PositionTag, ProcedureConfig, Series};
 
 /// Constant sensor errors applied to the true readings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,14 +115,13 @@ impl<F: FnMut(usize) -> f64> Iterator for PaperReadings<F> {
         let s = Series::from_index(self.series)?;
         let i = self.index;
         if s == Series::Two && i == 0 {
-            self.c = turn_matrix(2, core::f64::consts::PI) * self.c;
+            self.c = PlatformAxis::Z.turn_matrix(core::f64::consts::PI) * self.c;
         }
         let mut turn = None;
         if i > 0 {
-            let dc = turn_matrix(
-                s.turn_axis(),
-                self.cfg.delta_rad + (self.turn_error)(self.turn),
-            );
+            let dc = s
+                .turn_axis()
+                .turn_matrix(self.cfg.delta_rad + (self.turn_error)(self.turn));
             self.c = dc * self.c;
             self.turn += 1;
             turn = Some(MeasuredTurn::exact(dc, 0.0));

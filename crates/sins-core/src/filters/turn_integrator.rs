@@ -181,7 +181,7 @@ impl TurnIntegrator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::procedure::turn_matrix;
+    use crate::platform::PlatformAxis;
 
     #[test]
     fn a_turn_about_z_is_the_paper_turn_matrix() {
@@ -193,9 +193,14 @@ mod tests {
         }
         let m = t.turn();
         assert!(
-            (m.rotation - turn_matrix(2, delta)).abs().max() < 1e-12,
+            (m.rotation - PlatformAxis::Z.turn_matrix(delta))
+                .abs()
+                .max()
+                < 1e-12,
             "{}",
-            (m.rotation - turn_matrix(2, delta)).abs().max()
+            (m.rotation - PlatformAxis::Z.turn_matrix(delta))
+                .abs()
+                .max()
         );
         assert!((m.duration_s - 10.0).abs() < 1e-9);
         assert!(matches!(

@@ -3,7 +3,7 @@
 //! A Monte Carlo run solves the same small problem — eqs. (7) and (13) by Greville's
 //! pseudo-inverse (eqs. 8 and 14), two-vector alignments (eq. 1) — for thousands of trials.
 //! One trial is serial, branchy code at a few thousand flops; [`PaperBatch`] runs `L` trials in
-//! the lanes of [`F64s<L>`](crate::lanes::F64s), so every instruction does the work of
+//! the lanes of a lane vector `F64s<L>` (`L` values side by side), so every instruction does the work of
 //! `L` trials (`L` = 8 with AVX2 or AVX-512, chosen at run time by [`Simd::detect`]).
 //!
 //! The lanes compute what [`Procedure`] computes with the same operations in the same order
@@ -21,7 +21,7 @@
 //! use sins_core::filters::PositionReading;
 //! use sins_core::prelude::*;
 //! use sins_core::procedure::batch::PaperBatch;
-//! use sins_core::procedure::{turn_matrix, Procedure, ProcedureConfig, Series};
+//! use sins_core::procedure::{Procedure, ProcedureConfig, Series};
 //!
 //! let cfg = ProcedureConfig { model: ObservationModel::Paper, ..Default::default() };
 //! let (g_n, w_n) = (cfg.site.specific_force(LocalFrame::Onhe), cfg.site.earth_rate(LocalFrame::Onhe));
@@ -32,11 +32,11 @@
 //!     let mut c = Attitude::from_euler(LocalFrame::Onhe, Euler::new(-90.0 * DEG, 0.0, 0.0)).dcm();
 //!     for series in [Series::One, Series::Two] {
 //!         if series == Series::Two {
-//!             c = turn_matrix(2, core::f64::consts::PI) * c;
+//!             c = PlatformAxis::Z.turn_matrix(core::f64::consts::PI) * c;
 //!         }
 //!         for i in 0..=cfg.n_turns {
 //!             if i > 0 {
-//!                 c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+//!                 c = series.turn_axis().turn_matrix(cfg.delta_rad) * c;
 //!             }
 //!             readings.push(PositionReading::from_means(c * w_n + bias_w, c * g_n, 60.0));
 //!         }
@@ -64,7 +64,8 @@ use super::{
 use crate::attitude::Attitude;
 use crate::filters::PositionReading;
 use crate::frame::LocalFrame;
-use crate::lanes::{F64s, Mask, Simd};
+pub use crate::lanes::Simd;
+use crate::lanes::{F64s, Mask};
 use crate::math;
 
 /// A decision within this relative distance of its threshold is left to [`Procedure`].
@@ -149,8 +150,8 @@ impl PaperBatch {
         let q = cfg.q_sensor_from_platform;
         for series in [Series::One, Series::Two, Series::Three] {
             let t = cfg.turns_in(series);
-            let m = q * super::turn_matrix(series.turn_axis(), t.delta_rad) * q.transpose();
-            let a = q * Vector3::ith(series.turn_axis(), 1.0);
+            let m = q * series.turn_axis().turn_matrix(t.delta_rad) * q.transpose();
+            let a = q * Vector3::ith(series.turn_axis().index(), 1.0);
             for r in 0..3 {
                 axis_s[series.index()][r] = a[r];
                 for c in 0..3 {

@@ -12,12 +12,13 @@
 use nalgebra::Matrix3;
 
 use super::{
-    synthetic_turn, turn_matrix, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError,
-    Series, MAX_POSITIONS,
+    synthetic_turn, Bound, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
+    MAX_POSITIONS,
 };
 use crate::attitude::exp_so3;
 use crate::filters::PositionReading;
 use crate::frame::LocalFrame;
+use crate::platform::PlatformAxis;
 
 /// The timing of a schedule of the paper's shape ([`ProcedureConfig`]'s δ, n, series 3 and
 /// repositioning turns), and the attitude it starts from.
@@ -165,14 +166,14 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
             } else if !first {
                 match cfg.reposition[s.index() - 1] {
                     Some(r) => (r.axis, r.angle_rad),
-                    None => (2, 0.0),
+                    None => (PlatformAxis::Z, 0.0),
                 }
             } else {
-                (2, 0.0)
+                (PlatformAxis::Z, 0.0)
             };
             let mut turn = None;
             if !first {
-                let step = q * turn_matrix(axis, angle) * q.transpose();
+                let step = q * axis.turn_matrix(angle) * q.transpose();
                 // A repositioning turn takes the common turn's time scaled by its angle.
                 let turn_s = if i > 0 {
                     design.turn_s_of(s)
@@ -232,12 +233,12 @@ mod tests {
                 let (axis, angle) = if i > 0 {
                     (s.turn_axis(), turns.delta_rad)
                 } else if s == Series::Two {
-                    (2, core::f64::consts::PI)
+                    (PlatformAxis::Z, core::f64::consts::PI)
                 } else {
-                    (2, 0.0)
+                    (PlatformAxis::Z, 0.0)
                 };
                 if angle != 0.0 {
-                    c = turn_matrix(axis, angle + th[eps]) * c;
+                    c = axis.turn_matrix(angle + th[eps]) * c;
                     eps += 1;
                 }
                 let w = (Matrix3::identity() + kg) * (c * w_n) + bg;

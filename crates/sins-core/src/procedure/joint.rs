@@ -75,7 +75,7 @@ use blocks::{Partition, LOCAL_STORE, MAX_LOCAL};
 
 use super::priors::{Priors, TriadNoise};
 use super::{
-    turn_matrix, Bound, Estimate, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
+    Bound, Estimate, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
     SeriesDiagnostics, TurnSource, MAX_POSITIONS,
 };
 use crate::attitude::{exp_so3, log_so3, skew, Attitude, AttitudeError, Euler};
@@ -83,6 +83,7 @@ use crate::filters::{MeasuredTurn, PositionReading};
 use crate::frame::LocalFrame;
 use crate::lsq::LsqError;
 use crate::math;
+use crate::platform::PlatformAxis;
 use crate::units::{DEG_PER_HOUR, G0};
 
 /// The most unknowns of the fixed-size (allocation-free) path: 36 sensor and attitude
@@ -120,7 +121,7 @@ pub(crate) enum Link<'a> {
     /// A commanded turn by `angle_rad` about platform axis `axis`; `col` its angle error's
     /// column (None: the table is exact for it).
     Commanded {
-        axis: usize,
+        axis: PlatformAxis,
         angle_rad: f64,
         col: Option<usize>,
     },
@@ -130,7 +131,7 @@ pub(crate) enum Link<'a> {
         col: Option<usize>,
         /// The commanded turn it is fused with (platform axis, angle), when the table's
         /// accuracy is stated.
-        commanded: Option<(usize, f64)>,
+        commanded: Option<(PlatformAxis, f64)>,
     },
     /// Nothing ties the position to the previous one: a free attitude (three columns).
     Free { col: usize },
@@ -159,7 +160,7 @@ pub(crate) struct Layout {
     /// Whether the column's prior is flat (for the observability and the bound).
     pub flat: [bool; MAX_UNKNOWNS],
     /// The commanded-turn columns, in order, with their platform axis and angle.
-    pub turn_cols: [(usize, usize, f64); MAX_ALL_POSITIONS],
+    pub turn_cols: [(usize, PlatformAxis, f64); MAX_ALL_POSITIONS],
     pub n_turn_cols: usize,
 }
 
@@ -299,7 +300,7 @@ pub(crate) fn layout_for(
         unit: [0.0; MAX_UNKNOWNS],
         info: [0.0; MAX_UNKNOWNS],
         flat: [false; MAX_UNKNOWNS],
-        turn_cols: [(0, 0, 0.0); MAX_ALL_POSITIONS],
+        turn_cols: [(0, PlatformAxis::Z, 0.0); MAX_ALL_POSITIONS],
         n_turn_cols: 0,
     };
     let too_many = |needed: usize| ProcedureError::TooManyUnknowns {
@@ -656,7 +657,7 @@ impl Problem<'_, '_> {
                 } => {
                     let eps = nom.link[j].x;
                     // Q ΔC(α + ε̂) Qᵀ: the turn about the sensor-axes vector a_s (Rodrigues).
-                    let a_s = q.column(axis).into_owned();
+                    let a_s = q.column(axis.index()).into_owned();
                     let step = sensor_turn(&a_s, angle_rad + eps);
                     if with_jacobian {
                         if let Some(col) = col {
@@ -771,16 +772,16 @@ impl Problem<'_, '_> {
         d: &[[f64; MAX_UNKNOWNS]; 3],
         a_prev: &[[f64; MAX_UNKNOWNS]; 3],
         w_t: &Matrix3<f64>,
-        axis: usize,
+        axis: PlatformAxis,
         angle_rad: f64,
     ) {
         let Some(tp) = self.cfg.priors.table else {
             return;
         };
         let q = self.cfg.q_sensor_from_platform;
-        let step = q * turn_matrix(axis, angle_rad) * q.transpose();
+        let step = q * axis.turn_matrix(angle_rad) * q.transpose();
         let rho = log_so3(&((step * c_prev).transpose() * c_meas));
-        let a_s = q.column(axis).into_owned();
+        let a_s = q.column(axis.index()).into_owned();
         let u = c_prev.transpose() * a_s;
         // Two unit vectors across the axis.
         let helper = if u.x.abs() < 0.9 {
@@ -1856,12 +1857,12 @@ mod tests {
         let mut t = 0.0;
         for series in [Series::One, Series::Two] {
             if series == Series::Two {
-                c = turn_matrix(2, core::f64::consts::PI) * c;
+                c = PlatformAxis::Z.turn_matrix(core::f64::consts::PI) * c;
             }
             let turns = cfg.turns_in(series);
             for i in 0..=turns.n_turns {
                 if i > 0 {
-                    c = turn_matrix(series.turn_axis(), turns.delta_rad) * c;
+                    c = series.turn_axis().turn_matrix(turns.delta_rad) * c;
                 }
                 let f =
                     (Matrix3::identity() + Matrix3::from_diagonal(&scale_a)) * (c * g_n) + bias_a;
@@ -2046,11 +2047,11 @@ mod tests {
             let dwell: f64 = 60.0;
             for series in [Series::One, Series::Two] {
                 if series == Series::Two {
-                    c = turn_matrix(2, core::f64::consts::PI) * c;
+                    c = PlatformAxis::Z.turn_matrix(core::f64::consts::PI) * c;
                 }
                 for i in 0..=cfg.n_turns {
                     if i > 0 {
-                        c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+                        c = series.turn_axis().turn_matrix(cfg.delta_rad) * c;
                     }
                     let w =
                         (Matrix3::identity() + kg) * (c * w_n) + bw + rng.v3(arw / dwell.sqrt());

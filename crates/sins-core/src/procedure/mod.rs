@@ -88,6 +88,7 @@ use crate::filters::{MeasuredTurn, PositionReading};
 use crate::frame::{LocalFrame, Site};
 use crate::lsq::LsqError;
 use crate::math;
+use crate::platform::PlatformAxis;
 use crate::two_vector::{
     two_vector, two_vector_error_jacobian, two_vector_error_model, TwoVectorConfig,
 };
@@ -131,11 +132,11 @@ impl Series {
         }
     }
 
-    /// The platform axis the series turns about: 2 (OZ) for series 1 and 3, 0 (OX) for series 2.
-    pub fn turn_axis(self) -> usize {
+    /// The platform axis the series turns about: OZ for series 1 and 3, OX for series 2.
+    pub fn turn_axis(self) -> PlatformAxis {
         match self {
-            Series::One | Series::Three => 2,
-            Series::Two => 0,
+            Series::One | Series::Three => PlatformAxis::Z,
+            Series::Two => PlatformAxis::X,
         }
     }
 
@@ -212,15 +213,39 @@ impl core::str::FromStr for ObservationModel {
     }
 }
 
-/// The turn between two series: `angle_rad` about platform axis `axis` (0 = OX, 1 = OY,
-/// 2 = OZ), commanded like the turns inside a series.
+/// The turn between two series: `angle_rad` about platform axis `axis`, commanded like the
+/// turns inside a series.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Reposition {
-    /// Platform axis index.
-    pub axis: usize,
+    /// The platform axis (serialised as its index 0 = OX, 1 = OY, 2 = OZ, the form of the
+    /// configuration dicts; any other index is refused when deserialised).
+    #[cfg_attr(feature = "serde", serde(with = "axis_index"))]
+    pub axis: PlatformAxis,
     /// Commanded angle \[rad\] (0: the table does not move).
     pub angle_rad: f64,
+}
+
+/// Serde of a [`PlatformAxis`] as its index (0, 1, 2), refusing any other index.
+#[cfg(feature = "serde")]
+mod axis_index {
+    use crate::platform::PlatformAxis;
+
+    pub fn serialize<S: serde::Serializer>(a: &PlatformAxis, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(a.index() as u64)
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PlatformAxis, D::Error> {
+        let i = <u64 as serde::Deserialize>::deserialize(d)?;
+        usize::try_from(i)
+            .ok()
+            .and_then(PlatformAxis::from_index)
+            .ok_or_else(|| {
+                serde::de::Error::custom(crate::platform::InvalidAxisIndex {
+                    index: usize::try_from(i).unwrap_or(usize::MAX),
+                })
+            })
+    }
 }
 
 /// The turns of one series: their number and angle ([`ProcedureConfig::series_turns`]).
@@ -414,11 +439,11 @@ impl Default for ProcedureConfig {
             },
             reposition: [
                 Some(Reposition {
-                    axis: 2,
+                    axis: PlatformAxis::Z,
                     angle_rad: core::f64::consts::PI,
                 }),
                 Some(Reposition {
-                    axis: 2,
+                    axis: PlatformAxis::Z,
                     angle_rad: 0.0,
                 }),
             ],
@@ -536,9 +561,6 @@ impl ProcedureConfig {
             return bad(what, v);
         }
         for r in cfg.reposition.iter().flatten() {
-            if r.axis > 2 {
-                return bad("reposition.axis", r.axis as f64);
-            }
             if !r.angle_rad.is_finite() {
                 return bad("reposition.angle_rad", r.angle_rad);
             }
@@ -735,7 +757,15 @@ impl fmt::Display for ProcedureError {
     }
 }
 
-impl core::error::Error for ProcedureError {}
+impl core::error::Error for ProcedureError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            ProcedureError::Alignment { source, .. } => Some(source),
+            ProcedureError::LeastSquares { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
 
 /// One calibrated parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -898,7 +928,7 @@ impl SeriesData {
 /// ```
 /// use nalgebra::Vector3;
 /// use sins_core::prelude::*;
-/// use sins_core::procedure::{turn_matrix, PositionTag, Procedure, ProcedureConfig, Series};
+/// use sins_core::procedure::{PositionTag, Procedure, ProcedureConfig, Series};
 ///
 /// let cfg = ProcedureConfig::default();
 /// let (g_n, w_n) = (cfg.site.specific_force(LocalFrame::Onhe), cfg.site.earth_rate(LocalFrame::Onhe));
@@ -909,11 +939,11 @@ impl SeriesData {
 /// let mut p = Procedure::new(cfg).unwrap();
 /// for series in [Series::One, Series::Two] {
 ///     if series == Series::Two {
-///         c = turn_matrix(2, core::f64::consts::PI) * c; // repositioning: OX to the north
+///         c = PlatformAxis::Z.turn_matrix(core::f64::consts::PI) * c; // repositioning: OX to the north
 ///     }
 ///     for i in 0..=cfg.n_turns {
 ///         if i > 0 {
-///             c = turn_matrix(series.turn_axis(), cfg.delta_rad) * c;
+///             c = series.turn_axis().turn_matrix(cfg.delta_rad) * c;
 ///         }
 ///         let r = PositionReading::from_means(c * w_n + bias_w, c * g_n + bias_a, 60.0);
 ///         p.feed(PositionTag::new(series, i), &r).unwrap();
@@ -931,17 +961,6 @@ pub struct Procedure {
     cfg: ProcedureConfig,
     data: [SeriesData; 3],
     next: Option<PositionTag>,
-}
-
-/// The passive turn matrix ΔC of eqs. (5) and (11) for a turn by `angle_rad` about platform
-/// axis `axis` (0 = OX, 1 = OY, 2 = OZ): `C_after = ΔC C_before`.
-pub fn turn_matrix(axis: usize, angle_rad: f64) -> Matrix3<f64> {
-    let (s, c) = (math::sin(angle_rad), math::cos(angle_rad));
-    match axis {
-        0 => Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c),
-        1 => Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c),
-        _ => Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0),
-    }
 }
 
 impl Procedure {
@@ -1104,7 +1123,7 @@ impl Procedure {
         // about another axis; it does not bias the angle about the turn axis to first order).
         let dc = q.transpose() * t.rotation * q;
         let r = crate::attitude::log_so3(&dc.transpose());
-        r[series.turn_axis()]
+        r[series.turn_axis().index()]
     }
 
     /// The signed turn angle about the series' axis between two readings, from the vector that
@@ -1117,7 +1136,7 @@ impl Procedure {
         a: &PositionReading,
         b: &PositionReading,
     ) -> Option<f64> {
-        let axis_p = Vector3::ith(series.turn_axis(), 1.0);
+        let axis_p = Vector3::ith(series.turn_axis().index(), 1.0);
         let axis_s = self.cfg.q_sensor_from_platform * axis_p;
         let g = self.cfg.site.gravity_m_s2;
         let f_along = a.specific_force_m_s2.normalize().dot(&axis_s).abs();
@@ -1305,7 +1324,7 @@ impl Procedure {
     ) -> ([Matrix3<f64>; MAX_POSITIONS], [Matrix3<f64>; MAX_POSITIONS]) {
         let q = self.cfg.q_sensor_from_platform;
         let turns = self.cfg.turns_in(series);
-        let step = q * turn_matrix(series.turn_axis(), turns.delta_rad) * q.transpose();
+        let step = q * series.turn_axis().turn_matrix(turns.delta_rad) * q.transpose();
         let w_n = self.cfg.site.earth_rate(LocalFrame::Onhe);
         let mut c = [*c0; MAX_POSITIONS];
         let mut e = [Matrix3::identity(); MAX_POSITIONS];
@@ -1371,7 +1390,7 @@ impl Procedure {
                     source,
                 }
             })?;
-        let predicted_error_std = self.predicted_error(&attitude, &out, &f)?;
+        let predicted_error_std = self.predicted_error(tag, &attitude, &out, &f)?;
         Ok(Calibration {
             model: self.cfg.model,
             gyro_bias_rad_s: out.gyro_bias,
@@ -1391,9 +1410,11 @@ impl Procedure {
     }
 
     /// 1σ Euler errors of the final alignment: eq. (2) applied to the residual errors of the
-    /// corrected readings, `δω = Δω − Δω̂`, `δa = Δa − Δâ + diag(C g) (d − d̂)`.
+    /// corrected readings, `δω = Δω − Δω̂`, `δa = Δa − Δâ + diag(C g) (d − d̂)`. `tag` is the
+    /// position the final alignment uses (the last one), named by an error of the error model.
     fn predicted_error(
         &self,
+        tag: PositionTag,
         att: &Attitude,
         out: &SolveOutput,
         f_s: &Vector3<f64>,
@@ -1425,7 +1446,7 @@ impl Procedure {
         // E: (δa, δω) → Euler errors, from the linear error model of eq. (2).
         let mut e = SMatrix::<f64, 3, 6>::zeros();
         let alignment = |source| ProcedureError::Alignment {
-            position: PositionTag::new(Series::One, 0),
+            position: tag,
             source,
         };
         if let Some(k) = att.euler_error_jacobian() {
@@ -1468,4 +1489,36 @@ struct SolveOutput {
     /// Covariance of (Δω, Δa, d) \[SI²\] (entries of unobservable parameters meaningless).
     covariance: SMatrix<f64, 9, 9>,
     series: [Option<SeriesDiagnostics>; 3],
+}
+
+#[cfg(test)]
+mod error_tests {
+    use super::*;
+    use core::error::Error as _;
+
+    /// Issue 24 item 3: the variants that wrap another error hand it on as `source()`.
+    #[test]
+    fn wrapped_errors_are_the_source() {
+        let tag = PositionTag::new(Series::Two, 3);
+        let inner = AttitudeMathError::ZeroVector {
+            what: "specific force",
+        };
+        let e = ProcedureError::Alignment {
+            position: tag,
+            source: inner,
+        };
+        let src = e.source().expect("Alignment has a source");
+        assert_eq!(src.to_string(), inner.to_string());
+        let e = ProcedureError::LeastSquares {
+            series: None,
+            source: LsqError::NegativeWeight {
+                row: 2,
+                weight: -1.0,
+            },
+        };
+        assert!(e.source().is_some());
+        assert!(ProcedureError::MissingTurn { position: tag }
+            .source()
+            .is_none());
+    }
 }

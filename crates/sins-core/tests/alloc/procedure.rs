@@ -82,7 +82,7 @@ fn joint_model_allocates_nothing() {
         let input = readings(&cfg);
         // Measured turns: the exact turns of the commanded chain (sensitivities included).
         let turn = synthetic_turn(
-            &turn_matrix(2, cfg.delta_rad),
+            &PlatformAxis::Z.turn_matrix(cfg.delta_rad),
             3.0,
             &Vector3::new(0.0, 0.0, 9.8),
         );
@@ -130,8 +130,8 @@ fn two_vector_and_filters_allocate_nothing() {
 /// has, for whole chunks of lanes, a remainder, and a spoiled trial the procedure takes over.
 #[test]
 fn paper_batch_allocates_nothing() {
-    use sins_core::lanes::Simd;
     use sins_core::procedure::batch::PaperBatch;
+    use sins_core::procedure::batch::Simd;
     let cfg = ProcedureConfig {
         model: ObservationModel::Paper,
         ..Default::default()

@@ -5,8 +5,8 @@
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use sins_core::filters::PositionReading;
-use sins_core::lanes::Simd;
 use sins_core::prelude::*;
+use sins_core::procedure::batch::Simd;
 use sins_core::procedure::batch::{BatchCalibration, PaperBatch};
 use sins_core::procedure::*;
 use sins_testkit::gen::SplitMix64;

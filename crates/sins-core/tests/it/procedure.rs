@@ -73,7 +73,7 @@ fn feed_all(
     };
     for &s in series {
         if s == Series::Two {
-            c = turn_matrix(2, std::f64::consts::PI) * c;
+            c = PlatformAxis::Z.turn_matrix(std::f64::consts::PI) * c;
         }
         for i in 0..=cfg.n_turns {
             if fed == limit {
@@ -82,7 +82,7 @@ fn feed_all(
             fed += 1;
             let mut turn = None;
             if i > 0 {
-                let dc = turn_matrix(s.turn_axis(), cfg.delta_rad + turn_error(k));
+                let dc = s.turn_axis().turn_matrix(cfg.delta_rad + turn_error(k));
                 c = dc * c;
                 k += 1;
                 turn = Some(MeasuredTurn::exact(dc, 0.0));

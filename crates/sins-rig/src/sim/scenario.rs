@@ -335,13 +335,13 @@ impl Scenario {
             .collect();
         match turns.as_slice() {
             [] => Some(sins_core::procedure::Reposition {
-                axis: 2,
+                axis: sins_core::PlatformAxis::Z,
                 angle_rad: 0.0,
             }),
             [Step::Turn {
                 axis, angle_rad, ..
             }] => Some(sins_core::procedure::Reposition {
-                axis: axis.index(),
+                axis: *axis,
                 angle_rad: *angle_rad,
             }),
             _ => None,

@@ -61,10 +61,10 @@ impl Problem<'_, '_> {
                     col,
                 } => {
                     let eps = nom.link[j].x;
-                    let step = q * turn_matrix(axis, angle_rad + eps) * q.transpose();
+                    let step = q * axis.turn_matrix(angle_rad + eps) * q.transpose();
                     if with_jacobian {
                         if let Some(col) = col {
-                            let a_s = q.column(axis).into_owned();
+                            let a_s = q.column(axis.index()).into_owned();
                             let v = c.transpose() * a_s;
                             for i in 0..3 {
                                 a[i][col] -= v[i] * l.unit[col];
@@ -175,7 +175,7 @@ impl Problem<'_, '_> {
         d: &[[f64; MAX_UNKNOWNS]; 3],
         a_prev: &[[f64; MAX_UNKNOWNS]; 3],
         w_t: &Matrix3<f64>,
-        axis: usize,
+        axis: PlatformAxis,
         angle_rad: f64,
     ) {
         let Some(tp) = self.cfg.priors.table else {
@@ -183,9 +183,9 @@ impl Problem<'_, '_> {
         };
         let k = self.layout.k;
         let q = self.cfg.q_sensor_from_platform;
-        let step = q * turn_matrix(axis, angle_rad) * q.transpose();
+        let step = q * axis.turn_matrix(angle_rad) * q.transpose();
         let rho = log_so3(&((step * c_prev).transpose() * c_meas));
-        let a_s = q.column(axis).into_owned();
+        let a_s = q.column(axis.index()).into_owned();
         let u = c_prev.transpose() * a_s;
         // Two unit vectors across the axis.
         let helper = if u.x.abs() < 0.9 {
@@ -616,7 +616,7 @@ mod tests {
         }
         if pick(3) == 0 {
             cfg.reposition[1] = Some(Reposition {
-                axis: 0,
+                axis: PlatformAxis::X,
                 angle_rad: core::f64::consts::FRAC_PI_2,
             });
         }
@@ -652,10 +652,11 @@ mod tests {
                     let (axis, angle) = if i > 0 {
                         (s.turn_axis(), cfg.delta_rad)
                     } else {
-                        cfg.reposition[k - 1].map_or((0, 0.7), |r| (r.axis, r.angle_rad))
+                        cfg.reposition[k - 1]
+                            .map_or((PlatformAxis::X, 0.7), |r| (r.axis, r.angle_rad))
                     };
                     let err = if angle != 0.0 { 2e-5 * rng.next() } else { 0.0 };
-                    let c_next = turn_matrix(axis, angle + err) * c;
+                    let c_next = axis.turn_matrix(angle + err) * c;
                     let gm = c_next * exp_so3(&(-w_n * turn_s)) * c.transpose();
                     turn = Some(synthetic_turn(&gm, turn_s, &(c * g_n)));
                     c = c_next;
