@@ -1,0 +1,239 @@
+//! The quantities a plan predicts ([`QUANTITIES`]), their σ ([`Prediction`]), what the
+//! planner minimises ([`Criterion`]) and a target σ ([`Target`]).
+
+use sins_core::procedure::{Bound, ProcedureConfig};
+use sins_core::units::{ARCMIN, ARCSEC, DEG, DEG_PER_HOUR, G0, MICRO_G};
+
+use super::PlanError;
+
+/// The quantities a plan predicts, in [`Prediction::sigmas`] order: the attitude at the last
+/// position, then the sensor parameters as `sins mc` names them.
+pub const QUANTITIES: [&str; 36] = [
+    "heading",
+    "pitch",
+    "roll",
+    "gyro_bias_x",
+    "gyro_bias_y",
+    "gyro_bias_z",
+    "accel_bias_x",
+    "accel_bias_y",
+    "accel_bias_z",
+    "accel_scale_x",
+    "accel_scale_y",
+    "accel_scale_z",
+    "gyro_scale_x",
+    "gyro_scale_y",
+    "gyro_scale_z",
+    "gyro_misalignment_xy",
+    "gyro_misalignment_xz",
+    "gyro_misalignment_yx",
+    "gyro_misalignment_yz",
+    "gyro_misalignment_zx",
+    "gyro_misalignment_zy",
+    "accel_misalignment_xy",
+    "accel_misalignment_xz",
+    "accel_misalignment_yx",
+    "accel_misalignment_yz",
+    "accel_misalignment_zx",
+    "accel_misalignment_zy",
+    "gyro_g_sensitivity_xx",
+    "gyro_g_sensitivity_xy",
+    "gyro_g_sensitivity_xz",
+    "gyro_g_sensitivity_yx",
+    "gyro_g_sensitivity_yy",
+    "gyro_g_sensitivity_yz",
+    "gyro_g_sensitivity_zx",
+    "gyro_g_sensitivity_zy",
+    "gyro_g_sensitivity_zz",
+];
+
+/// The display unit of quantity `i` of [`QUANTITIES`] and its size in SI.
+pub fn quantity_unit(i: usize) -> (&'static str, f64) {
+    match i {
+        0..=2 => ("arcmin", ARCMIN),
+        3..=5 => ("deg/h", DEG_PER_HOUR),
+        6..=8 => ("ug", MICRO_G),
+        9..=14 => ("ppm", 1e-6),
+        15..=26 => ("urad", 1e-6),
+        _ => ("deg/h/g", DEG_PER_HOUR / G0),
+    }
+}
+
+/// The index of a quantity in [`QUANTITIES`].
+pub fn quantity_index(name: &str) -> Result<usize, PlanError> {
+    QUANTITIES
+        .iter()
+        .position(|q| *q == name)
+        .ok_or_else(|| PlanError::UnknownQuantity { name: name.into() })
+}
+
+/// One predicted σ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sigma {
+    /// The quantity ([`QUANTITIES`]).
+    pub name: &'static str,
+    /// The bound σ (SI: rad, rad/s, m/s², 1, rad per … as the quantity).
+    pub sigma_si: f64,
+    /// The datasheet prior σ of a sensor parameter (SI); `None` for the attitude or a flat
+    /// prior; `Some(0)` for a parameter known zero (not estimated).
+    pub prior_si: Option<f64>,
+}
+
+/// The predicted σ of a schedule: the bound and its values by name.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// The Cramér–Rao bound.
+    pub bound: Bound,
+    /// Every quantity of [`QUANTITIES`], in order.
+    pub sigmas: [Sigma; 36],
+}
+
+impl Prediction {
+    /// The σ of `bound` by name, with the priors of `cfg`.
+    pub fn new(bound: Bound, cfg: &ProcedureConfig) -> Self {
+        let b = &bound;
+        let p = &cfg.priors;
+        let mut v: [(f64, Option<f64>); 36] = [(0.0, None); 36];
+        v[0].0 = b.euler_std.heading_rad;
+        v[1].0 = b.euler_std.pitch_rad;
+        v[2].0 = b.euler_std.roll_rad;
+        for j in 0..3 {
+            v[3 + j] = (b.gyro_bias_rad_s[j], p.gyro_bias_rad_s);
+            v[6 + j] = (b.accel_bias_m_s2[j], p.accel_bias_m_s2);
+            v[9 + j] = (b.accel_scale[j], p.accel_scale);
+            v[12 + j] = (b.gyro_scale[j], p.gyro_scale);
+        }
+        for k in 0..6 {
+            v[15 + k] = (b.gyro_misalignment_rad[k], p.gyro_misalignment_rad);
+            v[21 + k] = (b.accel_misalignment_rad[k], p.accel_misalignment_rad);
+        }
+        for k in 0..9 {
+            v[27 + k] = (b.gyro_g_sensitivity[k], p.gyro_g_sensitivity_rad_s_per_m_s2);
+        }
+        let sigmas = std::array::from_fn(|i| Sigma {
+            name: QUANTITIES[i],
+            sigma_si: v[i].0,
+            prior_si: v[i].1,
+        });
+        Prediction { bound, sigmas }
+    }
+
+    /// The σ of quantity `name` (SI).
+    pub fn sigma(&self, name: &str) -> Result<f64, PlanError> {
+        Ok(self.sigmas[quantity_index(name)?].sigma_si)
+    }
+
+    /// The value of `criterion` (smaller is better): a σ in SI, or the mean log ratio of
+    /// [`Criterion::All`].
+    pub fn criterion(&self, criterion: &Criterion) -> f64 {
+        match criterion {
+            Criterion::Sigma(i) => self.sigmas[*i].sigma_si,
+            Criterion::All => {
+                let (sum, n) = self
+                    .sigmas
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, s)| match s.prior_si {
+                        Some(p) if p > 0.0 && s.sigma_si > 0.0 => Some((s.sigma_si / p).ln()),
+                        // The attitude has no prior: its σ in rad (a fixed unit only shifts
+                        // the criterion), so a schedule that loses heading is never chosen.
+                        _ if i < 3 && s.sigma_si > 0.0 => Some(s.sigma_si.ln()),
+                        _ => None,
+                    })
+                    .fold((0.0, 0usize), |(a, n), x| (a + x, n + 1));
+                if n == 0 {
+                    0.0
+                } else {
+                    sum / n as f64
+                }
+            }
+        }
+    }
+}
+
+/// What the planner minimises ([module docs](super#criteria)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Criterion {
+    /// The σ of quantity `QUANTITIES[i]`.
+    Sigma(usize),
+    /// The mean of ln(σ / prior σ) over the sensor parameters with a prior and of ln σ \[rad\]
+    /// of the attitude.
+    All,
+}
+
+impl Criterion {
+    /// The heading σ.
+    pub const HEADING: Criterion = Criterion::Sigma(0);
+
+    /// `"heading"`, a quantity name, or `"all"`.
+    pub fn parse(s: &str) -> Result<Criterion, PlanError> {
+        if s == "all" {
+            Ok(Criterion::All)
+        } else {
+            Ok(Criterion::Sigma(quantity_index(s)?))
+        }
+    }
+
+    /// The name (`"all"` or the quantity).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Criterion::Sigma(i) => QUANTITIES[*i],
+            Criterion::All => "all",
+        }
+    }
+}
+
+/// A target σ of one quantity: `heading=1arcmin`, `accel_bias_x=5ug`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// Index in [`QUANTITIES`].
+    pub quantity: usize,
+    /// The σ to reach (SI).
+    pub sigma_si: f64,
+}
+
+impl Target {
+    /// Reads `NAME=VALUE UNIT`. Units: arcmin, arcsec, deg, mrad, urad, rad (angles); deg/h
+    /// (gyro bias); ug, mg, m/s2 (accelerometer bias); ppm (scale factors); deg/h/g; or none
+    /// (SI).
+    pub fn parse(text: &str) -> Result<Target, PlanError> {
+        let bad = |reason| PlanError::BadTarget {
+            text: text.into(),
+            reason,
+        };
+        let (name, value) = text
+            .split_once('=')
+            .ok_or_else(|| bad("expected NAME=VALUE, e.g. heading=1arcmin"))?;
+        let quantity = quantity_index(name.trim())?;
+        let v = value.trim();
+        let split = v
+            .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '-' | '+')))
+            .unwrap_or(v.len());
+        let (num, unit) = v.split_at(split);
+        let x: f64 = num.parse().map_err(|_| bad("the value is not a number"))?;
+        let scale =
+            match unit.trim() {
+                "" => 1.0,
+                "arcmin" | "′" => ARCMIN,
+                "arcsec" | "″" => ARCSEC,
+                "deg" | "°" => DEG,
+                "mrad" => 1e-3,
+                "urad" | "µrad" => 1e-6,
+                "rad" => 1.0,
+                "deg/h" => DEG_PER_HOUR,
+                "ug" | "µg" => MICRO_G,
+                "mg" => 1e3 * MICRO_G,
+                "m/s2" | "m/s²" => 1.0,
+                "ppm" => 1e-6,
+                "deg/h/g" => DEG_PER_HOUR / G0,
+                _ => return Err(bad(
+                    "unknown unit (arcmin, arcsec, deg, mrad, urad, deg/h, ug, mg, ppm, deg/h/g)",
+                )),
+            };
+        let sigma_si = x * scale;
+        if !(sigma_si.is_finite() && sigma_si > 0.0) {
+            return Err(bad("the value must be finite and > 0"));
+        }
+        Ok(Target { quantity, sigma_si })
+    }
+}
