@@ -37,6 +37,8 @@ use crate::noise::{round, NoiseRng};
 use crate::serde_util::mat3_rows;
 use crate::units::*;
 
+mod truth;
+
 /// A first-order Gauss–Markov process `ḃ = −b/τ + w`, stationary with standard deviation σ:
 /// the usual model of bias instability. Off when `sigma` is 0.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -1,70 +1,36 @@
 //! The quantities a plan predicts ([`QUANTITIES`]), their σ ([`Prediction`]), what the
 //! planner minimises ([`Criterion`]) and a target σ ([`Target`]).
 
+use sins_core::params::{self, Group};
 use sins_core::procedure::{Bound, ProcedureConfig};
 use sins_core::units::{ARCMIN, ARCSEC, DEG, DEG_PER_HOUR, G0, MICRO_G};
 
 use super::PlanError;
 
-/// The quantities a plan predicts, in [`Prediction::sigmas`] order: the attitude at the last
-/// position, then the sensor parameters as `sins mc` names them.
-pub const QUANTITIES: [&str; 36] = [
-    "heading",
-    "pitch",
-    "roll",
-    "gyro_bias_x",
-    "gyro_bias_y",
-    "gyro_bias_z",
-    "accel_bias_x",
-    "accel_bias_y",
-    "accel_bias_z",
-    "accel_scale_x",
-    "accel_scale_y",
-    "accel_scale_z",
-    "gyro_scale_x",
-    "gyro_scale_y",
-    "gyro_scale_z",
-    "gyro_misalignment_xy",
-    "gyro_misalignment_xz",
-    "gyro_misalignment_yx",
-    "gyro_misalignment_yz",
-    "gyro_misalignment_zx",
-    "gyro_misalignment_zy",
-    "accel_misalignment_xy",
-    "accel_misalignment_xz",
-    "accel_misalignment_yx",
-    "accel_misalignment_yz",
-    "accel_misalignment_zx",
-    "accel_misalignment_zy",
-    "gyro_g_sensitivity_xx",
-    "gyro_g_sensitivity_xy",
-    "gyro_g_sensitivity_xz",
-    "gyro_g_sensitivity_yx",
-    "gyro_g_sensitivity_yy",
-    "gyro_g_sensitivity_yz",
-    "gyro_g_sensitivity_zx",
-    "gyro_g_sensitivity_zy",
-    "gyro_g_sensitivity_zz",
-];
-
-/// The display unit of quantity `i` of [`QUANTITIES`] and its size in SI.
-pub fn quantity_unit(i: usize) -> (&'static str, f64) {
-    match i {
-        0..=2 => ("arcmin", ARCMIN),
-        3..=5 => ("deg/h", DEG_PER_HOUR),
-        6..=8 => ("ug", MICRO_G),
-        9..=14 => ("ppm", 1e-6),
-        15..=26 => ("urad", 1e-6),
-        _ => ("deg/h/g", DEG_PER_HOUR / G0),
+/// The quantities a plan predicts, in [`Prediction::sigmas`] order: the names of the
+/// catalogue [`params::QUANTITIES`] (the attitude at the last position, then the sensor
+/// parameters as `sins mc` names them).
+pub const QUANTITIES: [&str; 36] = {
+    let mut names = [""; 36];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = params::QUANTITIES[i].name;
+        i += 1;
     }
+    names
+};
+
+/// The datasheet unit of quantity `i` of [`QUANTITIES`] and its size in SI (the catalogue's;
+/// `("(SI)", 1)` past the end).
+pub fn quantity_unit(i: usize) -> (&'static str, f64) {
+    params::QUANTITIES
+        .get(i)
+        .map_or(("(SI)", 1.0), |p| (p.datasheet_unit, p.per_datasheet_unit))
 }
 
 /// The index of a quantity in [`QUANTITIES`].
 pub fn quantity_index(name: &str) -> Result<usize, PlanError> {
-    QUANTITIES
-        .iter()
-        .position(|q| *q == name)
-        .ok_or_else(|| PlanError::UnknownQuantity { name: name.into() })
+    params::index_of(name).ok_or_else(|| PlanError::UnknownQuantity { name: name.into() })
 }
 
 /// One predicted σ.
@@ -91,29 +57,13 @@ pub struct Prediction {
 impl Prediction {
     /// The σ of `bound` by name, with the priors of `cfg`.
     pub fn new(bound: Bound, cfg: &ProcedureConfig) -> Self {
-        let b = &bound;
-        let p = &cfg.priors;
-        let mut v: [(f64, Option<f64>); 36] = [(0.0, None); 36];
-        v[0].0 = b.euler_std.heading_rad;
-        v[1].0 = b.euler_std.pitch_rad;
-        v[2].0 = b.euler_std.roll_rad;
-        for j in 0..3 {
-            v[3 + j] = (b.gyro_bias_rad_s[j], p.gyro_bias_rad_s);
-            v[6 + j] = (b.accel_bias_m_s2[j], p.accel_bias_m_s2);
-            v[9 + j] = (b.accel_scale[j], p.accel_scale);
-            v[12 + j] = (b.gyro_scale[j], p.gyro_scale);
-        }
-        for k in 0..6 {
-            v[15 + k] = (b.gyro_misalignment_rad[k], p.gyro_misalignment_rad);
-            v[21 + k] = (b.accel_misalignment_rad[k], p.accel_misalignment_rad);
-        }
-        for k in 0..9 {
-            v[27 + k] = (b.gyro_g_sensitivity[k], p.gyro_g_sensitivity_rad_s_per_m_s2);
-        }
-        let sigmas = std::array::from_fn(|i| Sigma {
-            name: QUANTITIES[i],
-            sigma_si: v[i].0,
-            prior_si: v[i].1,
+        let sigmas = std::array::from_fn(|i| {
+            let q = &params::QUANTITIES[i];
+            Sigma {
+                name: q.name,
+                sigma_si: q.bound(&bound),
+                prior_si: q.prior(&cfg.priors),
+            }
         });
         Prediction { bound, sigmas }
     }
@@ -132,12 +82,14 @@ impl Prediction {
                 let (sum, n) = self
                     .sigmas
                     .iter()
-                    .enumerate()
-                    .filter_map(|(i, s)| match s.prior_si {
+                    .zip(&params::QUANTITIES)
+                    .filter_map(|(s, q)| match s.prior_si {
                         Some(p) if p > 0.0 && s.sigma_si > 0.0 => Some((s.sigma_si / p).ln()),
                         // The attitude has no prior: its σ in rad (a fixed unit only shifts
                         // the criterion), so a schedule that loses heading is never chosen.
-                        _ if i < 3 && s.sigma_si > 0.0 => Some(s.sigma_si.ln()),
+                        _ if q.group == Group::Attitude && s.sigma_si > 0.0 => {
+                            Some(s.sigma_si.ln())
+                        }
                         _ => None,
                     })
                     .fold((0.0, 0usize), |(a, n), x| (a + x, n + 1));
@@ -235,5 +187,42 @@ impl Target {
             return Err(bad("the value must be finite and > 0"));
         }
         Ok(Target { quantity, sigma_si })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The units by index ranges the planner used before the catalogue (what `sins.plan/2`
+    /// reports), and the names `sins mc` reports.
+    #[test]
+    fn units_and_names_are_the_reports() {
+        for i in 0..QUANTITIES.len() {
+            let want = match i {
+                0..=2 => ("arcmin", ARCMIN),
+                3..=5 => ("deg/h", DEG_PER_HOUR),
+                6..=8 => ("ug", MICRO_G),
+                9..=14 => ("ppm", 1e-6),
+                15..=26 => ("urad", 1e-6),
+                _ => ("deg/h/g", DEG_PER_HOUR / G0),
+            };
+            assert_eq!(quantity_unit(i), want, "{}", QUANTITIES[i]);
+            assert_eq!(quantity_index(QUANTITIES[i]), Ok(i));
+        }
+        assert_eq!(quantity_unit(QUANTITIES.len()), ("(SI)", 1.0));
+        assert_eq!(
+            [QUANTITIES[0], QUANTITIES[3], QUANTITIES[15], QUANTITIES[35]],
+            [
+                "heading",
+                "gyro_bias_x",
+                "gyro_misalignment_xy",
+                "gyro_g_sensitivity_zz"
+            ]
+        );
+        assert!(matches!(
+            quantity_index("yaw"),
+            Err(PlanError::UnknownQuantity { .. })
+        ));
     }
 }
