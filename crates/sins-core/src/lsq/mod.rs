@@ -71,6 +71,7 @@ use nalgebra::{SMatrix, SVector};
 use crate::error::Num;
 use crate::math;
 
+pub(crate) mod cholesky;
 mod greville;
 mod sqrt_info;
 mod svd;

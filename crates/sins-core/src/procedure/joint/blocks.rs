@@ -16,7 +16,8 @@
 //! `L_g L_gᵀ = N_g − Σ W_aᵀ W_a` (the Schur complement): the same factor as the dense one of
 //! the permuted matrix, at the cost of the small blocks and the global one.
 
-use super::{cholesky_in, Layout, BA, BG, GS, KA, KG, MAX_UNKNOWNS};
+use super::{Layout, BA, BG, GS, JOINT_MATRIX, KA, KG, MAX_UNKNOWNS};
+use crate::lsq::cholesky::{cholesky_in, dot};
 use crate::lsq::LsqError;
 
 /// The most local unknowns of one sensor axis: a gyro's bias, its row of K_g and of G.
@@ -165,7 +166,7 @@ pub(super) fn factor(
             continue;
         }
         let s = &mut nll[a * MAX_LOCAL * MAX_LOCAL..(a + 1) * MAX_LOCAL * MAX_LOCAL];
-        cholesky_in(s, la, MAX_LOCAL).map_err(|e| rename(e, g + p.off[a]))?;
+        cholesky_in(s, la, MAX_LOCAL, JOINT_MATRIX).map_err(|e| rename(e, g + p.off[a]))?;
         // W_a = L_a⁻¹ B_a, all g columns at once: row i of W from the rows above it.
         let w = &mut nlg[p.off[a] * g..p.off[a + 1] * g];
         for i in 0..la {
@@ -195,7 +196,7 @@ pub(super) fn factor(
             }
         }
     }
-    cholesky_in(ngg, g, g).map_err(|e| rename(e, 0))
+    cholesky_in(ngg, g, g, JOINT_MATRIX).map_err(|e| rename(e, 0))
 }
 
 /// Solves `N x = b` with the factors of [`factor`]; `b` (solver order) becomes x.
@@ -228,7 +229,7 @@ pub(super) fn solve(
         let z = &mut bl[p.off[a]..p.off[a + 1]];
         for (i, zi) in z.iter_mut().enumerate() {
             let wi = &nlg[(p.off[a] + i) * g..(p.off[a] + i + 1) * g];
-            *zi -= super::dot(wi, bg);
+            *zi -= dot(wi, bg);
         }
         upper_solve(s, MAX_LOCAL, z);
     }
@@ -275,7 +276,7 @@ pub(super) fn inverse_diagonal(
                 .map(|mm| m[mm * MAX_LOCAL + i] * m[mm * MAX_LOCAL + i])
                 .sum();
             for r in 0..g {
-                let u = super::dot(&linv[r * g..r * g + r + 1], &t[..=r]);
+                let u = dot(&linv[r * g..r * g + r + 1], &t[..=r]);
                 d += u * u;
             }
             pdiag[g + p.off[a] + i] = d;
@@ -286,7 +287,7 @@ pub(super) fn inverse_diagonal(
 /// `x ← L⁻¹ x` for the lower factor `l` (stride `stride`), n = x.len().
 fn lower_solve(l: &[f64], stride: usize, x: &mut [f64]) {
     for i in 0..x.len() {
-        let s = x[i] - super::dot(&l[i * stride..i * stride + i], &x[..i]);
+        let s = x[i] - dot(&l[i * stride..i * stride + i], &x[..i]);
         x[i] = s / l[i * stride + i];
     }
 }

@@ -345,7 +345,7 @@ pub(super) fn solve_problem_dense(
                 r[j * np + j] = math::sqrt(d);
             }
         } else {
-            cholesky(r, np).map_err(lsq)?;
+            cholesky(r, np, JOINT_MATRIX).map_err(lsq)?;
         }
     }
     // The inverse of the commanded turns' prior block (once).
@@ -444,7 +444,7 @@ pub(super) fn solve_problem_dense(
             }
         }
         cond = frobenius_diag_ratio(&sc.n, k);
-        cholesky(&mut sc.n, k).map_err(lsq)?;
+        cholesky(&mut sc.n, k, JOINT_MATRIX).map_err(lsq)?;
         cholesky_solve(&sc.n, k, &mut rhs[..k]);
         apply_step(pb, &mut nom, &rhs[..k]);
         // Converged: Gauss–Newton squares the error each pass, so after a step below 10⁻⁵ of
