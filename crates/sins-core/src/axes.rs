@@ -146,6 +146,17 @@ impl SensorAxes {
         }
     }
 
+    /// Every sample's increments expressed in (forward, left, up) axes, in place (nothing to
+    /// do for `flu`).
+    pub fn samples_to_flu(&self, samples: &mut [crate::sample::ImuSample]) {
+        if self.is_flu() {
+            return;
+        }
+        for s in samples {
+            *s = self.sample_to_flu(s);
+        }
+    }
+
     /// Whether this is the (forward, left, up) convention itself.
     pub fn is_flu(&self) -> bool {
         *self == SensorAxes::FLU

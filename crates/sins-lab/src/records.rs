@@ -112,8 +112,11 @@ pub fn is_psins_path(path: &std::path::Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("imu") || e.eq_ignore_ascii_case("txt"))
 }
 
-/// Reads a PSINS `.imu` record or an MCAP session log (its IMU `topic`, default the first),
-/// with the latitude, height and sensor axes the file states.
+/// Reads a record file of any format `sins_log::read_record` accepts (MCAP, a rosbag2 folder,
+/// PSINS text, CSV with the default columns — which needs a rate, so a CSV is refused with a
+/// message saying so), its IMU `topic` (default the only one), with the latitude, height and
+/// sensor axes the file states. A thin wrapper over [`sins_log::read_record`] that parses a
+/// simulated log's scenario.
 pub fn read_record(
     path: &std::path::Path,
     topic: Option<&str>,
@@ -121,90 +124,53 @@ pub fn read_record(
     read_record_with(path, topic, &mut |_, _| {})
 }
 
-/// [`read_record`], calling `progress(samples read, samples in the file)` as an MCAP log is
-/// read (every 4096 samples; the total from the log's summary, 0 when unknown).
+/// [`read_record`], calling `progress(samples read, samples in the file)` as it reads (every
+/// 4096 samples; the total from an MCAP log's summary, 0 when unknown).
+///
+/// Time gaps, short intervals and duplicated messages are refused here as before
+/// (`RecordOptions::strict_timing`): the commands do not handle them yet. A stored scenario
+/// that does not parse is an error ("corrupt metadata"), not a log without a scenario.
 pub fn read_record_with(
     path: &std::path::Path,
     topic: Option<&str>,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Record, Box<dyn std::error::Error>> {
-    use sins_core::axes::SensorAxes;
-    use sins_core::units::DEG;
-    // A PSINS record's axes are X right, Y forward, Z up.
-    let rfu: SensorAxes = "rfu".parse()?;
-    if is_psins_path(path) {
-        let rec = sins_log::psins::read_psins(path).map_err(|e| in_file(path, e))?;
-        let h = &rec.header;
-        return Ok(Record {
-            samples: rec.samples,
-            site: Some((h.latitude_rad, h.height_m)),
-            axes: rfu,
-            scenario: None,
-        });
-    }
-    let info = sins_log::info(path).map_err(|e| in_file(path, e))?;
-    let reader = sins_log::ImuReader::open(path, topic).map_err(|e| in_file(path, e))?;
-    let total = info
-        .channels
-        .iter()
-        .find(|c| c.channel.topic == reader.topic())
-        .map_or(0, |c| c.messages);
-    let mut samples = Vec::with_capacity(total.min(1 << 24) as usize);
-    for s in reader {
-        samples.push(s.map_err(|e| in_file(path, e))?);
-        if samples.len() % 4096 == 0 {
-            progress(samples.len() as u64, total);
-        }
-    }
-    let scenario = stored_scenario(&info);
-    // A converted record says where it came from (`sins convert`): its site and axes.
-    let source = info
-        .metadata
-        .iter()
-        .find(|(name, _)| name == sins_log::SOURCE_METADATA)
-        .map(|(_, m)| m);
-    let num = |k: &str| {
-        source
-            .and_then(|m| m.get(k))
-            .and_then(|v| v.parse::<f64>().ok())
+    let opts = sins_log::RecordOptions {
+        topic: topic.map(str::to_string),
+        strict_timing: true,
+        ..sins_log::RecordOptions::default()
     };
-    let site = match (num("latitude_deg"), num("height_m")) {
-        (Some(l), h) => Some((l * DEG, h.unwrap_or(0.0))),
-        _ => scenario
+    let r = sins_log::read_record_with(path, &opts, progress)?;
+    let scenario = match &r.scenario_json {
+        None => None,
+        Some(j) => Some(Scenario::from_json_str(j).map_err(|e| {
+            format!(
+                "{}: corrupt metadata: the stored scenario ({}) does not parse: {e}",
+                path.display(),
+                sins_log::SCENARIO_METADATA
+            )
+        })?),
+    };
+    // A converted record's `sins.source` site first, else the scenario's.
+    let site = r.site.or_else(|| {
+        scenario
             .as_ref()
             .and_then(|sc| sc.site.site().ok())
-            .map(|s| (s.latitude_rad, s.height_m)),
-    };
-    let psins = source
-        .and_then(|m| m.get("format"))
-        .is_some_and(|f| f.starts_with("PSINS"));
-    // The stated axes if they parse (older converted logs described them in words: a PSINS
-    // record's are rfu).
-    let axes = match source
-        .and_then(|m| m.get("sensor_axes"))
-        .and_then(|a| a.parse::<SensorAxes>().ok())
-    {
-        Some(a) => a,
-        None if psins => rfu,
-        None => SensorAxes::FLU,
-    };
+            .map(|s| (s.latitude_rad, s.height_m))
+    });
     Ok(Record {
-        samples,
+        samples: r.samples,
         site,
-        axes,
+        axes: r.axes,
         scenario,
     })
 }
 
-/// The samples with their increments expressed in (forward, left, up) axes.
+/// The samples with their increments expressed in (forward, left, up) axes
+/// ([`sins_core::axes::SensorAxes::samples_to_flu`]).
 pub fn samples_to_flu(
     samples: &mut [sins_core::sample::ImuSample],
     axes: sins_core::axes::SensorAxes,
 ) {
-    if axes.is_flu() {
-        return;
-    }
-    for s in samples {
-        *s = axes.sample_to_flu(s);
-    }
+    axes.samples_to_flu(samples);
 }

@@ -229,6 +229,14 @@ pub enum LogError {
         /// What is wrong.
         reason: String,
     },
+    /// An error in one file of a recording (a rosbag2 folder's `.mcap`, its `metadata.yaml`,
+    /// or the file [`read_record`](crate::read_record) was given): the error with its path.
+    InFile {
+        /// The file.
+        path: String,
+        /// What went wrong in it.
+        error: Box<LogError>,
+    },
     /// The writer was given something it cannot store.
     Write {
         /// What is wrong.
@@ -349,6 +357,11 @@ impl fmt::Display for LogError {
                 num(*previous_s)
             ),
             LogError::BadOption { option, reason } => write!(f, "{option}: {reason}"),
+            LogError::InFile { path, error } => match **error {
+                // An I/O error names its path already.
+                LogError::Io { .. } | LogError::UnknownFormat { .. } => write!(f, "{error}"),
+                _ => write!(f, "{path}: {error}"),
+            },
             LogError::Write { reason } => write!(f, "cannot write the log: {reason}"),
         }
     }
@@ -396,6 +409,25 @@ pub(crate) fn try_push<T>(v: &mut Vec<T>, x: T, what: &str) -> Result<(), LogErr
 }
 
 impl LogError {
+    /// The error itself, without the file it happened in ([`LogError::InFile`] unwrapped).
+    pub fn cause(&self) -> &LogError {
+        match self {
+            LogError::InFile { error, .. } => error.cause(),
+            e => e,
+        }
+    }
+
+    /// This error as one in file `path` (an error already naming its file is kept).
+    pub fn in_file(self, path: &std::path::Path) -> LogError {
+        match self {
+            e @ LogError::InFile { .. } => e,
+            e => LogError::InFile {
+                path: path.display().to_string(),
+                error: Box::new(e),
+            },
+        }
+    }
+
     pub(crate) fn io(path: &std::path::Path, e: &std::io::Error) -> Self {
         LogError::Io {
             path: path.display().to_string(),

@@ -61,6 +61,7 @@ pub mod msgs;
 pub mod output;
 pub mod psins;
 mod reader;
+pub mod recording;
 pub mod records;
 mod rig_reader;
 pub mod session;
@@ -69,7 +70,11 @@ mod writer;
 pub use error::LogError;
 pub use reader::{
     info, info_from, read_imu, read_imu_bytes, AttachmentInfo, ChannelInfo, ChannelSummary,
-    ImuReader, LogInfo,
+    ImuReader, IrregularityKind, LogInfo, TimeIrregularity, MAX_LISTED_IRREGULARITIES,
+    MAX_REORDER_BYTES,
+};
+pub use recording::{
+    detect_format, read_record, read_record_with, Record, RecordFormat, RecordOptions,
 };
 pub use records::{MAX_CHUNK_BYTES, MAX_RECORD_BYTES};
 pub use rig_reader::{read_table, read_table_from, read_truth, read_truth_from};

@@ -16,9 +16,75 @@ use crate::{
     ImuSample, IMU_TOPIC_META, INTERVAL_TOLERANCE, NOMINAL_PERIOD_WINDOW, SCENARIO_METADATA,
 };
 
+/// Most irregularities a reader lists one by one ([`ImuReader::irregularities`]); beyond
+/// them it only counts ([`ImuReader::irregularity_count`]), so memory stays bounded.
+pub const MAX_LISTED_IRREGULARITIES: usize = 1000;
+
+/// What kind of departure from the nominal sample period a [`TimeIrregularity`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum IrregularityKind {
+    /// An interval longer than the nominal period allows: samples are missing.
+    Gap,
+    /// An interval shorter than the nominal period allows (jammed stamps, a rate change).
+    ShortInterval,
+    /// A message with the same stamp as the previous one (a duplicated message): dropped.
+    Duplicate,
+}
+
+/// A departure of the sample times from the nominal period, reported as data by a reader in
+/// report mode ([`ImuReader::report_irregularities`]) rather than refused.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeIrregularity {
+    /// Its kind.
+    pub kind: IrregularityKind,
+    /// Index of the sample (message on the topic, 0-based) that ends the interval; for a
+    /// duplicate, of the dropped message.
+    pub index: u64,
+    /// Its time \[s\].
+    pub t_s: f64,
+    /// The interval since the previous sample \[s\] (0 for a duplicate).
+    pub interval_s: f64,
+    /// The nominal (median) sample period \[s\] (0 while not known yet, for a duplicate
+    /// among the first samples).
+    pub nominal_dt_s: f64,
+}
+
+impl TimeIrregularity {
+    /// How many samples an interval of a gap misses (`round(interval / nominal) − 1`; 0 for
+    /// the other kinds).
+    pub fn missing_samples(&self) -> u64 {
+        match self.kind {
+            IrregularityKind::Gap if self.nominal_dt_s > 0.0 => {
+                ((self.interval_s / self.nominal_dt_s).round() - 1.0).max(1.0) as u64
+            }
+            _ => 0,
+        }
+    }
+}
+
+/// The irregularities met so far: the first [`MAX_LISTED_IRREGULARITIES`] and a count.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct Irregularities {
+    pub(crate) listed: Vec<TimeIrregularity>,
+    pub(crate) count: u64,
+}
+
+impl Irregularities {
+    pub(crate) fn add(&mut self, i: TimeIrregularity) {
+        self.count += 1;
+        if self.listed.len() < MAX_LISTED_IRREGULARITIES {
+            self.listed.push(i);
+        }
+    }
+}
+
 /// Checks the intervals between consecutive sample times against the nominal sample period
 /// (see [`INTERVAL_TOLERANCE`]). The first [`NOMINAL_PERIOD_WINDOW`] + 1 samples are held back
-/// until their median interval is known, so memory stays bounded.
+/// until their median interval is known, so memory stays bounded. Strict: a departure is an
+/// error; in report mode it is recorded, and a sample ending a gap whose `dt_s` came from the
+/// stamps (`dt_from_stamps`) gets the nominal period instead (its rate × the nominal
+/// period): the gap is left as a hole between samples, never folded into one increment.
 #[derive(Debug)]
 pub(crate) struct Cadence {
     topic: String,
@@ -27,6 +93,9 @@ pub(crate) struct Cadence {
     /// Time and index of the last sample checked.
     last: Option<(f64, u64)>,
     next_index: u64,
+    report: bool,
+    dt_from_stamps: bool,
+    pub(crate) irregular: Irregularities,
 }
 
 impl Cadence {
@@ -37,38 +106,76 @@ impl Cadence {
             held: Vec::new(),
             last: None,
             next_index: 0,
+            report: false,
+            dt_from_stamps: false,
+            irregular: Irregularities::default(),
         }
     }
 
-    fn check(&self, index: u64, t_s: f64, dt_s: f64, nominal_dt_s: f64) -> Result<(), LogError> {
+    /// Report departures instead of refusing them; `dt_from_stamps`: the samples' `dt_s` is
+    /// the interval since the previous stamp (rates rebuilt into increments).
+    pub(crate) fn reporting(mut self, dt_from_stamps: bool) -> Self {
+        self.report = true;
+        self.dt_from_stamps = dt_from_stamps;
+        self
+    }
+
+    /// The nominal period, once known.
+    pub(crate) fn nominal_dt_s(&self) -> Option<f64> {
+        self.nominal_dt_s
+    }
+
+    fn check(
+        &mut self,
+        index: u64,
+        s: &mut ImuSample,
+        dt_s: f64,
+        nominal_dt_s: f64,
+    ) -> Result<(), LogError> {
         let factor = 1.0 + INTERVAL_TOLERANCE;
-        let err = |gap: bool| {
-            let (topic, index) = (self.topic.clone(), index);
-            if gap {
-                LogError::TimeGap {
-                    topic,
-                    index,
-                    t_s,
-                    dt_s,
-                    nominal_dt_s,
-                }
-            } else {
-                LogError::RateChange {
-                    topic,
-                    index,
-                    t_s,
-                    dt_s,
-                    nominal_dt_s,
-                }
-            }
-        };
-        if dt_s > nominal_dt_s * factor {
-            Err(err(true))
-        } else if dt_s < nominal_dt_s / factor {
-            Err(err(false))
-        } else {
-            Ok(())
+        let gap = dt_s > nominal_dt_s * factor;
+        if !gap && dt_s >= nominal_dt_s / factor {
+            return Ok(());
         }
+        let t_s = s.t_s;
+        if self.report {
+            self.irregular.add(TimeIrregularity {
+                kind: if gap {
+                    IrregularityKind::Gap
+                } else {
+                    IrregularityKind::ShortInterval
+                },
+                index,
+                t_s,
+                interval_s: dt_s,
+                nominal_dt_s,
+            });
+            if gap && self.dt_from_stamps && s.dt_s > 0.0 {
+                let k = nominal_dt_s / s.dt_s;
+                s.dtheta_rad *= k;
+                s.dv_m_s *= k;
+                s.dt_s = nominal_dt_s;
+            }
+            return Ok(());
+        }
+        let topic = self.topic.clone();
+        Err(if gap {
+            LogError::TimeGap {
+                topic,
+                index,
+                t_s,
+                dt_s,
+                nominal_dt_s,
+            }
+        } else {
+            LogError::RateChange {
+                topic,
+                index,
+                t_s,
+                dt_s,
+                nominal_dt_s,
+            }
+        })
     }
 
     /// Checks the held samples against their median interval and hands them out.
@@ -81,11 +188,20 @@ impl Cadence {
         dts.sort_by(f64::total_cmp);
         let nominal = dts[(dts.len() - 1) / 2];
         let first = self.next_index - self.held.len() as u64;
-        for (k, w) in self.held.windows(2).enumerate() {
-            self.check(first + k as u64 + 1, w[1].t_s, w[1].t_s - w[0].t_s, nominal)?;
+        let mut held = std::mem::take(&mut self.held);
+        for k in 1..held.len() {
+            let dt = held[k].t_s - held[k - 1].t_s;
+            self.check(first + k as u64, &mut held[k], dt, nominal)?;
+        }
+        // The first sample took the second's interval (rates): a gap there is the first's too.
+        if self.report && self.dt_from_stamps && held.len() > 1 && held[0].dt_s > held[1].dt_s {
+            let k = held[1].dt_s / held[0].dt_s;
+            held[0].dtheta_rad *= k;
+            held[0].dv_m_s *= k;
+            held[0].dt_s = held[1].dt_s;
         }
         self.nominal_dt_s = Some(nominal);
-        out.extend(self.held.drain(..));
+        out.extend(held);
         Ok(())
     }
 
@@ -93,7 +209,7 @@ impl Cadence {
     /// or held while the nominal period is not known yet.
     pub(crate) fn push(
         &mut self,
-        s: ImuSample,
+        mut s: ImuSample,
         out: &mut VecDeque<ImuSample>,
     ) -> Result<(), LogError> {
         let index = self.next_index;
@@ -101,7 +217,8 @@ impl Cadence {
         match self.nominal_dt_s {
             Some(nominal) => {
                 if let Some((prev, _)) = self.last {
-                    self.check(index, s.t_s, s.t_s - prev, nominal)?;
+                    let dt = s.t_s - prev;
+                    self.check(index, &mut s, dt, nominal)?;
                 }
                 self.last = Some((s.t_s, index));
                 out.push_back(s);
@@ -117,10 +234,221 @@ impl Cadence {
         Ok(())
     }
 
+    /// Records a dropped duplicate (same stamp as the previous message) at `index`.
+    pub(crate) fn duplicate(&mut self, index: u64, t_s: f64) {
+        self.irregular.add(TimeIrregularity {
+            kind: IrregularityKind::Duplicate,
+            index,
+            t_s,
+            interval_s: 0.0,
+            nominal_dt_s: self.nominal_dt_s.unwrap_or(0.0),
+        });
+    }
+
     /// The end of the stream: a short stream is checked against its own median.
     pub(crate) fn finish(&mut self, out: &mut VecDeque<ImuSample>) -> Result<(), LogError> {
         if self.nominal_dt_s.is_none() {
             self.settle(out)?;
+        }
+        Ok(())
+    }
+}
+
+/// Most bytes of messages the IMU reader holds back to put them in log-time order
+/// \[bytes\]: the messages of one chunk, and those of later chunks that overlap earlier ones
+/// in time. A file whose disorder spans more is [`LogError::TooLarge`].
+pub const MAX_REORDER_BYTES: u64 = 256 << 20;
+
+/// Top-level messages (outside chunks) are grouped into time-map units of this many.
+const TOP_LEVEL_BLOCK: u64 = 4096;
+/// Most units of a time map (8 bytes each): a file with more is read in its own order.
+const MAX_UNITS: usize = 1 << 24;
+
+/// The time map of a file: for each unit in file order — a chunk, or a block of up to
+/// [`TOP_LEVEL_BLOCK`] consecutive top-level messages — the earliest log time in it (a
+/// chunk's `message_start_time`). Read by skipping over records, chunks unread. `None` when
+/// the file cannot be skimmed (the main pass then reports what is wrong).
+fn skim_units<R: Read + Seek>(src: &mut R, len: u64) -> Option<Vec<u64>> {
+    fn skip<R: Read + Seek>(src: &mut R, n: u64) -> Option<()> {
+        if n <= 1 << 16 {
+            // Small records: read through the buffer, which a seek would discard.
+            let got = std::io::copy(&mut src.by_ref().take(n), &mut std::io::sink()).ok()?;
+            (got == n).then_some(())
+        } else {
+            src.seek(SeekFrom::Current(i64::try_from(n).ok()?))
+                .ok()
+                .map(|_| ())
+        }
+    }
+    let mut magic = [0u8; 8];
+    src.read_exact(&mut magic).ok()?;
+    if magic != mcap::MAGIC {
+        return None;
+    }
+    let mut pos = 8u64;
+    let mut units: Vec<u64> = Vec::new();
+    let (mut chunks, mut chunks_at_block, mut block_len, mut blocks) = (0u64, 0u64, 0u64, 0u64);
+    loop {
+        let mut h = [0u8; 9];
+        if len.checked_sub(pos)? < 9 {
+            return None;
+        }
+        src.read_exact(&mut h).ok()?;
+        let rlen = u64::from_le_bytes(h[1..].try_into().ok()?);
+        if rlen > len - pos - 9 || units.len() >= MAX_UNITS {
+            return None;
+        }
+        match h[0] {
+            op::CHUNK if rlen >= 16 => {
+                let mut t = [0u8; 16];
+                src.read_exact(&mut t).ok()?;
+                let start = u64::from_le_bytes(t[..8].try_into().ok()?);
+                let end = u64::from_le_bytes(t[8..].try_into().ok()?);
+                // A chunk without messages holds back nothing.
+                units.push(if start == 0 && end == 0 {
+                    u64::MAX
+                } else {
+                    start
+                });
+                chunks += 1;
+                skip(src, rlen - 16)?;
+            }
+            op::MESSAGE if rlen >= 22 => {
+                let mut m = [0u8; 22];
+                src.read_exact(&mut m).ok()?;
+                let t = u64::from_le_bytes(m[6..14].try_into().ok()?);
+                if blocks == 0 || chunks != chunks_at_block || block_len == TOP_LEVEL_BLOCK {
+                    units.push(t);
+                    blocks += 1;
+                    chunks_at_block = chunks;
+                    block_len = 0;
+                } else if let Some(last) = units.last_mut() {
+                    *last = (*last).min(t);
+                }
+                block_len += 1;
+                skip(src, rlen - 22)?;
+            }
+            op::DATA_END | op::FOOTER => return Some(units),
+            _ => skip(src, rlen)?,
+        }
+        pos += 9 + rlen;
+    }
+}
+
+/// Puts one channel's messages in log-time order with bounded memory, from a file's time map
+/// ([`skim_units`]): the messages of the unit being read are held; when the next unit begins,
+/// every held message no later than the earliest time of all later units is handed out in
+/// time order (no later message can precede it), the rest wait. A file in order holds one
+/// chunk's messages at a time; chunks that overlap in time are merged.
+struct LogOrder {
+    /// `suffix_min[i]`: the earliest log time in units `i..`; `u64::MAX` past the last.
+    suffix_min: Vec<u64>,
+    /// The unit being read.
+    unit: Option<usize>,
+    /// Its messages (log time, payload), in file order.
+    pending: Vec<(u64, Vec<u8>)>,
+    /// Messages of earlier units waiting for their turn: (log time, arrival, payload).
+    heap: std::collections::BinaryHeap<std::cmp::Reverse<(u64, u64, Vec<u8>)>>,
+    held_bytes: u64,
+    arrivals: u64,
+    last_out: u64,
+    chunks_at_block: u64,
+    block_len: u64,
+    blocks: u64,
+}
+
+impl LogOrder {
+    fn new(units: Vec<u64>) -> Self {
+        let mut suffix_min = vec![u64::MAX; units.len() + 1];
+        for i in (0..units.len()).rev() {
+            suffix_min[i] = suffix_min[i + 1].min(units[i]);
+        }
+        LogOrder {
+            suffix_min,
+            unit: None,
+            pending: Vec::new(),
+            heap: std::collections::BinaryHeap::new(),
+            held_bytes: 0,
+            arrivals: 0,
+            last_out: 0,
+            chunks_at_block: 0,
+            block_len: 0,
+            blocks: 0,
+        }
+    }
+
+    /// A message (any channel's: they all place the units; `data` for the reader's own).
+    fn message(
+        &mut self,
+        in_chunk: bool,
+        chunks: u64,
+        log_time: u64,
+        data: Option<Vec<u8>>,
+        emit: &mut dyn FnMut(&[u8]) -> Result<(), LogError>,
+    ) -> Result<(), LogError> {
+        if !in_chunk
+            && (self.blocks == 0
+                || chunks != self.chunks_at_block
+                || self.block_len == TOP_LEVEL_BLOCK)
+        {
+            self.blocks += 1;
+            self.chunks_at_block = chunks;
+            self.block_len = 0;
+        }
+        if !in_chunk {
+            self.block_len += 1;
+        }
+        let unit = (chunks + self.blocks).saturating_sub(1) as usize;
+        if let Some(cur) = self.unit {
+            if unit != cur {
+                let wm = self.suffix_min.get(cur + 1).copied().unwrap_or(u64::MAX);
+                self.flush(wm, emit)?;
+            }
+        }
+        self.unit = Some(unit);
+        if let Some(d) = data {
+            self.held_bytes += d.len() as u64;
+            if self.held_bytes > MAX_REORDER_BYTES {
+                return Err(LogError::TooLarge {
+                    offset: 0,
+                    size: self.held_bytes,
+                    limit: MAX_REORDER_BYTES,
+                });
+            }
+            self.pending.push((log_time, d));
+        }
+        Ok(())
+    }
+
+    /// Ends the unit being read: hands out every held message up to `wm` in time order.
+    fn flush(
+        &mut self,
+        wm: u64,
+        emit: &mut dyn FnMut(&[u8]) -> Result<(), LogError>,
+    ) -> Result<(), LogError> {
+        let pending = std::mem::take(&mut self.pending);
+        let in_order = self.heap.is_empty()
+            && pending.first().is_none_or(|p| p.0 >= self.last_out)
+            && pending.windows(2).all(|w| w[0].0 <= w[1].0)
+            && pending.last().is_none_or(|p| p.0 <= wm);
+        if in_order {
+            // The usual case: a file in order goes straight through.
+            for (t, d) in pending {
+                self.held_bytes -= d.len() as u64;
+                self.last_out = t;
+                emit(&d)?;
+            }
+            return Ok(());
+        }
+        for (t, d) in pending {
+            self.heap.push(std::cmp::Reverse((t, self.arrivals, d)));
+            self.arrivals += 1;
+        }
+        while self.heap.peek().is_some_and(|m| m.0 .0 <= wm) {
+            let std::cmp::Reverse((t, _, d)) = self.heap.pop().expect("peeked");
+            self.held_bytes -= d.len() as u64;
+            self.last_out = t;
+            emit(&d)?;
         }
         Ok(())
     }
@@ -323,6 +651,9 @@ pub struct ImuReader<R: Read> {
     cadence: Cadence,
     out: VecDeque<ImuSample>,
     failed: bool,
+    report: bool,
+    /// Puts the messages in log-time order (None: the file's order; no time map).
+    order: Option<LogOrder>,
 }
 
 impl ImuReader<BufReader<File>> {
@@ -351,6 +682,8 @@ impl<R: Read + Seek> ImuReader<R> {
         };
         rewind(&mut src)?;
         let (channel, kind, topic) = select(&ch, topic)?;
+        let order = skim_units(&mut src, len).map(LogOrder::new);
+        rewind(&mut src)?;
         Ok(ImuReader {
             walker: RecordWalker::new(src, len),
             channel,
@@ -362,6 +695,8 @@ impl<R: Read + Seek> ImuReader<R> {
             first_pending: true,
             out: VecDeque::new(),
             failed: false,
+            report: false,
+            order,
         })
     }
 }
@@ -370,6 +705,36 @@ impl<R: Read> ImuReader<R> {
     /// The topic being read.
     pub fn topic(&self) -> &str {
         &self.topic
+    }
+
+    /// Reports time gaps, short intervals and duplicated messages as data
+    /// ([`irregularities`](Self::irregularities)) instead of refusing them: a real driver drops
+    /// samples and repeats messages. A duplicate (the previous message's stamp again) is
+    /// dropped; a sample after a gap keeps its own interval — from a plain `Imu` topic the
+    /// nominal period (its rate × that period), so the gap stays a hole between samples and
+    /// is never folded into one long increment. A stamp going backwards is still
+    /// [`LogError::TimeNotIncreasing`].
+    pub fn report_irregularities(mut self) -> Self {
+        self.report = true;
+        let c = std::mem::replace(&mut self.cadence, Cadence::new(String::new()));
+        self.cadence = Cadence::new(c.topic).reporting(self.kind == Kind::Imu);
+        self
+    }
+
+    /// The irregularities met so far (report mode), the first
+    /// [`MAX_LISTED_IRREGULARITIES`] of them.
+    pub fn irregularities(&self) -> &[TimeIrregularity] {
+        &self.cadence.irregular.listed
+    }
+
+    /// How many irregularities were met so far (report mode), listed or not.
+    pub fn irregularity_count(&self) -> u64 {
+        self.cadence.irregular.count
+    }
+
+    /// The nominal (median) sample period, once known \[s\].
+    pub fn nominal_dt_s(&self) -> Option<f64> {
+        self.cadence.nominal_dt_s()
     }
 
     /// Whether the samples come losslessly from a `sins_msgs/msg/ImuIncrement` channel (true)
@@ -386,11 +751,16 @@ impl<R: Read> ImuReader<R> {
         }
     }
 
-    fn check_time(&self, t_s: f64) -> Result<(), LogError> {
+    /// Checks a message's time: `Ok(false)` for a duplicate dropped in report mode.
+    fn check_time(&mut self, t_s: f64) -> Result<bool, LogError> {
         if !t_s.is_finite() {
             return Err(self.bad(format!("time {t_s} is not finite")));
         }
         if let Some((prev, _, _)) = self.previous {
+            if t_s == prev && self.report {
+                self.cadence.duplicate(self.count, t_s);
+                return Ok(false);
+            }
             if t_s <= prev {
                 return Err(LogError::TimeNotIncreasing {
                     topic: self.topic.clone(),
@@ -400,16 +770,22 @@ impl<R: Read> ImuReader<R> {
                 });
             }
         }
-        Ok(())
+        Ok(true)
     }
 
     fn on_message(&mut self, data: &[u8]) -> Result<(), LogError> {
         match self.kind {
             Kind::Increments => {
                 let m: ImuIncrementMsg = msgs::decode_with_header(data).map_err(|r| self.bad(r))?;
-                self.check_time(m.t_s)?;
+                if !self.check_time(m.t_s)? {
+                    self.count += 1;
+                    return Ok(());
+                }
                 if !(m.dt_s > 0.0 && m.dt_s.is_finite()) {
-                    return Err(self.bad(format!("dt_s = {} is not a positive interval", m.dt_s)));
+                    return Err(self.bad(format!(
+                        "dt_s = {} is not a positive interval",
+                        crate::error::num(m.dt_s)
+                    )));
                 }
                 self.previous = Some((m.t_s, Vector3::zeros(), Vector3::zeros()));
                 let s = ImuSample {
@@ -423,7 +799,10 @@ impl<R: Read> ImuReader<R> {
             Kind::Imu => {
                 let m: ImuMsg = msgs::decode_with_header(data).map_err(|r| self.bad(r))?;
                 let t_s = m.header.stamp.as_secs();
-                self.check_time(t_s)?;
+                if !self.check_time(t_s)? {
+                    self.count += 1;
+                    return Ok(());
+                }
                 let w: Vector3<f64> = m.angular_velocity.into();
                 let a: Vector3<f64> = m.linear_acceleration.into();
                 if let Some((prev, w0, a0)) = self.previous {
@@ -458,6 +837,10 @@ impl<R: Read> ImuReader<R> {
 
     fn step(&mut self) -> Result<bool, LogError> {
         let Some(rec) = self.walker.next() else {
+            // The end: every message still held, in log-time order.
+            if let Some(mut order) = self.order.take() {
+                order.flush(u64::MAX, &mut |d| self.on_message(d))?;
+            }
             if self.kind == Kind::Imu && self.first_pending && self.previous.is_some() {
                 return Err(self.bad("one Imu message alone does not give a sample interval"));
             }
@@ -467,9 +850,22 @@ impl<R: Read> ImuReader<R> {
         let rec = rec?;
         if rec.opcode == op::MESSAGE {
             if let Record::Message { header, data } = rec.parse()? {
-                if header.channel_id == self.channel {
-                    let data = data.into_owned();
-                    self.on_message(&data)?;
+                let chunks = self.walker.chunk_compressions().values().sum::<u64>();
+                let ours = header.channel_id == self.channel;
+                match self.order.take() {
+                    Some(mut order) => {
+                        let r = order.message(
+                            rec.chunk.is_some(),
+                            chunks,
+                            header.log_time,
+                            ours.then(|| data.into_owned()),
+                            &mut |d| self.on_message(d),
+                        );
+                        self.order = Some(order);
+                        r?;
+                    }
+                    None if ours => self.on_message(&data)?,
+                    None => {}
                 }
             }
         } else {
