@@ -15,7 +15,8 @@ use sins_lab::records::{read_record, Record};
 /// The method, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
-    /// Kalman when the span allows it, else inertial, else two-vector.
+    /// Kalman when the span allows it; else two-vector with its σ widened to what the span's
+    /// own scatter supports (batch means over sub-spans), as the base may move.
     Auto,
     /// The two-vector method on the span's means.
     TwoVector,
@@ -73,6 +74,64 @@ pub struct AlignReport {
     pub latitude_deg: f64,
     /// The sensor-axes convention applied.
     pub sensor_axes: String,
+    /// Where the σ come from: `"model"` (the method's error model of a still base and white
+    /// noise) or `"batch-means"` (two-vector: the scatter of the method over
+    /// [`BATCHES`] sub-spans of the span, when it is larger than the model's — a moving base,
+    /// quantization or a noisier IMU than the model).
+    pub std_dev_source: &'static str,
+}
+
+/// Sub-spans of the two-vector method's batch-means σ.
+pub const BATCHES: usize = 8;
+
+/// How far the batch-means σ must exceed the model's before it replaces it: the 99th
+/// percentile of `√(χ²₇/7)` (1.62), so that on a still base whose model holds the σ is widened
+/// by chance in about 1 % of spans per angle, while a moving base (ratios of tens on the real
+/// record) always is.
+pub const WIDEN_RATIO: f64 = 1.62;
+
+/// 1σ of heading, pitch and roll \[rad\] of the two-vector method on the whole span from the
+/// scatter of the method over `BATCHES` equal sub-spans (`samples`: the span's samples in
+/// forward-left-up axes): `s/√K` with `s` the sub-spans' standard deviation about the whole
+/// span's angles. The mean rate and specific force of a span are what the two-vector method
+/// uses, and a base that sways, tilts or vibrates moves them by far more than the white noise
+/// the model's σ assumes (the real record: 16σ errors); the sub-spans see that motion, the
+/// model does not. `None` when a sub-span gives no attitude (it then says nothing about σ:
+/// the model's stands; the caller is told by the method's own error for the whole span).
+fn two_vector_batch_std(
+    samples: &[sins_core::sample::ImuSample],
+    frame: LocalFrame,
+    cfg: &sins_core::two_vector::TwoVectorConfig,
+    whole: &sins_core::attitude::Euler,
+) -> Option<[f64; 3]> {
+    use sins_core::attitude::wrap_pi;
+    let k = BATCHES;
+    if samples.len() < 2 * k {
+        return None;
+    }
+    let mut sum = [0.0f64; 3];
+    for b in 0..k {
+        let part = &samples[b * samples.len() / k..(b + 1) * samples.len() / k];
+        let (mut th, mut dv, mut t) = (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros(), 0.0);
+        for s in part {
+            th += s.dtheta_rad;
+            dv += s.dv_m_s;
+            t += s.dt_s;
+        }
+        let a = sins_core::two_vector::two_vector(&(dv / t), &(th / t), frame, cfg).ok()?;
+        let e = a.euler();
+        let d = [
+            wrap_pi(e.heading_rad - whole.heading_rad),
+            e.pitch_rad - whole.pitch_rad,
+            wrap_pi(e.roll_rad - whole.roll_rad),
+        ];
+        for i in 0..3 {
+            sum[i] += d[i] * d[i];
+        }
+    }
+    // About the whole span's angles (not the sub-spans' own mean): a sub-span bias common to
+    // all of them is not hidden.
+    Some(sum.map(|s| (s / (k as f64 * (k - 1) as f64)).sqrt()))
 }
 
 /// Aligns the record as the arguments say.
@@ -111,19 +170,34 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
         MethodArg::TwoVector => AlignMethod::TwoVector,
         MethodArg::Inertial => AlignMethod::Inertial,
         MethodArg::Kalman => AlignMethod::Kalman,
-        MethodArg::Auto => {
-            if span_len >= cfg.min_span_s(AlignMethod::Kalman) {
-                AlignMethod::Kalman
-            } else if span_len >= cfg.min_span_s(AlignMethod::Inertial) {
-                AlignMethod::Inertial
-            } else {
-                AlignMethod::TwoVector
-            }
-        }
+        // Below the Kalman filter's span the inertial method's σ cannot be checked against the
+        // span itself (its sub-spans would be shorter than it accepts) and assumes a still
+        // base; the two-vector method's can (below).
+        MethodArg::Auto if span_len >= cfg.min_span_s(AlignMethod::Kalman) => AlignMethod::Kalman,
+        MethodArg::Auto => AlignMethod::TwoVector,
     };
     let a = aligner.finish_with(method)?;
     let e = a.euler;
-    let s = a.std_dev;
+    let mut s = [
+        a.std_dev.heading_rad,
+        a.std_dev.pitch_rad,
+        a.std_dev.roll_rad,
+    ];
+    let mut std_dev_source = "model";
+    if method == AlignMethod::TwoVector {
+        let flu: Vec<_> = samples[fed.first_sample..fed.first_sample + fed.samples]
+            .iter()
+            .map(|x| axes.sample_to_flu(x))
+            .collect();
+        if let Some(b) = two_vector_batch_std(&flu, cfg.frame, &cfg.two_vector, &e) {
+            if b.iter().zip(&s).any(|(b, m)| *b > WIDEN_RATIO * m) {
+                std_dev_source = "batch-means";
+                for i in 0..3 {
+                    s[i] = s[i].max(b[i]);
+                }
+            }
+        }
+    }
     Ok(AlignReport {
         schema: "sins.alignment/1",
         file: args.file.display().to_string(),
@@ -133,11 +207,12 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
             e.pitch_rad.to_degrees(),
             e.roll_rad.to_degrees(),
         ],
-        std_dev_deg: [s.heading_rad / DEG, s.pitch_rad / DEG, s.roll_rad / DEG],
+        std_dev_deg: s.map(|x| x / DEG),
         span_s: span,
         samples: a.samples,
         latitude_deg: lat / DEG,
         sensor_axes: axes.to_string(),
+        std_dev_source,
     })
 }
 
@@ -165,6 +240,14 @@ pub fn run(args: &AlignArgs) -> Result<(), Box<dyn Error>> {
             sp * DEG / ARCMIN,
             sr * DEG / ARCMIN
         );
+        if r.std_dev_source == "batch-means" {
+            outln!(
+                "σ from the span's own scatter (the two-vector method over {BATCHES} sub-spans): \
+                 the model's σ assumes a still base and would claim more; a span of at least \
+                 {:.0} s gives the Kalman method, which models the base's motion",
+                AlignConfig::default().min_span_s(AlignMethod::Kalman)
+            );
+        }
     }
     Ok(())
 }

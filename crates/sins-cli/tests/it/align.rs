@@ -117,3 +117,71 @@ fn calibrate_on_a_standing_base_points_to_align() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--method auto` on spans too short for the Kalman filter: the two-vector method with a σ
+/// the span's own scatter supports. On the real record (a vehicle standing with its engine
+/// idling) the model's σ claimed 33′ at 1 s and 11′ at 10 s for errors of 90° and 30°, and the
+/// inertial method 7.6′ at 30 s for a 2.1° error (16.6σ); every short span must now hold its
+/// error against the whole record's Kalman heading within 3σ.
+#[test]
+fn auto_on_short_spans_of_a_moving_base_has_honest_sigma() {
+    let Some(p) = sins_testkit::data::lasergyro_file() else {
+        return;
+    };
+    let reference = align(&args(p.clone(), None)).unwrap();
+    assert_eq!(reference.method, "kalman");
+    let h0 = reference.heading_pitch_roll_deg[0];
+    for (start, end) in [
+        (0.0, 1.0),
+        (0.0, 10.0),
+        (0.0, 30.0),
+        (0.0, 60.0),
+        (600.0, 610.0),
+    ] {
+        let mut a = args(p.clone(), Some(end));
+        a.start = start;
+        let r = align(&a).unwrap();
+        assert_eq!(r.method, "two-vector", "{start}–{end} s");
+        assert_eq!(r.std_dev_source, "batch-means", "{start}–{end} s: {r:?}");
+        let err = (r.heading_pitch_roll_deg[0] - h0 + 180.0).rem_euclid(360.0) - 180.0;
+        assert!(
+            err.abs() <= 3.0 * r.std_dev_deg[0],
+            "{start}–{end} s: heading {} ± {}° against {h0}: {:.1}σ",
+            r.heading_pitch_roll_deg[0],
+            r.std_dev_deg[0],
+            err / r.std_dev_deg[0]
+        );
+    }
+}
+
+/// On a still base of a quiet IMU the batch means do not widen a σ that holds: the model's σ
+/// stays, and the error is within it.
+#[test]
+fn auto_on_a_still_base_keeps_the_model_sigma() {
+    use sins_rig::prelude::*;
+    let dir = std::env::temp_dir().join(format!("sins-align-still-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("still.mcap");
+    // A white-noise IMU (no quantization) standing still: the model's assumptions hold.
+    let imu = ImuErrors::none()
+        .gyro_arw_deg_sqrt_h(0.002)
+        .accel_vrw_ug_sqrt_hz(5.0);
+    let sc = Scenario::paper(
+        imu,
+        PaperSchedule {
+            dwell_s: 40.0,
+            ..Default::default()
+        },
+    );
+    let mut w = sins_log::SessionWriter::create(&path).unwrap();
+    for (s, _) in Simulator::new(&sc).unwrap().take(2000) {
+        w.write_sample(&s).unwrap();
+    }
+    w.set_scenario(&sins_lab::records::scenario_record(&sc, None).unwrap())
+        .unwrap();
+    w.finish().unwrap();
+    let r = align(&args(path.clone(), Some(10.0))).unwrap();
+    assert_eq!(r.method, "two-vector");
+    assert_eq!(r.std_dev_source, "model", "{r:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
