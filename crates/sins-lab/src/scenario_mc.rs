@@ -42,9 +42,10 @@ use rayon::prelude::*;
 use serde::Serialize;
 use sins_core::attitude::{wrap_pi, Attitude, Euler};
 use sins_core::frame::LocalFrame;
+use sins_core::params::{Param, ATTITUDE, SENSOR_PARAMS};
 use sins_core::pipeline::{calibrate_with_table, PipelineConfig, PipelineError, TableState};
 use sins_core::procedure::{Calibration, Estimate, Procedure, ProcedureConfig, ProcedureError};
-use sins_core::units::{ARCMIN, DEG_PER_HOUR, G0, MICRO_G};
+use sins_core::units::ARCMIN;
 use sins_rig::imu::ImuErrors;
 use sins_rig::sim::level::LevelError;
 use sins_rig::sim::level_noise::for_each_noisy_reading;
@@ -201,104 +202,18 @@ impl Acc {
     }
 }
 
-/// The parameters of the report: name, unit, SI per unit.
-const PARAMS: usize = 33;
+/// The sensor parameters of the report: those of the catalogue.
+const PARAMS: usize = SENSOR_PARAMS.len();
 
-fn param_meta() -> [(String, &'static str, f64); PARAMS] {
-    let ax = ["x", "y", "z"];
-    let off = ["xy", "xz", "yx", "yz", "zx", "zy"];
-    let mut v: Vec<(String, &'static str, f64)> = Vec::with_capacity(PARAMS);
-    for a in ax {
-        v.push((format!("gyro_bias_{a}"), "deg/h", DEG_PER_HOUR));
-    }
-    for a in ax {
-        v.push((format!("accel_bias_{a}"), "ug", MICRO_G));
-    }
-    for a in ax {
-        v.push((format!("accel_scale_{a}"), "ppm", 1e-6));
-    }
-    for a in ax {
-        v.push((format!("gyro_scale_{a}"), "ppm", 1e-6));
-    }
-    for o in off {
-        v.push((format!("gyro_misalignment_{o}"), "urad", 1e-6));
-    }
-    for o in off {
-        v.push((format!("accel_misalignment_{o}"), "urad", 1e-6));
-    }
-    for a in ax {
-        for b in ax {
-            v.push((
-                format!("gyro_g_sensitivity_{a}{b}"),
-                "deg/h/g",
-                DEG_PER_HOUR / G0,
-            ));
-        }
-    }
-    let mut it = v.into_iter();
-    std::array::from_fn(|_| it.next().unwrap_or_default())
-}
-
-const OFF: [(usize, usize); 6] = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)];
-
-/// (estimate, truth, bound) of every parameter, in [`param_meta`] order.
+/// (estimate, truth, bound) of every sensor parameter, in [`SENSOR_PARAMS`] order.
 fn param_values(cal: &Calibration, imu: &ImuErrors) -> [(Estimate, f64, f64); PARAMS] {
-    let b = cal.crlb;
-    let bound = |f: &dyn Fn(&sins_core::procedure::Bound) -> f64| b.as_ref().map_or(f64::NAN, f);
-    let mut v = Vec::with_capacity(PARAMS);
-    for j in 0..3 {
-        v.push((
-            cal.gyro_bias_rad_s[j],
-            imu.gyro.bias[j],
-            bound(&|b| b.gyro_bias_rad_s[j]),
-        ));
-    }
-    for j in 0..3 {
-        v.push((
-            cal.accel_bias_m_s2[j],
-            imu.accel.bias[j],
-            bound(&|b| b.accel_bias_m_s2[j]),
-        ));
-    }
-    for j in 0..3 {
-        v.push((
-            cal.accel_scale[j],
-            imu.accel.scale_factor[j],
-            bound(&|b| b.accel_scale[j]),
-        ));
-    }
-    for j in 0..3 {
-        v.push((
-            cal.gyro_scale[j],
-            imu.gyro.scale_factor[j],
-            bound(&|b| b.gyro_scale[j]),
-        ));
-    }
-    for (k, (i, j)) in OFF.iter().enumerate() {
-        v.push((
-            cal.gyro_misalignment_rad[k],
-            imu.gyro.misalignment_rad[(*i, *j)],
-            bound(&|b| b.gyro_misalignment_rad[k]),
-        ));
-    }
-    for (k, (i, j)) in OFF.iter().enumerate() {
-        v.push((
-            cal.accel_misalignment_rad[k],
-            imu.accel.misalignment_rad[(*i, *j)],
-            bound(&|b| b.accel_misalignment_rad[k]),
-        ));
-    }
-    for k in 0..9 {
-        v.push((
-            cal.gyro_g_sensitivity[k],
-            imu.gyro_g_sensitivity_rad_s_per_m_s2[(k / 3, k % 3)],
-            bound(&|b| b.gyro_g_sensitivity[k]),
-        ));
-    }
-    let mut it = v.into_iter();
-    std::array::from_fn(|_| {
-        it.next()
-            .unwrap_or((Estimate::NOT_ESTIMATED, 0.0, f64::NAN))
+    std::array::from_fn(|i| {
+        let p = &SENSOR_PARAMS[i];
+        (
+            p.estimate(cal),
+            imu.truth(p).unwrap_or(0.0),
+            cal.crlb.as_ref().map_or(f64::NAN, |b| p.bound(b)),
+        )
     })
 }
 
@@ -340,22 +255,15 @@ impl Sums {
 
     fn add(&mut self, cal: &Calibration, imu: &ImuErrors, truth: &Euler) {
         self.n += 1;
-        let est = [
-            cal.euler.heading_rad,
-            cal.euler.pitch_rad,
-            cal.euler.roll_rad,
-        ];
-        let tru = [truth.heading_rad, truth.pitch_rad, truth.roll_rad];
-        let sig = cal.predicted_error_std.to_vector();
-        let crlb = cal
-            .crlb
-            .map_or(Euler::new(f64::NAN, f64::NAN, f64::NAN), |b| b.euler_std)
-            .to_vector();
-        let tv = cal.two_vector_attitude.euler().to_vector();
-        for i in 0..3 {
-            self.att[i].add(wrap_pi(est[i] - tru[i]), sig[i], crlb[i], true);
-            let e = wrap_pi(tv[i] - tru[i]);
-            self.tv[i] += e * e;
+        let two_vector = cal.two_vector_attitude.euler();
+        for (i, p) in ATTITUDE.iter().enumerate() {
+            let e = p.estimate(cal);
+            let t = p.of_euler(truth).unwrap_or(f64::NAN);
+            let crlb = cal.crlb.as_ref().map_or(f64::NAN, |b| p.bound(b));
+            let err = wrap_pi(e.value.unwrap_or(f64::NAN) - t);
+            self.att[i].add(err, e.std_dev, crlb, true);
+            let err = wrap_pi(p.of_euler(&two_vector).unwrap_or(f64::NAN) - t);
+            self.tv[i] += err * err;
         }
         for (i, (e, t, b)) in param_values(cal, imu).into_iter().enumerate() {
             let estimated = e.observable || e.std_dev > 0.0;
@@ -452,24 +360,24 @@ pub fn scenario_monte_carlo(
         .collect::<Result<Vec<Sums>, McError>>()?;
     let sums = partial.into_iter().fold(Sums::default(), |a, b| a.merge(b));
     let n = sums.n.max(1) as f64;
-    let stats = |name: String, unit: &'static str, per: f64, a: &Acc| QuantityStats {
-        name,
-        unit,
-        rms: (a.e2 / n).sqrt() / per,
-        mean_sigma: a.sigma / n / per,
-        mean_crlb: a.crlb / n / per,
+    let stats = |p: &Param, a: &Acc| QuantityStats {
+        name: p.name.into(),
+        unit: p.datasheet_unit,
+        rms: (a.e2 / n).sqrt() / p.per_datasheet_unit,
+        mean_sigma: a.sigma / n / p.per_datasheet_unit,
+        mean_crlb: a.crlb / n / p.per_datasheet_unit,
         observable_share: a.observable / n,
     };
-    let attitude = ["heading", "pitch", "roll"]
+    let attitude = ATTITUDE
         .iter()
         .zip(&sums.att)
-        .map(|(nm, a)| stats((*nm).into(), "arcmin", ARCMIN, a))
+        .map(|(p, a)| stats(p, a))
         .collect();
-    let parameters = param_meta()
-        .into_iter()
+    let parameters = SENSOR_PARAMS
+        .iter()
         .zip(sums.params.iter().zip(sums.estimated))
         .filter(|(_, (_, est))| *est)
-        .map(|((name, unit, per), (a, _))| stats(name, unit, per, a))
+        .map(|(p, (a, _))| stats(p, a))
         .collect();
     Ok(McReport {
         schema: "sins.mc/1",
@@ -483,4 +391,53 @@ pub fn scenario_monte_carlo(
         two_vector_rms_arcmin: sums.tv.map(|e| (e / n).sqrt() / ARCMIN),
         parameters,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sins_core::units::{DEG_PER_HOUR, G0, MICRO_G};
+
+    /// The parameters' names, units and scales as the report listed them before the catalogue
+    /// (`sins.mc/1`), built from the name parts.
+    #[test]
+    fn parameters_are_named_and_scaled_as_the_schema_says() {
+        let ax = ["x", "y", "z"];
+        let off = ["xy", "xz", "yx", "yz", "zx", "zy"];
+        let mut want: Vec<(String, &str, f64)> = Vec::new();
+        for (prefix, unit, per) in [
+            ("gyro_bias", "deg/h", DEG_PER_HOUR),
+            ("accel_bias", "ug", MICRO_G),
+            ("accel_scale", "ppm", 1e-6),
+            ("gyro_scale", "ppm", 1e-6),
+        ] {
+            want.extend(ax.map(|a| (format!("{prefix}_{a}"), unit, per)));
+        }
+        for prefix in ["gyro_misalignment", "accel_misalignment"] {
+            want.extend(off.map(|o| (format!("{prefix}_{o}"), "urad", 1e-6)));
+        }
+        for a in ax {
+            for b in ax {
+                let name = format!("gyro_g_sensitivity_{a}{b}");
+                want.push((name, "deg/h/g", DEG_PER_HOUR / G0));
+            }
+        }
+        let got: Vec<(String, &str, f64)> = SENSOR_PARAMS
+            .iter()
+            .map(|p| (p.name.to_string(), p.datasheet_unit, p.per_datasheet_unit))
+            .collect();
+        assert_eq!(got, want);
+        let att: Vec<(&str, &str, f64)> = ATTITUDE
+            .iter()
+            .map(|p| (p.name, p.datasheet_unit, p.per_datasheet_unit))
+            .collect();
+        assert_eq!(
+            att,
+            [
+                ("heading", "arcmin", ARCMIN),
+                ("pitch", "arcmin", ARCMIN),
+                ("roll", "arcmin", ARCMIN)
+            ]
+        );
+    }
 }
