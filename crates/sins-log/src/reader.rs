@@ -918,13 +918,28 @@ impl<R: Read> Iterator for ImuReader<R> {
 /// a longer one is a [`LogError::TimeGap`], a shorter one a [`LogError::RateChange`] —
 /// never one long increment. The whole file is checked (truncation, lengths, CRCs of chunks)
 /// as it is read.
+///
+/// The samples are kept in a vector grown fallibly: more than the memory holds is
+/// [`LogError::OutOfMemory`], not an abort.
 pub fn read_imu(path: impl AsRef<Path>, topic: Option<&str>) -> Result<Vec<ImuSample>, LogError> {
-    ImuReader::open(path, topic)?.collect()
+    collect_samples(ImuReader::open(path, topic)?)
 }
 
 /// [`read_imu`] on a file held in memory.
 pub fn read_imu_bytes(bytes: &[u8], topic: Option<&str>) -> Result<Vec<ImuSample>, LogError> {
-    ImuReader::from_reader(std::io::Cursor::new(bytes), bytes.len() as u64, topic)?.collect()
+    collect_samples(ImuReader::from_reader(
+        std::io::Cursor::new(bytes),
+        bytes.len() as u64,
+        topic,
+    )?)
+}
+
+fn collect_samples<R: Read>(r: ImuReader<R>) -> Result<Vec<ImuSample>, LogError> {
+    let mut out = Vec::new();
+    for s in r {
+        crate::error::try_push(&mut out, s?, "the samples of an MCAP record")?;
+    }
+    Ok(out)
 }
 
 /// Per-channel statistics of a file.

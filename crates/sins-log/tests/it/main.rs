@@ -7,6 +7,7 @@ mod issue15;
 mod log_bad_files;
 mod log_order;
 mod log_psins;
+mod memory;
 mod psins_rows;
 mod real_data;
 mod recording;
