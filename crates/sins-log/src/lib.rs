@@ -23,17 +23,25 @@
 //! increments channel is what makes the round trip bit for bit.
 //!
 //! # Reading
+//! [`read_record`] is the front door: it detects the format from the content — an MCAP file,
+//! a rosbag2 folder, PSINS text, CSV ([`recording`]) — and returns the samples with what the
+//! file states (site, sensor axes, scenario, irregular timing).
 //! [`read_imu`] / [`ImuReader`] read any MCAP with `sensor_msgs/msg/Imu` (see [`read_imu`] for
-//! how the topic is chosen and how rates become increments); [`info`] summarises a file;
-//! [`psins::read_psins`] reads the PSINS text format ([`psins::PsinsReader`] streams it).
+//! how the topic is chosen and how rates become increments), in log-time order whatever the
+//! file's order, checking every CRC the format has; [`info`] summarises a file;
+//! [`psins::read_psins`] reads the PSINS text format ([`psins::PsinsReader`] streams it),
+//! [`csv::read_csv`] CSV ([`csv::CsvReader`] streams it).
 //! Sample times must be strictly increasing and evenly spaced: a time gap or a change of rate
 //! is a [`LogError::TimeGap`] / [`LogError::RateChange`] (tolerance [`INTERVAL_TOLERANCE`]
-//! about the median period), never folded into one increment; times a log cannot hold are
-//! [`LogError::OutOfRange`]. The table state, the truth and the
+//! about the median period), never folded into one increment — or, in report mode
+//! ([`ImuReader::report_irregularities`], the default of [`read_record`]), a
+//! [`TimeIrregularity`] in a list, the gap left as a hole between samples; times a log cannot
+//! hold are [`LogError::OutOfRange`]. The table state, the truth and the
 //! scenario are written from the plain records of [`session`]; this crate depends on
 //! `sins-core` alone. Bad files give a [`LogError`] that says
 //! what is wrong and where; memory is bounded (see [`records`]'s limits
-//! [`MAX_RECORD_BYTES`], [`MAX_CHUNK_BYTES`]).
+//! [`MAX_RECORD_BYTES`], [`MAX_CHUNK_BYTES`], and [`MAX_REORDER_BYTES`]), and a size the
+//! machine cannot give is [`LogError::OutOfMemory`], not an abort.
 //!
 //! # Example
 //! ```
