@@ -4,6 +4,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
+use sins_core::params::Group;
 use sins_core::procedure::{
     cramer_rao_bound as core_crlb, Bound as CrlbBound, Calibration, Design, Estimate,
     ObservationModel, SeriesDiagnostics,
@@ -134,16 +135,6 @@ impl PySeriesDiagnostics {
     }
 }
 
-const PARAMS: [&str; 7] = [
-    "gyro_bias_rad_s",
-    "accel_bias_m_s2",
-    "accel_scale",
-    "gyro_scale",
-    "gyro_misalignment_rad",
-    "accel_misalignment_rad",
-    "gyro_g_sensitivity",
-];
-
 /// The result of the procedure: the calibration (per-parameter estimates with their
 /// observability and standard deviation) and the final alignment.
 ///
@@ -160,17 +151,12 @@ const PARAMS: [&str; 7] = [
 pub struct PyCalibration(pub Calibration);
 
 impl PyCalibration {
-    fn triads(&self) -> [&[Estimate]; 7] {
-        let c = &self.0;
-        [
-            &c.gyro_bias_rad_s,
-            &c.accel_bias_m_s2,
-            &c.accel_scale,
-            &c.gyro_scale,
-            &c.gyro_misalignment_rad,
-            &c.accel_misalignment_rad,
-            &c.gyro_g_sensitivity,
-        ]
+    /// The sensor parameters group by group (the catalogue's, `sins_core::params`): the
+    /// field's name and its estimates.
+    fn groups(&self) -> impl Iterator<Item = (&'static str, &[Estimate])> {
+        Group::SENSOR
+            .into_iter()
+            .filter_map(|g| Some((g.field(), g.estimates(&self.0)?)))
     }
 
     fn per_param<'py, F>(&self, py: Python<'py>, f: F) -> Result<Bound<'py, PyDict>>
@@ -178,7 +164,7 @@ impl PyCalibration {
         F: Fn(&[Estimate]) -> Bound<'py, PyAny>,
     {
         let d = PyDict::new(py);
-        for (name, t) in PARAMS.iter().zip(self.triads()) {
+        for (name, t) in self.groups() {
             d.set_item(name, f(t))?;
         }
         Ok(d)
@@ -301,7 +287,7 @@ impl PyCalibration {
         let c = &self.0;
         let d = PyDict::new(py);
         d.set_item("model", model_name(c.model))?;
-        for (name, t) in PARAMS.iter().zip(self.triads()) {
+        for (name, t) in self.groups() {
             let l = PyList::empty(py);
             for e in t {
                 let x = PyDict::new(py);
@@ -356,13 +342,11 @@ impl PyCalibration {
 /// inf kept: JSON would turn it into None).
 fn bound_dict<'py>(py: Python<'py>, b: &CrlbBound) -> Result<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("gyro_bias_rad_s", b.gyro_bias_rad_s.to_vec())?;
-    d.set_item("accel_bias_m_s2", b.accel_bias_m_s2.to_vec())?;
-    d.set_item("accel_scale", b.accel_scale.to_vec())?;
-    d.set_item("gyro_scale", b.gyro_scale.to_vec())?;
-    d.set_item("gyro_misalignment_rad", b.gyro_misalignment_rad.to_vec())?;
-    d.set_item("accel_misalignment_rad", b.accel_misalignment_rad.to_vec())?;
-    d.set_item("gyro_g_sensitivity", b.gyro_g_sensitivity.to_vec())?;
+    for g in Group::SENSOR {
+        if let Some(sigmas) = g.bounds(b) {
+            d.set_item(g.field(), sigmas.to_vec())?;
+        }
+    }
     d.set_item(
         "attitude_error_std_rad",
         b.attitude_error_std_rad.iter().copied().collect::<Vec<_>>(),
