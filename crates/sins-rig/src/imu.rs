@@ -280,6 +280,12 @@ impl ImuErrors {
         Self::default()
     }
 
+    /// Reads an IMU error model (SI fields, the `imu` table of a scenario) from a `.toml` or
+    /// `.json` file, validated ([`ImuErrors::validate`]).
+    pub fn from_path(path: impl AsRef<std::path::Path>) -> Result<Self, RigError> {
+        crate::files::from_path(path.as_ref())
+    }
+
     /// Checks both triads and the g-sensitivity: finite, and within the physical ranges
     /// ([`MAX_GYRO_ERROR`], [`MAX_ACCEL_ERROR`], [`MAX_MATRIX_ERROR`], [`MAX_TAU_S`],
     /// [`MAX_G_SENSITIVITY`]) beyond which the simulated samples would overflow.
@@ -957,5 +963,11 @@ mod tests {
         assert!((gm.allan_deviation(t) / (2.0 * t / 30.0f64).sqrt() - 1.0).abs() < 1e-2);
         let t = 1e5;
         assert!((gm.allan_deviation(t) / (20.0 / t).sqrt() - 1.0).abs() < 1e-3);
+    }
+}
+
+impl crate::files::ConfigFile for ImuErrors {
+    fn check(&self) -> Result<(), RigError> {
+        self.validate()
     }
 }

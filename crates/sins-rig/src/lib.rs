@@ -52,6 +52,7 @@
 
 pub mod allan;
 pub mod error;
+mod files;
 pub mod imu;
 pub mod noise;
 pub mod plan;
@@ -75,30 +76,4 @@ pub mod prelude {
     pub use sins_core::sample::ImuSample;
 }
 
-/// The largest scenario or schedule file read \[bytes\] (16 MiB; a paper schedule is a few kB).
-pub const MAX_CONFIG_FILE_BYTES: u64 = 16 << 20;
-
-/// Read a text file (at most [`MAX_CONFIG_FILE_BYTES`]); also says whether its extension is
-/// `.json`.
-pub(crate) fn read_text(path: &std::path::Path) -> Result<(String, bool), RigError> {
-    use std::io::Read;
-    let io = |message: String| RigError::Io {
-        path: path.display().to_string(),
-        message,
-    };
-    // Bounded: a device such as /dev/zero (or a log given by mistake) would otherwise be read
-    // until the memory runs out.
-    let mut text = String::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_CONFIG_FILE_BYTES + 1).read_to_string(&mut text))
-        .map_err(|e| io(e.to_string()))?;
-    if text.len() as u64 > MAX_CONFIG_FILE_BYTES {
-        return Err(io(format!(
-            "larger than {MAX_CONFIG_FILE_BYTES} bytes: not a scenario or schedule file"
-        )));
-    }
-    let is_json = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    Ok((text, is_json))
-}
+pub use files::MAX_CONFIG_FILE_BYTES;

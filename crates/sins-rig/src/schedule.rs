@@ -482,32 +482,17 @@ impl Schedule {
 
     /// Parse and validate TOML (`[[steps]]` tables, see the module docs).
     pub fn from_toml_str(s: &str) -> Result<Self, RigError> {
-        let sch: Schedule = toml::from_str(s).map_err(|e| RigError::Parse {
-            format: "toml",
-            message: e.to_string(),
-        })?;
-        sch.validate()?;
-        Ok(sch)
+        crate::files::from_toml_str(s)
     }
 
     /// Parse and validate JSON (`{"steps": [{"kind": "dwell", "duration_s": 60}, …]}`).
     pub fn from_json_str(s: &str) -> Result<Self, RigError> {
-        let sch: Schedule = serde_json::from_str(s).map_err(|e| RigError::Parse {
-            format: "json",
-            message: e.to_string(),
-        })?;
-        sch.validate()?;
-        Ok(sch)
+        crate::files::from_json_str(s)
     }
 
     /// Read a `.toml` or `.json` file (by extension; anything else is tried as TOML).
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, RigError> {
-        let (text, is_json) = crate::read_text(path.as_ref())?;
-        if is_json {
-            Self::from_json_str(&text)
-        } else {
-            Self::from_toml_str(&text)
-        }
+        crate::files::from_path(path.as_ref())
     }
 
     /// As TOML.
@@ -628,5 +613,11 @@ mod tests {
         let tags = s.position_tags();
         assert_eq!(tags.iter().flatten().count(), 15);
         assert_eq!(tags[0], Some(PositionTag::new(Series::One, 0)));
+    }
+}
+
+impl crate::files::ConfigFile for Schedule {
+    fn check(&self) -> Result<(), RigError> {
+        self.validate()
     }
 }

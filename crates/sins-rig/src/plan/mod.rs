@@ -95,21 +95,8 @@ use crate::error::RigError;
 /// The shortest dwell at a position the planner considers \[s\].
 pub const MIN_DWELL_S: f64 = 1.0;
 
-/// Reads an IMU error model ([`crate::imu::ImuErrors`], SI fields) from a `.toml` or `.json`
-/// file.
+/// Reads an IMU error model from a `.toml` or `.json` file: [`crate::imu::ImuErrors::from_path`]
+/// (kept here for the planner's callers).
 pub fn imu_from_path(path: impl AsRef<std::path::Path>) -> Result<crate::imu::ImuErrors, RigError> {
-    let (text, is_json) = crate::read_text(path.as_ref())?;
-    let imu: crate::imu::ImuErrors = if is_json {
-        serde_json::from_str(&text).map_err(|e| RigError::Parse {
-            format: "json",
-            message: e.to_string(),
-        })?
-    } else {
-        toml::from_str(&text).map_err(|e| RigError::Parse {
-            format: "toml",
-            message: e.to_string(),
-        })?
-    };
-    imu.validate()?;
-    Ok(imu)
+    crate::imu::ImuErrors::from_path(path)
 }

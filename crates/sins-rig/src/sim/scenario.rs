@@ -231,32 +231,17 @@ impl Scenario {
 
     /// Parse and validate TOML.
     pub fn from_toml_str(s: &str) -> Result<Self, RigError> {
-        let sc: Scenario = toml::from_str(s).map_err(|e| RigError::Parse {
-            format: "toml",
-            message: e.to_string(),
-        })?;
-        sc.validate()?;
-        Ok(sc)
+        crate::files::from_toml_str(s)
     }
 
     /// Parse and validate JSON.
     pub fn from_json_str(s: &str) -> Result<Self, RigError> {
-        let sc: Scenario = serde_json::from_str(s).map_err(|e| RigError::Parse {
-            format: "json",
-            message: e.to_string(),
-        })?;
-        sc.validate()?;
-        Ok(sc)
+        crate::files::from_json_str(s)
     }
 
     /// Read a `.toml` or `.json` file (by extension; anything else is tried as TOML).
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, RigError> {
-        let (text, is_json) = crate::read_text(path.as_ref())?;
-        if is_json {
-            Self::from_json_str(&text)
-        } else {
-            Self::from_toml_str(&text)
-        }
+        crate::files::from_path(path.as_ref())
     }
 
     /// As TOML.
@@ -346,5 +331,11 @@ impl Scenario {
             }),
             _ => None,
         }
+    }
+}
+
+impl crate::files::ConfigFile for Scenario {
+    fn check(&self) -> Result<(), RigError> {
+        self.validate()
     }
 }
