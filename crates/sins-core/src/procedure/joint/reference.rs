@@ -159,12 +159,16 @@ impl Problem<'_, '_> {
     }
 
     /// The pseudo-observations that tie a gyro-measured turn to the commanded one under the
-    /// table's accuracy: the rotation ρ from the commanded to the measured prediction of the
-    /// attitude (ONHE components) is, in truth, the table's angle error about the turn axis
-    /// (σ of the angle) and zero across it (σ of the axis), each floored at 10⁻⁸ rad. Its
-    /// Jacobian is `Eᵀ Ĉ_{p−1}ᵀ D − [ω_n T×] A_{p−1}`: the measured turn's error
-    /// sensitivities D, and the attitude error, through the Earth's rotation over the turn that
-    /// the gyros see and the table does not make.
+    /// table's accuracy, written independently of `Problem::fuse` (which it checks): there the
+    /// rotation ρ is projected on a basis (u, v₁, v₂) built from a helper vector, one scalar row
+    /// per direction; here it is the 3-vector observation `ρ ~ N(0, Σ)` with the covariance
+    /// `Σ = σ_angle² u uᵀ + σ_axis² (I − u uᵀ)` (u the turn axis in the attitude's components),
+    /// whitened as a whole and added as `Jᵀ Σ⁻¹ J` and `−Jᵀ Σ⁻¹ ρ` with nalgebra's dense
+    /// matrices, the commanded step as
+    /// `exp(−θ [a×])` of the sensor-axes turn axis a (not the platform turn matrix) and ρ from
+    /// the quaternion of the residual rotation (not `log_so3`). The Jacobian of ρ is
+    /// `J = Eᵀ Ĉ_{p−1}ᵀ D − [ω_n T×] A_{p−1}` (D: the measured turn's error sensitivities, A:
+    /// the attitude error's), with `e_t` = Eᵀ and `w_t` = −[ω_n T×] as the walk passes them.
     #[allow(clippy::too_many_arguments)]
     fn fuse_dense(
         &self,
@@ -178,52 +182,48 @@ impl Problem<'_, '_> {
         axis: PlatformAxis,
         angle_rad: f64,
     ) {
+        use nalgebra::{DMatrix, DVector, Rotation3, UnitQuaternion};
         let Some(tp) = self.cfg.priors.table else {
             return;
         };
         let k = self.layout.k;
         let q = self.cfg.q_sensor_from_platform;
-        let step = q * axis.turn_matrix(angle_rad) * q.transpose();
-        let rho = log_so3(&((step * c_prev).transpose() * c_meas));
-        let a_s = q.column(axis.index()).into_owned();
-        let u = c_prev.transpose() * a_s;
-        // Two unit vectors across the axis.
-        let helper = if u.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let v1 = u.cross(&helper).normalize();
-        let v2 = u.cross(&v1);
-        let m = e_t * c_prev.transpose();
+        let mut e_axis = Vector3::zeros();
+        e_axis[axis.index()] = 1.0;
+        let a_s = q * e_axis;
+        // The passive matrix of a right-handed turn by θ about a: exp(−θ [a×]).
+        let step = exp_so3(&(-angle_rad * a_s));
+        let resid = (step * c_prev).transpose() * c_meas;
+        let rho = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(resid))
+            .scaled_axis();
+        let u = (c_prev.transpose() * a_s).normalize();
         let floor = 1e-8;
-        for (b, sigma) in [
-            (u, tp.angle_sigma(angle_rad).max(floor)),
-            (v1, tp.axis_rad.max(floor)),
-            (v2, tp.axis_rad.max(floor)),
-        ] {
-            let bm = m.transpose() * b; // bᵀ Eᵀ Ĉᵀ, as a column
-            let bw = w_t.transpose() * b; // bᵀ [ω_n T×]
-            let mut h = [0.0f64; MAX_UNKNOWNS];
-            for (cc, hc) in h.iter_mut().enumerate().take(k) {
-                *hc = (bm[0] * d[0][cc]
-                    + bm[1] * d[1][cc]
-                    + bm[2] * d[2][cc]
-                    + bw[0] * a_prev[0][cc]
-                    + bw[1] * a_prev[1][cc]
-                    + bw[2] * a_prev[2][cc])
-                    / sigma;
-            }
-            let y = -b.dot(&rho) / sigma;
+        let (s_angle, s_axis) = (tp.angle_sigma(angle_rad).max(floor), tp.axis_rad.max(floor));
+        // Σ⁻¹ = R diag(σ_angle⁻², σ_axis⁻², σ_axis⁻²) Rᵀ for any rotation R taking x to u (the
+        // directions across u are alike): R from nalgebra's shortest-arc rotation. Whitening in
+        // that frame, rather than forming Σ⁻¹ = u uᵀ/σ_angle² + (I − u uᵀ)/σ_axis², keeps the
+        // cancellation in I − u uᵀ (ε/σ_axis², against 1/σ_angle² along u) out of N.
+        let r = Rotation3::rotation_between(&Vector3::x(), &u).unwrap_or_else(|| {
+            Rotation3::from_axis_angle(&Vector3::z_axis(), core::f64::consts::PI)
+        });
+        let whiten =
+            Matrix3::from_diagonal(&Vector3::new(1.0 / s_angle, 1.0 / s_axis, 1.0 / s_axis))
+                * r.matrix().transpose();
+        let dm = DMatrix::from_fn(3, k, |i, c| d[i][c]);
+        let am = DMatrix::from_fn(3, k, |i, c| a_prev[i][c]);
+        let to_d = |m: Matrix3<f64>| DMatrix::from_fn(3, 3, |i, j| m[(i, j)]);
+        let j = to_d(e_t * c_prev.transpose()) * dm + to_d(*w_t) * am;
+        let wj = to_d(whiten) * j;
+        let wrho = whiten * rho;
+        let g = wj.transpose() * DVector::from_column_slice(wrho.as_slice());
+        for a in 0..k {
+            fu.rhs[a] -= g[a];
+        }
+        if fu.assemble {
+            let n = wj.transpose() * &wj;
             for a in 0..k {
-                if h[a] == 0.0 {
-                    continue;
-                }
-                fu.rhs[a] += h[a] * y;
-                if fu.assemble {
-                    for bb in 0..=a {
-                        fu.n[a * k + bb] += h[a] * h[bb];
-                    }
+                for b in 0..=a {
+                    fu.n[a * k + b] += n[(a, b)];
                 }
             }
         }
