@@ -39,6 +39,7 @@ from ._sins_py import (
     ProcedureError,
     AlignError,
     MovingBaseError,
+    AllanError,
     # units
     DEG,
     ARCMIN,
@@ -123,6 +124,8 @@ from ._sins_py import (
     AlignConfig,
     Alignment,
     align,
+    # the noise of a standing IMU
+    allan,
 )
 
 __all__ = [
@@ -141,6 +144,7 @@ __all__ = [
     "ProcedureError",
     "AlignError",
     "MovingBaseError",
+    "AllanError",
     "DEG",
     "ARCMIN",
     "ARCSEC",
@@ -212,6 +216,7 @@ __all__ = [
     "AlignConfig",
     "Alignment",
     "align",
+    "allan",
     "plan",
     "plots",
 ]

@@ -1,4 +1,4 @@
-"""Plotting helpers for the paper's experiment, calibration results and alignments.
+"""Plotting helpers for the paper's experiment, calibration results, alignments and Allan deviations.
 
 matplotlib (the ``plots`` extra) is imported inside each function, so ``import sins_py.plots``
 works without it (a function called without it raises ``ImportError`` with the command that
@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals", "alignment", "accuracy_vs_time"]
+__all__ = ["error_histograms", "error_vs_latitude", "calibration_residuals", "alignment", "accuracy_vs_time",
+           "allan"]
 
 #: The proposed method's variants as ``monte_carlo`` names them, with their labels.
 PROPOSED = {
@@ -258,3 +259,137 @@ def accuracy_vs_time(budgets_s=None, grades=("navigation", "tactical", "industri
     fig.suptitle(f"Cramér–Rao bound vs time budget ({latitude_deg:g}° N, table {table_accuracy_mrad:g} mrad)")
     fig.tight_layout()
     return fig, data
+
+
+def _allan_units(triad: str, datasheet: bool):
+    """(scale of the deviation, its unit, and per term key: (scale, unit)) of one triad."""
+    from . import (
+        DEG_PER_HOUR,
+        DEG_PER_HOUR_PER_SQRT_HOUR,
+        DEG_PER_SQRT_HOUR,
+        MICRO_G,
+        MICRO_G_PER_SQRT_HZ,
+        URAD,
+    )
+
+    if not datasheet:
+        if triad == "gyro":
+            return 1.0, "rad/s", {"q": (1.0, "rad"), "n": (1.0, "rad/√s"), "b": (1.0, "rad/s"),
+                                  "k": (1.0, "rad/s/√s")}
+        return 1.0, "m/s²", {"q": (1.0, "m/s"), "n": (1.0, "m/s/√s"), "b": (1.0, "m/s²"), "k": (1.0, "m/s²/√s")}
+    if triad == "gyro":
+        return DEG_PER_HOUR, "deg/h", {"q": (URAD, "µrad"), "n": (DEG_PER_SQRT_HOUR, "deg/√h"),
+                                       "b": (DEG_PER_HOUR, "deg/h"), "k": (DEG_PER_HOUR_PER_SQRT_HOUR, "deg/h/√h")}
+    return MICRO_G, "µg", {"q": (1e-3, "mm/s"), "n": (MICRO_G_PER_SQRT_HZ, "µg/√Hz"), "b": (MICRO_G, "µg"),
+                           "k": (MICRO_G / 60.0, "µg/√h")}
+
+
+def _gm_adev(sigma: float, tau_gm: float, t):
+    """The Allan deviation of a first-order Gauss–Markov rate of σ and correlation time τ."""
+    x = t / tau_gm
+    v = 2.0 * sigma**2 * tau_gm / t * (1.0 - (3.0 - 4.0 * np.exp(-x) + np.exp(-2.0 * x)) / (2.0 * x))
+    return np.sqrt(np.maximum(v, 0.0))
+
+
+def allan(result: dict, ax=None, triads=("gyro", "accel"), fit: str = "gauss_markov", fit_axis: int = 0,
+          datasheet_units: bool = True):
+    """Allan deviation curves with their confidence bands and the fitted noise terms.
+
+    Per triad, a log-log panel: each axis' overlapping Allan deviation with its confidence band
+    (``*_adev_lo_*`` … ``*_adev_hi_*``, the coverage of ``result["confidence"]``), and the fitted
+    model: each term's own line, labelled with its value ± 1σ, and their sum.
+
+    Args:
+        result: the dict of :func:`sins_py.allan` (the document ``sins.allan/1``; lists are
+            accepted as well as arrays).
+        ax: one matplotlib Axes per triad in ``triads``; a new figure with side-by-side panels
+            when None.
+        triads: which triads to draw, of "gyro" and "accel".
+        fit: "gauss_markov" (the simulator's model fitted to the three axes at once, the
+            ``triad`` entry: quantization, white noise, Gauss–Markov bias instability, random
+            walk), "slopes" (the IEEE slopes of axis ``fit_axis``: flicker bias instability in
+            place of the Gauss–Markov term) or None (curves only).
+        fit_axis: the axis (0, 1, 2) whose slopes fit is drawn with ``fit="slopes"``.
+        datasheet_units: deviations in deg/h and µg, terms in deg/√h, deg/h, deg/h/√h, µrad;
+            µg/√Hz, µg, µg/√h, mm/s. SI (rad/s, m/s², …) when False.
+
+    Returns:
+        matplotlib.figure.Figure: one panel per triad, cluster time τ [s] against the
+        deviation.
+    """
+    plt = _pyplot()
+    triads = list(triads)
+    if not triads or any(t not in ("gyro", "accel") for t in triads):
+        raise ValueError("triads: expected a non-empty selection of 'gyro' and 'accel'")
+    if fit not in ("gauss_markov", "slopes", None):
+        raise ValueError("fit: expected 'gauss_markov', 'slopes' or None")
+    if ax is None:
+        fig, axes = plt.subplots(1, len(triads), figsize=(6.5 * len(triads), 5.2), squeeze=False)
+        axes = list(axes[0])
+    else:
+        axes = list(np.atleast_1d(ax))
+        if len(axes) != len(triads):
+            raise ValueError(f"ax: expected {len(triads)} Axes, one per triad")
+        fig = axes[0].figure
+    tau = np.asarray(result["tau_s"], dtype=float)
+    fine = np.logspace(np.log10(tau[0]), np.log10(tau[-1]), 200)
+    conf = float(result.get("confidence", 0.6827))
+    for a, triad in zip(axes, triads):
+        unit_key = "rad_s" if triad == "gyro" else "m_s2"
+        scale, unit, tu = _allan_units(triad, datasheet_units)
+        dev = np.asarray(result[f"{triad}_adev_{unit_key}"], dtype=float).reshape(-1, 3) / scale
+        lo = np.asarray(result[f"{triad}_adev_lo_{unit_key}"], dtype=float).reshape(-1, 3) / scale
+        hi = np.asarray(result[f"{triad}_adev_hi_{unit_key}"], dtype=float).reshape(-1, 3) / scale
+        for k, name in enumerate("xyz"):
+            a.fill_between(tau, lo[:, k], hi[:, k], color=f"C{k}", alpha=0.2, linewidth=0)
+            a.loglog(tau, dev[:, k], "o-", color=f"C{k}", markersize=3, linewidth=1,
+                     label=f"{triad} {name} ({conf * 100:.0f} % band)")
+        model = None
+        if fit == "gauss_markov":
+            model = (result.get(f"{triad}_fit") or {}).get("triad")
+        elif fit == "slopes":
+            axes_fit = (result.get(f"{triad}_fit") or {}).get("axes") or []
+            model = axes_fit[fit_axis]["slopes"] if fit_axis < len(axes_fit) and axes_fit[fit_axis] else None
+        if model:
+            def val(key, model=model):
+                t = model[key]
+                return float(t["value"]), float("nan") if t["sigma"] is None else float(t["sigma"])
+
+            lines = []
+            q, qs = val("quantization_lsb")
+            lines.append((q / (2.0 * fine), f"quantization q = {q / tu['q'][0]:.3g} ± {qs / tu['q'][0]:.2g} "
+                          f"{tu['q'][1]}", q > 0))
+            n, ns = val("noise_density")
+            lines.append((n / np.sqrt(fine), f"white N = {n / tu['n'][0]:.3g} ± {ns / tu['n'][0]:.2g} {tu['n'][1]}",
+                          n > 0))
+            if fit == "slopes":
+                b, bs = val("bias_instability")
+                lines.append((np.full_like(fine, b * np.sqrt(2.0 * np.log(2.0) / np.pi)),
+                              f"flicker B = {b / tu['b'][0]:.3g} ± {bs / tu['b'][0]:.2g} {tu['b'][1]}", b > 0))
+            else:
+                g, gs = val("gauss_markov_sigma")
+                tg, tgs = val("gauss_markov_tau_s")
+                if g > 0 and tg > 0:
+                    lines.append((_gm_adev(g, tg, fine), f"Gauss–Markov σ = {g / tu['b'][0]:.3g} ± {gs / tu['b'][0]:.2g} "
+                                  f"{tu['b'][1]}, τ = {tg:.3g} ± {tgs:.2g} s", True))
+            k_, ks = val("random_walk")
+            lines.append((k_ * np.sqrt(fine / 3.0),
+                          f"random walk K = {k_ / tu['k'][0]:.3g} ± {ks / tu['k'][0]:.2g} {tu['k'][1]}", k_ > 0))
+            total = np.sqrt(sum(v**2 for v, _, on in lines if on))
+            for v, label, on in lines:
+                if on:
+                    a.loglog(fine, v / scale, "--", linewidth=1.2, label=label)
+            a.loglog(fine, total / scale, "k-", linewidth=1.5,
+                     label="fitted model" + (" (three axes)" if fit == "gauss_markov" else f" (axis {'xyz'[fit_axis]})"))
+        a.set_xlabel("cluster time τ [s]")
+        a.set_ylabel(f"{'gyro' if triad == 'gyro' else 'accelerometer'} Allan deviation [{unit}]")
+        a.grid(True, which="both", alpha=0.3)
+        top = np.nanmax(hi[np.isfinite(hi)]) if np.isfinite(hi).any() else 1.0
+        bottom = np.nanmin(lo[lo > 0]) if (lo > 0).any() else top * 1e-3
+        a.set_ylim(bottom / 3.0, top * 3.0)
+        a.legend(fontsize="x-small", loc="best")
+    dur = float(result.get("duration_s", np.nan))
+    fig.suptitle(f"Overlapping Allan deviation ({result.get('samples', '?')} samples, {dur:.0f} s, "
+                 f"EDF {result.get('edf_model', '?')})")
+    fig.tight_layout()
+    return fig

@@ -10,6 +10,7 @@
 #![allow(clippy::wrong_self_convention, clippy::type_complexity)]
 
 mod align;
+mod allan;
 mod args;
 mod array;
 mod attitude;
@@ -71,5 +72,6 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register_align(m)?;
     align::register(m)?;
     plan::register(m)?;
+    allan::register(m)?;
     Ok(())
 }

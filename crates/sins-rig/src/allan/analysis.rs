@@ -7,7 +7,10 @@ use serde_json::{json, Value};
 
 use super::edf::{confidence_interval, edf_greenhall, edf_simple, ONE_SIGMA_CI};
 use super::error::AllanError;
-use super::fit::{fit_gauss_markov, fit_slopes, FitPoint, GaussMarkovFit, SlopeFit, Term};
+use super::fit::{
+    fit_gauss_markov, fit_slopes, fit_slopes_with, FitPoint, GaussMarkovFit, PointOrigin, SlopeFit,
+    Term,
+};
 use super::stream::{AllanAccumulator, AllanConfig, AllanCurves};
 use crate::imu::ImuErrors;
 use sins_core::sample::ImuSample;
@@ -73,6 +76,17 @@ pub struct AllanAnalysis {
     pub channels: Vec<ChannelAnalysis>,
 }
 
+/// The estimator of point `p` of channel `c`.
+fn origin(curves: &AllanCurves, c: usize, p: usize) -> PointOrigin {
+    PointOrigin {
+        channel: c,
+        dt_s: curves.dt_s,
+        m: curves.m[p],
+        decimation: curves.decimation[p],
+        terms: curves.terms[p],
+    }
+}
+
 /// The EDF of point `p` of `curves` for noise type α.
 fn edf_of(curves: &AllanCurves, p: usize, alpha: i32, model: EdfModel) -> f64 {
     let k = curves.m[p] / curves.decimation[p];
@@ -85,8 +99,8 @@ fn edf_of(curves: &AllanCurves, p: usize, alpha: i32, model: EdfModel) -> f64 {
 
 impl AllanAnalysis {
     /// Intervals and fits for every channel of `curves`. Per channel: the EDF for white noise,
-    /// the slopes fit weighted by it, then twice the noise type of each point from that fit,
-    /// its EDF and the fits again; the intervals from the last EDF.
+    /// a quick slopes fit weighted by it and the noise type of each point from that fit (twice);
+    /// the EDF for those types, the intervals and the fits from it.
     pub fn new(curves: AllanCurves, config: AnalysisConfig) -> Result<Self, AllanError> {
         if !(config.confidence > 0.0 && config.confidence < 1.0) {
             return Err(AllanError::InvalidConfig {
@@ -98,32 +112,37 @@ impl AllanAnalysis {
         let mut channels = Vec::with_capacity(curves.channels);
         for c in 0..curves.channels {
             let mut alpha = vec![0i32; np];
-            let mut slopes = None;
-            let mut gm = None;
-            let mut edf = vec![0.0; np];
-            for _ in 0..3 {
-                edf = (0..np)
-                    .map(|p| edf_of(&curves, p, alpha[p], config.edf_model))
-                    .collect();
-                let points: Vec<FitPoint> = (0..np)
+            let mut edf: Vec<f64>;
+            let points_for = |edf: &[f64]| -> Vec<FitPoint> {
+                (0..np)
                     .map(|p| FitPoint {
                         tau_s: curves.tau_s[p],
                         avar: curves.adev[c][p].powi(2),
                         edf: edf[p],
+                        origin: Some(origin(&curves, c, p)),
                     })
+                    .collect()
+            };
+            // The noise type of each point from a quick (uncorrelated) slopes fit, twice.
+            for _ in 0..2 {
+                edf = (0..np)
+                    .map(|p| edf_of(&curves, p, alpha[p], config.edf_model))
                     .collect();
-                slopes = fit_slopes(&points);
-                gm = fit_gauss_markov(&points);
-                let Some(s) = &slopes else { break };
+                let Some(s) = fit_slopes_with(&points_for(&edf), false) else {
+                    break;
+                };
                 let next: Vec<i32> = curves.tau_s.iter().map(|t| s.dominant_alpha(*t)).collect();
                 if next == alpha {
                     break;
                 }
                 alpha = next;
-                edf = (0..np)
-                    .map(|p| edf_of(&curves, p, alpha[p], config.edf_model))
-                    .collect();
             }
+            edf = (0..np)
+                .map(|p| edf_of(&curves, p, alpha[p], config.edf_model))
+                .collect();
+            let points = points_for(&edf);
+            let slopes = fit_slopes(&points);
+            let gm = fit_gauss_markov(&points);
             let (lo, hi): (Vec<f64>, Vec<f64>) = (0..np)
                 .map(|p| confidence_interval(curves.adev[c][p], edf[p], config.confidence))
                 .unzip();
@@ -155,6 +174,7 @@ impl AllanAnalysis {
                     tau_s: self.curves.tau_s[p],
                     avar: self.curves.adev[c][p].powi(2),
                     edf: ch.edf[p],
+                    origin: Some(origin(&self.curves, c, p)),
                 });
             }
         }

@@ -165,7 +165,7 @@ pub fn chi2_quantile(p: f64, k: f64) -> f64 {
         }
         let density = ((a - 1.0) * y.ln() - y - lg).exp();
         let mut next = y - g / density;
-        if !(next > lo && next < hi) || !next.is_finite() {
+        if !(next > lo && next < hi && next.is_finite()) {
             next = if hi.is_finite() {
                 0.5 * (lo + hi)
             } else {

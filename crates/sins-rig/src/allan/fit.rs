@@ -20,15 +20,20 @@
 //! # Weights and σ
 //! A point's Allan variance estimate `v̂` is χ²-distributed with `edf` degrees of freedom
 //! about the true `v`: its standard deviation is `v √(2/edf)`. The fit weights each residual by
-//! that, with `v` the model's value (iteratively re-weighted, starting from `v̂`), so a large
-//! deviation does not pull its own weight down. The terms are non-negative: every subset of the
+//! that, with `v` the geometric mean of the model's value and `v̂` (iteratively re-weighted,
+//! starting from `v̂`; see `reweight` for why not the model's alone). The terms are non-negative: every subset of the
 //! terms is solved and the best one whose terms are all ≥ 0 is kept (exact NNLS for ≤ 5 terms).
 //! The σ of each squared term is the square root of the diagonal of the weighted normal
-//! matrix's inverse; the σ of the term itself follows by the delta method, `σ_p/(2√p)`. A term
+//! matrix's inverse, times the Birge ratio √(χ²/dof) where that exceeds 1 (a curve the model
+//! does not describe within its scatter); the σ of the term itself follows by the delta method, `σ_p/(2√p)`. A term
 //! fitted as 0 reports `√σ_p` (the amplitude whose square is one σ of the squared term: an
-//! upper 1σ scale). The points are treated as independent, which overlapping estimates at
-//! neighbouring cluster times are not quite; the Monte Carlo test of the crate measures how
-//! honest the σ are for the simulator's noise. τ_GM is found by a search on log τ (10 points per
+//! upper 1σ scale). Overlapping estimates at neighbouring cluster times of one record are
+//! correlated (they sum the same phase): the last rounds are generalised least squares with the
+//! points' full covariance — the EDF's standard deviations on the diagonal (the confidence
+//! intervals' own), the correlations computed for the fitted model from the generalised
+//! autocovariance of the phase (`phase_gen_cov`) — so the σ do not pretend that 20 points
+//! from one record are 20 independent measurements; the Monte Carlo test of the crate checks
+//! them against the simulator's known terms. τ_GM is found by a search on log τ (10 points per
 //! decade over the curve's τ range, then golden-section refinement) and its σ from the χ²
 //! joint linearised covariance (with ∂σ²/∂ln τ_GM as a fifth column, which also widens the
 //! σ of the terms τ_GM trades off against).
@@ -56,6 +61,26 @@ pub struct FitPoint {
     pub avar: f64,
     /// Equivalent degrees of freedom.
     pub edf: f64,
+    /// Where the point comes from, for the correlation between points of one record: the
+    /// estimator's sample interval, cluster size, decimation step and terms, and which record
+    /// (channel). `None`: independent of every other point.
+    pub origin: Option<PointOrigin>,
+}
+
+/// The estimator behind a [`FitPoint`]: points of one channel are correlated (they sum the
+/// same phase), points of different channels are not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointOrigin {
+    /// The channel (or any label of the record).
+    pub channel: usize,
+    /// Sample interval τ₀ \[s\].
+    pub dt_s: f64,
+    /// Cluster size \[samples\].
+    pub m: u64,
+    /// Decimation step of the phase the point was computed on \[samples\].
+    pub decimation: u64,
+    /// Terms of its overlapping sum.
+    pub terms: u64,
 }
 
 /// The slopes model (IEEE Std 952): quantization, white noise, flicker bias instability, rate
@@ -182,6 +207,153 @@ fn basis(j: usize, tau: f64, tau_gm: f64) -> f64 {
     }
 }
 
+/// The generalised autocovariance of the phase for the squared terms `p` (in [`basis`] order:
+/// Q², N², B², K², σ²_GM) at lag `h` \[s\]: the function R with Var(Σ aₖ x(tₖ)) =
+/// Σₖ Σₗ aₖ aₗ R(tₖ − tₗ) for every combination that cancels constants and lines (as second
+/// differences do). White phase (quantization): Q² δ(h); white rate: −N²|h|/2; flicker rate:
+/// B² h² ln|h|/(2π); random-walk rate: K²|h|³/12; Gauss–Markov rate: −σ²τ(|h| − τ(1 − e^(−|h|/τ))).
+/// Each reproduces its Allan variance term (−8R(τ) + 2R(2τ) + 6R(0) = 2τ² σ²(τ)).
+fn phase_gen_cov(h: f64, p: &[f64; 5], tau_gm: f64) -> f64 {
+    let h = h.abs();
+    let mut r = if h == 0.0 { p[0] } else { 0.0 };
+    r -= 0.5 * p[1] * h;
+    if h > 0.0 && p[2] > 0.0 {
+        r += p[2] * h * h * h.ln() / (2.0 * std::f64::consts::PI);
+    }
+    r += p[3] * h * h * h / 12.0;
+    if p[4] > 0.0 && tau_gm > 0.0 {
+        r -= p[4] * tau_gm * (h - tau_gm * (-(-h / tau_gm).exp_m1()));
+    }
+    r
+}
+
+/// Lags summed exactly in [`avar_cov`], and trapezoid nodes beyond.
+const NODES: usize = 250;
+
+/// The covariance of two overlapping Allan-variance estimates of one record under the model
+/// `p` (Gaussian noise): Cov(v̂₁, v̂₂) = 2 Σᵢ Σⱼ c(j − i)² / (4 n₁ n₂ τ₁² τ₂²), c the covariance
+/// of the two second differences from [`phase_gen_cov`], summed over the lags (the core, where c
+/// has its kinks, and the tails, each exactly up to [`NODES`] lags and by a trapezoid on that
+/// many nodes beyond: c is smooth between its kinks), with a decimated estimator's sum taken
+/// as the full-rate one it samples.
+fn avar_cov(a: &PointOrigin, b: &PointOrigin, p: &[f64; 5], tau_gm: f64) -> f64 {
+    let dt = a.dt_s;
+    let (m1, m2) = (a.m as f64, b.m as f64);
+    // Full-rate extents of the two sums.
+    let n1 = (a.terms * a.decimation) as f64;
+    let n2 = (b.terms * b.decimation) as f64;
+    let w = [1.0, -2.0, 1.0];
+    let c = |lag: f64| -> f64 {
+        let mut s = 0.0;
+        for (ia, wa) in w.iter().enumerate() {
+            for (ib, wb) in w.iter().enumerate() {
+                s += wa
+                    * wb
+                    * phase_gen_cov((lag + ib as f64 * m2 - ia as f64 * m1) * dt, p, tau_gm);
+            }
+        }
+        s
+    };
+    // Lags j − i from −(n1 − 1) to n2 − 1; c vanishes beyond 2(m1 + m2) for the polynomial
+    // terms, the Gauss–Markov and flicker tails are followed a while longer.
+    let mut reach = 2.0 * (m1 + m2);
+    if p[4] > 0.0 {
+        reach += 10.0 * tau_gm / dt;
+    }
+    if p[2] > 0.0 {
+        reach *= 4.0;
+    }
+    let lo = (-(n1 - 1.0)).max(-reach);
+    let hi = (n2 - 1.0).min(reach);
+    let pairs = |lag: f64| -> f64 { (n1.min(n2 - lag) - (0f64).max(-lag)).max(0.0) };
+    let f = |l: f64| pairs(l) * c(l).powi(2);
+    // Σ f over the integer lags of [a, b]: exactly up to NODES lags, else a trapezoid.
+    let sum_over = |a: f64, b: f64| -> f64 {
+        let (a, b) = (a.ceil(), b.floor());
+        if b < a {
+            return 0.0;
+        }
+        if b - a <= NODES as f64 {
+            let mut s = 0.0;
+            let mut l = a;
+            while l <= b {
+                s += f(l);
+                l += 1.0;
+            }
+            s
+        } else {
+            let step = (b - a) / NODES as f64;
+            let inner: f64 = (1..NODES).map(|i| f(a + i as f64 * step)).sum();
+            (inner + 0.5 * (f(a) + f(b))) * step + 0.5 * (f(a) + f(b))
+        }
+    };
+    // The core, where c has its kinks (at lags ±m₁, ±m₂ and their sums), and the smooth tails.
+    let core = 2.0 * (m1 + m2) + 2.0;
+    let (clo, chi) = (lo.max(-core), hi.min(core));
+    let sum = sum_over(clo, chi) + sum_over(lo, clo - 1.0) + sum_over(chi + 1.0, hi);
+    let (t1, t2) = (m1 * dt, m2 * dt);
+    2.0 * sum / (4.0 * n1 * n2 * t1 * t1 * t2 * t2)
+}
+
+/// The lower Cholesky factor of the covariance of the points' variance estimates: standard
+/// deviations `sd` (from the EDF: the confidence intervals' own), correlations from
+/// [`avar_cov`] under the model `p` for points of one channel, 0 across channels. A factor that
+/// fails (a correlation matrix made indefinite by the lag-sum approximation) is retried with
+/// the correlations shrunk.
+fn whitening(points: &[FitPoint], sd: &[f64], p: &[f64; 5], tau_gm: f64) -> DMatrix<f64> {
+    let n = points.len();
+    let mut rho = DMatrix::<f64>::identity(n, n);
+    let var: Vec<Option<f64>> = points
+        .iter()
+        .map(|q| q.origin.map(|o| avar_cov(&o, &o, p, tau_gm)))
+        .collect();
+    for i in 0..n {
+        for j in 0..i {
+            if let (Some(a), Some(b), Some(va), Some(vb)) =
+                (points[i].origin, points[j].origin, var[i], var[j])
+            {
+                if a.channel == b.channel && va > 0.0 && vb > 0.0 {
+                    let r = (avar_cov(&a, &b, p, tau_gm) / (va * vb).sqrt()).clamp(-0.999, 0.999);
+                    rho[(i, j)] = r;
+                    rho[(j, i)] = r;
+                }
+            }
+        }
+    }
+    let mut shrink = 1.0;
+    loop {
+        let cov = DMatrix::from_fn(n, n, |i, j| {
+            let r = if i == j { 1.0 } else { shrink * rho[(i, j)] };
+            r * sd[i] * sd[j]
+        });
+        if let Some(ch) = cov.cholesky() {
+            return ch.l();
+        }
+        shrink *= 0.9;
+        if shrink < 1e-3 {
+            return DMatrix::from_fn(n, n, |i, j| if i == j { sd[i] } else { 0.0 });
+        }
+    }
+}
+
+/// The variance a point's weight is computed for (the data's where the model is 0). The
+/// model's (`model_only`) is the likelihood's choice when the model fits; but a model that
+/// overshoots lowers the weight that would pull it back and can run away, so the first rounds
+/// (and every round for a curve the model does not describe, see `solve`) use the geometric
+/// mean of model and data, bounded both ways (the data's alone would bias the fit down: low
+/// points weigh more).
+fn reweight(model: f64, data: f64, model_only: bool) -> f64 {
+    if model > 0.0 {
+        if model_only {
+            model
+        } else {
+            (model * data).sqrt()
+        }
+    } else {
+        data
+    }
+}
+
 /// A non-negative weighted fit of the unit terms `cols` (indices into [`basis`]).
 #[derive(Debug, Clone)]
 struct Solved {
@@ -195,10 +367,14 @@ struct Solved {
     on: Vec<bool>,
     /// The final standard deviations of the points' variances (the weights).
     sd: Vec<f64>,
+    /// The Cholesky factor of the points' covariance of the last correlated round.
+    white: Option<DMatrix<f64>>,
 }
 
 /// Iteratively re-weighted non-negative least squares of `points` on the columns `cols`.
-fn solve(points: &[FitPoint], cols: &[usize], tau_gm: f64) -> Solved {
+/// With `correlated`, three more rounds weight by the full covariance of the points
+/// ([`whitening`]: generalised least squares on the whitened system).
+fn solve(points: &[FitPoint], cols: &[usize], tau_gm: f64, correlated: bool) -> Solved {
     let n = points.len();
     let k = cols.len();
     let design = DMatrix::from_fn(n, k, |i, j| basis(cols[j], points[i].tau_s, tau_gm));
@@ -211,17 +387,53 @@ fn solve(points: &[FitPoint], cols: &[usize], tau_gm: f64) -> Solved {
         let b = DVector::from_fn(n, |i, _| points[i].avar / sd[i]);
         nnls_subsets(&a, &b)
     };
-    let mut fit = weighted(&sd);
-    for _round in 0..6 {
-        // Re-weight with the model's variance (the data's where the model is 0).
+    let reweigh = |fit: &Solved, sd: &mut [f64], model_only: bool| {
         for i in 0..n {
             let model: f64 = (0..k).map(|j| design[(i, j)] * fit.p[j]).sum();
-            let v = if model > 0.0 { model } else { points[i].avar };
+            let v = reweight(model, points[i].avar, model_only);
             sd[i] = v * (2.0 / points[i].edf).sqrt();
         }
+    };
+    let mut fit = weighted(&sd);
+    for _round in 0..4 {
+        reweigh(&fit, &mut sd, false);
         fit = weighted(&sd);
     }
+    // Then the model's own variance, unless the model misses the curve by far more than its
+    // scatter (χ²/dof > 4 under those weights: a record the terms do not describe), where those
+    // weights run away and the robust ones are kept.
+    let (robust_fit, robust_sd) = (fit.clone(), sd.clone());
+    for _round in 0..3 {
+        reweigh(&fit, &mut sd, true);
+        fit = weighted(&sd);
+    }
+    let dof = n.saturating_sub(fit.active).max(1) as f64;
+    let robust = !(fit.chi2 / dof <= 4.0);
+    if robust {
+        fit = robust_fit;
+        sd = robust_sd;
+    }
+    let mut white = None;
+    if correlated && points.iter().any(|q| q.origin.is_some()) {
+        for _round in 0..3 {
+            let mut p5 = [0.0; 5];
+            for (j, c) in cols.iter().enumerate() {
+                p5[*c] = fit.p[j];
+            }
+            let l = whitening(points, &sd, &p5, tau_gm);
+            let (Some(a), Some(b)) = (
+                l.solve_lower_triangular(&design),
+                l.solve_lower_triangular(&DVector::from_fn(n, |i, _| points[i].avar)),
+            ) else {
+                break;
+            };
+            fit = nnls_subsets(&a, &b);
+            white = Some(l);
+            reweigh(&fit, &mut sd, !robust);
+        }
+    }
     fit.sd = sd;
+    fit.white = white;
     fit
 }
 
@@ -312,10 +524,22 @@ fn nnls_subsets(a: &DMatrix<f64>, b: &DVector<f64>) -> Solved {
         active: active.len(),
         on,
         sd: vec![],
+        white: None,
     }
 }
 
 /// A term from its squared value and σ (delta method; see the module docs for 0).
+/// The factor the σ are scaled by when the model does not describe the curve within its
+/// scatter: the Birge ratio √(χ²/dof) when above 1 (a real record's vibration, a drift the
+/// model has no term for), else 1 — the σ then reflect the misfit rather than the EDF alone.
+fn birge(chi2: f64, points: usize, params: usize) -> f64 {
+    let dof = points.saturating_sub(params);
+    if dof == 0 || !chi2.is_finite() {
+        return 1.0;
+    }
+    (chi2 / dof as f64).sqrt().max(1.0)
+}
+
 fn amplitude(p: f64, sigma_p: f64, factor: f64) -> Term {
     if p > 0.0 {
         Term {
@@ -343,17 +567,24 @@ fn usable(points: &[FitPoint]) -> Vec<FitPoint> {
 
 /// The slopes model fitted to `points`; `None` with fewer than 2 usable points.
 pub fn fit_slopes(points: &[FitPoint]) -> Option<SlopeFit> {
+    fit_slopes_with(points, true)
+}
+
+/// [`fit_slopes`], the correlated rounds optional (off: the diagonal weights only, a cheaper
+/// fit for choosing each point's noise type).
+pub(crate) fn fit_slopes_with(points: &[FitPoint], correlated: bool) -> Option<SlopeFit> {
     let pts = usable(points);
     if pts.len() < 2 {
         return None;
     }
-    let s = solve(&pts, &[0, 1, 2, 3], 0.0);
+    let s = solve(&pts, &[0, 1, 2, 3], 0.0, correlated);
     let sq12 = 12f64.sqrt();
+    let b = birge(s.chi2, pts.len(), s.active);
     Some(SlopeFit {
-        quantization_lsb: amplitude(s.p[0], s.sigma[0], sq12),
-        noise_density: amplitude(s.p[1], s.sigma[1], 1.0),
-        bias_instability: amplitude(s.p[2], s.sigma[2], 1.0),
-        random_walk: amplitude(s.p[3], s.sigma[3], 1.0),
+        quantization_lsb: amplitude(s.p[0], b * s.sigma[0], sq12),
+        noise_density: amplitude(s.p[1], b * s.sigma[1], 1.0),
+        bias_instability: amplitude(s.p[2], b * s.sigma[2], 1.0),
+        random_walk: amplitude(s.p[3], b * s.sigma[3], 1.0),
         chi2: s.chi2,
         points: pts.len(),
         dof: pts.len().saturating_sub(s.active),
@@ -371,7 +602,7 @@ pub fn fit_gauss_markov(points: &[FitPoint]) -> Option<GaussMarkovFit> {
     let (t_lo, t_hi) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
         (a.min(p.tau_s), b.max(p.tau_s))
     });
-    let chi2_at = |log_t: f64| solve(&pts, &cols, 10f64.powf(log_t)).chi2;
+    let chi2_at = |log_t: f64| solve(&pts, &cols, 10f64.powf(log_t), false).chi2;
     let (l0, l1) = (t_lo.log10(), t_hi.log10());
     let steps = (((l1 - l0) * 10.0).ceil() as usize).max(1);
     let grid: Vec<(f64, f64)> = (0..=steps)
@@ -411,7 +642,7 @@ pub fn fit_gauss_markov(points: &[FitPoint]) -> Option<GaussMarkovFit> {
         lbest = grid[ib].0;
     }
     let tau_gm = 10f64.powf(lbest);
-    let s = solve(&pts, &cols, tau_gm);
+    let s = solve(&pts, &cols, tau_gm, true);
     let gm_on = s.p[2] > 0.0;
     // With the Gauss–Markov term on, τ_GM is a fifth parameter: the σ of every term come from
     // the joint (linearised) covariance, with the column ∂σ²/∂ln τ_GM beside the active terms',
@@ -423,16 +654,20 @@ pub fn fit_gauss_markov(points: &[FitPoint]) -> Option<GaussMarkovFit> {
         let active: Vec<usize> = (0..cols.len()).filter(|j| s.on[*j]).collect();
         let nrow = pts.len();
         let ncol = active.len() + 1;
-        let j = DMatrix::from_fn(nrow, ncol, |i, c| {
+        let raw = DMatrix::from_fn(nrow, ncol, |i, c| {
             let t = pts[i].tau_s;
-            let v = if c < active.len() {
+            if c < active.len() {
                 basis(cols[active[c]], t, tau_gm)
             } else {
                 s.p[2] * (basis(4, t, tau_gm * h.exp()) - basis(4, t, tau_gm * (-h).exp()))
                     / (2.0 * h)
-            };
-            v / s.sd[i]
+            }
         });
+        let j = s
+            .white
+            .as_ref()
+            .and_then(|l| l.solve_lower_triangular(&raw))
+            .unwrap_or_else(|| DMatrix::from_fn(nrow, ncol, |i, c| raw[(i, c)] / s.sd[i]));
         let scale: Vec<f64> = (0..ncol)
             .map(|c| j.column(c).norm().max(f64::MIN_POSITIVE))
             .collect();
@@ -462,6 +697,9 @@ pub fn fit_gauss_markov(points: &[FitPoint]) -> Option<GaussMarkovFit> {
             };
         }
     }
+    let b = birge(s.chi2, pts.len(), s.active + usize::from(gm_on));
+    sigma.iter_mut().for_each(|x| *x *= b);
+    tau_term.sigma *= b;
     let sq12 = 12f64.sqrt();
     Some(GaussMarkovFit {
         quantization_lsb: amplitude(s.p[0], sigma[0], sq12),
@@ -493,6 +731,7 @@ mod tests {
                 tau_s: t,
                 avar: avar(t),
                 edf: 1e4 / (1.0 + t),
+                origin: None,
             })
             .collect();
         let f = fit_slopes(&pts).unwrap();
@@ -511,6 +750,7 @@ mod tests {
                 tau_s: t,
                 avar: n * n / t + gm.allan_deviation(t).powi(2),
                 edf: 1e4 / (1.0 + t),
+                origin: None,
             })
             .collect();
         let f = fit_gauss_markov(&pts).unwrap();

@@ -67,7 +67,7 @@ mod taus;
 
 pub use analysis::{AllanAnalysis, AnalysisConfig, ChannelAnalysis, EdfModel, ImuAllan};
 pub use error::AllanError;
-pub use fit::{FitPoint, GaussMarkovFit, SlopeFit, Term};
+pub use fit::{FitPoint, GaussMarkovFit, PointOrigin, SlopeFit, Term};
 pub use stream::{AllanAccumulator, AllanConfig, AllanCurves};
 pub use taus::TauSpec;
 

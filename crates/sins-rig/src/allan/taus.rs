@@ -88,7 +88,7 @@ impl TauSpec {
 /// non-positive one or one that rounds to 0.
 pub(crate) fn m_of_tau(tau_s: f64, dt_s: f64) -> Option<u64> {
     let m = (tau_s / dt_s).round();
-    (m.is_finite() && m >= 1.0 && m < 1.8e19).then_some(m as u64)
+    (1.0..1.8e19).contains(&m).then_some(m as u64)
 }
 
 /// Where a requested cluster size `m` is evaluated when clusters beyond `cap` samples are

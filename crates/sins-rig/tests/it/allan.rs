@@ -2,10 +2,12 @@
 //! invariants, and the noise fit against the simulator's known terms.
 
 use proptest::prelude::*;
+use sins_rig::allan::ImuAllan;
 use sins_rig::allan::{
     overlapping_adev, AllanAccumulator, AllanConfig, AllanCurves, AllanError, TauSpec,
 };
 use sins_rig::noise::NoiseRng;
+use sins_rig::prelude::*;
 
 fn config(taus: TauSpec, cap: u64) -> AllanConfig {
     let mut c = AllanConfig::default();
@@ -273,5 +275,85 @@ proptest! {
             let tol = 1e-9 * (1.0 + offset.abs() / scale);
             prop_assert!((cs.adev[0][p] / (c.adev[0][p] * scale) - 1.0).abs() < tol);
         }
+    }
+}
+/// A static scenario of `duration_s` at `rate_hz`.
+fn static_scenario(imu: ImuErrors, duration_s: f64, rate_hz: f64, seed: u64) -> Scenario {
+    let mut sc = Scenario::paper(imu, PaperSchedule::default());
+    sc.schedule = Schedule::new(vec![Step::dwell(duration_s, 1)]);
+    sc.sample_rate_hz = rate_hz;
+    sc.seed = seed;
+    sc
+}
+
+/// The fitted noise of simulated static records against the simulator's terms, over seeds:
+/// each axis' fit of the simulator's model (white noise, Gauss–Markov σ and τ, random walk,
+/// quantum) within 4σ of the truth, and the RMS of (fit − truth)/σ over the axes and seeds of
+/// each term in 0.7–1.4 (the σ are honest, neither inflated nor too small).
+#[test]
+fn fitted_noise_recovers_the_simulators_terms() {
+    // Each term dominates a range of the curve, as on a real unit's: the quantum (of the size
+    // of one sample's white noise, so that its error is white) below 0.03 s, white noise up to
+    // a few s, the Gauss–Markov hump (3× the white noise's ADEV at its peak) at 2τ_GM, the
+    // random walk beyond 300 s.
+    let (n_g, sig_g, tau_g, k_g, q_g) = (1e-4, 1.5e-4, 5.0, 5e-6, 1e-5);
+    let (n_a, sig_a, tau_a, k_a, q_a) = (2e-4, 2e-4, 8.0, 8e-6, 2e-5);
+    let mut imu = ImuErrors::none();
+    imu.gyro.noise_density = n_g;
+    imu.gyro.gauss_markov = GaussMarkov::new(sig_g, tau_g);
+    imu.gyro.random_walk = k_g;
+    imu.gyro.quantization_lsb = q_g;
+    imu.accel.noise_density = n_a;
+    imu.accel.gauss_markov = GaussMarkov::new(sig_a, tau_a);
+    imu.accel.random_walk = k_a;
+    imu.accel.quantization_lsb = q_a;
+    let seeds = 8;
+    let names = [
+        "noise_density",
+        "gm_sigma",
+        "gm_tau_s",
+        "random_walk",
+        "quantization_lsb",
+    ];
+    let mut z: Vec<Vec<f64>> = vec![vec![]; 5];
+    for seed in 0..seeds {
+        let sc = static_scenario(imu.clone(), 2000.0, 100.0, 100 + seed);
+        let samples: Vec<ImuSample> = Simulator::new(&sc).unwrap().map(|(s, _)| s).collect();
+        let r =
+            ImuAllan::from_samples(&samples, AllanConfig::default(), Default::default()).unwrap();
+        for ch in 0..6 {
+            let f = r.analysis.channels[ch].gauss_markov.unwrap();
+            let truth = if ch < 3 {
+                [n_g, sig_g, tau_g, k_g, q_g]
+            } else {
+                [n_a, sig_a, tau_a, k_a, q_a]
+            };
+            let got = [
+                f.noise_density,
+                f.gauss_markov_sigma,
+                f.gauss_markov_tau_s,
+                f.random_walk,
+                f.quantization_lsb,
+            ];
+            for j in 0..5 {
+                let zz = (got[j].value - truth[j]) / got[j].sigma;
+                eprintln!(
+                    "seed {seed} ch {ch} {}: {:e} ± {:e} (truth {:e}) z {zz:+.2}",
+                    names[j], got[j].value, got[j].sigma, truth[j]
+                );
+                z[j].push(zz);
+            }
+        }
+    }
+    for j in 0..5 {
+        let rms = (z[j].iter().map(|v| v * v).sum::<f64>() / z[j].len() as f64).sqrt();
+        let worst = z[j].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        eprintln!("{}: RMS z {rms:.2}, worst {worst:.2}", names[j]);
+    }
+    for j in 0..5 {
+        let rms = (z[j].iter().map(|v| v * v).sum::<f64>() / z[j].len() as f64).sqrt();
+        let worst = z[j].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!((0.7..=1.4).contains(&rms), "{}: RMS z {rms:.2}", names[j]);
+        assert!(worst < 4.0, "{}: worst |z| {worst:.2}", names[j]);
     }
 }
