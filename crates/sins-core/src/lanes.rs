@@ -352,6 +352,106 @@ fn has_avx512() -> bool {
     cfg!(all(target_arch = "x86_64", target_feature = "avx512f"))
 }
 
+/// The arithmetic of Greville's recursion on one value (`f64`) or on `L` lanes at once
+/// ([`F64s`]): [`crate::lsq::greville`]'s recursion is written once over it, so the lanes of
+/// [`crate::procedure::batch`] compute what the scalar path computes, bit for bit.
+pub(crate) trait Lanes:
+    Copy
+    + Default
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+{
+    /// The truth value of a comparison.
+    type Mask: Copy;
+    /// The value `x` (in every lane).
+    fn splat(x: f64) -> Self;
+    /// The IEEE square root.
+    fn sqrt(self) -> Self;
+    /// The larger of the two (`other` where `self` is NaN).
+    fn max(self, other: Self) -> Self;
+    /// `self > other` (NaN: false).
+    fn gt(self, other: Self) -> Self::Mask;
+    /// `self < other` (NaN: false).
+    fn lt(self, other: Self) -> Self::Mask;
+    /// Whether the mask is true (in any lane).
+    fn any(m: Self::Mask) -> bool;
+    /// `a()` where `m` holds, `b()` elsewhere: one value evaluates only the branch it takes,
+    /// lanes evaluate both and select (the branches have no side effects).
+    fn choose(m: Self::Mask, a: impl FnOnce() -> Self, b: impl FnOnce() -> Self) -> Self;
+}
+
+impl Lanes for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        math::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> bool {
+        self > other
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> bool {
+        self < other
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn choose(m: bool, a: impl FnOnce() -> Self, b: impl FnOnce() -> Self) -> Self {
+        if m {
+            a()
+        } else {
+            b()
+        }
+    }
+}
+
+impl<const L: usize> Lanes for F64s<L> {
+    type Mask = Mask<L>;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F64s::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F64s::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        F64s::max(self, other)
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> Mask<L> {
+        F64s::gt(self, other)
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> Mask<L> {
+        F64s::lt(self, other)
+    }
+    #[inline(always)]
+    fn any(m: Mask<L>) -> bool {
+        m.any()
+    }
+    #[inline(always)]
+    fn choose(m: Mask<L>, a: impl FnOnce() -> Self, b: impl FnOnce() -> Self) -> Self {
+        F64s::select(m, a(), b())
+    }
+}
+
 #[cfg(test)]
 mod usage_tests {
     use super::*;

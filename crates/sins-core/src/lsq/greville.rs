@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector, Dim, Matrix, RawStorage};
 use nalgebra::{SMatrix, SVector};
 
 use super::LsqError;
-use crate::math;
+use crate::lanes::Lanes;
 
 /// The result of [`greville`]: the pseudo-inverse and what the recursion learned on the way.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -140,82 +140,165 @@ pub(crate) fn greville_rows<const M: usize, const N: usize>(
         return Ok(out);
     }
     // pinv(A) = pinv(A/s)/s; the scaled matrix has entries ≤ 1, so no norm overflows.
-    // `rows[i]` is row i of A/s and `p[i]` column i of (A/s)⁺ (both N-vectors): the loops run
-    // over the live rows with fixed-length N-vector operations inside, which the compiler
-    // unrolls and vectorises (the entries j ≥ k of `d` are zero, and the columns k.. of
-    // A_{k−1}⁺ are zero, so the full-length products equal the truncated ones).
+    // `rows[i]` is row i of A/s and `p[i]` column i of (A/s)⁺ (both N-vectors).
     let mut rows = [[0.0f64; N]; M];
-    let mut norm2 = 0.0;
-    for (i, row) in rows.iter_mut().enumerate().take(live) {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = a[(i, j)] / scale;
-            norm2 += *x * *x;
-        }
-    }
-    let threshold = tol * math::sqrt(norm2);
-    let rows = &rows[..live];
     let mut p = [[0.0f64; N]; M];
-    let p = &mut p[..live];
     let mut c = [0.0f64; M];
-    let c = &mut c[..live];
-    for k in 0..N {
-        // d = A_{k−1}⁺ a_k, c = a_k − A_{k−1} d.
-        let mut d = [0.0f64; N];
-        let mut ak2 = 0.0;
-        for (pi, ri) in p.iter().zip(rows) {
-            axpy(ri[k], pi, &mut d);
-            ak2 += ri[k] * ri[k];
-        }
-        let mut c_norm2 = 0.0;
-        for (ci, ri) in c.iter_mut().zip(rows) {
-            *ci = ri[k] - dot(ri, &d);
-            c_norm2 += *ci * *ci;
-        }
-        // Re-orthogonalise when the first pass cancelled more than half of ‖a_k‖²: the
-        // Daniel–Gragg–Kaufman–Stewart criterion; without such cancellation one pass is as
-        // accurate as two.
-        if k > 0 && c_norm2 < 0.5 * ak2 {
-            let mut d2 = [0.0f64; N];
-            for (pi, ci) in p.iter().zip(c.iter()) {
-                axpy(*ci, pi, &mut d2);
+    let (mut d, mut d2) = ([0.0f64; N], [0.0f64; N]);
+    greville_scaled(
+        |i, j| a[(i, j)],
+        scale,
+        tol,
+        GrevilleBuffers {
+            rows: &mut rows[..live],
+            p: &mut p[..live],
+            c: &mut c[..live],
+            d: &mut d,
+            d2: &mut d2,
+        },
+        N,
+        |k, _, _, indep| {
+            if indep {
+                out.dependent[k] = false;
+                out.rank += 1;
             }
-            c_norm2 = 0.0;
-            for (ci, ri) in c.iter_mut().zip(rows) {
-                *ci -= dot(ri, &d2);
-                c_norm2 += *ci * *ci;
-            }
-            for (dj, d2j) in d.iter_mut().zip(&d2) {
-                *dj += d2j;
-            }
-        }
-
-        // b (row k of A_k⁺) into `c`, then A_k⁺ = [A_{k−1}⁺ − d bᵀ; bᵀ].
-        if math::sqrt(c_norm2) > threshold {
-            out.dependent[k] = false;
-            out.rank += 1;
-            for ci in c.iter_mut() {
-                *ci /= c_norm2;
-            }
-        } else {
-            let dd = 1.0 + dot(&d, &d);
-            for (ci, pi) in c.iter_mut().zip(p.iter()) {
-                *ci = dot(pi, &d) / dd;
-            }
-        }
-        for (pi, bi) in p.iter_mut().zip(c.iter()) {
-            axpy(-bi, &d, pi);
-            pi[k] = *bi;
-        }
-    }
+        },
+        |j, share| out.null_space_share[j] = share,
+    );
     for j in 0..N {
-        // (A⁺A)_jj = (row j of A⁺)·(column j of A); the scales cancel.
-        let pjj: f64 = p.iter().zip(rows).map(|(pi, ri)| pi[j] * ri[j]).sum();
-        out.null_space_share[j] = math::sqrt((1.0 - pjj).max(0.0));
-        for (i, pi) in p.iter().enumerate() {
+        for (i, pi) in p.iter().enumerate().take(live) {
             out.pinv[(j, i)] = pi[j] / scale;
         }
     }
     Ok(out)
+}
+
+/// The buffers of [`greville_scaled`] for m live rows and n columns: `rows` (m rows of ≥ n),
+/// `p` (m rows of ≥ n, zero on entry), `c` (m), `d`, `d2` (≥ n each).
+pub(crate) struct GrevilleBuffers<'b, T, Row> {
+    /// Row i of A/s (written).
+    pub rows: &'b mut [Row],
+    /// Column i of (A/s)⁺, per row i (zero on entry; the result).
+    pub p: &'b mut [Row],
+    /// Work: the residual c of the column, then row k of A_k⁺.
+    pub c: &'b mut [T],
+    /// Work: d = A_{k−1}⁺ a_k.
+    pub d: &'b mut Row,
+    /// Work: the re-orthogonalisation's correction of d.
+    pub d2: &'b mut Row,
+}
+
+/// Greville's recursion, once for every path: the fixed-size [`greville`], [`greville_dyn`] and
+/// the `L` trials at once of [`crate::procedure::batch`] (`T` = [`F64s<L>`](crate::lanes::F64s),
+/// every operation lane by lane, so each lane computes what `T = f64` computes, bit for bit).
+///
+/// Scales the first `bufs.rows.len()` rows of A (`a(i, j)`) by 1/`scale` (pinv(A) =
+/// pinv(A/s)/s: the scaled entries are ≤ 1, so no norm overflows), then adds the columns one by
+/// one: `d = A_{k−1}⁺ a_k`, `c = a_k − A_{k−1} d` (re-orthogonalised when the first pass
+/// cancelled more than half of ‖a_k‖², the Daniel–Gragg–Kaufman–Stewart criterion; without such
+/// cancellation one pass is as accurate as two), column k independent when ‖c‖ exceeds
+/// `tol`·‖A/s‖_F, and `A_k⁺ = [A_{k−1}⁺ − d bᵀ; bᵀ]` with `b = c/‖c‖²` (independent) or
+/// `b = (A_{k−1}⁺)ᵀ d / (1 + dᵀd)` (dependent). Column k of `A_{k−1}⁺` and beyond is zero, and
+/// so are the entries j ≥ k of d: the loops stop at k.
+///
+/// `decided(k, ‖c‖, threshold, independent)` is called for every column; `share(j, s_j)` with
+/// `s_j = ‖(I − A⁺A) e_j‖ = √(1 − (A⁺A)_jj)` (the scales cancel) at the end. The result, the
+/// columns of (A/s)⁺, is in `bufs.p`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn greville_scaled<T: Lanes, Row: AsRef<[T]> + AsMut<[T]>>(
+    a: impl Fn(usize, usize) -> T,
+    scale: T,
+    tol: f64,
+    bufs: GrevilleBuffers<'_, T, Row>,
+    n: usize,
+    mut decided: impl FnMut(usize, T, T, T::Mask),
+    mut share: impl FnMut(usize, T),
+) {
+    let GrevilleBuffers { rows, p, c, d, d2 } = bufs;
+    let zero = T::default();
+    let mut norm2 = zero;
+    for (i, row) in rows.iter_mut().enumerate() {
+        for (j, x) in row.as_mut()[..n].iter_mut().enumerate() {
+            *x = a(i, j) / scale;
+            norm2 += *x * *x;
+        }
+    }
+    let threshold = norm2.sqrt() * T::splat(tol);
+    let (d, d2) = (d.as_mut(), d2.as_mut());
+    for k in 0..n {
+        d[..k].fill(zero);
+        let mut ak2 = zero;
+        for (ri, pi) in rows.iter().zip(p.iter()) {
+            let (rik, pi) = (ri.as_ref()[k], pi.as_ref());
+            for j in 0..k {
+                d[j] += rik * pi[j];
+            }
+            ak2 += rik * rik;
+        }
+        let mut c_norm2 = zero;
+        for (ci, ri) in c.iter_mut().zip(rows.iter()) {
+            let ri = ri.as_ref();
+            *ci = ri[k] - dotk(ri, d, k);
+            c_norm2 += *ci * *ci;
+        }
+        if k > 0 {
+            let again = c_norm2.lt(ak2 * T::splat(0.5));
+            if T::any(again) {
+                d2[..k].fill(zero);
+                for (pi, ci) in p.iter().zip(c.iter()) {
+                    let pi = pi.as_ref();
+                    for j in 0..k {
+                        d2[j] += *ci * pi[j];
+                    }
+                }
+                let mut cn2 = zero;
+                for (ci, ri) in c.iter_mut().zip(rows.iter()) {
+                    let v = *ci - dotk(ri.as_ref(), d2, k);
+                    cn2 += v * v;
+                    *ci = T::choose(again, || v, || *ci);
+                }
+                c_norm2 = T::choose(again, || cn2, || c_norm2);
+                for j in 0..k {
+                    d[j] = T::choose(again, || d[j] + d2[j], || d[j]);
+                }
+            }
+        }
+        let cn = c_norm2.sqrt();
+        let indep = cn.gt(threshold);
+        decided(k, cn, threshold, indep);
+        // b (row k of A_k⁺) into `c`.
+        let dd = dotk(d, d, k) + T::splat(1.0);
+        for (ci, pi) in c.iter_mut().zip(p.iter()) {
+            let x = *ci;
+            *ci = T::choose(indep, || x / c_norm2, || dotk(pi.as_ref(), d, k) / dd);
+        }
+        for (pi, ci) in p.iter_mut().zip(c.iter()) {
+            let pi = pi.as_mut();
+            let nb = -*ci;
+            for j in 0..k {
+                pi[j] += nb * d[j];
+            }
+            pi[k] = *ci;
+        }
+    }
+    for j in 0..n {
+        let mut pjj = zero;
+        for (pi, ri) in p.iter().zip(rows.iter()) {
+            pjj += pi.as_ref()[j] * ri.as_ref()[j];
+        }
+        share(j, (T::splat(1.0) - pjj).max(zero).sqrt());
+    }
+}
+
+/// `Σ_{j<k} x_j y_j`.
+#[inline(always)]
+fn dotk<T: Lanes>(x: &[T], y: &[T], k: usize) -> T {
+    let mut s = T::default();
+    for (a, b) in x[..k].iter().zip(&y[..k]) {
+        s += *a * *b;
+    }
+    s
 }
 
 /// The result of [`greville_dyn`]: the fields of [`Greville`] for a size known at run time.
@@ -288,112 +371,37 @@ pub fn greville_dyn<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
         // Also every empty matrix: past here m, n > 0 (`chunks_exact(n)` needs n > 0).
         return Ok(out);
     }
-    // The loops of `greville_rows` over row-major buffers: `rows[i*n..][..n]` is row i of A/s,
-    // `p[i*n..][..n]` column i of (A/s)⁺.
-    let mut rows = vec![0.0f64; m * n];
-    let mut norm2 = 0.0;
-    for (i, row) in rows.chunks_exact_mut(n).enumerate() {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = a[(i, j)] / scale;
-            norm2 += *x * *x;
-        }
-    }
-    let threshold = tol * math::sqrt(norm2);
-    let mut p = vec![0.0f64; m * n];
+    // The recursion of `greville_rows` on rows of run-time length.
+    let mut rows = vec![vec![0.0f64; n]; m];
+    let mut p = vec![vec![0.0f64; n]; m];
     let mut c = vec![0.0f64; m];
-    let mut d = vec![0.0f64; n];
-    let mut d2 = vec![0.0f64; n];
-    for k in 0..n {
-        d.fill(0.0);
-        let mut ak2 = 0.0;
-        for (pi, ri) in p.chunks_exact(n).zip(rows.chunks_exact(n)) {
-            axpy_dyn(ri[k], pi, &mut d);
-            ak2 += ri[k] * ri[k];
-        }
-        let mut c_norm2 = 0.0;
-        for (ci, ri) in c.iter_mut().zip(rows.chunks_exact(n)) {
-            *ci = ri[k] - dot_dyn(ri, &d);
-            c_norm2 += *ci * *ci;
-        }
-        if k > 0 && c_norm2 < 0.5 * ak2 {
-            d2.fill(0.0);
-            for (pi, ci) in p.chunks_exact(n).zip(c.iter()) {
-                axpy_dyn(*ci, pi, &mut d2);
+    let (mut d, mut d2) = (vec![0.0f64; n], vec![0.0f64; n]);
+    greville_scaled(
+        |i, j| a[(i, j)],
+        scale,
+        tol,
+        GrevilleBuffers {
+            rows: &mut rows,
+            p: &mut p,
+            c: &mut c,
+            d: &mut d,
+            d2: &mut d2,
+        },
+        n,
+        |k, _, _, indep| {
+            if indep {
+                out.dependent[k] = false;
+                out.rank += 1;
             }
-            c_norm2 = 0.0;
-            for (ci, ri) in c.iter_mut().zip(rows.chunks_exact(n)) {
-                *ci -= dot_dyn(ri, &d2);
-                c_norm2 += *ci * *ci;
-            }
-            for (dj, d2j) in d.iter_mut().zip(&d2) {
-                *dj += d2j;
-            }
-        }
-        if math::sqrt(c_norm2) > threshold {
-            out.dependent[k] = false;
-            out.rank += 1;
-            for ci in c.iter_mut() {
-                *ci /= c_norm2;
-            }
-        } else {
-            let dd = 1.0 + dot_dyn(&d, &d);
-            for (ci, pi) in c.iter_mut().zip(p.chunks_exact(n)) {
-                *ci = dot_dyn(pi, &d) / dd;
-            }
-        }
-        for (pi, bi) in p.chunks_exact_mut(n).zip(c.iter()) {
-            axpy_dyn(-bi, &d, pi);
-            pi[k] = *bi;
-        }
-    }
+        },
+        |j, share| out.null_space_share[j] = share,
+    );
     for j in 0..n {
-        let pjj: f64 = p
-            .chunks_exact(n)
-            .zip(rows.chunks_exact(n))
-            .map(|(pi, ri)| pi[j] * ri[j])
-            .sum();
-        out.null_space_share[j] = math::sqrt((1.0 - pjj).max(0.0));
-        for (i, pi) in p.chunks_exact(n).enumerate() {
+        for (i, pi) in p.iter().enumerate() {
             out.pinv[(j, i)] = pi[j] / scale;
         }
     }
     Ok(out)
-}
-
-/// [`dot`] over slices of equal length.
-#[cfg(feature = "std")]
-fn dot_dyn(x: &[f64], y: &[f64]) -> f64 {
-    let mut s = 0.0;
-    for (a, b) in x.iter().zip(y) {
-        s += a * b;
-    }
-    s
-}
-
-/// [`axpy`] over slices of equal length.
-#[cfg(feature = "std")]
-fn axpy_dyn(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yj, xj) in y.iter_mut().zip(x) {
-        *yj += alpha * xj;
-    }
-}
-
-/// `Σ x_j y_j` over fixed-length vectors.
-#[inline(always)]
-fn dot<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
-    let mut s = 0.0;
-    for j in 0..N {
-        s += x[j] * y[j];
-    }
-    s
-}
-
-/// `y += α x` over fixed-length vectors.
-#[inline(always)]
-fn axpy<const N: usize>(alpha: f64, x: &[f64; N], y: &mut [f64; N]) {
-    for j in 0..N {
-        y[j] += alpha * x[j];
-    }
 }
 
 #[cfg(test)]

@@ -80,10 +80,10 @@ mod svd;
 #[cfg_attr(docsrs, doc(cfg(feature = "faer")))]
 pub mod dynamic;
 
-pub(crate) use greville::greville_rows;
 pub use greville::{default_tolerance, default_tolerance_of, greville, greville_pinv, Greville};
 #[cfg(feature = "std")]
 pub use greville::{greville_dyn, DynGreville};
+pub(crate) use greville::{greville_rows, greville_scaled, GrevilleBuffers};
 pub use sqrt_info::SqrtInfoAccumulator;
 pub use svd::{svd, Svd};
 

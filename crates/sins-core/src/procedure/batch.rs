@@ -66,6 +66,7 @@ use crate::filters::PositionReading;
 use crate::frame::LocalFrame;
 pub use crate::lanes::Simd;
 use crate::lanes::{F64s, Mask};
+use crate::lsq::{greville_scaled, GrevilleBuffers};
 use crate::math;
 
 /// A decision within this relative distance of its threshold is left to [`Procedure`].
@@ -741,10 +742,11 @@ fn mat_vec_const<const L: usize>(c: &[[F64s<L>; 3]; 3], v: &Vector3<f64>) -> [F6
     arr3(|r| c[r][0] * v[0] + c[r][1] * v[1] + c[r][2] * v[2])
 }
 
-/// Greville's recursion (`lsq::greville_rows`) on `L` matrices at once, the operations in the
-/// same order. Writes the columns of (A/s)⁺ per row into `p` (zero on entry; `p[i][j]` =
-/// ((A/s)⁺)_ji) and returns the scale s and the null-space shares. A lane whose matrix is zero, or a rank decision within [`NEAR`]
-/// of the threshold, is flagged.
+/// Greville's recursion on `L` matrices at once: [`crate::lsq::greville`]'s own
+/// (`greville_scaled`, generic over the lanes), so every lane computes what the scalar path
+/// computes. Writes the columns of (A/s)⁺ per row into `p` (zero on entry; `p[i][j]` =
+/// ((A/s)⁺)_ji) and returns the scale s and the null-space shares. A lane whose matrix is zero,
+/// or a rank decision within [`NEAR`] of the threshold, is flagged.
 #[inline(always)]
 fn greville_lanes<const L: usize, const R: usize, const N: usize>(
     a: &[[F64s<L>; N]; R],
@@ -762,90 +764,25 @@ fn greville_lanes<const L: usize, const R: usize, const N: usize>(
     }
     *flag |= !scale.gt(zero);
     let mut rows = [[zero; N]; R];
-    let mut norm2 = zero;
-    for (i, row) in rows.iter_mut().enumerate().take(live) {
-        for (j, x) in row.iter_mut().enumerate() {
-            *x = a[i][j] / scale;
-            norm2 += *x * *x;
-        }
-    }
-    let threshold = norm2.sqrt() * tol;
     let mut c = [zero; R];
-    // Column k of A_{k−1}⁺ and beyond is zero, and so are the entries j ≥ k of d: the scalar
-    // recursion runs its loops to N over those zeros (fixed-length loops unroll there); here
-    // they stop at k, which adds the same terms but the exact zeros, so the result is the same.
-    for k in 0..N {
-        let mut d = [zero; N];
-        let mut ak2 = zero;
-        for i in 0..live {
-            let rik = rows[i][k];
-            for j in 0..k {
-                d[j] += rik * p[i][j];
-            }
-            ak2 += rik * rik;
-        }
-        let mut c_norm2 = zero;
-        for i in 0..live {
-            c[i] = rows[i][k] - dotk(&rows[i], &d, k);
-            c_norm2 += c[i] * c[i];
-        }
-        if k > 0 {
-            let again = c_norm2.lt(ak2 * 0.5);
-            if again.any() {
-                let mut d2 = [zero; N];
-                for i in 0..live {
-                    for j in 0..k {
-                        d2[j] += c[i] * p[i][j];
-                    }
-                }
-                let mut cn2 = zero;
-                for i in 0..live {
-                    let ci = c[i] - dotk(&rows[i], &d2, k);
-                    cn2 += ci * ci;
-                    c[i] = F64s::select(again, ci, c[i]);
-                }
-                c_norm2 = F64s::select(again, cn2, c_norm2);
-                for j in 0..k {
-                    d[j] = F64s::select(again, d[j] + d2[j], d[j]);
-                }
-            }
-        }
-        let cn = c_norm2.sqrt();
-        let indep = cn.gt(threshold);
-        *flag |= (cn - threshold).abs().le(threshold * NEAR);
-        let dd = dotk(&d, &d, k) + 1.0;
-        for i in 0..live {
-            let b_indep = c[i] / c_norm2;
-            let b_dep = dotk(&p[i], &d, k) / dd;
-            c[i] = F64s::select(indep, b_indep, b_dep);
-        }
-        for i in 0..live {
-            let nb = -c[i];
-            for j in 0..k {
-                p[i][j] += nb * d[j];
-            }
-            p[i][k] = c[i];
-        }
-    }
+    let (mut d, mut d2) = ([zero; N], [zero; N]);
     let mut share = [zero; N];
-    for j in 0..N {
-        let mut pjj = zero;
-        for i in 0..live {
-            pjj += p[i][j] * rows[i][j];
-        }
-        share[j] = (F64s::splat(1.0) - pjj).max(zero).sqrt();
-    }
+    greville_scaled(
+        |i, j| a[i][j],
+        scale,
+        tol,
+        GrevilleBuffers {
+            rows: &mut rows[..live],
+            p: &mut p[..live],
+            c: &mut c[..live],
+            d: &mut d,
+            d2: &mut d2,
+        },
+        N,
+        |_, cn, threshold, _| *flag |= (cn - threshold).abs().le(threshold * NEAR),
+        |j, s| share[j] = s,
+    );
     (scale, share)
-}
-
-/// `Σ_{j<k} x_j y_j`.
-#[inline(always)]
-fn dotk<const L: usize, const N: usize>(x: &[F64s<L>; N], y: &[F64s<L>; N], k: usize) -> F64s<L> {
-    let mut s = F64s::<L>::default();
-    for j in 0..k.min(N) {
-        s += x[j] * y[j];
-    }
-    s
 }
 
 /// The run-time choice of the instruction set: the same generic code compiled with AVX2 or
