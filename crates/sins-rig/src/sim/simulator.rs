@@ -270,30 +270,25 @@ impl Simulator {
     ) -> (Vector3<f64>, Vector3<f64>) {
         // Sums in platform axes; the constant mount Q is applied once at the end.
         let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
-        let (la, lb) = (a - seg.t0, b - seg.t0);
-        let (cuts, max_rate) = kink_cuts(ts, la, lb);
-        for w in cuts.windows(2) {
-            let (x0, x1) = (w[0], w[1]);
-            if x1 <= x0 {
-                continue;
-            }
-            let m = ((x1 - x0) * max_rate / MAX_PIECE_ANGLE_RAD).ceil().max(1.0) as usize;
-            let h = (x1 - x0) / m as f64;
-            let rule: &[(f64, f64)] = if h * max_rate <= MAX_PIECE_ANGLE_GL3_RAD {
-                &GL3
-            } else {
-                &GL5
-            };
-            for j in 0..m {
-                let mid = x0 + (j as f64 + 0.5) * h;
+        for_each_turn_piece(
+            ts,
+            a - seg.t0,
+            b - seg.t0,
+            |_| 1,
+            |mid, hh, max_rate| {
+                let rule: &[(f64, f64)] = if 2.0 * hh * max_rate <= MAX_PIECE_ANGLE_GL3_RAD {
+                    &GL3
+                } else {
+                    &GL5
+                };
                 for &(x, wgt) in rule {
-                    let (wi, fi) = ts.integrand(mid + 0.5 * h * x);
-                    let wq = 0.5 * h * wgt;
+                    let (wi, fi) = ts.integrand(mid + hh * x);
+                    let wq = hh * wgt;
                     dth += wi * wq;
                     dv += fi * wq;
                 }
-            }
-        }
+            },
+        );
         (self.q * dth, self.q * dv)
     }
 
@@ -447,30 +442,18 @@ impl Simulator {
         b: f64,
     ) -> (Vector3<f64>, Vector3<f64>) {
         let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
-        let (la, lb) = (a - seg.t0, b - seg.t0);
-        let (cuts, max_rate) = kink_cuts(ts, la, lb);
-        for w in cuts.windows(2) {
-            let (x0, x1) = (w[0], w[1]);
-            if x1 <= x0 {
-                continue;
+        let base_pieces = |len: f64| bs.r.pieces(len);
+        for_each_turn_piece(ts, a - seg.t0, b - seg.t0, base_pieces, |mid, hh, _| {
+            let nodes = bs.r.sums_gl5(seg.t0 + mid, hh, GL5_X);
+            for (j, (n, &(_, wgt))) in nodes.iter().zip(&GL5).enumerate() {
+                let x = [0.0, -GL5_X[0], GL5_X[0], -GL5_X[1], GL5_X[1]][j];
+                let (p, wp, _) = ts.state(mid + hh * x);
+                let (uw, uf) = node_terms(n, &self.w_n, &self.g_n);
+                let c_rig = self.q * p;
+                dth += (self.q * wp + c_rig * uw) * (hh * wgt);
+                dv += c_rig * uf * (hh * wgt);
             }
-            let m = (((x1 - x0) * max_rate / MAX_PIECE_ANGLE_RAD).ceil() as usize)
-                .max(bs.r.pieces(x1 - x0))
-                .max(1);
-            let hh = 0.5 * (x1 - x0) / m as f64;
-            for i in 0..m {
-                let mid = x0 + (2 * i + 1) as f64 * hh;
-                let nodes = bs.r.sums_gl5(seg.t0 + mid, hh, GL5_X);
-                for (j, (n, &(_, wgt))) in nodes.iter().zip(&GL5).enumerate() {
-                    let x = [0.0, -GL5_X[0], GL5_X[0], -GL5_X[1], GL5_X[1]][j];
-                    let (p, wp, _) = ts.state(mid + hh * x);
-                    let (uw, uf) = node_terms(n, &self.w_n, &self.g_n);
-                    let c_rig = self.q * p;
-                    dth += (self.q * wp + c_rig * uw) * (hh * wgt);
-                    dv += c_rig * uf * (hh * wgt);
-                }
-            }
-        }
+        });
         (dth, dv)
     }
 
@@ -585,6 +568,35 @@ impl Iterator for Simulator {
 }
 
 impl ExactSizeIterator for Simulator {}
+
+/// The quadrature pieces of a turn over `[la, lb]` (times from the segment's start), for both
+/// quadratures of a turn (on a still and on a moving base): the profile's kinks cut the span,
+/// each cut is split into m equal pieces, m the most of 1, `min_pieces(length)` and what keeps
+/// the angle turned per piece within `MAX_PIECE_ANGLE_RAD` at the turn's top rate.
+/// `piece(mid, hh, max_rate)` gets each piece's centre, half width and that top rate \[rad/s\].
+fn for_each_turn_piece(
+    ts: &TurnSeg,
+    la: f64,
+    lb: f64,
+    min_pieces: impl Fn(f64) -> usize,
+    mut piece: impl FnMut(f64, f64, f64),
+) {
+    let (cuts, max_rate) = kink_cuts(ts, la, lb);
+    for w in cuts.windows(2) {
+        let (x0, x1) = (w[0], w[1]);
+        if x1 <= x0 {
+            continue;
+        }
+        let m = (((x1 - x0) * max_rate / MAX_PIECE_ANGLE_RAD).ceil() as usize)
+            .max(min_pieces(x1 - x0))
+            .max(1);
+        // hh = h/2 exactly and (2i + 1)·hh = (i + ½)·h: the same nodes whichever is written.
+        let hh = 0.5 * (x1 - x0) / m as f64;
+        for i in 0..m {
+            piece(x0 + (2 * i + 1) as f64 * hh, hh, max_rate);
+        }
+    }
+}
 
 /// The cuts of `[la, lb]` (times within the segment) at the turn profile's kinks, in order,
 /// and the turn's peak rate \[rad/s\]: the quadrature works piece by piece between them.
