@@ -29,6 +29,10 @@ What each side does:
   ``sins_py.monte_carlo_scenario``; and the estimator alone on the same readings — numpy batched
   against ``sins_py.calibrate_readings``, one trial per call, and ``calibrate_readings_batch``
   on all of them.
+* Allan deviation: an hour at 1 kHz, six channels (white noise on a constant rate and specific
+  force), octave cluster times; AllanTools' ``oadev`` (numpy, one call per channel: the field's
+  Python reference) against ``sins_py.allan`` (one pass over all six channels, with the EDF,
+  the confidence intervals and the noise fits on top), when allantools is installed.
 * sample level: the tactical-grade IMU with the accelerometer random walk on (the simulator
   bench's terms: white noise, Gauss–Markov, random walk, g-sensitivity, quantization), the
   paper's schedule with 60 s dwells and series 3 at 100 Hz. The baselines get the true
@@ -59,6 +63,11 @@ try:
     import numba_baseline as nbb  # noqa: E402
 except ImportError:  # numba not installed
     nbb = None
+
+try:
+    import allantools
+except ImportError:  # the Allan group is skipped
+    allantools = None
 
 P = bb.PAPER
 
@@ -201,6 +210,35 @@ def simulator_round(sp, criterion):
     return out, n
 
 
+def allan_record(seconds: float, rate_hz: float = 1000.0, seed: int = 25):
+    """Six channels of increments: white noise on a constant rate and specific force."""
+    n = int(seconds * rate_hz)
+    dt = 1.0 / rate_hz
+    rng = np.random.default_rng(seed)
+    mean = np.array([7e-5, 7e-5, 7e-5, 0.0, 0.0, 9.8])
+    sd = np.array([1e-5, 1e-5, 1e-5, 1e-3, 1e-3, 1e-3])
+    rates = mean + sd * rng.standard_normal((n, 6))
+    return dt * np.arange(1, n + 1), dt, rates
+
+
+def allan_round(sp, record):
+    """Six-channel samples/s of the overlapping Allan deviation at octave cluster times."""
+    out = {}
+    if sp is None or allantools is None:
+        return out
+    t, dt, rates = record
+    n = len(t)
+
+    def reference():
+        for k in range(6):
+            allantools.oadev(rates[:, k], rate=1.0 / dt, data_type="freq", taus="octave")
+
+    out["allantools.oadev (numpy), one call per channel"] = _rate(reference, n, repeat=1)
+    dth, dv = rates[:, :3] * dt, rates[:, 3:] * dt
+    out["sins_py.allan (ADEV, EDF, intervals, fits)"] = _rate(lambda: sp.allan(t, dt, dth, dv), n)
+    return out
+
+
 def rust_rates(trials: int, batch: int) -> dict | None:
     try:
         out = subprocess.run(
@@ -284,6 +322,8 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=20000, help="Rust mc_rate trials")
     ap.add_argument("--batch", type=int, default=100_000, help="two-vector batch size")
     ap.add_argument("--no-cargo", action="store_true", help="skip the Rust (cargo) figures")
+    ap.add_argument("--allan-seconds", type=float, default=3600.0,
+                    help="length of the 1 kHz record of the Allan group [s]")
     a = ap.parse_args()
 
     sp = _sins_py()
@@ -298,7 +338,8 @@ def main() -> None:
         nbb.calibrate_many(_readings(4), **P)
     if sp is not None:
         sp.monte_carlo(trials=10, threads=1)
-    proc, trial, joint, joint_alone, other, sim, rust_all = [], [], [], [], [], [], []
+    proc, trial, joint, joint_alone, other, sim, rust_all, allan = [], [], [], [], [], [], [], []
+    record = allan_record(a.allan_seconds) if allantools is not None else None
     n_samples = 0
     for _ in range(a.rounds):
         rust = None if a.no_cargo else rust_rates(a.trials, a.batch)
@@ -312,6 +353,7 @@ def main() -> None:
         s, n_samples = simulator_round(sp, crit)
         sim.append(s)
         rust_all.append(rust)
+        allan.append(allan_round(sp, record))
     cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
                 if line.startswith("model name")), "?") if os.path.exists("/proc/cpuinfo") else "?"
     print(f"{a.rounds} rounds, best of 3 each; {os.cpu_count()} cores ({cpu}); "
@@ -332,6 +374,11 @@ def main() -> None:
         print(f"{label:50s}{min(vals):>12,.1f}–{max(vals):,.1f}{unit}")
     _print_group(f"Sample-level IMU error simulator, all terms ({n_samples} samples, 100 Hz)",
                  sim, "samples/s", True, "numpy (lfilter, cumsum, rounding)")
+    if allan[0]:
+        _print_group(f"Allan deviation, six channels, octave cluster times ({len(record[0])} samples, "
+                     "1 kHz)", allan, "samples/s", True, "allantools.oadev (numpy), one call per channel")
+    elif allantools is None:
+        print("\nallantools not installed: the Allan deviation group is skipped")
     if sp is not None and rust_all[-1] is not None:
         ov = python_overhead(sp, a.batch)
         n, rust_s = rust_all[-1]["two_vector_batch"], rust_all[-1]["two_vector_batch_rust_s"]

@@ -6,6 +6,7 @@ import json
 import pathlib
 
 import allantools as at
+import jsonschema
 import numpy as np
 import pytest
 from allantools import ci as at_ci
@@ -166,9 +167,14 @@ def test_document_follows_its_schema():
     assert set(r["gyro_fit"]["triad"]) == set(fit_schema)
     slopes_schema = schema["$defs"]["slopes_fit"]["properties"]
     assert set(r["accel_fit"]["axes"][0]["slopes"]) == set(slopes_schema)
-    # JSON-serialisable once the arrays are lists.
+    # JSON-serialisable once the arrays are lists, and valid against the schema.
     doc = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
     json.dumps(doc, allow_nan=False)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.Draft202012Validator(schema).validate(doc)
+    doc["gyro_adev_rad_s"][0] = [1.0, 2.0]
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.Draft202012Validator(schema).validate(doc)
 
 
 def test_plot_renders(tmp_path):

@@ -11,17 +11,18 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 def test_compare_runs_and_prints_every_group():
     out = subprocess.run([sys.executable, str(ROOT / "benches" / "compare.py"), "--no-cargo",
-                          "--rounds", "1", "--batch", "1000"],
+                          "--rounds", "1", "--batch", "1000", "--allan-seconds", "60"],
                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     text = out.stdout
     for title in ["Paper procedure alone", "Readings-level Monte Carlo trial, Paper model",
                   "the default estimator (joint), navigation grade",
-                  "The default estimator (joint) alone", "Sample-level IMU error simulator"]:
+                  "The default estimator (joint) alone", "Sample-level IMU error simulator",
+                  "Allan deviation, six channels"]:
         assert title in text, title
     # Every group compares sins with the best baseline and with vectorised numpy.
-    assert text.count("× best baseline") == 5
-    assert text.count("× numpy batched") == 5
+    assert text.count("× best baseline") == 6
+    assert text.count("× numpy batched") == 6
     for row in ["sins_py.monte_carlo_scenario, 1 thread", "numpy batched",
                 "sins_py.calibrate_readings_batch (one call)"]:
         assert row in text, row

@@ -228,7 +228,7 @@ fn phase_gen_cov(h: f64, p: &[f64; 5], tau_gm: f64) -> f64 {
 }
 
 /// Lags summed exactly in [`avar_cov`], and trapezoid nodes beyond.
-const NODES: usize = 250;
+const NODES: usize = 120;
 
 /// The covariance of two overlapping Allan-variance estimates of one record under the model
 /// `p` (Gaussian noise): Cov(v̂₁, v̂₂) = 2 Σᵢ Σⱼ c(j − i)² / (4 n₁ n₂ τ₁² τ₂²), c the covariance
@@ -296,11 +296,30 @@ fn avar_cov(a: &PointOrigin, b: &PointOrigin, p: &[f64; 5], tau_gm: f64) -> f64 
 }
 
 /// The lower Cholesky factor of the covariance of the points' variance estimates: standard
-/// deviations `sd` (from the EDF: the confidence intervals' own), correlations from
-/// [`avar_cov`] under the model `p` for points of one channel, 0 across channels. A factor that
-/// fails (a correlation matrix made indefinite by the lag-sum approximation) is retried with
-/// the correlations shrunk.
-fn whitening(points: &[FitPoint], sd: &[f64], p: &[f64; 5], tau_gm: f64) -> DMatrix<f64> {
+/// deviations `sd` (from the EDF: the confidence intervals' own), correlations `rho`
+/// ([`correlations`]). A factor that fails (a correlation matrix made indefinite by the lag-sum
+/// approximation) is retried with the correlations shrunk.
+fn whitening(rho: &DMatrix<f64>, sd: &[f64]) -> DMatrix<f64> {
+    let n = sd.len();
+    let mut shrink = 1.0;
+    loop {
+        let cov = DMatrix::from_fn(n, n, |i, j| {
+            let r = if i == j { 1.0 } else { shrink * rho[(i, j)] };
+            r * sd[i] * sd[j]
+        });
+        if let Some(ch) = cov.cholesky() {
+            return ch.l();
+        }
+        shrink *= 0.9;
+        if shrink < 1e-3 {
+            return DMatrix::from_fn(n, n, |i, j| if i == j { sd[i] } else { 0.0 });
+        }
+    }
+}
+
+/// The correlation matrix of the points' variance estimates under the model `p` ([`avar_cov`]
+/// for points of one channel, 0 across channels and for points without an origin).
+fn correlations(points: &[FitPoint], p: &[f64; 5], tau_gm: f64) -> DMatrix<f64> {
     let n = points.len();
     let mut rho = DMatrix::<f64>::identity(n, n);
     let var: Vec<Option<f64>> = points
@@ -320,20 +339,7 @@ fn whitening(points: &[FitPoint], sd: &[f64], p: &[f64; 5], tau_gm: f64) -> DMat
             }
         }
     }
-    let mut shrink = 1.0;
-    loop {
-        let cov = DMatrix::from_fn(n, n, |i, j| {
-            let r = if i == j { 1.0 } else { shrink * rho[(i, j)] };
-            r * sd[i] * sd[j]
-        });
-        if let Some(ch) = cov.cholesky() {
-            return ch.l();
-        }
-        shrink *= 0.9;
-        if shrink < 1e-3 {
-            return DMatrix::from_fn(n, n, |i, j| if i == j { sd[i] } else { 0.0 });
-        }
-    }
+    rho
 }
 
 /// The variance a point's weight is computed for (the data's where the model is 0). The
@@ -415,12 +421,15 @@ fn solve(points: &[FitPoint], cols: &[usize], tau_gm: f64, correlated: bool) -> 
     }
     let mut white = None;
     if correlated && points.iter().any(|q| q.origin.is_some()) {
+        // The correlations under the model of the diagonal fit (computed once: they change
+        // little with the model), the standard deviations re-weighted every round.
+        let mut p5 = [0.0; 5];
+        for (j, c) in cols.iter().enumerate() {
+            p5[*c] = fit.p[j];
+        }
+        let rho = correlations(points, &p5, tau_gm);
         for _round in 0..3 {
-            let mut p5 = [0.0; 5];
-            for (j, c) in cols.iter().enumerate() {
-                p5[*c] = fit.p[j];
-            }
-            let l = whitening(points, &sd, &p5, tau_gm);
+            let l = whitening(&rho, &sd);
             let (Some(a), Some(b)) = (
                 l.solve_lower_triangular(&design),
                 l.solve_lower_triangular(&DVector::from_fn(n, |i, _| points[i].avar)),

@@ -577,24 +577,31 @@ fn first_unseen(cl: &Cluster, lv: &Level) -> u64 {
     }
 }
 
-/// Σ_{i0 ≤ i < i1} (x_i − 2x_{i−k} + x_{i−2k})², in four interleaved partial sums (so the
+/// Σ_{i0 ≤ i < i1} (x_i − 2x_{i−k} + x_{i−2k})², in eight interleaved partial sums (so the
 /// loop vectorises; the block's sum is then added to the running total).
 fn second_difference_sum(x: &[f64], i0: usize, i1: usize, k: usize) -> f64 {
+    const L: usize = 8;
     let a = &x[i0..i1];
     let b = &x[i0 - k..i1 - k];
     let c = &x[i0 - 2 * k..i1 - 2 * k];
-    let mut acc = [0.0f64; 4];
-    let chunks = a.len() / 4;
-    for j in 0..chunks {
-        for l in 0..4 {
-            let i = 4 * j + l;
-            let d = a[i] - 2.0 * b[i] + c[i];
+    let mut acc = [0.0f64; L];
+    let (ac, bc, cc) = (a.chunks_exact(L), b.chunks_exact(L), c.chunks_exact(L));
+    let (ar, br, cr) = (ac.remainder(), bc.remainder(), cc.remainder());
+    for ((a8, b8), c8) in ac.zip(bc).zip(cc) {
+        // Fixed-size views: no bounds checks, one vector lane per partial sum.
+        let (a8, b8, c8): (&[f64; L], &[f64; L], &[f64; L]) = (
+            a8.try_into().expect("chunk of L"),
+            b8.try_into().expect("chunk of L"),
+            c8.try_into().expect("chunk of L"),
+        );
+        for l in 0..L {
+            let d = a8[l] - 2.0 * b8[l] + c8[l];
             acc[l] += d * d;
         }
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for i in 4 * chunks..a.len() {
-        let d = a[i] - 2.0 * b[i] + c[i];
+    let mut s = acc.iter().sum::<f64>();
+    for ((a, b), c) in ar.iter().zip(br).zip(cr) {
+        let d = a - 2.0 * b + c;
         s += d * d;
     }
     s
