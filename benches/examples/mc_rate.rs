@@ -16,12 +16,12 @@ use nalgebra::Vector3;
 use sins_benches::{
     all_cores, flat_readings, mc_run, paper_trial, paper_trials_readings, procedure_config,
 };
-use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
-use sins_lab::montecarlo::paper_trials;
 use sins_core::frame::LocalFrame;
 use sins_core::procedure::batch::PaperBatch;
 use sins_core::procedure::{ObservationModel, ProcedureError};
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
+use sins_lab::experiment::{Method, Mode, PaperConditions, TableErrorModel};
+use sins_lab::montecarlo::paper_trials;
 use sins_rig::sim::level::for_each_level_reading;
 
 fn rate(trials: u64, threads: usize, model: ObservationModel) -> f64 {
@@ -42,7 +42,7 @@ fn lanes_rate(trials: u64, threads: usize) -> f64 {
         .num_threads(threads)
         .build()
         .expect("thread pool");
-    let sel = [false, true, false, false];
+    let sel = Method::Paper.into();
     pool.install(|| {
         paper_trials(&c, TableErrorModel::PerTurn, trials.min(500), sel).expect("warm-up");
         let t = Instant::now();

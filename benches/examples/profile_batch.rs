@@ -11,11 +11,11 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use sins_benches::{flat_readings, paper_trials_readings};
-use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
-use sins_lab::montecarlo::paper_trials;
-use sins_core::procedure::batch::Simd;
 use sins_core::procedure::batch::PaperBatch;
+use sins_core::procedure::batch::Simd;
 use sins_core::procedure::ProcedureError;
+use sins_lab::experiment::{Method, Mode, PaperConditions, TableErrorModel};
+use sins_lab::montecarlo::paper_trials;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -35,7 +35,7 @@ fn main() {
                 &c,
                 TableErrorModel::PerTurn,
                 k,
-                [false, true, false, false],
+                Method::Paper.into(),
             ))
             .expect("trials")
         });

@@ -8,7 +8,7 @@
 //! trials of the paper's experiment on a perfect table, the paper model only:
 //!
 //! ```
-//! use sins_lab::experiment::{Mode, PaperConditions, TableErrorModel};
+//! use sins_lab::experiment::{Method, Mode, PaperConditions, TableErrorModel};
 //! use sins_lab::montecarlo::{paper_trials, run_trials};
 //!
 //! let squares = run_trials(100, |k| Ok::<_, String>(k * k)).unwrap();
@@ -16,7 +16,7 @@
 //! assert_eq!(run_trials(100, |k| if k == 7 { Err(k) } else { Ok(k) }), Err(7));
 //!
 //! let c = PaperConditions { mode: Mode::Readings, ..Default::default() };
-//! let trials = paper_trials(&c, TableErrorModel::None, 2, [false, true, false, false])?;
+//! let trials = paper_trials(&c, TableErrorModel::None, 2, Method::Paper.into())?;
 //! assert_eq!(trials.len(), 2);
 //! for (errors, samples) in &trials {
 //!     assert!(errors[0].is_none() && errors[1].is_some()); // two-vector not run, paper model run
@@ -28,8 +28,8 @@
 use rayon::prelude::*;
 
 use crate::experiment::{
-    paper_steps, run_level_chunk, run_selected, trial_scenario_in, Errors, ExperimentError, Mode,
-    PaperConditions, TableErrorModel,
+    paper_steps, run_level_chunk, run_selected, trial_scenario_in, Errors, ExperimentError, Method,
+    MethodSet, Mode, PaperConditions, TableErrorModel,
 };
 
 /// Trials per batch of the readings-level runs: a few chunks of the widest lanes, small enough
@@ -58,7 +58,7 @@ pub fn paper_trials(
     c: &PaperConditions,
     model: TableErrorModel,
     trials: u64,
-    selected: [bool; 4],
+    selected: MethodSet,
 ) -> Result<Vec<TrialResult>, ExperimentError> {
     paper_trials_observed(c, model, trials, selected, &|| {})
 }
@@ -68,13 +68,13 @@ pub fn paper_trials_observed(
     c: &PaperConditions,
     model: TableErrorModel,
     trials: u64,
-    selected: [bool; 4],
+    selected: MethodSet,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<TrialResult>, ExperimentError> {
     c.validate()?;
     let steps = paper_steps(c);
     let mi = model.index();
-    if c.mode == Mode::Readings && (selected[0] || selected[1]) {
+    if c.mode == Mode::Readings && selected.iter().any(Method::batched) {
         // The Paper model (and the two-vector attitude) of CHUNK trials at a time in SIMD
         // lanes; the same errors as trial by trial.
         let chunks = trials.div_ceil(CHUNK);

@@ -4,7 +4,9 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sins_lab::experiment::{run, Errors, Method, Mode, PaperConditions, TableErrorModel};
+use sins_lab::experiment::{
+    run, Errors, Method, MethodSet, Mode, PaperConditions, TableErrorModel,
+};
 use sins_lab::montecarlo::paper_trials;
 
 use crate::args::{int_in, opt_int_in, threads_arg};
@@ -100,25 +102,25 @@ fn method_key(m: Method) -> String {
         .unwrap_or_else(|| m.name().to_string())
 }
 
-/// Which of [`Method::ALL`] the names select (all for `None`).
-fn selected_methods(names: Option<&[String]>) -> Result<[bool; 4]> {
+/// The methods the names select (all for `None`).
+fn selected_methods(names: Option<&[String]>) -> Result<MethodSet> {
     let Some(names) = names else {
-        return Ok([true; 4]);
+        return Ok(MethodSet::ALL);
     };
-    let mut selected = [false; 4];
+    let mut selected = MethodSet::EMPTY;
     for name in names {
-        let k = Method::ALL
-            .iter()
-            .position(|m| method_key(*m) == *name)
+        let m = Method::ALL
+            .into_iter()
+            .find(|m| method_key(*m) == *name)
             .ok_or_else(|| {
                 config(format!(
                     "methods: expected 'two_vector', 'paper', 'consistent' or \
                      'consistent_gyro_turns', got {name:?}"
                 ))
             })?;
-        selected[k] = true;
+        selected.insert(m);
     }
-    if !selected.contains(&true) {
+    if selected.is_empty() {
         return Err(config(
             "methods: empty; give at least one method".to_string(),
         ));
@@ -206,10 +208,8 @@ pub fn monte_carlo<'py>(
         })
     })??;
     let d = PyDict::new(py);
-    for (k, m) in Method::ALL.iter().enumerate() {
-        if !selected[k] {
-            continue;
-        }
+    for m in selected {
+        let k = m.index();
         let col = |f: &dyn Fn(&Errors) -> f64| -> Bound<'py, PyArray1<f64>> {
             PyArray1::from_vec(
                 py,
@@ -226,7 +226,7 @@ pub fn monte_carlo<'py>(
             col(&|e| e.gyro_bias_deg_h.unwrap_or(f64::NAN)),
         )?;
         e.set_item("accel_bias_g", col(&|e| e.accel_bias_g.unwrap_or(f64::NAN)))?;
-        d.set_item(method_key(*m), e)?;
+        d.set_item(method_key(m), e)?;
     }
     d.set_item("samples_simulated", runs.iter().map(|r| r.1).sum::<u64>())?;
     Ok(d)

@@ -3,7 +3,9 @@
 //! every turntable-error model, every choice of methods and a trial count that leaves a part
 //! chunk.
 
-use sins_lab::experiment::{run_selected, trial_scenario, Mode, PaperConditions, TableErrorModel};
+use sins_lab::experiment::{
+    run_selected, trial_scenario, Method, MethodSet, Mode, PaperConditions, TableErrorModel,
+};
 use sins_lab::montecarlo::paper_trials;
 
 #[test]
@@ -18,17 +20,18 @@ fn batched_trials_equal_the_trial_by_trial_path() {
         TableErrorModel::PerTurn,
         TableErrorModel::Encoder,
     ] {
+        let paper = MethodSet::from(Method::Paper);
         for selected in [
-            [false, true, false, false],
-            [true, true, false, false],
-            [true, false, true, false],
-            [true; 4],
+            paper,
+            MethodSet::of(&[Method::TwoVector, Method::Paper]),
+            MethodSet::of(&[Method::TwoVector, Method::Consistent]),
+            MethodSet::ALL,
         ] {
             let batched = paper_trials(&c, model, trials, selected).unwrap();
             assert_eq!(batched.len(), trials as usize);
             for (k, got) in batched.iter().enumerate() {
                 // Every method of a few trials; the Paper model of all of them.
-                if k % 37 != 0 && selected != [false, true, false, false] {
+                if k % 37 != 0 && selected != paper {
                     continue;
                 }
                 let (sc, s) = trial_scenario(&c, model, k as u64);

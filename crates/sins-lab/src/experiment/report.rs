@@ -5,8 +5,8 @@ use serde::Serialize;
 
 use super::draws::{scenario, table_errors};
 use super::{
-    paper_steps, run_methods, ExperimentError, Method, Mode, PaperConditions, SensorDraw,
-    TableErrorModel,
+    paper_steps, run_methods, ExperimentError, Method, MethodSet, Mode, PaperConditions,
+    SensorDraw, TableErrorModel,
 };
 use crate::montecarlo::{paper_trials_observed, run_trials};
 
@@ -135,7 +135,7 @@ pub fn run_observed(
             r
         })?;
         let mc: Vec<([Errors; 4], u64)> =
-            paper_trials_observed(c, model, c.monte_carlo_trials as u64, [true; 4], tick)?
+            paper_trials_observed(c, model, c.monte_carlo_trials as u64, MethodSet::ALL, tick)?
                 .into_iter()
                 .map(|(e, n)| (e.map(Option::unwrap_or_default), n))
                 .collect();

@@ -13,8 +13,8 @@ use sins_rig::sim::{
 use sins_rig::RigError;
 
 use super::{
-    trial_scenario_in, Errors, ExperimentError, Method, Mode, PaperConditions, SensorDraw,
-    TableErrorModel, MAX_RUN_SAMPLES,
+    trial_scenario_in, Errors, ExperimentError, Method, MethodSet, Mode, PaperConditions,
+    SensorDraw, TableErrorModel, MAX_RUN_SAMPLES,
 };
 
 /// Runs every method on one scenario; returns the errors per method and the samples used.
@@ -23,17 +23,17 @@ pub fn run_methods(
     sc: &Scenario,
     sensors: &SensorDraw,
 ) -> Result<([Errors; 4], u64), ExperimentError> {
-    let (e, n) = run_selected(c, sc, sensors, [true; 4])?;
+    let (e, n) = run_selected(c, sc, sensors, MethodSet::ALL)?;
     Ok((e.map(Option::unwrap_or_default), n))
 }
 
-/// [`run_methods`] for the methods `k` of [`Method::ALL`] with `selected[k]` (their errors are
-/// the same as in a run of all four); the others are `None` and cost nothing.
+/// [`run_methods`] for the methods of `selected` (their errors are the same as in a run of all
+/// four, at [`Method::index`]); the others are `None` and cost nothing.
 pub fn run_selected(
     c: &PaperConditions,
     sc: &Scenario,
     sensors: &SensorDraw,
-    selected: [bool; 4],
+    selected: MethodSet,
 ) -> Result<([Option<Errors>; 4], u64), ExperimentError> {
     let site = sc.site.site()?;
     let base = ProcedureConfig {
@@ -57,10 +57,7 @@ pub fn run_selected(
         Mode::Readings => Vec::new(),
     };
     let mut out = [None; 4];
-    for (k, m) in Method::ALL.iter().enumerate() {
-        if !selected[k] {
-            continue;
-        }
+    for m in selected {
         let cfg = m.procedure(&base);
         let cal = match c.mode {
             Mode::Samples => {
@@ -69,7 +66,7 @@ pub fn run_selected(
             }
             Mode::Readings => calibrate_level(cfg, &level)?,
         };
-        out[k] = Some(errors_of(*m, &cal, &truth, sensors));
+        out[m.index()] = Some(errors_of(m, &cal, &truth, sensors));
     }
     Ok((out, samples.len() as u64))
 }
@@ -108,7 +105,7 @@ pub(crate) fn run_level_chunk(
     mi: usize,
     steps: &[Step],
     trials: std::ops::Range<u64>,
-    selected: [bool; 4],
+    selected: MethodSet,
 ) -> Result<Vec<crate::montecarlo::TrialResult>, ExperimentError> {
     struct Prepared {
         sensors: SensorDraw,
@@ -137,7 +134,7 @@ pub(crate) fn run_level_chunk(
                 batch = Some(PaperBatch::new(paper)?);
             }
             let b = batch.as_ref().expect("set above");
-            if !selected[2] && !selected[3] {
+            if selected.iter().all(Method::batched) {
                 // Only the batched methods: the readings straight into the batch's buffer,
                 // without the exact turns (commanded turns need none).
                 let start = readings.len();
@@ -164,12 +161,12 @@ pub(crate) fn run_level_chunk(
             let fits = level.len() == b.positions_per_trial()
                 && level.iter().zip(b.tags()).all(|(r, t)| r.tag == *t);
             let mut errs = [None; 4];
-            for (k, m) in Method::ALL.iter().enumerate() {
-                if !selected[k] || (k < 2 && fits) {
+            for m in selected {
+                if m.batched() && fits {
                     continue;
                 }
                 let cal = calibrate_level(m.procedure(&base), &level)?;
-                errs[k] = Some(errors_of(*m, &cal, &t, &sensors));
+                errs[m.index()] = Some(errors_of(m, &cal, &t, &sensors));
             }
             if fits {
                 readings.extend(level.iter().map(|r| r.reading));
@@ -208,16 +205,13 @@ pub(crate) fn run_level_chunk(
         let mut errs = [None; 4];
         if let (true, Some(truth)) = (p.batched, &p.truth) {
             let cal = solved.next().expect("one result per batched trial")?;
-            for k in 0..2 {
-                if selected[k] {
-                    errs[k] = Some(errors_of_batch(Method::ALL[k], &cal, truth, &p.sensors));
-                }
+            for m in selected.iter().filter(|m| m.batched()) {
+                errs[m.index()] = Some(errors_of_batch(m, &cal, truth, &p.sensors));
             }
         }
-        let others = p.others?;
-        for k in 0..4 {
-            if others[k].is_some() {
-                errs[k] = others[k];
+        for (e, other) in errs.iter_mut().zip(p.others?) {
+            if other.is_some() {
+                *e = other;
             }
         }
         out.push((errs, 0));
