@@ -15,7 +15,8 @@
 //! assert_eq!((p.group, p.index), (Group::AccelBias, 1));
 //! assert_eq!((p.datasheet_unit, p.datasheet_unit_display), ("ug", "µg"));
 //! assert_eq!(p.to_datasheet(5.0 * MICRO_G), 5.0);
-//! assert_eq!(QUANTITIES[..3].iter().map(|q| q.name).collect::<Vec<_>>(), ["heading", "pitch", "roll"]);
+//! let attitude: Vec<&str> = QUANTITIES[..3].iter().map(|q| q.name).collect();
+//! assert_eq!(attitude, ["heading", "pitch", "roll"]);
 //! assert_eq!(Group::GyroMisalignment.params().len(), 6);
 //! ```
 

@@ -53,8 +53,9 @@
 //! σ, not the full covariance; the attitude's fixed unit only shifts the value).
 //!
 //! The predicted σ are those of [`sins_core::procedure::cramer_rao_bound`] on the
-//! configuration [`Scenario::procedure_config`](crate::sim::Scenario::procedure_config) gives for the scenario with the planned
-//! schedule — the same configuration `sins mc` runs the estimator with.
+//! configuration [`Scenario::procedure_config`](crate::sim::Scenario::procedure_config) gives
+//! for the scenario with the planned schedule — the same configuration `sins mc` runs the
+//! estimator with.
 //!
 //! # Examples
 //!
