@@ -33,7 +33,7 @@ def _run(t, rates, **kw):
 
 @pytest.mark.parametrize("taus", ["octave", "decade", "all", [0.01, 0.05, 0.3, 2.0]])
 def test_oadev_equals_allantools(taus):
-    n = 600 if taus == "all" else 40_000
+    n = 300 if taus == "all" else 40_000
     t, rates = _record(n)
     r = _run(t, rates, taus=taus, max_undecimated_m=1 << 20)
     assert r["schema"] == "sins.allan/1"

@@ -33,7 +33,7 @@
 //! intervals' own), the correlations computed for the fitted model from the generalised
 //! autocovariance of the phase (`phase_gen_cov`) — so the σ do not pretend that 20 points
 //! from one record are 20 independent measurements; the Monte Carlo test of the crate checks
-//! them against the simulator's known terms. τ_GM is found by a search on log τ (10 points per
+//! them against the simulator's known terms. τ_GM is found by a search on log τ (6 points per
 //! decade over the curve's τ range, then golden-section refinement) and its σ from the χ²
 //! joint linearised covariance (with ∂σ²/∂ln τ_GM as a fifth column, which also widens the
 //! σ of the terms τ_GM trades off against).
@@ -613,7 +613,7 @@ pub fn fit_gauss_markov(points: &[FitPoint]) -> Option<GaussMarkovFit> {
     });
     let chi2_at = |log_t: f64| solve(&pts, &cols, 10f64.powf(log_t), false).chi2;
     let (l0, l1) = (t_lo.log10(), t_hi.log10());
-    let steps = (((l1 - l0) * 10.0).ceil() as usize).max(1);
+    let steps = (((l1 - l0) * 6.0).ceil() as usize).max(1);
     let grid: Vec<(f64, f64)> = (0..=steps)
         .map(|i| {
             let l = l0 + (l1 - l0) * i as f64 / steps as f64;
@@ -631,7 +631,7 @@ pub fn fit_gauss_markov(points: &[FitPoint]) -> Option<GaussMarkovFit> {
     let g = (5f64.sqrt() - 1.0) / 2.0;
     let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
     let (mut fc, mut fd) = (chi2_at(c), chi2_at(d));
-    for _ in 0..30 {
+    for _ in 0..24 {
         if fc < fd {
             b = d;
             d = c;
