@@ -128,16 +128,33 @@ pub fn calibrate_readings_batch<'py>(
         })
         .transpose()?;
     let v = |d: &[f64], p: usize, j: usize| Vector3::from_column_slice(&d[6 * p + 3 * j..][..3]);
+    // Every trial's intervals laid end to end when no times are given, checked when they are.
+    let mut start = vec![0.0; k * n];
+    for trial in 0..k {
+        let row = &dur[trial * n..(trial + 1) * n];
+        let given = starts.as_ref().map(|(t, per_trial)| {
+            if *per_trial {
+                &t[trial * n..(trial + 1) * n]
+            } else {
+                &t[..]
+            }
+        });
+        let s = crate::procedure::times::interval_starts(
+            row,
+            given,
+            "t_start_s",
+            &format!("trial {trial}: "),
+        )?;
+        start[trial * n..(trial + 1) * n].copy_from_slice(&s);
+    }
     let reading = |p: usize| {
         let mut x = PositionReading::from_means(v(&r.data, p, 0), v(&r.data, p, 1), dur[p]);
         if let Some(s) = &se {
             x.rate_std_err_rad_s = v(&s.data, p, 0);
             x.specific_force_std_err_m_s2 = v(&s.data, p, 1);
         }
-        if let Some((t, per_trial)) = &starts {
-            x.t_start_s = if *per_trial { t[p] } else { t[p % n] };
-            x.t_end_s = x.t_start_s + dur[p];
-        }
+        x.t_start_s = start[p];
+        x.t_end_s = start[p] + dur[p];
         x
     };
     let solved = py.detach(

@@ -22,6 +22,7 @@ use crate::json::repr;
 mod calibration;
 mod config;
 mod readings;
+pub(crate) mod times;
 
 pub use calibration::{cramer_rao_bound, PyCalibration, PyEstimate, PySeriesDiagnostics};
 pub use config::PyProcedureConfig;
@@ -70,14 +71,22 @@ fn series_arg(series: &Bound<'_, PyAny>) -> Result<Series> {
 /// Raises:
 ///     ConfigError: an invalid configuration.
 #[pyclass(name = "Procedure", module = "sins_py")]
-pub struct PyProcedure(Procedure);
+pub struct PyProcedure(Procedure, NextStart);
+
+/// Where the next averaging interval starts by default \[s\]: the end of the last one fed
+/// (intervals laid end to end, in order), and the end the next must not start before.
+#[derive(Debug, Clone, Copy, Default)]
+struct NextStart(f64);
 
 #[pymethods]
 impl PyProcedure {
     #[new]
     #[pyo3(signature = (config = None))]
     fn new(config: Option<&PyProcedureConfig>) -> Result<Self> {
-        Ok(PyProcedure(Procedure::new(opt_config(config))?))
+        Ok(PyProcedure(
+            Procedure::new(opt_config(config))?,
+            NextStart::default(),
+        ))
     }
 
     /// Feeds the readings of one static position.
@@ -93,6 +102,9 @@ impl PyProcedure {
     ///     turn: the turn the gyros measured since the previous position of the series,
     ///         ``(rotation (3, 3), duration_s)`` or ``(rotation, duration_s,
     ///         bias_sensitivity_s (3, 3))``; needed with ``turns="measured"`` for index > 0.
+    ///     t_start_s: start of the averaging interval [s]; by default the end of the previous
+    ///         one (the intervals laid end to end). The joint model's correlated noise terms use
+    ///         these times. It may not start before the previous interval ends.
     ///
     /// Raises:
     ///     ProcedureError: out of order, a turn not detected, a measured turn missing.
@@ -100,7 +112,7 @@ impl PyProcedure {
     ///     ShapeError: a vector of the wrong shape.
     ///     ConfigError: series not an int 1..=3, index not an int ≥ 0.
     #[pyo3(signature = (series, index, rate_rad_s, specific_force_m_s2, duration_s,
-        rate_std_err = None, force_std_err = None, turn = None))]
+        rate_std_err = None, force_std_err = None, turn = None, t_start_s = None))]
     #[allow(clippy::too_many_arguments)]
     fn feed(
         &mut self,
@@ -112,7 +124,20 @@ impl PyProcedure {
         rate_std_err: Option<&Bound<'_, PyAny>>,
         force_std_err: Option<&Bound<'_, PyAny>>,
         turn: Option<&Bound<'_, PyAny>>,
+        t_start_s: Option<f64>,
     ) -> Result<()> {
+        let start = match t_start_s {
+            Some(t) => times::interval_starts(&[duration_s], Some(&[t]), "t_start_s", "")?[0],
+            None => times::interval_starts(&[duration_s], None, "t_start_s", "")?[0] + self.1 .0,
+        };
+        if start < self.1 .0 - 1e-9 * self.1 .0.abs().max(1.0) {
+            return Err(config(format!(
+                "t_start_s = {} s starts before the previous interval ends ({} s): the \
+                 intervals must be in order and not overlap",
+                sins_core::error::Num(start),
+                sins_core::error::Num(self.1 .0)
+            )));
+        }
         let mut r = PositionReading::from_means(
             vec3(rate_rad_s, "rate_rad_s")?,
             vec3(specific_force_m_s2, "specific_force_m_s2")?,
@@ -131,7 +156,11 @@ impl PyProcedure {
         // Past the largest n the procedure takes no position: the error of `feed` names it.
         let index = crate::args::int_in(index, "index", 0, u32::MAX.into())? as usize;
         let tag = PositionTag::new(series_arg(series)?, index);
-        Ok(self.0.feed_with_turn(tag, &r, turn.as_ref())?)
+        r.t_start_s = start;
+        r.t_end_s = start + duration_s;
+        self.0.feed_with_turn(tag, &r, turn.as_ref())?;
+        self.1 = NextStart(r.t_end_s);
+        Ok(())
     }
 
     /// The position expected next as ``(series, index)``, None when every position is fed.
@@ -148,7 +177,8 @@ impl PyProcedure {
 
     /// Forgets every reading fed so far.
     fn reset(&mut self) {
-        self.0.reset()
+        self.0.reset();
+        self.1 = NextStart::default();
     }
 
     /// Runs the calibration and the final alignment on the readings fed.

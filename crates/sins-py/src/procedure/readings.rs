@@ -17,14 +17,15 @@ use crate::errors::{config, shape, Error, Result};
 ///         ``readings[k, 1]`` the mean specific force [m/s²] of position k, sensor axes;
 ///         N = (n + 1) × (number of series).
 ///     config: ProcedureConfig (the paper's defaults when None).
-///     duration_s: averaging interval of every position [s], a float or an (N,) array (it
-///         matters only with quantization set in the config).
+///     duration_s: averaging interval of every position [s], a float or an (N,) array (1 s
+///         when None).
 ///     std_err: (N, 2, 3) standard errors of the means in the same layout, 0 when None.
 ///     turns: with ``turns="measured"``: a sequence of N measured turns (None for position 0
 ///         of each series), each as ``Procedure.feed`` takes it.
 ///     t_start_s: (N,) start of every averaging interval [s] (its end is ``t_start_s +
 ///         duration_s``): the joint model's correlated noise terms use these times; laid end
-///         to end when None.
+///         to end when None; in order and not overlapping when given (a ConfigError names the
+///         first that is not).
 ///
 /// Returns:
 ///     Calibration.
@@ -75,13 +76,14 @@ pub fn calibrate_readings(
             Ok(a)
         })
         .transpose()?;
-    let starts = t_start_s
+    let given = t_start_s
         .map(|t| -> Result<Vec<f64>> {
             let a = to_arr(t, "t_start_s")?;
             expect_shape(&a, "t_start_s", &[Some(n)])?;
             Ok(a.data)
         })
         .transpose()?;
+    let starts = super::times::interval_starts(&durations, given.as_deref(), "t_start_s", "")?;
     let mut measured: Vec<Option<MeasuredTurn>> = vec![None; n];
     if let Some(t) = turns.filter(|t| !t.is_none()) {
         let items: Vec<Bound<'_, PyAny>> = t
@@ -104,10 +106,8 @@ pub fn calibrate_readings(
     let mut items = Vec::with_capacity(n);
     for k in 0..n {
         let mut reading = PositionReading::from_means(v(&r, k, 0), v(&r, k, 1), durations[k]);
-        if let Some(t) = &starts {
-            reading.t_start_s = t[k];
-            reading.t_end_s = t[k] + durations[k];
-        }
+        reading.t_start_s = starts[k];
+        reading.t_end_s = starts[k] + durations[k];
         if let Some(s) = &se {
             reading.rate_std_err_rad_s = v(s, k, 0);
             reading.specific_force_std_err_m_s2 = v(s, k, 1);
