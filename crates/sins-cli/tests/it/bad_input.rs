@@ -50,23 +50,14 @@ fn simulate_refuses_a_run_beyond_max_samples() {
 /// follow one rule with the Python bindings (`sins_lab::limits`).
 #[test]
 fn negative_values_and_one_rule_for_sizes() {
-    let out = Command::new(env!("CARGO_BIN_EXE_sins"))
-        .args([
-            "plan",
-            "--budget-s",
-            "1200",
-            "--latitude-deg",
-            "-33",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let doc = crate::sins_json(&[
+        "plan",
+        "--budget-s",
+        "1200",
+        "--latitude-deg",
+        "-33",
+        "--json",
+    ]);
     let text = doc.to_string();
     assert!(text.contains("\"latitude_deg\":-33.0"), "{text}");
     for bad in [

@@ -3,21 +3,25 @@
 
 use std::process::{Command, Stdio};
 
+/// Runs `sins args` whose stdout reader goes away before the report is written.
+fn with_stdout_closed(args: &[&str]) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sins"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    child.wait_with_output().unwrap()
+}
+
 #[test]
 fn closed_stdout_is_not_a_panic() {
     for args in [
         &["paper", "--fast", "--trials", "20"][..],
         &["paper", "--fast", "--trials", "20", "--json"][..],
     ] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_sins"))
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        // The reader goes away before the report is written.
-        drop(child.stdout.take());
-        let out = child.wait_with_output().unwrap();
+        let out = with_stdout_closed(args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
         assert!(out.status.success(), "{args:?}: {:?} {stderr}", out.status);
@@ -30,14 +34,7 @@ fn closed_stdout_is_not_a_panic() {
 #[test]
 fn closed_streams_are_not_a_panic() {
     let bin = env!("CARGO_BIN_EXE_sins");
-    let mut child = Command::new(bin)
-        .args(["plan", "--budget-s", "1200"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
+    let out = with_stdout_closed(&["plan", "--budget-s", "1200"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_ne!(out.status.code(), Some(101), "{stderr}");

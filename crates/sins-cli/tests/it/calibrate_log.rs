@@ -5,12 +5,12 @@
 use sins_cli::cli::calibrate::{
     procedure_config, stored_scenario, CalibrateArgs, ModelArg, TurnsArg,
 };
-use sins_lab::records::scenario_record;
 use sins_core::pipeline::{
     calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
 use sins_core::procedure::{ProcedureConfig, TurnSource};
 use sins_core::units::*;
+use sins_lab::records::scenario_record;
 use sins_log::{read_imu, SessionWriter, WriterOptions};
 use sins_rig::prelude::*;
 

@@ -8,12 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn sins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sins"))
-        .args(args)
-        .output()
-        .expect("the sins binary runs")
-}
+use crate::sins_output as sins;
 
 fn dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sins-safety-{tag}-{}", std::process::id()));

@@ -3,8 +3,8 @@
 
 use std::io::Cursor;
 
-use sins_lab::records::{scenario_record, table_record, truth_record};
 use sins_core::sample::ImuSample;
+use sins_lab::records::{scenario_record, table_record, truth_record};
 use sins_log::{
     info_from, read_imu_bytes, Compression, ImuReader, SessionWriter, WriterOptions, IMU_TOPIC,
     INCREMENT_TOPIC, SCENARIO_METADATA, TABLE_TOPIC, TRUTH_TOPIC,

@@ -11,3 +11,22 @@ mod log_roundtrip;
 mod pipeline;
 mod plan_cli;
 mod plan_mc;
+
+/// Runs the `sins` binary with `args`.
+pub(crate) fn sins_output(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_sins"))
+        .args(args)
+        .output()
+        .expect("the sins binary runs")
+}
+
+/// The JSON a successful `sins` run printed.
+pub(crate) fn sins_json(args: &[&str]) -> serde_json::Value {
+    let out = sins_output(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}

@@ -2,10 +2,10 @@
 //! detection), and the readings-level shortcut give the same calibration; bad input gets an
 //! error naming the position or the sample.
 
-use sins_lab::experiment::{run_methods, Method, Mode, PaperConditions, SensorDraw};
 use sins_core::pipeline::*;
 use sins_core::procedure::{ObservationModel, ProcedureConfig, ProcedureError, TurnSource};
 use sins_core::units::*;
+use sins_lab::experiment::{run_methods, Method, Mode, PaperConditions, SensorDraw};
 use sins_rig::prelude::*;
 
 fn paper_scenario(signs: u32, per_turn_error_rad: f64) -> (Scenario, SensorDraw) {

@@ -2,8 +2,8 @@
 //! driver): within 12 % for heading and the biases, readings level with 1000 trials and
 //! sample level with 400, for the navigation and the tactical grade.
 
-use sins_lab::scenario_mc::{scenario_monte_carlo, McMode, McReport};
 use sins_core::procedure::ProcedureConfig;
+use sins_lab::scenario_mc::{scenario_monte_carlo, McMode, McReport};
 use sins_rig::imu::ImuErrors;
 use sins_rig::plan::{plan, Criterion, Plan, PlanFamily, QUANTITIES};
 use sins_rig::schedule::PaperSchedule;
