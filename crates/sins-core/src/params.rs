@@ -396,6 +396,23 @@ mod tests {
         panic!("{name}: no field");
     }
 
+    /// The fields of a `Calibration` or a `Bound` (the same names) and `angles` standing for
+    /// heading, pitch and roll, as [`element`] takes them.
+    macro_rules! fields {
+        ($c:ident, $angles:ident) => {
+            [
+                ("", &mut $angles, &ANGLES),
+                ("gyro_bias", &mut $c.gyro_bias_rad_s, &AXES),
+                ("accel_bias", &mut $c.accel_bias_m_s2, &AXES),
+                ("accel_scale", &mut $c.accel_scale, &AXES),
+                ("gyro_scale", &mut $c.gyro_scale, &AXES),
+                ("gyro_misalignment", &mut $c.gyro_misalignment_rad, &OFF),
+                ("accel_misalignment", &mut $c.accel_misalignment_rad, &OFF),
+                ("gyro_g_sensitivity", &mut $c.gyro_g_sensitivity, &G),
+            ]
+        };
+    }
+
     fn calibration() -> Calibration {
         let zero = Euler::new(0.0, 0.0, 0.0);
         let att = Attitude::from_dcm_unchecked(LocalFrame::Onhe, Matrix3::identity());
@@ -455,19 +472,7 @@ mod tests {
         for (i, p) in QUANTITIES.iter().enumerate() {
             let mut c = calibration();
             let mut angles = [Estimate::NOT_ESTIMATED; 3];
-            *element(
-                p.name,
-                [
-                    ("", &mut angles, &ANGLES),
-                    ("gyro_bias", &mut c.gyro_bias_rad_s, &AXES),
-                    ("accel_bias", &mut c.accel_bias_m_s2, &AXES),
-                    ("accel_scale", &mut c.accel_scale, &AXES),
-                    ("gyro_scale", &mut c.gyro_scale, &AXES),
-                    ("gyro_misalignment", &mut c.gyro_misalignment_rad, &OFF),
-                    ("accel_misalignment", &mut c.accel_misalignment_rad, &OFF),
-                    ("gyro_g_sensitivity", &mut c.gyro_g_sensitivity, &G),
-                ],
-            ) = marked;
+            *element(p.name, fields!(c, angles)) = marked;
             let [h, p_, r] = angles.map(|e| (e.value.unwrap_or(0.0), e.std_dev));
             c.euler = Euler::new(h.0, p_.0, r.0);
             c.predicted_error_std = Euler::new(h.1, p_.1, r.1);
@@ -489,19 +494,7 @@ mod tests {
         for (i, p) in QUANTITIES.iter().enumerate() {
             let mut b = bound();
             let mut angles = [0.0; 3];
-            *element(
-                p.name,
-                [
-                    ("", &mut angles, &ANGLES),
-                    ("gyro_bias", &mut b.gyro_bias_rad_s, &AXES),
-                    ("accel_bias", &mut b.accel_bias_m_s2, &AXES),
-                    ("accel_scale", &mut b.accel_scale, &AXES),
-                    ("gyro_scale", &mut b.gyro_scale, &AXES),
-                    ("gyro_misalignment", &mut b.gyro_misalignment_rad, &OFF),
-                    ("accel_misalignment", &mut b.accel_misalignment_rad, &OFF),
-                    ("gyro_g_sensitivity", &mut b.gyro_g_sensitivity, &G),
-                ],
-            ) = MARKER;
+            *element(p.name, fields!(b, angles)) = MARKER;
             b.euler_std = Euler::new(angles[0], angles[1], angles[2]);
             for (j, q) in QUANTITIES.iter().enumerate() {
                 assert_eq!(
