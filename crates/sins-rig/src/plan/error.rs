@@ -41,8 +41,8 @@ pub enum PlanError {
     BadTarget {
         /// The text given.
         text: String,
-        /// Why.
-        reason: &'static str,
+        /// Why (with the units accepted, where the unit is what is wrong).
+        reason: String,
     },
     /// The target is not reached within the largest budget searched.
     Unreachable {

@@ -145,46 +145,87 @@ pub struct Target {
 }
 
 impl Target {
-    /// Reads `NAME=VALUE UNIT`. Units: arcmin, arcsec, deg, mrad, urad, rad (angles); deg/h
-    /// (gyro bias); ug, mg, m/s2 (accelerometer bias); ppm (scale factors); deg/h/g; or none
-    /// (SI).
+    /// Reads `NAME=VALUE UNIT`. The unit is required and must measure the quantity: arcmin,
+    /// arcsec, deg, mrad, urad, rad for the attitude and the misalignments; deg/h, rad/s for
+    /// gyro biases; ug, mg, m/s2 for accelerometer biases; ppm for scale factors; deg/h/g for
+    /// the g-sensitivity. `heading=1` (is it 1 rad? 1′?) is an error that lists the units.
     pub fn parse(text: &str) -> Result<Target, PlanError> {
-        let bad = |reason| PlanError::BadTarget {
-            text: text.into(),
+        let bad = |reason: String| PlanError::BadTarget {
+            text: text.chars().take(80).collect(),
             reason,
         };
         let (name, value) = text
             .split_once('=')
-            .ok_or_else(|| bad("expected NAME=VALUE, e.g. heading=1arcmin"))?;
+            .ok_or_else(|| bad("expected NAME=VALUE UNIT, e.g. heading=1arcmin".into()))?;
         let quantity = quantity_index(name.trim())?;
         let v = value.trim();
         let split = v
             .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '-' | '+')))
             .unwrap_or(v.len());
         let (num, unit) = v.split_at(split);
-        let x: f64 = num.parse().map_err(|_| bad("the value is not a number"))?;
-        let scale =
-            match unit.trim() {
-                "" => 1.0,
-                "arcmin" | "′" => ARCMIN,
-                "arcsec" | "″" => ARCSEC,
-                "deg" | "°" => DEG,
-                "mrad" => 1e-3,
-                "urad" | "µrad" => 1e-6,
-                "rad" => 1.0,
-                "deg/h" => DEG_PER_HOUR,
-                "ug" | "µg" => MICRO_G,
-                "mg" => 1e3 * MICRO_G,
-                "m/s2" | "m/s²" => 1.0,
-                "ppm" => 1e-6,
-                "deg/h/g" => DEG_PER_HOUR / G0,
-                _ => return Err(bad(
-                    "unknown unit (arcmin, arcsec, deg, mrad, urad, deg/h, ug, mg, ppm, deg/h/g)",
-                )),
-            };
+        let x: f64 = num
+            .parse()
+            .map_err(|_| bad("the value is not a number".into()))?;
+        // The units of each kind of quantity, the datasheet's first.
+        const ANGLE: &[(&str, f64)] = &[
+            ("arcmin", ARCMIN),
+            ("′", ARCMIN),
+            ("arcsec", ARCSEC),
+            ("″", ARCSEC),
+            ("deg", DEG),
+            ("°", DEG),
+            ("mrad", 1e-3),
+            ("urad", 1e-6),
+            ("µrad", 1e-6),
+            ("rad", 1.0),
+        ];
+        const RATE: &[(&str, f64)] = &[("deg/h", DEG_PER_HOUR), ("rad/s", 1.0)];
+        const ACCEL: &[(&str, f64)] = &[
+            ("ug", MICRO_G),
+            ("µg", MICRO_G),
+            ("mg", 1e3 * MICRO_G),
+            ("m/s2", 1.0),
+            ("m/s²", 1.0),
+        ];
+        const RATIO: &[(&str, f64)] = &[("ppm", 1e-6)];
+        const G_SENS: &[(&str, f64)] = &[("deg/h/g", DEG_PER_HOUR / G0)];
+        let units = match quantity_unit(quantity).0 {
+            "arcmin" | "urad" => ANGLE,
+            "deg/h" => RATE,
+            "ug" => ACCEL,
+            "ppm" => RATIO,
+            _ => G_SENS,
+        };
+        let listed = || {
+            units
+                .iter()
+                .map(|(u, _)| *u)
+                .filter(|u| u.is_ascii())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let unit = unit.trim();
+        let scale = match units.iter().find(|(u, _)| *u == unit) {
+            Some((_, k)) => *k,
+            None if unit.is_empty() => {
+                return Err(bad(format!(
+                    "a value without its unit: give one of {} (e.g. {}={x}{})",
+                    listed(),
+                    QUANTITIES[quantity],
+                    units[0].0
+                )))
+            }
+            None => {
+                return Err(bad(format!(
+                    "'{unit}' is not a unit of {}: give one of {}",
+                    QUANTITIES[quantity],
+                    listed()
+                )))
+            }
+        };
         let sigma_si = x * scale;
         if !(sigma_si.is_finite() && sigma_si > 0.0) {
-            return Err(bad("the value must be finite and > 0"));
+            return Err(bad("the value must be finite and > 0".into()));
         }
         Ok(Target { quantity, sigma_si })
     }

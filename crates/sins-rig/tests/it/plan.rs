@@ -3,7 +3,7 @@
 
 use proptest::prelude::*;
 use sins_core::procedure::{ProcedureConfig, Series};
-use sins_core::units::{ARCMIN, MICRO_G};
+use sins_core::units::{ARCMIN, DEG_PER_HOUR, MICRO_G};
 use sins_rig::imu::ImuErrors;
 use sins_rig::plan::{
     plan, shortest_budget, Criterion, PlanError, PlanFamily, ScheduleDesign, Target,
@@ -243,9 +243,23 @@ fn bad_input_is_a_typed_error() {
         "heading=1parsec",
         "heading=-1arcmin",
         "nope=1",
+        "heading=5ug",
+        "gyro_bias_x=1arcmin",
     ] {
         assert!(Target::parse(t).is_err(), "{t}");
     }
+    // A value without its unit is not taken as SI: the message lists the units.
+    let e = Target::parse("heading=1").unwrap_err().to_string();
+    assert!(
+        e.contains("without its unit") && e.contains("arcmin, arcsec, deg"),
+        "{e}"
+    );
+    let e = Target::parse("accel_bias_x=5").unwrap_err().to_string();
+    assert!(e.contains("ug, mg, m/s2"), "{e}");
+    assert!(
+        (Target::parse("gyro_bias_z=0.01deg/h").unwrap().sigma_si - 0.01 * DEG_PER_HOUR).abs()
+            < 1e-20
+    );
     assert!(matches!(
         shortest_budget(
             &sc,
