@@ -161,7 +161,11 @@ pub fn stored_scenario(path: &Path) -> Result<Option<Scenario>, LogError> {
 
 /// A record without the rig's turns (one static interval, or the first turn missing) is a
 /// standing base: say so and point to `sins align`.
-fn no_turns_hint(e: sins_core::pipeline::PipelineError, file: &Path) -> Box<dyn Error> {
+fn no_turns_hint(
+    e: sins_core::pipeline::PipelineError,
+    file: &Path,
+    axes: SensorAxes,
+) -> Box<dyn Error> {
     use sins_core::pipeline::PipelineError as P;
     use sins_core::procedure::{ProcedureError, Series};
     let standing = match &e {
@@ -171,10 +175,28 @@ fn no_turns_hint(e: sins_core::pipeline::PipelineError, file: &Path) -> Box<dyn 
         }
         _ => false,
     };
+    // A turn of the commanded size the other way: the data are consistent, the axes are not.
+    let reversed = match &e {
+        P::Procedure(ProcedureError::TurnNotDetected {
+            expected_rad,
+            measured_rad,
+            ..
+        }) => (measured_rad + expected_rad).abs() < 0.2 * expected_rad.abs(),
+        _ => false,
+    };
     if standing {
         format!(
             "{e}\n{}: the record shows no turn of the rig — for an IMU on a standing base use `sins align {}`",
             file.display(),
+            file.display()
+        )
+        .into()
+    } else if reversed {
+        format!(
+            "{e}\n{}: the gyros measured the commanded turn reversed — the sensor axes are \
+             probably not the ones assumed ({axes}): a mirrored or turned mount; give the \
+             record's axes with --sensor-axes (three letters of f, b, l, r, u, d for x, y, z, \
+             e.g. frd, rfu, flu)",
             file.display()
         )
         .into()
@@ -242,7 +264,7 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
             "table",
         ),
         None => (
-            calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file))?,
+            calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file, axes))?,
             "detected",
         ),
     };

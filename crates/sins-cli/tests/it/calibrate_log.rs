@@ -211,3 +211,57 @@ fn simulated_log_uses_its_table_state_and_truth() {
     assert_eq!(calibrate(&a).unwrap().positions, "detected");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Wrong but valid sensor axes make a turn read reversed: the error says the axes are the
+/// likely cause and how to give them, and only then (issue 30 item 4).
+#[test]
+fn reversed_turns_point_to_the_sensor_axes() {
+    use sins_cli::cli::calibrate::calibrate;
+    let sc = Scenario::paper(
+        ImuErrors::navigation_grade(),
+        PaperSchedule {
+            dwell_s: 10.0,
+            ..Default::default()
+        },
+    );
+    let dir = std::env::temp_dir().join(format!("sins-cal-axes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sim.mcap");
+    let mut w = SessionWriter::create_with(&path, &WriterOptions::default()).unwrap();
+    for (s, _) in Simulator::new(&sc).unwrap() {
+        w.write_sample(&s).unwrap();
+    }
+    w.set_scenario(&scenario_record(&sc, None).unwrap())
+        .unwrap();
+    w.finish().unwrap();
+    let letters = ["f", "b", "l", "r", "u", "d"];
+    let (mut hinted, mut tried) = (0, 0);
+    for x in letters {
+        for y in letters {
+            for z in letters {
+                let Ok(axes) = format!("{x}{y}{z}").parse::<sins_core::axes::SensorAxes>() else {
+                    continue;
+                };
+                let mut a = args(path.clone());
+                a.model = ModelArg::Joint;
+                a.detect = true;
+                a.sensor_axes = Some(axes);
+                tried += 1;
+                if let Err(e) = calibrate(&a) {
+                    let m = e.to_string();
+                    if m.contains("measured the commanded turn reversed") {
+                        hinted += 1;
+                        assert!(m.contains("--sensor-axes"), "{m}");
+                    }
+                }
+            }
+        }
+    }
+    assert!(tried >= 24, "{tried}");
+    assert!(hinted >= 1, "no axes gave a reversed turn");
+    // The log's own axes calibrate without a hint.
+    let mut a = args(path.clone());
+    a.detect = true;
+    assert!(calibrate(&a).is_ok());
+    std::fs::remove_dir_all(&dir).ok();
+}
