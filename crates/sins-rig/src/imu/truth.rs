@@ -71,7 +71,7 @@ mod tests {
         imu.gyro_g_sensitivity_rad_s_per_m_s2 =
             Matrix3::new(25.0, 26.0, 27.0, 28.0, 29.0, 30.0, 31.0, 32.0, 33.0);
         for (i, p) in QUANTITIES.iter().enumerate() {
-            let want = (i >= 3).then(|| i as f64 - 2.0);
+            let want = (i >= 3).then_some(i as f64 - 2.0);
             assert_eq!(imu.truth(p), want, "{}", p.name);
         }
     }
