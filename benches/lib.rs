@@ -6,13 +6,13 @@
 //! as [`sins_rig::sim::level::calibrate_readings_level`] computes them) and a Monte Carlo driver
 //! for single-thread and all-core trial rates.
 
-use sins_lab::experiment::{PaperConditions, SensorDraw};
 use sins_core::filters::{MeasuredTurn, PositionReading};
 use sins_core::procedure::{
     Calibration, ObservationModel, PositionTag, Procedure, ProcedureConfig, ProcedureError,
     TurnSource,
 };
 use sins_core::units::MRAD;
+use sins_lab::experiment::{PaperConditions, SensorDraw};
 use sins_rig::prelude::*;
 use sins_rig::sim::level::{calibrate_readings_level, readings_level, LevelError};
 use sins_rig::sim::{trial_rng, RngStream};

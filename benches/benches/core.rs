@@ -15,11 +15,11 @@ use sins_benches::{
 };
 use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
-use sins_core::procedure::batch::Simd;
 use sins_core::lsq::{
     default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
 };
 use sins_core::procedure::batch::PaperBatch;
+use sins_core::procedure::batch::Simd;
 use sins_core::procedure::{
     JointWorkspace, ObservationModel, Procedure, ProcedureConfig, ProcedureError, Series,
     TurnSource,

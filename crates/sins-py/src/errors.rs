@@ -313,11 +313,11 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sins_lab::experiment::{ExperimentError, PaperConditions};
-    use sins_lab::scenario_mc::McError;
     use sins_core::filters::FilterError;
     use sins_core::pipeline::PipelineError;
     use sins_core::procedure::{PositionTag, ProcedureError as PE, Series};
+    use sins_lab::experiment::{ExperimentError, PaperConditions};
+    use sins_lab::scenario_mc::McError;
     use sins_rig::sim::LevelError;
     use sins_rig::RigError;
 

@@ -2,8 +2,8 @@
 //! against the truth, its reported σ and the Cramér–Rao bound, beside the two-vector method.
 
 use pyo3::prelude::*;
-use sins_lab::scenario_mc::{scenario_monte_carlo, McMode};
 use sins_core::procedure::ProcedureConfig;
+use sins_lab::scenario_mc::{scenario_monte_carlo, McMode};
 
 use crate::args::{int_in, threads_arg};
 use crate::errors::{config as config_err, Result, SinsError};
