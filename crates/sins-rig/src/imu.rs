@@ -883,6 +883,12 @@ impl ImuErrors {
     }
 }
 
+impl crate::files::ConfigFile for ImuErrors {
+    fn check(&self) -> Result<(), RigError> {
+        self.validate()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -963,11 +969,5 @@ mod tests {
         assert!((gm.allan_deviation(t) / (2.0 * t / 30.0f64).sqrt() - 1.0).abs() < 1e-2);
         let t = 1e5;
         assert!((gm.allan_deviation(t) / (20.0 / t).sqrt() - 1.0).abs() < 1e-3);
-    }
-}
-
-impl crate::files::ConfigFile for ImuErrors {
-    fn check(&self) -> Result<(), RigError> {
-        self.validate()
     }
 }

@@ -564,6 +564,12 @@ impl PositionCounter {
     }
 }
 
+impl crate::files::ConfigFile for Schedule {
+    fn check(&self) -> Result<(), RigError> {
+        self.validate()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -613,11 +619,5 @@ mod tests {
         let tags = s.position_tags();
         assert_eq!(tags.iter().flatten().count(), 15);
         assert_eq!(tags[0], Some(PositionTag::new(Series::One, 0)));
-    }
-}
-
-impl crate::files::ConfigFile for Schedule {
-    fn check(&self) -> Result<(), RigError> {
-        self.validate()
     }
 }
