@@ -145,7 +145,7 @@ struct Cluster {
 /// use sins_rig::allan::{AllanAccumulator, AllanConfig};
 /// use sins_rig::noise::NoiseRng;
 ///
-/// let (dt, n) = (0.01, 100_000);
+/// let (dt, n): (f64, u64) = (0.01, 100_000);
 /// let density = 1e-3; // [rad/√s]
 /// let mut acc = AllanAccumulator::new(1, AllanConfig::default()).unwrap();
 /// let mut rng = NoiseRng::from_state([1, 2, 3, 4]);
