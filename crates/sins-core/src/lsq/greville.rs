@@ -145,11 +145,11 @@ pub(crate) fn greville_rows<const M: usize, const N: usize>(
     let mut p = [[0.0f64; N]; M];
     let mut c = [0.0f64; M];
     let (mut d, mut d2) = ([0.0f64; N], [0.0f64; N]);
-    greville_scaled(
+    greville_f64(
         |i, j| a[(i, j)],
         scale,
         tol,
-        GrevilleBuffers {
+        &mut GrevilleBuffers {
             rows: &mut rows[..live],
             p: &mut p[..live],
             c: &mut c[..live],
@@ -157,20 +157,39 @@ pub(crate) fn greville_rows<const M: usize, const N: usize>(
             d2: &mut d2,
         },
         N,
-        |k, _, _, indep| {
-            if indep {
-                out.dependent[k] = false;
-                out.rank += 1;
-            }
-        },
+        (&mut out.rank, &mut out.dependent),
         |j, share| out.null_space_share[j] = share,
+        |j, i, x| out.pinv[(j, i)] = x,
     );
-    for j in 0..N {
-        for (i, pi) in p.iter().enumerate().take(live) {
-            out.pinv[(j, i)] = pi[j] / scale;
+    Ok(out)
+}
+
+/// [`greville_scaled`] for one matrix (`T = f64`), as [`greville`] and [`greville_dyn`] keep
+/// it: the rank and the dependent columns from the decisions, the null-space shares through
+/// `share(j, s_j)` and A⁺ = (A/s)⁺/s through `pinv(j, i, A⁺_ji)`.
+#[allow(clippy::too_many_arguments)]
+fn greville_f64<Row: AsRef<[f64]> + AsMut<[f64]>>(
+    a: impl Fn(usize, usize) -> f64,
+    scale: f64,
+    tol: f64,
+    bufs: &mut GrevilleBuffers<'_, f64, Row>,
+    n: usize,
+    (rank, dependent): (&mut usize, &mut [bool]),
+    share: impl FnMut(usize, f64),
+    mut pinv: impl FnMut(usize, usize, f64),
+) {
+    let decided = |k: usize, _, _, indep: bool| {
+        if indep {
+            dependent[k] = false;
+            *rank += 1;
+        }
+    };
+    greville_scaled(a, scale, tol, bufs, n, decided, share);
+    for j in 0..n {
+        for (i, pi) in bufs.p.iter().enumerate() {
+            pinv(j, i, pi.as_ref()[j] / scale);
         }
     }
-    Ok(out)
 }
 
 /// The buffers of [`greville_scaled`] for m live rows and n columns: `rows` (m rows of ≥ n),
@@ -210,12 +229,13 @@ pub(crate) fn greville_scaled<T: Lanes, Row: AsRef<[T]> + AsMut<[T]>>(
     a: impl Fn(usize, usize) -> T,
     scale: T,
     tol: f64,
-    bufs: GrevilleBuffers<'_, T, Row>,
+    bufs: &mut GrevilleBuffers<'_, T, Row>,
     n: usize,
     mut decided: impl FnMut(usize, T, T, T::Mask),
     mut share: impl FnMut(usize, T),
 ) {
-    let GrevilleBuffers { rows, p, c, d, d2 } = bufs;
+    let (rows, p, c) = (&mut *bufs.rows, &mut *bufs.p, &mut *bufs.c);
+    let (d, d2) = (bufs.d.as_mut(), bufs.d2.as_mut());
     let zero = T::default();
     let mut norm2 = zero;
     for (i, row) in rows.iter_mut().enumerate() {
@@ -225,7 +245,6 @@ pub(crate) fn greville_scaled<T: Lanes, Row: AsRef<[T]> + AsMut<[T]>>(
         }
     }
     let threshold = norm2.sqrt() * T::splat(tol);
-    let (d, d2) = (d.as_mut(), d2.as_mut());
     for k in 0..n {
         d[..k].fill(zero);
         let mut ak2 = zero;
@@ -376,11 +395,11 @@ pub fn greville_dyn<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
     let mut p = vec![vec![0.0f64; n]; m];
     let mut c = vec![0.0f64; m];
     let (mut d, mut d2) = (vec![0.0f64; n], vec![0.0f64; n]);
-    greville_scaled(
+    greville_f64(
         |i, j| a[(i, j)],
         scale,
         tol,
-        GrevilleBuffers {
+        &mut GrevilleBuffers {
             rows: &mut rows,
             p: &mut p,
             c: &mut c,
@@ -388,19 +407,10 @@ pub fn greville_dyn<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
             d2: &mut d2,
         },
         n,
-        |k, _, _, indep| {
-            if indep {
-                out.dependent[k] = false;
-                out.rank += 1;
-            }
-        },
+        (&mut out.rank, &mut out.dependent),
         |j, share| out.null_space_share[j] = share,
+        |j, i, x| out.pinv[(j, i)] = x,
     );
-    for j in 0..n {
-        for (i, pi) in p.iter().enumerate() {
-            out.pinv[(j, i)] = pi[j] / scale;
-        }
-    }
     Ok(out)
 }
 

@@ -771,7 +771,7 @@ fn greville_lanes<const L: usize, const R: usize, const N: usize>(
         |i, j| a[i][j],
         scale,
         tol,
-        GrevilleBuffers {
+        &mut GrevilleBuffers {
             rows: &mut rows[..live],
             p: &mut p[..live],
             c: &mut c[..live],
