@@ -4,24 +4,16 @@
 
 use serde::Serialize;
 use sins_core::attitude::Attitude;
+use sins_core::params::{Group, SENSOR_PARAMS};
 use sins_core::procedure::{Calibration, Estimate};
-use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, G0, PPM};
+use sins_core::units::{ARCMIN, DEG, DEG_PER_HOUR, MICRO_G};
 use sins_rig::imu::ImuErrors;
 use sins_rig::sim::{Scenario, Simulator};
 use sins_rig::RigError;
 
 use super::significant;
 
-/// One µg \[m/s²\].
-const UG: f64 = 1e-6 * G0;
-/// One µrad \[rad\].
-const URAD: f64 = 1e-6;
-/// One deg/h per g \[rad/s per m/s²\].
-const DEG_H_PER_G: f64 = DEG_PER_HOUR / G0;
-/// The off-diagonal elements of a misalignment matrix in the order of
-/// [`Calibration::gyro_misalignment_rad`]: xy, xz, yx, yz, zx, zy.
-const OFF: [(usize, usize); 6] = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)];
-/// The names of [`OFF`]'s elements.
+/// The names of the misalignments, in the order of [`Calibration::gyro_misalignment_rad`].
 const OFF_NAMES: [&str; 6] = ["xy", "xz", "yx", "yz", "zx", "zy"];
 /// The names of the g-sensitivity matrix's elements, row by row.
 const G_NAMES: [&str; 9] = ["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"];
@@ -143,6 +135,14 @@ impl LogTruth {
     }
 }
 
+/// The estimates of `group` in `cal`, in the group's datasheet unit (the catalogue's).
+fn group<const N: usize>(cal: &Calibration, group: Group) -> [ParamReport; N] {
+    std::array::from_fn(|k| {
+        let p = &group.params()[k];
+        ParamReport::new(&p.estimate(cal), p.per_datasheet_unit)
+    })
+}
+
 /// Diagnostics of one series.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SeriesReport {
@@ -176,21 +176,13 @@ impl CalibrationReport {
         CalibrationReport {
             schema: "sins.calibration/1",
             model: cal.model.as_str(),
-            gyro_bias_deg_h: cal
-                .gyro_bias_rad_s
-                .map(|p| ParamReport::new(&p, DEG_PER_HOUR)),
-            accel_bias_ug: cal.accel_bias_m_s2.map(|p| ParamReport::new(&p, UG)),
-            accel_scale_ppm: cal.accel_scale.map(|p| ParamReport::new(&p, PPM)),
-            gyro_scale_ppm: cal.gyro_scale.map(|p| ParamReport::new(&p, PPM)),
-            gyro_misalignment_urad: cal
-                .gyro_misalignment_rad
-                .map(|p| ParamReport::new(&p, URAD)),
-            accel_misalignment_urad: cal
-                .accel_misalignment_rad
-                .map(|p| ParamReport::new(&p, URAD)),
-            gyro_g_sensitivity_deg_h_per_g: cal
-                .gyro_g_sensitivity
-                .map(|p| ParamReport::new(&p, DEG_H_PER_G)),
+            gyro_bias_deg_h: group(cal, Group::GyroBias),
+            accel_bias_ug: group(cal, Group::AccelBias),
+            accel_scale_ppm: group(cal, Group::AccelScale),
+            gyro_scale_ppm: group(cal, Group::GyroScale),
+            gyro_misalignment_urad: group(cal, Group::GyroMisalignment),
+            accel_misalignment_urad: group(cal, Group::AccelMisalignment),
+            gyro_g_sensitivity_deg_h_per_g: group(cal, Group::GyroGSensitivity),
             heading_pitch_roll_deg: [e.heading_rad / DEG, e.pitch_rad / DEG, e.roll_rad / DEG],
             dcm_onhe_to_sensor: [0, 1, 2].map(|i| [0, 1, 2].map(|j| m[(i, j)])),
             quaternion_wxyz: [q.w, q.i, q.j, q.k],
@@ -214,7 +206,7 @@ impl CalibrationReport {
                     rank: d.rank,
                     unknowns: d.unknowns,
                     gyro_residual_rms_deg_h: d.gyro_residual_rms_rad_s / DEG_PER_HOUR,
-                    accel_residual_rms_ug: d.accel_residual_rms_m_s2 / UG,
+                    accel_residual_rms_ug: d.accel_residual_rms_m_s2 / MICRO_G,
                 })
                 .collect(),
             positions: "detected",
@@ -225,23 +217,11 @@ impl CalibrationReport {
 
     /// The report with the truth of a simulated log beside every estimate.
     pub fn with_truth(mut self, cal: &Calibration, truth: &LogTruth) -> Self {
-        let (g, a) = (&truth.imu.gyro, &truth.imu.accel);
-        for k in 0..3 {
-            self.gyro_bias_deg_h[k] = self.gyro_bias_deg_h[k].with_truth(g.bias[k], DEG_PER_HOUR);
-            self.accel_bias_ug[k] = self.accel_bias_ug[k].with_truth(a.bias[k], UG);
-            self.accel_scale_ppm[k] = self.accel_scale_ppm[k].with_truth(a.scale_factor[k], PPM);
-            self.gyro_scale_ppm[k] = self.gyro_scale_ppm[k].with_truth(g.scale_factor[k], PPM);
-        }
-        for (k, &(i, j)) in OFF.iter().enumerate() {
-            self.gyro_misalignment_urad[k] =
-                self.gyro_misalignment_urad[k].with_truth(g.misalignment_rad[(i, j)], URAD);
-            self.accel_misalignment_urad[k] =
-                self.accel_misalignment_urad[k].with_truth(a.misalignment_rad[(i, j)], URAD);
-        }
-        let gs = &truth.imu.gyro_g_sensitivity_rad_s_per_m_s2;
-        for k in 0..9 {
-            self.gyro_g_sensitivity_deg_h_per_g[k] =
-                self.gyro_g_sensitivity_deg_h_per_g[k].with_truth(gs[(k / 3, k % 3)], DEG_H_PER_G);
+        for p in SENSOR_PARAMS {
+            let truth_si = truth.imu.truth(p);
+            if let (Some(r), Some(t)) = (self.group_mut(p.group).get_mut(p.index), truth_si) {
+                *r = r.with_truth(t, p.per_datasheet_unit);
+            }
         }
         let t = truth.last_attitude.in_frame(cal.attitude.frame()).euler();
         let e = cal.euler;
@@ -258,6 +238,20 @@ impl CalibrationReport {
             (e.roll_rad - t.roll_rad) / s.roll_rad,
         ]);
         self
+    }
+
+    /// The report's parameters of `group`, in its datasheet unit (none for the attitude).
+    fn group_mut(&mut self, group: Group) -> &mut [ParamReport] {
+        match group {
+            Group::Attitude => &mut [],
+            Group::GyroBias => &mut self.gyro_bias_deg_h,
+            Group::AccelBias => &mut self.accel_bias_ug,
+            Group::AccelScale => &mut self.accel_scale_ppm,
+            Group::GyroScale => &mut self.gyro_scale_ppm,
+            Group::GyroMisalignment => &mut self.gyro_misalignment_urad,
+            Group::AccelMisalignment => &mut self.accel_misalignment_urad,
+            Group::GyroGSensitivity => &mut self.gyro_g_sensitivity_deg_h_per_g,
+        }
     }
 
     /// Every parameter of the report: (group name, unit, element names, values).
