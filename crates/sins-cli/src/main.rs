@@ -4,7 +4,7 @@
 //! simulated rig, beside the paper's figures.
 
 use clap::{Parser, Subcommand};
-use sins_cli::cli::{align, calibrate, convert, info, mc, paper, plan, simulate};
+use sins_cli::cli::{align, allan, calibrate, convert, info, mc, paper, plan, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
@@ -51,6 +51,9 @@ enum Command {
     /// Design a schedule: the best turns and dwells within a time budget (Cramér–Rao bound).
     #[command(allow_negative_numbers = true)]
     Plan(plan::PlanArgs),
+    /// Allan deviation of a standing record and the noise model fitted to it (an IMU file).
+    #[command(allow_negative_numbers = true)]
+    Allan(allan::AllanArgs),
 }
 
 fn main() {
@@ -65,6 +68,7 @@ fn main() {
         Some(Command::Mc(a)) => mc::run(a),
         Some(Command::Align(a)) => align::run(a),
         Some(Command::Plan(a)) => plan::run(a),
+        Some(Command::Allan(a)) => allan::run(a),
     };
     if let Err(e) = result {
         if sins_cli::cli::is_broken_pipe(e.as_ref()) {

@@ -32,6 +32,7 @@ macro_rules! out {
 }
 
 pub mod align;
+pub mod allan;
 pub mod calibrate;
 pub mod convert;
 pub mod info;

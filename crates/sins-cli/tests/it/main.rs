@@ -1,6 +1,7 @@
 //! The integration tests of sins-cli, one binary with a module per subject.
 
 mod align;
+mod allan_cli;
 mod bad_input;
 mod batched_trials;
 mod broken_pipe;

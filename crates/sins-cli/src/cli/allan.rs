@@ -1,0 +1,128 @@
+//! `sins allan FILE`: the Allan deviation of a standing record and the noise model fitted to it
+//! ([`sins_rig::allan`]), as text, as the `sins.allan/1` document (`--json`), and as an IMU
+//! file (`-o imu.toml`) that `sins plan --imu`, `sins simulate --scenario` and the estimator
+//! read as they read a built-in grade.
+
+use std::error::Error;
+use std::path::PathBuf;
+
+use sins_core::units::{ARCSEC, DEG_PER_HOUR, DEG_PER_SQRT_HOUR, MICRO_G};
+use sins_rig::allan::{AllanConfig, AnalysisConfig, ImuAllan, TauSpec};
+use sins_rig::imu::{ImuErrors, TriadErrors};
+
+use sins_lab::records::{read_record, Record};
+
+/// The cluster times, as a command-line value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TausArg {
+    /// m = 1, 2, 4, 8, … (AllanTools' default).
+    Octave,
+    /// 1, 2, 4 and 10, 20, 40, … per decade.
+    Decade,
+    /// Every cluster size (slow on long records).
+    All,
+}
+
+/// Options of `sins allan`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct AllanArgs {
+    /// The standing record: MCAP, rosbag2 folder, PSINS `.imu` or CSV.
+    pub file: PathBuf,
+    /// The cluster times.
+    #[arg(long, value_enum, default_value = "octave")]
+    pub taus: TausArg,
+    /// Print the `sins.allan/1` document (`docs/schemas/sins.allan-1.schema.json`).
+    #[arg(long)]
+    pub json: bool,
+    /// Write the fitted noise model as an IMU file (TOML, the `imu` table of a scenario;
+    /// replaced if it exists, only once complete; the record itself is refused).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+/// The analysis of the record the arguments name.
+pub fn analyse(args: &AllanArgs) -> Result<ImuAllan, Box<dyn Error>> {
+    let Record { samples, .. } = read_record(&args.file, None)?;
+    let mut allan = AllanConfig::default();
+    allan.taus = match args.taus {
+        TausArg::Octave => TauSpec::Octave,
+        TausArg::Decade => TauSpec::Decade,
+        TausArg::All => TauSpec::All,
+    };
+    Ok(ImuAllan::from_samples(
+        &samples,
+        allan,
+        AnalysisConfig::default(),
+    )?)
+}
+
+/// Runs `sins allan`.
+pub fn run(args: &AllanArgs) -> Result<(), Box<dyn Error>> {
+    if let Some(o) = &args.output {
+        sins_log::output::check_not_input(o, &[&args.file])?;
+    }
+    let r = analyse(args)?;
+    let imu = r.imu_errors(&ImuErrors::none());
+    if let Some(o) = &args.output {
+        let text = toml::to_string(&imu).map_err(|e| format!("cannot write the IMU file: {e}"))?;
+        sins_log::output::write_atomic(o, text.as_bytes())?;
+    }
+    if args.json {
+        outln!("{}", serde_json::to_string_pretty(&r.document())?);
+        return Ok(());
+    }
+    let c = &r.analysis.curves;
+    outln!(
+        "Allan deviation of {}: {} cluster times, τ {} … {} s",
+        args.file.display(),
+        c.m.len(),
+        c.tau_s.first().copied().unwrap_or(f64::NAN),
+        c.tau_s.last().copied().unwrap_or(f64::NAN)
+    );
+    let triad = |name: &str,
+                 t: &TriadErrors,
+                 white: (f64, &str),
+                 rate: (f64, &str),
+                 q: (f64, &str)| {
+        format!(
+            "{name}: white {:.4} {}, Gauss–Markov σ {:.4} {} τ {:.4} s, random walk {:.4} {}/√h, quantum {:.4} {}",
+            t.noise_density / white.0,
+            white.1,
+            t.gauss_markov.sigma / rate.0,
+            rate.1,
+            t.gauss_markov.tau_s,
+            t.random_walk * 60.0 / rate.0,
+            rate.1,
+            t.quantization_lsb / q.0,
+            q.1
+        )
+    };
+    if r.gyro.is_some() {
+        outln!(
+            "{}",
+            triad(
+                "gyros",
+                &imu.gyro,
+                (DEG_PER_SQRT_HOUR, "deg/√h"),
+                (DEG_PER_HOUR, "deg/h"),
+                (ARCSEC, "arcsec")
+            )
+        );
+    }
+    if r.accel.is_some() {
+        outln!(
+            "{}",
+            triad(
+                "accelerometers",
+                &imu.accel,
+                (MICRO_G, "µg/√Hz"),
+                (MICRO_G, "µg"),
+                (1e-3, "mm/s")
+            )
+        );
+    }
+    if let Some(o) = &args.output {
+        outln!("wrote the fitted model to {}", o.display());
+    }
+    Ok(())
+}

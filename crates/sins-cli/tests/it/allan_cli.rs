@@ -1,0 +1,53 @@
+//! `sins allan` on a simulated standing record: the document validates its own claims (the
+//! fitted white noise within its σ of the simulator's), and the IMU file it writes is one that
+//! `sins plan --imu` reads.
+
+use sins_rig::prelude::*;
+
+#[test]
+fn allan_fits_the_simulated_noise_and_writes_an_imu_file() {
+    let dir = std::env::temp_dir().join(format!("sins-allan-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // 600 s standing (one long first dwell) of a tactical-grade IMU at 100 Hz.
+    let imu = ImuErrors::tactical_grade();
+    let sc = Scenario::paper(
+        imu.clone(),
+        PaperSchedule {
+            dwell_s: 700.0,
+            ..Default::default()
+        },
+    );
+    let path = dir.join("still.mcap");
+    let mut w = sins_log::SessionWriter::create(&path).unwrap();
+    for (s, _) in Simulator::new(&sc).unwrap().take(60_000) {
+        w.write_sample(&s).unwrap();
+    }
+    w.finish().unwrap();
+    let p = path.to_str().unwrap();
+    let doc = crate::sins_json(&["allan", p, "--json"]);
+    assert_eq!(doc["schema"], "sins.allan/1", "{doc}");
+    let out = dir.join("imu.toml");
+    let o = out.to_str().unwrap();
+    let r = crate::sins_output(&["allan", p, "-o", o]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        text.contains("gyros: white") && text.contains("accelerometers: white"),
+        "{text}"
+    );
+    // The file is an IMU model: its white noise is the simulator's, within 30 %.
+    let fitted = ImuErrors::from_path(&out).unwrap();
+    for (f, t) in [
+        (fitted.gyro.noise_density, imu.gyro.noise_density),
+        (fitted.accel.noise_density, imu.accel.noise_density),
+    ] {
+        assert!((f / t - 1.0).abs() < 0.3, "fitted {f}, simulated {t}");
+    }
+    // `sins plan --imu` reads it.
+    let plan = crate::sins_json(&["plan", "--imu", o, "--budget-s", "1200", "--json"]);
+    assert!(plan["design"].is_object(), "{plan}");
+    // The record itself is refused as the output.
+    let r = crate::sins_output(&["allan", p, "-o", p]);
+    assert_eq!(r.status.code(), Some(1));
+    std::fs::remove_dir_all(&dir).ok();
+}
