@@ -28,6 +28,23 @@ use crate::units::{ARCMIN, DEG_PER_HOUR, G0, MICRO_G, PPM, URAD};
 /// [`Calibration::gyro_misalignment_rad`]: xy, xz, yx, yz, zx, zy.
 pub const OFF_DIAGONAL: [(usize, usize); 6] = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)];
 
+/// The array of `$s` (a [`Calibration`] or a [`Bound`]: their fields have the same names)
+/// that holds group `$g`; `None` for the attitude.
+macro_rules! group_field {
+    ($g:expr, $s:expr) => {
+        match $g {
+            Group::Attitude => None,
+            Group::GyroBias => Some(&$s.gyro_bias_rad_s[..]),
+            Group::AccelBias => Some(&$s.accel_bias_m_s2[..]),
+            Group::AccelScale => Some(&$s.accel_scale[..]),
+            Group::GyroScale => Some(&$s.gyro_scale[..]),
+            Group::GyroMisalignment => Some(&$s.gyro_misalignment_rad[..]),
+            Group::AccelMisalignment => Some(&$s.accel_misalignment_rad[..]),
+            Group::GyroGSensitivity => Some(&$s.gyro_g_sensitivity[..]),
+        }
+    };
+}
+
 /// What a quantity is part of: the attitude, or one array of sensor parameters (a field of
 /// [`Calibration`] and [`Bound`] of the same name, [`Group::field`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -166,30 +183,12 @@ impl Group {
     /// The group's estimates in `cal` (`None` for the attitude, which is an [`Euler`]:
     /// [`Param::estimate`] reads it).
     pub fn estimates(self, cal: &Calibration) -> Option<&[Estimate]> {
-        Some(match self {
-            Group::Attitude => return None,
-            Group::GyroBias => &cal.gyro_bias_rad_s,
-            Group::AccelBias => &cal.accel_bias_m_s2,
-            Group::AccelScale => &cal.accel_scale,
-            Group::GyroScale => &cal.gyro_scale,
-            Group::GyroMisalignment => &cal.gyro_misalignment_rad,
-            Group::AccelMisalignment => &cal.accel_misalignment_rad,
-            Group::GyroGSensitivity => &cal.gyro_g_sensitivity,
-        })
+        group_field!(self, cal)
     }
 
     /// The group's σ in `bound` (`None` for the attitude: [`Param::bound`] reads it).
     pub fn bounds(self, bound: &Bound) -> Option<&[f64]> {
-        Some(match self {
-            Group::Attitude => return None,
-            Group::GyroBias => &bound.gyro_bias_rad_s,
-            Group::AccelBias => &bound.accel_bias_m_s2,
-            Group::AccelScale => &bound.accel_scale,
-            Group::GyroScale => &bound.gyro_scale,
-            Group::GyroMisalignment => &bound.gyro_misalignment_rad,
-            Group::AccelMisalignment => &bound.accel_misalignment_rad,
-            Group::GyroGSensitivity => &bound.gyro_g_sensitivity,
-        })
+        group_field!(self, bound)
     }
 
     /// The datasheet prior σ of every quantity of the group (SI; `None`: flat, or the
