@@ -3,6 +3,8 @@
 
 use std::fmt;
 
+use sins_core::error::Num;
+
 /// Why a record or an option was refused. Sample indices are 0-based, in the order pushed.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -88,9 +90,12 @@ impl fmt::Display for AllanError {
                 tolerance,
             } => write!(
                 f,
-                "sample {sample}: interval dt_s = {dt_s} s differs from the first sample's \
-                 {expected_s} s by more than {tolerance} (relative): the Allan deviation needs \
-                 uniformly sampled data"
+                "sample {sample}: interval dt_s = {} s differs from the first sample's \
+                 {} s by more than {} (relative): the Allan deviation needs \
+                 uniformly sampled data",
+                Num(*dt_s),
+                Num(*expected_s),
+                Num(*tolerance)
             ),
             AllanError::TimeNotIncreasing {
                 sample,
@@ -98,8 +103,10 @@ impl fmt::Display for AllanError {
                 previous_t_s,
             } => write!(
                 f,
-                "sample {sample}: time stamp {t_s} s is not after the previous one \
-                 ({previous_t_s} s): a repeated or reversed stamp"
+                "sample {sample}: time stamp {} s is not after the previous one \
+                 ({} s): a repeated or reversed stamp",
+                Num(*t_s),
+                Num(*previous_t_s)
             ),
             AllanError::Gap {
                 sample,
@@ -108,9 +115,12 @@ impl fmt::Display for AllanError {
                 expected_s,
             } => write!(
                 f,
-                "sample {sample}: time stamp {t_s} s is {} s after the previous one \
-                 ({previous_t_s} s), expected {expected_s} s: samples missing",
-                t_s - previous_t_s
+                "sample {sample}: time stamp {} s is {} s after the previous one \
+                 ({} s), expected {} s: samples missing",
+                Num(*t_s),
+                Num(t_s - previous_t_s),
+                Num(*previous_t_s),
+                Num(*expected_s)
             ),
             AllanError::TooShort { samples, needed } => write!(
                 f,
@@ -118,7 +128,7 @@ impl fmt::Display for AllanError {
                  needed"
             ),
             AllanError::InvalidConfig { what, value } => {
-                write!(f, "invalid option {what} = {value}")
+                write!(f, "invalid option {what} = {}", Num(*value))
             }
             AllanError::Shape { what } => write!(f, "{what}"),
             AllanError::TooFewPoints { points, needed } => write!(
