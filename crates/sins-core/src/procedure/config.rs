@@ -17,7 +17,7 @@ pub enum ObservationModel {
     /// One MAP problem over every position: the initial attitude carried through every turn
     /// (commanded with the table's accuracy, or gyro-measured), the whole sensor error model
     /// with datasheet priors, readings weighted by the noise model with the slowly varying
-    /// bias terms correlated across positions ([`joint`](self#observation-models)).
+    /// bias terms correlated across positions ([`joint`](super#observation-models)).
     #[default]
     Joint,
 }
