@@ -57,6 +57,13 @@ use crate::error::LogError;
 pub const MAX_RECORD_BYTES: u64 = 256 << 20;
 /// Largest decompressed chunk the reader accepts \[bytes\].
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+/// Largest ratio of a compressed chunk's declared uncompressed size to its compressed size
+/// (beyond [`MIN_CHUNK_RATIO_FLOOR_BYTES`]): real IMU chunks compress 3–50 fold, so a
+/// 100-byte chunk declaring 1 GiB is a corrupt (or hostile) file, refused before the
+/// decompressor allocates what it declares.
+pub const MAX_CHUNK_RATIO: u64 = 4096;
+/// Declared uncompressed sizes up to this are accepted whatever the compressed size \[bytes\].
+pub const MIN_CHUNK_RATIO_FLOOR_BYTES: u64 = 16 << 20;
 
 const OPCODE_LEN: u64 = 9;
 
@@ -463,6 +470,16 @@ impl<R: Read> RecordWalker<R> {
                 offset: rec.offset,
             });
             return Ok(());
+        }
+        let compressed = data.len() as u64;
+        if header.uncompressed_size > MIN_CHUNK_RATIO_FLOOR_BYTES
+            && header.uncompressed_size / MAX_CHUNK_RATIO > compressed
+        {
+            return Err(rec.bad(format!(
+                "chunk declares {} bytes uncompressed from {compressed} compressed: more than \
+                 {MAX_CHUNK_RATIO}:1, no real chunk",
+                header.uncompressed_size
+            )));
         }
         // The decompressor allocates the declared size inside the `mcap` crate (infallibly):
         // probe for it here so that a size the machine cannot give is an error, not an abort.

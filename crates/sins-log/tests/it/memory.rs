@@ -16,25 +16,12 @@ fn a_chunk_declaring_more_than_the_memory_is_a_typed_error() {
         ));
         return;
     }
-    let mut w = SessionWriter::new(
-        Cursor::new(Vec::new()),
-        &WriterOptions {
-            compression: Compression::Zstd,
-            chunk_size: 4096,
-        },
-    )
-    .unwrap();
-    for k in 1..=100 {
-        w.write_sample(&ImuSample {
-            t_s: 0.01 * k as f64,
-            dt_s: 0.01,
-            ..Default::default()
-        })
-        .unwrap();
-    }
-    let mut b = w.finish().unwrap().into_inner();
-    // The first chunk's uncompressed_size (after the header record, the chunk's opcode,
-    // length and two times) set to the reader's limit, 1 GiB: more than the 600-MB cap.
+    // One chunk of noisy samples: large enough when compressed (> 1 GiB / MAX_CHUNK_RATIO)
+    // for its declared size to pass the ratio check.
+    let mut b = chunked(30_000, 64 << 20);
+    assert!(b.len() as u64 > sins_log::MAX_CHUNK_BYTES / sins_log::records::MAX_CHUNK_RATIO);
+    // The chunk's uncompressed_size (after the header record, the chunk's opcode, length and
+    // two times) set to the reader's limit, 1 GiB: more than the 600-MB cap.
     let header_len = 9 + u64::from_le_bytes(b[9..17].try_into().unwrap()) as usize;
     let chunk = 8 + header_len;
     assert_eq!(b[chunk], 0x06);
@@ -44,6 +31,52 @@ fn a_chunk_declaring_more_than_the_memory_is_a_typed_error() {
         Err(LogError::OutOfMemory { what, bytes }) => {
             assert_eq!(bytes, sins_log::MAX_CHUNK_BYTES);
             assert!(what.contains("chunk"), "{what}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// A session of `n` noisy samples in zstd chunks of `chunk_size`.
+fn chunked(n: usize, chunk_size: u64) -> Vec<u8> {
+    let mut w = SessionWriter::new(
+        Cursor::new(Vec::new()),
+        &WriterOptions {
+            compression: Compression::Zstd,
+            chunk_size,
+        },
+    )
+    .unwrap();
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    let mut noise = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for k in 1..=n {
+        w.write_sample(&ImuSample {
+            t_s: 0.01 * k as f64,
+            dt_s: 0.01,
+            dtheta_rad: nalgebra::Vector3::new(noise(), noise(), noise()) * 1e-6,
+            dv_m_s: nalgebra::Vector3::new(noise(), noise(), 0.098 + noise() * 1e-3),
+        })
+        .unwrap();
+    }
+    w.finish().unwrap().into_inner()
+}
+
+/// The fuzzer's finding (read_record, 2026-12-23): a chunk of a few hundred bytes declaring
+/// almost 1 GiB made the decompressor allocate it. Refused by the compression-ratio check.
+#[test]
+fn a_small_chunk_declaring_a_huge_size_is_refused() {
+    let mut b = chunked(100, 4096);
+    let header_len = 9 + u64::from_le_bytes(b[9..17].try_into().unwrap()) as usize;
+    let chunk = 8 + header_len;
+    let at = chunk + 9 + 16;
+    b[at..at + 8].copy_from_slice(&1_006_644_774u64.to_le_bytes());
+    match read_imu_bytes(&b, None) {
+        Err(e @ LogError::BadRecord { .. }) => {
+            assert!(e.to_string().contains("4096:1"), "{e}");
         }
         other => panic!("{other:?}"),
     }
