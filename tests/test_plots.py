@@ -33,6 +33,7 @@ def test_missing_matplotlib_names_the_install_command(no_matplotlib):
         "calibration_residuals": lambda: sp.plots.calibration_residuals(NoSeries()),
         "alignment": lambda: sp.plots.alignment(None),
         "accuracy_vs_time": lambda: sp.plots.accuracy_vs_time(budgets_s=[600.0]),
+        "allan": lambda: sp.plots.allan({}),
     }
     assert sorted(calls) == sorted(sp.plots.__all__), "every plotting function is checked"
     for name, call in calls.items():
