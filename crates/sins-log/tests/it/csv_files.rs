@@ -10,22 +10,7 @@ use sins_log::LogError;
 /// A file of the shared `imucal-ferraris` data (`$SINS_DATA_DIR`, default `../shared/data`);
 /// `None` (noted) when it is missing, a failure under `CI=true`.
 fn imucal(name: &str) -> Option<PathBuf> {
-    let dir = std::env::var("SINS_DATA_DIR")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data").into());
-    let p = PathBuf::from(dir).join("imucal-ferraris").join(name);
-    if p.exists() {
-        return Some(p);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "{} is missing (CI=true)",
-        p.display()
-    );
-    eprintln!(
-        "note: {} not found; set SINS_DATA_DIR to run this test",
-        p.display()
-    );
-    None
+    sins_testkit::data::shared_file(&format!("imucal-ferraris/{name}"))
 }
 
 #[test]
