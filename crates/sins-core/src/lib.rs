@@ -54,6 +54,7 @@ compile_error!("sins-core needs either the `std` or the `libm` feature for float
 pub mod align;
 pub mod attitude;
 pub mod axes;
+pub mod controller;
 pub mod correction;
 pub mod earth;
 pub mod error;
