@@ -58,6 +58,7 @@ pub mod controller;
 pub mod correction;
 pub mod earth;
 pub mod error;
+pub mod ferraris;
 pub mod filters;
 pub mod frame;
 pub(crate) mod lanes;
