@@ -68,6 +68,7 @@ pub mod params;
 #[cfg(feature = "std")]
 pub mod pipeline;
 pub mod platform;
+pub mod poses;
 pub mod procedure;
 pub mod sample;
 pub mod strapdown;
