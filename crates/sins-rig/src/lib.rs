@@ -51,6 +51,7 @@
 //! ```
 
 pub mod allan;
+pub mod device;
 pub mod error;
 mod files;
 pub mod imu;
