@@ -13,6 +13,7 @@ use sins_core::procedure::{
 };
 use sins_core::units::MRAD;
 use sins_lab::experiment::{PaperConditions, SensorDraw};
+use sins_core::frame::Site;
 use sins_rig::prelude::*;
 use sins_rig::sim::level::{calibrate_readings_level, readings_level, LevelError};
 use sins_rig::sim::{trial_rng, RngStream};
@@ -43,7 +44,7 @@ pub fn paper_trial(seed: u64, trial: u64) -> (Scenario, SensorDraw) {
             ..Default::default()
         },
     );
-    sc.site = SiteConfig::new(c.latitude_deg.to_radians(), 0.0);
+    sc.site = Site::new(c.latitude_deg.to_radians(), 0.0).expect("the bench conditions' latitude is valid");
     sc.turntable = Turntable {
         errors: TurntableErrors {
             per_turn_sigma_rad: c.turn_error_mrad * MRAD / 3f64.sqrt(),
@@ -64,7 +65,7 @@ pub fn procedure_config(
     measured: bool,
 ) -> Result<ProcedureConfig, LevelError> {
     Ok(ProcedureConfig {
-        site: sc.site.site()?,
+        site: sc.site,
         model,
         turns: if measured {
             TurnSource::Measured

@@ -34,7 +34,7 @@ fn main() {
             let mut sc = Scenario::paper(ImuErrors::paper([1; 9]), PaperSchedule::default());
             sc.turntable.errors.per_turn_sigma_rad = 5.8e-5;
             let cfg = ProcedureConfig {
-                site: sc.site.site().expect("site"),
+                site: sc.site,
                 ..Default::default()
             };
             let mut acc = 0.0;

@@ -31,7 +31,8 @@ pub enum Error {
         /// The largest |latitude| accepted \[rad\].
         max_latitude_rad: f64,
     },
-    /// A latitude outside \[−π/2, π/2\] or a height outside ±100 km.
+    /// A latitude outside \[−π/2, π/2\], a height outside ±100 km or a gravity outside
+    /// [`crate::frame::GRAVITY_RANGE_M_S2`].
     InvalidSite {
         /// Which input.
         what: &'static str,

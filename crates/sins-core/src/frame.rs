@@ -101,8 +101,20 @@ impl LocalFrame {
 }
 
 /// A fixed site on the Earth: where the rig stands.
+///
+/// Built by [`Site::new`] or [`Site::with_gravity`], which check the physical ranges; the
+/// fields are public to read, and a struct literal outside this crate is not possible
+/// (`#[non_exhaustive]`), so every `Site` passed the checks. Deserialising checks them too:
+/// the file form has exactly one of `latitude_rad` / `latitude_deg`, an optional `height_m`
+/// (default 0) and an optional `gravity_m_s2` (default: normal gravity at the latitude and
+/// height); it is written back with `latitude_rad` and the gravity used.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "SiteRepr", into = "SiteRepr")
+)]
+#[non_exhaustive]
 pub struct Site {
     /// Geodetic latitude φ \[rad\], positive north.
     pub latitude_rad: f64,
@@ -110,6 +122,64 @@ pub struct Site {
     pub height_m: f64,
     /// Magnitude of the apparent acceleration (local gravity) g \[m/s²\].
     pub gravity_m_s2: f64,
+}
+
+/// The gravity magnitudes [`Site::with_gravity`] accepts \[m/s²\].
+pub const GRAVITY_RANGE_M_S2: (f64, f64) = (9.0, 10.5);
+
+/// The file form of a [`Site`]; checked by [`Site::with_gravity`] on the way in.
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SiteRepr {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    latitude_rad: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    latitude_deg: Option<f64>,
+    #[serde(default)]
+    height_m: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gravity_m_s2: Option<f64>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<SiteRepr> for Site {
+    type Error = Error;
+    fn try_from(r: SiteRepr) -> Result<Self, Error> {
+        let latitude_rad = match (r.latitude_rad, r.latitude_deg) {
+            (Some(l), None) => l,
+            (None, Some(d)) => d.to_radians(),
+            // Neither or both: the NaN makes the message "latitude_rad = NaN"; say which.
+            (None, None) => {
+                return Err(Error::InvalidSite {
+                    what: "latitude (none of latitude_rad, latitude_deg given)",
+                    value: f64::NAN,
+                })
+            }
+            (Some(_), Some(d)) => {
+                return Err(Error::InvalidSite {
+                    what: "latitude_deg (latitude_rad given too; give one)",
+                    value: d,
+                })
+            }
+        };
+        match r.gravity_m_s2 {
+            Some(g) => Site::with_gravity(latitude_rad, r.height_m, g),
+            None => Site::new(latitude_rad, r.height_m),
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<Site> for SiteRepr {
+    fn from(s: Site) -> Self {
+        SiteRepr {
+            latitude_rad: Some(s.latitude_rad),
+            latitude_deg: None,
+            height_m: s.height_m,
+            gravity_m_s2: Some(s.gravity_m_s2),
+        }
+    }
 }
 
 impl Site {
@@ -137,7 +207,9 @@ impl Site {
                 value: height_m,
             });
         }
-        if !gravity_m_s2.is_finite() || gravity_m_s2 <= 0.0 {
+        // Gravity anywhere within ±100 km of the ellipsoid lies in 9.47–9.84 m/s²; the range
+        // leaves room for a measured value and refuses a unit slip (g in ft/s², cm/s², 1e6).
+        if !(GRAVITY_RANGE_M_S2.0..=GRAVITY_RANGE_M_S2.1).contains(&gravity_m_s2) {
             return Err(Error::InvalidSite {
                 what: "gravity_m_s2",
                 value: gravity_m_s2,
@@ -148,6 +220,12 @@ impl Site {
             height_m,
             gravity_m_s2,
         })
+    }
+
+    /// The checks of [`Site::with_gravity`] on a site whose public fields may have been edited
+    /// after it was built.
+    pub fn validate(&self) -> Result<(), Error> {
+        Site::with_gravity(self.latitude_rad, self.height_m, self.gravity_m_s2).map(|_| ())
     }
 
     /// Apparent acceleration (specific force on a fixed base, `g_n = (0, g, 0)` in ONHE) in

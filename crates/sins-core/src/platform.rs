@@ -31,14 +31,19 @@ use nalgebra::Matrix3;
 
 use crate::math;
 
-/// A platform axis of the turntable (the frame OXYZ).
+/// A platform axis of the turntable (the frame OXYZ). In a file (`serde`): `"X"`, `"Y"`,
+/// `"Z"`, or lower case.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum PlatformAxis {
     /// OX.
+    #[cfg_attr(feature = "serde", serde(alias = "x"))]
     X,
     /// OY.
+    #[cfg_attr(feature = "serde", serde(alias = "y"))]
     Y,
     /// OZ.
+    #[cfg_attr(feature = "serde", serde(alias = "z"))]
     Z,
 }
 

@@ -92,7 +92,7 @@ pub fn paper_trials_observed(
         return Ok(runs?.into_iter().flatten().collect());
     }
     run_trials(trials, |trial| {
-        let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial);
+        let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial)?;
         let r = run_selected(c, &sc, &s, selected);
         tick();
         r

@@ -155,7 +155,7 @@ pub fn read_record_with(
     let site = r.site.or_else(|| {
         scenario
             .as_ref()
-            .and_then(|sc| sc.site.site().ok())
+            .map(|sc| sc.site)
             .map(|s| (s.latitude_rad, s.height_m))
     });
     Ok(Record {

@@ -12,7 +12,8 @@ use sins_rig::plan::{
     PlanFamily, ScheduleDesign, Target, QUANTITIES,
 };
 use sins_rig::schedule::PaperSchedule;
-use sins_rig::sim::{Scenario, SiteConfig};
+use sins_core::frame::Site;
+use sins_rig::sim::Scenario;
 use sins_rig::turntable::TurntableErrors;
 
 use crate::errors::{procedure_err, ConfigError, Error, Result};
@@ -94,7 +95,7 @@ pub fn plan<'py>(
         ))));
     }
     let mut sc = Scenario::paper(imu_of(imu)?, PaperSchedule::default());
-    sc.site = SiteConfig::new(latitude_deg * DEG, 0.0);
+    sc.site = Site::new(latitude_deg * DEG, 0.0)?;
     sc.turntable.errors = TurntableErrors {
         per_turn_sigma_rad: table_accuracy_mrad * 1e-3,
         ..Default::default()

@@ -70,7 +70,7 @@ pub mod prelude {
     pub use crate::error::RigError;
     pub use crate::imu::{GaussMarkov, ImuErrors, TriadErrors};
     pub use crate::schedule::{PaperSchedule, PlatformAxis, Schedule, SeriesTag, Step};
-    pub use crate::sim::{seed_for_trial, DwellTruth, Scenario, Simulator, SiteConfig, Truth};
+    pub use crate::sim::{seed_for_trial, DwellTruth, Scenario, Simulator, Truth};
     pub use crate::turntable::{
         InitialPlatform, TurnErrorRealisation, TurnProfile, Turntable, TurntableErrors,
     };

@@ -46,37 +46,6 @@ use crate::error::{in_range, non_negative, RigError};
 
 pub use sins_core::platform::PlatformAxis;
 
-/// The file form of a [`PlatformAxis`]: `"X"`, `"Y"`, `"Z"` (or lower case).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-enum AxisRepr {
-    #[serde(alias = "x")]
-    X,
-    #[serde(alias = "y")]
-    Y,
-    #[serde(alias = "z")]
-    Z,
-}
-
-impl From<AxisRepr> for PlatformAxis {
-    fn from(a: AxisRepr) -> Self {
-        match a {
-            AxisRepr::X => PlatformAxis::X,
-            AxisRepr::Y => PlatformAxis::Y,
-            AxisRepr::Z => PlatformAxis::Z,
-        }
-    }
-}
-
-impl From<PlatformAxis> for AxisRepr {
-    fn from(a: PlatformAxis) -> Self {
-        match a {
-            PlatformAxis::X => AxisRepr::X,
-            PlatformAxis::Y => AxisRepr::Y,
-            PlatformAxis::Z => AxisRepr::Z,
-        }
-    }
-}
-
 /// The series label of a step: [`SeriesTag::NONE`] (0) for steps in no series (e.g. the
 /// repositioning turn); the paper's series are [`SeriesTag::ONE`] (gyro calibration, turns
 /// about the vertical OZ), [`SeriesTag::TWO`] (accelerometer calibration, turns about the
@@ -211,7 +180,7 @@ struct StepRepr {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     duration_s: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    axis: Option<AxisRepr>,
+    axis: Option<PlatformAxis>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     angle_rad: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -240,7 +209,7 @@ impl TryFrom<StepRepr> for Step {
                                 turntable's rate and acceleration limits)"
                         .into());
                 }
-                let axis = PlatformAxis::from(r.axis.ok_or("a turn needs axis (X, Y or Z)")?);
+                let axis = r.axis.ok_or("a turn needs axis (X, Y or Z)")?;
                 let a = match (r.angle_rad, r.angle_deg) {
                     (Some(a), None) => a,
                     (None, Some(d)) => d.to_radians(),
@@ -277,7 +246,7 @@ impl From<Step> for StepRepr {
             } => StepRepr {
                 kind: StepKind::Turn,
                 duration_s: None,
-                axis: Some(axis.into()),
+                axis: Some(axis),
                 angle_rad: Some(angle_rad),
                 angle_deg: None,
                 series,

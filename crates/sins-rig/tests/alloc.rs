@@ -25,7 +25,7 @@ fn readings_level_trial_allocates_nothing() {
     let mut sc = trial_scenario();
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
         let cfg = ProcedureConfig {
-            site: sc.site.site().unwrap(),
+            site: sc.site,
             model,
             ..Default::default()
         };

@@ -126,7 +126,7 @@ pub fn procedure_config(
     let mut cfg = ProcedureConfig::default();
     let site = match (args.latitude_deg, scenario, stated_site) {
         (Some(lat), _, _) => Site::new(lat * DEG, args.height_m)?,
-        (None, Some(sc), _) => sc.site.site()?,
+        (None, Some(sc), _) => sc.site,
         (None, None, Some((lat, h))) => Site::new(lat, h)?,
         (None, None, None) => {
             return Err(format!(

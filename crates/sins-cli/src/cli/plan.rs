@@ -15,7 +15,8 @@ use sins_rig::plan::{
     ScheduleDesign, Target,
 };
 use sins_rig::schedule::PaperSchedule;
-use sins_rig::sim::{Scenario, SiteConfig};
+use sins_core::frame::Site;
+use sins_rig::sim::Scenario;
 use sins_rig::turntable::TurntableErrors;
 
 /// The longest budget `--target` searches without `--budget-s` (s): 48 h.
@@ -92,7 +93,7 @@ pub fn imu_arg(s: &str) -> Result<ImuErrors, Box<dyn Error>> {
 /// accuracy, limits and latitude.
 pub fn base_scenario(args: &PlanArgs) -> Result<Scenario, Box<dyn Error>> {
     let mut sc = Scenario::paper(imu_arg(&args.imu)?, PaperSchedule::default());
-    sc.site = SiteConfig::new(args.latitude_deg * DEG, 0.0);
+    sc.site = Site::new(args.latitude_deg * DEG, 0.0)?;
     sc.turntable.max_rate_rad_s = args.rate_deg_s * DEG;
     sc.turntable.max_accel_rad_s2 = args.accel_deg_s2 * DEG;
     sc.turntable.errors = TurntableErrors {

@@ -34,7 +34,7 @@ fn batched_trials_equal_the_trial_by_trial_path() {
                 if k % 37 != 0 && selected != paper {
                     continue;
                 }
-                let (sc, s) = trial_scenario(&c, model, k as u64);
+                let (sc, s) = trial_scenario(&c, model, k as u64).unwrap();
                 let want = run_selected(&c, &sc, &s, selected).unwrap();
                 assert_eq!(got, &want, "{model:?} {selected:?} trial {k}");
             }

@@ -89,7 +89,7 @@ fn mcap_session_to_calibration() {
             "gyro {j}: {a:?} vs {truth}"
         );
     }
-    let site = sc.site.site().unwrap();
+    let site = sc.site;
     let truth = Simulator::dwells(&sc).unwrap().last().unwrap().attitude;
     let err = from_log.attitude.error_to(&truth);
     assert!(err.tilt_rad() < 0.05 * ARCMIN, "{err:?}");
@@ -121,7 +121,7 @@ fn log_without_static_intervals() {
     }
     w.finish().unwrap();
     let samples = read_imu(&path, None).unwrap();
-    let site = spin.site.site().unwrap();
+    let site = spin.site;
     let pc = PipelineConfig::new(ProcedureConfig {
         site,
         ..Default::default()

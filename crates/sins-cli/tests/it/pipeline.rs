@@ -76,7 +76,7 @@ fn static_detection_equals_table_state() {
     let (sc, _) = paper_scenario(0b1_0110_1001, 0.0);
     let all: Vec<_> = Simulator::new(&sc).unwrap().collect();
     let samples: Vec<ImuSample> = all.iter().map(|(s, _)| *s).collect();
-    let site = sc.site.site().unwrap();
+    let site = sc.site;
     for turns in [TurnSource::Commanded, TurnSource::Measured] {
         let procedure = ProcedureConfig {
             site,
@@ -109,7 +109,7 @@ fn static_detection_equals_table_state() {
 #[test]
 fn bad_sessions_get_clear_errors() {
     let (sc, _) = paper_scenario(0, 0.0);
-    let site = sc.site.site().unwrap();
+    let site = sc.site;
     let cfg = PipelineConfig::new(ProcedureConfig {
         site,
         ..Default::default()

@@ -6,10 +6,13 @@ use rand::Rng;
 use sins_core::units::{DEG, DEG_PER_HOUR, G0, MRAD};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule, Step};
-use sins_rig::sim::{trial_rng, RngStream, Scenario, SiteConfig};
+use sins_core::frame::Site;
+use sins_rig::sim::{trial_rng, RngStream, Scenario};
 use sins_rig::turntable::{Turntable, TurntableErrors};
 
-use super::{PaperConditions, TableErrorModel};
+use sins_rig::RigError;
+
+use super::{ExperimentError, PaperConditions, TableErrorModel};
 
 /// The sensor errors of one run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,30 +108,30 @@ pub(super) fn scenario(
     c: &PaperConditions,
     sensors: &SensorDraw,
     table: TurntableErrors,
-) -> Scenario {
+) -> Result<Scenario, ExperimentError> {
     let p = PaperSchedule {
         dwell_s: c.dwell_s,
         ..Default::default()
     };
     let mut sc = Scenario::paper(sensors.imu(), p);
-    sc.site = SiteConfig::new(c.latitude_deg * DEG, 0.0);
+    sc.site = Site::new(c.latitude_deg * DEG, 0.0).map_err(RigError::from)?;
     sc.sample_rate_hz = c.sample_rate_hz;
     sc.turntable = Turntable {
         errors: table,
         ..Turntable::ideal()
     };
-    sc
+    Ok(sc)
 }
 
 /// Monte Carlo trial `trial` of the experiment under `model`: the scenario and the sensor
-/// errors drawn for it, exactly as [`run`](super::run) draws them (so
+/// errors drawn for it (an error for conditions whose site is invalid), exactly as [`run`](super::run) draws them (so
 /// [`run_methods`](super::run_methods) on the result gives the numbers behind the report's
 /// RMS).
 pub fn trial_scenario(
     c: &PaperConditions,
     model: TableErrorModel,
     trial: u64,
-) -> (Scenario, SensorDraw) {
+) -> Result<(Scenario, SensorDraw), ExperimentError> {
     trial_scenario_in(c, model, model.index(), &paper_steps(c), trial)
 }
 
@@ -148,13 +151,13 @@ pub(crate) fn trial_scenario_in(
     mi: usize,
     steps: &[Step],
     trial: u64,
-) -> (Scenario, SensorDraw) {
+) -> Result<(Scenario, SensorDraw), ExperimentError> {
     let mut rng = trial_rng(
         c.seed,
         trial + 1_000_000 * mi as u64,
         RngStream::ImuConstants,
     );
     let s = SensorDraw::uniform(c, &mut rng);
-    let sc = scenario(c, &s, table_errors(c, model, steps, Some(&mut rng)));
-    (sc, s)
+    let sc = scenario(c, &s, table_errors(c, model, steps, Some(&mut rng)))?;
+    Ok((sc, s))
 }

@@ -129,7 +129,7 @@ pub fn run_observed(
                 c,
                 &s,
                 table_errors::<rand_chacha::ChaCha8Rng>(c, model, &steps, None),
-            );
+            )?;
             let r = run_methods(c, &sc, &s);
             tick();
             r

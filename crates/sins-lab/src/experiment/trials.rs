@@ -35,7 +35,7 @@ pub fn run_selected(
     sensors: &SensorDraw,
     selected: MethodSet,
 ) -> Result<([Option<Errors>; 4], u64), ExperimentError> {
-    let site = sc.site.site()?;
+    let site = sc.site;
     let base = ProcedureConfig {
         site,
         ..Default::default()
@@ -122,11 +122,11 @@ pub(crate) fn run_level_chunk(
     let mut readings = Vec::new();
     let dwells = steps.iter().filter(|s| s.is_dwell()).count();
     for trial in trials {
-        let (sc, sensors) = trial_scenario_in(c, model, mi, steps, trial);
+        let (sc, sensors) = trial_scenario_in(c, model, mi, steps, trial)?;
         let mut truth = None;
         let others = (|| {
             let base = ProcedureConfig {
-                site: sc.site.site()?,
+                site: sc.site,
                 ..Default::default()
             };
             let paper = Method::Paper.procedure(&base);

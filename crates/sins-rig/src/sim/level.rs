@@ -142,7 +142,7 @@ pub fn for_each_level_reading(
                 if earth.0 != t {
                     let w = match w_n {
                         Some(w) => w,
-                        None => *w_n.insert(sc.site.site()?.earth_rate(LocalFrame::Onhe)),
+                        None => *w_n.insert(sc.site.earth_rate(LocalFrame::Onhe)),
                     };
                     earth = (t, exp_so3(&(-w * t)));
                 }
@@ -170,7 +170,7 @@ pub fn for_each_level_mean(
 ) -> Result<(), LevelError> {
     check_level_positions(sc, cfg)?;
     // An invalid site or model is reported by for_each_dwell's validation before `f` runs.
-    sc.site.site()?;
+    sc.site;
     let imu = sc
         .imu
         .realise(&mut trial_rng(sc.seed, sc.trial, RngStream::ImuConstants));
@@ -238,7 +238,7 @@ mod tests {
         };
         sc.trial = 3;
         let cfg = ProcedureConfig {
-            site: sc.site.site().unwrap(),
+            site: sc.site,
             ..Default::default()
         };
         let full = readings_level(&sc, &cfg).unwrap();
@@ -252,7 +252,7 @@ mod tests {
         })
         .unwrap();
         assert_eq!(k, full.len());
-        let w_n = sc.site.site().unwrap().earth_rate(LocalFrame::Onhe);
+        let w_n = sc.site.earth_rate(LocalFrame::Onhe);
         for w in full.windows(2) {
             let turn = w[1].turn.expect("a turn between positions");
             let c = turn.propagate(&w[0].attitude.dcm(), &w_n);

@@ -168,7 +168,7 @@ pub fn for_each_noisy_reading(
     sc: &Scenario,
     mut f: impl FnMut(&LevelReading) -> Result<(), LevelError>,
 ) -> Result<LevelTruth, LevelError> {
-    let site = sc.site.site()?;
+    let site = sc.site;
     let w_n = site.earth_rate(LocalFrame::Onhe);
     let imu = sc
         .imu
@@ -302,7 +302,7 @@ mod tests {
     /// datasheet priors and noise, and the table's accuracy.
     fn config(sc: &Scenario, model: ObservationModel, turns: TurnSource) -> ProcedureConfig {
         let mut cfg = ProcedureConfig {
-            site: sc.site.site().unwrap(),
+            site: sc.site,
             model,
             turns,
             turn_check_rtol: None,

@@ -31,83 +31,13 @@ use crate::imu::ImuErrors;
 use crate::schedule::{PaperSchedule, Schedule, Step};
 use crate::turntable::{InitialPlatform, Turntable};
 
-/// Where the rig stands, in a file-friendly form (`latitude_rad` or `latitude_deg`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "SiteRepr", into = "SiteRepr")]
-pub struct SiteConfig {
-    /// Geodetic latitude \[rad\].
-    pub latitude_rad: f64,
-    /// Height above the ellipsoid \[m\].
-    pub height_m: f64,
-    /// Gravity magnitude \[m/s²\]; `None` = normal gravity at the latitude and height.
-    pub gravity_m_s2: Option<f64>,
-}
-
-impl SiteConfig {
-    /// A site with normal gravity.
-    pub fn new(latitude_rad: f64, height_m: f64) -> Self {
-        SiteConfig {
-            latitude_rad,
-            height_m,
-            gravity_m_s2: None,
-        }
-    }
-
-    /// The `sins-core` site (validated there).
-    pub fn site(&self) -> Result<Site, RigError> {
-        Ok(match self.gravity_m_s2 {
-            Some(g) => Site::with_gravity(self.latitude_rad, self.height_m, g)?,
-            None => Site::new(self.latitude_rad, self.height_m)?,
-        })
-    }
-}
-
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SiteRepr {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    latitude_rad: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    latitude_deg: Option<f64>,
-    #[serde(default)]
-    height_m: f64,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    gravity_m_s2: Option<f64>,
-}
-
-impl TryFrom<SiteRepr> for SiteConfig {
-    type Error = String;
-    fn try_from(r: SiteRepr) -> Result<Self, String> {
-        let lat = match (r.latitude_rad, r.latitude_deg) {
-            (Some(l), None) => l,
-            (None, Some(d)) => d.to_radians(),
-            _ => return Err("site needs exactly one of latitude_rad, latitude_deg".into()),
-        };
-        Ok(SiteConfig {
-            latitude_rad: lat,
-            height_m: r.height_m,
-            gravity_m_s2: r.gravity_m_s2,
-        })
-    }
-}
-
-impl From<SiteConfig> for SiteRepr {
-    fn from(s: SiteConfig) -> Self {
-        SiteRepr {
-            latitude_rad: Some(s.latitude_rad),
-            latitude_deg: None,
-            height_m: s.height_m,
-            gravity_m_s2: s.gravity_m_s2,
-        }
-    }
-}
-
 /// Everything that defines a run: a file holding a scenario reproduces it exactly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
-    /// The site.
-    pub site: SiteConfig,
+    /// The site (in a file: `latitude_rad` or `latitude_deg`, `height_m`, optional
+    /// `gravity_m_s2`; checked on reading, [`Site`]).
+    pub site: Site,
     /// The IMU error model (before the per-trial draws).
     #[serde(default)]
     pub imu: ImuErrors,
@@ -141,7 +71,7 @@ impl Scenario {
     /// paper's schedule and initial attitude from `p`, 100 Hz, seed 0.
     pub fn paper(imu: ImuErrors, p: PaperSchedule) -> Self {
         Scenario {
-            site: SiteConfig::new(60f64.to_radians(), 0.0),
+            site: Site::new(60f64.to_radians(), 0.0).expect("60° N at sea level is a valid site"),
             imu,
             turntable: Turntable::ideal(),
             schedule: Schedule::paper(p),
@@ -160,7 +90,8 @@ impl Scenario {
     /// seed 0.
     pub fn disturbed_base(imu: ImuErrors, duration_s: f64) -> Self {
         Scenario {
-            site: SiteConfig::new(34.246f64.to_radians(), 380.0),
+            site: Site::new(34.246f64.to_radians(), 380.0)
+                .expect("34.246° N at 380 m is a valid site"),
             imu,
             turntable: Turntable::ideal(),
             schedule: Schedule::single_dwell(duration_s),
@@ -197,7 +128,8 @@ impl Scenario {
     /// [`Self::validate`], returning what the checks computed: the site and the realised
     /// initial platform attitude (so a trial's set-up computes them once).
     pub(crate) fn checked(&self) -> Result<(Site, Matrix3<f64>), RigError> {
-        let site = self.site.site()?;
+        self.site.validate()?;
+        let site = self.site;
         self.imu.validate()?;
         self.turntable.validate()?;
         self.schedule.validate()?;
@@ -272,8 +204,9 @@ impl Scenario {
         &self,
         base: sins_core::procedure::ProcedureConfig,
     ) -> Result<sins_core::procedure::ProcedureConfig, RigError> {
+        self.site.validate()?;
         let mut cfg = base;
-        cfg.site = self.site.site()?;
+        cfg.site = self.site;
         cfg.q_sensor_from_platform = self.turntable.q_sensor_from_platform;
         self.schedule.procedure_shape().apply_to(&mut cfg);
         cfg.reposition = [self.reposition_between(1), self.reposition_between(2)];
@@ -293,7 +226,8 @@ impl Scenario {
         &self,
         base: sins_core::align::AlignConfig,
     ) -> Result<(Site, sins_core::align::AlignConfig), RigError> {
-        let site = self.site.site()?;
+        self.site.validate()?;
+        let site = self.site;
         let mut cfg = self.imu.align_config(base, &site);
         if let Some(v) = self.base.as_ref().map(BaseMotion::velocity_rms_m_s) {
             if v > 0.0 {

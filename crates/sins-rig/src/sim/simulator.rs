@@ -111,7 +111,7 @@ impl Simulator {
     /// is generated, so a typo in a dwell or a rate cannot run for days.
     pub fn with_max_samples(sc: &Scenario, max_samples: u64) -> Result<Simulator, RigError> {
         sc.validate()?;
-        let site = sc.site.site()?;
+        let site = sc.site;
         let w_n = site.earth_rate(LocalFrame::Onhe);
         let g_n = site.specific_force(LocalFrame::Onhe);
         let q = sc.turntable.q_sensor_from_platform;

@@ -11,7 +11,7 @@
 //! use sins_rig::prelude::*;
 //!
 //! let sc = Scenario::paper(ImuErrors::none(), PaperSchedule { dwell_s: 1.0, ..Default::default() });
-//! let site = sc.site.site()?;
+//! let site = sc.site;
 //! let d = Simulator::dwells(&sc)?[0];
 //! let c = d.attitude.dcm();
 //! assert!((d.rate_s - c * site.earth_rate(LocalFrame::Onhe)).norm() < 1e-18);

@@ -269,3 +269,32 @@ fn endless_config_file_is_an_io_error_not_a_memory_hog() {
     }
     assert!(t0.elapsed().as_secs_f64() < 10.0);
 }
+
+/// Issue 24 item 3 and issue 29 item 9: the site of a scenario file is checked on reading (it
+/// is `sins_core::frame::Site` itself, no unchecked shadow): one of `latitude_rad` /
+/// `latitude_deg`, physical height and gravity; without `gravity_m_s2` it is normal gravity,
+/// and it is written back with the gravity used, so the file round-trips exactly.
+#[test]
+fn scenario_site_is_checked_on_reading_and_round_trips() {
+    let file =
+        |site: &str| format!("sample_rate_hz = 100\n[site]\n{site}\n[schedule]\nsteps = []\n");
+    let sc = Scenario::from_toml_str(&file("latitude_deg = 50.45\nheight_m = 180")).unwrap();
+    let expected = sins_core::frame::Site::new(50.45f64.to_radians(), 180.0).unwrap();
+    assert_eq!(sc.site, expected);
+    let back = Scenario::from_toml_str(&toml::to_string(&sc).unwrap()).unwrap();
+    assert_eq!(back.site, sc.site);
+    let json = serde_json::to_string(&sc).unwrap();
+    assert!(json.contains("\"gravity_m_s2\""), "{json}");
+    for (site, names) in [
+        ("height_m = 3", "latitude"),
+        ("latitude_rad = 1.0\nlatitude_deg = 57.3", "latitude_deg"),
+        ("latitude_deg = 91", "latitude_rad"),
+        ("latitude_deg = 45\nheight_m = 1e9", "height_m"),
+        ("latitude_deg = 45\ngravity_m_s2 = 1e6", "gravity_m_s2"),
+        ("latitude_deg = 45\ngravity_m_s2 = 0.98", "gravity_m_s2"),
+        ("latitude_deg = 45\ngravty_m_s2 = 9.8", "gravty_m_s2"),
+    ] {
+        let e = Scenario::from_toml_str(&file(site)).unwrap_err();
+        message_names(&e, names);
+    }
+}

@@ -40,7 +40,7 @@ fn without_a_base_the_samples_are_those_of_before() {
 /// record, the mean specific force in ONHE \[m/s²\] and the largest |truth velocity| \[m/s\].
 fn strapdown_against_truth(sc: &Scenario) -> (f64, f64, Vector3<f64>, f64) {
     let sim = Simulator::new(sc).unwrap();
-    let site = sc.site.site().unwrap();
+    let site = sc.site;
     let c0 = sim.initial_attitude();
     // The vibrating sensor does not start at rest.
     let v0 = sim
@@ -96,7 +96,7 @@ fn vibration_increments_reproduce_the_truth_velocity_and_gravity_is_the_mean() {
         .push(Vibration::new(LevelAxis::Up, 5e-6, 21.3));
     let sc = static_scenario(base, 600.0);
     let (att, vel, f_mean, v_max) = strapdown_against_truth(&sc);
-    let g_n = sc.site.site().unwrap().specific_force(LocalFrame::Onhe);
+    let g_n = sc.site.specific_force(LocalFrame::Onhe);
     let dev = (f_mean - g_n).norm();
     println!(
         "idling base + 21-Hz tone, 600 s: attitude error ≤ {att:.2e} rad, velocity error ≤ {vel:.2e} m/s \

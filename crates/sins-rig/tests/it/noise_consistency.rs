@@ -20,7 +20,7 @@ fn spread(model: ObservationModel, turns: TurnSource, trials: u64) -> Vec<(f64, 
             ..Default::default()
         },
     );
-    let site = base.site.site().unwrap();
+    let site = base.site;
     let cfg = PipelineConfig::new(ProcedureConfig {
         site,
         model,

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use sins_core::frame::LocalFrame;
 use sins_rig::prelude::*;
-use sins_rig::sim::SiteConfig;
+use sins_core::frame::Site;
 use sins_testkit::fixtures::*;
 
 fn scenario(rate_hz: f64) -> Scenario {
@@ -34,7 +34,7 @@ fn static_means_are_exact() {
             // Keep the debug-build test short at 2 kHz: the paper's series 1 only.
             sc.schedule.steps.truncate(9);
         }
-        let site = sc.site.site().unwrap();
+        let site = sc.site;
         let (g_n, w_n) = (
             site.specific_force(LocalFrame::Onhe),
             site.earth_rate(LocalFrame::Onhe),
@@ -78,7 +78,7 @@ fn integrated_gyros_follow_the_truth() {
     ] {
         let mut sc = scenario(100.0);
         sc.turntable.errors = errors;
-        let site = sc.site.site().unwrap();
+        let site = sc.site;
         let sim = Simulator::new(&sc).unwrap();
         let c0 = Simulator::dwells(&sc).unwrap()[0].attitude.dcm();
         let mut sd = Strapdown::new(c0, site.earth_rate(LocalFrame::Onhe), sim.dt_s());
@@ -123,7 +123,7 @@ fn turns_are_the_commanded_turns() {
         .map(|k| if k % 2 == 0 { 1e-4 } else { -1e-4 })
         .collect();
     sc.turntable.errors = TurntableErrors::fixed(errs.clone());
-    sc.site = SiteConfig::new(0.5, 0.0);
+    sc.site = Site::new(0.5, 0.0).unwrap();
     let dwells = Simulator::dwells(&sc).unwrap();
     let sim = Simulator::new(&sc).unwrap();
     assert_eq!(sim.turntable_errors().angle_error_rad, errs);
