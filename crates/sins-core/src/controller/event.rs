@@ -139,9 +139,12 @@ pub enum Event {
     },
     /// Every position is in; the solve comes next.
     ReadyToSolve,
-    /// The calibration is solved ([`Controller::calibration`](super::Controller::calibration)).
+    /// The calibration is solved ([`Controller::calibration`](super::Controller::calibration))
+    /// and the fine alignment starts (without a fine alignment the solve ends the session:
+    /// [`Event::Done`]).
     Solved,
-    /// The session is over.
+    /// The session is over: the calibration and the attitude are ready. Always the last
+    /// event.
     Done,
     /// The session failed.
     Failed(ControllerError),

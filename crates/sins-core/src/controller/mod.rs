@@ -119,9 +119,7 @@ enum Phase {
     FineAligning {
         elapsed_s: f64,
     },
-    Done {
-        announced: bool,
-    },
+    Done,
     Failed(ControllerError),
 }
 
@@ -225,7 +223,7 @@ impl Controller {
             Phase::Turning { .. } => State::Turning,
             Phase::Solving { .. } => State::Solving,
             Phase::FineAligning { .. } => State::FineAligning,
-            Phase::Done { .. } => State::Done,
+            Phase::Done => State::Done,
             Phase::Failed(_) => State::Failed,
         }
     }
@@ -273,8 +271,10 @@ impl Controller {
     }
 
     /// Solves the calibration with a caller-owned workspace for the `Joint` model (when
-    /// [`ControllerConfig::solve_in_step`] is off). Errors: [`ControllerError::NotReady`]
-    /// before every position is in, the procedure's errors (the session then fails).
+    /// [`ControllerConfig::solve_in_step`] is off); the controller goes on to the fine
+    /// alignment or is done (no event: the caller made the transition). Errors:
+    /// [`ControllerError::NotReady`] before every position is in, the procedure's errors (the
+    /// session then fails).
     pub fn solve_in(&mut self, ws: &mut JointWorkspace) -> Result<&Calibration, ControllerError> {
         if !matches!(self.phase, Phase::Solving { .. }) {
             return Err(ControllerError::NotReady);
@@ -299,7 +299,7 @@ impl Controller {
                         Err(e) => return Err(self.fail(ControllerError::Align(e))),
                     }
                 } else {
-                    Phase::Done { announced: false }
+                    Phase::Done
                 };
                 Ok(())
             }
@@ -558,7 +558,12 @@ impl Controller {
                 if self.cfg.solve_in_step {
                     let r = self.proc.finish();
                     self.solved(r)?;
-                    return Ok(self.between(s, Some(Event::Solved), false));
+                    let event = if self.fine.is_some() {
+                        Event::Solved
+                    } else {
+                        Event::Done
+                    };
+                    return Ok(self.between(s, Some(event), false));
                 }
                 Ok(self.between(s, None, false))
             }
@@ -573,17 +578,13 @@ impl Controller {
                 }
                 elapsed_s += s.dt_s;
                 if elapsed_s >= self.cfg.fine_align_s * (1.0 - 1e-9) {
-                    self.phase = Phase::Done { announced: true };
+                    self.phase = Phase::Done;
                     return Ok(self.between(s, Some(Event::Done), false));
                 }
                 self.phase = Phase::FineAligning { elapsed_s };
                 Ok(self.between(s, None, false))
             }
-            Phase::Done { announced } => {
-                self.phase = Phase::Done { announced: true };
-                let event = (!announced).then_some(Event::Done);
-                Ok(self.between(s, event, false))
-            }
+            Phase::Done => Ok(self.between(s, None, false)),
             Phase::Failed(e) => Err(e),
         }
     }
