@@ -18,6 +18,7 @@
 //! calibration and attitude → the report types here.
 
 pub mod experiment;
+pub mod imu_calibration;
 pub mod limits;
 pub mod montecarlo;
 pub mod records;
