@@ -91,6 +91,10 @@ fn ferraris_calibrates_the_example_session_as_imucal_does() {
         assert!((a / DEG + 360.0).abs() < 30.0, "{}", a / DEG);
     }
     assert!(r.doc.warnings.is_empty(), "{:?}", r.doc.warnings);
+    // The face-to-face moves (not used by the fit) carry gravity within a few degrees.
+    let carry = r.doc.quality.gravity_transfer_rms_deg.unwrap();
+    eprintln!("example session: gravity carried across the 5 face moves, RMS {carry:.3} deg");
+    assert!(carry > 0.0 && carry < 5.0, "{carry}");
     // imucal's calibrated first 50 rows: accelerometer in m/s², gyro in deg/s.
     let mut head = samples[..50].to_vec();
     apply_to_samples(&r.result.correction, &mut head);
@@ -249,4 +253,43 @@ fn section_lists_name_what_is_wrong() {
             ..
         }
     ));
+}
+
+#[test]
+fn the_pose_estimator_runs_beside_ferraris_on_the_example_session() {
+    let (Some(csv), Some(list)) = (
+        shared_file("imucal-ferraris/example_ferraris_session.csv"),
+        shared_file("imucal-ferraris/example_ferraris_session_list.json"),
+    ) else {
+        return;
+    };
+    let mut opts = CsvOptions::default();
+    opts.rate_hz = Some(102.4);
+    let samples = read_csv(&csv, &opts).unwrap();
+    let list = SectionList::from_json(&std::fs::read_to_string(list).unwrap()).unwrap();
+    let f = ferraris_record(&samples, &list, &FerrarisConfig::default(), None).unwrap();
+    let mut cfg = sins_core::poses::PoseConfig::default();
+    cfg.gravity_m_s2 = 9.81;
+    let p = poses_record(&samples, None, &cfg).unwrap();
+    let (fa, pa) = (
+        &f.result.correction.accel,
+        &p.report.calibration.correction.accel,
+    );
+    eprintln!(
+        "poses: {} intervals; accel bias ferraris {:?} poses {:?}; |f|-g rms {:?}; carry {:?}; warnings {:?}",
+        p.doc.static_intervals.len(),
+        fa.bias_m_s2.as_slice(),
+        pa.bias_m_s2.as_slice(),
+        p.doc.quality.pose_norm_rms_m_s2,
+        p.doc.quality.gravity_transfer_rms_deg,
+        p.doc.warnings
+    );
+    assert!(p.doc.static_intervals.len() >= 6);
+    // Two methods, one sensor: the accelerometer biases agree within 2 cm/s², the scale
+    // factors within 0.5 %.
+    assert!((fa.bias_m_s2 - pa.bias_m_s2).amax() < 0.02);
+    for i in 0..3 {
+        assert!((fa.matrix[(i, i)] / pa.matrix[(i, i)] - 1.0).abs() < 5e-3);
+    }
+    assert!(p.doc.quality.gravity_transfer_rms_deg.unwrap() < 2.0);
 }

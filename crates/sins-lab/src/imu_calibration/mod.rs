@@ -24,6 +24,7 @@
 mod document;
 mod error;
 pub mod imucal;
+pub mod poses;
 pub mod sections;
 
 pub use document::{
@@ -31,6 +32,7 @@ pub use document::{
     SiteDoc, CONVENTION, SCHEMA,
 };
 pub use error::ImuCalibrationError;
+pub use poses::{poses_record, PosesRecord};
 pub use sections::{ferraris_record, FerrarisRecord, SectionList, SectionRange};
 
 use sins_core::correction::ImuCorrection;

@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 use serde::Deserialize;
 use sins_core::ferraris::{ferraris, FerrarisConfig, FerrarisResult, FerrarisSections, Section};
 use sins_core::frame::Site;
+use sins_core::poses::{quality, StaticIntervals};
 use sins_core::sample::ImuSample;
 
 use super::document::{ImuCalibrationDoc, IntervalDoc, RotationDoc};
@@ -234,6 +235,25 @@ pub fn ferraris_record(
              image of the raw one (reversed rotations, or a left-handed triad)"
                 .into(),
         );
+    }
+    // The moves between the faces are transitions the closed form never used: the gravity
+    // direction the calibrated gyros carry across them against the next face's is a
+    // held-out figure of the gyro calibration.
+    let mut faces: Vec<(usize, usize)> = Section::FACES
+        .iter()
+        .map(|s| {
+            let r = list.range(*s);
+            (r.start as usize, r.end as usize)
+        })
+        .collect();
+    faces.sort_unstable();
+    if let Ok(ivs) = StaticIntervals::from_ranges(samples, &faces) {
+        if let Ok(q) = quality(samples, &ivs, c, site, None, g.abs()) {
+            if q.transitions > 0 {
+                doc.quality.gravity_transfer_rms_deg = Some(q.carry_rms_deg);
+                doc.quality.gravity_transfer_max_deg = Some(q.carry_worst_deg);
+            }
+        }
     }
     let n = residuals.len() as f64;
     doc.quality.pose_norm_rms_m_s2 =
