@@ -446,17 +446,18 @@ fn a_session_resumed_from_a_snapshot_gives_the_same_result() {
     let in_turn = after(&|e| matches!(e, Event::TurnStarted { .. }), 100);
     let sc = scenario();
     for (cut_at, expected) in [(in_dwell, State::Averaging), (in_turn, State::Turning)] {
-        let mut ctl = controller(&sc);
         let mut table = SimulatedTable::new(&sc).unwrap();
-        let first = run_session(&mut ctl, &mut table, cut_at, |_, _| {});
-        assert!(
-            matches!(first, Err(SessionError::TooLong { .. })),
-            "{first:?}"
-        );
-        let snapshot = ctl.clone();
+        let snapshot = {
+            let mut ctl = controller(&sc);
+            let first = run_session(&mut ctl, &mut table, cut_at, |_, _| {});
+            assert!(
+                matches!(first, Err(SessionError::TooLong { .. })),
+                "{first:?}"
+            );
+            ctl.clone()
+        }; // the controller is gone
         let state = snapshot.state();
         assert_eq!(state, expected);
-        drop(ctl);
         let mut resumed = snapshot;
         run_session(&mut resumed, &mut table, MAX_SAMPLES, |_, _| {}).unwrap();
         assert_eq!(
