@@ -7,13 +7,13 @@
 //! for single-thread and all-core trial rates.
 
 use sins_core::filters::{MeasuredTurn, PositionReading};
+use sins_core::frame::Site;
 use sins_core::procedure::{
     Calibration, ObservationModel, PositionTag, Procedure, ProcedureConfig, ProcedureError,
     TurnSource,
 };
 use sins_core::units::MRAD;
 use sins_lab::experiment::{PaperConditions, SensorDraw};
-use sins_core::frame::Site;
 use sins_rig::prelude::*;
 use sins_rig::sim::level::{calibrate_readings_level, readings_level, LevelError};
 use sins_rig::sim::{trial_rng, RngStream};
@@ -44,7 +44,8 @@ pub fn paper_trial(seed: u64, trial: u64) -> (Scenario, SensorDraw) {
             ..Default::default()
         },
     );
-    sc.site = Site::new(c.latitude_deg.to_radians(), 0.0).expect("the bench conditions' latitude is valid");
+    sc.site = Site::new(c.latitude_deg.to_radians(), 0.0)
+        .expect("the bench conditions' latitude is valid");
     sc.turntable = Turntable {
         errors: TurntableErrors {
             per_turn_sigma_rad: c.turn_error_mrad * MRAD / 3f64.sqrt(),
@@ -64,15 +65,16 @@ pub fn procedure_config(
     model: ObservationModel,
     measured: bool,
 ) -> Result<ProcedureConfig, LevelError> {
-    Ok(ProcedureConfig {
-        site: sc.site,
-        model,
-        turns: if measured {
+    Ok({
+        let mut cfg = ProcedureConfig::default();
+        cfg.site = sc.site;
+        cfg.model = model;
+        cfg.turns = if measured {
             TurnSource::Measured
         } else {
             TurnSource::Commanded
-        },
-        ..Default::default()
+        };
+        cfg
     })
 }
 

@@ -239,10 +239,11 @@ fn bench_procedure(c: &mut Criterion) {
         ),
     ] {
         let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-        let base = ProcedureConfig {
-            turns,
-            turn_check_rtol: None,
-            ..Default::default()
+        let base = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.turns = turns;
+            cfg.turn_check_rtol = None;
+            cfg
         };
         let cfg = sc.procedure_config(base).unwrap();
         let mut fed = Vec::new();

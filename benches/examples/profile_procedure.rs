@@ -27,14 +27,15 @@ fn main() {
     let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
     let (cfg, fed) = if model == ObservationModel::Joint {
         let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-        let base = ProcedureConfig {
-            turns: if measured {
+        let base = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.turns = if measured {
                 TurnSource::Measured
             } else {
                 TurnSource::Commanded
-            },
-            turn_check_rtol: None,
-            ..Default::default()
+            };
+            cfg.turn_check_rtol = None;
+            cfg
         };
         let cfg = sc.procedure_config(base).expect("scenario");
         let mut fed = Vec::new();

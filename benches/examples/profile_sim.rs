@@ -33,9 +33,10 @@ fn main() {
         "trials" => {
             let mut sc = Scenario::paper(ImuErrors::paper([1; 9]), PaperSchedule::default());
             sc.turntable.errors.per_turn_sigma_rad = 5.8e-5;
-            let cfg = ProcedureConfig {
-                site: sc.site,
-                ..Default::default()
+            let cfg = {
+                let mut cfg = ProcedureConfig::default();
+                cfg.site = sc.site;
+                cfg
             };
             let mut acc = 0.0;
             for t in 0..n {

@@ -22,6 +22,7 @@ use crate::math;
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default))]
+#[non_exhaustive]
 pub struct TwoVectorConfig {
     /// The smallest accepted acute angle between `f_s` and `ω_s` \[rad\]. On a fixed base the angle
     /// is 90° − |φ|, so the default (0.5°) accepts latitudes up to 89.5°.

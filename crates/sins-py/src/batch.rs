@@ -63,9 +63,10 @@ pub fn calibrate_readings_batch<'py>(
     t_start_s: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyDict>> {
     let cfg = config.map_or_else(
-        || sins_core::procedure::ProcedureConfig {
-            model: ObservationModel::Paper,
-            ..Default::default()
+        || {
+            let mut cfg = sins_core::procedure::ProcedureConfig::default();
+            cfg.model = ObservationModel::Paper;
+            cfg
         },
         |c| c.0,
     );

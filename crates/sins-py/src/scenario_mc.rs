@@ -68,9 +68,10 @@ pub fn monte_carlo_scenario<'py>(
         None => {
             // The turn check judges δ against the readings' noise; a Monte Carlo of noisy
             // grades would stop at the first unlucky trial.
-            let base = ProcedureConfig {
-                turn_check_rtol: None,
-                ..Default::default()
+            let base = {
+                let mut cfg = ProcedureConfig::default();
+                cfg.turn_check_rtol = None;
+                cfg
             };
             sc.procedure_config(base)?
         }

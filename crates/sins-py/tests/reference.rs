@@ -213,10 +213,11 @@ fn procedure_cases(g: &mut SplitMix64) -> Value {
         (ObservationModel::Consistent, false),
         (ObservationModel::Consistent, true),
     ] {
-        let cfg = ProcedureConfig {
-            model,
-            series3,
-            ..Default::default()
+        let cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = model;
+            cfg.series3 = series3;
+            cfg
         };
         let g_n = cfg.site.specific_force(LocalFrame::Onhe);
         let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
@@ -285,9 +286,10 @@ fn pipeline_case() -> Value {
         .collect();
     let mut out = Vec::new();
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
-        let pc = PipelineConfig::new(ProcedureConfig {
-            model,
-            ..Default::default()
+        let pc = PipelineConfig::new({
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = model;
+            cfg
         });
         let cal = calibrate_with_table(samples.iter().copied(), &sc.schedule.position_tags(), &pc)
             .unwrap();

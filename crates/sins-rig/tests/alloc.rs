@@ -24,10 +24,11 @@ fn trial_scenario() -> Scenario {
 fn readings_level_trial_allocates_nothing() {
     let mut sc = trial_scenario();
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
-        let cfg = ProcedureConfig {
-            site: sc.site,
-            model,
-            ..Default::default()
+        let cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.site = sc.site;
+            cfg.model = model;
+            cfg
         };
         calibrate_readings_level(&sc, &cfg).unwrap();
         for trial in 1..4 {

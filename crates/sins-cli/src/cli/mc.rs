@@ -85,10 +85,11 @@ pub fn run(args: &McArgs) -> Result<(), Box<dyn Error>> {
     if let Some(s) = args.seed {
         sc.seed = s;
     }
-    let mut base = ProcedureConfig {
-        model: args.model.into(),
-        turns: args.turns.into(),
-        ..Default::default()
+    let mut base = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.model = args.model.into();
+        cfg.turns = args.turns.into();
+        cfg
     };
     // The turn check judges δ against the readings' noise; a Monte Carlo of noisy grades
     // would stop at the first unlucky trial.

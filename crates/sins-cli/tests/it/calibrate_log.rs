@@ -122,9 +122,10 @@ fn log_without_static_intervals() {
     w.finish().unwrap();
     let samples = read_imu(&path, None).unwrap();
     let site = spin.site;
-    let pc = PipelineConfig::new(ProcedureConfig {
-        site,
-        ..Default::default()
+    let pc = PipelineConfig::new({
+        let mut cfg = ProcedureConfig::default();
+        cfg.site = site;
+        cfg
     });
     assert_eq!(
         calibrate_detected(&samples, &pc),

@@ -78,10 +78,11 @@ fn static_detection_equals_table_state() {
     let samples: Vec<ImuSample> = all.iter().map(|(s, _)| *s).collect();
     let site = sc.site;
     for turns in [TurnSource::Commanded, TurnSource::Measured] {
-        let procedure = ProcedureConfig {
-            site,
-            turns,
-            ..Default::default()
+        let procedure = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.site = site;
+            cfg.turns = turns;
+            cfg
         };
         let cfg = PipelineConfig::new(procedure);
         let with_table = calibrate_with_table(
@@ -110,9 +111,10 @@ fn static_detection_equals_table_state() {
 fn bad_sessions_get_clear_errors() {
     let (sc, _) = paper_scenario(0, 0.0);
     let site = sc.site;
-    let cfg = PipelineConfig::new(ProcedureConfig {
-        site,
-        ..Default::default()
+    let cfg = PipelineConfig::new({
+        let mut cfg = ProcedureConfig::default();
+        cfg.site = site;
+        cfg
     });
     let all: Vec<_> = Simulator::new(&sc)
         .unwrap()

@@ -12,10 +12,11 @@ use sins_rig::sim::Scenario;
 fn mc_of(p: &Plan, base: &Scenario, trials: u64, mode: McMode) -> McReport {
     let mut sc = p.design.scenario(base);
     sc.seed = 14;
-    let cfg = ProcedureConfig {
-        turn_check_rtol: None,
-        report_crlb: true,
-        ..Default::default()
+    let cfg = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.turn_check_rtol = None;
+        cfg.report_crlb = true;
+        cfg
     };
     let cfg = sc.procedure_config(cfg).unwrap();
     scenario_monte_carlo(&sc, &cfg, trials, mode, &|_| {}).unwrap()

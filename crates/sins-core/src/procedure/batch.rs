@@ -23,7 +23,8 @@
 //! use sins_core::procedure::batch::PaperBatch;
 //! use sins_core::procedure::{Procedure, ProcedureConfig, Series};
 //!
-//! let cfg = ProcedureConfig { model: ObservationModel::Paper, ..Default::default() };
+//! let mut cfg = ProcedureConfig::default();
+//! cfg.model = ObservationModel::Paper;
 //! let (g_n, w_n) = (cfg.site.specific_force(LocalFrame::Onhe), cfg.site.earth_rate(LocalFrame::Onhe));
 //! // 10 trials of the paper's schedule, each with its own gyro bias.
 //! let mut readings = Vec::new();

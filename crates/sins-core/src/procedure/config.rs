@@ -157,9 +157,13 @@ pub enum TurnSource {
 }
 
 /// Options of the procedure. The defaults are the paper's (δ = π/8, n = 4, Q = E3, 60° N).
+///
+/// New options are added without breaking callers (`#[non_exhaustive]`): outside this crate,
+/// start from [`ProcedureConfig::default`] and set the fields that differ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default))]
+#[non_exhaustive]
 pub struct ProcedureConfig {
     /// Where the rig stands (latitude, gravity).
     pub site: Site,

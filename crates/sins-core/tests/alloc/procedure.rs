@@ -30,10 +30,11 @@ fn readings(cfg: &ProcedureConfig) -> Vec<(PositionTag, PositionReading)> {
 #[test]
 fn procedure_allocates_nothing() {
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
-        let cfg = ProcedureConfig {
-            model,
-            series3: true,
-            ..Default::default()
+        let cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = model;
+            cfg.series3 = true;
+            cfg
         };
         let input = readings(&cfg);
         let mut p = Procedure::new(cfg).unwrap();
@@ -54,14 +55,15 @@ fn procedure_allocates_nothing() {
 #[test]
 fn joint_model_allocates_nothing() {
     for turns in [TurnSource::Commanded, TurnSource::Measured] {
-        let mut cfg = ProcedureConfig {
-            model: ObservationModel::Joint,
-            series3: true,
-            turns,
-            turn_check_rtol: None,
-            gyro_quantization_rad: 1.0 * ARCSEC,
-            accel_quantization_m_s: 1e-5,
-            ..Default::default()
+        let mut cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = ObservationModel::Joint;
+            cfg.series3 = true;
+            cfg.turns = turns;
+            cfg.turn_check_rtol = None;
+            cfg.gyro_quantization_rad = 1.0 * ARCSEC;
+            cfg.accel_quantization_m_s = 1e-5;
+            cfg
         };
         let mut pr = Priors::none();
         pr.gyro_bias_rad_s = Some(0.01 * DEG_PER_HOUR);
@@ -132,9 +134,10 @@ fn two_vector_and_filters_allocate_nothing() {
 fn paper_batch_allocates_nothing() {
     use sins_core::procedure::batch::PaperBatch;
     use sins_core::procedure::batch::Simd;
-    let cfg = ProcedureConfig {
-        model: ObservationModel::Paper,
-        ..Default::default()
+    let cfg = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.model = ObservationModel::Paper;
+        cfg
     };
     let one: Vec<PositionReading> = readings(&cfg).into_iter().map(|(_, r)| r).collect();
     let mut all: Vec<PositionReading> = (0..19).flat_map(|_| one.iter().copied()).collect();

@@ -94,30 +94,34 @@ fn compare(a: &BatchCalibration, b: &BatchCalibration, cfg: &ProcedureConfig) ->
 }
 
 fn configs() -> Vec<ProcedureConfig> {
-    let paper = ProcedureConfig {
-        model: ObservationModel::Paper,
-        ..Default::default()
+    let paper = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.model = ObservationModel::Paper;
+        cfg
     };
     vec![
         paper,
-        ProcedureConfig {
-            series3: true,
-            output_frame: LocalFrame::Ned,
-            ..paper
+        {
+            let mut cfg = paper;
+            cfg.series3 = true;
+            cfg.output_frame = LocalFrame::Ned;
+            cfg
         },
-        ProcedureConfig {
-            n_turns: 8,
-            delta_rad: core::f64::consts::PI / 9.0,
-            gyro_quantization_rad: 1e-7,
-            accel_quantization_m_s: 1e-5,
-            ..paper
+        {
+            let mut cfg = paper;
+            cfg.n_turns = 8;
+            cfg.delta_rad = core::f64::consts::PI / 9.0;
+            cfg.gyro_quantization_rad = 1e-7;
+            cfg.accel_quantization_m_s = 1e-5;
+            cfg
         },
-        ProcedureConfig {
-            n_turns: 16,
-            delta_rad: core::f64::consts::PI / 17.0,
-            series3: true,
-            turn_check_rtol: None,
-            ..paper
+        {
+            let mut cfg = paper;
+            cfg.n_turns = 16;
+            cfg.delta_rad = core::f64::consts::PI / 17.0;
+            cfg.series3 = true;
+            cfg.turn_check_rtol = None;
+            cfg
         },
     ]
 }
@@ -241,19 +245,26 @@ fn bad_input_is_refused() {
         Err(ProcedureError::InvalidConfig { value, .. }) if value == 20.0
     ));
     for bad in [
-        ProcedureConfig {
-            model: ObservationModel::Joint,
-            ..cfg
+        {
+            let mut cfg_ = cfg;
+            cfg_.model = ObservationModel::Joint;
+            cfg_
         },
-        ProcedureConfig {
-            turns: TurnSource::Measured,
-            ..cfg
+        {
+            let mut cfg_ = cfg;
+            cfg_.turns = TurnSource::Measured;
+            cfg_
         },
-        ProcedureConfig {
-            report_crlb: true,
-            ..cfg
+        {
+            let mut cfg_ = cfg;
+            cfg_.report_crlb = true;
+            cfg_
         },
-        ProcedureConfig { n_turns: 0, ..cfg },
+        {
+            let mut cfg_ = cfg;
+            cfg_.n_turns = 0;
+            cfg_
+        },
     ] {
         assert!(matches!(
             PaperBatch::new(bad),
@@ -276,14 +287,7 @@ proptest! {
         series3 in any::<bool>(),
         seed in any::<u64>(),
     ) {
-        let cfg = ProcedureConfig {
-            model: ObservationModel::Paper,
-            site: Site::new(lat * DEG, 0.0).unwrap(),
-            n_turns: n,
-            delta_rad: core::f64::consts::PI / (n as f64 + 1.0),
-            series3,
-            ..Default::default()
-        };
+        let cfg = { let mut cfg = ProcedureConfig::default(); cfg.model = ObservationModel::Paper; cfg.site = Site::new(lat * DEG, 0.0).unwrap(); cfg.n_turns = n; cfg.delta_rad = core::f64::consts::PI / (n as f64 + 1.0); cfg.series3 = series3; cfg };
         let b = PaperBatch::new(cfg).unwrap();
         let r = trials(&cfg, 11, seed);
         let (out, left) = solve(&b, &r);

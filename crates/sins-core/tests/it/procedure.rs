@@ -108,15 +108,16 @@ fn reset_is_as_new() {
     // fed before (a whole run with other errors and turn errors, then part of another).
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
         for measured in [false, true] {
-            let cfg = ProcedureConfig {
-                model,
-                series3: true,
-                turns: if measured {
+            let cfg = {
+                let mut cfg = ProcedureConfig::default();
+                cfg.model = model;
+                cfg.series3 = true;
+                cfg.turns = if measured {
                     TurnSource::Measured
                 } else {
                     TurnSource::Commanded
-                },
-                ..ProcedureConfig::default()
+                };
+                cfg
             };
             let e = paper_errors(0b1_0110_1001);
             let fresh = run_with(cfg, &e, |_| 0.0, measured).0;
@@ -220,9 +221,10 @@ fn consistent_model_ideal_table_beats_two_vector_tenfold() {
 
 #[test]
 fn paper_model_as_printed() {
-    let cfg = ProcedureConfig {
-        model: ObservationModel::Paper,
-        ..Default::default()
+    let cfg = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.model = ObservationModel::Paper;
+        cfg
     };
     let w = worst_case(cfg, |_| 0.0);
     report("paper, ideal table", &w);
@@ -239,9 +241,10 @@ fn paper_model_as_printed() {
 fn rank_deficiency_is_reported() {
     let e = paper_errors(0b1_0110_1001);
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
-        let cfg = ProcedureConfig {
-            model,
-            ..Default::default()
+        let cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = model;
+            cfg
         };
         let (cal, _) = run(cfg, &e, |_| 0.0);
         // The accelerometer on the turn axis of series 2 (X) never sees g: its scale factor is
@@ -254,9 +257,10 @@ fn rank_deficiency_is_reported() {
             "{model:?}"
         );
         // With series 3 (about OZ, horizontal after series 2) it is.
-        let cfg3 = ProcedureConfig {
-            series3: true,
-            ..cfg
+        let cfg3 = {
+            let mut cfg_ = cfg;
+            cfg_.series3 = true;
+            cfg_
         };
         let (cal3, _) = run(cfg3, &e, |_| 0.0);
         assert!(cal3.accel_scale[0].observable, "{model:?} series 3");
@@ -264,9 +268,10 @@ fn rank_deficiency_is_reported() {
         assert!(err.abs() < 2e-6, "{model:?}: {err}");
     }
     // The paper's series 2 alone cannot split the X accelerometer bias from the tilt Δϑ.
-    let cfg = ProcedureConfig {
-        model: ObservationModel::Paper,
-        ..Default::default()
+    let cfg = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.model = ObservationModel::Paper;
+        cfg
     };
     let (cal, _) = run(cfg, &e, |_| 0.0);
     assert!(!cal.accel_bias_m_s2[0].observable);
@@ -345,7 +350,11 @@ fn bad_input_names_the_position() {
     }
     // Bad configuration.
     assert!(matches!(
-        Procedure::new(ProcedureConfig { n_turns: 0, ..cfg }),
+        Procedure::new({
+            let mut cfg_ = cfg;
+            cfg_.n_turns = 0;
+            cfg_
+        }),
         Err(ProcedureError::InvalidConfig {
             what: "n_turns",
             ..
@@ -353,9 +362,10 @@ fn bad_input_names_the_position() {
     ));
     let q = Matrix3::identity() * 2.0;
     assert!(matches!(
-        Procedure::new(ProcedureConfig {
-            q_sensor_from_platform: q,
-            ..cfg
+        Procedure::new({
+            let mut cfg_ = cfg;
+            cfg_.q_sensor_from_platform = q;
+            cfg_
         }),
         Err(ProcedureError::InvalidConfig { .. })
     ));
@@ -375,9 +385,10 @@ fn bad_input_names_the_position() {
 fn turntable_errors_and_measured_turns() {
     let e = |_k: usize| 1e-4;
     for model in [ObservationModel::Paper, ObservationModel::Consistent] {
-        let cfg = ProcedureConfig {
-            model,
-            ..Default::default()
+        let cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = model;
+            cfg
         };
         let w = worst_case(cfg, e);
         report(
@@ -385,9 +396,10 @@ fn turntable_errors_and_measured_turns() {
             &w,
         );
     }
-    let cfg = ProcedureConfig {
-        turns: TurnSource::Measured,
-        ..Default::default()
+    let cfg = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.turns = TurnSource::Measured;
+        cfg
     };
     let ideal = worst_case(ProcedureConfig::default(), |_| 0.0);
     let w = worst_case_with(cfg, e, true);
@@ -419,10 +431,11 @@ fn longer_schedules() {
     // biases within the tilt-term error of eq. (7), the azimuth better than the two-vector
     // method's; the Consistent model exact.
     for n in [2, 4, 6, 8, 12, 16] {
-        let paper = ProcedureConfig {
-            model: ObservationModel::Paper,
-            n_turns: n,
-            ..Default::default()
+        let paper = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.model = ObservationModel::Paper;
+            cfg.n_turns = n;
+            cfg
         };
         let w = worst_case(paper, |_| 0.0);
         assert!(
@@ -432,9 +445,10 @@ fn longer_schedules() {
         );
         assert!(w.azimuth < 0.5 * w.two_vector_azimuth, "n = {n}");
         if n % 8 == 0 {
-            let consistent = ProcedureConfig {
-                model: ObservationModel::Consistent,
-                ..paper
+            let consistent = {
+                let mut cfg = paper;
+                cfg.model = ObservationModel::Consistent;
+                cfg
             };
             let w = worst_case(consistent, |_| 0.0);
             assert!(

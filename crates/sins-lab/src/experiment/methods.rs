@@ -56,19 +56,22 @@ impl Method {
 
     pub(crate) fn procedure(self, base: &ProcedureConfig) -> ProcedureConfig {
         match self {
-            Method::TwoVector | Method::Paper => ProcedureConfig {
-                model: ObservationModel::Paper,
-                ..*base
-            },
-            Method::Consistent => ProcedureConfig {
-                model: ObservationModel::Consistent,
-                ..*base
-            },
-            Method::ConsistentGyroTurns => ProcedureConfig {
-                model: ObservationModel::Consistent,
-                turns: TurnSource::Measured,
-                ..*base
-            },
+            Method::TwoVector | Method::Paper => {
+                let mut cfg = *base;
+                cfg.model = ObservationModel::Paper;
+                cfg
+            }
+            Method::Consistent => {
+                let mut cfg = *base;
+                cfg.model = ObservationModel::Consistent;
+                cfg
+            }
+            Method::ConsistentGyroTurns => {
+                let mut cfg = *base;
+                cfg.model = ObservationModel::Consistent;
+                cfg.turns = TurnSource::Measured;
+                cfg
+            }
         }
     }
 }

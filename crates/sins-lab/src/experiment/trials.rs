@@ -36,9 +36,10 @@ pub fn run_selected(
     selected: MethodSet,
 ) -> Result<([Option<Errors>; 4], u64), ExperimentError> {
     let site = sc.site;
-    let base = ProcedureConfig {
-        site,
-        ..Default::default()
+    let base = {
+        let mut cfg = ProcedureConfig::default();
+        cfg.site = site;
+        cfg
     };
     let truth = last_dwell_attitude(sc)?;
     let samples: Vec<_> = match c.mode {
@@ -125,9 +126,10 @@ pub(crate) fn run_level_chunk(
         let (sc, sensors) = trial_scenario_in(c, model, mi, steps, trial)?;
         let mut truth = None;
         let others = (|| {
-            let base = ProcedureConfig {
-                site: sc.site,
-                ..Default::default()
+            let base = {
+                let mut cfg = ProcedureConfig::default();
+                cfg.site = sc.site;
+                cfg
             };
             let paper = Method::Paper.procedure(&base);
             if batch.as_ref().is_none_or(|b| b.config() != &paper) {

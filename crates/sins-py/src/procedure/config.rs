@@ -466,9 +466,11 @@ mod tests {
     #[test]
     fn the_view_round_trips_through_the_core_serde() {
         Python::initialize();
-        let rotated = ProcedureConfig {
-            q_sensor_from_platform: nalgebra::Matrix3::new(0., 1., 0., -1., 0., 0., 0., 0., 1.),
-            ..Default::default()
+        let rotated = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.q_sensor_from_platform =
+                nalgebra::Matrix3::new(0., 1., 0., -1., 0., 0., 0., 0., 1.);
+            cfg
         };
         let q = view(&rotated)
             .unwrap()

@@ -169,8 +169,8 @@ pub fn for_each_level_mean(
     mut f: impl FnMut(PositionTag, &PositionReading, &Attitude) -> Result<(), LevelError>,
 ) -> Result<(), LevelError> {
     check_level_positions(sc, cfg)?;
-    // An invalid site or model is reported by for_each_dwell's validation before `f` runs.
-    sc.site;
+    // An invalid site or model is reported before `f` runs.
+    sc.site.validate().map_err(RigError::from)?;
     let imu = sc
         .imu
         .realise(&mut trial_rng(sc.seed, sc.trial, RngStream::ImuConstants));
@@ -237,9 +237,10 @@ mod tests {
             ..Default::default()
         };
         sc.trial = 3;
-        let cfg = ProcedureConfig {
-            site: sc.site,
-            ..Default::default()
+        let cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.site = sc.site;
+            cfg
         };
         let full = readings_level(&sc, &cfg).unwrap();
         let mut k = 0;

@@ -301,15 +301,16 @@ mod tests {
     /// The procedure's configuration for a scenario: its site, mount, quanta, the IMU's
     /// datasheet priors and noise, and the table's accuracy.
     fn config(sc: &Scenario, model: ObservationModel, turns: TurnSource) -> ProcedureConfig {
-        let mut cfg = ProcedureConfig {
-            site: sc.site,
-            model,
-            turns,
-            turn_check_rtol: None,
-            q_sensor_from_platform: sc.turntable.q_sensor_from_platform,
-            gyro_quantization_rad: sc.imu.gyro.quantization_lsb,
-            accel_quantization_m_s: sc.imu.accel.quantization_lsb,
-            ..Default::default()
+        let mut cfg = {
+            let mut cfg = ProcedureConfig::default();
+            cfg.site = sc.site;
+            cfg.model = model;
+            cfg.turns = turns;
+            cfg.turn_check_rtol = None;
+            cfg.q_sensor_from_platform = sc.turntable.q_sensor_from_platform;
+            cfg.gyro_quantization_rad = sc.imu.gyro.quantization_lsb;
+            cfg.accel_quantization_m_s = sc.imu.accel.quantization_lsb;
+            cfg
         };
         cfg.priors = sc.imu.priors();
         cfg.priors.table = Some(sc.turntable.errors.table_prior());

@@ -21,11 +21,12 @@ fn spread(model: ObservationModel, turns: TurnSource, trials: u64) -> Vec<(f64, 
         },
     );
     let site = base.site;
-    let cfg = PipelineConfig::new(ProcedureConfig {
-        site,
-        model,
-        turns,
-        ..Default::default()
+    let cfg = PipelineConfig::new({
+        let mut cfg = ProcedureConfig::default();
+        cfg.site = site;
+        cfg.model = model;
+        cfg.turns = turns;
+        cfg
     });
     let truth = [
         imu.gyro.bias[0],

@@ -155,9 +155,10 @@ fn written_schedule_round_trips() {
         schedule: back,
         ..sc.clone()
     }
-    .procedure_config(ProcedureConfig {
-        model: sins_core::procedure::ObservationModel::Joint,
-        ..Default::default()
+    .procedure_config({
+        let mut cfg = ProcedureConfig::default();
+        cfg.model = sins_core::procedure::ObservationModel::Joint;
+        cfg
     })
     .unwrap();
     for (k, s) in [Series::One, Series::Two, Series::Three]
