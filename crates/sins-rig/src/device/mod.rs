@@ -29,7 +29,7 @@
 //! let mut cc = ControllerConfig::default();
 //! cc.dwell_s = 3.0;
 //! let mut ctl = Controller::new(pc, cc).unwrap();
-//! let mut table = SimulatedTable::new(&sc)?;
+//! let mut table = SimulatedTable::new(&sc).unwrap();
 //! let end = run_session(&mut ctl, &mut table, 1_000_000, |_, _| {}).unwrap();
 //! assert_eq!(end.state, State::Done);
 //! let cal = ctl.calibration().unwrap();
