@@ -4,7 +4,7 @@
 //! simulated rig, beside the paper's figures.
 
 use clap::{Parser, Subcommand};
-use sins_cli::cli::{align, allan, calibrate, convert, info, mc, paper, plan, simulate};
+use sins_cli::cli::{align, allan, apply, calibrate, convert, info, mc, paper, plan, simulate};
 
 /// Autonomous SINS alignment and rotary-rig autocalibration.
 #[derive(Debug, Parser)]
@@ -54,6 +54,9 @@ enum Command {
     /// Allan deviation of a standing record and the noise model fitted to it (an IMU file).
     #[command(allow_negative_numbers = true)]
     Allan(allan::AllanArgs),
+    /// Apply a table-free calibration (sins.imu-calibration/1 or imucal JSON) to a record.
+    #[command(allow_negative_numbers = true)]
+    Apply(apply::ApplyArgs),
 }
 
 fn main() {
@@ -69,6 +72,7 @@ fn main() {
         Some(Command::Align(a)) => align::run(a),
         Some(Command::Plan(a)) => plan::run(a),
         Some(Command::Allan(a)) => allan::run(a),
+        Some(Command::Apply(a)) => apply::run(a),
     };
     if let Err(e) = result {
         if sins_cli::cli::is_broken_pipe(e.as_ref()) {

@@ -114,6 +114,18 @@ pub struct CalibrateArgs {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+    /// The method (default `table` — the rig procedure; a record without a table state and
+    /// without the rig's turns gets a message naming the others). `ferraris` and `poses`
+    /// calibrate without a turntable: `--json` prints and `-o cal.json` writes the
+    /// sins.imu-calibration/1 document (see `sins calibrate --help` for their options).
+    #[arg(long, value_enum)]
+    pub method: Option<super::calibrate_hand::MethodArg>,
+    /// `--method ferraris`: imucal's section list (JSON, rows of the record per section).
+    #[arg(long)]
+    pub sections: Option<PathBuf>,
+    /// The options of the table-free methods.
+    #[command(flatten)]
+    pub hand: super::calibrate_hand::HandArgs,
 }
 
 /// The procedure settings for a log: from its scenario (simulated logs) and the site it
@@ -282,7 +294,12 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
 
 /// Runs `sins calibrate` and prints the result.
 pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
-    let report = calibrate(args)?;
+    use super::calibrate_hand::{self as hand, MethodArg};
+    let report = match args.method {
+        Some(m @ (MethodArg::Ferraris | MethodArg::Poses)) => return hand::run(args, m),
+        Some(MethodArg::Table) => calibrate(args)?,
+        None => calibrate(args).map_err(|e| hand::with_method_hint(e, &args.file))?,
+    };
     if args.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -33,7 +33,9 @@ macro_rules! out {
 
 pub mod align;
 pub mod allan;
+pub mod apply;
 pub mod calibrate;
+pub mod calibrate_hand;
 pub mod convert;
 pub mod info;
 pub mod mc;
