@@ -7,7 +7,7 @@ use sins_core::controller::{
     Command, Controller, ControllerConfig, ControllerError, Disturbance, Event, State, TurnFault,
 };
 use sins_core::pipeline::{calibrate_with_table, PipelineConfig};
-use sins_core::procedure::{Calibration, PositionTag, ProcedureConfig, Series};
+use sins_core::procedure::{Calibration, PositionTag, ProcedureConfig, Series, TurnSource};
 use sins_core::units::{ARCSEC, DEG, DEG_PER_HOUR};
 use sins_rig::device::{
     run_session, Bump, FaultInjector, FaultPlan, SessionEnd, SessionError, SessionRecord,
@@ -33,7 +33,11 @@ fn scenario() -> Scenario {
 }
 
 fn controller(sc: &Scenario) -> Controller {
-    let pc = sc.procedure_config(ProcedureConfig::default()).unwrap();
+    controller_with(sc, ProcedureConfig::default())
+}
+
+fn controller_with(sc: &Scenario, base: ProcedureConfig) -> Controller {
+    let pc = sc.procedure_config(base).unwrap();
     let mut cc = ControllerConfig::default();
     cc.dwell_s = DWELL_S;
     cc.settle_s = 1.0;
@@ -161,6 +165,32 @@ fn clean_session_gives_the_offline_calibration_bit_for_bit() {
         "{} vs σ {sigma}",
         err.vertical_rad()
     );
+}
+
+/// With the gyro-measured turns in the model (the table's angle errors drop out) the
+/// controller hands the procedure the same measured turns as the offline path.
+#[test]
+fn measured_turns_give_the_offline_calibration_bit_for_bit() {
+    let sc = scenario();
+    let mut base = ProcedureConfig::default();
+    base.turns = TurnSource::Measured;
+    let mut ctl = controller_with(&sc, base);
+    let mut table = SimulatedTable::new(&sc).unwrap();
+    let mut record = SessionRecord::new();
+    run_session(&mut ctl, &mut table, MAX_SAMPLES, |s, out| {
+        record.push(s, out)
+    })
+    .unwrap();
+    let cal = *ctl.calibration().unwrap();
+    let pc = *ctl.procedure().config();
+    let offline = calibrate_with_table(
+        record.samples.iter().copied(),
+        &record.tags,
+        &PipelineConfig::new(pc),
+    )
+    .unwrap();
+    assert_eq!(offline, cal);
+    assert_close(&cal, clean().ctl.calibration().unwrap());
 }
 
 #[test]
