@@ -6,7 +6,7 @@
 use sins_core::controller::{
     Command, Controller, ControllerConfig, ControllerError, Disturbance, Event, State, TurnFault,
 };
-use sins_core::pipeline::{calibrate_with_table, PipelineConfig};
+use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig};
 use sins_core::procedure::{Calibration, PositionTag, ProcedureConfig, Series, TurnSource};
 use sins_core::units::{ARCSEC, DEG, DEG_PER_HOUR};
 use sins_rig::device::{
