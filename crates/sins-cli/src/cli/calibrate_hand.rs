@@ -99,6 +99,32 @@ pub struct HandArgs {
     pub csv: CsvArgs,
 }
 
+impl Default for CsvArgs {
+    /// The command line's defaults: imucal's columns, m/s² and deg/s, rates, no rate.
+    fn default() -> Self {
+        CsvArgs {
+            columns: None,
+            rate_hz: None,
+            accel_unit: AccelUnit::MetersPerS2,
+            gyro_unit: GyroUnit::DegPerS,
+            increments: false,
+        }
+    }
+}
+
+impl Default for HandArgs {
+    /// The command line's defaults.
+    fn default() -> Self {
+        HandArgs {
+            format: FormatArg::Sins,
+            gravity_m_s2: None,
+            angle_deg: -360.0,
+            g_sensitivity: false,
+            csv: CsvArgs::default(),
+        }
+    }
+}
+
 /// The hint for a record the table procedure could not calibrate: which methods fit.
 pub fn with_method_hint(e: Box<dyn Error>, file: &Path) -> Box<dyn Error> {
     format!(

@@ -31,6 +31,9 @@ pub(crate) fn args(file: std::path::PathBuf) -> CalibrateArgs {
         sensor_axes: None,
         detect: false,
         quiet: true,
+        method: None,
+        sections: None,
+        hand: Default::default(),
     }
 }
 

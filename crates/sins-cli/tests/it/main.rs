@@ -7,6 +7,7 @@ mod batched_trials;
 mod broken_pipe;
 mod calibrate_log;
 mod data_safety;
+mod hand_calibration;
 mod issue15;
 mod log_roundtrip;
 mod pipeline;

@@ -1,0 +1,271 @@
+//! `sins calibrate --method ferraris|poses` and `sins apply` on imucal's example session
+//! (shared data `imucal-ferraris/`): imucal's calibrated rows reproduced through the command
+//! line in both document formats, the pose estimator beside it, and the bad inputs named.
+
+use std::path::{Path, PathBuf};
+
+use sins_core::units::DEG;
+use sins_testkit::data::shared_file;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sins-hand-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The largest relative difference between the corrected log's first 50 samples and imucal's
+/// calibrated rows (accelerometer m/s², gyro deg/s).
+fn worst_against_imucal(log: &Path, expected: &Path) -> f64 {
+    let samples = sins_log::read_imu(log, None).unwrap();
+    let text = std::fs::read_to_string(expected).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut rows = 0;
+    for (line, s) in text.lines().skip(1).zip(&samples) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let (w, f) = (s.rate_rad_s() / DEG, s.specific_force_m_s2());
+        for i in 0..3 {
+            for (ours, theirs) in [(w[i], v[1 + i]), (f[i], v[4 + i])] {
+                worst = worst.max((ours - theirs).abs() / theirs.abs().max(1.0));
+            }
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, 50);
+    worst
+}
+
+#[test]
+fn ferraris_through_the_command_line_reproduces_imucal() {
+    let (Some(csv), Some(list), Some(expected)) = (
+        shared_file("imucal-ferraris/example_ferraris_session.csv"),
+        shared_file("imucal-ferraris/example_ferraris_session_list.json"),
+        shared_file("imucal-ferraris/ferraris_example.csv"),
+    ) else {
+        return;
+    };
+    let d = dir("ferraris");
+    let (c, l) = (csv.to_str().unwrap(), list.to_str().unwrap());
+    let base = [
+        "calibrate",
+        c,
+        "--method",
+        "ferraris",
+        "--sections",
+        l,
+        "--rate-hz",
+        "102.4",
+    ];
+    let doc = crate::sins_json(&[&base[..], &["--json"]].concat());
+    assert_eq!(doc["schema"], "sins.imu-calibration/1", "{doc}");
+    assert_eq!(doc["method"], "ferraris");
+    assert_eq!(doc["static_intervals"].as_array().unwrap().len(), 6);
+    assert!(doc["accel"]["bias_sigma_m_s2"][0].as_f64().unwrap() > 0.0);
+    // -o writes the same document.
+    let cal = d.join("cal.json");
+    let out = crate::sins_output(&[&base[..], &["-o", cal.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    assert_eq!(written, doc);
+    // Applied to the session: imucal's calibrated rows.
+    let log = d.join("calibrated.mcap");
+    let out = crate::sins_output(&[
+        "apply",
+        cal.to_str().unwrap(),
+        c,
+        "--rate-hz",
+        "102.4",
+        "-o",
+        log.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let w = worst_against_imucal(&log, &expected);
+    assert!(w < 1e-12, "{w:e}");
+    // The same through imucal's format.
+    let ical = d.join("imucal.json");
+    let out = crate::sins_output(
+        &[
+            &base[..],
+            &["--format", "imucal", "-o", ical.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let i: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&ical).unwrap()).unwrap();
+    assert_eq!(i["cal_type"], "Ferraris");
+    assert_eq!(i["from_gyr_unit"], "deg/s");
+    let log2 = d.join("calibrated-imucal.mcap");
+    let out = crate::sins_output(&[
+        "apply",
+        ical.to_str().unwrap(),
+        c,
+        "--rate-hz",
+        "102.4",
+        "-o",
+        log2.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let w = worst_against_imucal(&log2, &expected);
+    assert!(w < 1e-12, "{w:e}");
+    // The corrected log carries the calibration it was made with.
+    let info = sins_log::info(&log).unwrap();
+    assert!(
+        info.attachments
+            .iter()
+            .any(|a| a.name.contains("imu_calibration")),
+        "{:?}",
+        info.attachments
+    );
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn the_pose_estimator_through_the_command_line() {
+    let Some(csv) = shared_file("imucal-ferraris/example_ferraris_session.csv") else {
+        return;
+    };
+    let c = csv.to_str().unwrap();
+    let doc = crate::sins_json(&[
+        "calibrate",
+        c,
+        "--method",
+        "poses",
+        "--rate-hz",
+        "102.4",
+        "--latitude-deg",
+        "49.6",
+        "--json",
+    ]);
+    assert_eq!(doc["method"], "poses", "{doc}");
+    assert!(doc["static_intervals"].as_array().unwrap().len() >= 6);
+    assert!(doc["quality"]["gravity_transfer_rms_deg"].as_f64().unwrap() < 2.0);
+    assert!((doc["site"]["latitude_rad"].as_f64().unwrap() - 49.6 * DEG).abs() < 1e-12);
+    assert!(doc["covariance"]["matrix"].as_array().unwrap().len() == 33);
+}
+
+#[test]
+fn bad_input_is_named() {
+    let (Some(csv), Some(list)) = (
+        shared_file("imucal-ferraris/example_ferraris_session.csv"),
+        shared_file("imucal-ferraris/example_ferraris_session_list.json"),
+    ) else {
+        return;
+    };
+    let d = dir("bad");
+    let (c, l) = (csv.to_str().unwrap(), list.to_str().unwrap());
+    let fails = |args: &[&str], needle: &str| {
+        let out = crate::sins_output(args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let e = stderr(&out);
+        assert!(e.contains(needle), "{args:?}: {e}");
+    };
+    // Ferraris without its section list; a list without z_rot.
+    fails(
+        &["calibrate", c, "--method", "ferraris", "--rate-hz", "102.4"],
+        "--sections",
+    );
+    let short = d.join("short.json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&list).unwrap()).unwrap();
+    let mut o = v.as_object().unwrap().clone();
+    o.remove("z_rot");
+    std::fs::write(&short, serde_json::Value::Object(o).to_string()).unwrap();
+    fails(
+        &[
+            "calibrate",
+            c,
+            "--method",
+            "ferraris",
+            "--sections",
+            short.to_str().unwrap(),
+            "--rate-hz",
+            "102.4",
+        ],
+        "no \"z_rot\"",
+    );
+    // Twice the rate (imucal issue 25): each rotation integrates to half a turn.
+    fails(
+        &[
+            "calibrate",
+            c,
+            "--method",
+            "ferraris",
+            "--sections",
+            l,
+            "--rate-hz",
+            "204.8",
+        ],
+        "a wrong sample rate",
+    );
+    // The input as the output.
+    fails(
+        &[
+            "calibrate",
+            c,
+            "--method",
+            "ferraris",
+            "--sections",
+            l,
+            "--rate-hz",
+            "102.4",
+            "-o",
+            l,
+        ],
+        "",
+    );
+    assert!(std::fs::read_to_string(&list).unwrap().contains("x_p"));
+    // Without --method a hand session gets the methods that fit.
+    fails(&["calibrate", c], "--method poses");
+    // sins apply with a document of another schema, and a singular matrix.
+    let cal = d.join("cal.json");
+    let doc = crate::sins_json(&[
+        "calibrate",
+        c,
+        "--method",
+        "ferraris",
+        "--sections",
+        l,
+        "--rate-hz",
+        "102.4",
+        "--json",
+    ]);
+    let mut other = doc.clone();
+    other["schema"] = "sins.calibration/1".into();
+    std::fs::write(&cal, other.to_string()).unwrap();
+    let out_log = d.join("o.mcap");
+    let o = out_log.to_str().unwrap();
+    fails(
+        &[
+            "apply",
+            cal.to_str().unwrap(),
+            c,
+            "--rate-hz",
+            "102.4",
+            "-o",
+            o,
+        ],
+        "sins.calibration/1",
+    );
+    let mut singular = doc;
+    singular["accel"]["matrix"][1] = serde_json::json!([0.0, 0.0, 0.0]);
+    std::fs::write(&cal, singular.to_string()).unwrap();
+    fails(
+        &[
+            "apply",
+            cal.to_str().unwrap(),
+            c,
+            "--rate-hz",
+            "102.4",
+            "-o",
+            o,
+        ],
+        "singular",
+    );
+    assert!(!out_log.exists());
+    std::fs::remove_dir_all(&d).ok();
+}
