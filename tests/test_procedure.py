@@ -173,7 +173,7 @@ def test_bad_inputs_raise_the_documented_exceptions():
         sp.calibrate_readings(readings.astype(complex), cfg)
     # the sample path
     t, dt, th, dv = d["t_s"], d["dt_s"], d["dtheta_rad"], d["dv_m_s"]
-    with pytest.raises(sp.ShapeError, match="dtheta"):
+    with pytest.raises(sp.ShapeError, match="dtheta_rad"):
         sp.calibrate_samples(t, dt, th[:, :2], dv)
     with pytest.raises(sp.ShapeError, match="dt_s"):
         sp.calibrate_samples(t, dt[1:], th, dv)

@@ -1,7 +1,7 @@
 """Type stubs of the private native module (re-exported by sins_py). SI units throughout."""
 
 from os import PathLike
-from typing import Any, Optional, Sequence, Tuple, Union, final
+from typing import Any, Never, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -468,10 +468,10 @@ def calibrate_readings_batch(readings: ArrayLike, config: Optional[ProcedureConf
                              duration_s: Optional[ArrayLike] = None,
                              std_err: Optional[ArrayLike] = None,
                              t_start_s: Optional[ArrayLike] = None) -> dict[str, Any]: ...
-def calibrate_samples(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
+def calibrate_samples(t_s: ArrayLike, dt_s: ArrayLike, dtheta_rad: ArrayLike, dv_m_s: ArrayLike,
                       config: Optional[ProcedureConfig] = None, step_index: Optional[ArrayLike] = None,
                       moving: Optional[ArrayLike] = None, schedule: Optional[Schedule] = None,
-                      settle_s: float = 0.0, sensor_axes: str = "flu") -> Calibration: ...
+                      settle_s: float = 0.0, sensor_axes: str = "flu", **renamed: Never) -> Calibration: ...
 def cramer_rao_bound(config: Optional[ProcedureConfig] = None,
                      initial_attitude: Union[None, Attitude, ArrayLike] = None,
                      dwell_s: float = 60.0, turn_s: float = 3.25) -> dict[str, list[float]]: ...
@@ -492,8 +492,8 @@ def paper_experiment(trials: int = 100, seed: int = 2018, fast: bool = True, lat
 # session logs
 
 def read_mcap(path: Union[str, PathLike], topic: Optional[str] = None) -> dict[str, Any]: ...
-def write_mcap(path: Union[str, PathLike], t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike,
-               scenario: Optional[Scenario] = None) -> None: ...
+def write_mcap(path: Union[str, PathLike], t_s: ArrayLike, dt_s: ArrayLike, dtheta_rad: ArrayLike, dv_m_s: ArrayLike,
+               scenario: Optional[Scenario] = None, **renamed: Never) -> None: ...
 def read_psins(path: Union[str, PathLike]) -> dict[str, Any]: ...
 
 # alignment on a standing (possibly disturbed) base
@@ -589,9 +589,9 @@ class Alignment:
         """``t_s`` (M,), ``euler_rad`` (M, 3), ``std_dev_rad`` (M, 3), ``innovation_m_s`` (M, 3)."""
     def to_dict(self) -> dict[str, Any]: ...
 
-def align(t_s: ArrayLike, dt_s: ArrayLike, dtheta: ArrayLike, dv: ArrayLike, site: Site, method: str = "kalman",
+def align(t_s: ArrayLike, dt_s: ArrayLike, dtheta_rad: ArrayLike, dv_m_s: ArrayLike, site: Site, method: str = "kalman",
           start_s: Optional[float] = None, end_s: Optional[float] = None, sensor_axes: str = "flu",
-          config: Optional[AlignConfig] = None) -> Alignment: ...
+          config: Optional[AlignConfig] = None, **renamed: Never) -> Alignment: ...
 
 def plan(imu: str = "navigation", budget_s: Optional[float] = None, *, table_accuracy_mrad: float = 0.0,
          latitude_deg: float = 60.0, minimise: str = "heading", target: Optional[str] = None,

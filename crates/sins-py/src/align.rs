@@ -489,8 +489,8 @@ impl PyAlignment {
 /// Args:
 ///     t_s: (N,) end of every sample interval [s], strictly increasing.
 ///     dt_s: (N,) sample intervals [s], positive.
-///     dtheta: (N, 3) angle increments in sensor axes [rad].
-///     dv: (N, 3) velocity increments in sensor axes [m/s].
+///     dtheta_rad: (N, 3) angle increments in sensor axes [rad].
+///     dv_m_s: (N, 3) velocity increments in sensor axes [m/s].
 ///     site: where the IMU stands (its latitude sets the Earth rate and gravity).
 ///     method: "kalman" (inertial coarse alignment for ``config.coarse_s``, then the Kalman
 ///         filter; needs ``coarse_s + min_fine_s``, 90 s by default), "inertial" (needs
@@ -509,6 +509,8 @@ impl PyAlignment {
 ///     (Kalman) the estimate after every update.
 ///
 /// Raises:
+///     TypeError: an unknown keyword argument, or one of the old names ``dtheta``, ``dv``
+///         (now ``dtheta_rad``, ``dv_m_s``: the unit is in the name).
 ///     ShapeError: arrays of the wrong or mismatched shapes.
 ///     NonFiniteError: NaN or infinity in a sample of the span or in a time (the message
 ///         gives the sample's index in the record).
@@ -520,23 +522,25 @@ impl PyAlignment {
 ///     MovingBaseError: the base was not standing still (mean specific force far from
 ///         gravity, a large inertial-fit residual or Kalman velocity); an AlignError.
 #[pyfunction]
-#[pyo3(signature = (t_s, dt_s, dtheta, dv, site, method = "kalman", start_s = None, end_s = None,
-    sensor_axes = "flu", config = None))]
+#[pyo3(signature = (t_s, dt_s, dtheta_rad, dv_m_s, site, method = "kalman", start_s = None, end_s = None,
+    sensor_axes = "flu", config = None, **renamed))]
 #[allow(clippy::too_many_arguments)]
 pub fn align(
     py: Python<'_>,
     t_s: &Bound<'_, PyAny>,
     dt_s: &Bound<'_, PyAny>,
-    dtheta: &Bound<'_, PyAny>,
-    dv: &Bound<'_, PyAny>,
+    dtheta_rad: &Bound<'_, PyAny>,
+    dv_m_s: &Bound<'_, PyAny>,
     site: &PySite,
     method: &str,
     start_s: Option<f64>,
     end_s: Option<f64>,
     sensor_axes: &str,
     config: Option<&PyAlignConfig>,
+    renamed: Option<&Bound<'_, PyDict>>,
 ) -> Result<PyAlignment> {
-    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    crate::args::refuse_renamed("align", renamed, crate::args::SAMPLE_RENAMES)?;
+    let samples = samples_arg(t_s, dt_s, dtheta_rad, dv_m_s)?;
     let method = method_arg(method)?;
     let axes: SensorAxes = sensor_axes.parse().map_err(|e| axes_err(&e, sensor_axes))?;
     let mut cfg = config.map_or_else(AlignConfig::default, |c| c.0);

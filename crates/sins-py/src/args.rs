@@ -3,7 +3,8 @@
 //! conversion to a fixed-width Rust integer.
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyInt};
+use pyo3::exceptions::PyTypeError;
+use pyo3::types::{PyBool, PyDict, PyInt};
 
 use crate::errors::{config, Result};
 
@@ -60,3 +61,32 @@ pub fn max_threads() -> u64 {
 pub fn threads_arg(v: Option<&Bound<'_, PyAny>>) -> Result<usize> {
     Ok(opt_int_in(v, "threads", 1, max_threads())?.unwrap_or(0) as usize)
 }
+
+/// Refuses the keyword arguments collected by a `**renamed` catch-all: a name in `renamed`
+/// (old → new) is an argument that was renamed to carry its unit (`dtheta` → `dtheta_rad`), and
+/// the `TypeError` says what it is called now; any other name gets the `TypeError` Python
+/// gives for an unknown keyword.
+pub fn refuse_renamed(
+    func: &str,
+    kwargs: Option<&Bound<'_, PyDict>>,
+    renamed: &[(&str, &str)],
+) -> PyResult<()> {
+    let Some(kwargs) = kwargs else {
+        return Ok(());
+    };
+    if let Some((k, _)) = kwargs.iter().next() {
+        let k: String = k.extract()?;
+        let msg = match renamed.iter().find(|(old, _)| *old == k) {
+            Some((old, new)) => format!(
+                "{func}() argument '{old}' is now called '{new}' (the unit is in the name)"
+            ),
+            None => format!("{func}() got an unexpected keyword argument '{k}'"),
+        };
+        return Err(PyTypeError::new_err(msg));
+    }
+    Ok(())
+}
+
+/// The renames of the sample-array arguments (`dtheta`, `dv` → `dtheta_rad`, `dv_m_s`, the
+/// names of the dict keys `read_mcap` and `read_psins` return).
+pub const SAMPLE_RENAMES: &[(&str, &str)] = &[("dtheta", "dtheta_rad"), ("dv", "dv_m_s")];

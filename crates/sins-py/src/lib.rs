@@ -1,4 +1,5 @@
-//! Python bindings for `sins-core`, `sins-rig`, `sins-log` and the experiment of `sins-cli`: the private native module `sins_py._sins_py`,
+//! Python bindings for `sins-core`, `sins-rig`, `sins-log` and the evaluation harness `sins-lab`
+//! (the paper's experiment, the Monte Carlo runs, the reports): the private native module `sins_py._sins_py`,
 //! re-exported by `python/sins_py/__init__.py`.
 //!
 //! Thin wrappers only: every computation is a call into the Rust crates. Arrays come in as any

@@ -146,28 +146,32 @@ fn truth_dict<'py>(py: Python<'py>, t: &[sins_log::TruthRecord]) -> Result<Bound
 ///     path: the file (created or overwritten).
 ///     t_s: (N,) end of every sample interval [s], strictly increasing.
 ///     dt_s: (N,) sample intervals [s], positive.
-///     dtheta: (N, 3) angle increments in sensor axes [rad].
-///     dv: (N, 3) velocity increments in sensor axes [m/s].
+///     dtheta_rad: (N, 3) angle increments in sensor axes [rad].
+///     dv_m_s: (N, 3) velocity increments in sensor axes [m/s].
 ///     scenario: the Scenario that produced the samples, stored so the file reproduces the
 ///         run.
 ///
 /// Raises:
+///     TypeError: an unknown keyword argument, or one of the old names ``dtheta``, ``dv``
+///         (now ``dtheta_rad``, ``dv_m_s``: the unit is in the name).
 ///     ShapeError: arrays of the wrong or mismatched shapes.
 ///     NonFiniteError: NaN or infinity in the increments.
 ///     LogError: the file cannot be written, times not increasing, a non-positive interval,
 ///         a time outside [0, 2147483647] s (what a log's stamps hold).
 #[pyfunction]
-#[pyo3(signature = (path, t_s, dt_s, dtheta, dv, scenario = None))]
+#[pyo3(signature = (path, t_s, dt_s, dtheta_rad, dv_m_s, scenario = None, **renamed))]
 pub fn write_mcap(
     py: Python<'_>,
     path: std::path::PathBuf,
     t_s: &Bound<'_, PyAny>,
     dt_s: &Bound<'_, PyAny>,
-    dtheta: &Bound<'_, PyAny>,
-    dv: &Bound<'_, PyAny>,
+    dtheta_rad: &Bound<'_, PyAny>,
+    dv_m_s: &Bound<'_, PyAny>,
     scenario: Option<&PyScenario>,
+    renamed: Option<&Bound<'_, PyDict>>,
 ) -> Result<()> {
-    let samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    crate::args::refuse_renamed("write_mcap", renamed, crate::args::SAMPLE_RENAMES)?;
+    let samples = samples_arg(t_s, dt_s, dtheta_rad, dv_m_s)?;
     if let Some(k) = samples.iter().position(|s| {
         !(s.dtheta_rad
             .iter()

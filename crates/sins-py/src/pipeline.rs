@@ -41,8 +41,8 @@ fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
 /// Args:
 ///     t_s: (N,) end of every sample interval [s].
 ///     dt_s: (N,) sample intervals [s].
-///     dtheta: (N, 3) angle increments in sensor axes [rad].
-///     dv: (N, 3) velocity increments in sensor axes [m/s].
+///     dtheta_rad: (N, 3) angle increments in sensor axes [rad].
+///     dv_m_s: (N, 3) velocity increments in sensor axes [m/s].
 ///     config: ProcedureConfig (the paper's defaults when None).
 ///     step_index: (N,) schedule step in force at every sample (as ``simulate`` gives).
 ///     moving: (N,) bool, whether the table moved during the sample.
@@ -57,32 +57,36 @@ fn indices(a: &Arr, name: &str) -> Result<Vec<usize>> {
 ///     Calibration.
 ///
 /// Raises:
+///     TypeError: an unknown keyword argument, or one of the old names ``dtheta``, ``dv``
+///         (now ``dtheta_rad``, ``dv_m_s``: the unit is in the name).
 ///     ShapeError: arrays of the wrong or mismatched shapes.
 ///     ConfigError: only some of step_index / moving / schedule given; a schedule that does
 ///         not fit the procedure; bad sensor axes.
 ///     NonFiniteError: a sample with NaN or infinity (the message gives its index).
 ///     ProcedureError: too few static intervals, a turn not detected, positions missing.
 #[pyfunction]
-#[pyo3(signature = (t_s, dt_s, dtheta, dv, config = None, step_index = None, moving = None,
-    schedule = None, settle_s = 0.0, sensor_axes = "flu"))]
+#[pyo3(signature = (t_s, dt_s, dtheta_rad, dv_m_s, config = None, step_index = None, moving = None,
+    schedule = None, settle_s = 0.0, sensor_axes = "flu", **renamed))]
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate_samples(
     py: Python<'_>,
     t_s: &Bound<'_, PyAny>,
     dt_s: &Bound<'_, PyAny>,
-    dtheta: &Bound<'_, PyAny>,
-    dv: &Bound<'_, PyAny>,
+    dtheta_rad: &Bound<'_, PyAny>,
+    dv_m_s: &Bound<'_, PyAny>,
     config: Option<&PyProcedureConfig>,
     step_index: Option<&Bound<'_, PyAny>>,
     moving: Option<&Bound<'_, PyAny>>,
     schedule: Option<&PySchedule>,
     settle_s: f64,
     sensor_axes: &str,
+    renamed: Option<&Bound<'_, PyDict>>,
 ) -> Result<PyCalibration> {
+    crate::args::refuse_renamed("calibrate_samples", renamed, crate::args::SAMPLE_RENAMES)?;
     let axes: SensorAxes = sensor_axes
         .parse()
         .map_err(|e| crate::errors::axes_err(&e, sensor_axes))?;
-    let mut samples = samples_arg(t_s, dt_s, dtheta, dv)?;
+    let mut samples = samples_arg(t_s, dt_s, dtheta_rad, dv_m_s)?;
     sins_lab::records::samples_to_flu(&mut samples, axes);
     let n = samples.len();
     let mut pc = PipelineConfig::new(opt_config(config));
@@ -139,10 +143,10 @@ pub fn samples_arg(
     let n = t.shape[0];
     let dt = to_arr(dt_s, "dt_s")?;
     expect_shape(&dt, "dt_s", &[Some(n)])?;
-    let th = to_arr(dtheta, "dtheta")?;
-    expect_shape(&th, "dtheta", &[Some(n), Some(3)])?;
-    let v = to_arr(dv, "dv")?;
-    expect_shape(&v, "dv", &[Some(n), Some(3)])?;
+    let th = to_arr(dtheta, "dtheta_rad")?;
+    expect_shape(&th, "dtheta_rad", &[Some(n), Some(3)])?;
+    let v = to_arr(dv, "dv_m_s")?;
+    expect_shape(&v, "dv_m_s", &[Some(n), Some(3)])?;
     Ok((0..n)
         .map(|k| ImuSample {
             t_s: t.data[k],

@@ -1,4 +1,4 @@
-//! Regression tests of issue 15 at the command line: a time gap makes `sins calibrate`,
+//! Time gaps, streaming and `sins info` at the command line (issue 15's findings): a time gap makes `sins calibrate`,
 //! `sins align` and `sins info` fail with a message naming it (item 3); `sins convert` and
 //! `sins info` stream, with a peak RSS that does not grow with the file, and a bad row met
 //! while streaming leaves no half-written log (item 6); an out-of-range PSINS header field
@@ -43,7 +43,7 @@ fn gapped_log(path: &Path, n: usize, at: usize) {
 }
 
 #[test]
-fn issue15_item3_time_gap_fails_the_commands_with_a_clear_message() {
+fn time_gap_fails_the_commands_with_a_clear_message() {
     let dir = temp_dir("gap");
     let log = dir.join("gap.mcap");
     gapped_log(&log, 3000, 1500);
@@ -103,7 +103,7 @@ fn run_measured(mut cmd: Command) -> (Output, u64) {
 const RSS_CAP_KIB: u64 = 64 << 10;
 
 #[test]
-fn issue15_item6_convert_and_info_stream_in_bounded_memory() {
+fn convert_and_info_stream_in_bounded_memory() {
     // A ~300-MB PSINS file generated on the spot: 600 000 samples, each row followed by a
     // comment line, so the file is large while the (debug-build) conversion stays quick.
     let dir = temp_dir("memory");
@@ -208,7 +208,7 @@ fn one_message_rch_rsh(t_ns: u64) -> Vec<u8> {
 }
 
 #[test]
-fn issue15_item9_info_reports_a_summary_of_repeated_records_and_exact_times() {
+fn info_reports_a_summary_of_repeated_records_and_exact_times() {
     let dir = temp_dir("info");
     let path = dir.join("OneMessage-rch-rsh.mcap");
     // Times whose f64 seconds are not exact: 1700000000.123456789 s.
@@ -242,7 +242,7 @@ fn issue15_item9_info_reports_a_summary_of_repeated_records_and_exact_times() {
 }
 
 #[test]
-fn issue15_item7_psins_header_out_of_range_fails_convert_and_calibrate() {
+fn psins_header_out_of_range_fails_convert_and_calibrate() {
     // The PSINS path: a bad header field stops `sins convert` and `sins calibrate` with the
     // field, its value and the line, and no log with pinned stamps is left behind.
     let dir = temp_dir("psins-range");
@@ -277,7 +277,7 @@ fn issue15_item7_psins_header_out_of_range_fails_convert_and_calibrate() {
 }
 
 #[test]
-fn issue15_item6_streamed_convert_of_a_bad_row_leaves_no_partial_log() {
+fn streamed_convert_of_a_bad_row_leaves_no_partial_log() {
     // Streaming meets a bad row after the output is begun: the error names the line and the
     // unfinished output is removed.
     let dir = temp_dir("bad-row");

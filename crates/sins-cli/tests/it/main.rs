@@ -8,7 +8,7 @@ mod broken_pipe;
 mod calibrate_log;
 mod data_safety;
 mod hand_calibration;
-mod issue15;
+mod gaps_streaming_info;
 mod log_roundtrip;
 mod pipeline;
 mod plan_cli;

@@ -383,7 +383,7 @@ fn hand_made(pad: usize, extra: &[&str]) -> Vec<u8> {
 }
 
 #[test]
-fn issue15_item9_channels_declared_only_in_the_summary_are_listed() {
+fn channels_declared_only_in_the_summary_are_listed() {
     // A rosbag2-like bag: 3 topics in the summary, one message on one of them.
     let bytes = hand_made(0, &["/rosout", "/parameter_events"]);
     let i = info_from(Cursor::new(&bytes), bytes.len() as u64).unwrap();

@@ -3,7 +3,7 @@
 mod conformance;
 mod crc;
 mod csv_files;
-mod issue15;
+mod stamps_and_headers;
 mod log_bad_files;
 mod log_order;
 mod log_psins;

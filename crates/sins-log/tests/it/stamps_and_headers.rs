@@ -1,7 +1,7 @@
-//! Regression tests of issue 15 (a hostile tester's findings), one per item: a time gap,
-//! a duplicated or reversed stamp and a rate change are errors naming the sample (item 3); a
-//! PSINS line without end is rejected after a bounded read (item 6); out-of-range PSINS
-//! header fields and log times are errors naming the field (item 7).
+//! Stamps and headers: a time gap, a duplicated or reversed stamp and a rate change are
+//! errors naming the sample; a PSINS line without end is rejected after a bounded read;
+//! out-of-range PSINS header fields and log times are errors naming the field (the findings
+//! of issue 15, items 3, 6 and 7).
 
 use std::io::{BufReader, Cursor, Read};
 
@@ -41,7 +41,7 @@ fn stamps(n: usize, at: usize, gap_s: f64) -> Vec<f64> {
 }
 
 #[test]
-fn issue15_item3_time_gap_on_an_imu_topic_is_an_error() {
+fn time_gap_on_an_imu_topic_is_an_error() {
     // A 1-h gap in the middle of a plain Imu topic: it used to become one increment of 3600 s.
     let bytes = foreign("sensor_msgs/msg/Imu", &stamps(400, 200, 3600.0), None);
     match read_imu_bytes(&bytes, None).unwrap_err() {
@@ -77,7 +77,7 @@ fn issue15_item3_time_gap_on_an_imu_topic_is_an_error() {
 }
 
 #[test]
-fn issue15_item3_time_gap_in_a_session_log_is_an_error() {
+fn time_gap_in_a_session_log_is_an_error() {
     // The lossless increments channel has its own dt_s, but missing samples still lose data.
     let bytes = session(&stamps(300, 150, 3600.0));
     match read_imu_bytes(&bytes, None).unwrap_err() {
@@ -93,7 +93,7 @@ fn issue15_item3_time_gap_in_a_session_log_is_an_error() {
 }
 
 #[test]
-fn issue15_item3_duplicated_and_reversed_stamps_are_errors() {
+fn duplicated_and_reversed_stamps_are_errors() {
     for (k, t) in [(70, 0.70), (70, 0.65)] {
         let mut ts = stamps(100, 0, 0.0);
         ts[k] = t; // a copy of the previous stamp, then one going back
@@ -109,7 +109,7 @@ fn issue15_item3_duplicated_and_reversed_stamps_are_errors() {
 }
 
 #[test]
-fn issue15_item3_rate_change_is_an_error() {
+fn rate_change_is_an_error() {
     // 100 Hz, then 400 Hz from sample 60.
     let ts: Vec<f64> = (0..120)
         .map(|k| {
@@ -145,7 +145,7 @@ fn issue15_item3_rate_change_is_an_error() {
 }
 
 #[test]
-fn issue15_item6_line_without_end_is_rejected_with_bounded_memory() {
+fn line_without_end_is_rejected_with_bounded_memory() {
     // An endless line: the reader must stop at its limit, not try to hold it.
     let header = "0 0 0 0 0 0\n34 108 380 0 10 9.78\n0.1 0.1 0.1 125 125 125\n";
     let endless = Cursor::new(header.as_bytes().to_vec()).chain(std::io::repeat(b'7'));
@@ -170,7 +170,7 @@ fn psins(row2: &str) -> String {
 }
 
 #[test]
-fn issue15_item7_out_of_range_psins_header_fields_are_errors() {
+fn out_of_range_psins_header_fields_are_errors() {
     for (row2, field, value) in [
         ("34.2 108.9 380 1e11 10 9.78", "t0 [s]", 1e11),
         ("34.2 108.9 380 -5 10 9.78", "t0 [s]", -5.0),
@@ -223,7 +223,7 @@ fn issue15_item7_out_of_range_psins_header_fields_are_errors() {
 }
 
 #[test]
-fn issue15_item7_out_of_range_log_times_are_write_errors() {
+fn out_of_range_log_times_are_write_errors() {
     for t in [1e11, MAX_TIME_S + 1.0, -0.5, -1e-9] {
         let mut w = SessionWriter::new(Cursor::new(Vec::new()), &WriterOptions::default()).unwrap();
         match w.write_sample(&sample(t, 0.01)).unwrap_err() {
