@@ -361,3 +361,43 @@ fn the_state_is_small() {
     eprintln!("size_of::<Controller>() = {size} bytes");
     assert!(size < 64 * 1024, "{size}");
 }
+
+/// A device that reports a turn done without turning is caught at once, without waiting for
+/// the start timeout, and after its retry the session fails.
+#[test]
+fn a_done_report_without_motion_is_a_missed_turn_at_once() {
+    let pc = paper_cfg();
+    let mut cc = ControllerConfig::default();
+    short(&mut cc);
+    let mut ctl = Controller::new(pc, cc).unwrap();
+    let mut rig = Rig::new(&pc);
+    let mut commanded_at = Vec::new();
+    let mut rejected_at = None;
+    for k in 0..100_000u64 {
+        match ctl.step(&rig.sample()) {
+            Ok(out) => {
+                if out.command().is_some() {
+                    commanded_at.push(k);
+                    ctl.ack(sins_core::controller::Ack::TurnDone {
+                        encoder_angle_rad: None,
+                    });
+                }
+                if let Some(Event::TurnRejected { fault, .. }) = out.event {
+                    assert_eq!(fault, sins_core::controller::TurnFault::NoMotion);
+                    rejected_at.get_or_insert(k);
+                }
+            }
+            Err(e) => {
+                assert!(
+                    matches!(e, ControllerError::DeviceNotMoving { attempts: 2, waited_s, .. }
+                        if waited_s < 0.02),
+                    "{e:?}"
+                );
+                assert_eq!(commanded_at.len(), 2);
+                assert_eq!(rejected_at, Some(commanded_at[0] + 1));
+                return;
+            }
+        }
+    }
+    panic!("no failure");
+}

@@ -63,7 +63,8 @@ pub struct ControllerConfig {
     /// Kalman fine alignment on the last position after the calibration \[s\] (0: none).
     /// Default 0.
     pub fine_align_s: f64,
-    /// The fine alignment's sensor model and tuning (its `frame` is the reported attitude's).
+    /// The fine alignment's sensor model and tuning (its `frame` is not used: the fine
+    /// alignment runs in the procedure's output frame, the calibration's).
     pub align: AlignConfig,
 }
 

@@ -251,8 +251,9 @@ impl Controller {
         self.calibration.as_ref()
     }
 
-    /// The best attitude so far (local-level → sensor, at the last position): the fine
-    /// alignment's while it runs and after, else the calibration's; `None` before the solve.
+    /// The best attitude so far (local-level → sensor, at the last position, in the
+    /// procedure's output frame): the fine alignment's while it runs and after, else the
+    /// calibration's; `None` before the solve.
     pub fn attitude(&self) -> Option<Attitude> {
         match &self.fine {
             Some(f) => Some(f.attitude()),
@@ -290,8 +291,10 @@ impl Controller {
                 self.calibration = Some(cal);
                 self.phase = if self.cfg.fine_align_s > 0.0 {
                     let site = self.proc.config().site;
-                    let start = cal.attitude.in_frame(self.cfg.align.frame);
-                    match FineAlignment::new(&site, &self.cfg.align, &start, 0.0, 0.0) {
+                    // In the calibration's frame, so that the attitude keeps its frame.
+                    let mut align = self.cfg.align;
+                    align.frame = cal.attitude.frame();
+                    match FineAlignment::new(&site, &align, &cal.attitude, 0.0, 0.0) {
                         Ok(f) => {
                             self.fine = Some(f);
                             Phase::FineAligning { elapsed_s: 0.0 }
