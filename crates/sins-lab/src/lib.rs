@@ -10,6 +10,13 @@
 //! - [`records`]: the rig's truth and scenario as the records of a session log, and a record
 //!   file read with what it states about itself;
 //! - [`limits`]: the sizes every front end accepts (trials, threads);
+//! - [`noise_from_record`]: the noise of a record without a datasheet, from its dwells' Allan
+//!   variance;
+//! - [`fit_checks`]: the χ² test of a calibration's fit and the Earth rate against the stated
+//!   latitude;
+//! - [`log_calibration`]: a record's calibration on detected positions with its noise's
+//!   origin and the checks (what `sins calibrate` runs);
+//! - [`robust`]: outlier increments of the dwells found and replaced (`--robust`);
 //! - [`report`]: the report types of the JSON documents (`sins.calibration/1`, …), so every
 //!   front end writes the same document.
 //!
@@ -18,11 +25,15 @@
 //! calibration and attitude → the report types here.
 
 pub mod experiment;
+pub mod fit_checks;
 pub mod imu_calibration;
 pub mod limits;
+pub mod log_calibration;
 pub mod montecarlo;
+pub mod noise_from_record;
 pub mod records;
 pub mod report;
+pub mod robust;
 pub mod scenario_mc;
 
 /// The README's Rust examples, compiled and run as doc-tests.

@@ -794,6 +794,20 @@ impl ImuErrors {
         p
     }
 
+    /// The datasheet into the procedure's configuration: the priors of the constant errors
+    /// ([`Self::priors`]; the table's prior in `cfg` is kept), the noise model
+    /// ([`Self::sensor_noise`]) and the quanta of both triads — what `sins calibrate --imu`
+    /// gives a record that has no scenario, and the IMU part of
+    /// [`crate::sim::Scenario::procedure_config`].
+    pub fn apply_to_procedure(&self, cfg: &mut sins_core::procedure::ProcedureConfig) {
+        let table = cfg.priors.table;
+        cfg.priors = self.priors();
+        cfg.priors.table = table;
+        cfg.noise = self.sensor_noise();
+        cfg.gyro_quantization_rad = self.gyro.quantization_lsb;
+        cfg.accel_quantization_m_s = self.accel.quantization_lsb;
+    }
+
     /// The noise model for [`sins_core::procedure::SensorNoise`]: white densities,
     /// Gauss–Markov and random-walk terms of both triads.
     pub fn sensor_noise(&self) -> sins_core::procedure::SensorNoise {

@@ -12,6 +12,9 @@ use sins_rig::sim::{Scenario, Simulator};
 use sins_rig::RigError;
 
 use super::significant;
+use super::NoiseReport;
+use crate::fit_checks::FitCheck;
+use crate::robust::Rejected;
 
 /// The names of the misalignments, in the order of [`Calibration::gyro_misalignment_rad`].
 const OFF_NAMES: [&str; 6] = ["xy", "xz", "yx", "yz", "zx", "zy"];
@@ -110,6 +113,21 @@ pub struct CalibrationReport {
     /// (estimate − truth) / σ of heading, pitch, roll (simulated logs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub attitude_error_sigmas: Option<[f64; 3]>,
+    /// The Cramér–Rao bound of heading, pitch, roll of the problem solved — its noise model
+    /// and priors at its design (arcmin) (the joint model; `null` for the others unless
+    /// asked for).
+    pub bound_heading_pitch_roll_arcmin: Option<[f64; 3]>,
+    /// Where the noise model and priors came from, and their numbers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise: Option<NoiseReport>,
+    /// The χ² test of the fit and the Earth-rate check (detected positions).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_check: Option<FitCheck>,
+    /// The samples `--robust` replaced.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rejected_samples: Vec<Rejected>,
+    /// Warnings: the checks that failed, what `--robust` replaced (empty: none).
+    pub warnings: Vec<String>,
 }
 
 /// The truth of a simulated log: its realised IMU errors and the true attitude at the last
@@ -212,7 +230,54 @@ impl CalibrationReport {
             positions: "detected",
             truth_heading_pitch_roll_deg: None,
             attitude_error_sigmas: None,
+            bound_heading_pitch_roll_arcmin: cal.crlb.as_ref().map(|b| {
+                [
+                    b.euler_std.heading_rad / ARCMIN,
+                    b.euler_std.pitch_rad / ARCMIN,
+                    b.euler_std.roll_rad / ARCMIN,
+                ]
+            }),
+            noise: None,
+            fit_check: None,
+            rejected_samples: Vec::new(),
+            warnings: Vec::new(),
         }
+    }
+
+    /// The report with the noise's origin, the checks and the robust replacements of a
+    /// record's calibration ([`crate::log_calibration`]); the checks' warnings and one for the
+    /// replacements join [`Self::warnings`].
+    pub fn with_checks(
+        mut self,
+        noise: NoiseReport,
+        fit: Option<FitCheck>,
+        rejected: Vec<Rejected>,
+    ) -> Self {
+        if !rejected.is_empty() {
+            let list: Vec<String> = rejected
+                .iter()
+                .take(5)
+                .map(|r| {
+                    format!(
+                        "{} at {:.3} s ({:.3e}, {:.0}σ from its dwell's median)",
+                        r.channel, r.t_s, r.increment, r.sigmas
+                    )
+                })
+                .collect();
+            self.warnings.push(format!(
+                "--robust replaced {} increment(s) far outside their dwell's scatter: {}{}",
+                rejected.len(),
+                list.join(", "),
+                if rejected.len() > 5 { ", …" } else { "" }
+            ));
+        }
+        if let Some(f) = &fit {
+            self.warnings.extend(f.warnings.iter().cloned());
+        }
+        self.noise = Some(noise);
+        self.fit_check = fit;
+        self.rejected_samples = rejected;
+        self
     }
 
     /// The report with the truth of a simulated log beside every estimate.
@@ -349,6 +414,11 @@ impl CalibrationReport {
                 "truth (simulated): heading {h:.5}°, pitch {p:.5}°, roll {r:.5}° (error {zh:+.2}σ, {zp:+.2}σ, {zr:+.2}σ)\n"
             );
         }
+        if let Some([h, p, r]) = self.bound_heading_pitch_roll_arcmin {
+            s += &format!(
+                "Cramér–Rao bound of this problem (its noise model and priors): heading {h:.3}′, pitch {p:.3}′, roll {r:.3}′\n"
+            );
+        }
         let [h, p, r] = self.two_vector_heading_pitch_roll_deg;
         s += &format!("two-vector on raw readings: heading {h:.5}°, pitch {p:.5}°, roll {r:.5}°\n");
         for d in &self.series {
@@ -361,6 +431,27 @@ impl CalibrationReport {
                 significant(d.gyro_residual_rms_deg_h),
                 significant(d.accel_residual_rms_ug)
             );
+        }
+        if let Some(n) = &self.noise {
+            s += &n.to_text();
+        }
+        if let Some(f) = &self.fit_check {
+            s += &format!(
+                "fit check: χ² {} for {} residuals (99.9 % limit {})",
+                significant(f.chi2),
+                f.dof,
+                significant(f.chi2_limit)
+            );
+            if let Some(e) = &f.earth_rate {
+                s += &format!(
+                    "; the gyros' Earth rate gives latitude {:.3}° ± {:.3}° (stated {:.3}°)",
+                    e.measured_latitude_deg, e.measured_latitude_std_deg, e.stated_latitude_deg
+                );
+            }
+            s += "\n";
+        }
+        for w in &self.warnings {
+            s += &format!("warning: {w}\n");
         }
         s
     }

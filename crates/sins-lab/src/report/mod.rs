@@ -3,14 +3,16 @@
 //!
 //! - [`calibration`]: `sins.calibration/1`, the calibration and attitude of one session
 //!   (`sins calibrate --json`, the attachment `results/calibration.json` of `sins calibrate
-//!   -o`).
+//!   -o`), with [`noise`]: where its noise model and priors came from.
 //!
 //! The Monte Carlo reports are [`crate::scenario_mc::McReport`] (`sins.mc/1`) and the paper's
 //! experiment's (`sins.paper/1`, [`crate::experiment`]).
 
 pub mod calibration;
+pub mod noise;
 
 pub use calibration::{CalibrationReport, LogTruth, ParamReport, SeriesReport};
+pub use noise::{NoiseReport, PriorsReport};
 
 /// A number with four significant digits, in plain notation where that reads well
 /// (0.001 … 10⁵) and in scientific notation otherwise; zero as `0`.
