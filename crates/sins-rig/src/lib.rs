@@ -54,6 +54,7 @@ pub mod allan;
 pub mod device;
 pub mod error;
 mod files;
+pub mod hand;
 pub mod imu;
 pub mod noise;
 pub mod plan;

@@ -32,8 +32,11 @@ const ATTITUDE_INFO: f64 = 1e-2;
 /// The same with a site: the Earth rate observes the heading (weakly for a MEMS gyro), and
 /// a prior of 10 rad would pull it; this one (σ = 10⁴ rad) only keeps N positive definite.
 const ATTITUDE_INFO_SITE: f64 = 1e-8;
-/// The solve stops when the predicted decrease of the cost is below this.
-const DECREASE_TOL: f64 = 1e-9;
+/// The solve stops when the predicted decrease of the cost is below this: the step is then
+/// 10⁻² of the σ's in whitened norm. (The heading of a MEMS session with a site is observed
+/// through the Earth rate only, with a σ of tenths of a radian: there Gauss–Newton converges
+/// linearly, and a tighter limit only costs passes.)
+const DECREASE_TOL: f64 = 1e-4;
 
 /// The number of parameters of an [`ImuCorrection`] in [`PoseCalibration::covariance`]:
 /// `b_a` (3), `M_a` (9, row by row), `b_g` (3), `M_g` (9), `G` (9).
@@ -418,14 +421,14 @@ impl Problem<'_> {
             let var = sq(cfg.gyro_noise_density) * tr.t_s + sq(cfg.gyro_quantization_rad) / 6.0;
             let mut rows = Rows::new();
             if normal.is_some() {
-                let xt = x.transpose();
+                // log(X exp(δ)) = r + J_r⁻¹(r) δ: every column goes through J_r⁻¹.
+                let jinv = right_jacobian_inv(&r);
+                let xt = jinv * x.transpose();
                 let d_k = -(xt * tr.a.transpose());
                 let (c0, c1) = (self.att_col(k), self.att_col(k + 1));
                 for i in 0..3 {
                     rows.col(c0 + i, [d_k[(0, i)], d_k[(1, i)], d_k[(2, i)]]);
-                    let mut v = [0.0; 3];
-                    v[i] = 1.0;
-                    rows.col(c1 + i, v);
+                    rows.col(c1 + i, [jinv[(0, i)], jinv[(1, i)], jinv[(2, i)]]);
                 }
                 let ngyro = if self.p == P_FULL { 21 } else { 12 };
                 for col in 0..ngyro {
@@ -472,6 +475,21 @@ impl Problem<'_> {
         }
         out
     }
+}
+
+/// The inverse right Jacobian of SO(3): `log(exp([r×]) exp([δ×])) ≈ r + J_r⁻¹(r) δ`
+/// (Chirikjian, *Stochastic Models, Information Theory and Lie Groups* II, eq. 10.86).
+fn right_jacobian_inv(r: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = r.norm_squared();
+    let k = skew(r);
+    // 1/θ² − (1 + cos θ)/(2θ sin θ), by its series below 10⁻² rad.
+    let c = if t2 < 1e-4 {
+        1.0 / 12.0 + t2 / 720.0
+    } else {
+        let t = math::sqrt(t2);
+        1.0 / t2 - (1.0 + math::cos(t)) / (2.0 * t * math::sin(t))
+    };
+    Matrix3::identity() + k * 0.5 + k * k * c
 }
 
 /// The rotation `R` with `R a = b` about `a × b` (unit vectors; about any axis ⊥ a when
@@ -659,7 +677,7 @@ pub fn solve(
                 });
             }
         }
-        if decrease < DECREASE_TOL && iterations >= 2 {
+        if decrease < DECREASE_TOL * (1.0 + 1e-3 * cost) && iterations >= 2 {
             converged = true;
             break;
         }
