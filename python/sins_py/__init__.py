@@ -40,6 +40,7 @@ from ._sins_py import (
     AlignError,
     MovingBaseError,
     AllanError,
+    ImuCalibrationError,
     # units
     DEG,
     ARCMIN,
@@ -126,6 +127,10 @@ from ._sins_py import (
     align,
     # the noise of a standing IMU
     allan,
+    # calibration without a turntable
+    ferraris,
+    apply_calibration,
+    to_imucal,
 )
 
 __all__ = [
@@ -145,6 +150,7 @@ __all__ = [
     "AlignError",
     "MovingBaseError",
     "AllanError",
+    "ImuCalibrationError",
     "DEG",
     "ARCMIN",
     "ARCSEC",
@@ -217,6 +223,9 @@ __all__ = [
     "Alignment",
     "align",
     "allan",
+    "ferraris",
+    "apply_calibration",
+    "to_imucal",
     "plan",
     "plots",
 ]

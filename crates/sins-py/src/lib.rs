@@ -19,6 +19,7 @@ mod batch;
 mod errors;
 mod experiment;
 mod frame;
+mod hand;
 mod json;
 mod log;
 mod lsq;
@@ -74,5 +75,6 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     align::register(m)?;
     plan::register(m)?;
     allan::register(m)?;
+    hand::register(m)?;
     Ok(())
 }
