@@ -401,3 +401,50 @@ fn a_done_report_without_motion_is_a_missed_turn_at_once() {
     }
     panic!("no failure");
 }
+
+proptest::proptest! {
+    /// For any shape of the series (their own n and δ, series 3 or not) the plan has every
+    /// position once, in the procedure's order (series by series, index 0 … n), each reached
+    /// by its series' turn or by the repositioning; and the procedure accepts its positions
+    /// in that order.
+    #[test]
+    fn the_plan_visits_every_position_in_the_procedures_order(
+        n in proptest::array::uniform3(1usize..=16),
+        delta_deg in proptest::array::uniform3(5.0f64..60.0),
+        series3 in proptest::bool::ANY,
+    ) {
+        let mut pc = ProcedureConfig::default(); // Joint: series of different shapes
+        pc.series3 = series3;
+        pc.turn_check_rtol = None; // the readings below do not turn
+        for s in 0..3 {
+            pc.series_turns[s] = Some(sins_core::procedure::SeriesTurns {
+                n_turns: n[s],
+                delta_rad: delta_deg[s] * DEG,
+            });
+        }
+        let plan = SessionPlan::new(&pc, PAPER_REPOSITION);
+        let run = if series3 { 3 } else { 2 };
+        proptest::prop_assert_eq!(plan.len(), (0..run).map(|s| n[s] + 1).sum::<usize>());
+        let mut proc = sins_core::procedure::Procedure::new(pc).unwrap();
+        for k in 0..plan.len() {
+            let (tag, mv) = plan.position(k).unwrap();
+            proptest::prop_assert_eq!(Some(tag), proc.expected());
+            let s = tag.series.index();
+            let expected = if tag.index > 0 {
+                Some(Move { axis: tag.series.turn_axis(), angle_rad: delta_deg[s] * DEG })
+            } else if s == 1 {
+                Some(Move { axis: PlatformAxis::Z, angle_rad: core::f64::consts::PI })
+            } else {
+                None
+            };
+            proptest::prop_assert_eq!(mv, expected);
+            let r = sins_core::filters::PositionReading::from_means(
+                Vector3::new(1e-5, 5e-5, 2e-5),
+                Vector3::new(0.1, 9.8, 0.2),
+                10.0,
+            );
+            proptest::prop_assert!(proc.feed(tag, &r).is_ok());
+        }
+        proptest::prop_assert_eq!(plan.position(plan.len()), None);
+    }
+}

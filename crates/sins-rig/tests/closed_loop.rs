@@ -138,6 +138,13 @@ fn clean_session_gives_the_offline_calibration_bit_for_bit() {
         .filter(|e| matches!(e, Event::PositionDone { .. }))
         .count();
     assert_eq!(done, 10);
+    // The simulated table's replay: each command regenerates the samples so far.
+    let (n, replayed) = (
+        r.record.samples.len() as u64,
+        r.table.inner().replayed_samples(),
+    );
+    eprintln!("{n} samples, {replayed} replayed");
+    assert!(replayed > n && replayed < 9 * n, "{replayed} for {n}");
     // It calibrated: the gyro biases to a few 0.001 deg/h of the trial's, the attitude of the
     // last position to arcminutes.
     let truth_bias = Simulator::new(&scenario()).unwrap().imu().gyro.bias;
