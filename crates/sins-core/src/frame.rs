@@ -246,8 +246,21 @@ impl Site {
     }
 
     /// `Err(PolarLatitude)` if |φ| exceeds `max_latitude_rad`, where the horizontal Earth rate is
-    /// too small to give an azimuth.
+    /// too small to give an azimuth; `Err(NonFinite)` for a NaN limit and `Err(InvalidSite)`
+    /// for a limit outside \[0, π/2\].
     pub fn check_alignable(&self, max_latitude_rad: f64) -> Result<(), Error> {
+        // A NaN limit would pass every site (every comparison with NaN is false).
+        if max_latitude_rad.is_nan() {
+            return Err(Error::NonFinite {
+                what: "max_latitude_rad",
+            });
+        }
+        if !(0.0..=core::f64::consts::FRAC_PI_2).contains(&max_latitude_rad) {
+            return Err(Error::InvalidSite {
+                what: "max_latitude_rad (the limit, within [0, π/2])",
+                value: max_latitude_rad,
+            });
+        }
         if self.latitude_rad.abs() > max_latitude_rad {
             Err(Error::PolarLatitude {
                 latitude_rad: self.latitude_rad,

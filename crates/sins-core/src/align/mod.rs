@@ -182,28 +182,34 @@ impl AlignConfig {
         }
     }
 
-    /// Checks every value (what [`Aligner::new`] checks): the intervals, σ and bounds positive,
-    /// the noise densities and priors non-negative, all finite.
+    /// Checks every value (what [`Aligner::new`] checks) against a physical range, all
+    /// finite: the spans 0 < T ≤ 10⁶ s, the update interval 0 < T ≤ 10⁴ s, the initial σ
+    /// 0 < σ ≤ 2π rad, the zero-velocity σ 10⁻⁹ ≤ σ ≤ 10³ m/s (a σ of 1e-320 overflows the
+    /// gain), the bounds positive and at most 10⁶, the noise densities and priors
+    /// 0 ≤ x ≤ 10³ (in their SI units).
     ///
     /// Errors: [`AlignError::InvalidConfig`] naming the field.
     pub fn validate(&self) -> Result<(), AlignError> {
+        use core::f64::consts::TAU;
+        // (field, value, smallest, largest): a lower bound of 0 is exclusive for the
+        // positive quantities (`positive`), inclusive for the densities and priors.
         let positive = [
-            ("coarse_s", self.coarse_s),
-            ("min_fine_s", self.min_fine_s),
-            ("min_two_vector_s", self.min_two_vector_s),
-            ("update_interval_s", self.update_interval_s),
-            ("initial_tilt_sigma_rad", self.initial_tilt_sigma_rad),
-            ("initial_heading_sigma_rad", self.initial_heading_sigma_rad),
-            ("zero_velocity_sigma_m_s", self.zero_velocity_sigma_m_s),
-            ("max_dt_s", self.max_dt_s),
-            ("max_rate_rad_s", self.max_rate_rad_s),
-            ("max_specific_force_m_s2", self.max_specific_force_m_s2),
+            ("coarse_s", self.coarse_s, 1e6),
+            ("min_fine_s", self.min_fine_s, 1e6),
+            ("min_two_vector_s", self.min_two_vector_s, 1e6),
+            ("update_interval_s", self.update_interval_s, 1e4),
+            ("initial_tilt_sigma_rad", self.initial_tilt_sigma_rad, TAU),
+            ("initial_heading_sigma_rad", self.initial_heading_sigma_rad, TAU),
+            ("max_dt_s", self.max_dt_s, 1e6),
+            ("max_rate_rad_s", self.max_rate_rad_s, 1e6),
+            ("max_specific_force_m_s2", self.max_specific_force_m_s2, 1e6),
             (
                 "max_gravity_deviation_m_s2",
                 self.max_gravity_deviation_m_s2,
+                1e6,
             ),
-            ("max_velocity_residual_m_s", self.max_velocity_residual_m_s),
-            ("max_velocity_m_s", self.max_velocity_m_s),
+            ("max_velocity_residual_m_s", self.max_velocity_residual_m_s, 1e6),
+            ("max_velocity_m_s", self.max_velocity_m_s, 1e6),
         ];
         let non_negative = [
             ("gyro_arw_rad_sqrt_s", self.gyro_arw_rad_sqrt_s),
@@ -213,13 +219,20 @@ impl AlignConfig {
             ("gyro_bias_rw_rad_s_sqrt_s", self.gyro_bias_rw_rad_s_sqrt_s),
             ("accel_bias_rw_m_s2_sqrt_s", self.accel_bias_rw_m_s2_sqrt_s),
         ];
-        for (what, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
+        for (what, value, max) in positive {
+            if !(value > 0.0 && value <= max) {
                 return Err(AlignError::InvalidConfig { what, value });
             }
         }
+        let v = self.zero_velocity_sigma_m_s;
+        if !((1e-9..=1e3).contains(&v)) {
+            return Err(AlignError::InvalidConfig {
+                what: "zero_velocity_sigma_m_s",
+                value: v,
+            });
+        }
         for (what, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
+            if !((0.0..=1e3).contains(&value)) {
                 return Err(AlignError::InvalidConfig { what, value });
             }
         }

@@ -118,14 +118,17 @@ impl Design {
 /// [`ProcedureError::TooManyUnknowns`] for a schedule beyond the fixed-size path.
 pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound, ProcedureError> {
     let bad = |what, value: f64| ProcedureError::InvalidConfig { what, value };
-    if !(design.dwell_s.is_finite() && design.dwell_s > 0.0) {
+    if !(design.dwell_s > 0.0 && design.dwell_s <= super::MAX_POSITION_DURATION_S) {
         return Err(bad("design.dwell_s", design.dwell_s));
     }
-    if !(design.turn_s.is_finite() && design.turn_s > 0.0) {
+    if !(design.turn_s > 0.0 && design.turn_s <= super::MAX_POSITION_DURATION_S) {
         return Err(bad("design.turn_s", design.turn_s));
     }
     if let Some(d) = design.series_dwell_s {
-        if let Some(&x) = d.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+        if let Some(&x) = d
+            .iter()
+            .find(|x| !(**x > 0.0 && **x <= super::MAX_POSITION_DURATION_S))
+        {
             return Err(bad("design.series_dwell_s", x));
         }
     }
@@ -189,7 +192,7 @@ pub fn cramer_rao_bound(cfg: &ProcedureConfig, design: &Design) -> Result<Bound,
             }
             first = false;
             let dwell_s = design.dwell_at(PositionTag::new(s, i));
-            if !(dwell_s.is_finite() && dwell_s > 0.0) {
+            if !(dwell_s > 0.0 && dwell_s <= super::MAX_POSITION_DURATION_S) {
                 return Err(bad("design.position_dwell_s", dwell_s));
             }
             let r = PositionReading {

@@ -28,7 +28,8 @@ pub enum ProcedureError {
     },
     /// A reading no static position can give: a duration that is not positive, a negative
     /// standard error, or a rate, specific force or standard error beyond
-    /// [`MAX_STATIC_RATE_RAD_S`] / [`MAX_STATIC_SPECIFIC_FORCE_M_S2`].
+    /// [`MAX_STATIC_RATE_RAD_S`] / [`MAX_STATIC_SPECIFIC_FORCE_M_S2`], or a duration beyond
+    /// [`MAX_POSITION_DURATION_S`].
     ImplausibleReading {
         /// The position.
         position: PositionTag,
@@ -102,7 +103,7 @@ impl fmt::Display for ProcedureError {
             ProcedureError::ImplausibleReading { position, what, value } => write!(
                 f,
                 "the reading of {position} is not one of a static position: {what} = {value:e} \
-                 (need a positive duration, standard errors ≥ 0, |rate| ≤ {MAX_STATIC_RATE_RAD_S} rad/s, \
+                 (need a duration in (0, {MAX_POSITION_DURATION_S:e}] s, standard errors ≥ 0, |rate| ≤ {MAX_STATIC_RATE_RAD_S} rad/s, \
                  |specific force| ≤ {MAX_STATIC_SPECIFIC_FORCE_M_S2} m/s²)"
             ),
             ProcedureError::TurnNotDetected { position, expected_rad, measured_rad } => write!(

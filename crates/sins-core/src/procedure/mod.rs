@@ -186,11 +186,15 @@ pub const MAX_STATIC_RATE_RAD_S: f64 = 1.0;
 /// \[m/s²\]: about 5 g.
 pub const MAX_STATIC_SPECIFIC_FORCE_M_S2: f64 = 50.0;
 
+/// The longest averaging interval of one position a reading may state \[s\] (about 11.6 days):
+/// a σ that shrinks as 1/√T is silently wrong for a mistyped 1e12 s (issue 29 item 9).
+pub const MAX_POSITION_DURATION_S: f64 = 1.0e6;
+
 /// The first field of `r` that no static position can give, with its value (see
 /// [`ProcedureError::ImplausibleReading`]); `None` for a plausible reading. Runs after the
 /// finiteness check.
 fn implausible(r: &PositionReading) -> Option<(&'static str, f64)> {
-    if !(r.duration_s > 0.0) {
+    if !(r.duration_s > 0.0 && r.duration_s <= MAX_POSITION_DURATION_S) {
         return Some(("duration_s", r.duration_s));
     }
     let limits = [

@@ -2,5 +2,6 @@
 
 mod batch;
 mod lsq_props;
+mod physical_ranges;
 mod procedure;
 mod two_vector_props;

@@ -366,7 +366,10 @@ fn bound_dict<'py>(py: Python<'py>, b: &CrlbBound) -> Result<Bound<'py, PyDict>>
 ///     config: ProcedureConfig, typically ``scenario.procedure_config(...)`` (the defaults
 ///         when None: no noise, so a zero bound but for the priors).
 ///     initial_attitude: the true DCM C (ONHE → sensor) at series 1 position 0, (3, 3) or an
-///         Attitude; the identity when None.
+///         Attitude; when None, the paper's start (platform OX west, OZ up, the simulator's
+///         default ``initial_platform``) seen through the configuration's mount Q. (The
+///         identity, sensor y up and the turns of series 1 about a horizontal axis, made a
+///         degenerate design whose σ were 1e11.)
 ///     dwell_s: the averaged time at every position [s].
 ///     turn_s: the duration of one turn of a series [s].
 ///
@@ -391,7 +394,12 @@ pub fn cramer_rao_bound<'py>(
 ) -> Result<Bound<'py, PyDict>> {
     let cfg = opt_config(config);
     let c = match initial_attitude.filter(|a| !a.is_none()) {
-        None => nalgebra::Matrix3::identity(),
+        None => {
+            cfg.q_sensor_from_platform
+                * sins_rig::turntable::InitialPlatform::default()
+                    .dcm()
+                    .map_err(crate::errors::Error::from)?
+        }
         Some(a) => match a.extract::<PyAttitude>() {
             Ok(att) => att.0.in_frame(sins_core::frame::LocalFrame::Onhe).dcm(),
             Err(_) => {
