@@ -400,3 +400,36 @@ pub fn check_fit(
         warnings,
     }
 }
+
+/// The increments of the static intervals far outside their dwell's scatter (the rule of
+/// [`crate::robust`], without replacing them): one warning per interval that has any, naming
+/// its position, the first such sample's time and channel — what `--robust` would replace.
+pub fn outlier_warnings(
+    samples: &[ImuSample],
+    intervals: &[(f64, f64)],
+    cfg: &ProcedureConfig,
+) -> Vec<String> {
+    let mut copy = samples.to_vec();
+    let found = crate::robust::reject_outliers(&mut copy, intervals);
+    let mut out = Vec::new();
+    let mut k_last = usize::MAX;
+    for r in &found {
+        if r.interval == k_last {
+            continue;
+        }
+        k_last = r.interval;
+        let n = found.iter().filter(|x| x.interval == r.interval).count();
+        out.push(format!(
+            "{} ({:.1}–{:.1} s): {n} increment(s) far outside the dwell's scatter, the first \
+             at {:.3} s ({}, {:.0}σ from the dwell's median): a glitch moves the dwell's mean \
+             and the calibration with it while the σ do not move — try --robust",
+            position_label(cfg, r.interval),
+            intervals[r.interval].0,
+            intervals[r.interval].1,
+            r.t_s,
+            r.channel,
+            r.sigmas
+        ));
+    }
+    out
+}

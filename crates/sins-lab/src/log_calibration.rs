@@ -38,7 +38,7 @@ use sins_core::procedure::{Calibration, ProcedureConfig};
 use sins_core::sample::ImuSample;
 use sins_rig::imu::ImuErrors;
 
-use crate::fit_checks::{check_fit, interval_readings, FitCheck};
+use crate::fit_checks::{check_fit, interval_readings, outlier_warnings, FitCheck};
 use crate::noise_from_record::{
     estimate_noise_in, nearest_grade, record_priors, static_intervals, NoiseError,
 };
@@ -101,7 +101,8 @@ pub fn robust_clean(
     Ok(reject_outliers(samples, &intervals))
 }
 
-/// The checks of `cal` on the record's static intervals ([`check_fit`]).
+/// The checks of `cal` on the record's static intervals: the outlier scan
+/// ([`outlier_warnings`]) and the χ² and Earth-rate checks ([`check_fit`]).
 pub fn fit_check(
     samples: &[ImuSample],
     cal: &Calibration,
@@ -109,7 +110,11 @@ pub fn fit_check(
     detector: &StaticDetectorConfig,
 ) -> Result<FitCheck, NoiseError> {
     let intervals = static_intervals(samples, detector)?;
-    Ok(check_fit(cal, cfg, &interval_readings(samples, &intervals)))
+    let mut fit = check_fit(cal, cfg, &interval_readings(samples, &intervals));
+    let mut w = outlier_warnings(samples, &intervals, cfg);
+    w.append(&mut fit.warnings);
+    fit.warnings = w;
+    Ok(fit)
 }
 
 /// A record's calibration with where its noise came from and its checks.
