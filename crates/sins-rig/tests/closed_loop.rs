@@ -172,6 +172,13 @@ fn clean_session_gives_the_offline_calibration_bit_for_bit() {
         "{} vs σ {sigma}",
         err.vertical_rad()
     );
+    // The samples alone (a log without the controller's segmentation: what `sins calibrate`
+    // does with a record without table state) calibrate as well: other windows, the same
+    // estimates within their noise.
+    let samples: Vec<ImuSample> = r.record.samples.iter().map(|(s, _)| *s).collect();
+    let pc = PipelineConfig::new(*r.ctl.procedure().config());
+    let detected = calibrate_detected(&samples, &pc).unwrap();
+    assert_close(&detected, &cal);
 }
 
 /// With the gyro-measured turns in the model (the table's angle errors drop out) the
