@@ -66,6 +66,10 @@ pub struct Scenario {
 /// The highest accepted sample rate \[Hz\].
 pub const MAX_SAMPLE_RATE_HZ: f64 = 1.0e5;
 
+/// The lowest accepted sample rate \[Hz\]: a strapdown IMU below one sample a second cannot
+/// follow a turn, and a rate of 1e-300 wrote a log without a sample (issue 29 item 9).
+pub const MIN_SAMPLE_RATE_HZ: f64 = 1.0;
+
 impl Scenario {
     /// The paper's case: φ = 60°, height 0, Q = I, an ideal turntable (10 deg/s, 10 deg/s²), the
     /// paper's schedule and initial attitude from `p`, 100 Hz, seed 0.
@@ -135,11 +139,11 @@ impl Scenario {
         self.schedule.validate()?;
         let p0 = self.turntable.initial_platform(&self.initial_platform)?;
         non_negative(self.sample_rate_hz, || "sample_rate_hz".into())?;
-        if !(self.sample_rate_hz > 0.0 && self.sample_rate_hz <= MAX_SAMPLE_RATE_HZ) {
+        if !(MIN_SAMPLE_RATE_HZ..=MAX_SAMPLE_RATE_HZ).contains(&self.sample_rate_hz) {
             return Err(RigError::OutOfRange {
                 what: "sample_rate_hz".into(),
                 value: self.sample_rate_hz,
-                min: f64::MIN_POSITIVE,
+                min: MIN_SAMPLE_RATE_HZ,
                 max: MAX_SAMPLE_RATE_HZ,
             });
         }

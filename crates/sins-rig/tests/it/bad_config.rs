@@ -43,6 +43,12 @@ fn negative_times_and_rates() {
     assert!(matches!(err_of(&sc), RigError::Negative { .. }));
     sc.sample_rate_hz = 0.0;
     message_names(&err_of(&sc), "sample_rate_hz");
+    // Issue 29 item 9: 1e-300 Hz wrote a log without a sample.
+    sc.sample_rate_hz = 1e-300;
+    assert!(matches!(
+        err_of(&sc),
+        RigError::OutOfRange { min, .. } if min == sins_rig::sim::MIN_SAMPLE_RATE_HZ
+    ));
 
     let mut sc = base();
     sc.turntable.max_rate_rad_s = -0.1;
