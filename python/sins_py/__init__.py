@@ -110,6 +110,7 @@ from ._sins_py import (
     calibrate_readings,
     calibrate_readings_batch,
     calibrate_samples,
+    calibrate_poses,
     cramer_rao_bound,
     monte_carlo_scenario,
     # schedule design
@@ -212,6 +213,7 @@ __all__ = [
     "calibrate_readings",
     "calibrate_readings_batch",
     "calibrate_samples",
+    "calibrate_poses",
     "cramer_rao_bound",
     "monte_carlo_scenario",
     "monte_carlo",

@@ -598,6 +598,10 @@ def plan(imu: str = "navigation", budget_s: Optional[float] = None, *, table_acc
          latitude_deg: float = 60.0, minimise: str = "heading", target: Optional[str] = None,
          settle_s: float = 0.0, uniform: bool = False) -> dict[str, Any]: ...
 
+def calibrate_poses(t_s: ArrayLike, dt_s: ArrayLike, dtheta_rad: ArrayLike, dv_m_s: ArrayLike,
+                    site: Optional[Site] = None,
+                    config: Optional[dict[str, Any]] = None) -> dict[str, Any]: ...
+
 def allan(t_s: ArrayLike, dt_s: ArrayLike, dtheta_rad: ArrayLike, dv_m_s: ArrayLike,
           taus: Union[str, int, ArrayLike, None] = None, *, max_undecimated_m: int = 32768,
           dt_tolerance: float = 0.05, confidence: float = 0.6826894921370859,

@@ -25,6 +25,7 @@ mod log;
 mod lsq;
 mod pipeline;
 mod plan;
+mod poses;
 mod procedure;
 mod rig;
 mod scenario_mc;
@@ -75,6 +76,7 @@ fn _sins_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     align::register(m)?;
     plan::register(m)?;
     allan::register(m)?;
+    poses::register(m)?;
     hand::register(m)?;
     Ok(())
 }
