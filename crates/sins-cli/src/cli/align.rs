@@ -50,6 +50,12 @@ pub struct AlignArgs {
     /// Print JSON (schema `sins.alignment/1`, `docs/schemas/sins.alignment-1.schema.json`).
     #[arg(long)]
     pub json: bool,
+    /// The IMU's datasheet for the sensor model (noise densities, bias priors and random
+    /// walks, [`sins_rig::imu::ImuErrors::align_config`]): a grade (`navigation`, `tactical`,
+    /// `industrial`, `consumer`) or an IMU file (TOML/JSON, what `sins allan -o` writes).
+    /// Default: the method's built-in model.
+    #[arg(long)]
+    pub imu: Option<String>,
 }
 
 /// The result (`sins.alignment/1`).
@@ -79,6 +85,10 @@ pub struct AlignReport {
     /// [`BATCHES`] sub-spans of the span, when it is larger than the model's — a moving base,
     /// quantization or a noisier IMU than the model).
     pub std_dev_source: &'static str,
+    /// The datasheet of `--imu` (a grade's name or a file's path); absent: the built-in
+    /// sensor model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub imu: Option<String>,
 }
 
 /// Sub-spans of the two-vector method's batch-means σ.
@@ -160,6 +170,9 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
     let axes = args.sensor_axes.unwrap_or(default_axes);
     let mut cfg = AlignConfig::default();
     cfg.frame = LocalFrame::Ned;
+    if let Some(name) = &args.imu {
+        cfg = super::plan::imu_arg(name)?.align_config(cfg, &site);
+    }
     let mut aligner = Aligner::new(site, cfg)?;
     // The Kalman filter runs along (cfg.method is Kalman), so `auto` can pick any method
     // once the span's length is known.
@@ -213,6 +226,7 @@ pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
         latitude_deg: lat / DEG,
         sensor_axes: axes.to_string(),
         std_dev_source,
+        imu: args.imu.clone(),
     })
 }
 
@@ -225,14 +239,17 @@ pub fn run(args: &AlignArgs) -> Result<(), Box<dyn Error>> {
         let [h, p, ro] = r.heading_pitch_roll_deg;
         let [sh, sp, sr] = r.std_dev_deg;
         outln!(
-            "{}: {} alignment on {:.1}–{:.1} s ({} samples, latitude {:.4}°, sensor axes {})",
+            "{}: {} alignment on {:.1}–{:.1} s ({} samples, latitude {:.4}°, sensor axes {}{})",
             r.file,
             r.method,
             r.span_s[0],
             r.span_s[1],
             r.samples,
             r.latitude_deg,
-            r.sensor_axes
+            r.sensor_axes,
+            r.imu
+                .as_ref()
+                .map_or(String::new(), |i| format!(", sensor model of --imu {i}"))
         );
         outln!(
             "at the end of the span: heading {h:.4}° ± {:.2}′, pitch {p:.4}° ± {:.2}′, roll {ro:.4}° ± {:.2}′",

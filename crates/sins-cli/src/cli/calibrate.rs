@@ -16,11 +16,12 @@ use sins_core::frame::Site;
 use sins_core::procedure::{ObservationModel, ProcedureConfig, TurnSource};
 use sins_core::units::DEG;
 
-use sins_core::pipeline::{calibrate_detected, calibrate_with_table, PipelineConfig, TableState};
+use sins_core::pipeline::{calibrate_with_table, PipelineConfig, TableState};
 use sins_core::sample::ImuSample;
 use sins_log::{LogError, SessionWriter, WriterOptions};
 use sins_rig::sim::Scenario;
 
+use sins_lab::log_calibration::{apply_noise, calibrate_samples, fit_check, NoiseChoice};
 use sins_lab::records::{is_psins_path, read_record_with, samples_to_flu, Record};
 pub use sins_lab::report::{CalibrationReport, LogTruth, ParamReport, SeriesReport};
 
@@ -126,6 +127,18 @@ pub struct CalibrateArgs {
     /// The options of the table-free methods.
     #[command(flatten)]
     pub hand: super::calibrate_hand::HandArgs,
+    /// The IMU's datasheet for its noise model and priors: a grade (`navigation`,
+    /// `tactical`, `industrial`, `consumer`) or an IMU file (TOML/JSON, the `imu` table of a
+    /// scenario, what `sins allan -o` writes). Without it a simulated log's scenario gives
+    /// them, and a record without one has its noise estimated from its own dwells (Allan
+    /// variance) and priors ten times the nearest grade's — the report says which.
+    #[arg(long)]
+    pub imu: Option<String>,
+    /// Replace every increment far outside its dwell's scatter (8σ of the dwell's trimmed
+    /// scatter from its median: a glitch, a spike) by the dwell's median before averaging;
+    /// each replacement is reported.
+    #[arg(long)]
+    pub robust: bool,
 }
 
 /// The procedure settings for a log: from its scenario (simulated logs) and the site it
@@ -153,6 +166,10 @@ pub fn procedure_config(
         // priors and noise, the table's accuracy: what the rig and the datasheet tell.
         cfg = sc.procedure_config(cfg)?;
     }
+    // `--imu` replaces the datasheet part (a scenario's rig part stays).
+    if let NoiseChoice::Datasheet { imu, .. } = noise_choice(args, scenario)? {
+        imu.apply_to_procedure(&mut cfg);
+    }
     cfg.site = site;
     if let Some(n) = args.n {
         cfg.n_turns = n;
@@ -166,6 +183,34 @@ pub fn procedure_config(
     Ok(cfg)
 }
 
+/// Where the noise model and priors come from: `--imu` (a grade or a file), else a simulated
+/// log's scenario, else the record itself.
+pub fn noise_choice(
+    args: &CalibrateArgs,
+    scenario: Option<&Scenario>,
+) -> Result<NoiseChoice, Box<dyn Error>> {
+    Ok(match (&args.imu, scenario) {
+        (Some(name), _) => {
+            let imu = super::plan::imu_arg(name)?;
+            let source = if GRADES.contains(&name.as_str()) {
+                "grade"
+            } else {
+                "file"
+            };
+            NoiseChoice::Datasheet {
+                source,
+                label: name.clone(),
+                imu: Box::new(imu),
+            }
+        }
+        (None, Some(_)) => NoiseChoice::Scenario,
+        (None, None) => NoiseChoice::Record,
+    })
+}
+
+/// The grade names `--imu` takes.
+const GRADES: [&str; 4] = ["navigation", "tactical", "industrial", "consumer"];
+
 /// The scenario stored in a simulated log, if any.
 pub fn stored_scenario(path: &Path) -> Result<Option<Scenario>, LogError> {
     Ok(sins_lab::records::stored_scenario(&sins_log::info(path)?))
@@ -177,6 +222,7 @@ fn no_turns_hint(
     e: sins_core::pipeline::PipelineError,
     file: &Path,
     axes: SensorAxes,
+    robust: bool,
 ) -> Box<dyn Error> {
     use sins_core::pipeline::PipelineError as P;
     use sins_core::procedure::{ProcedureError, Series};
@@ -196,6 +242,25 @@ fn no_turns_hint(
         }) => (measured_rad + expected_rad).abs() < 0.2 * expected_rad.abs(),
         _ => false,
     };
+    // No turn at all where one was commanded, past the first position: the detector split a
+    // dwell in two — a glitch inside it, as often as a missing turn.
+    let split = match &e {
+        P::Procedure(ProcedureError::TurnNotDetected {
+            measured_rad,
+            expected_rad,
+            ..
+        }) => measured_rad.abs() < 0.05 * expected_rad.abs(),
+        _ => false,
+    };
+    if split && !standing && !robust {
+        return format!(
+            "{e}\n{}: no turn between two static intervals — a dwell split in two by a glitch \
+             (a spike of the increments) looks like this: try --robust, which replaces \
+             increments far outside their dwell's scatter",
+            file.display()
+        )
+        .into();
+    }
     if standing {
         format!(
             "{e}\n{}: the record shows no turn of the rig — for an IMU on a standing base use `sins align {}`",
@@ -260,27 +325,44 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
     let cfg = procedure_config(args, scenario.as_ref(), site)?;
     let axes = args.sensor_axes.unwrap_or(axes);
     samples_to_flu(&mut samples, axes);
-    let pc = PipelineConfig::new(cfg);
+    let choice = noise_choice(args, scenario.as_ref())?;
+    let detector = PipelineConfig::new(cfg).detector;
     // The table state the log recorded gives the positions exactly; detection otherwise.
-    let table = match (&scenario, args.detect || is_psins_path(&args.file)) {
+    let table = match (
+        &scenario,
+        args.detect || args.robust || is_psins_path(&args.file),
+    ) {
         (Some(sc), false) => table_states(&args.file, &samples).map(|t| (sc, t)),
         _ => None,
     };
-    let (cal, positions) = match &table {
-        Some((sc, states)) => (
-            calibrate_with_table(
+    let (cal, positions, noise, fit, rejected) = match &table {
+        Some((sc, states)) => {
+            let mut cfg = cfg;
+            let noise = apply_noise(&mut cfg, &choice, &samples, &detector)?;
+            let cal = calibrate_with_table(
                 samples.iter().copied().zip(states.iter().copied()),
                 &sc.schedule.position_tags(),
-                &pc,
-            )?,
-            "table",
-        ),
-        None => (
-            calibrate_detected(&samples, &pc).map_err(|e| no_turns_hint(e, &args.file, axes))?,
-            "detected",
-        ),
+                &PipelineConfig::new(cfg),
+            )?;
+            // The checks on the detected dwells (a table log has them too).
+            let fit = fit_check(&samples, &cal, &cfg, &detector).ok();
+            (cal, "table", noise, fit, Vec::new())
+        }
+        None => {
+            let r = calibrate_samples(&mut samples, cfg, &choice, args.robust).map_err(
+                |e| -> Box<dyn Error> {
+                    match e {
+                        sins_lab::log_calibration::LogCalibrationError::Pipeline(p) => {
+                            no_turns_hint(p, &args.file, axes, args.robust)
+                        }
+                        e => e.into(),
+                    }
+                },
+            )?;
+            (r.cal, "detected", r.noise, Some(r.fit), r.rejected)
+        }
     };
-    let mut report = CalibrationReport::new(&cal);
+    let mut report = CalibrationReport::new(&cal).with_checks(noise, fit, rejected);
     report.positions = positions;
     // A simulated log in its own axes: the truth beside every estimate.
     if let (Some(sc), true) = (&scenario, axes.is_flu()) {
@@ -304,6 +386,11 @@ pub fn run(args: &CalibrateArgs) -> Result<(), Box<dyn Error>> {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         out!("{}", report.to_text());
+    }
+    // In the report (its `warnings` and its text) and on stderr, where a script that keeps
+    // only the JSON still sees them.
+    for w in &report.warnings {
+        errln!("warning: {w}");
     }
     Ok(())
 }

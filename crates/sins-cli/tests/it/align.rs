@@ -13,6 +13,7 @@ fn args(file: std::path::PathBuf, end: Option<f64>) -> AlignArgs {
         method: MethodArg::Auto,
         sensor_axes: None,
         json: false,
+        imu: None,
     }
 }
 
@@ -184,4 +185,28 @@ fn auto_on_a_still_base_keeps_the_model_sigma() {
     assert_eq!(r.method, "two-vector");
     assert_eq!(r.std_dev_source, "model", "{r:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--imu` gives the alignment the datasheet's sensor model and the report names it; a name
+/// that is neither a grade nor a file is refused with the grades listed.
+#[test]
+fn imu_datasheet_for_the_sensor_model() {
+    let Some(p) = sins_testkit::data::lasergyro_file() else {
+        return;
+    };
+    let mut a = args(p.clone(), Some(300.0));
+    let plain = align(&a).unwrap();
+    a.imu = Some("navigation".into());
+    let nav = align(&a).unwrap();
+    assert_eq!(nav.imu.as_deref(), Some("navigation"));
+    assert_eq!(plain.imu, None);
+    assert!(nav.std_dev_deg.iter().all(|s| s.is_finite() && *s > 0.0));
+    // The navigation datasheet is not the built-in model: the σ differ.
+    assert_ne!(nav.std_dev_deg, plain.std_dev_deg);
+    a.imu = Some("no-such-grade".into());
+    let e = align(&a).unwrap_err().to_string();
+    assert!(
+        e.contains("navigation, tactical, industrial, consumer"),
+        "{e}"
+    );
 }

@@ -34,6 +34,8 @@ pub(crate) fn args(file: std::path::PathBuf) -> CalibrateArgs {
         method: None,
         sections: None,
         hand: Default::default(),
+        imu: None,
+        robust: false,
     }
 }
 
@@ -268,4 +270,177 @@ fn reversed_turns_point_to_the_sensor_axes() {
     a.detect = true;
     assert!(calibrate(&a).is_ok());
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A navigation-grade session of the paper's schedule written as a real rig writes it: the
+/// samples only (no scenario, no table state, no truth).
+fn samples_only_log(
+    name: &str,
+    glitch: Option<(usize, f64)>,
+) -> (std::path::PathBuf, Vec<ImuSample>) {
+    let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default()).with_trial(2);
+    let mut samples: Vec<ImuSample> = Simulator::new(&sc).unwrap().map(|(s, _)| s).collect();
+    if let Some((dwell, size)) = glitch {
+        let iv =
+            sins_lab::noise_from_record::static_intervals(&samples, &Default::default()).unwrap();
+        let mid = 0.5 * (iv[dwell].0 + iv[dwell].1);
+        let i = samples.partition_point(|s| s.t_s < mid);
+        samples[i].dtheta_rad.y += size;
+    }
+    let dir = std::env::temp_dir().join(format!("sins-cal-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("rig.mcap");
+    let mut w = SessionWriter::create_with(&path, &WriterOptions::default()).unwrap();
+    for s in &samples {
+        w.write_sample(s).unwrap();
+    }
+    w.finish().unwrap();
+    (path, samples)
+}
+
+/// `--imu navigation` and no `--imu` on a samples-only log: the report says where the noise
+/// came from (the grade; the record, with its estimate and the matched grade's priors), prints
+/// the bound of the problem solved, and equals the library's calibration of the same samples
+/// in memory (what the Monte Carlo tests of `sins-lab` run).
+#[test]
+fn samples_only_log_noise_from_datasheet_or_record() {
+    use sins_lab::log_calibration::{calibrate_samples, NoiseChoice};
+    let (path, samples) = samples_only_log("noise", None);
+    let mut a = args(path.clone());
+    a.model = ModelArg::Joint;
+    a.latitude_deg = Some(60.0);
+    a.imu = Some("navigation".into());
+    let nav = sins_cli::cli::calibrate::calibrate(&a).unwrap();
+    let noise = nav.noise.as_ref().unwrap();
+    assert_eq!(
+        (noise.source, noise.imu.as_deref()),
+        ("grade", Some("navigation"))
+    );
+    assert!((noise.gyro_white_deg_sqrt_h - 0.002).abs() < 1e-12);
+    assert_eq!(nav.warnings, Vec::<String>::new());
+    let b = nav.bound_heading_pitch_roll_arcmin.unwrap();
+    assert!((b[0] - nav.predicted_error_std_arcmin[0]).abs() < 1e-9 * b[0]);
+    let lib = calibrate_samples(
+        &mut samples.clone(),
+        ProcedureConfig::default(),
+        &NoiseChoice::Datasheet {
+            source: "grade",
+            label: "navigation".into(),
+            imu: Box::new(ImuErrors::navigation_grade()),
+        },
+        false,
+    )
+    .unwrap();
+    assert_eq!(
+        nav.heading_pitch_roll_deg[0],
+        lib.cal.euler.heading_rad / DEG
+    );
+
+    a.imu = None;
+    let rec = sins_cli::cli::calibrate::calibrate(&a).unwrap();
+    let noise = rec.noise.as_ref().unwrap();
+    assert_eq!(
+        (noise.source, noise.imu.as_deref()),
+        ("record", Some("navigation"))
+    );
+    let est = noise.estimated.as_ref().unwrap();
+    assert_eq!(est.dwells, 10);
+    assert!((noise.gyro_quantum_arcsec - 1.0).abs() < 1e-9);
+    assert!(
+        (noise.gyro_white_deg_sqrt_h / 0.002 - 1.0).abs() < 0.25,
+        "{noise:?}"
+    );
+    // Never held at zero while σ pretends they are known: 10× the navigation datasheet.
+    assert_eq!(noise.priors.gyro_misalignment_urad, Some(100.0));
+    let text = rec.to_text();
+    assert!(
+        text.contains("estimated from the record (Allan variance of 10 dwells"),
+        "{text}"
+    );
+    assert!(
+        text.contains("10× the navigation grade's datasheet"),
+        "{text}"
+    );
+    assert!(text.contains("Cramér–Rao bound of this problem"), "{text}");
+    let lib = calibrate_samples(
+        &mut samples.clone(),
+        ProcedureConfig::default(),
+        &NoiseChoice::Record,
+        false,
+    )
+    .unwrap();
+    assert_eq!(
+        rec.heading_pitch_roll_deg[0],
+        lib.cal.euler.heading_rad / DEG
+    );
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+/// `--latitude-deg 0` on a 60° log warns (report and stderr) with the latitude the gyros
+/// measured; a glitch is named with its position and `--robust` removes it.
+#[test]
+fn wrong_latitude_and_glitch_warn_and_robust_removes_the_glitch() {
+    let (path, _) = samples_only_log("lat0", None);
+    let p = path.to_str().unwrap();
+    let out = crate::sins_output(&["calibrate", p, "--latitude-deg", "0", "--json", "-q"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    let measured: f64 = err
+        .split("warning: the gyros measured the Earth rate of latitude ")
+        .nth(1)
+        .and_then(|t| t.split('°').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!((measured - 60.0).abs() < 0.5, "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let w = json["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("check --latitude-deg")),
+        "{w:?}"
+    );
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+
+    let (path, _) = samples_only_log("glitch", Some((3, 5e-4)));
+    let mut a = args(path.clone());
+    a.model = ModelArg::Joint;
+    a.latitude_deg = Some(60.0);
+    let r = sins_cli::cli::calibrate::calibrate(&a).unwrap();
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("series 1 position 3") && w.contains("--robust")),
+        "{:?}",
+        r.warnings
+    );
+    a.robust = true;
+    let rr = sins_cli::cli::calibrate::calibrate(&a).unwrap();
+    assert_eq!(rr.rejected_samples.len(), 1);
+    assert_eq!(rr.rejected_samples[0].channel, "gyro y");
+    assert_eq!(rr.warnings.len(), 1, "{:?}", rr.warnings);
+    assert!(rr.warnings[0].starts_with("--robust replaced 1 increment"));
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+
+    // A glitch that splits its dwell: an error that points to --robust, and --robust mends it.
+    let (path, _) = samples_only_log("split", Some((3, 1e-3)));
+    let mut a = args(path.clone());
+    a.model = ModelArg::Joint;
+    a.latitude_deg = Some(60.0);
+    let e = sins_cli::cli::calibrate::calibrate(&a)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("try --robust"), "{e}");
+    a.robust = true;
+    assert_eq!(
+        sins_cli::cli::calibrate::calibrate(&a)
+            .unwrap()
+            .rejected_samples
+            .len(),
+        1
+    );
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
 }
