@@ -71,10 +71,11 @@ impl CsvArgs {
         csv.accel_unit = self.accel_unit;
         csv.gyro_unit = self.gyro_unit;
         csv.increments = self.increments;
-        let mut o = RecordOptions::default();
-        o.topic = topic.map(str::to_string);
-        o.csv = csv;
-        o
+        RecordOptions {
+            topic: topic.map(str::to_string),
+            csv,
+            ..RecordOptions::default()
+        }
     }
 }
 

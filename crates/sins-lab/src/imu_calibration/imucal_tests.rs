@@ -81,8 +81,10 @@ fn ferraris_calibrates_the_example_session_as_imucal_does() {
     ) else {
         return;
     };
-    let mut opts = CsvOptions::default();
-    opts.rate_hz = Some(102.4);
+    let opts = CsvOptions {
+        rate_hz: Some(102.4),
+        ..CsvOptions::default()
+    };
     let samples = read_csv(&csv, &opts).unwrap();
     let list = SectionList::from_json(&std::fs::read_to_string(list).unwrap()).unwrap();
     let r = ferraris_record(&samples, &list, &FerrarisConfig::default(), None).unwrap();
@@ -123,8 +125,10 @@ fn ferraris_calibrates_the_example_session_as_imucal_does() {
     assert!((back.static_intervals[0].start_s - 540.0 / 102.4).abs() < 1e-9);
 
     // At twice the rate (imucal issue 25) every rotation integrates to about −180°.
-    let mut opts = CsvOptions::default();
-    opts.rate_hz = Some(204.8);
+    let opts = CsvOptions {
+        rate_hz: Some(204.8),
+        ..CsvOptions::default()
+    };
     let fast = read_csv(&csv, &opts).unwrap();
     let e = ferraris_record(&fast, &list, &FerrarisConfig::default(), None).unwrap_err();
     match e {
@@ -263,8 +267,10 @@ fn the_pose_estimator_runs_beside_ferraris_on_the_example_session() {
     ) else {
         return;
     };
-    let mut opts = CsvOptions::default();
-    opts.rate_hz = Some(102.4);
+    let opts = CsvOptions {
+        rate_hz: Some(102.4),
+        ..CsvOptions::default()
+    };
     let samples = read_csv(&csv, &opts).unwrap();
     let list = SectionList::from_json(&std::fs::read_to_string(list).unwrap()).unwrap();
     let f = ferraris_record(&samples, &list, &FerrarisConfig::default(), None).unwrap();
