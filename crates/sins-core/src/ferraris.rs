@@ -6,7 +6,7 @@
 //! (`x_rot`, `y_rot`, `z_rot`, typically −360°: clockwise, imucal's convention). Every section
 //! is reduced to a [`SectionStats`] (sample count, mean rates, scatter, integrated increments)
 //! while the samples stream past; [`ferraris`] turns the nine into an
-//! [`ImuCorrection`](crate::correction::ImuCorrection) — `f = M_a (f_raw − b_a)`,
+//! [`ImuCorrection`] — `f = M_a (f_raw − b_a)`,
 //! `ω = M_g (ω_raw − b_g − G f)`:
 //!
 //! | step | formula (Ferraris' equation numbers as imucal cites them) |
