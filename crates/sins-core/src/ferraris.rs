@@ -983,6 +983,42 @@ mod tests {
         ));
     }
 
+    proptest::proptest! {
+        /// Any correction of a consumer unit (scale errors to 10 %, misalignments to 5°,
+        /// biases to 1.5 m/s² and 5 deg/s) is recovered from a noise-free session.
+        #[test]
+        fn recovers_any_correction(
+            a in proptest::array::uniform9(-0.1f64..0.1),
+            g in proptest::array::uniform9(-0.1f64..0.1),
+            gs in proptest::array::uniform9(-1e-3f64..1e-3),
+            ba in proptest::array::uniform3(-1.5f64..1.5),
+            bg in proptest::array::uniform3(-0.09f64..0.09),
+        ) {
+            let t = ImuCorrection {
+                accel: AccelCorrection {
+                    bias_m_s2: Vector3::from(ba),
+                    matrix: Matrix3::identity() + Matrix3::from_row_slice(&a),
+                },
+                gyro: GyroCorrection {
+                    bias_rad_s: Vector3::from(bg),
+                    matrix: Matrix3::identity() + Matrix3::from_row_slice(&g),
+                    g_sensitivity_rad_s_per_m_s2: Matrix3::from_row_slice(&gs),
+                },
+            };
+            let r = ferraris(&session(&t, 0.0, -2.0 * PI), &FerrarisConfig::default()).unwrap();
+            let c = r.correction;
+            proptest::prop_assert!((c.accel.bias_m_s2 - t.accel.bias_m_s2).norm() < 1e-10);
+            proptest::prop_assert!((c.accel.matrix - t.accel.matrix).norm() < 1e-10);
+            proptest::prop_assert!((c.gyro.bias_rad_s - t.gyro.bias_rad_s).norm() < 1e-10);
+            proptest::prop_assert!((c.gyro.matrix - t.gyro.matrix).norm() < 1e-9);
+            proptest::prop_assert!(
+                (c.gyro.g_sensitivity_rad_s_per_m_s2 - t.gyro.g_sensitivity_rad_s_per_m_s2)
+                    .norm()
+                    < 1e-10
+            );
+        }
+    }
+
     #[test]
     fn labels_round_trip() {
         for s in Section::ALL {
