@@ -43,16 +43,16 @@ pub enum FormatArg {
 #[derive(Debug, Clone, clap::Args)]
 pub struct CsvArgs {
     /// CSV: the file's headers for accel x, y, z and gyro x, y, z, optionally preceded by
-    /// the time column's [s] (default: acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z).
+    /// the time column's (s) (default: acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z).
     #[arg(long)]
     pub columns: Option<CsvColumns>,
-    /// CSV without a time column: the sample rate [Hz].
+    /// CSV without a time column: the sample rate (Hz).
     #[arg(long)]
     pub rate_hz: Option<f64>,
-    /// CSV: accelerometer unit, m/s2 | g | counts:SCALE[:OFFSET] (SCALE counts per m/s²).
+    /// CSV: accelerometer unit, m/s2 | g | counts:SCALE or counts:SCALE:OFFSET (SCALE counts per m/s², OFFSET the count of zero).
     #[arg(long, default_value = "m/s2")]
     pub accel_unit: AccelUnit,
-    /// CSV: gyro unit, rad/s | deg/s | counts:SCALE[:OFFSET] (SCALE counts per rad/s).
+    /// CSV: gyro unit, rad/s | deg/s | counts:SCALE or counts:SCALE:OFFSET (SCALE counts per rad/s).
     #[arg(long, default_value = "deg/s")]
     pub gyro_unit: GyroUnit,
     /// CSV: the columns hold increments (Δv, Δθ per row), not rates.
@@ -85,11 +85,11 @@ pub struct HandArgs {
     /// ferraris/poses: the document written by --json and -o.
     #[arg(long, value_enum, default_value = "sins")]
     pub format: FormatArg,
-    /// ferraris/poses: the gravity the static poses measure [m/s²] (default: the site's
+    /// ferraris/poses: the gravity the static poses measure (m/s²) (default: the site's
     /// normal gravity with --latitude-deg, else 9.81 as imucal).
     #[arg(long)]
     pub gravity_m_s2: Option<f64>,
-    /// ferraris: the stated angle of each rotation [deg] (imucal: −360, clockwise).
+    /// ferraris: the stated angle of each rotation (deg) (imucal: −360, clockwise).
     #[arg(long, default_value_t = -360.0, allow_negative_numbers = true)]
     pub angle_deg: f64,
     /// poses: estimate the gyro g-sensitivity too.
