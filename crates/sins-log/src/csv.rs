@@ -408,6 +408,8 @@ pub struct CsvReader<R: BufRead> {
     last_t_s: Option<f64>,
     /// The second row's sample, handed out after the first's.
     queued: Option<ImuSample>,
+    /// Samples handed out (and checked) so far.
+    checked: u64,
     blank_line: Option<usize>,
     done: bool,
 }
@@ -468,6 +470,7 @@ impl<R: BufRead> CsvReader<R> {
             pending: None,
             last_t_s: None,
             queued: None,
+            checked: 0,
             blank_line: None,
             done: false,
         })
@@ -641,7 +644,13 @@ impl<R: BufRead> Iterator for CsvReader<R> {
         if self.done {
             return None;
         }
-        let r = self.next_sample().transpose();
+        let r = self.next_sample().transpose().map(|r| {
+            let s = r?;
+            // Refused where it is read, not by the command that later reads a converted log.
+            crate::recording::check_read_sample(&s, self.checked, self.line as u64)?;
+            self.checked += 1;
+            Ok(s)
+        });
         if !matches!(r, Some(Ok(_))) {
             self.done = true;
         }

@@ -384,13 +384,16 @@ impl<R: BufRead> PsinsReader<R> {
                     line: Some(lineno),
                 });
             }
-            self.samples += 1;
-            return Ok(Some(ImuSample {
+            let s = ImuSample {
                 t_s,
                 dt_s: h.ts_s,
                 dtheta_rad: Vector3::new(v[0], v[1], v[2]).component_mul(&h.gyro_lsb_rad),
                 dv_m_s: Vector3::new(v[3], v[4], v[5]).component_mul(&h.accel_lsb_m_s),
-            }));
+            };
+            // Refused here, not by the command that later reads a converted log.
+            crate::recording::check_read_sample(&s, self.samples, lineno as u64)?;
+            self.samples += 1;
+            return Ok(Some(s));
         }
     }
 }

@@ -648,3 +648,16 @@ fn read_rosbag2(
     }
     Ok(out)
 }
+
+/// The physical check every filter makes ([`sins_core::filters::check_sample`]: an interval
+/// in (0, 3600] s, rates ≤ 100 rad/s, specific forces ≤ 10⁴ m/s²), made by the text readers
+/// as a sample is read, so `sins convert` cannot write a log that every later command
+/// refuses. `index` is the sample's index, `line` its line in the file.
+pub(crate) fn check_read_sample(s: &ImuSample, index: u64, line: u64) -> Result<(), LogError> {
+    sins_core::filters::check_sample(index, s.dt_s, &s.dtheta_rad, &s.dv_m_s).map_err(|e| {
+        LogError::BadLine {
+            line: line as usize,
+            reason: e.to_string(),
+        }
+    })
+}

@@ -127,8 +127,10 @@ pub const MAX_SAMPLE_INTERVAL_S: f64 = 3600.0;
 /// Checks one sample where it enters a filter: the interval finite, > 0 and at most
 /// [`MAX_SAMPLE_INTERVAL_S`], the increments finite and within [`MAX_SAMPLE_RATE_RAD_S`] /
 /// [`MAX_SAMPLE_SPECIFIC_FORCE_M_S2`] of the interval. Past this check no sum of a filter can
-/// overflow, so no NaN reaches the re-orthonormalisation of a turn or the procedure.
-pub(crate) fn check_sample(
+/// overflow, so no NaN reaches the re-orthonormalisation of a turn or the procedure. The
+/// record readers run it too, so a sample no command can use is refused when it is read
+/// (`sample` is its index, for the message).
+pub fn check_sample(
     sample: u64,
     dt_s: f64,
     dtheta_rad: &nalgebra::Vector3<f64>,

@@ -15,7 +15,8 @@ use sins_core::Error;
 #[test]
 fn align_config_values_outside_physical_ranges_are_refused() {
     let site = Site::new(0.8, 0.0).unwrap();
-    let cases: [(&str, fn(&mut AlignConfig)); 5] = [
+    type Edit = fn(&mut AlignConfig);
+    let cases: [(&str, Edit); 5] = [
         ("zero_velocity_sigma_m_s", |c| {
             c.zero_velocity_sigma_m_s = 1e-320
         }),

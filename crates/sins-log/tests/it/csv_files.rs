@@ -106,9 +106,17 @@ fn a_time_column_gives_the_intervals() {
         increments: true,
         ..timed()
     };
-    let s = parse_csv(TEXT.as_bytes(), &inc).unwrap();
-    assert!((s[2].dtheta_rad.z - 90.0 * DEG).abs() < 1e-15);
-    assert!((s[0].dv_m_s.z - G0).abs() < 1e-15);
+    // (0.9° and 0.01 g per sample: 90° in 10 ms is beyond any gyro and refused on reading.)
+    let small = TEXT.replace(",0,0,1,0,0,90,", ",0,0,0.01,0,0,0.9,");
+    let s = parse_csv(small.as_bytes(), &inc).unwrap();
+    assert!((s[2].dtheta_rad.z - 0.9 * DEG).abs() < 1e-15);
+    assert!((s[0].dv_m_s.z - 0.01 * G0).abs() < 1e-15);
+    match parse_csv(TEXT.as_bytes(), &inc) {
+        Err(sins_log::LogError::BadLine { reason, .. }) => {
+            assert!(reason.contains("sample 0 is implausible"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
     // A byte-order mark and quoted headers.
     let q = format!("\u{feff}{}", TEXT.replace("time,ax", "\"time\", \"ax\""));
     assert_eq!(

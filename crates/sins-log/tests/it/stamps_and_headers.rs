@@ -239,3 +239,35 @@ fn out_of_range_log_times_are_write_errors() {
     let back = read_imu_bytes(&bytes, None).unwrap();
     assert_eq!(back[0].t_s, 0.0);
 }
+
+/// Issue 29 item 9: a sample no filter accepts (here a 1e308-count angle increment) is refused
+/// when the text record is read, naming its line, so `sins convert` cannot write a log that
+/// every later command refuses. The same check runs on a CSV row.
+#[test]
+fn implausible_samples_are_refused_where_they_are_read() {
+    let text = format!(
+        "0 0 -90.6 0 0 0\n34.2 108.9 380 0 10 9.78\n0.1 0.1 0.1 125 125 125\n\
+         0 0 2 0 0 80\n1e308 -1 7 0 2 80\n"
+    );
+    match parse_psins(text.as_bytes()) {
+        Err(LogError::BadLine { line, reason }) => {
+            assert_eq!(line, 5);
+            assert!(reason.contains("sample 1 is implausible"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let csv = "acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z\n0,0,9.8,0,0,0\n0,0,9.8,50000,0,0\n";
+    let opts = sins_log::csv::CsvOptions {
+        rate_hz: Some(100.0),
+        ..Default::default()
+    };
+    let r: Result<Vec<_>, _> = sins_log::csv::CsvReader::new(csv.as_bytes(), &opts)
+        .unwrap()
+        .collect();
+    match r {
+        Err(LogError::BadLine { reason, .. }) => {
+            assert!(reason.contains("sample 1 is implausible"), "{reason}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
