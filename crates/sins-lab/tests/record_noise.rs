@@ -21,13 +21,16 @@ use sins_lab::log_calibration::{calibrate_samples, NoiseChoice};
 use sins_lab::report::LogTruth;
 use sins_rig::prelude::*;
 
+/// One trial: heading error, σ, bound \[rad\], whether the checks warned.
+type Trial = (f64, f64, f64, bool);
+
 /// Trials per configuration.
 const TRIALS: u64 = 150;
 
 /// RMS heading error, RMS σ, RMS bound (arcmin) and how many trials warned.
 fn monte_carlo(turns: TurnSource, choice: &NoiseChoice) -> (f64, f64, f64, usize) {
     let base = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    let r: Vec<(f64, f64, f64, bool)> = (0..TRIALS)
+    let r: Vec<Trial> = (0..TRIALS)
         .into_par_iter()
         .map(|k| {
             let sc = base.with_trial(k);
@@ -52,7 +55,7 @@ fn monte_carlo(turns: TurnSource, choice: &NoiseChoice) -> (f64, f64, f64, usize
         })
         .collect();
     let n = r.len() as f64;
-    let rms = |f: &dyn Fn(&(f64, f64, f64, bool)) -> f64| {
+    let rms = |f: &dyn Fn(&Trial) -> f64| {
         (r.iter().map(|x| f(x).powi(2)).sum::<f64>() / n).sqrt() / ARCMIN
     };
     (
