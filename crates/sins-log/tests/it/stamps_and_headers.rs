@@ -245,10 +245,8 @@ fn out_of_range_log_times_are_write_errors() {
 /// every later command refuses. The same check runs on a CSV row.
 #[test]
 fn implausible_samples_are_refused_where_they_are_read() {
-    let text = format!(
-        "0 0 -90.6 0 0 0\n34.2 108.9 380 0 10 9.78\n0.1 0.1 0.1 125 125 125\n\
-         0 0 2 0 0 80\n1e308 -1 7 0 2 80\n"
-    );
+    let text = "0 0 -90.6 0 0 0\n34.2 108.9 380 0 10 9.78\n0.1 0.1 0.1 125 125 125\n\
+                0 0 2 0 0 80\n1e308 -1 7 0 2 80\n";
     match parse_psins(text.as_bytes()) {
         Err(LogError::BadLine { line, reason }) => {
             assert_eq!(line, 5);
