@@ -336,6 +336,29 @@ fn samples_only_log_noise_from_datasheet_or_record() {
         lib.cal.euler.heading_rad / DEG
     );
 
+    // The same datasheet from an IMU file: the same calibration, its path in the report; a
+    // name that is neither a grade nor a file is refused with the grades listed.
+    let file = path.with_file_name("nav.json");
+    std::fs::write(
+        &file,
+        serde_json::to_string(&ImuErrors::navigation_grade()).unwrap(),
+    )
+    .unwrap();
+    a.imu = Some(file.display().to_string());
+    let from_file = sins_cli::cli::calibrate::calibrate(&a).unwrap();
+    let noise = from_file.noise.as_ref().unwrap();
+    assert_eq!(noise.source, "file");
+    assert_eq!(noise.imu, a.imu);
+    assert_eq!(from_file.heading_pitch_roll_deg, nav.heading_pitch_roll_deg);
+    a.imu = Some("navigaton".into());
+    let e = sins_cli::cli::calibrate::calibrate(&a)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("navigation, tactical, industrial, consumer"),
+        "{e}"
+    );
+
     a.imu = None;
     let rec = sins_cli::cli::calibrate::calibrate(&a).unwrap();
     let noise = rec.noise.as_ref().unwrap();
