@@ -269,3 +269,85 @@ fn bad_input_is_named() {
     assert!(!out_log.exists());
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn poses_on_a_simulated_hand_session_beside_its_truth() {
+    use sins_rig::hand::{simulate, HandConfig};
+    use sins_rig::imu::ImuErrors;
+    let d = dir("poses-sim");
+    // A consumer MEMS unit with g-sensitivity (so --g-sensitivity: without it in the model
+    // the fit with the Earth rate does not converge on this session).
+    let cfg = HandConfig::default();
+    let s = simulate(&cfg, &ImuErrors::consumer_mems(), 11, 0).unwrap();
+    let log = d.join("hand.mcap");
+    let mut w = sins_log::SessionWriter::create(&log).unwrap();
+    for x in &s.samples {
+        w.write_sample(x).unwrap();
+    }
+    w.finish().unwrap();
+    let (l, cal) = (log.to_str().unwrap(), d.join("cal.json"));
+    let lat = format!("{}", cfg.site.latitude_rad / DEG);
+    let h = format!("{}", cfg.site.height_m);
+    let out = crate::sins_output(&[
+        "calibrate",
+        l,
+        "--method",
+        "poses",
+        "--g-sensitivity",
+        "--latitude-deg",
+        &lat,
+        "--height-m",
+        &h,
+        "-o",
+        cal.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    assert_eq!(doc["method"], "poses");
+    assert_eq!(
+        doc["static_intervals"].as_array().unwrap().len(),
+        s.static_ranges.len(),
+        "every pose found"
+    );
+    // Every accelerometer bias within 5 σ of the truth, and the σ well below the prior.
+    let truth = s.truth_correction();
+    for i in 0..3 {
+        let est = doc["accel"]["bias_m_s2"][i].as_f64().unwrap();
+        let sig = doc["accel"]["bias_sigma_m_s2"][i].as_f64().unwrap();
+        let t = truth.accel.bias_m_s2[i];
+        assert!(
+            (est - t).abs() < 5.0 * sig,
+            "axis {i}: {est} vs {t} (σ {sig})"
+        );
+        assert!(sig < 0.05, "{sig}");
+        let est = doc["gyro"]["bias_rad_s"][i].as_f64().unwrap();
+        let sig = doc["gyro"]["bias_sigma_rad_s"][i].as_f64().unwrap();
+        let t = truth.gyro.bias_rad_s[i];
+        assert!(
+            (est - t).abs() < 5.0 * sig,
+            "gyro axis {i}: {est} vs {t} (σ {sig})"
+        );
+    }
+    // Applied to the session, the static poses read g.
+    let fixed = d.join("fixed.mcap");
+    let out = crate::sins_output(&[
+        "apply",
+        cal.to_str().unwrap(),
+        l,
+        "-o",
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let corrected = sins_log::read_imu(&fixed, None).unwrap();
+    for &(a, b) in &s.static_ranges {
+        let (dv, dt) = corrected[a..b]
+            .iter()
+            .fold((nalgebra::Vector3::zeros(), 0.0), |(v, t), x| {
+                (v + x.dv_m_s, t + x.dt_s)
+            });
+        let resid = (dv / dt).norm() - cfg.site.gravity_m_s2;
+        assert!(resid.abs() < 0.01, "{resid}");
+    }
+    std::fs::remove_dir_all(&d).ok();
+}
