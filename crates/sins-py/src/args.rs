@@ -2,8 +2,8 @@
 //! range is a `ConfigError` naming the argument and the range, never the `OverflowError` of a
 //! conversion to a fixed-width Rust integer.
 
-use pyo3::prelude::*;
 use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt};
 
 use crate::errors::{config, Result};
@@ -77,9 +77,9 @@ pub fn refuse_renamed(
     if let Some((k, _)) = kwargs.iter().next() {
         let k: String = k.extract()?;
         let msg = match renamed.iter().find(|(old, _)| *old == k) {
-            Some((old, new)) => format!(
-                "{func}() argument '{old}' is now called '{new}' (the unit is in the name)"
-            ),
+            Some((old, new)) => {
+                format!("{func}() argument '{old}' is now called '{new}' (the unit is in the name)")
+            }
             None => format!("{func}() got an unexpected keyword argument '{k}'"),
         };
         return Err(PyTypeError::new_err(msg));

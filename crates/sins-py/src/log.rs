@@ -160,6 +160,7 @@ fn truth_dict<'py>(py: Python<'py>, t: &[sins_log::TruthRecord]) -> Result<Bound
 ///         a time outside [0, 2147483647] s (what a log's stamps hold).
 #[pyfunction]
 #[pyo3(signature = (path, t_s, dt_s, dtheta_rad, dv_m_s, scenario = None, **renamed))]
+#[allow(clippy::too_many_arguments)]
 pub fn write_mcap(
     py: Python<'_>,
     path: std::path::PathBuf,

@@ -4,6 +4,7 @@
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use sins_core::frame::Site;
 use sins_core::procedure::ProcedureConfig;
 use sins_core::units::DEG;
 use sins_rig::imu::ImuErrors;
@@ -12,7 +13,6 @@ use sins_rig::plan::{
     PlanFamily, ScheduleDesign, Target, QUANTITIES,
 };
 use sins_rig::schedule::PaperSchedule;
-use sins_core::frame::Site;
 use sins_rig::sim::Scenario;
 use sins_rig::turntable::TurntableErrors;
 

@@ -95,6 +95,12 @@ pub struct HandArgs {
     /// poses: estimate the gyro g-sensitivity too.
     #[arg(long)]
     pub g_sensitivity: bool,
+    /// poses: the IMU's noise and datasheet priors, a grade (navigation, tactical,
+    /// industrial, consumer) or an IMU file (`sins allan -o imu.toml`); default: a consumer
+    /// MEMS unit's noise with priors for scale errors of 10 %, biases of 1.5 m/s² and 5 deg/s.
+    /// A model with g-sensitivity turns its estimation on.
+    #[arg(long)]
+    pub imu: Option<String>,
     /// How a CSV record is read.
     #[command(flatten)]
     pub csv: CsvArgs,
@@ -121,6 +127,7 @@ impl Default for HandArgs {
             gravity_m_s2: None,
             angle_deg: -360.0,
             g_sensitivity: false,
+            imu: None,
             csv: CsvArgs::default(),
         }
     }
@@ -221,9 +228,12 @@ pub fn calibrate_hand(
                 .doc
         }
         MethodArg::Poses => {
-            let mut cfg = sins_core::poses::PoseConfig::default();
+            let mut cfg = match &args.hand.imu {
+                Some(imu) => sins_rig::hand::pose_config(&super::plan::imu_arg(imu)?),
+                None => sins_core::poses::PoseConfig::default(),
+            };
             cfg.gravity_m_s2 = gravity;
-            cfg.estimate_g_sensitivity = args.hand.g_sensitivity;
+            cfg.estimate_g_sensitivity |= args.hand.g_sensitivity;
             poses_record(&record.samples, site.as_ref(), &cfg)
                 .map_err(|e| in_file(&e))?
                 .doc

@@ -7,6 +7,7 @@ use std::error::Error;
 use std::path::PathBuf;
 
 use serde_json::json;
+use sins_core::frame::Site;
 use sins_core::procedure::ProcedureConfig;
 use sins_core::units::DEG;
 use sins_rig::imu::ImuErrors;
@@ -15,7 +16,6 @@ use sins_rig::plan::{
     ScheduleDesign, Target,
 };
 use sins_rig::schedule::PaperSchedule;
-use sins_core::frame::Site;
 use sins_rig::sim::Scenario;
 use sins_rig::turntable::TurntableErrors;
 

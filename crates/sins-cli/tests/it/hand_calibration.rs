@@ -275,8 +275,9 @@ fn poses_on_a_simulated_hand_session_beside_its_truth() {
     use sins_rig::hand::{simulate, HandConfig};
     use sins_rig::imu::ImuErrors;
     let d = dir("poses-sim");
-    // A consumer MEMS unit with g-sensitivity (so --g-sensitivity: without it in the model
-    // the fit with the Earth rate does not converge on this session).
+    // A consumer MEMS unit with g-sensitivity: --imu consumer gives the fit its noise and
+    // turns the g-sensitivity on (without it in the model the fit with the Earth rate does not
+    // converge on this session).
     let cfg = HandConfig::default();
     let s = simulate(&cfg, &ImuErrors::consumer_mems(), 11, 0).unwrap();
     let log = d.join("hand.mcap");
@@ -293,7 +294,8 @@ fn poses_on_a_simulated_hand_session_beside_its_truth() {
         l,
         "--method",
         "poses",
-        "--g-sensitivity",
+        "--imu",
+        "consumer",
         "--latitude-deg",
         &lat,
         "--height-m",

@@ -199,7 +199,11 @@ impl AlignConfig {
             ("min_two_vector_s", self.min_two_vector_s, 1e6),
             ("update_interval_s", self.update_interval_s, 1e4),
             ("initial_tilt_sigma_rad", self.initial_tilt_sigma_rad, TAU),
-            ("initial_heading_sigma_rad", self.initial_heading_sigma_rad, TAU),
+            (
+                "initial_heading_sigma_rad",
+                self.initial_heading_sigma_rad,
+                TAU,
+            ),
             ("max_dt_s", self.max_dt_s, 1e6),
             ("max_rate_rad_s", self.max_rate_rad_s, 1e6),
             ("max_specific_force_m_s2", self.max_specific_force_m_s2, 1e6),
@@ -208,7 +212,11 @@ impl AlignConfig {
                 self.max_gravity_deviation_m_s2,
                 1e6,
             ),
-            ("max_velocity_residual_m_s", self.max_velocity_residual_m_s, 1e6),
+            (
+                "max_velocity_residual_m_s",
+                self.max_velocity_residual_m_s,
+                1e6,
+            ),
             ("max_velocity_m_s", self.max_velocity_m_s, 1e6),
         ];
         let non_negative = [

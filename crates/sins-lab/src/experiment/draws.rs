@@ -3,10 +3,10 @@
 use std::f64::consts::PI;
 
 use rand::Rng;
+use sins_core::frame::Site;
 use sins_core::units::{DEG, DEG_PER_HOUR, G0, MRAD};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::{PaperSchedule, Schedule, Step};
-use sins_core::frame::Site;
 use sins_rig::sim::{trial_rng, RngStream, Scenario};
 use sins_rig::turntable::{Turntable, TurntableErrors};
 

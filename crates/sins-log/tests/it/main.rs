@@ -3,7 +3,6 @@
 mod conformance;
 mod crc;
 mod csv_files;
-mod stamps_and_headers;
 mod log_bad_files;
 mod log_order;
 mod log_psins;
@@ -13,3 +12,4 @@ mod real_data;
 mod recording;
 mod rig_channels;
 mod rosbag2;
+mod stamps_and_headers;

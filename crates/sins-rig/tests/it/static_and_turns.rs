@@ -3,8 +3,8 @@
 
 use nalgebra::Vector3;
 use sins_core::frame::LocalFrame;
-use sins_rig::prelude::*;
 use sins_core::frame::Site;
+use sins_rig::prelude::*;
 use sins_testkit::fixtures::*;
 
 fn scenario(rate_hz: f64) -> Scenario {
