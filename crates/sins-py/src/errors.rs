@@ -262,10 +262,14 @@ impl From<sins_lab::experiment::ExperimentError> for Error {
     }
 }
 
-/// Every `sins_log` error is a [`LogError`]: a file that cannot be read, parsed or written.
+/// A `sins_log` error is a [`LogError`] (a file that cannot be read, parsed or written), but
+/// for a record that does not fit in memory: a [`LimitError`], as for every other size limit.
 impl From<sins_log::LogError> for Error {
     fn from(e: sins_log::LogError) -> Self {
-        Error(LogError::new_err(e.to_string()))
+        match e {
+            sins_log::LogError::OutOfMemory { .. } => Error(LimitError::new_err(e.to_string())),
+            _ => Error(LogError::new_err(e.to_string())),
+        }
     }
 }
 
@@ -445,6 +449,7 @@ mod tests {
             G::Truncated { offset: 0, what: "header".into() } => "LogError",
             G::RecordTooLong { offset: 0, record: 1, opcode: 2, length: 9, available: 3, chunk: None } => "LogError",
             G::TooLarge { offset: 0, size: 9, limit: 3 } => "LogError",
+            G::OutOfMemory { what: "the samples".into(), bytes: 1 << 40 } => "LimitError",
             G::BadRecord { offset: 0, record: 1, opcode: 2, chunk: Some(0), reason: "x".into() } => "LogError",
             G::BadStructure { offset: 0, reason: "x".into() } => "LogError",
             G::NoImuTopic { reason: "x".into() } => "LogError",

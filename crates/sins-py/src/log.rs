@@ -33,6 +33,7 @@ use crate::rig::PyScenario;
 ///     ``table_angle_actual_rad`` (N, 3), ``step_index``, ``series``, ``moving`` (N,).
 ///
 /// Raises:
+///     LimitError: the record does not fit in memory.
 ///     LogError: the file cannot be read, is truncated or malformed, or the topic is not
 ///         there (the message says what and where); IMU stamps that repeat or go back, a
 ///         time gap or a change of sample rate (an interval outside ±50 % of the median
@@ -210,6 +211,7 @@ pub fn write_mcap(
 ///     ``t0_s``, ``ts_s``, ``g_m_s2``, ``gyro_lsb_rad`` (3,), ``accel_lsb_m_s`` (3,).
 ///
 /// Raises:
+///     LimitError: the record does not fit in memory.
 ///     LogError: the file cannot be read, a line is malformed or longer than 64 KiB, or a
 ///         header field is out of range (latitude outside [-90, 90] deg, t0 outside
 ///         [0, 2147483647] s, ts outside [1e-3, 6e4] ms, ...; the message gives the line,
