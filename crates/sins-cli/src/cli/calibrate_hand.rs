@@ -95,12 +95,6 @@ pub struct HandArgs {
     /// poses: estimate the gyro g-sensitivity too.
     #[arg(long)]
     pub g_sensitivity: bool,
-    /// poses: the IMU's noise and datasheet priors, a grade (navigation, tactical,
-    /// industrial, consumer) or an IMU file (`sins allan -o imu.toml`); default: a consumer
-    /// MEMS unit's noise with priors for scale errors of 10 %, biases of 1.5 m/s² and 5 deg/s.
-    /// A model with g-sensitivity turns its estimation on.
-    #[arg(long)]
-    pub imu: Option<String>,
     /// How a CSV record is read.
     #[command(flatten)]
     pub csv: CsvArgs,
@@ -127,7 +121,6 @@ impl Default for HandArgs {
             gravity_m_s2: None,
             angle_deg: -360.0,
             g_sensitivity: false,
-            imu: None,
             csv: CsvArgs::default(),
         }
     }
@@ -228,7 +221,9 @@ pub fn calibrate_hand(
                 .doc
         }
         MethodArg::Poses => {
-            let mut cfg = match &args.hand.imu {
+            // `--imu` (a grade or an IMU file): its noise and priors; a model with
+            // g-sensitivity turns its estimation on.
+            let mut cfg = match &args.imu {
                 Some(imu) => sins_rig::hand::pose_config(&super::plan::imu_arg(imu)?),
                 None => sins_core::poses::PoseConfig::default(),
             };
