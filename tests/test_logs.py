@@ -158,3 +158,23 @@ def test_issue15_item7_out_of_range_times_and_header_fields_raise_log_error(tmp_
         path.write_text(f"0 0 -90.6 0 0 0\n{row2}\n0.1 0.1 0.1 125 125 125\n{rows}")
         with pytest.raises(sp.LogError, match=field):
             sp.read_psins(path)
+
+
+def test_sins_info_json_of_every_record_kind_follows_its_schema(tmp_path, lasergyro_path):
+    """``sins info --json`` of an MCAP log and of a PSINS record are the two forms of
+    ``docs/schemas/sins.info.schema.json``."""
+    import json
+    import subprocess
+
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = json.loads((ROOT / "docs" / "schemas" / "sins.info.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    log = tmp_path / "sim.mcap"
+    sins = str(_sins_binary())
+    subprocess.run([sins, "simulate", "--duration", "5", "--quiet", "-o", str(log)], check=True)
+    for path in (log, lasergyro_path):
+        out = subprocess.run([sins, "info", str(path), "--json"], check=True, capture_output=True)
+        doc = json.loads(out.stdout)
+        validator.validate(doc)
+    assert doc["format"] == "PSINS text" and doc["imu"]["samples"] == 184718

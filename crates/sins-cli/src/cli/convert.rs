@@ -1,14 +1,18 @@
-//! `sins convert`: a PSINS `.imu` recording to a session MCAP file, streamed: one line is
-//! read and one sample written at a time, so memory does not grow with the file.
+//! `sins convert`: a PSINS `.imu` or CSV recording to a session MCAP file, streamed: one line
+//! is read and one sample written at a time, so memory does not grow with the file. The format
+//! is found from the content ([`sins_log::detect_format`]), not the extension; a CSV is read
+//! with the `--columns`, `--rate-hz`, `--accel-unit`, `--gyro-unit`, `--increments` options.
 
 use std::collections::BTreeMap;
 use std::error::Error;
 use std::path::PathBuf;
 
 use sins_core::units::{ARCSEC, DEG};
-use sins_log::psins::PsinsReader;
-use sins_log::{SessionWriter, WriterOptions};
+use sins_log::csv::CsvReader;
+use sins_log::psins::{PsinsHeader, PsinsReader};
+use sins_log::{LogError, RecordFormat, SessionWriter, WriterOptions};
 
+use super::calibrate_hand::CsvArgs;
 use super::{progress_of, CompressionArg, PROGRESS_STEP};
 
 pub use sins_log::SOURCE_METADATA;
@@ -16,7 +20,7 @@ pub use sins_log::SOURCE_METADATA;
 /// Arguments of `sins convert`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ConvertArgs {
-    /// Input PSINS text file (.imu).
+    /// Input recording: PSINS text (.imu) or CSV (the format is read from the content).
     pub input: PathBuf,
     /// Output MCAP file (default: the input with extension .mcap). An existing file is
     /// replaced, only once the new one is complete; the input itself is refused.
@@ -28,30 +32,39 @@ pub struct ConvertArgs {
     /// No progress bar or summary line.
     #[arg(short, long)]
     pub quiet: bool,
+    /// How a CSV input is read.
+    #[command(flatten)]
+    pub csv: CsvArgs,
 }
 
-/// Runs `sins convert`.
-pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
-    let in_file = |e| sins_lab::records::in_file(&args.input, e);
-    let out = args
-        .output
-        .clone()
-        .unwrap_or_else(|| args.input.with_extension("mcap"));
-    // Before anything is read or written: `sins convert a.imu -o a.imu` (or a PSINS file
-    // named `rec.mcap` converted to its default output) would replace the only copy.
-    sins_log::output::check_not_input(&out, &[&args.input])?;
-    let mut reader = PsinsReader::open(&args.input).map_err(in_file)?;
-    let input_bytes = std::fs::metadata(&args.input).map_or(0, |m| m.len());
-    let opts = WriterOptions {
-        compression: args.compression.into(),
-        chunk_size: 1 << 20,
-    };
-    let mut w = SessionWriter::create_with(&out, &opts)?;
-    let h = *reader.header();
+/// A streamed text recording.
+enum Source {
+    Psins(PsinsReader<std::io::BufReader<std::fs::File>>),
+    Csv(CsvReader<std::io::BufReader<std::fs::File>>),
+}
+
+impl Source {
+    fn next(&mut self) -> Option<Result<sins_core::sample::ImuSample, LogError>> {
+        match self {
+            Source::Psins(r) => r.next(),
+            Source::Csv(r) => r.next(),
+        }
+    }
+
+    fn bytes_read(&self) -> u64 {
+        match self {
+            Source::Psins(r) => r.bytes_read(),
+            Source::Csv(r) => r.bytes_read(),
+        }
+    }
+}
+
+/// The `sins.source` metadata of a PSINS header: every field, so nothing of the source is lost.
+fn psins_metadata(h: &PsinsHeader, file: &std::path::Path) -> BTreeMap<String, String> {
     let v3 = |v: nalgebra::Vector3<f64>, k: f64| format!("{} {} {}", v.x / k, v.y / k, v.z / k);
-    let meta = BTreeMap::from([
+    BTreeMap::from([
         ("format".to_string(), "PSINS text (.imu)".to_string()),
-        ("file".to_string(), args.input.display().to_string()),
+        ("file".to_string(), file.display().to_string()),
         (
             "pitch_roll_yaw0_deg".to_string(),
             v3(h.pitch_roll_yaw0_rad, DEG),
@@ -75,7 +88,52 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
         ("gyro_lsb_arcsec".to_string(), v3(h.gyro_lsb_rad, ARCSEC)),
         ("accel_lsb_m_s".to_string(), v3(h.accel_lsb_m_s, 1.0)),
         ("sensor_axes".to_string(), "rfu".to_string()),
-    ]);
+    ])
+}
+
+/// Runs `sins convert`.
+pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
+    let in_file = |e| sins_lab::records::in_file(&args.input, e);
+    let out = args
+        .output
+        .clone()
+        .unwrap_or_else(|| args.input.with_extension("mcap"));
+    // Before anything is read or written: `sins convert a.imu -o a.imu` (or a PSINS file
+    // named `rec.mcap` converted to its default output) would replace the only copy.
+    sins_log::output::check_not_input(&out, &[&args.input])?;
+    let format = sins_log::detect_format(&args.input).map_err(in_file)?;
+    let (mut reader, meta) = match format {
+        RecordFormat::Psins => {
+            let r = PsinsReader::open(&args.input).map_err(in_file)?;
+            let meta = psins_metadata(r.header(), &args.input);
+            (Source::Psins(r), meta)
+        }
+        RecordFormat::Csv => {
+            let opts = args.csv.options(None).csv;
+            let r = CsvReader::open(&args.input, &opts).map_err(in_file)?;
+            let meta = BTreeMap::from([
+                ("format".to_string(), "CSV".to_string()),
+                ("file".to_string(), args.input.display().to_string()),
+                ("columns".to_string(), opts.columns.names().join(",")),
+                ("sensor_axes".to_string(), "flu".to_string()),
+            ]);
+            (Source::Csv(r), meta)
+        }
+        other => {
+            return Err(format!(
+                "{}: is {other} already: `sins convert` reads PSINS text or CSV (an MCAP log \
+                 needs no conversion)",
+                args.input.display()
+            )
+            .into())
+        }
+    };
+    let input_bytes = std::fs::metadata(&args.input).map_or(0, |m| m.len());
+    let opts = WriterOptions {
+        compression: args.compression.into(),
+        chunk_size: 1 << 20,
+    };
+    let mut w = SessionWriter::create_with(&out, &opts)?;
     w.write_metadata(SOURCE_METADATA, meta)?;
     // The sample count is not known before the end: the bar counts bytes of the input.
     let pb = progress_of(input_bytes, args.quiet, "convert", "bytes");

@@ -1,19 +1,23 @@
 //! `sins info`: what an MCAP file holds — channels, message counts, time span, sample rate,
 //! metadata, attachments — after reading and checking the whole file. The file is streamed
 //! (one record at a time), so memory does not grow with its size; only `--json --samples`
-//! holds the samples, to print them.
+//! holds the samples, to print them. A PSINS or CSV recording (found from the content) gets
+//! the same check of every row and a summary of its samples: count, time span, rate, and the
+//! PSINS header's site and sensor axes.
 
 use std::error::Error;
 use std::path::PathBuf;
 
 use serde_json::{json, Value};
 
-use sins_log::{info, ImuReader, LogInfo};
+use sins_log::{info, ImuReader, LogInfo, RecordFormat};
+
+use super::calibrate_hand::CsvArgs;
 
 /// Arguments of `sins info`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct InfoArgs {
-    /// The MCAP file.
+    /// The recording: an MCAP file, PSINS text (.imu) or CSV.
     pub file: PathBuf,
     /// The IMU topic to report on (default: the only one).
     #[arg(long)]
@@ -25,6 +29,101 @@ pub struct InfoArgs {
     /// dv_m_s; floats printed so that they parse back exactly).
     #[arg(long, requires = "json")]
     pub samples: bool,
+    /// How a CSV input is read.
+    #[command(flatten)]
+    pub csv: CsvArgs,
+}
+
+/// `sins info` of a PSINS or CSV recording: every row read and checked (streamed), then the
+/// samples' count, time span and rate, and what the file states of its site and axes.
+fn text_info(args: &InfoArgs, format: RecordFormat) -> Result<(), Box<dyn Error>> {
+    let path = &args.file;
+    let in_file = |e| sins_lab::records::in_file(path, e);
+    let file_bytes = std::fs::metadata(path).map_or(0, |m| m.len());
+    let mut sum = ImuSummary {
+        topic: String::new(),
+        lossless: true,
+        count: 0,
+        first_t_s: None,
+        last_t_s: None,
+        data: Vec::new(),
+    };
+    let mut add = |s: sins_core::sample::ImuSample| {
+        sum.count += 1;
+        sum.first_t_s.get_or_insert(s.t_s);
+        sum.last_t_s = Some(s.t_s);
+        if args.samples {
+            sum.data.push(s);
+        }
+    };
+    let (site, axes) = match format {
+        RecordFormat::Psins => {
+            let mut r = sins_log::psins::PsinsReader::open(path).map_err(in_file)?;
+            let h = *r.header();
+            for s in &mut r {
+                add(s.map_err(in_file)?);
+            }
+            (Some((h.latitude_rad, h.height_m)), "rfu")
+        }
+        _ => {
+            let opts = args.csv.options(None).csv;
+            for s in sins_log::csv::CsvReader::open(path, &opts).map_err(in_file)? {
+                add(s.map_err(in_file)?);
+            }
+            (None, "flu")
+        }
+    };
+    let span = sum.first_t_s.zip(sum.last_t_s).map(|(a, b)| [a, b]);
+    if args.json {
+        let mut imu = json!({
+            "samples": sum.count,
+            "time_span_s": span,
+            "rate_hz": sum.rate_hz(),
+        });
+        if args.samples {
+            imu["data"] = samples_json(&sum.data);
+        }
+        let v = json!({
+            "format": format.to_string(),
+            "file_bytes": file_bytes,
+            "site": site.map(|(lat, h)| json!({"latitude_rad": lat, "height_m": h})),
+            "sensor_axes": axes,
+            "imu": imu,
+        });
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    outln!("file        {} ({} bytes, {format})", path.display(), file_bytes);
+    outln!(
+        "imu         {} samples, {}",
+        sum.count,
+        sum.rate_hz().map_or("-".into(), |r| format!("{r:.6} Hz"))
+    );
+    if let Some([a, b]) = span {
+        outln!("time span   {a} s … {b} s");
+    }
+    if let Some((lat, h)) = site {
+        outln!(
+            "site        latitude {} deg, height {h} m (the file's header)",
+            lat.to_degrees()
+        );
+    }
+    outln!("axes        {axes}");
+    Ok(())
+}
+
+/// The samples as JSON, floats printed so that they parse back exactly.
+fn samples_json(data: &[sins_core::sample::ImuSample]) -> Value {
+    data.iter()
+        .map(|s| {
+            json!({
+                "t_s": s.t_s,
+                "dt_s": s.dt_s,
+                "dtheta_rad": [s.dtheta_rad.x, s.dtheta_rad.y, s.dtheta_rad.z],
+                "dv_m_s": [s.dv_m_s.x, s.dv_m_s.y, s.dv_m_s.z],
+            })
+        })
+        .collect()
 }
 
 fn secs(ns: u64) -> f64 {
@@ -89,6 +188,12 @@ fn to_json(i: &LogInfo) -> Value {
 /// Runs `sins info`.
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
     let path = &args.file;
+    match sins_log::detect_format(path) {
+        Ok(f @ (RecordFormat::Psins | RecordFormat::Csv)) => return text_info(args, f),
+        // An MCAP file, a rosbag2 folder or an unknown format: the MCAP reader names what is
+        // wrong with it.
+        _ => {}
+    }
     let i = info(path).map_err(|e| sins_lab::records::in_file(path, e))?;
     // The IMU stream as the project reads it (absent is not an error for `info`; a gap or a
     // bad message in it is). Streamed: a count and the first and last time.
@@ -128,18 +233,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
                 "rate_hz": sum.rate_hz(),
             });
             if args.samples {
-                imu["data"] = sum
-                    .data
-                    .iter()
-                    .map(|s| {
-                        json!({
-                            "t_s": s.t_s,
-                            "dt_s": s.dt_s,
-                            "dtheta_rad": [s.dtheta_rad.x, s.dtheta_rad.y, s.dtheta_rad.z],
-                            "dv_m_s": [s.dv_m_s.x, s.dv_m_s.y, s.dv_m_s.z],
-                        })
-                    })
-                    .collect();
+                imu["data"] = samples_json(&sum.data);
             }
             v["imu"] = imu;
         }

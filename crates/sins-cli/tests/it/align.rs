@@ -107,6 +107,7 @@ fn calibrate_on_a_standing_base_points_to_align() {
         output: Some(mcap.clone()),
         compression: sins_cli::cli::CompressionArg::Lz4,
         quiet: true,
+        csv: Default::default(),
     })
     .unwrap();
     for file in [p, mcap] {

@@ -13,6 +13,7 @@ mod log_roundtrip;
 mod pipeline;
 mod plan_cli;
 mod plan_mc;
+mod text_records;
 
 /// Runs the `sins` binary with `args`.
 pub(crate) fn sins_output(args: &[&str]) -> std::process::Output {
