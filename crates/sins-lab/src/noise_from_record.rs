@@ -51,7 +51,7 @@ use sins_core::procedure::{ProcedureConfig, TriadNoise};
 use sins_core::sample::ImuSample;
 use sins_rig::allan::{AllanAccumulator, AllanConfig};
 
-/// The shortest dwell whose Allan variance is used \[samples\]: its curve reaches a cluster
+/// The shortest dwell whose scatter is used \[samples\]: its curve reaches a cluster
 /// time of 4 samples at a quarter of the dwell.
 pub const MIN_DWELL_SAMPLES: usize = 16;
 
@@ -121,6 +121,9 @@ pub struct TriadNoiseEstimate {
     /// Quantum q of the increments (remainder carried) \[rad | m/s\], 0 when the curve shows
     /// none.
     pub quantization_rad: f64,
+    /// `"allan"`: the pooled Allan curve from [`MIN_TAU_S`] on; `"scatter"`: dwells too short
+    /// for that, the curve from one sample on (the samples' scatter).
+    pub method: &'static str,
     /// Points of the pooled Allan curve fitted.
     pub points: usize,
     /// Shortest and longest cluster time fitted \[s\].
@@ -210,19 +213,32 @@ impl Pool {
         triad: &'static str,
         quantum: Option<f64>,
     ) -> Result<TriadNoiseEstimate, NoiseError> {
-        let mut pts: Vec<(f64, f64, f64)> = self
-            .points
-            .iter()
-            .filter(|p| p.3 > 0.0 && p.1 >= MIN_TAU_S)
-            .map(|p| (p.1, p.2 / p.3, p.4))
-            .filter(|p| p.1.is_finite() && p.1 > 0.0)
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let points = |min_tau_s: f64| {
+            let mut pts: Vec<(f64, f64, f64)> = self
+                .points
+                .iter()
+                .filter(|p| p.3 > 0.0 && p.1 >= min_tau_s)
+                .map(|p| (p.1, p.2 / p.3, p.4))
+                .filter(|p| p.1.is_finite() && p.1 > 0.0)
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            pts
+        };
+        // The Allan curve from MIN_TAU_S where the dwells reach it; dwells too short for that
+        // leave the samples' scatter (the curve from one sample on), quantum and all.
+        let mut pts = points(MIN_TAU_S);
+        let mut method = "allan";
+        let needed = if quantum.is_some() { 1 } else { 2 };
+        if pts.len() < needed {
+            pts = points(0.0);
+            method = "scatter";
+        }
         let (q, n, sn) = fit_white_and_quantum(&pts, quantum).ok_or(NoiseError::NoFit { triad })?;
         Ok(TriadNoiseEstimate {
             noise_density_rad_sqrt_s: n,
             noise_density_sigma: sn,
             quantization_rad: q,
+            method,
             points: pts.len(),
             tau_range_s: [
                 pts.first().map_or(0.0, |p| p.0),

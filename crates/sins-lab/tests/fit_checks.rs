@@ -203,3 +203,29 @@ fn dwell_splitting_glitch_is_refused_without_robust_and_removed_with_it() {
     let d = wrap_pi(rr.cal.euler.heading_rad - clean.cal.euler.heading_rad);
     assert!(d.abs() < 0.01 * ARCMIN, "{d}");
 }
+
+/// Dwells too short for the Allan curve from 1 s on (7 s of an unquantized IMU: one point
+/// where two are needed) fall back to the samples' scatter, and the estimate still holds.
+#[test]
+fn short_dwells_fall_back_to_the_scatter() {
+    let imu = ImuErrors::default()
+        .gyro_arw_deg_sqrt_h(0.01)
+        .accel_vrw_ug_sqrt_hz(20.0);
+    let sc = Scenario::paper(
+        imu.clone(),
+        PaperSchedule {
+            dwell_s: 7.0,
+            ..Default::default()
+        },
+    );
+    let samples: Vec<ImuSample> = Simulator::new(&sc).unwrap().map(|(s, _)| s).collect();
+    let est = sins_lab::noise_from_record::estimate_noise(&samples, &Default::default()).unwrap();
+    assert_eq!(est.gyro.method, "scatter");
+    assert_eq!(est.gyro.quantization_rad, 0.0);
+    let r = est.gyro.noise_density_rad_sqrt_s / imu.gyro.noise_density;
+    assert!((r - 1.0).abs() < 0.1, "{r}");
+    let long = Scenario::paper(imu, PaperSchedule::default());
+    let samples: Vec<ImuSample> = Simulator::new(&long).unwrap().map(|(s, _)| s).collect();
+    let est = sins_lab::noise_from_record::estimate_noise(&samples, &Default::default()).unwrap();
+    assert_eq!(est.gyro.method, "allan");
+}
