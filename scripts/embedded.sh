@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The session controller on an emulated Cortex-M4F: builds examples/embedded for
+# thumbv7em-none-eabihf with the paper's and the default (Joint) model, runs each under QEMU
+# (mps2-an386) on the recorded session in its flash, and checks the printed calibration and
+# attitude against the host's run of the same code on the same stream
+# (crates/sins-rig/tests/embedded_stream.rs). Exits non-zero when the firmware fails, QEMU is
+# missing, or a number differs beyond the stated tolerance.
+#
+# Needs: the Debian package qemu-system-arm (qemu-system-arm), the rustup target
+# thumbv7em-none-eabihf; the firmware's crates from crates.io (cortex-m, cortex-m-rt,
+# cortex-m-semihosting, cortex-m-stack, static_cell, panic-halt; pinned in its Cargo.lock).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+command -v qemu-system-arm >/dev/null || {
+  echo "qemu-system-arm is missing (apt-get install qemu-system-arm)" >&2
+  exit 1
+}
+out="$root/target/embedded"
+mkdir -p "$out"
+for model in paper joint; do
+  features=()
+  [ "$model" = joint ] && features=(--features joint)
+  # QEMU exits with the firmware's semihosting status: 0 only when the session ran to the end.
+  (cd examples/embedded && timeout 600 cargo run --release --locked "${features[@]}") \
+    >"$out/firmware-$model.txt"
+  cat "$out/firmware-$model.txt"
+  size "examples/embedded/target/thumbv7em-none-eabihf/release/sins-embedded"
+done
+SINS_EMBEDDED_REPORT_PAPER="$out/firmware-paper.txt" \
+  SINS_EMBEDDED_REPORT_JOINT="$out/firmware-joint.txt" \
+  cargo test -p sins-rig --test embedded_stream -- --nocapture --test-threads 1
