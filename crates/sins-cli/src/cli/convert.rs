@@ -40,7 +40,7 @@ pub struct ConvertArgs {
 /// A streamed text recording.
 enum Source {
     Psins(PsinsReader<std::io::BufReader<std::fs::File>>),
-    Csv(CsvReader<std::io::BufReader<std::fs::File>>),
+    Csv(Box<CsvReader<std::io::BufReader<std::fs::File>>>),
 }
 
 impl Source {
@@ -117,7 +117,7 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
                 ("columns".to_string(), opts.columns.names().join(",")),
                 ("sensor_axes".to_string(), "flu".to_string()),
             ]);
-            (Source::Csv(r), meta)
+            (Source::Csv(Box::new(r)), meta)
         }
         other => {
             return Err(format!(

@@ -188,11 +188,10 @@ fn to_json(i: &LogInfo) -> Value {
 /// Runs `sins info`.
 pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
     let path = &args.file;
-    match sins_log::detect_format(path) {
-        Ok(f @ (RecordFormat::Psins | RecordFormat::Csv)) => return text_info(args, f),
-        // An MCAP file, a rosbag2 folder or an unknown format: the MCAP reader names what is
-        // wrong with it.
-        _ => {}
+    // An MCAP file, a rosbag2 folder or an unknown format goes on to the MCAP reader, which
+    // names what is wrong with it.
+    if let Ok(f @ (RecordFormat::Psins | RecordFormat::Csv)) = sins_log::detect_format(path) {
+        return text_info(args, f);
     }
     let i = info(path).map_err(|e| sins_lab::records::in_file(path, e))?;
     // The IMU stream as the project reads it (absent is not an error for `info`; a gap or a
