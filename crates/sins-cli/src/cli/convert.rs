@@ -39,7 +39,7 @@ pub struct ConvertArgs {
 
 /// A streamed text recording.
 enum Source {
-    Psins(PsinsReader<std::io::BufReader<std::fs::File>>),
+    Psins(Box<PsinsReader<std::io::BufReader<std::fs::File>>>),
     Csv(Box<CsvReader<std::io::BufReader<std::fs::File>>>),
 }
 
@@ -106,7 +106,7 @@ pub fn run(args: &ConvertArgs) -> Result<(), Box<dyn Error>> {
         RecordFormat::Psins => {
             let r = PsinsReader::open(&args.input).map_err(in_file)?;
             let meta = psins_metadata(r.header(), &args.input);
-            (Source::Psins(r), meta)
+            (Source::Psins(Box::new(r)), meta)
         }
         RecordFormat::Csv => {
             let opts = args.csv.options(None).csv;

@@ -93,7 +93,11 @@ fn text_info(args: &InfoArgs, format: RecordFormat) -> Result<(), Box<dyn Error>
         outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    outln!("file        {} ({} bytes, {format})", path.display(), file_bytes);
+    outln!(
+        "file        {} ({} bytes, {format})",
+        path.display(),
+        file_bytes
+    );
     outln!(
         "imu         {} samples, {}",
         sum.count,
