@@ -58,6 +58,11 @@ fn instructions() -> u64 {
     }
 }
 
+/// The session's controller (`Err` if its options are invalid).
+static CONTROLLER: static_cell::StaticCell<
+    Result<Controller, sins_core::controller::ControllerError>,
+> = static_cell::StaticCell::new();
+
 /// The deepest the stack has been since it was last painted \[bytes\].
 fn stack_peak() -> u32 {
     cortex_m_stack::stack_size() - cortex_m_stack::stack_painted()
@@ -82,7 +87,9 @@ fn run(out: &mut hio::HostStream) -> Result<(), core::fmt::Error> {
             return Err(core::fmt::Error);
         }
     };
-    let mut ctl = match session::controller(MODEL, stream.config()) {
+    // The controller in a static (`.bss`), built into it rather than moved from a copy on the
+    // stack.
+    let ctl = match CONTROLLER.init_with(|| session::controller(MODEL, stream.config())) {
         Ok(c) => c,
         Err(e) => {
             writeln!(out, "error: {e}")?;
@@ -103,9 +110,9 @@ fn run(out: &mut hio::HostStream) -> Result<(), core::fmt::Error> {
         instructions()
     };
     #[cfg(feature = "joint")]
-    let result = session::drive(&stream, &mut ctl, Some(WS.take()), meter);
+    let result = session::drive(&stream, ctl, Some(WS.take()), meter);
     #[cfg(not(feature = "joint"))]
-    let result = session::drive(&stream, &mut ctl, None, meter);
+    let result = session::drive(&stream, ctl, None, meter);
     let stack_solve = stack_peak();
     let outcome = match result {
         Ok(o) => o,
