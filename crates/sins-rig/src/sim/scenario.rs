@@ -214,11 +214,9 @@ impl Scenario {
         cfg.q_sensor_from_platform = self.turntable.q_sensor_from_platform;
         self.schedule.procedure_shape().apply_to(&mut cfg);
         cfg.reposition = [self.reposition_between(1), self.reposition_between(2)];
-        cfg.gyro_quantization_rad = self.imu.gyro.quantization_lsb;
-        cfg.accel_quantization_m_s = self.imu.accel.quantization_lsb;
-        cfg.priors = self.imu.priors();
+        // The datasheet part, as `sins calibrate --imu` gives it to a record without a scenario.
+        self.imu.apply_to_procedure(&mut cfg);
         cfg.priors.table = Some(self.turntable.errors.table_prior());
-        cfg.noise = self.imu.sensor_noise();
         Ok(cfg)
     }
 
