@@ -71,17 +71,31 @@ pub fn paper_trials_observed(
     selected: MethodSet,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<TrialResult>, ExperimentError> {
+    paper_trials_in(c, model, 0..trials, selected, tick)
+}
+
+/// Trials `range` of [`paper_trials_observed`]: trial k's result does not depend on which
+/// other trials run, so a long run can be split into ranges (and stopped between them) and
+/// give the same results.
+pub fn paper_trials_in(
+    c: &PaperConditions,
+    model: TableErrorModel,
+    range: std::ops::Range<u64>,
+    selected: MethodSet,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Vec<TrialResult>, ExperimentError> {
     c.validate()?;
     let steps = paper_steps(c);
     let mi = model.index();
+    let (first, end) = (range.start, range.end.max(range.start));
     if c.mode == Mode::Readings && selected.iter().any(Method::batched) {
         // The Paper model (and the two-vector attitude) of CHUNK trials at a time in SIMD
         // lanes; the same errors as trial by trial.
-        let chunks = trials.div_ceil(CHUNK);
+        let chunks = (end - first).div_ceil(CHUNK);
         let runs: Result<Vec<Vec<TrialResult>>, ExperimentError> = (0..chunks)
             .into_par_iter()
             .map(|k| {
-                let range = k * CHUNK..((k + 1) * CHUNK).min(trials);
+                let range = first + k * CHUNK..(first + (k + 1) * CHUNK).min(end);
                 let r = run_level_chunk(c, model, mi, &steps, range, selected);
                 if let Ok(r) = &r {
                     r.iter().for_each(|_| tick());
@@ -91,7 +105,8 @@ pub fn paper_trials_observed(
             .collect();
         return Ok(runs?.into_iter().flatten().collect());
     }
-    run_trials(trials, |trial| {
+    run_trials(end - first, |k| {
+        let trial = first + k;
         let (sc, s) = trial_scenario_in(c, model, mi, &steps, trial)?;
         let r = run_selected(c, &sc, &s, selected);
         tick();

@@ -36,6 +36,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::fmt;
 
 use rayon::prelude::*;
@@ -87,6 +88,8 @@ pub enum McError {
     Procedure(ProcedureError),
     /// Zero trials were asked for.
     NoTrials,
+    /// The caller asked the run to stop ([`scenario_monte_carlo_until`]'s flag).
+    Interrupted,
 }
 
 impl fmt::Display for McError {
@@ -97,6 +100,7 @@ impl fmt::Display for McError {
             McError::Pipeline(e) => write!(f, "{e}"),
             McError::Procedure(e) => write!(f, "{e}"),
             McError::NoTrials => write!(f, "the Monte Carlo needs at least one trial"),
+            McError::Interrupted => write!(f, "the Monte Carlo was interrupted"),
         }
     }
 }
@@ -108,7 +112,7 @@ impl std::error::Error for McError {
             McError::Level(e) => Some(e),
             McError::Pipeline(e) => Some(e),
             McError::Procedure(e) => Some(e),
-            McError::NoTrials => None,
+            McError::NoTrials | McError::Interrupted => None,
         }
     }
 }
@@ -334,12 +338,26 @@ pub fn scenario_monte_carlo(
     mode: McMode,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<McReport, McError> {
+    scenario_monte_carlo_until(sc, cfg, trials, mode, progress, &AtomicBool::new(false))
+}
+
+/// [`scenario_monte_carlo`] that stops with [`McError::Interrupted`] once `stop` is set (from
+/// any thread; checked before every trial), so a caller can cancel a long run — Python's
+/// Ctrl-C.
+pub fn scenario_monte_carlo_until(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+    trials: u64,
+    mode: McMode,
+    progress: &(dyn Fn(u64) + Sync),
+    stop: &AtomicBool,
+) -> Result<McReport, McError> {
     if trials == 0 {
         return Err(McError::NoTrials);
     }
     sc.validate()?;
     cfg.validate()?;
-    let done = std::sync::atomic::AtomicU64::new(0);
+    let done = AtomicU64::new(0);
     // Fixed chunks of trials summed in trial order, the chunks merged in order: the report is
     // the same bit for bit whatever the number of threads and however rayon schedules them.
     const CHUNK: u64 = 64;
@@ -350,9 +368,12 @@ pub fn scenario_monte_carlo(
             let mut p = Procedure::new(*cfg)?;
             let mut s = Sums::default();
             for k in c * CHUNK..((c + 1) * CHUNK).min(trials) {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(McError::Interrupted);
+                }
                 let (cal, imu, truth) = trial(sc, cfg, mode, k, &mut p)?;
                 s.add(&cal, &imu, &truth);
-                let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 progress(d);
             }
             Ok(s)

@@ -90,3 +90,37 @@ pub fn refuse_renamed(
 /// The renames of the sample-array arguments (`dtheta`, `dv` → `dtheta_rad`, `dv_m_s`, the
 /// names of the dict keys `read_mcap` and `read_psins` return).
 pub const SAMPLE_RENAMES: &[(&str, &str)] = &[("dtheta", "dtheta_rad"), ("dv", "dv_m_s")];
+
+/// Runs `work` on a worker thread with the GIL released and checks for signals (Ctrl-C) every
+/// 50 ms meanwhile: on a signal `stop` is set, the worker is waited for (`work` must check
+/// `stop` often and return soon after), and the signal's exception (`KeyboardInterrupt`) is
+/// raised. Without it a long Monte Carlo ignored Ctrl-C until it finished.
+pub fn interruptible<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&std::sync::atomic::AtomicBool) -> T + Send,
+) -> PyResult<T> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let worker = s.spawn(|| work(&stop));
+        loop {
+            py.detach(|| {
+                let t0 = std::time::Instant::now();
+                while !worker.is_finished() && t0.elapsed() < std::time::Duration::from_millis(50)
+                {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                }
+            });
+            if worker.is_finished() {
+                return worker
+                    .join()
+                    .map_err(|_| pyo3::exceptions::PyRuntimeError::new_err("the worker panicked"));
+            }
+            if let Err(e) = py.check_signals() {
+                stop.store(true, Ordering::Relaxed);
+                let _ = py.detach(|| worker.join());
+                return Err(e);
+            }
+        }
+    })
+}

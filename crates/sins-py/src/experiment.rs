@@ -7,7 +7,7 @@ use pyo3::types::PyDict;
 use sins_lab::experiment::{
     run, Errors, Method, MethodSet, Mode, PaperConditions, TableErrorModel,
 };
-use sins_lab::montecarlo::paper_trials;
+use sins_lab::montecarlo::paper_trials_in;
 
 use crate::args::{int_in, opt_int_in, threads_arg};
 use crate::errors::{config, Error, Result, SinsError};
@@ -202,11 +202,25 @@ pub fn monte_carlo<'py>(
         dwell_s,
         sample_rate_hz,
     )?;
-    let runs = py.detach(move || {
+    // In blocks of trials (each trial's result is independent of the others), stopping
+    // between blocks on Ctrl-C (KeyboardInterrupt).
+    let trials = trials as u64;
+    let runs = crate::args::interruptible(py, move |stop| {
         on_pool(threads, move || {
-            paper_trials(&c, model, trials as u64, selected)
+            const BLOCK: u64 = 128;
+            let mut runs = Vec::new();
+            let mut first = 0;
+            while first < trials {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
+                let end = (first + BLOCK).min(trials);
+                runs.extend(paper_trials_in(&c, model, first..end, selected, &|| {})?);
+                first = end;
+            }
+            Ok::<_, sins_lab::experiment::ExperimentError>(runs)
         })
-    })??;
+    })???;
     let d = PyDict::new(py);
     for m in selected {
         let k = m.index();

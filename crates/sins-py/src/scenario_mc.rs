@@ -3,7 +3,7 @@
 
 use pyo3::prelude::*;
 use sins_core::procedure::ProcedureConfig;
-use sins_lab::scenario_mc::{scenario_monte_carlo, McMode};
+use sins_lab::scenario_mc::{scenario_monte_carlo_until, McMode};
 
 use crate::args::{int_in, threads_arg};
 use crate::errors::{config as config_err, Result, SinsError};
@@ -80,8 +80,10 @@ pub fn monte_carlo_scenario<'py>(
         .num_threads(threads)
         .build()
         .map_err(|e| SinsError::new_err(format!("cannot start the worker pool: {e}")))?;
-    let report =
-        py.detach(move || pool.install(|| scenario_monte_carlo(&sc, &cfg, trials, mode, &|_| {})))?;
+    // Ctrl-C stops the run between trials (KeyboardInterrupt).
+    let report = crate::args::interruptible(py, move |stop| {
+        pool.install(|| scenario_monte_carlo_until(&sc, &cfg, trials, mode, &|_| {}, stop))
+    })??;
     loads(py, &to_json(&report)?)
 }
 

@@ -26,7 +26,7 @@
 //!
 //! let c = PaperConditions { mode: Mode::Readings, ..Default::default() };
 //! c.validate().unwrap();
-//! let (sc, sensors) = trial_scenario(&c, TableErrorModel::None, 0);
+//! let (sc, sensors) = trial_scenario(&c, TableErrorModel::None, 0)?;
 //! let (errors, samples) = run_methods(&c, &sc, &sensors)?; // in Method::ALL order
 //! assert_eq!(samples, 0); // readings level
 //! assert_eq!(Method::ALL[..2], [Method::TwoVector, Method::Paper]);

@@ -1,0 +1,46 @@
+"""Ctrl-C stops the long calls (issue 29 item 12): ``monte_carlo`` and ``monte_carlo_scenario``
+run with the GIL released on a worker and check for signals meanwhile, so SIGINT raises
+``KeyboardInterrupt`` within a fraction of a second instead of after the whole run."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+CHILD = {
+    "monte_carlo_scenario": """
+        sc = sp.Scenario.paper(sp.ImuErrors.navigation_grade())
+        sp.monte_carlo_scenario(sc, 100000, mode="samples", threads=1)
+    """,
+    "monte_carlo": """
+        sp.monte_carlo(trials=10_000_000, threads=1)
+    """,
+}
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process")
+@pytest.mark.parametrize("name", sorted(CHILD))
+def test_sigint_interrupts_a_long_run(name):
+    code = "import sys, time\nimport sins_py as sp\nprint('started', flush=True)\n"
+    code += "try:\n" + textwrap.indent(textwrap.dedent(CHILD[name]), "    ")
+    code += "except KeyboardInterrupt:\n    print('interrupted', flush=True)\n    sys.exit(3)\n"
+    code += "print('finished', flush=True)\n"
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "started"
+    time.sleep(1.0)  # well inside the call: the whole run takes minutes
+    sent = time.monotonic()
+    child.send_signal(signal.SIGINT)
+    try:
+        out, _ = child.communicate(timeout=30)
+    finally:
+        child.kill()
+    waited = time.monotonic() - sent
+    assert child.returncode == 3, (child.returncode, out)
+    assert "interrupted" in out
+    # A trial of the samples mode takes well under a second; the whole run takes minutes.
+    assert waited < 10, waited
+    assert os.name == "posix"
