@@ -9,6 +9,9 @@ cargo clippy --workspace --all-targets -- -D warnings
 python3 -m ruff check python tests benches examples
 cargo build -p sins-core --no-default-features --features libm --target thumbv7em-none-eabihf
 cargo test --workspace --all-features
+# The seeded Monte Carlo of hand sessions against the bound (500 trials per grade): in release,
+# where it takes about 30 s; the debug build of the default run skips it.
+cargo test --release -p sins-rig --test hand
 # Every intra-doc link resolves and no unit in brackets reads as one.
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --all-features
 if python3 -c "import sins_py" 2>/dev/null; then
