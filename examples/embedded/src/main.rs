@@ -14,6 +14,7 @@
 #![no_main]
 
 use core::fmt::Write;
+use core::mem::MaybeUninit;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
@@ -21,7 +22,7 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hio};
 use panic_halt as _;
-use sins_core::controller::Controller;
+use sins_core::controller::{Controller, ControllerError};
 use sins_core::procedure::ObservationModel;
 
 // Its host-only items (the stream's encoder) are used by the host's check.
@@ -59,9 +60,18 @@ fn instructions() -> u64 {
 }
 
 /// The session's controller (`Err` if its options are invalid).
-static CONTROLLER: static_cell::StaticCell<
-    Result<Controller, sins_core::controller::ControllerError>,
-> = static_cell::StaticCell::new();
+static CONTROLLER: static_cell::StaticCell<Result<Controller, ControllerError>> =
+    static_cell::StaticCell::new();
+
+/// Builds the controller into `slot`; the temporaries of the construction live in this
+/// function's frame, which is gone when the session runs.
+#[inline(never)]
+fn build(
+    slot: &'static mut MaybeUninit<Result<Controller, ControllerError>>,
+    config: &[f64; session::CONFIG_VALUES],
+) -> &'static mut Result<Controller, ControllerError> {
+    slot.write(session::controller(MODEL, config))
+}
 
 /// The deepest the stack has been since it was last painted \[bytes\].
 fn stack_peak() -> u32 {
@@ -87,9 +97,9 @@ fn run(out: &mut hio::HostStream) -> Result<(), core::fmt::Error> {
             return Err(core::fmt::Error);
         }
     };
-    // The controller in a static (`.bss`), built into it rather than moved from a copy on the
-    // stack.
-    let ctl = match CONTROLLER.init_with(|| session::controller(MODEL, stream.config())) {
+    // The controller in a static (`.bss`), written from a frame of its own (`build`), so that
+    // no copy of it stays in this one for the session.
+    let ctl = match build(CONTROLLER.uninit(), stream.config()) {
         Ok(c) => c,
         Err(e) => {
             writeln!(out, "error: {e}")?;

@@ -300,8 +300,7 @@ fn step(ctl: &mut Controller, s: &ImuSample) -> Result<StepOutput, ControllerErr
     ctl.step(s)
 }
 
-/// A controller for the session, built in a frame of its own.
-#[inline(never)]
+/// A controller for the session.
 pub fn controller(
     model: ObservationModel,
     config: &[f64; CONFIG_VALUES],
