@@ -12,6 +12,8 @@ cargo test --workspace --all-features
 # The seeded Monte Carlo of hand sessions against the bound (500 trials per grade): in release,
 # where it takes about 30 s; the debug build of the default run skips it.
 cargo test --release -p sins-rig --test hand
+# The session controller on an emulated Cortex-M4F (QEMU), its report against the host's.
+bash scripts/embedded.sh
 # Every intra-doc link resolves and no unit in brackets reads as one.
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace --all-features
 if python3 -c "import sins_py" 2>/dev/null; then
