@@ -106,8 +106,7 @@ pub fn interruptible<T: Send>(
         loop {
             py.detach(|| {
                 let t0 = std::time::Instant::now();
-                while !worker.is_finished() && t0.elapsed() < std::time::Duration::from_millis(50)
-                {
+                while !worker.is_finished() && t0.elapsed() < std::time::Duration::from_millis(50) {
                     std::thread::sleep(std::time::Duration::from_millis(1));
                 }
             });
