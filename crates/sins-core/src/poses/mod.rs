@@ -7,7 +7,7 @@
 //! Unknowns: the sensor errors in the *forward* form `f̃ = K_a f + b_a`,
 //! `ω̃ = K_g ω + b_g + G f` (f, ω true, sensor axes), and per pose k the attitude `R_k`
 //! (sensor → local level, ENU, `x_n = R_k x_s`). The result is reported as the
-//! [`ImuCorrection`] `f = M_a (f̃ − b_a)`, `ω = M_g (ω̃ − b_g − G f)` with `M_a = K_a⁻¹`,
+//! [`ImuCorrection`](crate::correction::ImuCorrection) `f = M_a (f̃ − b_a)`, `ω = M_g (ω̃ − b_g − G f)` with `M_a = K_a⁻¹`,
 //! `M_g = K_g⁻¹`, its covariance carried through the inversion (`δM = −M δK M`).
 //!
 //! - `b_a` (3), `K_a` (6): the accelerometer matrix is **upper triangular** (imu_tk's choice).
@@ -61,7 +61,7 @@
 //! the report.
 //!
 //! # Quality
-//! [`quality`] judges any [`ImuCorrection`] on a session without a truth: |f| − g per pose, the
+//! [`quality`] judges any [`ImuCorrection`](crate::correction::ImuCorrection) on a session without a truth: |f| − g per pose, the
 //! gravity direction carried by the corrected gyros across each transition against the next
 //! pose's, and ([`calibrate_in`]) the same on transitions held out of the fit.
 //!
@@ -74,7 +74,7 @@ mod quality;
 mod session;
 mod solve;
 
-pub use error::{ParamMask, PoseError, PoseWarning, Sensor, Warnings};
+pub use error::{ParamMask, PoseError, PoseWarning, Sensor, Warnings, PARAM_NAMES};
 pub use quality::{quality, Quality};
 pub use session::{detect_poses, StaticInterval, StaticIntervals};
 pub use solve::{solve, CorrectionStdDev, PoseCalibration, TransitionUse, N_CORRECTION};
