@@ -130,6 +130,44 @@ pub fn exp_so3(phi: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * a + k * k * b
 }
 
+/// The shortest rotation taking the direction of `a` to the direction of `b` (about `a × b`);
+/// for opposite directions a half-turn about an axis perpendicular to `a`. `None` when either
+/// vector is zero or not finite.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use sins_core::attitude::rotation_between;
+/// let (a, b) = (Vector3::x(), Vector3::new(0.0, 0.0, -2.0));
+/// let r = rotation_between(&a, &b).unwrap();
+/// assert!((r * a - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-15);
+/// let flip = rotation_between(&a, &-a).unwrap();
+/// assert!((flip * a + a).norm() < 1e-15);
+/// ```
+pub fn rotation_between(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<Matrix3<f64>> {
+    let (na, nb) = (a.norm(), b.norm());
+    if !(na > 0.0 && nb > 0.0 && na.is_finite() && nb.is_finite()) {
+        return None;
+    }
+    let (a, b) = (a / na, b / nb);
+    let c = a.cross(&b);
+    let s = c.norm();
+    if s < 1e-12 {
+        if a.dot(&b) > 0.0 {
+            return Some(Matrix3::identity());
+        }
+        // Opposite: a half-turn about an axis perpendicular to `a` — x made perpendicular to
+        // it, or y when `a` lies along x.
+        let axis = [Vector3::x(), Vector3::y()]
+            .into_iter()
+            .map(|e| e - a * a.dot(&e))
+            .find(|p| p.norm() > 0.5)
+            .unwrap_or_else(Vector3::y)
+            .normalize();
+        return Some(exp_so3(&(axis * core::f64::consts::PI)));
+    }
+    Some(exp_so3(&(c / s * math::atan2(s, a.dot(&b)))))
+}
+
 /// The rotation vector φ with `exp([φ×]) = r` (|φ| ≤ π).
 ///
 /// Accurate to machine precision near the identity (where the trace alone loses half the

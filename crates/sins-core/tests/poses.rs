@@ -8,7 +8,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use sins_core::attitude::{exp_so3, log_so3};
+use sins_core::attitude::{exp_so3, log_so3, rotation_between};
 use sins_core::correction::ImuCorrection;
 use sins_core::frame::{LocalFrame, Site};
 use sins_core::poses::{
@@ -65,27 +65,13 @@ fn flat() -> PoseConfig {
     cfg
 }
 
-/// The rotation taking unit `a` to unit `b` about `a × b`.
-fn between(a: &Vector3<f64>, b: &Vector3<f64>) -> Matrix3<f64> {
-    let c = a.cross(b);
-    let s = c.norm();
-    if s < 1e-12 {
-        return if a.dot(b) > 0.0 {
-            Matrix3::identity()
-        } else {
-            exp_so3(&(Vector3::x() * std::f64::consts::PI))
-        };
-    }
-    exp_so3(&(c / s * s.atan2(a.dot(b))))
-}
-
 /// Pose attitudes (sensor → ENU): gravity along `dirs` in sensor axes, headings spread.
 fn poses_from(dirs: &[Vector3<f64>]) -> Vec<Matrix3<f64>> {
     dirs.iter()
         .enumerate()
         .map(|(i, d)| {
             let h = exp_so3(&(Vector3::z() * (0.7 * i as f64)));
-            h * between(&d.normalize(), &Vector3::z())
+            h * rotation_between(d, &Vector3::z()).unwrap()
         })
         .collect()
 }

@@ -35,7 +35,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use rand::Rng;
-use sins_core::attitude::{exp_so3, log_so3};
+use sins_core::attitude::{exp_so3, log_so3, rotation_between};
 use sins_core::correction::{AccelCorrection, GyroCorrection, ImuCorrection};
 use sins_core::frame::{LocalFrame, Site};
 use sins_core::poses::{PoseConfig, StaticIntervals};
@@ -316,20 +316,6 @@ pub fn pose_config(imu: &ImuErrors) -> PoseConfig {
     c
 }
 
-/// The rotation taking unit `a` to unit `b`.
-fn between(a: &Vector3<f64>, b: &Vector3<f64>) -> Matrix3<f64> {
-    let c = a.cross(b);
-    let s = c.norm();
-    if s < 1e-12 {
-        return if a.dot(b) > 0.0 {
-            Matrix3::identity()
-        } else {
-            exp_so3(&(Vector3::x() * std::f64::consts::PI))
-        };
-    }
-    exp_so3(&(c / s * s.atan2(a.dot(b))))
-}
-
 /// One segment of the motion: sensor → ENU as a function of time within it.
 enum Segment {
     Rest {
@@ -374,7 +360,8 @@ pub fn simulate(
         .iter()
         .map(|u| {
             let h = motion.random_range(-std::f64::consts::PI..std::f64::consts::PI);
-            exp_so3(&(Vector3::z() * h)) * between(u, &Vector3::z())
+            exp_so3(&(Vector3::z() * h))
+                * rotation_between(u, &Vector3::z()).unwrap_or_else(Matrix3::identity)
         })
         .collect();
 
