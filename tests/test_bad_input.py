@@ -33,6 +33,9 @@ import traceback
 
 import numpy as np
 import pytest
+from test_ferraris import session as _ferraris_session  # imucal's example session
+from test_poses import CUBE, FLAT
+from test_poses import _session as _pose_session  # a noise-free hand session
 from test_procedure import _dwell_means  # the dwell means of a simulated run, as there
 
 import sins_py as sp
@@ -115,6 +118,11 @@ def _fixtures():
     d = sp.simulate(sc)
     fx["run"] = d
     fx["readings"], fx["durations"] = _dwell_means(sc, d)
+    fx["poses"] = _pose_session(CUBE)
+    data = pathlib.Path(os.environ.get("SINS_DATA_DIR", pathlib.Path(__file__).resolve().parents[2] / "shared" / "data"))
+    fx["ferraris"] = _ferraris_session(data / "imucal-ferraris")
+    dth, dv, dt, sections = fx["ferraris"]
+    fx["cal"] = sp.ferraris(None, dt, dth, dv, sections)
     fx["tmp"] = tempfile.mkdtemp(prefix="sins-bad-input-")
     atexit.register(shutil.rmtree, fx["tmp"], True)
     fx["mcap"] = os.path.join(fx["tmp"], "run.mcap")
@@ -207,6 +215,12 @@ def _entries(fx):
         "align": Entry(lambda: sp.align, [t, dt, dth, dv, fx["site"]],
                        {"method": "two-vector", "start_s": 0.0, "end_s": 50.0, "sensor_axes": "flu",
                         "config": None}),
+        "calibrate_poses": Entry(lambda: sp.calibrate_poses, list(fx["poses"]), {"site": None, "config": FLAT}),
+        "ferraris": Entry(lambda: sp.ferraris, [None, fx["ferraris"][2], fx["ferraris"][0], fx["ferraris"][1],
+                                                 fx["ferraris"][3]]),
+        "apply_calibration": Entry(lambda: sp.apply_calibration,
+                                   [fx["cal"], fx["ferraris"][0][:20], fx["ferraris"][1][:20], fx["ferraris"][2]]),
+        "to_imucal": Entry(lambda: sp.to_imucal, [fx["cal"]]),
         "plan": Entry(lambda: sp.plan, ["navigation", 900.0],
                       {"table_accuracy_mrad": 0.0, "latitude_deg": 60.0, "minimise": "heading", "settle_s": 0.0},
                       nonfinite_ok=True),

@@ -48,6 +48,13 @@ def test_hierarchy():
     (lambda: sp.quaternion_to_dcm([[1, 0, 0, 0], [0, 0, 0, 0]]), sp.ShapeError, r"q\[1\]"),
     (lambda: sp.log_so3(np.ones((3, 3))), sp.NotRotationError, "r: "),
     (lambda: sp.exp_so3([np.nan, 0, 0]), sp.NonFiniteError, "phi"),
+    # Physical ranges where values enter (issue 29 item 9).
+    (lambda: sp.AttitudeError([np.nan, 0, 0]), sp.NonFiniteError, "phi_onhe_rad"),
+    (lambda: sp.Site(0.5, 0.0, 1e6), sp.ConfigError, "gravity_m_s2"),
+    (lambda: sp.AlignConfig(zero_velocity_sigma_m_s=1e-320), sp.ConfigError, "zero_velocity_sigma_m_s"),
+    (lambda: sp.AlignConfig(update_interval_s=1e308), sp.ConfigError, "update_interval_s"),
+    (lambda: sp.Site(0.5).check_alignable(np.nan), sp.NonFiniteError, "max_latitude_rad"),
+    (lambda: sp.cramer_rao_bound(dwell_s=1e12), sp.ConfigError, "dwell_s"),
     (lambda: sp.greville_pinv(np.full((2, 2), np.inf)), sp.NonFiniteError, "a contains"),
     (lambda: sp.greville_pinv(np.ones((0, 3))), sp.ShapeError, "empty"),
     (lambda: sp.lsq_solve(np.ones((3, 0)), np.ones(3)), sp.ShapeError, "no columns"),
@@ -97,3 +104,14 @@ def test_no_panic_for_any_input():
                 call(a, b)
             except (ValueError, TypeError):
                 pass
+
+
+def test_the_bound_of_the_default_design_is_not_degenerate():
+    """``cramer_rao_bound()`` starts from the paper's attitude (platform OZ up) unless told
+    otherwise; from the identity (sensor y up, series 1 about a horizontal axis) the heading's σ
+    is 1e9 rad (issue 29 item 9)."""
+    cfg = sp.ProcedureConfig(model="joint")
+    b = sp.cramer_rao_bound(cfg)
+    assert all(np.isfinite(b["euler_std"])) and max(b["euler_std"]) < 0.1, b["euler_std"]
+    degenerate = sp.cramer_rao_bound(cfg, initial_attitude=np.eye(3))
+    assert degenerate["euler_std"][0] > 1e6  # the heading: undetermined

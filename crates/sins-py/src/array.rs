@@ -150,20 +150,18 @@ pub fn expect_finite(a: &Arr, name: &str) -> Result<()> {
     }
 }
 
-/// A (3,) argument as a vector; NaN or infinity is a `NonFiniteError` (no vector argument
-/// has a meaning for them).
+/// A (3,) argument as a vector (NaN and infinity are the callee's to refuse, with its own
+/// message).
 pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> Result<Vector3<f64>> {
     let a = to_arr(obj, name)?;
     expect_shape(&a, name, &[Some(3)])?;
-    expect_finite(&a, name)?;
     Ok(Vector3::from_column_slice(&a.data))
 }
 
-/// A (3, 3) argument as a matrix; NaN or infinity is a `NonFiniteError`.
+/// A (3, 3) argument as a matrix.
 pub fn mat3(obj: &Bound<'_, PyAny>, name: &str) -> Result<Matrix3<f64>> {
     let a = to_arr(obj, name)?;
     expect_shape(&a, name, &[Some(3), Some(3)])?;
-    expect_finite(&a, name)?;
     Ok(Matrix3::from_row_slice(&a.data))
 }
 

@@ -196,6 +196,12 @@ impl PyAttitudeError {
     #[new]
     fn new(phi_onhe_rad: &Bound<'_, PyAny>) -> Result<Self> {
         let phi = vec3(phi_onhe_rad, "phi_onhe_rad")?;
+        // Every angle of a NaN error would be NaN (issue 29 item 9).
+        if !phi.iter().all(|x| x.is_finite()) {
+            return Err(crate::errors::Error::from(
+                crate::errors::NonFiniteError::new_err("phi_onhe_rad contains NaN or infinity"),
+            ));
+        }
         Ok(PyAttitudeError(AttitudeError { phi_onhe_rad: phi }))
     }
 

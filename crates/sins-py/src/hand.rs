@@ -73,7 +73,8 @@ fn samples_of(
         };
         if !(d > 0.0) {
             return Err(crate::errors::config(format!(
-                "dt_s: every sample interval must be > 0, sample {k} has {d}"
+                "dt_s: every sample interval must be > 0, sample {k} has {}",
+                sins_core::error::Num(d)
             )));
         }
         clock += d;

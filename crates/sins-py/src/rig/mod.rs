@@ -33,7 +33,16 @@ macro_rules! serde_class {
     ($py:ident, $name:literal, $rust:ty, $validate:expr, { $($extra:tt)* }) => {
         impl $py {
             fn parse(text: &str) -> Result<Self> {
-                let v: $rust = serde_json::from_str(text).map_err(json_err)?;
+                // Text that is not JSON is a bad file (LogError); JSON whose content is not a
+                // valid configuration (a missing or unknown field, a site out of range) is a
+                // ConfigError, as the same value set through the constructors is.
+                let v: $rust = serde_json::from_str(text).map_err(|e| {
+                    if e.classify() == serde_json::error::Category::Data {
+                        crate::errors::config(format!("invalid configuration: {e}"))
+                    } else {
+                        json_err(e)
+                    }
+                })?;
                 let check: fn(&$rust) -> std::result::Result<(), RigError> = $validate;
                 check(&v)?;
                 Ok($py(v))
