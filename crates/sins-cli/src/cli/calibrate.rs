@@ -22,7 +22,7 @@ use sins_log::{LogError, SessionWriter, WriterOptions};
 use sins_rig::sim::Scenario;
 
 use sins_lab::log_calibration::{apply_noise, calibrate_samples, fit_check, NoiseChoice};
-use sins_lab::records::{is_psins_path, read_record_with, samples_to_flu, Record};
+use sins_lab::records::{read_record_with, samples_to_flu, Record};
 pub use sins_lab::report::{CalibrationReport, LogTruth, ParamReport, SeriesReport};
 
 /// The observation model, as a command-line value.
@@ -302,6 +302,17 @@ fn table_states(path: &Path, samples: &[ImuSample]) -> Option<Vec<TableState>> {
     })
 }
 
+/// Whether `path` is one MCAP file (found from its content, not its name): only such a log can
+/// hold a table state and be copied whole with the result attached. A PSINS or CSV record or
+/// a rosbag2 folder has its positions detected and, with `--output`, becomes a new log of its
+/// samples.
+fn is_mcap_log(path: &Path) -> bool {
+    matches!(
+        sins_log::detect_format(path),
+        Ok(sins_log::RecordFormat::Mcap)
+    )
+}
+
 /// The calibration of a log as the arguments say (and, with `--output`, the new log).
 pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Error>> {
     // Refused before the work, not after it: `-o` naming the input would replace the only copy.
@@ -330,7 +341,7 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
     // The table state the log recorded gives the positions exactly; detection otherwise.
     let table = match (
         &scenario,
-        args.detect || args.robust || is_psins_path(&args.file),
+        args.detect || args.robust || !is_mcap_log(&args.file),
     ) {
         (Some(sc), false) => table_states(&args.file, &samples).map(|t| (sc, t)),
         _ => None,
@@ -403,12 +414,12 @@ fn write_output(
     samples: &[ImuSample],
     report: &CalibrationReport,
 ) -> Result<(), Box<dyn Error>> {
-    if !is_psins_path(input) {
+    if is_mcap_log(input) {
         let result = sins_log::annotate::ResultAttachment::json("calibration", report)?;
         sins_log::annotate::copy_with_results(input, out, &[result])?;
         return Ok(());
     }
-    // A PSINS record has no table state, truth or scenario: its samples and the result.
+    // A text record (or a rosbag2 folder) is not copied whole: its samples and the result.
     let mut w = SessionWriter::create_with(out, &WriterOptions::default())?;
     for s in samples {
         w.write_sample(s)?;
