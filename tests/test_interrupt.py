@@ -2,7 +2,6 @@
 run with the GIL released on a worker and check for signals meanwhile, so SIGINT raises
 ``KeyboardInterrupt`` within a fraction of a second instead of after the whole run."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -43,4 +42,3 @@ def test_sigint_interrupts_a_long_run(name):
     assert "interrupted" in out
     # A trial of the samples mode takes well under a second; the whole run takes minutes.
     assert waited < 10, waited
-    assert os.name == "posix"
