@@ -17,6 +17,30 @@ fn stderr(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// `sins calibrate <csv> --method ferraris --sections <sections> --rate-hz <rate_hz>`.
+fn ferraris<'a>(csv: &'a str, sections: &'a str, rate_hz: &'a str) -> Vec<&'a str> {
+    vec![
+        "calibrate",
+        csv,
+        "--method",
+        "ferraris",
+        "--sections",
+        sections,
+        "--rate-hz",
+        rate_hz,
+    ]
+}
+
+/// `sins apply <cal> <csv> --rate-hz 102.4 -o <out>`: imucal's session at its own rate.
+fn apply<'a>(cal: &'a Path, csv: &'a str, out: &'a Path) -> Vec<&'a str> {
+    let (cal, out) = (cal.to_str().unwrap(), out.to_str().unwrap());
+    vec!["apply", cal, csv, "--rate-hz", "102.4", "-o", out]
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 /// The largest relative difference between the corrected log's first 50 samples and imucal's
 /// calibrated rows (accelerometer m/s², gyro deg/s).
 fn worst_against_imucal(log: &Path, expected: &Path) -> f64 {
@@ -49,16 +73,7 @@ fn ferraris_through_the_command_line_reproduces_imucal() {
     };
     let d = dir("ferraris");
     let (c, l) = (csv.to_str().unwrap(), list.to_str().unwrap());
-    let base = [
-        "calibrate",
-        c,
-        "--method",
-        "ferraris",
-        "--sections",
-        l,
-        "--rate-hz",
-        "102.4",
-    ];
+    let base = ferraris(c, l, "102.4");
     let doc = crate::sins_json(&[&base[..], &["--json"]].concat());
     assert_eq!(doc["schema"], "sins.imu-calibration/1", "{doc}");
     assert_eq!(doc["method"], "ferraris");
@@ -68,20 +83,10 @@ fn ferraris_through_the_command_line_reproduces_imucal() {
     let cal = d.join("cal.json");
     let out = crate::sins_output(&[&base[..], &["-o", cal.to_str().unwrap()]].concat());
     assert!(out.status.success(), "{}", stderr(&out));
-    let written: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
-    assert_eq!(written, doc);
+    assert_eq!(read_json(&cal), doc);
     // Applied to the session: imucal's calibrated rows.
     let log = d.join("calibrated.mcap");
-    let out = crate::sins_output(&[
-        "apply",
-        cal.to_str().unwrap(),
-        c,
-        "--rate-hz",
-        "102.4",
-        "-o",
-        log.to_str().unwrap(),
-    ]);
+    let out = crate::sins_output(&apply(&cal, c, &log));
     assert!(out.status.success(), "{}", stderr(&out));
     let w = worst_against_imucal(&log, &expected);
     assert!(w < 1e-12, "{w:e}");
@@ -95,20 +100,11 @@ fn ferraris_through_the_command_line_reproduces_imucal() {
         .concat(),
     );
     assert!(out.status.success(), "{}", stderr(&out));
-    let i: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&ical).unwrap()).unwrap();
+    let i = read_json(&ical);
     assert_eq!(i["cal_type"], "Ferraris");
     assert_eq!(i["from_gyr_unit"], "deg/s");
     let log2 = d.join("calibrated-imucal.mcap");
-    let out = crate::sins_output(&[
-        "apply",
-        ical.to_str().unwrap(),
-        c,
-        "--rate-hz",
-        "102.4",
-        "-o",
-        log2.to_str().unwrap(),
-    ]);
+    let out = crate::sins_output(&apply(&ical, c, &log2));
     assert!(out.status.success(), "{}", stderr(&out));
     let w = worst_against_imucal(&log2, &expected);
     assert!(w < 1e-12, "{w:e}");
@@ -174,18 +170,8 @@ fn without_a_site_each_method_has_its_one_default_gravity() {
     assert_eq!(poses, sins_core::poses::DEFAULT_GRAVITY_M_S2);
     assert_eq!(poses, 9.80665);
     // Ferraris: imucal's, as sins_py.ferraris and FerrarisConfig.
-    let ferraris = g(&[
-        "calibrate",
-        c,
-        "--method",
-        "ferraris",
-        "--sections",
-        l,
-        "--rate-hz",
-        "102.4",
-        "--json",
-    ]);
-    assert_eq!(ferraris, sins_core::ferraris::IMUCAL_GRAVITY_M_S2);
+    let imucal = g(&[&ferraris(c, l, "102.4")[..], &["--json"]].concat());
+    assert_eq!(imucal, sins_core::ferraris::IMUCAL_GRAVITY_M_S2);
     assert_eq!(
         sins_core::poses::PoseConfig::default().gravity_m_s2,
         sins_core::poses::DEFAULT_GRAVITY_M_S2
@@ -220,96 +206,28 @@ fn bad_input_is_named() {
     o.remove("z_rot");
     std::fs::write(&short, serde_json::Value::Object(o).to_string()).unwrap();
     fails(
-        &[
-            "calibrate",
-            c,
-            "--method",
-            "ferraris",
-            "--sections",
-            short.to_str().unwrap(),
-            "--rate-hz",
-            "102.4",
-        ],
+        &ferraris(c, short.to_str().unwrap(), "102.4"),
         "no \"z_rot\"",
     );
     // Twice the rate (imucal issue 25): each rotation integrates to half a turn.
-    fails(
-        &[
-            "calibrate",
-            c,
-            "--method",
-            "ferraris",
-            "--sections",
-            l,
-            "--rate-hz",
-            "204.8",
-        ],
-        "a wrong sample rate",
-    );
+    fails(&ferraris(c, l, "204.8"), "a wrong sample rate");
     // The input as the output.
-    fails(
-        &[
-            "calibrate",
-            c,
-            "--method",
-            "ferraris",
-            "--sections",
-            l,
-            "--rate-hz",
-            "102.4",
-            "-o",
-            l,
-        ],
-        "",
-    );
+    fails(&[&ferraris(c, l, "102.4")[..], &["-o", l]].concat(), "");
     assert!(std::fs::read_to_string(&list).unwrap().contains("x_p"));
     // Without --method a hand session gets the methods that fit.
     fails(&["calibrate", c], "--method poses");
     // sins apply with a document of another schema, and a singular matrix.
     let cal = d.join("cal.json");
-    let doc = crate::sins_json(&[
-        "calibrate",
-        c,
-        "--method",
-        "ferraris",
-        "--sections",
-        l,
-        "--rate-hz",
-        "102.4",
-        "--json",
-    ]);
+    let doc = crate::sins_json(&[&ferraris(c, l, "102.4")[..], &["--json"]].concat());
     let mut other = doc.clone();
     other["schema"] = "sins.calibration/1".into();
     std::fs::write(&cal, other.to_string()).unwrap();
     let out_log = d.join("o.mcap");
-    let o = out_log.to_str().unwrap();
-    fails(
-        &[
-            "apply",
-            cal.to_str().unwrap(),
-            c,
-            "--rate-hz",
-            "102.4",
-            "-o",
-            o,
-        ],
-        "sins.calibration/1",
-    );
+    fails(&apply(&cal, c, &out_log), "sins.calibration/1");
     let mut singular = doc;
     singular["accel"]["matrix"][1] = serde_json::json!([0.0, 0.0, 0.0]);
     std::fs::write(&cal, singular.to_string()).unwrap();
-    fails(
-        &[
-            "apply",
-            cal.to_str().unwrap(),
-            c,
-            "--rate-hz",
-            "102.4",
-            "-o",
-            o,
-        ],
-        "singular",
-    );
+    fails(&apply(&cal, c, &out_log), "singular");
     assert!(!out_log.exists());
     std::fs::remove_dir_all(&d).ok();
 }
@@ -348,8 +266,7 @@ fn poses_on_a_simulated_hand_session_beside_its_truth() {
         cal.to_str().unwrap(),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    let doc = read_json(&cal);
     assert_eq!(doc["method"], "poses");
     assert_eq!(
         doc["static_intervals"].as_array().unwrap().len(),

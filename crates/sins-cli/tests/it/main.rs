@@ -39,6 +39,28 @@ pub(crate) fn sins_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
+/// The JSON schema `docs/schemas/<file>`.
+pub(crate) fn schema(file: &str) -> serde_json::Value {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs/schemas")
+        .join(file);
+    serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
+}
+
+/// The object's keys are the schema object's required ones and no others than its properties.
+pub(crate) fn check_keys(v: &serde_json::Value, s: &serde_json::Value, what: &str) {
+    let o = v
+        .as_object()
+        .unwrap_or_else(|| panic!("{what} is not an object"));
+    for k in s["required"].as_array().unwrap() {
+        assert!(o.contains_key(k.as_str().unwrap()), "{what}: missing {k}");
+    }
+    let allowed = s["properties"].as_object().unwrap();
+    for k in o.keys() {
+        assert!(allowed.contains_key(k), "{what}: {k} is not in the schema");
+    }
+}
+
 /// How far each attitude angle of calibration report `b` lies from `a`'s, in units of `a`'s
 /// predicted σ (heading, pitch, roll; angles wrapped to ±180°).
 pub(crate) fn attitude_moved_sigma(a: &serde_json::Value, b: &serde_json::Value) -> [f64; 3] {

@@ -3,17 +3,9 @@
 //! keywords the schema uses), the text table names every method, and what does not apply to
 //! an alignment is refused.
 
-use std::path::Path;
-
 use serde_json::Value;
 
-use super::{sins_json, sins_output};
-
-fn schema() -> Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../docs/schemas/sins.align-mc-1.schema.json");
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
+use super::{schema, sins_json, sins_output};
 
 /// `v` against the schema node `s` (the keywords of draft 2020-12 the schema uses: `$ref`
 /// into `$defs`, `type`, `const`, `enum`, `required`, `properties`, `additionalProperties:
@@ -91,7 +83,7 @@ fn mc_align_json_follows_its_schema() {
     let v = sins_json(&[
         "mc", "--align", "--trials", "3", "--span-s", "60,100", "--seed", "5", "--json", "--quiet",
     ]);
-    let s = schema();
+    let s = schema("sins.align-mc-1.schema.json");
     validate(&v, &s, &s, "document");
     // What the schema cannot say: the spans as asked, the methods the spans are long enough
     // for (the Kalman method needs 90 s), every σ finite and positive.

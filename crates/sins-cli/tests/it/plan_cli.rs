@@ -2,31 +2,12 @@
 //! schema requires and allows, per-series turns and per-position dwells, and the schedule `-o`
 //! writes — read back, it has the planned shape and the planned duration.
 
-use std::path::Path;
 use std::process::Command;
 
 use serde_json::Value;
 use sins_rig::schedule::Schedule;
 
-fn schema() -> Value {
-    let p =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schemas/sins.plan-2.schema.json");
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
-
-/// The object's keys are the schema object's required ones and no others than its properties.
-fn check_keys(v: &Value, s: &Value, what: &str) {
-    let o = v
-        .as_object()
-        .unwrap_or_else(|| panic!("{what} is not an object"));
-    for k in s["required"].as_array().unwrap() {
-        assert!(o.contains_key(k.as_str().unwrap()), "{what}: missing {k}");
-    }
-    let allowed = s["properties"].as_object().unwrap();
-    for k in o.keys() {
-        assert!(allowed.contains_key(k), "{what}: {k} is not in the schema");
-    }
-}
+use super::{check_keys, schema};
 
 #[test]
 fn plan_json_follows_its_schema_and_the_schedule_is_the_plan() {
@@ -52,7 +33,7 @@ fn plan_json_follows_its_schema_and_the_schedule_is_the_plan() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let s = schema();
+    let s = schema("sins.plan-2.schema.json");
     assert_eq!(v["schema"], s["properties"]["schema"]["const"]);
     check_keys(&v, &s, "document");
     let design_schema = &s["$defs"]["design"];

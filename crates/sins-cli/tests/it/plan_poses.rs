@@ -2,37 +2,9 @@
 //! the recommended session reaching its target and being the shortest of its families, the
 //! budget respected, and the options that belong to turntable plans refused.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
 use serde_json::Value;
 
-fn schema() -> Value {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../docs/schemas/sins.pose-plan-1.schema.json");
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
-
-/// The object's keys are the schema object's required ones and no others than its properties.
-fn check_keys(v: &Value, s: &Value, what: &str) {
-    let o = v
-        .as_object()
-        .unwrap_or_else(|| panic!("{what} is not an object"));
-    for k in s["required"].as_array().unwrap() {
-        assert!(o.contains_key(k.as_str().unwrap()), "{what}: missing {k}");
-    }
-    let allowed = s["properties"].as_object().unwrap();
-    for k in o.keys() {
-        assert!(allowed.contains_key(k), "{what}: {k} is not in the schema");
-    }
-}
-
-fn sins(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sins"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use super::{check_keys, schema, sins_output as sins};
 
 /// A small search (one round, dwells up to 10 s) to keep the test short.
 const SMALL: [&str; 8] = [
@@ -57,7 +29,7 @@ fn pose_plan_json_follows_its_schema_and_reaches_its_target() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let s = schema();
+    let s = schema("sins.pose-plan-1.schema.json");
     assert_eq!(v["schema"], s["properties"]["schema"]["const"]);
     check_keys(&v, &s, "document");
     let ds = &s["$defs"]["design"];

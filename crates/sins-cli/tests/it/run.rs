@@ -63,20 +63,7 @@ fn sins_calibrate_on_the_run_log_gives_the_controllers_calibration() {
         assert_eq!(run["commands"], 9, "{run}");
         assert_eq!(run["calibration"]["positions"], "controller");
         // The document has the keys its schema lists, and no others.
-        let schema: Value = serde_json::from_str(
-            &std::fs::read_to_string(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../docs/schemas/sins.run-1.schema.json"
-            ))
-            .unwrap(),
-        )
-        .unwrap();
-        let keys: Vec<&String> = run.as_object().unwrap().keys().collect();
-        let props = schema["properties"].as_object().unwrap();
-        assert!(keys.iter().all(|k| props.contains_key(*k)), "{keys:?}");
-        for r in schema["required"].as_array().unwrap() {
-            assert!(run.get(r.as_str().unwrap()).is_some(), "{r}");
-        }
+        crate::check_keys(&run, &crate::schema("sins.run-1.schema.json"), "run");
         let cal = crate::sins_json(&["calibrate", l, "--json", "--model", model, "--turns", turns]);
         assert_eq!(cal["positions"], "table", "the log's segmentation was used");
         // Equality, not a tolerance: the same samples through the same filters in the same
