@@ -13,7 +13,7 @@ use nalgebra::Vector3;
 use sins_benches::{all_errors_scenario, paper_h, paper_trial, rerun_procedure, trial0, Fed};
 use sins_core::align::{AlignConfig, AlignMethod, Aligner};
 use sins_core::attitude::{Attitude, Euler};
-use sins_core::filters::{PositionAverager, TurnIntegrator};
+use sins_core::filters::TurnIntegrator;
 use sins_core::frame::{LocalFrame, Site};
 use sins_core::lsq::{default_tolerance, greville};
 use sins_core::procedure::batch::{JointBatch, JointBatchWorkspace};
@@ -25,6 +25,8 @@ use sins_core::two_vector::{two_vector, TwoVectorConfig};
 use sins_core::units::DEG;
 use sins_rig::prelude::*;
 use sins_rig::sim::level_noise::for_each_noisy_reading;
+
+mod timed;
 
 fn bench_bounds(c: &mut Criterion) {
     let mut g = c.benchmark_group("bounds");
@@ -127,37 +129,16 @@ fn bench_bounds(c: &mut Criterion) {
     let n = Simulator::new(&asc).unwrap().n_samples();
     g.throughput(Throughput::Elements(n));
     g.bench_function("simulator_all_errors_per_sample", |b| {
-        b.iter_batched(
-            || Simulator::new(&asc).unwrap(),
-            |mut sim| {
-                let mut acc = 0.0;
-                while let Some(s) = sim.next_sample() {
-                    acc += s.dtheta_rad.x + s.dv_m_s.y;
-                }
-                black_box(acc)
-            },
-            BatchSize::LargeInput,
-        )
+        timed::samples_only(b, &asc)
     });
     // The filters per sample: the averager of a dwell and the turn integrator.
     const N: u64 = 1000;
     let dt = 0.01;
-    let dth = Vector3::new(1e-7, 6e-7, 2e-7);
     let dth_turn = Vector3::new(1e-7, 6e-7, 1.7e-3);
     let dv = Vector3::new(0.01, 0.098, -0.002);
+    g.throughput(Throughput::Elements(timed::AVERAGER_SAMPLES));
+    g.bench_function("averager_per_sample", timed::averager);
     g.throughput(Throughput::Elements(N));
-    g.bench_function("averager_per_sample", |b| {
-        b.iter_batched(
-            PositionAverager::new,
-            |mut a| {
-                for k in 0..N {
-                    a.push(k as f64 * dt, dt, black_box(&dth), &dv).unwrap();
-                }
-                a
-            },
-            BatchSize::SmallInput,
-        )
-    });
     g.bench_function("turn_integrator_per_sample", |b| {
         b.iter_batched(
             TurnIntegrator::new,

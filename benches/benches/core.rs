@@ -12,7 +12,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use sins_benches::{
     flat_readings, paper_h, paper_trials_readings, rerun_procedure, run_procedure, trial0,
 };
-use sins_core::filters::{PositionAverager, StaticDetector, StaticDetectorConfig, TurnIntegrator};
+use sins_core::filters::{StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
 use sins_core::lsq::{
     default_tolerance, dynamic, greville, solve_batch, LsqConfig, SqrtInfoAccumulator,
@@ -27,6 +27,8 @@ use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::PaperSchedule;
 use sins_rig::sim::level_noise::for_each_noisy_reading;
 use sins_rig::sim::Scenario;
+
+mod timed;
 
 fn bench_two_vector(c: &mut Criterion) {
     let (_, fed) = trial0(ObservationModel::Paper, false);
@@ -97,19 +99,9 @@ fn bench_filters(c: &mut Criterion) {
     let dth = Vector3::new(1e-7, 6e-7, 2e-7);
     let dv = Vector3::new(0.01, 0.098, -0.002);
     const N: u64 = 1000;
+    g.throughput(Throughput::Elements(timed::AVERAGER_SAMPLES));
+    g.bench_function("averager_push/1000", timed::averager);
     g.throughput(Throughput::Elements(N));
-    g.bench_function("averager_push/1000", |b| {
-        b.iter_batched(
-            PositionAverager::new,
-            |mut a| {
-                for k in 0..N {
-                    a.push(k as f64 * dt, dt, black_box(&dth), &dv).unwrap();
-                }
-                a
-            },
-            BatchSize::SmallInput,
-        )
-    });
     g.bench_function("static_detector_push/1000", |b| {
         b.iter_batched(
             || StaticDetector::new(StaticDetectorConfig::default()).unwrap(),

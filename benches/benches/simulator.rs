@@ -8,6 +8,8 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use sins_benches::all_errors_scenario as all_errors;
 use sins_rig::prelude::*;
 
+mod timed;
+
 fn bench_simulator(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulator");
     for (id, sc) in [
@@ -44,17 +46,7 @@ fn bench_simulator(c: &mut Criterion) {
         Simulator::new(&sc).unwrap().n_samples(),
     ));
     g.bench_function("all_errors_100hz_samples_only", |b| {
-        b.iter_batched(
-            || Simulator::new(&sc).unwrap(),
-            |mut sim| {
-                let mut acc = 0.0;
-                while let Some(s) = sim.next_sample() {
-                    acc += s.dtheta_rad.x + s.dv_m_s.y;
-                }
-                black_box(acc)
-            },
-            BatchSize::LargeInput,
-        )
+        timed::samples_only(b, &sc)
     });
     g.finish();
 }
