@@ -40,6 +40,25 @@ fn annotated_session(path: &std::path::Path) -> (Vec<ImuSample>, Vec<String>) {
     (samples, labels)
 }
 
+/// imucal's `example_ferraris_session.csv` read at its 102.4 Hz and its section list, or `None`
+/// where the shared data is absent (a failure under CI: [`shared_file`]).
+fn example_session() -> Option<(Vec<ImuSample>, SectionList)> {
+    example_session_at(102.4)
+}
+
+/// [`example_session`] read as if sampled at `rate_hz` (imucal's defaults otherwise).
+fn example_session_at(rate_hz: f64) -> Option<(Vec<ImuSample>, SectionList)> {
+    let csv = shared_file("imucal-ferraris/example_ferraris_session.csv")?;
+    let list = shared_file("imucal-ferraris/example_ferraris_session_list.json")?;
+    let opts = CsvOptions {
+        rate_hz: Some(rate_hz),
+        ..CsvOptions::default()
+    };
+    let samples = read_csv(&csv, &opts).unwrap();
+    let list = SectionList::from_json(&std::fs::read_to_string(list).unwrap()).unwrap();
+    Some((samples, list))
+}
+
 #[test]
 fn ferraris_equals_imucals_snapshot_of_the_annotated_session() {
     let (Some(csv), Some(snap)) = (
@@ -74,19 +93,12 @@ fn ferraris_equals_imucals_snapshot_of_the_annotated_session() {
 
 #[test]
 fn ferraris_calibrates_the_example_session_as_imucal_does() {
-    let (Some(csv), Some(list), Some(expected)) = (
-        shared_file("imucal-ferraris/example_ferraris_session.csv"),
-        shared_file("imucal-ferraris/example_ferraris_session_list.json"),
+    let (Some((samples, list)), Some(expected)) = (
+        example_session(),
         shared_file("imucal-ferraris/ferraris_example.csv"),
     ) else {
         return;
     };
-    let opts = CsvOptions {
-        rate_hz: Some(102.4),
-        ..CsvOptions::default()
-    };
-    let samples = read_csv(&csv, &opts).unwrap();
-    let list = SectionList::from_json(&std::fs::read_to_string(list).unwrap()).unwrap();
     let r = ferraris_record(&samples, &list, &FerrarisConfig::default(), None).unwrap();
     // Turned clockwise by hand, as imucal states: each rotation integrates near −360°.
     for a in r.result.integrated_angles_rad {
@@ -125,11 +137,7 @@ fn ferraris_calibrates_the_example_session_as_imucal_does() {
     assert!((back.static_intervals[0].start_s - 540.0 / 102.4).abs() < 1e-9);
 
     // At twice the rate (imucal issue 25) every rotation integrates to about −180°.
-    let opts = CsvOptions {
-        rate_hz: Some(204.8),
-        ..CsvOptions::default()
-    };
-    let fast = read_csv(&csv, &opts).unwrap();
+    let (fast, _) = example_session_at(204.8).unwrap();
     let e = ferraris_record(&fast, &list, &FerrarisConfig::default(), None).unwrap_err();
     match e {
         ImuCalibrationError::Ferraris(FerrarisError::RotationAngle {
@@ -261,18 +269,9 @@ fn section_lists_name_what_is_wrong() {
 
 #[test]
 fn the_pose_estimator_runs_beside_ferraris_on_the_example_session() {
-    let (Some(csv), Some(list)) = (
-        shared_file("imucal-ferraris/example_ferraris_session.csv"),
-        shared_file("imucal-ferraris/example_ferraris_session_list.json"),
-    ) else {
+    let Some((samples, list)) = example_session() else {
         return;
     };
-    let opts = CsvOptions {
-        rate_hz: Some(102.4),
-        ..CsvOptions::default()
-    };
-    let samples = read_csv(&csv, &opts).unwrap();
-    let list = SectionList::from_json(&std::fs::read_to_string(list).unwrap()).unwrap();
     let f = ferraris_record(&samples, &list, &FerrarisConfig::default(), None).unwrap();
     let mut cfg = sins_core::poses::PoseConfig::default();
     cfg.gravity_m_s2 = 9.81;
