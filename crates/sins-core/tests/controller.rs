@@ -4,9 +4,9 @@
 //! stops) and the ones that must end well (manual solve with a caller's workspace, the fine
 //! alignment after the calibration), and the size of its state.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::Vector3;
 use sins_core::controller::{
-    Command, Controller, ControllerConfig, ControllerError, Event, Move, SessionPlan, State,
+    Controller, ControllerConfig, ControllerError, Event, Move, SessionPlan, State,
     PAPER_REPOSITION,
 };
 use sins_core::filters::FilterError;
@@ -15,63 +15,8 @@ use sins_core::procedure::{
     JointWorkspace, ObservationModel, PositionTag, ProcedureConfig, Reposition, Series,
 };
 
-/// A perfect table under a perfect IMU with constant biases: turns at 10 deg/s about the
-/// commanded platform axis (Q = I), optionally never ending.
-struct Rig {
-    c: Matrix3<f64>,
-    w_n: Vector3<f64>,
-    g_n: Vector3<f64>,
-    bias_w: Vector3<f64>,
-    bias_a: Vector3<f64>,
-    turn: Option<(Vector3<f64>, f64)>,
-    endless_turns: bool,
-    k: u64,
-}
-
-const DT: f64 = 0.01;
-
-impl Rig {
-    fn new(cfg: &ProcedureConfig) -> Self {
-        Rig {
-            c: Attitude::from_euler(LocalFrame::Onhe, Euler::new(-90.0 * DEG, 0.0, 0.0)).dcm(),
-            w_n: cfg.site.earth_rate(LocalFrame::Onhe),
-            g_n: cfg.site.specific_force(LocalFrame::Onhe),
-            bias_w: Vector3::new(0.01, -0.01, 0.01) * DEG_PER_HOUR,
-            bias_a: Vector3::new(2e-4, 2e-4, -2e-4) * G0,
-            turn: None,
-            endless_turns: false,
-            k: 0,
-        }
-    }
-
-    fn command(&mut self, c: Command) {
-        let Command::Turn { axis, angle_rad } = c;
-        let u = Vector3::ith(axis.index(), 1.0) * angle_rad.signum();
-        self.turn = Some((u, angle_rad.abs()));
-    }
-
-    fn sample(&mut self) -> ImuSample {
-        self.k += 1;
-        let mut dtheta = (self.c * self.w_n + self.bias_w) * DT;
-        if let Some((u, left)) = self.turn.as_mut() {
-            let step = (10.0 * DEG * DT).min(*left);
-            self.c = Rotation3::new(*u * step).matrix().transpose() * self.c;
-            dtheta += *u * step;
-            if !self.endless_turns {
-                *left -= step;
-            }
-            if *left <= 0.0 {
-                self.turn = None;
-            }
-        }
-        ImuSample {
-            t_s: self.k as f64 * DT,
-            dt_s: DT,
-            dtheta_rad: dtheta,
-            dv_m_s: (self.c * self.g_n + self.bias_a) * DT,
-        }
-    }
-}
+mod exact_rig;
+use exact_rig::{Rig, DT};
 
 fn paper_cfg() -> ProcedureConfig {
     let mut pc = ProcedureConfig::default();

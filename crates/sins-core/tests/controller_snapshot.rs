@@ -4,7 +4,6 @@
 //! byte, other options, another version and a state after the solve are typed errors, never a
 //! panic or a controller.
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
 use sins_core::controller::{
     Command, Controller, ControllerConfig, Event, SnapshotError, State, MAX_SNAPSHOT_BYTES,
@@ -13,57 +12,8 @@ use sins_core::controller::{
 use sins_core::prelude::*;
 use sins_core::procedure::{Calibration, ObservationModel, ProcedureConfig};
 
-const DT: f64 = 0.01;
-
-/// A perfect table under a perfect IMU with constant biases, turning at 10 deg/s about the
-/// commanded platform axis (Q = I).
-struct Rig {
-    c: Matrix3<f64>,
-    w_n: Vector3<f64>,
-    g_n: Vector3<f64>,
-    turn: Option<(Vector3<f64>, f64)>,
-    k: u64,
-}
-
-impl Rig {
-    fn new(cfg: &ProcedureConfig) -> Self {
-        Rig {
-            c: Attitude::from_euler(LocalFrame::Onhe, Euler::new(-90.0 * DEG, 0.0, 0.0)).dcm(),
-            w_n: cfg.site.earth_rate(LocalFrame::Onhe),
-            g_n: cfg.site.specific_force(LocalFrame::Onhe),
-            turn: None,
-            k: 0,
-        }
-    }
-
-    fn command(&mut self, c: Command) {
-        let Command::Turn { axis, angle_rad } = c;
-        let u = Vector3::ith(axis.index(), 1.0) * angle_rad.signum();
-        self.turn = Some((u, angle_rad.abs()));
-    }
-
-    fn sample(&mut self) -> ImuSample {
-        self.k += 1;
-        let bias_w = Vector3::new(0.01, -0.01, 0.01) * DEG_PER_HOUR;
-        let bias_a = Vector3::new(2e-4, 2e-4, -2e-4) * G0;
-        let mut dtheta = (self.c * self.w_n + bias_w) * DT;
-        if let Some((u, left)) = self.turn.as_mut() {
-            let step = (10.0 * DEG * DT).min(*left);
-            self.c = Rotation3::new(*u * step).matrix().transpose() * self.c;
-            dtheta += *u * step;
-            *left -= step;
-            if *left <= 0.0 {
-                self.turn = None;
-            }
-        }
-        ImuSample {
-            t_s: self.k as f64 * DT,
-            dt_s: DT,
-            dtheta_rad: dtheta,
-            dv_m_s: (self.c * self.g_n + bias_a) * DT,
-        }
-    }
-}
+mod exact_rig;
+use exact_rig::Rig;
 
 fn configs() -> (ProcedureConfig, ControllerConfig) {
     let mut pc = ProcedureConfig::default();
