@@ -202,11 +202,9 @@ fn calibration(c: &sins_core::procedure::Calibration) -> Value {
 /// The procedure on exact readings (the true attitudes of the paper's schedule with random
 /// biases and scale-factor errors), for both models and with series 3.
 fn procedure_cases(g: &mut SplitMix64) -> Value {
-    use sins_core::filters::PositionReading;
-    use sins_core::platform::PlatformAxis;
-    use sins_core::procedure::{ObservationModel, PositionTag, Procedure};
-    use sins_core::procedure::{ProcedureConfig, Series};
+    use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig};
     use sins_core::units::G0;
+    use sins_testkit::readings::{PaperReadings, SensorErrors};
     let mut cases = Vec::new();
     for (model, series3) in [
         (ObservationModel::Paper, false),
@@ -219,8 +217,6 @@ fn procedure_cases(g: &mut SplitMix64) -> Value {
             cfg.series3 = series3;
             cfg
         };
-        let g_n = cfg.site.specific_force(LocalFrame::Onhe);
-        let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
         let bias_w = g.vec3(0.01 * DEG_PER_HOUR);
         let bias_a = g.vec3(2e-4 * G0);
         let scale = g.vec3(1e-5);
@@ -229,32 +225,15 @@ fn procedure_cases(g: &mut SplitMix64) -> Value {
             g.uniform(-0.5, 0.5) * DEG,
             g.uniform(-0.5, 0.5) * DEG,
         );
-        let mut c = Attitude::from_euler(LocalFrame::Onhe, start).dcm();
+        let c0 = Attitude::from_euler(LocalFrame::Onhe, start).dcm();
+        let errors = SensorErrors::new(bias_w, bias_a, scale);
         let mut p = Procedure::new(cfg).unwrap();
         let mut readings = Vec::new();
-        let series: &[Series] = if series3 {
-            &[Series::One, Series::Two, Series::Three]
-        } else {
-            &[Series::One, Series::Two]
-        };
-        for &s in series {
-            if s == Series::Two {
-                c = PlatformAxis::Z.turn_matrix(std::f64::consts::PI) * c;
-            }
-            for i in 0..=cfg.n_turns {
-                // Series 3 starts where series 2 ended: the table does not move in between.
-                if i > 0 {
-                    c = s.turn_axis().turn_matrix(cfg.delta_rad) * c;
-                }
-                let w = c * w_n + bias_w;
-                let f = (c * g_n).component_mul(&(Vector3::repeat(1.0) + scale)) + bias_a;
-                p.feed(
-                    PositionTag::new(s, i),
-                    &PositionReading::from_means(w, f, 60.0),
-                )
-                .unwrap();
-                readings.push(json!([v3(&w), v3(&f)]));
-            }
+        // Series 3 starts where series 2 ended: the table does not move in between.
+        for pos in PaperReadings::new(&cfg, c0, errors, 60.0, |_| 0.0) {
+            p.feed(pos.tag, &pos.reading).unwrap();
+            let r = &pos.reading;
+            readings.push(json!([v3(&r.rate_rad_s), v3(&r.specific_force_m_s2)]));
         }
         let cal = p.finish().unwrap();
         cases.push(json!({

@@ -2,9 +2,7 @@
 //! the recommended session reaching its target and being the shortest of its families, the
 //! budget respected, and the options that belong to turntable plans refused.
 
-use serde_json::Value;
-
-use super::{check_keys, schema, sins_output as sins};
+use super::{check_keys, schema, sins_json, sins_output as sins};
 
 /// A small search (one round, dwells up to 10 s) to keep the test short.
 const SMALL: [&str; 8] = [
@@ -22,13 +20,7 @@ const SMALL: [&str; 8] = [
 fn pose_plan_json_follows_its_schema_and_reaches_its_target() {
     let mut args = SMALL.to_vec();
     args.extend(["--target", "gyro_matrix=500ppm,accel_bias=100ug", "--json"]);
-    let out = sins(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = sins_json(&args);
     let s = schema("sins.pose-plan-1.schema.json");
     assert_eq!(v["schema"], s["properties"]["schema"]["const"]);
     check_keys(&v, &s, "document");
@@ -67,13 +59,7 @@ fn pose_plan_json_follows_its_schema_and_reaches_its_target() {
 fn pose_plan_within_a_budget_fits_it() {
     let mut args = SMALL.to_vec();
     args.extend(["--budget-s", "200", "--json"]);
-    let out = sins(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = sins_json(&args);
     assert_eq!(v["budget_s"], 200.0);
     for f in v["families"].as_array().unwrap() {
         assert!(f["duration_s"].as_f64().unwrap() <= 200.0);

@@ -3,24 +3,19 @@
 //! the `Paper` model's numbers, and bad input.
 
 use nalgebra::{Matrix3, Vector3};
-use sins_core::filters::{MeasuredTurn, PositionReading};
+use sins_core::filters::PositionReading;
 use sins_core::prelude::*;
 use sins_core::procedure::*;
+use sins_testkit::readings::{PaperReadings, SensorErrors as Errors};
 
 /// The paper's sensor errors for one sign pattern (bit k of `signs` flips parameter k).
-struct Errors {
-    gyro_bias: Vector3<f64>,
-    accel_bias: Vector3<f64>,
-    accel_scale: Vector3<f64>,
-}
-
 fn paper_errors(signs: u32) -> Errors {
     let s = |k: u32| if signs >> k & 1 == 1 { 1.0 } else { -1.0 };
-    Errors {
-        gyro_bias: Vector3::new(s(0), s(1), s(2)) * 0.01 * DEG_PER_HOUR,
-        accel_bias: Vector3::new(s(3), s(4), s(5)) * 2e-4 * G0,
-        accel_scale: Vector3::new(s(6), s(7), s(8)) * 1e-5,
-    }
+    Errors::new(
+        Vector3::new(s(0), s(1), s(2)) * 0.01 * DEG_PER_HOUR,
+        Vector3::new(s(3), s(4), s(5)) * 2e-4 * G0,
+        Vector3::new(s(6), s(7), s(8)) * 1e-5,
+    )
 }
 
 /// Feeds the whole schedule (series 1 from OX west/OZ up, repositioning by 180° about OZ,
@@ -47,8 +42,8 @@ fn run_with(
     (p.finish().unwrap(), c)
 }
 
-/// Feeds the first `limit` positions of the schedule of [`run_with`] into `p`; returns the true
-/// DCM of the last position fed.
+/// Feeds the first `limit` positions of the schedule of [`run_with`] into `p` (the testkit's
+/// exact readings, 100 s dwells); returns the true DCM of the last position fed.
 fn feed_all(
     p: &mut Procedure,
     e: &Errors,
@@ -57,47 +52,16 @@ fn feed_all(
     limit: usize,
 ) -> Matrix3<f64> {
     let cfg = *p.config();
-    let g_n = cfg.site.specific_force(LocalFrame::Onhe);
-    let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
-    let mut c = Attitude::from_euler(
+    let c0 = Attitude::from_euler(
         LocalFrame::Onhe,
         Euler::new(-88.0 * DEG, 0.3 * DEG, -0.2 * DEG),
     )
     .dcm();
-    let mut k = 0;
-    let mut fed = 0;
-    let series: &[Series] = if cfg.series3 {
-        &[Series::One, Series::Two, Series::Three]
-    } else {
-        &[Series::One, Series::Two]
-    };
-    for &s in series {
-        if s == Series::Two {
-            c = PlatformAxis::Z.turn_matrix(std::f64::consts::PI) * c;
-        }
-        for i in 0..=cfg.n_turns {
-            if fed == limit {
-                return c;
-            }
-            fed += 1;
-            let mut turn = None;
-            if i > 0 {
-                let dc = s.turn_axis().turn_matrix(cfg.delta_rad + turn_error(k));
-                c = dc * c;
-                k += 1;
-                turn = Some(MeasuredTurn::exact(dc, 0.0));
-            }
-            let f = (Matrix3::identity() + Matrix3::from_diagonal(&e.accel_scale)) * (c * g_n)
-                + e.accel_bias;
-            let w = c * w_n + e.gyro_bias;
-            let r = PositionReading::from_means(w, f, 100.0);
-            p.feed_with_turn(
-                PositionTag::new(s, i),
-                &r,
-                turn.as_ref().filter(|_| measured),
-            )
-            .unwrap();
-        }
+    let mut c = c0;
+    for pos in PaperReadings::new(&cfg, c0, *e, 100.0, turn_error).take(limit) {
+        let turn = pos.turn.as_ref().filter(|_| measured);
+        p.feed_with_turn(pos.tag, &pos.reading, turn).unwrap();
+        c = pos.c;
     }
     c
 }
@@ -181,12 +145,12 @@ fn worst_case_with(
         for j in 0..3 {
             w.gyro = w
                 .gyro
-                .max((cal.gyro_bias_rad_s[j].value.unwrap() - e.gyro_bias[j]).abs());
+                .max((cal.gyro_bias_rad_s[j].value.unwrap() - e.gyro_bias_rad_s[j]).abs());
         }
         for j in 1..3 {
             w.accel_yz = w
                 .accel_yz
-                .max((cal.accel_bias_m_s2[j].value.unwrap() - e.accel_bias[j]).abs());
+                .max((cal.accel_bias_m_s2[j].value.unwrap() - e.accel_bias_m_s2[j]).abs());
         }
     }
     w
