@@ -82,6 +82,14 @@ fn events(r: &Run) -> Vec<Event> {
     r.record.events.iter().map(|(_, e)| *e).collect()
 }
 
+/// The controller's error that ended a session that must have failed.
+fn controller_error(r: &Run) -> ControllerError {
+    match r.end {
+        Err(SessionError::Controller(e)) => e,
+        ref end => panic!("the session did not fail in its controller: {end:?}"),
+    }
+}
+
 fn clean() -> Run {
     let r = run(FaultPlan::default(), false);
     assert!(r.end.is_ok(), "{:?}", r.end);
@@ -313,9 +321,7 @@ fn a_turn_to_the_wrong_angle_is_corrected_and_a_second_one_fails() {
         },
         false,
     );
-    let Err(SessionError::Controller(e)) = r.end else {
-        panic!("{:?}", r.end)
-    };
+    let e = controller_error(&r);
     assert!(
         matches!(
             e,
@@ -441,9 +447,7 @@ fn a_device_that_never_answers_times_out_after_one_retry() {
         },
         false,
     );
-    let Err(SessionError::Controller(e)) = r.end else {
-        panic!("{:?}", r.end)
-    };
+    let e = controller_error(&r);
     let ControllerError::DeviceNotMoving {
         target,
         attempts,
@@ -572,9 +576,7 @@ fn lost_samples_restart_a_dwell_and_fail_a_turn() {
         },
         false,
     );
-    let Err(SessionError::Controller(e)) = r.end else {
-        panic!("{:?}", r.end)
-    };
+    let e = controller_error(&r);
     assert!(
         matches!(
             e,
