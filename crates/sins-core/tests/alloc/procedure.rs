@@ -49,9 +49,6 @@ fn procedure_allocates_nothing() {
     }
 }
 
-/// The joint model with the whole datasheet (priors on every term, a table prior, white and
-/// slowly varying noise), commanded and gyro-measured turns, series 3, a caller-owned
-/// workspace: nothing allocates from feeding to the result with its bound.
 /// A navigation-grade datasheet's priors on every parameter, and a table prior.
 fn datasheet_priors() -> Priors {
     let mut pr = Priors::none();
@@ -66,26 +63,34 @@ fn datasheet_priors() -> Priors {
     pr
 }
 
+/// The joint model (the default) with series 3 and the whole datasheet: quantization, priors
+/// ([`datasheet_priors`]), slow gyro noise terms (bias instability, and a rate random walk of
+/// `gyro_random_walk` \[rad/s/√s\]); no turn check.
+fn datasheet_config(turns: TurnSource, gyro_random_walk: f64) -> ProcedureConfig {
+    let mut cfg = ProcedureConfig::default();
+    cfg.model = ObservationModel::Joint;
+    cfg.series3 = true;
+    cfg.turns = turns;
+    cfg.turn_check_rtol = None;
+    cfg.gyro_quantization_rad = 1.0 * ARCSEC;
+    cfg.accel_quantization_m_s = 1e-5;
+    cfg.priors = datasheet_priors();
+    let mut g = TriadNoise::white(0.002 * DEG_PER_SQRT_HOUR);
+    g.gauss_markov_sigma = 0.003 * DEG_PER_HOUR;
+    g.gauss_markov_tau_s = HOUR;
+    g.random_walk = gyro_random_walk;
+    cfg.noise.gyro = g;
+    cfg.noise.accel = TriadNoise::white(5.0 * MICRO_G_PER_SQRT_HZ);
+    cfg
+}
+
+/// The joint model with the whole datasheet (priors on every term, a table prior, white and
+/// slowly varying noise), commanded and gyro-measured turns, series 3, a caller-owned
+/// workspace: nothing allocates from feeding to the result with its bound.
 #[test]
 fn joint_model_allocates_nothing() {
     for turns in [TurnSource::Commanded, TurnSource::Measured] {
-        let mut cfg = {
-            let mut cfg = ProcedureConfig::default();
-            cfg.model = ObservationModel::Joint;
-            cfg.series3 = true;
-            cfg.turns = turns;
-            cfg.turn_check_rtol = None;
-            cfg.gyro_quantization_rad = 1.0 * ARCSEC;
-            cfg.accel_quantization_m_s = 1e-5;
-            cfg
-        };
-        cfg.priors = datasheet_priors();
-        let mut g = TriadNoise::white(0.002 * DEG_PER_SQRT_HOUR);
-        g.gauss_markov_sigma = 0.003 * DEG_PER_HOUR;
-        g.gauss_markov_tau_s = HOUR;
-        g.random_walk = 1e-9;
-        cfg.noise.gyro = g;
-        cfg.noise.accel = TriadNoise::white(5.0 * MICRO_G_PER_SQRT_HZ);
+        let cfg = datasheet_config(turns, 1e-9);
         let input = readings(&cfg);
         // Measured turns: the exact turns of the commanded chain (sensitivities included).
         let turn = synthetic_turn(
@@ -172,20 +177,7 @@ fn paper_batch_allocates_nothing() {
 #[test]
 fn joint_batch_allocates_nothing() {
     use sins_core::procedure::batch::{JointBatch, JointBatchWorkspace, Simd};
-    let mut cfg = {
-        let mut cfg = ProcedureConfig::default();
-        cfg.series3 = true;
-        cfg.turn_check_rtol = None;
-        cfg.gyro_quantization_rad = 1.0 * ARCSEC;
-        cfg.accel_quantization_m_s = 1e-5;
-        cfg
-    };
-    cfg.priors = datasheet_priors();
-    let mut g = TriadNoise::white(0.002 * DEG_PER_SQRT_HOUR);
-    g.gauss_markov_sigma = 0.003 * DEG_PER_HOUR;
-    g.gauss_markov_tau_s = HOUR;
-    cfg.noise.gyro = g;
-    cfg.noise.accel = TriadNoise::white(5.0 * MICRO_G_PER_SQRT_HZ);
+    let cfg = datasheet_config(TurnSource::Commanded, 0.0);
     let input = readings(&cfg);
     let mut p = Procedure::new(cfg).unwrap();
     for (tag, r) in &input {
