@@ -134,6 +134,8 @@ pub struct PositionAverager {
     pub(crate) sum_dtheta: Vector3<f64>,
     pub(crate) sum_dv: Vector3<f64>,
     pub(crate) sum_dt: f64,
+    /// The samples' moments; only the count once there are [`MIN_BATCHES`] batches (see
+    /// [`Self::push`]).
     pub(crate) samples: Moments,
     pub(crate) batches: Moments,
     pub(crate) batch_dtheta: Vector3<f64>,
@@ -187,7 +189,17 @@ impl PositionAverager {
         self.sum_dtheta += dtheta_rad;
         self.sum_dv += dv_m_s;
         self.sum_dt += dt_s;
-        self.samples.push(&(dtheta_rad / dt_s), &(dv_m_s / dt_s));
+        // The samples' moments serve the standard errors only while there are fewer than
+        // MIN_BATCHES batches (`reading`); the batches only ever grow (by `push` and `merge`),
+        // so once there are that many the samples' means and spreads are never read again and
+        // stop updating, and the count alone goes on: the readings are the same bit for bit,
+        // without the seven divisions of a sample's moments (all but the first 10 s of a
+        // dwell).
+        if self.batches.n < MIN_BATCHES {
+            self.samples.push(&(dtheta_rad / dt_s), &(dv_m_s / dt_s));
+        } else {
+            self.samples.n += 1;
+        }
         self.batch_dtheta += dtheta_rad;
         self.batch_dv += dv_m_s;
         self.batch_dt += dt_s;
@@ -323,6 +335,63 @@ mod tests {
             sample_se.x
         );
         assert!(err < 3.0 * r.rate_std_err_rad_s.x + 1e-12);
+    }
+
+    /// Past MIN_BATCHES batches the samples' moments stop updating (never read again): the
+    /// standard errors are those of the batch means (against a two-pass computation), the
+    /// count and the means go on, and merging long and short averagers (either order) equals
+    /// pushing in order.
+    #[test]
+    fn long_dwells_use_the_batch_means_whatever_the_merges() {
+        let dt = 0.01;
+        let sample = |k: u32| {
+            // A deterministic spread: a multiplicative congruence in [−1, 1).
+            let x = f64::from(k.wrapping_mul(2_654_435_761) >> 8) / f64::from(1u32 << 23) - 1.0;
+            (
+                f64::from(k + 1) * dt,
+                Vector3::new(1e-6 * x, 2e-6, -3e-6 * x) * dt,
+                Vector3::new(0.01 * x, 9.8, 0.02 * x * x) * dt,
+            )
+        };
+        let n = 2500u32; // 25 batches of 100 samples
+        let mut whole = PositionAverager::new();
+        let mut batch_means = Vec::new();
+        let mut sum = 0.0;
+        for k in 0..n {
+            let (t, dth, dv) = sample(k);
+            whole.push(t, dt, &dth, &dv).unwrap();
+            sum += dv.x;
+            if (k + 1) % 100 == 0 {
+                batch_means.push(sum / 1.0);
+                sum = 0.0;
+            }
+        }
+        assert!(whole.batches.n >= MIN_BATCHES);
+        let r = whole.reading().unwrap();
+        assert_eq!(r.samples, u64::from(n));
+        assert!((r.duration_s - 25.0).abs() < 1e-9);
+        let m = batch_means.len() as f64;
+        let mean = batch_means.iter().sum::<f64>() / m;
+        let var = batch_means.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0);
+        let expect = (var / m).sqrt();
+        let got = r.specific_force_std_err_m_s2.x;
+        assert!((got - expect).abs() / expect < 1e-9, "{got} vs {expect}");
+        // Splits at 300 (a short first part), 1800 (a long one, frozen), 2450 (short last).
+        for split in [300, 1800, 2450] {
+            let (mut a, mut b) = (PositionAverager::new(), PositionAverager::new());
+            for k in 0..n {
+                let (t, dth, dv) = sample(k);
+                let part = if k < split { &mut a } else { &mut b };
+                part.push(t, dt, &dth, &dv).unwrap();
+            }
+            a.merge(&b);
+            let ra = a.reading().unwrap();
+            assert_eq!(ra.samples, r.samples);
+            assert!((ra.rate_rad_s - r.rate_rad_s).norm() < 1e-18);
+            let d = ra.specific_force_std_err_m_s2 - r.specific_force_std_err_m_s2;
+            // The merge closes a's open batch early: one batch differs at most.
+            assert!(d.norm() < 0.2 * expect, "split {split}: {d}");
+        }
     }
 
     #[test]
