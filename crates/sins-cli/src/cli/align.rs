@@ -13,6 +13,8 @@ use sins_core::units::{ARCMIN, DEG};
 use sins_lab::records::Record;
 use sins_lab::span::{read_span, SpanRead, SpanRequest};
 
+use super::gap_args::GapArgs;
+
 /// The method, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
@@ -57,11 +59,9 @@ pub struct AlignArgs {
     /// Default: the method's built-in model.
     #[arg(long)]
     pub imu: Option<String>,
-    /// The longest time gap (dropped samples) bridged, s (default: 50 sample periods, at most
-    /// 0.5 s at 100 Hz). A bridged gap is reported; a longer one is an error naming its time
-    /// and length.
-    #[arg(long)]
-    pub max_gap_s: Option<f64>,
+    /// How long a time gap may be.
+    #[command(flatten)]
+    pub gaps: GapArgs,
 }
 
 /// The result (`sins.alignment/1`).
@@ -182,23 +182,10 @@ pub fn span_of(args: &AlignArgs) -> SpanRequest {
     }
 }
 
-/// The gap limits of `--max-gap-s`, checked.
-pub fn gap_limits(max_gap_s: Option<f64>) -> Result<sins_lab::gaps::GapLimits, Box<dyn Error>> {
-    if let Some(g) = max_gap_s {
-        if !(g.is_finite() && (0.0..=3600.0).contains(&g)) {
-            return Err(format!("--max-gap-s: expected 0 to 3600 s, got {g}").into());
-        }
-    }
-    Ok(sins_lab::gaps::GapLimits {
-        max_gap_s,
-        ..Default::default()
-    })
-}
-
 /// Aligns the record as the arguments say: only the span is read (up to its end), so memory
 /// follows the span, not the file.
 pub fn align(args: &AlignArgs) -> Result<AlignReport, Box<dyn Error>> {
-    let limits = gap_limits(args.max_gap_s)?;
+    let limits = args.gaps.limits()?;
     let read = read_span(&args.file, None, &span_of(args), &mut |_, _| {})?;
     align_read(args, &read, &limits)
 }

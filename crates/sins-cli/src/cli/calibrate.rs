@@ -26,6 +26,8 @@ use sins_lab::records::{samples_to_flu, Record};
 pub use sins_lab::report::{CalibrationReport, LogTruth};
 use sins_lab::span::{read_span, SpanRead, SpanRequest};
 
+use super::gap_args::GapArgs;
+
 /// The observation model, as a command-line value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModelArg {
@@ -140,20 +142,9 @@ pub struct CalibrateArgs {
     /// each replacement is reported.
     #[arg(long)]
     pub robust: bool,
-    /// The longest time gap (dropped samples) bridged inside a dwell, s (default: 50 sample
-    /// periods, at most a tenth of a quarter turn at the table's rate — a simulated log's,
-    /// else 10 deg/s: 0.5 s at 100 Hz). A bridged
-    /// gap shortens its position's average and is reported; a longer one is an error naming
-    /// its time and length.
-    #[arg(long)]
-    pub max_gap_s: Option<f64>,
-    /// The largest angle a time gap during a turn may leave unmeasured, deg (the rate beside
-    /// the gap times its length; default: what the table turns in 5 sample periods at its
-    /// rate — a simulated log's, else 10 deg/s —, at most 0.9°: 0.5° at 100 Hz and 10 deg/s).
-    /// A bridged turn gap is reported with that angle;
-    /// a larger one is an error naming the gap and the turn.
-    #[arg(long)]
-    pub max_turn_gap_deg: Option<f64>,
+    /// How long a time gap may be.
+    #[command(flatten)]
+    pub gaps: GapArgs,
     /// Start of the span calibrated, seconds from the start of the record. With --start or
     /// --end only the span is read (memory follows the span, not the file) and its positions
     /// are detected from the samples.
@@ -425,18 +416,6 @@ pub fn span_of(args: &CalibrateArgs) -> Result<SpanRequest, Box<dyn Error>> {
     })
 }
 
-/// The gap limits of `--max-gap-s` and `--max-turn-gap-deg`, checked.
-pub fn gap_limits(args: &CalibrateArgs) -> Result<sins_lab::gaps::GapLimits, Box<dyn Error>> {
-    let mut limits = super::align::gap_limits(args.max_gap_s)?;
-    if let Some(a) = args.max_turn_gap_deg {
-        if !(a.is_finite() && (0.0..=90.0).contains(&a)) {
-            return Err(format!("--max-turn-gap-deg: expected 0 to 90 deg, got {a}").into());
-        }
-        limits.max_turn_gap_rad = Some(a * DEG);
-    }
-    Ok(limits)
-}
-
 /// The calibration of a log as the arguments say (and, with `--output`, the new log). Only
 /// the span of `--start`/`--end` is read.
 pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Error>> {
@@ -444,7 +423,7 @@ pub fn calibrate(args: &CalibrateArgs) -> Result<CalibrationReport, Box<dyn Erro
     if let Some(out) = &args.output {
         sins_log::output::check_not_input(out, &[&args.file])?;
     }
-    let limits = gap_limits(args)?;
+    let limits = args.gaps.limits()?;
     let span = span_of(args)?;
     let read = {
         let pb = super::progress(0, args.quiet || args.json, "read");

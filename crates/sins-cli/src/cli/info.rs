@@ -12,11 +12,12 @@ use std::path::PathBuf;
 
 use serde_json::{json, Value};
 
-use sins_lab::gaps::{Gap, GapFinder, GapLimits};
+use sins_lab::gaps::{Gap, GapFinder};
 use sins_lab::span::{Timing, TimingError};
 use sins_log::{info, ImuReader, IrregularityKind, LogInfo, RecordFormat};
 
 use super::calibrate_hand::CsvArgs;
+use super::gap_args::GapArgs;
 
 /// Arguments of `sins info`.
 #[derive(Debug, Clone, clap::Args)]
@@ -36,6 +37,9 @@ pub struct InfoArgs {
     /// How a CSV input is read.
     #[command(flatten)]
     pub csv: CsvArgs,
+    /// How long a time gap may be.
+    #[command(flatten)]
+    pub gaps: GapArgs,
 }
 
 /// `sins info` of a PSINS or CSV recording: every row read and checked (streamed), then the
@@ -231,7 +235,7 @@ pub fn run(args: &InfoArgs) -> Result<(), Box<dyn Error>> {
                 data: Vec::new(),
             };
             let in_path = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-            let mut finder = GapFinder::new(GapLimits::default());
+            let mut finder = GapFinder::new(args.gaps.limits()?);
             let mut timing = Timing::default();
             let mut gap_count = 0u64;
             let mut keep = |g: Gap, timing: &mut Timing| {

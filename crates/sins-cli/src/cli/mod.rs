@@ -37,6 +37,7 @@ pub mod apply;
 pub mod calibrate;
 pub mod calibrate_hand;
 pub mod convert;
+pub mod gap_args;
 pub mod info;
 pub mod mc;
 pub mod paper;

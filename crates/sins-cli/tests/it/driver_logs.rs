@@ -259,10 +259,31 @@ fn a_gap_leaving_too_much_of_a_turn_unmeasured_is_refused_naming_it() {
     );
     let out = sins_output(&["calibrate", p.to_str().unwrap(), "--max-turn-gap-deg=-1"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--max-turn-gap-deg"));
-    // `sins info` streams: the same gap is refused there too.
-    let out = sins_output(&["info", p.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--max-turn-gap-deg"));
+    // `sins info` and `sins align` stream: the same gap is refused there too, naming the flag
+    // they share with `sins calibrate`, and the flag raises their limit as it does calibrate's.
+    let refused = "deg allowed (--max-turn-gap-deg)";
+    for cmd in [vec!["info"], vec!["align", "--end", "60"]] {
+        let args = [&cmd[..1], &[p.to_str().unwrap()], &cmd[1..]].concat();
+        let out = sins_output(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(refused),
+            "{args:?}: {err}"
+        );
+        let raised = [&args[..], &["--max-turn-gap-deg", "3"]].concat();
+        let out = sins_output(&raised);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains(refused), "{raised:?}: {err}");
+    }
+    // (A span across a turn does not align, but no longer for the gap.)
+    let i = sins_json(&[
+        "info",
+        p.to_str().unwrap(),
+        "--json",
+        "--max-turn-gap-deg",
+        "3",
+    ]);
+    assert_eq!(i["imu"]["time_gaps"], 1, "{}", i["imu"]);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -3,6 +3,7 @@
 //! (right, forward, up) are applied by default, and bad spans and axes get clear errors.
 
 use crate::cli::align::{align, AlignArgs, MethodArg};
+use crate::cli::gap_args::GapArgs;
 
 fn args(file: std::path::PathBuf, end: Option<f64>) -> AlignArgs {
     AlignArgs {
@@ -14,7 +15,7 @@ fn args(file: std::path::PathBuf, end: Option<f64>) -> AlignArgs {
         sensor_axes: None,
         json: false,
         imu: None,
-        max_gap_s: None,
+        gaps: GapArgs::default(),
     }
 }
 

@@ -3,6 +3,7 @@
 //! static interval gets a clear error.
 
 use crate::cli::calibrate::{procedure_config, CalibrateArgs, ModelArg, TurnsArg};
+use crate::cli::gap_args::GapArgs;
 use sins_core::pipeline::{
     calibrate_detected, calibrate_with_table, PipelineConfig, PipelineError, TableState,
 };
@@ -34,8 +35,7 @@ pub(crate) fn args(file: std::path::PathBuf) -> CalibrateArgs {
         hand: Default::default(),
         imu: None,
         robust: false,
-        max_gap_s: None,
-        max_turn_gap_deg: None,
+        gaps: GapArgs::default(),
         start: 0.0,
         end: None,
     }

@@ -11,8 +11,9 @@ use sins_lab::records::{read_record, scenario_record, table_record};
 use sins_lab::span::{read_span, SpanRead, SpanRequest};
 use sins_rig::prelude::*;
 
-use crate::cli::align::{align, align_read, gap_limits, span_of, AlignArgs, MethodArg};
+use crate::cli::align::{align, align_read, span_of, AlignArgs, MethodArg};
 use crate::cli::calibrate::{self, calibrate_read};
+use crate::cli::gap_args::GapArgs;
 
 fn align_args(file: PathBuf, start: f64, end: Option<f64>) -> AlignArgs {
     AlignArgs {
@@ -24,7 +25,7 @@ fn align_args(file: PathBuf, start: f64, end: Option<f64>) -> AlignArgs {
         sensor_axes: None,
         json: false,
         imu: None,
-        max_gap_s: None,
+        gaps: GapArgs::default(),
     }
 }
 
@@ -58,7 +59,7 @@ fn a_streamed_span_of_the_real_record_aligns_as_the_whole_record() {
         (0.0, None),
     ] {
         let a = align_args(p.clone(), start, end);
-        let limits = gap_limits(None).unwrap();
+        let limits = GapArgs::default().limits().unwrap();
         let streamed = read_span(&p, None, &span_of(&a), &mut |_, _| {}).unwrap();
         let s = align_read(&a, &streamed, &limits).unwrap();
         let w = align_read(&a, &whole(&p, span_of(&a)), &limits).unwrap();
@@ -126,7 +127,7 @@ fn a_streamed_span_of_a_simulated_log_calibrates_and_aligns_as_the_whole_log() {
     let mut a = super::calibrate_log::args(path.clone());
     a.end = Some(session_s + 1.0);
     let span = calibrate::span_of(&a).unwrap();
-    let limits = calibrate::gap_limits(&a).unwrap();
+    let limits = a.gaps.limits().unwrap();
     let streamed = read_span(&path, None, &span, &mut |_, _| {}).unwrap();
     assert!(!streamed.read_to_end);
     let held = streamed.record.samples.len();
@@ -145,7 +146,7 @@ fn a_streamed_span_of_a_simulated_log_calibrates_and_aligns_as_the_whole_log() {
         (session_s + 100.0, Some(session_s + 200.0)),
     ] {
         let a = align_args(path.clone(), start, end);
-        let lim = gap_limits(None).unwrap();
+        let lim = GapArgs::default().limits().unwrap();
         let streamed = read_span(&path, None, &span_of(&a), &mut |_, _| {}).unwrap();
         assert!(!streamed.read_to_end);
         let r = align_read(&a, &streamed, &lim).unwrap();
@@ -159,7 +160,7 @@ fn a_span_that_is_no_span_or_past_the_end_is_refused_as_before() {
     let Some(p) = sins_testkit::data::lasergyro_file() else {
         return;
     };
-    let lim = gap_limits(None).unwrap();
+    let lim = GapArgs::default().limits().unwrap();
     for (start, end, says) in [
         (1e6, None, "outside the record"),
         (0.0, Some(1e5), "outside the record"),
