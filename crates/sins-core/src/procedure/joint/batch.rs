@@ -63,7 +63,7 @@
 use nalgebra::Matrix3;
 
 use super::lane::{self, Jl, SensorLanes, M3, OK};
-use super::solve::{noise_factors, output, solution, turn_block_inverse, MAX_TURN_COLS};
+use super::solve::{noise_factors, output, solution};
 use super::*;
 use crate::lanes::{F64s, Simd};
 use crate::procedure::Calibration;
@@ -371,19 +371,22 @@ impl JointBatch {
             h: one_h,
             r: one_r,
             key,
+            turn,
         } = one.scratch();
         let Ok((diagonal, shared)) = noise_factors(&pbs[0], &mut *one_r, key) else {
             return false;
         };
-        let mut turn_inv = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
-        let Ok(nt) = turn_block_inverse(cfg, &layout, &mut turn_inv) else {
+        let Some(turn) = turn else {
+            return false;
+        };
+        let Ok(nt) = turn.get(cfg, &layout) else {
             return false;
         };
         let sh = lane::Shared {
             r: &*one_r,
             diagonal,
             shared,
-            turn_inv: &turn_inv,
+            turn_inv: &turn.inv,
             nt,
         };
         // The readings in lanes.
@@ -408,8 +411,8 @@ impl JointBatch {
         let (wn, gn) = (w_n.into(), g_n.into());
         let passes = cfg.iterations.max(1);
         for pass in 0..passes {
-            buf.n[..g * k].iter_mut().for_each(|x| *x = F64s::default());
-            nll.iter_mut().for_each(|x| *x = F64s::default());
+            // As `solve_problem`: the local blocks and couplings are written whole by the pass.
+            lane::zero_lower(&mut buf.n[..g * g], g);
             rhs[..k].iter_mut().for_each(|x| *x = F64s::default());
             // The chain of every trial, with its Jacobian over the global unknowns.
             let nom = &mut buf.nom;

@@ -41,6 +41,8 @@ pub(crate) trait Jl:
     fn zero_mask(self) -> Self::Mask;
     /// The mask whose lane `i` is `f(i)`.
     fn mask_of(f: impl FnMut(usize) -> bool) -> Self::Mask;
+    /// Whether every lane of `m` is set.
+    fn all_set(m: Self::Mask) -> bool;
 }
 
 impl Jl for f64 {
@@ -68,6 +70,10 @@ impl Jl for f64 {
     #[inline(always)]
     fn mask_of(mut f: impl FnMut(usize) -> bool) -> bool {
         f(0)
+    }
+    #[inline(always)]
+    fn all_set(m: bool) -> bool {
+        m
     }
 }
 
@@ -104,6 +110,10 @@ impl<const L: usize> Jl for F64s<L> {
             *b = f(i);
         }
         Mask(m)
+    }
+    #[inline(always)]
+    fn all_set(m: Mask<L>) -> bool {
+        m.all()
     }
 }
 
@@ -196,6 +206,14 @@ pub(super) fn cholesky<T: Jl>(
     false
 }
 
+/// Zeros the lower triangle of the g × g row-major `m` (with the diagonal).
+#[inline(always)]
+pub(super) fn zero_lower<T: Jl>(m: &mut [T], g: usize) {
+    for (r, row) in m.chunks_exact_mut(g).take(g).enumerate() {
+        row[..=r].iter_mut().for_each(|x| *x = T::default());
+    }
+}
+
 /// `m` (rows × cols, row-major) into `out` by columns (cols × rows).
 #[inline(always)]
 pub(super) fn transpose<T: Jl>(m: &[T], rows: usize, cols: usize, out: &mut [T]) {
@@ -258,7 +276,10 @@ pub(super) fn whiten<T: Jl>(x: &mut [T], l: &[f64], np: usize, diagonal: bool) {
 
 /// One triad's whitened columns (`region`, by columns over the positions: see
 /// `solve_problem`) into the blocks and the gradient (solver order), as dot products: the
-/// global columns over the three axes at once.
+/// global columns over the three axes at once. The global block and the gradient are added
+/// to (both triads and the priors enter them); the triad's local blocks and their couplings
+/// (`nll`, `nlg`: no other term enters them before the priors) are written, so they need no
+/// zeroing (`0 + x` is `x`: a dot product is never −0).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(super) fn accumulate_triad<T: Jl>(
@@ -294,11 +315,11 @@ pub(super) fn accumulate_triad<T: Jl>(
             rhs[g + off + li] += dot(u, yi);
             let cpl = &mut nlg[(off + li) * g..(off + li + 1) * g];
             for (x, v) in cpl.iter_mut().zip(globals.chunks_exact(n3)) {
-                *x += dot(u, &v[lo..hi]);
+                *x = dot(u, &v[lo..hi]);
             }
             let at = axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL;
             for (x, v) in nll[at..at + li + 1].iter_mut().zip(mine.chunks_exact(np)) {
-                *x += dot(u, v);
+                *x = dot(u, v);
             }
         }
     }
@@ -391,11 +412,14 @@ pub(super) fn rows_at<T: Jl>(
     let (cw_x, cg_x) = (times_skew(w_n), times_skew(g_n));
     let add = |a: &M3<T>, b: &M3<T>| arr3(|r| arr3(|k| a[r][k] + b[r][k]));
     let mut gyro = add(&cw_x, &mat_mul(&s.kg, &cw_x));
-    let gterm = mat_mul(&s.gs, &cg_x);
-    for r in 0..3 {
-        for k in 0..3 {
-            let (x, y) = (gyro[r][k], gterm[r][k]);
-            gyro[r][k] = T::choose(s.gs_zero, || x, || x + y);
+    // Without G in any lane (its prior known zero, or its first pass) the term is not added.
+    if !T::all_set(s.gs_zero) {
+        let gterm = mat_mul(&s.gs, &cg_x);
+        for r in 0..3 {
+            for k in 0..3 {
+                let (x, y) = (gyro[r][k], gterm[r][k]);
+                gyro[r][k] = T::choose(s.gs_zero, || x, || x + y);
+            }
         }
     }
     let gyro = arr3(|r| arr3(|k| -gyro[r][k]));

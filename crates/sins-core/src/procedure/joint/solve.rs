@@ -47,9 +47,18 @@ pub(super) fn solve_problem(
     }
     let mut nom = Nominal::start(c0, free_c);
     let (diagonal, shared) = noise_factors(pb, sc.r, sc.key.as_deref_mut())?;
-    // The inverse of the commanded turns' prior block (once).
-    let mut turn_inv = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
-    let nt = turn_block_inverse(pb.cfg, l, &mut turn_inv)?;
+    // The inverse of the commanded turns' prior block (once; a workspace keeps it).
+    let mut turn_own = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
+    let (turn_inv, nt): (&[f64], usize) = match sc.turn.as_deref_mut() {
+        Some(tc) => {
+            let nt = tc.get(pb.cfg, l)?;
+            (&tc.inv, nt)
+        }
+        None => {
+            let nt = turn_block_inverse(pb.cfg, l, &mut turn_own)?;
+            (&turn_own, nt)
+        }
+    };
     // Each triad's rows: P rows (one per position) of V_t values — every global unknown for
     // the three axes (index 3·column + axis), the three residuals, each axis's locals — and
     // after both triads, room for one triad's values by columns (V_t columns of P values).
@@ -62,10 +71,11 @@ pub(super) fn solve_problem(
     let mut cond = f64::NAN;
     let (w_n, g_n) = (pb.w_n.into(), pb.g_n.into());
     for pass in 0..iterations.max(1) {
-        let (ngg, nlg) = sc.n[..g * k].split_at_mut(g * g);
-        ngg.iter_mut().for_each(|x| *x = 0.0);
-        nlg.iter_mut().for_each(|x| *x = 0.0);
-        nll.iter_mut().for_each(|x| *x = 0.0);
+        // The sums of the pass start from zero: the global block's lower triangle (the upper
+        // is never read) and the gradient; the local blocks and their couplings are written
+        // whole by each pass (`lane::accumulate_triad`).
+        let ngg = &mut sc.n[..g * g];
+        lane::zero_lower(ngg, g);
         rhs[..k].iter_mut().for_each(|x| *x = 0.0);
         // One walk: the rows and residuals of every position, and the measured turns' ties
         // to the commanded ones straight into the global block.
@@ -99,7 +109,7 @@ pub(super) fn solve_problem(
             r: sc.r,
             diagonal,
             shared,
-            turn_inv: &turn_inv,
+            turn_inv,
             nt,
         };
         let mut fail = [lane::OK];

@@ -1,6 +1,7 @@
 //! The caller-owned scratch of the joint solve ([`JointWorkspace`]) and the fixed-size buffers
 //! on the stack for the problems that fit them.
 
+use super::solve::{turn_block_inverse, MAX_TURN_COLS};
 use super::*;
 
 /// Scratch of the solve, for P positions, K unknowns of which g are global and n_l local
@@ -15,6 +16,59 @@ pub(crate) struct Scratch<'s> {
     /// What the noise factors in `r` were computed for (a workspace's: they are kept between
     /// solves), or None (buffers on the stack: computed every time).
     pub key: Option<&'s mut NoiseKey>,
+    /// The inverse of the commanded turns' prior block of the last solve and what it was
+    /// computed for (a workspace's), or None (computed every time).
+    pub turn: Option<&'s mut TurnCache>,
+}
+
+/// The inverse of the commanded turns' prior block ([`super::solve::turn_block_inverse`]) and
+/// what it depends on: the table's prior and each turn column's axis, angle and unit. The same
+/// for every trial of a schedule: kept, not recomputed.
+#[derive(Clone, Copy)]
+pub(crate) struct TurnCache {
+    /// None: nothing valid is stored.
+    table: Option<TablePrior>,
+    /// Each turn column's axis, angle and unit (bit patterns).
+    cols: [(PlatformAxis, u64, u64); MAX_TURN_COLS],
+    t: usize,
+    pub(super) inv: [f64; MAX_TURN_COLS * MAX_TURN_COLS],
+}
+
+impl TurnCache {
+    /// Nothing stored.
+    pub(super) const NONE: TurnCache = TurnCache {
+        table: None,
+        cols: [(PlatformAxis::Z, 0, 0); MAX_TURN_COLS],
+        t: 0,
+        inv: [0.0; MAX_TURN_COLS * MAX_TURN_COLS],
+    };
+
+    /// The inverse for `cfg` and layout `l` in `inv` (computed unless it is stored); returns
+    /// the number of turn columns.
+    pub(super) fn get(
+        &mut self,
+        cfg: &ProcedureConfig,
+        l: &Layout,
+    ) -> Result<usize, ProcedureError> {
+        let table = cfg.priors.table.unwrap_or(TablePrior::EXACT);
+        let t = l.n_turn_cols;
+        let col = |m: usize| {
+            let (c, axis, angle) = l.turn_cols[m];
+            (axis, angle.to_bits(), l.unit[c].to_bits())
+        };
+        if self.table == Some(table) && self.t == t && (0..t).all(|m| self.cols[m] == col(m)) {
+            return Ok(t);
+        }
+        // Invalid until the inverse is complete (an error leaves it half written).
+        self.table = None;
+        let t = turn_block_inverse(cfg, l, &mut self.inv)?;
+        for m in 0..t {
+            self.cols[m] = col(m);
+        }
+        self.t = t;
+        self.table = Some(table);
+        Ok(t)
+    }
 }
 
 /// Everything the noise factors of the readings depend on when each triad's white noise
@@ -155,6 +209,7 @@ impl<const N: usize, const H: usize, const R: usize> Buffers<N, H, R> {
             h: &mut self.h,
             r: &mut self.r,
             key: None,
+            turn: None,
         }
     }
 }
@@ -180,8 +235,9 @@ pub(super) type MediumBuffers = Buffers<1024, 3072, 1350>;
 /// factors of its last solve (the same for every trial of a schedule: kept, not recomputed):
 /// [`crate::procedure::Procedure::finish_in`] takes one the caller owns (reuse one across
 /// runs); [`crate::procedure::Procedure::finish`] keeps a smaller one on its stack when the
-/// problem fits it, else one of these.
-pub struct JointWorkspace(FullBuffers, NoiseKey);
+/// problem fits it, else one of these. The inverse of the commanded turns' prior block is kept
+/// the same way.
+pub struct JointWorkspace(FullBuffers, NoiseKey, TurnCache);
 
 impl Default for JointWorkspace {
     fn default() -> Self {
@@ -198,12 +254,13 @@ impl core::fmt::Debug for JointWorkspace {
 impl JointWorkspace {
     /// A zeroed workspace.
     pub const fn new() -> Self {
-        JointWorkspace(Buffers::new(), NoiseKey::NONE)
+        JointWorkspace(Buffers::new(), NoiseKey::NONE, TurnCache::NONE)
     }
 
     pub(crate) fn scratch(&mut self) -> Scratch<'_> {
         Scratch {
             key: Some(&mut self.1),
+            turn: Some(&mut self.2),
             ..self.0.scratch()
         }
     }
