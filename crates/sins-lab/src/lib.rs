@@ -35,6 +35,7 @@ pub mod align_mc;
 pub mod experiment;
 pub mod fit_checks;
 pub mod gaps;
+pub mod grid;
 pub mod imu_calibration;
 pub mod limits;
 pub mod log_calibration;

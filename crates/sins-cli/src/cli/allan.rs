@@ -11,7 +11,8 @@ use sins_core::units::{ARCSEC, DEG_PER_HOUR, DEG_PER_SQRT_HOUR, MICRO_G};
 use sins_rig::allan::{AllanConfig, AnalysisConfig, ImuAllan, TauSpec};
 use sins_rig::imu::{GaussMarkov, ImuErrors};
 
-use sins_lab::records::{read_record, Record};
+use sins_lab::grid::{fill_holes, FillLimits};
+use sins_lab::span::{read_span, SpanRequest};
 
 mod plot;
 
@@ -43,6 +44,12 @@ pub struct AllanArgs {
     /// End of the standing span \[s\]; default the record's end.
     #[arg(long, value_name = "T_S")]
     pub end: Option<f64>,
+    /// The longest time gap (dropped samples) filled in, s (default: 50 sample periods): the
+    /// missing samples are put back with rates interpolated across the gap, so that the
+    /// record is on one time grid, and the report says how many; a longer gap is an error
+    /// naming the longest span without one. At most 1 % of the span may be filled in.
+    #[arg(long)]
+    pub max_gap_s: Option<f64>,
     /// Analyse the span even where it turns (a turn inflates the deviation at every cluster
     /// time that spans it); lesser motion is only a warning.
     #[arg(long)]
@@ -67,8 +74,7 @@ pub struct AllanArgs {
 
 /// The analysis of the record the arguments name, and the warnings about its span.
 pub fn analyse(args: &AllanArgs) -> Result<(ImuAllan, Vec<String>), Box<dyn Error>> {
-    let Record { samples, .. } = read_record(&args.file, None)?;
-    let (samples, warnings) = standing_span(args, samples)?;
+    let (samples, warnings) = standing_span(args)?;
     let mut allan = AllanConfig::default();
     allan.taus = match args.taus {
         TausArg::Octave => TauSpec::Octave,
@@ -79,25 +85,62 @@ pub fn analyse(args: &AllanArgs) -> Result<(ImuAllan, Vec<String>), Box<dyn Erro
     Ok((r, warnings))
 }
 
-/// The samples of `--start … --end`, and the warnings about them: a turn in the span
+/// The samples of `--start … --end` on one time grid, and the warnings about them. The
+/// record is read leniently and only up to the end of the span (`sins_lab::span`): a time gap
+/// outside the span does not matter, one inside it is filled ([`sins_lab::grid`]) up to
+/// `--max-gap-s`, a duplicated message is dropped; each is a warning. A turn in the span
 /// ([`sins_lab::standing`]) is an error unless `--allow-motion` — the Allan deviation of a
 /// record with a turn in it is a number, but not the sensors' noise — and a disturbed base or
 /// a clipped channel is a warning.
 fn standing_span(
     args: &AllanArgs,
-    samples: Vec<sins_core::sample::ImuSample>,
 ) -> Result<(Vec<sins_core::sample::ImuSample>, Vec<String>), Box<dyn Error>> {
     let file = args.file.display();
+    if let Some(g) = args.max_gap_s {
+        if !(g.is_finite() && (0.0..=3600.0).contains(&g)) {
+            return Err(format!("--max-gap-s: expected 0 to 3600 s, got {g}").into());
+        }
+    }
+    if let (Some(start), Some(end)) = (args.start, args.end) {
+        if !(start < end) {
+            return Err(
+                format!("{file}: the span {start}…{end} s does not have start < end").into(),
+            );
+        }
+    }
+    // --start and --end are on the record's clock; the span reader counts from the record's
+    // start, which the first sample gives.
+    let t0 = read_span(
+        &args.file,
+        None,
+        &SpanRequest {
+            start_s: 0.0,
+            end_s: Some(1e-9),
+        },
+        &mut |_, _| {},
+    )?
+    .t0_s;
+    let request = SpanRequest {
+        start_s: args.start.map_or(0.0, |s| (s - t0).max(0.0)),
+        end_s: args.end.map(|e| e - t0),
+    };
+    let read = read_span(&args.file, None, &request, &mut |_, _| {})?;
+    let samples = read.record.samples;
     let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
         return Err(format!("{file}: no IMU samples").into());
     };
-    let (t0, t1) = (first.t_s - first.dt_s, last.t_s);
+    let (t1, t_last) = (first.t_s - first.dt_s, last.t_s);
     let start = args.start.unwrap_or(t0);
-    let end = args.end.unwrap_or(t1);
-    if !(start < end) || start < t0 - 1e-9 || end > t1 + 1e-9 {
+    let end = args.end.unwrap_or(t_last);
+    if !(start < end) || start < t0 - 1e-9 || (read.read_to_end && end > t_last + 1e-9) {
         return Err(format!(
-            "{file}: the span {start}…{end} s is not inside the record ({t0}…{t1} s) with \
-             start < end"
+            "{file}: the span {start}…{end} s is not inside the record ({t0}…{} s) with \
+             start < end",
+            if read.read_to_end {
+                t_last
+            } else {
+                end.max(t1)
+            }
         )
         .into());
     }
@@ -105,6 +148,26 @@ fn standing_span(
         .into_iter()
         .filter(|s| s.t_s - s.dt_s >= start - 1e-9 && s.t_s <= end + 1e-9)
         .collect();
+    let limits = FillLimits {
+        max_hole_s: args.max_gap_s,
+        ..FillLimits::default()
+    };
+    let filled = fill_holes(&samples, &limits).map_err(|e| format!("{file}: {e}"))?;
+    let mut warnings: Vec<String> = filled.warning().into_iter().collect();
+    let duplicates = read
+        .irregularities
+        .iter()
+        .filter(|i| {
+            i.kind == sins_log::IrregularityKind::Duplicate && i.t_s >= start && i.t_s <= end
+        })
+        .count();
+    if duplicates > 0 {
+        warnings.push(format!(
+            "{duplicates} duplicated message{} (the previous one's stamp repeated) dropped",
+            if duplicates == 1 { "" } else { "s" }
+        ));
+    }
+    let samples = filled.samples;
     let check = sins_lab::standing::check_standing(&samples)?;
     if let (Some(turns), false) = (check.turns_message(), args.allow_motion) {
         return Err(format!(
@@ -113,7 +176,8 @@ fn standing_span(
         )
         .into());
     }
-    Ok((samples, check.warnings()))
+    warnings.extend(check.warnings());
+    Ok((samples, warnings))
 }
 
 /// Runs `sins allan`.

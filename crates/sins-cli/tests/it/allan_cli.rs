@@ -188,3 +188,112 @@ fn allan_refuses_a_turn_and_analyses_a_still_span() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A driver's dropped messages in a standing record: a few are filled in (rates interpolated
+/// across each gap, reported) and the deviation is the gap-free record's; a gap longer than
+/// `--max-gap-s` is refused naming the longest span without one, and a span that leaves it
+/// out is analysed — the record is read only up to the end of the span.
+#[test]
+fn allan_fills_a_few_dropped_samples_and_refuses_a_long_gap() {
+    let dir = std::env::temp_dir().join(format!("sins-allan-gaps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sc = Scenario::paper(
+        ImuErrors::tactical_grade(),
+        PaperSchedule {
+            dwell_s: 700.0,
+            ..Default::default()
+        },
+    );
+    let samples: Vec<_> = Simulator::new(&sc)
+        .unwrap()
+        .take(60_000)
+        .map(|(s, _)| s)
+        .collect();
+    let write = |name: &str, keep: &dyn Fn(usize) -> bool| {
+        let path = dir.join(name);
+        let mut w = sins_log::SessionWriter::create(&path).unwrap();
+        for (k, s) in samples.iter().enumerate() {
+            if keep(k) {
+                w.write_sample(s).unwrap();
+            }
+        }
+        w.finish().unwrap();
+        path
+    };
+    let full = write("full.mcap", &|_| true);
+    // Three samples dropped at 200 s, one at 400 s.
+    let dropped = write("dropped.mcap", &|k| {
+        !(20_000..20_003).contains(&k) && k != 40_000
+    });
+    let a = crate::sins_json(&["allan", full.to_str().unwrap(), "--json"]);
+    let b = crate::sins_json(&["allan", dropped.to_str().unwrap(), "--json"]);
+    let w = b["warnings"].as_array().unwrap();
+    assert!(
+        w.iter().any(|w| {
+            let w = w.as_str().unwrap();
+            w.contains("2 time gaps") && w.contains("4 samples") && w.contains("t = 200.000 s")
+        }),
+        "{w:?}"
+    );
+    assert_eq!(a["samples"], b["samples"]);
+    // Every point of every channel's deviation moved by far less than its own confidence
+    // interval: at most 15 % of the gap-free record's half-width (measured: 7.4 %; the
+    // relative change grows with τ, to 0.5 % at the longest, where the four samples' lost
+    // noise weighs most among few clusters).
+    fn flat(v: &serde_json::Value, out: &mut Vec<f64>) {
+        match v {
+            serde_json::Value::Array(a) => a.iter().for_each(|x| flat(x, out)),
+            x => out.push(x.as_f64().unwrap()),
+        }
+    }
+    let f = |doc: &serde_json::Value, key: &str| {
+        let mut out = Vec::new();
+        flat(&doc[key], &mut out);
+        out
+    };
+    let mut points = 0;
+    for triad in ["gyro_adev_rad_s", "accel_adev_m_s2"] {
+        let (lo, hi) = (
+            triad.replacen("_adev_", "_adev_lo_", 1),
+            triad.replacen("_adev_", "_adev_hi_", 1),
+        );
+        let (p, q, lo, hi) = (f(&a, triad), f(&b, triad), f(&a, &lo), f(&a, &hi));
+        assert_eq!(p.len(), q.len(), "{triad}");
+        for k in 0..p.len() {
+            let half_width = (hi[k] - lo[k]) / 2.0;
+            assert!(
+                (q[k] - p[k]).abs() < 0.15 * half_width,
+                "{triad}[{k}]: {} vs {}",
+                p[k],
+                q[k]
+            );
+            points += 1;
+        }
+    }
+    assert!(points > 60, "{points}");
+
+    // A 2-s gap at 300 s: refused, naming the span to analyse; that span is analysed.
+    let long = write("long.mcap", &|k| !(30_000..30_200).contains(&k));
+    let l = long.to_str().unwrap();
+    let r = crate::sins_output(&["allan", l]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("time gap of 2 s after t = 300.000 s")
+            && err.contains("(--max-gap-s)")
+            && err.contains("the longest is 0.000 … 300.000 s"),
+        "{err}"
+    );
+    let s = crate::sins_json(&["allan", l, "--json", "--start", "0", "--end", "290"]);
+    assert!(s["warnings"].as_array().unwrap().is_empty(), "{s}");
+    assert!(
+        (s["duration_s"].as_f64().unwrap() - 290.0).abs() < 0.02,
+        "{s}"
+    );
+    // Raised, the limit fills the gap (200 of 60 000 samples, within 1 %).
+    let raised = crate::sins_json(&["allan", l, "--json", "--max-gap-s", "3"]);
+    assert_eq!(raised["samples"], a["samples"]);
+    let r = crate::sins_output(&["allan", l, "--max-gap-s", "-1"]);
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--max-gap-s"));
+    std::fs::remove_dir_all(&dir).ok();
+}
