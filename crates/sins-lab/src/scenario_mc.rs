@@ -298,28 +298,74 @@ fn trial(
             })?;
             (proc.finish()?, truth.imu, truth.last_attitude)
         }
-        McMode::Samples => {
-            let mut sim = Simulator::new(&t)?;
-            if let Some(m) = motion {
-                sim.use_true_motion(Arc::clone(m));
-            }
-            let imu = sim.imu().clone();
-            // The table state alone (the truth's attitude and rates are not needed): the same
-            // samples.
-            let cal = calibrate_with_table(
-                sim.with_table_state(),
-                &t.schedule.position_tags(),
-                &PipelineConfig::new(*cfg),
-            )?;
-            let last =
-                last_position_attitude(&t)?.map_or_else(nalgebra::Matrix3::identity, |a| a.dcm());
-            (cal, imu, last)
-        }
+        McMode::Samples => return sample_trial(sc, cfg, k, motion),
     };
     let truth = Attitude::from_dcm_unchecked(LocalFrame::Onhe, last)
         .in_frame(cfg.output_frame)
         .euler();
     Ok((cal, imu, truth))
+}
+
+/// One sample-level trial ([`trial`] with [`McMode::Samples`]): the simulator's samples
+/// through the filters and the procedure (its own, in [`calibrate_with_table`]).
+fn sample_trial(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+    k: u64,
+    motion: Option<&Arc<TrueMotion>>,
+) -> Result<(Calibration, ImuErrors, Euler), McError> {
+    let t = sc.with_trial(k);
+    let mut sim = Simulator::new(&t)?;
+    if let Some(m) = motion {
+        sim.use_true_motion(Arc::clone(m));
+    }
+    let imu = sim.imu().clone();
+    // The table state alone (the truth's attitude and rates are not needed): the same
+    // samples.
+    let cal = calibrate_with_table(
+        sim.with_table_state(),
+        &t.schedule.position_tags(),
+        &PipelineConfig::new(*cfg),
+    )?;
+    let last = last_position_attitude(&t)?.map_or_else(nalgebra::Matrix3::identity, |a| a.dcm());
+    let truth = Attitude::from_dcm_unchecked(LocalFrame::Onhe, last)
+        .in_frame(cfg.output_frame)
+        .euler();
+    Ok((cal, imu, truth))
+}
+
+/// The sample-level trials `range` of one chunk, run in parallel trial by trial (a trial is
+/// ~6 ms: a chunk of 64 on one thread left the other idle at the end of a run of 200 trials
+/// for a third of it) and summed in trial order, so the sums are those of the trials added
+/// one by one: a trial's own sums added to the chunk's (`Sums::merge` of one trial adds the
+/// same numbers to the same totals, in the same order, as `Sums::add`). The first error in
+/// trial order is returned.
+fn sample_chunk(
+    sc: &Scenario,
+    cfg: &ProcedureConfig,
+    range: std::ops::Range<u64>,
+    motion: Option<&Arc<TrueMotion>>,
+    done: &AtomicU64,
+    progress: &(dyn Fn(u64) + Sync),
+    stop: &AtomicBool,
+) -> Result<Sums, McError> {
+    let per_trial: Vec<Result<Sums, McError>> = range
+        .into_par_iter()
+        .map(|k| {
+            if stop.load(Ordering::Relaxed) {
+                return Err(McError::Interrupted);
+            }
+            let (cal, imu, truth) = sample_trial(sc, cfg, k, motion)?;
+            let mut s = Sums::default();
+            s.add(&cal, &imu, &truth);
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(d);
+            Ok(s)
+        })
+        .collect();
+    per_trial
+        .into_iter()
+        .try_fold(Sums::default(), |a, b| Ok(a.merge(b?)))
 }
 
 /// The true attitude at the last position of the procedure in the scenario's schedule (its
@@ -454,25 +500,23 @@ pub fn scenario_monte_carlo_until(
                 if let (Some(b), Some(ws)) = (&batch, bws.as_deref_mut()) {
                     return batched_chunk(sc, b, ws, range, &done, progress, stop);
                 }
+                if mode == McMode::Samples {
+                    // The true motion of the chunk's first trial's turns, integrated once: the
+                    // chunk's trials whose table draws the same realisation (a table without
+                    // random errors) take it instead of integrating their turns again (the
+                    // same samples bit for bit; the others integrate their own).
+                    let motion = TrueMotion::record(&sc.with_trial(c * CHUNK), DEFAULT_MAX_SAMPLES)
+                        .ok()
+                        .map(Arc::new);
+                    return sample_chunk(sc, cfg, range, motion.as_ref(), &done, progress, stop);
+                }
                 let mut p = Procedure::new(*cfg)?;
                 let mut s = Sums::default();
-                // With samples, the true motion of the chunk's first trial's turns, integrated
-                // once: the chunk's trials whose table draws the same realisation (a table
-                // without random errors) take it instead of integrating their turns again (the
-                // same samples bit for bit; the others integrate their own).
-                let motion = match mode {
-                    McMode::Samples => {
-                        TrueMotion::record(&sc.with_trial(c * CHUNK), DEFAULT_MAX_SAMPLES)
-                            .ok()
-                            .map(Arc::new)
-                    }
-                    McMode::Readings => None,
-                };
                 for k in range {
                     if stop.load(Ordering::Relaxed) {
                         return Err(McError::Interrupted);
                     }
-                    let (cal, imu, truth) = trial(sc, cfg, mode, k, &mut p, motion.as_ref())?;
+                    let (cal, imu, truth) = trial(sc, cfg, mode, k, &mut p, None)?;
                     s.add(&cal, &imu, &truth);
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     progress(d);
