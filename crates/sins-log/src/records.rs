@@ -670,8 +670,11 @@ enum Field {
     Bytes64,
     /// u32 byte length + (string, string) pairs.
     StrMap,
-    /// u32 byte length + fixed-size entries.
-    FixedMap,
+    /// u32 byte length + entries of this many bytes: the length must be a whole number of
+    /// entries, or the `mcap` crate's map reader, which reads entries while it is short of the
+    /// length, runs past the map into the next field (a string length read from inside an
+    /// entry: the read_mcap fuzzer's 4 GiB allocation).
+    FixedMap(u64),
 }
 
 /// Checks that every length inside a record body fits in the body. Unknown and private
@@ -712,13 +715,13 @@ pub fn check_layout(opcode: u8, body: &[u8]) -> Result<(), String> {
             (Str, "compression"),
             (Bytes64, "records"),
         ],
-        op::MESSAGE_INDEX => &[(U16, "channel_id"), (FixedMap, "records")],
+        op::MESSAGE_INDEX => &[(U16, "channel_id"), (FixedMap(16), "records")],
         op::CHUNK_INDEX => &[
             (U64, "message_start_time"),
             (U64, "message_end_time"),
             (U64, "chunk_start_offset"),
             (U64, "chunk_length"),
-            (FixedMap, "message_index_offsets"),
+            (FixedMap(10), "message_index_offsets"),
             (U64, "message_index_length"),
             (Str, "compression"),
             (U64, "compressed_size"),
@@ -750,7 +753,7 @@ pub fn check_layout(opcode: u8, body: &[u8]) -> Result<(), String> {
             (U32, "chunk_count"),
             (U64, "message_start_time"),
             (U64, "message_end_time"),
-            (FixedMap, "channel_message_counts"),
+            (FixedMap(10), "channel_message_counts"),
         ],
         op::METADATA => &[(Str, "name"), (StrMap, "metadata")],
         op::METADATA_INDEX => &[(U64, "offset"), (U64, "length"), (Str, "name")],
@@ -781,9 +784,20 @@ pub fn check_layout(opcode: u8, body: &[u8]) -> Result<(), String> {
             U16 => take(&mut at, 2, name)?,
             U32 => take(&mut at, 4, name)?,
             U64 => take(&mut at, 8, name)?,
-            Str | Bytes32 | FixedMap => {
+            Str | Bytes32 => {
                 take(&mut at, 4, name)?;
                 let n = len32(at - 4);
+                take(&mut at, n, name)?;
+            }
+            FixedMap(entry) => {
+                take(&mut at, 4, name)?;
+                let n = len32(at - 4);
+                if n % entry != 0 {
+                    return Err(format!(
+                        "map {name} declares {n} bytes, not a whole number of its {entry}-byte \
+                         entries"
+                    ));
+                }
                 take(&mut at, n, name)?;
             }
             Bytes64 => {

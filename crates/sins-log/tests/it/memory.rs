@@ -81,3 +81,47 @@ fn a_small_chunk_declaring_a_huge_size_is_refused() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The read_mcap fuzzer (2026-12-24): a chunk index whose `message_index_offsets` map declares
+/// 5 bytes — not a whole number of its 10-byte entries — made the `mcap` crate read an entry
+/// past the map and take the compression string's length from the wrong bytes (4 GiB, which it
+/// reserved). The layout check refuses such a map before the crate parses the record.
+#[test]
+fn a_map_that_is_not_a_whole_number_of_entries_is_refused_before_parsing() {
+    let mut body = vec![0u8; 32]; // four times and offsets
+    body.extend_from_slice(&5u32.to_le_bytes());
+    body.extend_from_slice(&[0; 5]); // the map's 5 bytes
+    body.extend_from_slice(&0u64.to_le_bytes()); // message_index_length
+    body.extend_from_slice(&4u32.to_le_bytes());
+    body.extend_from_slice(&[0xff; 4]); // the compression "string"
+    body.extend_from_slice(&[0xff; 16]); // compressed and uncompressed sizes
+    let e = sins_log::records::check_layout(mcap::records::op::CHUNK_INDEX, &body).unwrap_err();
+    assert!(
+        e.contains("not a whole number of its 10-byte entries"),
+        "{e}"
+    );
+    let raw = sins_log::records::RawRecord {
+        opcode: mcap::records::op::CHUNK_INDEX,
+        body,
+        offset: 100,
+        index: 3,
+        chunk: None,
+    };
+    match raw.parse() {
+        Err(LogError::BadRecord { reason, offset, .. }) => {
+            assert_eq!(offset, 100);
+            assert!(reason.contains("message_index_offsets"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A whole number of entries passes the check (and parses: one entry).
+    let mut ok = vec![0u8; 32];
+    ok.extend_from_slice(&10u32.to_le_bytes());
+    ok.extend_from_slice(&[0; 10]);
+    ok.extend_from_slice(&0u64.to_le_bytes());
+    ok.extend_from_slice(&4u32.to_le_bytes());
+    ok.extend_from_slice(b"zstd");
+    ok.extend_from_slice(&[0; 16]);
+    sins_log::records::check_layout(mcap::records::op::CHUNK_INDEX, &ok).unwrap();
+    mcap::parse_record(mcap::records::op::CHUNK_INDEX, &ok).unwrap();
+}
