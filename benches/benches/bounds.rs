@@ -131,6 +131,59 @@ fn bench_bounds(c: &mut Criterion) {
     g.bench_function("simulator_all_errors_per_sample", |b| {
         timed::samples_only(b, &asc)
     });
+    // `sins mc --samples`'s scenario: the paper's schedule with the navigation grade (12
+    // normal draws per sample: white noise and Gauss–Markov drive of both triads; both
+    // quantized), samples with the table state.
+    let nsc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+    let n = Simulator::new(&nsc).unwrap().n_samples();
+    g.throughput(Throughput::Elements(n));
+    g.bench_function("simulator_navigation_per_sample", |b| {
+        b.iter_batched(
+            || Simulator::new(&nsc).unwrap().with_table_state(),
+            |sim| {
+                let mut acc = 0.0;
+                for (s, t) in sim {
+                    acc += s.dtheta_rad.x + s.dv_m_s.y + t.step_index as f64;
+                }
+                black_box(acc)
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    // One exact standard normal (xoshiro256++ and the ziggurat): the simulator's unit of
+    // noise.
+    const DRAWS: u64 = 10_000;
+    g.throughput(Throughput::Elements(DRAWS));
+    g.bench_function("standard_normal_per_draw", |b| {
+        let mut rng = sins_rig::noise::NoiseRng::from_state([1, 2, 3, 4]);
+        b.iter(|| {
+            let mut acc = 0.0;
+            for _ in 0..DRAWS {
+                acc += rng.standard_normal();
+            }
+            black_box(acc)
+        })
+    });
+    // The averager over a whole dwell of the paper's schedule (60 s at 100 Hz): past its 10th
+    // batch the samples' moments are no longer updated (`averager_per_sample`, 10 s, is all
+    // before that point).
+    const DWELL: u64 = 6000;
+    g.throughput(Throughput::Elements(DWELL));
+    g.bench_function("averager_dwell_60s_per_sample", |b| {
+        let dt = 0.01;
+        let dth = Vector3::new(1e-7, 6e-7, 2e-7);
+        let dv = Vector3::new(0.01, 0.098, -0.002);
+        b.iter_batched(
+            sins_core::filters::PositionAverager::new,
+            |mut a| {
+                for k in 0..DWELL {
+                    a.push(k as f64 * dt, dt, black_box(&dth), &dv).unwrap();
+                }
+                a
+            },
+            BatchSize::SmallInput,
+        )
+    });
     // The filters per sample: the averager of a dwell and the turn integrator.
     const N: u64 = 1000;
     let dt = 0.01;
