@@ -63,7 +63,7 @@
 use nalgebra::Matrix3;
 
 use super::lane::{self, Jl, SensorLanes, M3, OK};
-use super::solve::{noise_factors, output, solution};
+use super::solve::{noise_factors, output, solution_from};
 use super::*;
 use crate::lanes::{F64s, Simd};
 use crate::procedure::Calibration;
@@ -367,7 +367,7 @@ impl JointBatch {
             }
         }
         let Scratch {
-            n: one_n,
+            n: _,
             h: one_h,
             r: one_r,
             key,
@@ -413,7 +413,9 @@ impl JointBatch {
         for pass in 0..passes {
             // As `solve_problem`: the local blocks and couplings are written whole by the pass.
             lane::zero_lower(&mut buf.n[..g * g], g);
-            rhs[..k].iter_mut().for_each(|x| *x = F64s::default());
+            for x in &mut rhs[..k] {
+                *x = F64s::default();
+            }
             // The chain of every trial, with its Jacobian over the global unknowns.
             let nom = &mut buf.nom;
             for (l, pb) in pbs.iter().enumerate() {
@@ -459,6 +461,10 @@ impl JointBatch {
                 |c| F64s::from_fn(|l| nom[l].total[c]),
                 &mut fail,
             );
+            // The covariance's pieces in lanes when a lane finishes at this pass (the diagonal
+            // of N⁻¹ and L_g⁻¹, into the rows' storage: no longer needed by the pass).
+            let mut sdiag = [F64s::<L>::default(); MAX_UNKNOWNS];
+            let mut lanes_inverse = false;
             for l in 0..L {
                 if !active[l] {
                     continue;
@@ -475,15 +481,29 @@ impl JointBatch {
                 apply_step(&pbs[l], &mut nom[l], &dx[..k]);
                 let converged = pass >= 1 && dx[..k].iter().all(|d| d.abs() < 1e-5);
                 if converged || pass + 1 == passes {
-                    // This trial's factors at its last pass, and its covariance and results.
-                    for (dst, src) in one_n[..g * k].iter_mut().zip(&buf.n[..g * k]) {
-                        *dst = src.0[l];
+                    // This trial's covariance (from every lane's factors at this pass: a lane
+                    // is the one-trial computation) and results.
+                    if !lanes_inverse {
+                        let (ngg, nlg) = buf.n[..g * k].split_at(g * g);
+                        super::blocks::inverse_diagonal::<F64s<L>>(
+                            &part,
+                            ngg,
+                            nlg,
+                            &nll,
+                            &mut buf.h[..g * g],
+                            &mut sdiag,
+                        );
+                        lanes_inverse = true;
                     }
-                    let mut nll_l = [0.0f64; LOCAL_STORE];
-                    for (dst, src) in nll_l.iter_mut().zip(&nll) {
-                        *dst = src.0[l];
+                    // Index loops (a zip's `next` is not always inlined here).
+                    let mut sdiag_l = [0.0f64; MAX_UNKNOWNS];
+                    for i in 0..k {
+                        sdiag_l[i] = sdiag[i].0[l];
                     }
-                    let sol = solution(&pbs[l], &part, &nom[l], one_n, &nll_l, one_h, cond.0[l]);
+                    for i in 0..g * g {
+                        one_h[i] = buf.h[i].0[l];
+                    }
+                    let sol = solution_from(&pbs[l], &part, &nom[l], &sdiag_l, one_h, cond.0[l]);
                     let (o, extra) = output(&procs[l], &sol);
                     out[l] = procs[l].joint_alignment(o, extra);
                     active[l] = false;

@@ -16,8 +16,8 @@
 //! `L_g L_gᵀ = N_g − Σ W_aᵀ W_a` (the Schur complement): the same factor as the dense one of
 //! the permuted matrix, at the cost of the small blocks and the global one.
 
+use super::lane::{dot, Jl};
 use super::{Layout, BA, BG, GS, KA, KG, MAX_UNKNOWNS};
-use crate::lsq::cholesky::dot;
 
 /// The most local unknowns of one sensor axis: a gyro's bias, its row of K_g and of G.
 pub(super) const MAX_LOCAL: usize = 7;
@@ -145,46 +145,57 @@ impl Partition {
 // The factorisation of these blocks and the solve with them are `lane::factor` and
 // `lane::solve` (one problem or many in SIMD lanes).
 
-/// The diagonal of N⁻¹ (solver order) into `pdiag`, and L_g⁻¹ (g × g, lower) into `linv`.
+/// The diagonal of N⁻¹ (solver order) into `pdiag`, and L_g⁻¹ (g × g, lower) into `linv`,
+/// for one problem (`f64`) or `L` in SIMD lanes (the same operations in the same order: a
+/// lane is the one-problem result bit for bit).
 ///
 /// Column c of `L⁻¹` is `L_g⁻¹ e_c` for a global unknown; for a local one of axis a it is
 /// `L_a⁻¹ e_c` over the axis's block and `−L_g⁻¹ W_aᵀ L_a⁻¹ e_c` over the global one; the
 /// diagonal of `N⁻¹ = L⁻ᵀ L⁻¹` is the squared norms of these columns.
-pub(super) fn inverse_diagonal(
+#[inline(always)]
+pub(super) fn inverse_diagonal<T: Jl>(
     p: &Partition,
-    ngg: &[f64],
-    nlg: &[f64],
-    nll: &[f64; LOCAL_STORE],
-    linv: &mut [f64],
-    pdiag: &mut [f64; MAX_UNKNOWNS],
+    ngg: &[T],
+    nlg: &[T],
+    nll: &[T; LOCAL_STORE],
+    linv: &mut [T],
+    pdiag: &mut [T; MAX_UNKNOWNS],
 ) {
     let g = p.g;
     lower_inverse(ngg, g, g, linv);
     for (c, pd) in pdiag.iter_mut().enumerate().take(g) {
-        *pd = (c..g).map(|i| linv[i * g + c] * linv[i * g + c]).sum();
+        // A sum of squares from +0 (the bits of `Iterator::sum`, which starts from −0).
+        let mut s = T::default();
+        for i in c..g {
+            s += linv[i * g + c] * linv[i * g + c];
+        }
+        *pd = s;
     }
-    let mut t = [0.0f64; MAX_UNKNOWNS];
+    let mut t = [T::default(); MAX_UNKNOWNS];
     for a in 0..6 {
         let la = p.len(a);
         if la == 0 {
             continue;
         }
         let s = &nll[a * MAX_LOCAL * MAX_LOCAL..];
-        let mut m = [0.0f64; MAX_LOCAL * MAX_LOCAL];
+        let mut m = [T::default(); MAX_LOCAL * MAX_LOCAL];
         lower_inverse(s, la, MAX_LOCAL, &mut m);
         for i in 0..la {
             // t = W_aᵀ L_a⁻¹ e_i (g), then u = L_g⁻¹ t.
-            t[..g].iter_mut().for_each(|x| *x = 0.0);
+            for x in &mut t[..g] {
+                *x = T::default();
+            }
             for mm in i..la {
                 let f = m[mm * MAX_LOCAL + i];
                 let wm = &nlg[(p.off[a] + mm) * g..(p.off[a] + mm + 1) * g];
                 for (x, w) in t[..g].iter_mut().zip(wm) {
-                    *x += w * f;
+                    *x += *w * f;
                 }
             }
-            let mut d: f64 = (i..la)
-                .map(|mm| m[mm * MAX_LOCAL + i] * m[mm * MAX_LOCAL + i])
-                .sum();
+            let mut d = T::default();
+            for mm in i..la {
+                d += m[mm * MAX_LOCAL + i] * m[mm * MAX_LOCAL + i];
+            }
             for r in 0..g {
                 let u = dot(&linv[r * g..r * g + r + 1], &t[..=r]);
                 d += u * u;
@@ -196,16 +207,17 @@ pub(super) fn inverse_diagonal(
 
 /// The inverse of the n × n lower factor `l` (stride `stride`) into `out` (lower, the same
 /// stride), by forward substitution (n³/6).
-fn lower_inverse(l: &[f64], n: usize, stride: usize, out: &mut [f64]) {
+#[inline(always)]
+fn lower_inverse<T: Jl>(l: &[T], n: usize, stride: usize, out: &mut [T]) {
     for i in 0..n {
-        out[i * stride..i * stride + n]
-            .iter_mut()
-            .for_each(|x| *x = 0.0);
+        for x in &mut out[i * stride..i * stride + n] {
+            *x = T::default();
+        }
     }
     for c in 0..n {
-        out[c * stride + c] = 1.0 / l[c * stride + c];
+        out[c * stride + c] = T::splat(1.0) / l[c * stride + c];
         for i in c + 1..n {
-            let mut s = 0.0;
+            let mut s = T::default();
             for m in c..i {
                 s += l[i * stride + m] * out[m * stride + c];
             }

@@ -15,6 +15,9 @@ use super::blocks::{Partition, LOCAL_STORE, MAX_LOCAL};
 use super::{Layout, MAX_UNKNOWNS};
 use crate::lanes::{F64s, Lanes, Mask};
 
+/// The most lanes of a [`Jl`] type.
+const MAX_LANES: usize = 8;
+
 /// No failure recorded for a lane (see [`cholesky`]).
 pub(super) const OK: usize = usize::MAX;
 
@@ -210,7 +213,9 @@ pub(super) fn cholesky<T: Jl>(
 #[inline(always)]
 pub(super) fn zero_lower<T: Jl>(m: &mut [T], g: usize) {
     for (r, row) in m.chunks_exact_mut(g).take(g).enumerate() {
-        row[..=r].iter_mut().for_each(|x| *x = T::default());
+        for x in &mut row[..=r] {
+            *x = T::default();
+        }
     }
 }
 
@@ -251,7 +256,9 @@ pub(super) fn whiten_rows<T: Jl>(m: &mut [T], v: usize, l: &[f64], np: usize, di
             }
         }
         let inv = 1.0 / l[j * np + j];
-        row.iter_mut().for_each(|x| *x = *x * inv);
+        for x in row.iter_mut() {
+            *x = *x * inv;
+        }
     }
 }
 
@@ -296,11 +303,14 @@ pub(super) fn accumulate_triad<T: Jl>(
     let n3 = 3 * np;
     let (globals, rest) = region.split_at(g * n3);
     let (yt, locals) = rest.split_at(n3);
-    for (ca, u) in globals.chunks_exact(n3).enumerate() {
+    // Index loops, not zipped chunk iterators (whose `next` is not always inlined into a
+    // function compiled for a wider instruction set).
+    for ca in 0..g {
+        let u = &globals[ca * n3..(ca + 1) * n3];
         rhs[ca] += dot(u, yt);
         let row = &mut ngg[ca * g..ca * g + ca + 1];
-        for (x, v) in row.iter_mut().zip(globals.chunks_exact(n3)) {
-            *x += dot(u, v);
+        for (cb, x) in row.iter_mut().enumerate() {
+            *x += dot(u, &globals[cb * n3..(cb + 1) * n3]);
         }
     }
     let mut lb = 0;
@@ -311,15 +321,16 @@ pub(super) fn accumulate_triad<T: Jl>(
         let yi = &yt[lo..hi];
         let mine = &locals[lb * np..(lb + la) * np];
         lb += la;
-        for (li, u) in mine.chunks_exact(np).enumerate() {
+        for li in 0..la {
+            let u = &mine[li * np..(li + 1) * np];
             rhs[g + off + li] += dot(u, yi);
             let cpl = &mut nlg[(off + li) * g..(off + li + 1) * g];
-            for (x, v) in cpl.iter_mut().zip(globals.chunks_exact(n3)) {
-                *x = dot(u, &v[lo..hi]);
+            for (cb, x) in cpl.iter_mut().enumerate() {
+                *x = dot(u, &globals[cb * n3 + lo..cb * n3 + hi]);
             }
             let at = axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL;
-            for (x, v) in nll[at..at + li + 1].iter_mut().zip(mine.chunks_exact(np)) {
-                *x = dot(u, v);
+            for (lj, x) in nll[at..at + li + 1].iter_mut().enumerate() {
+                *x = dot(u, &mine[lj * np..(lj + 1) * np]);
             }
         }
     }
@@ -342,15 +353,60 @@ pub(super) struct SensorLanes<T: Jl> {
 
 /// `[f(0), f(1), f(2)]` (not `array::map`, whose adapters are not always inlined into a
 /// function compiled for a wider instruction set).
+#[cfg(test)]
 #[inline(always)]
 pub(super) fn arr3<T>(mut f: impl FnMut(usize) -> T) -> [T; 3] {
     [f(0), f(1), f(2)]
 }
 
-/// `m v` for a shared `v` (nalgebra's order: the columns' terms left to right).
+/// `m v` for a shared `v` (nalgebra's order: the columns' terms left to right). Plain loops
+/// here and below, not closures: a closure is not always inlined into a function compiled
+/// for a wider instruction set (each call then runs the baseline one).
 #[inline(always)]
 fn mat_vec<T: Jl>(m: &M3<T>, v: &[f64; 3]) -> [T; 3] {
-    arr3(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+    let mut out = [T::default(); 3];
+    for (x, r) in out.iter_mut().zip(m) {
+        *x = r[0] * v[0] + r[1] * v[1] + r[2] * v[2];
+    }
+    out
+}
+
+/// `a + b`.
+#[inline(always)]
+fn mat_add<T: Jl>(a: &M3<T>, b: &M3<T>) -> M3<T> {
+    let mut out = *a;
+    for (ro, rb) in out.iter_mut().zip(b) {
+        for (x, y) in ro.iter_mut().zip(rb) {
+            *x = *x + *y;
+        }
+    }
+    out
+}
+
+/// `−a`.
+#[inline(always)]
+fn mat_neg<T: Jl>(a: &M3<T>) -> M3<T> {
+    let mut out = *a;
+    for row in out.iter_mut() {
+        for x in row.iter_mut() {
+            *x = -*x;
+        }
+    }
+    out
+}
+
+/// `Ĉ [v×]` row by row: row i is (Ĉ row i) × v.
+#[inline(always)]
+fn times_skew<T: Jl>(c: &M3<T>, v: &[f64; 3]) -> M3<T> {
+    let mut out = [[T::default(); 3]; 3];
+    for (o, r) in out.iter_mut().zip(c) {
+        *o = [
+            r[1] * v[2] - r[2] * v[1],
+            r[2] * v[0] - r[0] * v[2],
+            r[0] * v[1] - r[1] * v[0],
+        ];
+    }
+    out
 }
 
 /// `a b` in nalgebra's order.
@@ -368,14 +424,17 @@ fn mat_mul<T: Jl>(a: &M3<T>, b: &M3<T>) -> M3<T> {
 /// `(I + m) v + b` with lanes `v`, in nalgebra's order.
 #[inline(always)]
 fn plus_identity_times<T: Jl>(m: &M3<T>, v: &[T; 3]) -> [T; 3] {
-    let e = |r: usize, k: usize| {
-        if r == k {
-            m[r][k] + 1.0
-        } else {
-            m[r][k] + 0.0
+    let mut e = *m;
+    for (r, row) in e.iter_mut().enumerate() {
+        for (k, x) in row.iter_mut().enumerate() {
+            *x = if r == k { *x + 1.0 } else { *x + 0.0 };
         }
-    };
-    arr3(|r| e(r, 0) * v[0] + e(r, 1) * v[1] + e(r, 2) * v[2])
+    }
+    let mut out = [T::default(); 3];
+    for (x, r) in out.iter_mut().zip(&e) {
+        *x = r[0] * v[0] + r[1] * v[1] + r[2] * v[2];
+    }
+    out
 }
 
 /// The rows of both triads at position `j` into `h` (see `solve_problem` for the layout) at
@@ -398,20 +457,8 @@ pub(super) fn rows_at<T: Jl>(
     h: &mut [T],
 ) {
     let g = part.g;
-    // Ĉ [v×] row by row: row i is (Ĉ row i) × v.
-    let times_skew = |v: &[f64; 3]| {
-        arr3(|i| {
-            let r = &c[i];
-            [
-                r[1] * v[2] - r[2] * v[1],
-                r[2] * v[0] - r[0] * v[2],
-                r[0] * v[1] - r[1] * v[0],
-            ]
-        })
-    };
-    let (cw_x, cg_x) = (times_skew(w_n), times_skew(g_n));
-    let add = |a: &M3<T>, b: &M3<T>| arr3(|r| arr3(|k| a[r][k] + b[r][k]));
-    let mut gyro = add(&cw_x, &mat_mul(&s.kg, &cw_x));
+    let (cw_x, cg_x) = (times_skew(c, w_n), times_skew(c, g_n));
+    let mut gyro = mat_add(&cw_x, &mat_mul(&s.kg, &cw_x));
     // Without G in any lane (its prior known zero, or its first pass) the term is not added.
     if !T::all_set(s.gs_zero) {
         let gterm = mat_mul(&s.gs, &cg_x);
@@ -422,17 +469,22 @@ pub(super) fn rows_at<T: Jl>(
             }
         }
     }
-    let gyro = arr3(|r| arr3(|k| -gyro[r][k]));
-    let ac = add(&cg_x, &mat_mul(&s.ka, &cg_x));
-    let accel = arr3(|r| arr3(|k| -ac[r][k]));
+    let gyro = mat_neg(&gyro);
+    let ac = mat_add(&cg_x, &mat_mul(&s.ka, &cg_x));
+    let accel = mat_neg(&ac);
     let cw = mat_vec(c, w_n);
     let cg = mat_vec(c, g_n);
     // (I + K_g) Ĉω_n + b_g + G Ĉg_n and (I + K_a) Ĉg_n + b_a.
     let kw = plus_identity_times(&s.kg, &cw);
-    let gcg = arr3(|r| s.gs[r][0] * cg[0] + s.gs[r][1] * cg[1] + s.gs[r][2] * cg[2]);
-    let wp = arr3(|i| kw[i] + s.bg[i] + gcg[i]);
     let ka = plus_identity_times(&s.ka, &cg);
-    let fp = arr3(|i| ka[i] + s.ba[i]);
+    let mut wp = [T::default(); 3];
+    let mut fp = [T::default(); 3];
+    for i in 0..3 {
+        let r = &s.gs[i];
+        let gcg = r[0] * cg[0] + r[1] * cg[1] + r[2] * cg[2];
+        wp[i] = kw[i] + s.bg[i] + gcg;
+        fp[i] = ka[i] + s.ba[i];
+    }
     for t in 0..2 {
         let v = (rows[t + 1] - rows[t]) / np;
         let out = &mut h[rows[t] + j * v..rows[t] + (j + 1) * v];
@@ -447,7 +499,9 @@ pub(super) fn rows_at<T: Jl>(
                 *x = m[i][0] * a0 + m[i][1] * a1 + m[i][2] * a2;
             }
         }
-        out[3 * g + 3..].iter_mut().for_each(|x| *x = T::default());
+        for x in &mut out[3 * g + 3..] {
+            *x = T::default();
+        }
         let f = [T::splat(1.0), vv[0], vv[1], vv[2], cg[0], cg[1], cg[2]];
         for axis in 3 * t..3 * t + 3 {
             for term in &part.terms[axis][..part.n_terms[axis]] {
@@ -553,22 +607,24 @@ pub(super) fn normal_step<T: Jl>(
     }
     let cond = {
         let (ngg, _) = n[..g * k].split_at(g * g);
-        T::of(|i| {
-            let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-            let mut see = |d: f64| {
-                lo = lo.min(d);
-                hi = hi.max(d);
-            };
-            for c in 0..g {
-                see(ngg[c * g + c].lane(i));
+        // Each lane's smallest and largest diagonal value (the lanes inner: no closure per
+        // lane in the wide path).
+        assert!(T::N <= MAX_LANES);
+        let mut lo = [f64::INFINITY; MAX_LANES];
+        let mut hi = [0.0f64; MAX_LANES];
+        for c in 0..g {
+            see_lanes(ngg[c * g + c], &mut lo, &mut hi);
+        }
+        for a in 0..6 {
+            for q in 0..part.len(a) {
+                see_lanes(
+                    nll[a * MAX_LOCAL * MAX_LOCAL + q * MAX_LOCAL + q],
+                    &mut lo,
+                    &mut hi,
+                );
             }
-            for a in 0..6 {
-                for q in 0..part.len(a) {
-                    see(nll[a * MAX_LOCAL * MAX_LOCAL + q * MAX_LOCAL + q].lane(i));
-                }
-            }
-            crate::math::sqrt(hi / lo)
-        })
+        }
+        T::of(|i| crate::math::sqrt(hi[i] / lo[i]))
     };
     let (ngg, nlg) = n[..g * k].split_at_mut(g * g);
     if factor(part, ngg, nlg, nll, fail) {
@@ -576,6 +632,16 @@ pub(super) fn normal_step<T: Jl>(
     }
     solve(part, ngg, nlg, nll, &mut rhs[..k]);
     cond
+}
+
+/// Each lane's smallest and largest value so far (`lo`, `hi`) with those of `d`.
+#[inline(always)]
+fn see_lanes<T: Jl>(d: T, lo: &mut [f64; MAX_LANES], hi: &mut [f64; MAX_LANES]) {
+    for (i, (l, h)) in lo.iter_mut().zip(hi.iter_mut()).enumerate().take(T::N) {
+        let x = d.lane(i);
+        *l = l.min(x);
+        *h = h.max(x);
+    }
 }
 
 /// Factors the blocks in place (see [`super::blocks`]): `nll` (the six local blocks) into
@@ -614,7 +680,9 @@ pub(super) fn factor<T: Jl>(
                 }
             }
             let inv = T::splat(1.0) / s[i * MAX_LOCAL + i];
-            wi.iter_mut().for_each(|x| *x *= inv);
+            for x in wi.iter_mut() {
+                *x *= inv;
+            }
         }
         // The Schur complement: N_g − W_aᵀ W_a (lower triangle); exact zeros of W skipped.
         for i in 0..la {

@@ -270,14 +270,28 @@ pub(super) fn solution(
     linv: &mut [f64],
     cond: f64,
 ) -> JointSolution {
+    let g = part.g;
+    // The diagonal of N⁻¹ (scaled) and L_g⁻¹, into the rows' storage (no longer needed).
+    let (ngg, nlg) = n[..g * pb.layout.k].split_at(g * g);
+    let mut sdiag = [0.0f64; MAX_UNKNOWNS];
+    blocks::inverse_diagonal::<f64>(part, ngg, nlg, nll, linv, &mut sdiag);
+    solution_from(pb, part, nom, &sdiag, linv, cond)
+}
+
+/// [`solution`] from the diagonal of N⁻¹ (`sdiag`, scaled, solver order) and L_g⁻¹ (`linv`,
+/// g × g lower) at the solution `nom`.
+pub(super) fn solution_from(
+    pb: &Problem<'_, '_>,
+    part: &Partition,
+    nom: &Nominal,
+    sdiag: &[f64; MAX_UNKNOWNS],
+    linv: &[f64],
+    cond: f64,
+) -> JointSolution {
     let l = pb.layout;
     let k = l.k;
     let np = pb.np;
     let g = part.g;
-    // The diagonal of N⁻¹ (scaled) and L_g⁻¹, into the rows' storage (no longer needed).
-    let (ngg, nlg) = n[..g * k].split_at(g * g);
-    let mut sdiag = [0.0f64; MAX_UNKNOWNS];
-    blocks::inverse_diagonal(part, ngg, nlg, nll, linv, &mut sdiag);
     let mut chain = [[0.0f64; MAX_UNKNOWNS]; 3];
     let mut value = [0.0; N_SLOTS];
     let mut std = [0.0; N_SLOTS];
