@@ -377,7 +377,7 @@ fn mat_add<T: Jl>(a: &M3<T>, b: &M3<T>) -> M3<T> {
     let mut out = *a;
     for (ro, rb) in out.iter_mut().zip(b) {
         for (x, y) in ro.iter_mut().zip(rb) {
-            *x = *x + *y;
+            *x += *y;
         }
     }
     out
