@@ -79,6 +79,63 @@ impl Irregularities {
     }
 }
 
+/// Intervals of host stamps a rebuilt sample's `dt_s` is the mean of ([`StampSmoother`]).
+pub const STAMP_SMOOTHING_INTERVALS: usize = 128;
+
+/// The intervals of rates rebuilt into increments (`sensor_msgs/msg/Imu`, a CSV of rates with a
+/// time column): each sample's `dt_s` is the mean of the last [`STAMP_SMOOTHING_INTERVALS`]
+/// stamp intervals of its regular run (since the start or the last irregularity), its
+/// increments its rates × that mean; the first samples of a run, until there are that many
+/// intervals, keep their own.
+///
+/// Why: a sensor samples at its own fixed period and the host stamps the messages late by a
+/// varying delay e_k, so the interval between stamps is `T + e_k − e_{k−1}`. Rates × that
+/// interval weight each sample by `1 + (e_k − e_{k−1})/T`: harmless for a smooth rate, but a
+/// quantized gyro's rate jumps by a whole quantum per sample (1″ in 10 ms is 100 deg/h), and
+/// the weights turn those jumps into an error of a dwell's mean rate of about
+/// `σ_e √(Σ Δω_k²) / T_dwell` — 0.05 to 0.1 deg/h per 17 s dwell of a navigation-grade unit
+/// at ±10 % jitter, twice the dwell's own accuracy. The mean over M intervals cuts the
+/// jitter in each `dt_s` by about √2/M, and still telescopes: the intervals add up to the
+/// time the stamps span, so no angle of a turn is lost.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct StampSmoother {
+    /// The stamps of the run's last M + 1 samples, oldest first.
+    stamps: VecDeque<f64>,
+}
+
+impl StampSmoother {
+    /// A regular sample (its interval within the tolerance of the nominal period, `s.dt_s`
+    /// the interval since the previous stamp): its interval becomes the run's mean.
+    fn regular(&mut self, s: &mut ImuSample) {
+        if self.stamps.len() > STAMP_SMOOTHING_INTERVALS {
+            self.stamps.pop_front();
+        }
+        self.stamps.push_back(s.t_s);
+        let (Some(first), Some(last)) = (self.stamps.front(), self.stamps.back()) else {
+            return;
+        };
+        // Until the window is full the sample keeps its own interval: a shorter window would
+        // weight the run's first stamp by 1/1 + 1/2 + … and let the intervals add up to more
+        // than the stamps span; so they telescope, and past the window stray from the span by
+        // at most twice the jitter's range.
+        if self.stamps.len() <= STAMP_SMOOTHING_INTERVALS || !(s.dt_s > 0.0) {
+            return;
+        }
+        let dt_s = (last - first) / STAMP_SMOOTHING_INTERVALS as f64;
+        let k = dt_s / s.dt_s;
+        s.dtheta_rad *= k;
+        s.dv_m_s *= k;
+        s.dt_s = dt_s;
+    }
+
+    /// A run starts at the sample at `t_s` (the first, or one after an irregularity: the
+    /// interval before it is no sample period).
+    fn restart(&mut self, t_s: f64) {
+        self.stamps.clear();
+        self.stamps.push_back(t_s);
+    }
+}
+
 /// Checks the intervals between consecutive sample times against the nominal sample period
 /// (see [`INTERVAL_TOLERANCE`]). The first [`NOMINAL_PERIOD_WINDOW`] + 1 samples are held back
 /// until their median interval is known, so memory stays bounded. Strict: a departure is an
@@ -95,6 +152,8 @@ pub(crate) struct Cadence {
     next_index: u64,
     report: bool,
     dt_from_stamps: bool,
+    /// Rates rebuilt over the stamps' intervals: those intervals smoothed.
+    smoother: Option<StampSmoother>,
     pub(crate) irregular: Irregularities,
 }
 
@@ -108,8 +167,16 @@ impl Cadence {
             next_index: 0,
             report: false,
             dt_from_stamps: false,
+            smoother: None,
             irregular: Irregularities::default(),
         }
+    }
+
+    /// The samples' `dt_s` is the interval since the previous stamp (rates rebuilt into
+    /// increments): the intervals of each regular run are smoothed ([`StampSmoother`]).
+    pub(crate) fn smoothing(mut self) -> Self {
+        self.smoother = Some(StampSmoother::default());
+        self
     }
 
     /// Report departures instead of refusing them; `dt_from_stamps`: the samples' `dt_s` is
@@ -135,7 +202,13 @@ impl Cadence {
         let factor = 1.0 + INTERVAL_TOLERANCE;
         let gap = dt_s > nominal_dt_s * factor;
         if !gap && dt_s >= nominal_dt_s / factor {
+            if let Some(sm) = &mut self.smoother {
+                sm.regular(s);
+            }
             return Ok(());
+        }
+        if let Some(sm) = &mut self.smoother {
+            sm.restart(s.t_s);
         }
         let t_s = s.t_s;
         if self.report {
@@ -189,6 +262,9 @@ impl Cadence {
         let nominal = dts[(dts.len() - 1) / 2];
         let first = self.next_index - self.held.len() as u64;
         let mut held = std::mem::take(&mut self.held);
+        if let Some(sm) = &mut self.smoother {
+            sm.restart(held[0].t_s);
+        }
         for k in 1..held.len() {
             let dt = held[k].t_s - held[k - 1].t_s;
             self.check(first + k as u64, &mut held[k], dt, nominal)?;
@@ -686,11 +762,15 @@ impl<R: Read + Seek> ImuReader<R> {
         let (channel, kind, topic) = select(&ch, topic)?;
         let order = skim_units(&mut src, len).map(LogOrder::new);
         rewind(&mut src)?;
+        let cadence = match kind {
+            Kind::Imu => Cadence::new(topic.clone()).smoothing(),
+            Kind::Increments => Cadence::new(topic.clone()),
+        };
         Ok(ImuReader {
             walker: RecordWalker::new(src, len),
             channel,
             kind,
-            cadence: Cadence::new(topic.clone()),
+            cadence,
             topic,
             count: 0,
             previous: None,
@@ -721,6 +801,9 @@ impl<R: Read> ImuReader<R> {
         self.report = true;
         let c = std::mem::replace(&mut self.cadence, Cadence::new(String::new()));
         self.cadence = Cadence::new(c.topic).reporting(self.kind == Kind::Imu);
+        if self.kind == Kind::Imu {
+            self.cadence = self.cadence.smoothing();
+        }
         self
     }
 
@@ -1116,4 +1199,125 @@ pub fn info_from<R: Read>(src: R, len: u64) -> Result<LogInfo, LogError> {
         })
         .collect();
     Ok(info)
+}
+
+#[cfg(test)]
+mod stamp_smoothing_tests {
+    use super::*;
+
+    /// A quantized gyro's rates at a fixed period `T`, stamped late by a uniform delay of up to
+    /// `jitter` × T, as the reader rebuilds them (rate × interval since the previous stamp):
+    /// the samples and the true mean rate.
+    fn jittered(n: usize, jitter: f64, skip: Option<usize>) -> (Vec<ImuSample>, f64) {
+        const T: f64 = 0.01;
+        let lsb = 4.85e-6; // 1″
+        let rate = 7.3e-5 * 0.5; // Earth rate × cos 60°: a tick every 13.7 samples
+        let mut lcg = 0x2545_f491_4f6c_dd1du64;
+        let mut acc = 0.0f64;
+        let (mut ticks, mut prev) = (0.0f64, None);
+        let mut out = Vec::new();
+        for k in 0..n {
+            lcg = lcg
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let u = (lcg >> 11) as f64 / (1u64 << 53) as f64;
+            acc += rate * T;
+            let q = (acc / lsb).floor() - ticks;
+            ticks += q;
+            if Some(k) == skip {
+                continue;
+            }
+            let stamp = T * (k + 1) as f64 + jitter * T * u;
+            if let Some(p) = prev {
+                let dt = stamp - p;
+                out.push(ImuSample {
+                    t_s: stamp,
+                    dt_s: dt,
+                    dtheta_rad: Vector3::new(0.0, 0.0, q * lsb / T * dt),
+                    dv_m_s: Vector3::new(0.0, 0.0, 9.8 * dt),
+                });
+            }
+            prev = Some(stamp);
+        }
+        (out, rate)
+    }
+
+    fn through(c: &mut Cadence, samples: &[ImuSample]) -> Vec<ImuSample> {
+        let mut out = VecDeque::new();
+        for s in samples {
+            c.push(*s, &mut out).unwrap();
+        }
+        c.finish(&mut out).unwrap();
+        out.into()
+    }
+
+    /// Each smoothed interval is the period to within 2 × jitter / M (the window's two end
+    /// delays), the increments stay rate × interval, the intervals add up to the time the
+    /// stamps span to within twice the jitter, and a dwell's mean rate moves by far less than
+    /// over the raw intervals.
+    #[test]
+    fn smoothed_intervals_are_the_period_and_keep_the_rates() {
+        let jitter = 0.2;
+        let (raw, rate) = jittered(3000, jitter, None);
+        let s = through(&mut Cadence::new("t").smoothing(), &raw);
+        assert_eq!(s.len(), raw.len());
+        let bound = 2.0 * jitter * 0.01 / STAMP_SMOOTHING_INTERVALS as f64 + 1e-12;
+        for (k, (a, b)) in s.iter().zip(&raw).enumerate() {
+            if k < STAMP_SMOOTHING_INTERVALS {
+                // The window fills: the sample's own interval.
+                assert_eq!(a, b, "sample {k}");
+                continue;
+            }
+            assert!(
+                (a.dt_s - 0.01).abs() <= bound,
+                "sample {k}: dt_s {}",
+                a.dt_s
+            );
+            assert_eq!(a.t_s, b.t_s);
+            let (wa, wb) = (a.dtheta_rad.z / a.dt_s, b.dtheta_rad.z / b.dt_s);
+            assert!((wa - wb).abs() <= 1e-12 * wb.abs().max(1e-9), "sample {k}");
+        }
+        let mut sum = 0.0;
+        for x in &s[1..] {
+            sum += x.dt_s;
+            let span = x.t_s - s[0].t_s;
+            assert!((sum - span).abs() <= 2.0 * jitter * 0.01, "{sum} of {span}");
+        }
+        let mean = |v: &[ImuSample]| {
+            let (th, t) = v[500..2500]
+                .iter()
+                .fold((0.0, 0.0), |(a, b), x| (a + x.dtheta_rad.z, b + x.dt_s));
+            th / t
+        };
+        // Against the same quantized rates over exact intervals.
+        let exact = mean(&jittered(3000, 0.0, None).0);
+        let (e_smooth, e_raw) = ((mean(&s) - exact).abs(), (mean(&raw) - exact).abs());
+        // Measured: 0.37 % of the rate over the raw intervals, 0.011 % smoothed.
+        assert!(
+            e_smooth < 0.1 * e_raw && e_smooth < 5e-4 * rate,
+            "smoothed {e_smooth:e}, raw {e_raw:e}"
+        );
+    }
+
+    /// A gap (report mode) restarts the run: the sample after it gets the nominal period, the
+    /// next ones the mean of intervals after the gap only.
+    #[test]
+    fn a_gap_restarts_the_smoothing() {
+        let (raw, _) = jittered(1000, 0.2, Some(600));
+        let s = through(&mut Cadence::new("t").reporting(true).smoothing(), &raw);
+        let after = s.iter().position(|x| x.t_s > 6.005).unwrap();
+        assert_eq!(s[after].dt_s, {
+            let mut d: Vec<f64> = raw[..33].windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
+            d.sort_by(f64::total_cmp);
+            d[(d.len() - 1) / 2]
+        });
+        // The next ones keep their own intervals until the window, after the gap, is full.
+        let full = after + STAMP_SMOOTHING_INTERVALS;
+        assert_eq!(s[after + 1..full], raw[after + 1..full]);
+        assert_ne!(s[full].dt_s, raw[full].dt_s);
+        assert_eq!(
+            s[full].dt_s,
+            (raw[full].t_s - raw[after].t_s) / STAMP_SMOOTHING_INTERVALS as f64
+        );
+    }
 }

@@ -370,6 +370,10 @@ fn read_csv_record(
     if !opts.strict_timing {
         cadence = cadence.reporting(!opts.csv.increments);
     }
+    if !opts.csv.increments {
+        // Rates × the intervals between rows: the stamps' jitter smoothed out.
+        cadence = cadence.smoothing();
+    }
     let mut queue = std::collections::VecDeque::new();
     for s in r {
         let s = s?;
