@@ -8,10 +8,12 @@
 //! the noise factors and the turns' prior block once per schedule, kept in the workspace) and
 //! runs the rest of `L` trials in the lanes of `F64s<L>`: the rows of every position, their
 //! whitening, the normal blocks' dot products, the block factorisation and the solve of every
-//! Gauss–Newton pass (`lane.rs`, the same code the one-trial path runs). The chain's walk, the
-//! step of the linearisation point and the covariance at the solution run per trial, with the
-//! one-trial path's own functions. So every lane gives [`Procedure::finish_in`]'s result bit for
-//! bit (tested per lane width with `==`).
+//! Gauss–Newton pass (`lane.rs`, the same code the one-trial path runs), and the diagonal of
+//! N⁻¹ and L_g⁻¹ at a trial's last pass (`blocks::inverse_diagonal`, also shared with the
+//! one-trial path). The chain's walk, the step of the linearisation point, the attitude's
+//! covariance and the results run per trial, with the one-trial path's own functions. So
+//! every lane gives [`Procedure::finish_in`]'s result bit for bit (tested per lane width with
+//! `==`).
 //!
 //! Trials that stop after different numbers of passes are finished each at its own pass; a
 //! trial whose normal matrix is not positive definite, a chunk whose trials do not share the
