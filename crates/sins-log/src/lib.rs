@@ -81,7 +81,7 @@ pub use error::LogError;
 pub use reader::{
     info, info_from, read_imu, read_imu_bytes, AttachmentInfo, ChannelInfo, ChannelSummary,
     ImuReader, IrregularityKind, LogInfo, TimeIrregularity, MAX_LISTED_IRREGULARITIES,
-    MAX_REORDER_BYTES,
+    MAX_REORDER_BYTES, STAMP_SMOOTHING_INTERVALS,
 };
 pub use recording::{
     detect_format, read_record, read_record_with, stream_record, Flow, Record, RecordFormat,

@@ -79,7 +79,12 @@ impl Irregularities {
     }
 }
 
-/// Intervals of host stamps a rebuilt sample's `dt_s` is the mean of ([`StampSmoother`]).
+/// How many intervals of host stamps a sample rebuilt from rates (`sensor_msgs/msg/Imu`, a
+/// CSV of rates with a time column) takes the mean of as its `dt_s`: the jitter of the stamps
+/// would otherwise weight the samples of a quantized gyro unevenly and move a dwell's mean
+/// rate (by 0.05 … 0.1 deg/h at ±10 % of the period for a 1″ quantum at 100 Hz). The first
+/// intervals of a run (from the start or an irregularity), until there are this many, are
+/// kept as they are.
 pub const STAMP_SMOOTHING_INTERVALS: usize = 128;
 
 /// The intervals of rates rebuilt into increments (`sensor_msgs/msg/Imu`, a CSV of rates with a
@@ -642,7 +647,7 @@ pub(crate) fn all_channels<R: Read>(src: R, len: u64) -> Result<Channels, LogErr
 enum Kind {
     /// `sins_msgs/msg/ImuIncrement`: lossless.
     Increments,
-    /// `sensor_msgs/msg/Imu`: increments = rate × interval between stamps.
+    /// `sensor_msgs/msg/Imu`: increments = rate × interval between stamps (smoothed).
     Imu,
 }
 
@@ -1004,7 +1009,8 @@ impl<R: Read> Iterator for ImuReader<R> {
 /// `ImuIncrement` channel with metadata `imu_topic` naming it, as [`super::SessionWriter`]
 /// writes) is in the file is read from the twin, so the project's own logs come back bit for
 /// bit. From a plain `Imu` topic, `t_s` is `header.stamp`, `dt_s` the interval since the
-/// previous message (the first sample takes the second's), `Δθ = ω dt`, `Δv = a dt`.
+/// previous message (the first sample takes the second's) smoothed over the last
+/// [`STAMP_SMOOTHING_INTERVALS`] of them (host stamps jitter), `Δθ = ω dt`, `Δv = a dt`.
 ///
 /// Timestamps must strictly increase ([`LogError::TimeNotIncreasing`] for a duplicated or
 /// reversed stamp), and every interval between them must be within
