@@ -18,6 +18,7 @@ mod plan_cli;
 mod plan_mc;
 mod plan_poses;
 mod run;
+mod stamp_jitter;
 mod text_records;
 
 /// Runs the `sins` binary with `args`.
