@@ -303,14 +303,11 @@ pub(super) fn accumulate_triad<T: Jl>(
     let n3 = 3 * np;
     let (globals, rest) = region.split_at(g * n3);
     let (yt, locals) = rest.split_at(n3);
-    // Index loops, not zipped chunk iterators (whose `next` is not always inlined into a
-    // function compiled for a wider instruction set).
-    for ca in 0..g {
-        let u = &globals[ca * n3..(ca + 1) * n3];
+    for (ca, u) in globals.chunks_exact(n3).enumerate() {
         rhs[ca] += dot(u, yt);
         let row = &mut ngg[ca * g..ca * g + ca + 1];
-        for (cb, x) in row.iter_mut().enumerate() {
-            *x += dot(u, &globals[cb * n3..(cb + 1) * n3]);
+        for (x, v) in row.iter_mut().zip(globals.chunks_exact(n3)) {
+            *x += dot(u, v);
         }
     }
     let mut lb = 0;
@@ -321,16 +318,15 @@ pub(super) fn accumulate_triad<T: Jl>(
         let yi = &yt[lo..hi];
         let mine = &locals[lb * np..(lb + la) * np];
         lb += la;
-        for li in 0..la {
-            let u = &mine[li * np..(li + 1) * np];
+        for (li, u) in mine.chunks_exact(np).enumerate() {
             rhs[g + off + li] += dot(u, yi);
             let cpl = &mut nlg[(off + li) * g..(off + li + 1) * g];
-            for (cb, x) in cpl.iter_mut().enumerate() {
-                *x = dot(u, &globals[cb * n3 + lo..cb * n3 + hi]);
+            for (x, v) in cpl.iter_mut().zip(globals.chunks_exact(n3)) {
+                *x = dot(u, &v[lo..hi]);
             }
             let at = axis * MAX_LOCAL * MAX_LOCAL + li * MAX_LOCAL;
-            for (lj, x) in nll[at..at + li + 1].iter_mut().enumerate() {
-                *x = dot(u, &mine[lj * np..(lj + 1) * np]);
+            for (x, v) in nll[at..at + li + 1].iter_mut().zip(mine.chunks_exact(np)) {
+                *x = dot(u, v);
             }
         }
     }
