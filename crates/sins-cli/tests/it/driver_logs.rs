@@ -34,12 +34,28 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// What a driver did to the stream.
-#[derive(Default)]
-struct Flaws {
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Flaws {
     /// Samples dropped: this many from the 50th sample of the first turn.
-    drop_in_turn: usize,
+    pub(crate) drop_in_turn: usize,
     /// The message of this sample written twice.
-    duplicate: Option<usize>,
+    pub(crate) duplicate: Option<usize>,
+    /// Host stamps jitter uniformly by up to ± this fraction of the period about the true times.
+    pub(crate) jitter: f64,
+    /// The scenario's seed; the jitter's generator is seeded by it too.
+    pub(crate) seed: u64,
+}
+
+impl Default for Flaws {
+    /// No dropped or repeated message, stamps jittering by ±2 % of the period, seed 301.
+    fn default() -> Self {
+        Flaws {
+            drop_in_turn: 0,
+            duplicate: None,
+            jitter: 0.02,
+            seed: 301,
+        }
+    }
 }
 
 fn v3(v: nalgebra::Vector3<f64>) -> Vector3Msg {
@@ -50,10 +66,12 @@ fn v3(v: nalgebra::Vector3<f64>) -> Vector3Msg {
     }
 }
 
-/// A simulated paper session as a driver logs it: `Imu` messages only (rates = increments
-/// over the true interval), host stamps jittering by up to ±2 % of the period about the
-/// true times, with `flaws`; the scenario stored as the project's metadata, no table state.
-fn driver_log(path: &Path, flaws: &Flaws) {
+/// A simulated paper session (navigation-grade IMU, 20 s dwells, seed `flaws.seed`) as a
+/// driver logs it: `Imu` messages only (rates = increments over the true interval), host
+/// stamps jittering by up to ±`flaws.jitter` of the period about the true times, with the
+/// dropped and repeated messages of `flaws`; the scenario stored as the project's metadata,
+/// no table state.
+pub(crate) fn driver_log(path: &Path, flaws: &Flaws) {
     let mut sc = Scenario::paper(
         ImuErrors::navigation_grade(),
         PaperSchedule {
@@ -61,7 +79,7 @@ fn driver_log(path: &Path, flaws: &Flaws) {
             ..PaperSchedule::default()
         },
     );
-    sc.seed = 301;
+    sc.seed = flaws.seed;
     let mut w = mcap::WriteOptions::new()
         .profile("ros2")
         .create(BufWriter::new(std::fs::File::create(path).unwrap()))
@@ -82,7 +100,7 @@ fn driver_log(path: &Path, flaws: &Flaws) {
         metadata: BTreeMap::from([("scenario".to_string(), meta.json)]),
     })
     .unwrap();
-    let mut lcg = 0x2545_f491_4f6c_dd1du64;
+    let mut lcg = 0x2545_f491_4f6c_dd1du64 ^ flaws.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
     let mut first_moving = None;
     let mut seq = 0u32;
     for (k, (s, t)) in Simulator::new(&sc).unwrap().enumerate() {
@@ -95,8 +113,8 @@ fn driver_log(path: &Path, flaws: &Flaws) {
         lcg = lcg
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1_442_695_040_888_963_407);
-        let jitter = ((lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.04 * s.dt_s;
-        let stamp = s.t_s + jitter;
+        let u = (lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        let stamp = s.t_s + 2.0 * flaws.jitter * u * s.dt_s;
         let msg = ImuMsg {
             header: Header {
                 stamp: Time::from_secs(stamp),
@@ -151,6 +169,7 @@ fn a_driver_log_with_a_dropped_sample_in_a_turn_and_a_duplicate_calibrates() {
         &Flaws {
             drop_in_turn: 1,
             duplicate: Some(500),
+            ..Flaws::default()
         },
     );
     let cal = |p: &Path, extra: &[&str]| {
@@ -180,7 +199,8 @@ fn a_driver_log_with_a_dropped_sample_in_a_turn_and_a_duplicate_calibrates() {
             .any(|w| w.contains("repeats the previous one's stamp: dropped as a duplicate")),
         "{w:?}"
     );
-    // Measured: without jitter the dropped sample moves the heading by 0.09σ, with this
+    // Measured on 2026-12-23, before the rates' intervals were smoothed and with another
+    // jitter draw: without jitter the dropped sample moved the heading by 0.09σ, with this
     // jitter by 0.34σ.
     for (i, z) in attitude_moved_sigma(&a, &b).into_iter().enumerate() {
         assert!(z < 0.5, "angle {i}: moved {z}σ");
@@ -229,7 +249,7 @@ fn a_gap_leaving_too_much_of_a_turn_unmeasured_is_refused_naming_it() {
         &p,
         &Flaws {
             drop_in_turn: 20,
-            duplicate: None,
+            ..Flaws::default()
         },
     );
     let out = sins_output(&["calibrate", p.to_str().unwrap(), "-q"]);

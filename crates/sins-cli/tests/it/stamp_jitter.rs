@@ -9,16 +9,9 @@
 //! failed (1.2 and 1.4 × the limit). Over the smoothed intervals
 //! (`sins_log::STAMP_SMOOTHING_INTERVALS`) the result does not depend on the jitter's size.
 
-use std::collections::BTreeMap;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use sins_lab::records::scenario_record;
-use sins_log::msgs::{self, Header, ImuMsg, QuaternionMsg, Time, Vector3Msg};
-use sins_rig::imu::ImuErrors;
-use sins_rig::schedule::PaperSchedule;
-use sins_rig::sim::{Scenario, Simulator};
-
+use crate::driver_logs::{driver_log, Flaws};
 use crate::sins_json;
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -27,88 +20,18 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-fn v3(v: nalgebra::Vector3<f64>) -> Vector3Msg {
-    Vector3Msg {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    }
-}
-
-/// The simulated paper session: navigation-grade IMU, 20 s dwells, seed `seed`.
-fn scenario(seed: u64) -> Scenario {
-    let mut sc = Scenario::paper(
-        ImuErrors::navigation_grade(),
-        PaperSchedule {
-            dwell_s: 20.0,
-            ..PaperSchedule::default()
+/// A simulated paper session (navigation-grade IMU, 20 s dwells, scenario seed `seed`) as a
+/// driver logs it ([`driver_log`]): host stamps jittering uniformly by up to ±`jitter` × the
+/// period about the true times, no message dropped or repeated.
+fn jittered_log(path: &Path, jitter: f64, seed: u64) {
+    driver_log(
+        path,
+        &Flaws {
+            jitter,
+            seed,
+            ..Flaws::default()
         },
     );
-    sc.seed = seed;
-    sc
-}
-
-/// A simulated paper session (navigation-grade IMU, 20 s dwells, scenario seed `seed`) as a
-/// driver logs it: `Imu` messages only (rates = increments over the true interval), host
-/// stamps jittering uniformly by up to ±`jitter` × the period about the true times (the
-/// jitter's generator seeded by `seed` too); the scenario stored as the project's metadata.
-fn jittered_log(path: &Path, jitter: f64, seed: u64) {
-    let sc = scenario(seed);
-    let mut w = mcap::WriteOptions::new()
-        .profile("ros2")
-        .create(BufWriter::new(std::fs::File::create(path).unwrap()))
-        .unwrap();
-    let schema = w
-        .add_schema(
-            "sensor_msgs/msg/Imu",
-            "ros2msg",
-            msgs::imu_msgdef().as_bytes(),
-        )
-        .unwrap();
-    let ch = w
-        .add_channel(schema, "/imu/data_raw", "cdr", &BTreeMap::new())
-        .unwrap();
-    let meta = scenario_record(&sc, None).unwrap();
-    w.write_metadata(&mcap::records::Metadata {
-        name: sins_log::SCENARIO_METADATA.into(),
-        metadata: BTreeMap::from([("scenario".to_string(), meta.json)]),
-    })
-    .unwrap();
-    let mut lcg = 0x2545_f491_4f6c_dd1du64 ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    for (seq, (s, _)) in Simulator::new(&sc).unwrap().enumerate() {
-        lcg = lcg
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        let u = (lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-        let stamp = s.t_s + 2.0 * jitter * u * s.dt_s;
-        let msg = ImuMsg {
-            header: Header {
-                stamp: Time::from_secs(stamp),
-                frame_id: "imu_link".into(),
-            },
-            orientation: QuaternionMsg {
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-                w: 1.0,
-            },
-            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            angular_velocity: v3(s.dtheta_rad / s.dt_s),
-            angular_velocity_covariance: [0.0; 9],
-            linear_acceleration: v3(s.dv_m_s / s.dt_s),
-            linear_acceleration_covariance: [0.0; 9],
-        };
-        let data = msgs::encode(&msg).unwrap();
-        let ns = Time::from_secs(stamp).as_nanos();
-        let header = mcap::records::MessageHeader {
-            channel_id: ch,
-            sequence: seq as u32,
-            log_time: ns,
-            publish_time: ns,
-        };
-        w.write_to_known_channel(&header, &data).unwrap();
-    }
-    w.finish().unwrap();
 }
 
 /// What one calibration of a jittered log gave.
