@@ -113,17 +113,7 @@ fn bench_bounds(c: &mut Criterion) {
     let n = Simulator::new(&psc).unwrap().n_samples();
     g.throughput(Throughput::Elements(n));
     g.bench_function("simulator_paper_per_sample", |b| {
-        b.iter_batched(
-            || Simulator::new(&psc).unwrap().with_table_state(),
-            |sim| {
-                let mut acc = 0.0;
-                for (s, t) in sim {
-                    acc += s.dtheta_rad.x + s.dv_m_s.y + t.step_index as f64;
-                }
-                black_box(acc)
-            },
-            BatchSize::LargeInput,
-        )
+        timed::with_table_state(b, &psc)
     });
     let asc = all_errors_scenario(100.0);
     let n = Simulator::new(&asc).unwrap().n_samples();
@@ -138,17 +128,7 @@ fn bench_bounds(c: &mut Criterion) {
     let n = Simulator::new(&nsc).unwrap().n_samples();
     g.throughput(Throughput::Elements(n));
     g.bench_function("simulator_navigation_per_sample", |b| {
-        b.iter_batched(
-            || Simulator::new(&nsc).unwrap().with_table_state(),
-            |sim| {
-                let mut acc = 0.0;
-                for (s, t) in sim {
-                    acc += s.dtheta_rad.x + s.dv_m_s.y + t.step_index as f64;
-                }
-                black_box(acc)
-            },
-            BatchSize::LargeInput,
-        )
+        timed::with_table_state(b, &nsc)
     });
     // One exact standard normal (xoshiro256++ and the ziggurat): the simulator's unit of
     // noise.

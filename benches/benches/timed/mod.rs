@@ -1,6 +1,6 @@
 //! Timed loops that more than one bench file runs under its own bench IDs (the IDs are quoted
 //! in docs/performance.md, so each file keeps its own): the simulator's samples without the
-//! truth, and the dwell averager.
+//! truth or with the table state only, and the dwell averager.
 
 // Each bench binary includes this module and uses a subset of it.
 #![allow(dead_code)]
@@ -20,6 +20,22 @@ pub fn samples_only(b: &mut Bencher<'_>, sc: &Scenario) {
             let mut acc = 0.0;
             while let Some(s) = sim.next_sample() {
                 acc += s.dtheta_rad.x + s.dv_m_s.y;
+            }
+            black_box(acc)
+        },
+        BatchSize::LargeInput,
+    )
+}
+
+/// Every sample of `sc` with its table state (the path of the main job and of `sins mc
+/// --samples`: no truth's attitude, rates and angles).
+pub fn with_table_state(b: &mut Bencher<'_>, sc: &Scenario) {
+    b.iter_batched(
+        || Simulator::new(sc).unwrap().with_table_state(),
+        |sim| {
+            let mut acc = 0.0;
+            for (s, t) in sim {
+                acc += s.dtheta_rad.x + s.dv_m_s.y + t.step_index as f64;
             }
             black_box(acc)
         },
