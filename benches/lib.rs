@@ -80,6 +80,32 @@ pub fn procedure_config(
     })
 }
 
+/// The default estimator's workload in the benches and profiles: the paper's schedule on the
+/// navigation-grade datasheet, the joint model with `turns`, no turn check. Returns the
+/// scenario and the procedure options it gives (site, noise, priors from the datasheet).
+pub fn navigation_joint(turns: TurnSource) -> (Scenario, ProcedureConfig) {
+    let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
+    let mut base = ProcedureConfig::default();
+    base.turns = turns;
+    base.turn_check_rtol = None;
+    let cfg = sc
+        .procedure_config(base)
+        .expect("the navigation-grade paper scenario gives procedure options");
+    (sc, cfg)
+}
+
+/// One trial's noisy readings of `sc` in feeding order
+/// ([`sins_rig::sim::level_noise::for_each_noisy_reading`]).
+pub fn noisy_readings(sc: &Scenario) -> Vec<Fed> {
+    let mut fed = Vec::new();
+    sins_rig::sim::level_noise::for_each_noisy_reading(sc, |r| {
+        fed.push((r.tag, r.reading, r.turn));
+        Ok(())
+    })
+    .expect("the scenario's readings");
+    fed
+}
+
 /// The readings of every position of a scenario at the readings level, in feeding order
 /// ([`sins_rig::sim::level::readings_level`]: the exact dwell means with the realised IMU errors,
 /// and the exact turns between dwells).

@@ -10,7 +10,10 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use nalgebra::Vector3;
-use sins_benches::{all_errors_scenario, paper_h, paper_trial, rerun_procedure, trial0, Fed};
+use sins_benches::{
+    all_errors_scenario, navigation_joint, noisy_readings, paper_h, paper_trial, rerun_procedure,
+    trial0,
+};
 use sins_core::align::{AlignConfig, AlignMethod, Aligner};
 use sins_core::attitude::{Attitude, Euler};
 use sins_core::filters::TurnIntegrator;
@@ -18,8 +21,8 @@ use sins_core::frame::{LocalFrame, Site};
 use sins_core::lsq::{default_tolerance, greville};
 use sins_core::procedure::batch::{JointBatch, JointBatchWorkspace};
 use sins_core::procedure::{
-    Calibration, JointWorkspace, ObservationModel, PositionTag, Procedure, ProcedureConfig,
-    ProcedureError, Series, TurnSource,
+    Calibration, JointWorkspace, ObservationModel, PositionTag, Procedure, ProcedureError, Series,
+    TurnSource,
 };
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
 use sins_core::units::DEG;
@@ -55,20 +58,8 @@ fn bench_bounds(c: &mut Criterion) {
         b.iter(|| rerun_procedure(&mut p, black_box(&fed)))
     });
     // The joint solve from one trial's noisy readings, navigation grade, commanded turns.
-    let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    let base = {
-        let mut cfg = ProcedureConfig::default();
-        cfg.turns = TurnSource::Commanded;
-        cfg.turn_check_rtol = None;
-        cfg
-    };
-    let jcfg = sc.procedure_config(base).unwrap();
-    let mut jfed: Vec<Fed> = Vec::new();
-    for_each_noisy_reading(&sc, |r| {
-        jfed.push((r.tag, r.reading, r.turn));
-        Ok(())
-    })
-    .unwrap();
+    let (sc, jcfg) = navigation_joint(TurnSource::Commanded);
+    let jfed = noisy_readings(&sc);
     let mut jp = Procedure::new(jcfg).unwrap();
     let mut ws = JointWorkspace::new();
     g.bench_function("joint_solve", |b| {

@@ -10,7 +10,8 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use faer::Mat;
 use nalgebra::{SMatrix, SVector, Vector3};
 use sins_benches::{
-    flat_readings, paper_h, paper_trials_readings, rerun_procedure, run_procedure, trial0,
+    flat_readings, navigation_joint, noisy_readings, paper_h, paper_trials_readings,
+    rerun_procedure, run_procedure, trial0,
 };
 use sins_core::filters::{StaticDetector, StaticDetectorConfig, TurnIntegrator};
 use sins_core::frame::LocalFrame;
@@ -20,13 +21,10 @@ use sins_core::lsq::{
 use sins_core::procedure::batch::Simd;
 use sins_core::procedure::batch::{JointBatch, JointBatchWorkspace, PaperBatch};
 use sins_core::procedure::{
-    JointWorkspace, ObservationModel, Procedure, ProcedureConfig, ProcedureError, TurnSource,
+    JointWorkspace, ObservationModel, Procedure, ProcedureError, TurnSource,
 };
 use sins_core::two_vector::{two_vector, TwoVectorConfig};
-use sins_rig::imu::ImuErrors;
-use sins_rig::schedule::PaperSchedule;
 use sins_rig::sim::level_noise::for_each_noisy_reading;
-use sins_rig::sim::Scenario;
 
 mod timed;
 
@@ -168,20 +166,8 @@ fn bench_procedure(c: &mut Criterion) {
             TurnSource::Measured,
         ),
     ] {
-        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-        let base = {
-            let mut cfg = ProcedureConfig::default();
-            cfg.turns = turns;
-            cfg.turn_check_rtol = None;
-            cfg
-        };
-        let cfg = sc.procedure_config(base).unwrap();
-        let mut fed = Vec::new();
-        for_each_noisy_reading(&sc, |r| {
-            fed.push((r.tag, r.reading, r.turn));
-            Ok(())
-        })
-        .unwrap();
+        let (sc, cfg) = navigation_joint(turns);
+        let fed = noisy_readings(&sc);
         let mut p = Procedure::new(cfg).unwrap();
         let mut ws = JointWorkspace::new();
         g.bench_function(id, |b| {
@@ -238,14 +224,7 @@ fn bench_paper_batch(c: &mut Criterion) {
 /// by one with one reused workspace; throughput in trials.
 fn bench_joint_batch(c: &mut Criterion) {
     const TRIALS: u64 = 512;
-    let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    let base = {
-        let mut cfg = ProcedureConfig::default();
-        cfg.turns = TurnSource::Commanded;
-        cfg.turn_check_rtol = None;
-        cfg
-    };
-    let cfg = sc.procedure_config(base).unwrap();
+    let (sc, cfg) = navigation_joint(TurnSource::Commanded);
     let procs: Vec<Procedure> = (0..TRIALS)
         .map(|k| {
             let mut p = Procedure::new(cfg).unwrap();

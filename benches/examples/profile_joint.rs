@@ -12,35 +12,20 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use sins_benches::{navigation_joint, noisy_readings};
 use sins_core::procedure::batch::{JointBatch, JointBatchWorkspace, Simd};
 use sins_core::procedure::{
-    Calibration, JointWorkspace, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
-    TurnSource,
+    Calibration, JointWorkspace, PositionTag, Procedure, ProcedureError, Series, TurnSource,
 };
-use sins_rig::imu::ImuErrors;
-use sins_rig::schedule::PaperSchedule;
 use sins_rig::sim::level_noise::for_each_noisy_reading;
-use sins_rig::sim::Scenario;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
-    let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-    let base = {
-        let mut cfg = ProcedureConfig::default();
-        cfg.turns = TurnSource::Commanded;
-        cfg.turn_check_rtol = None;
-        cfg
-    };
-    let cfg = sc.procedure_config(base).expect("scenario");
+    let (sc, cfg) = navigation_joint(TurnSource::Commanded);
     let mut acc = 0.0;
     if args.get(1).map(String::as_str) == Some("solve") {
-        let mut fed = Vec::new();
-        for_each_noisy_reading(&sc, |r| {
-            fed.push((r.tag, r.reading, r.turn));
-            Ok(())
-        })
-        .expect("readings");
+        let fed = noisy_readings(&sc);
         let mut p = Procedure::new(cfg).expect("procedure");
         let mut ws = JointWorkspace::new();
         let t = Instant::now();

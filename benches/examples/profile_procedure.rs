@@ -8,12 +8,11 @@
 
 use std::hint::black_box;
 
-use sins_benches::{paper_trial, procedure_config, readings, rerun_procedure, run_procedure};
-use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig, TurnSource};
-use sins_rig::imu::ImuErrors;
-use sins_rig::schedule::PaperSchedule;
-use sins_rig::sim::level_noise::for_each_noisy_reading;
-use sins_rig::sim::Scenario;
+use sins_benches::{
+    navigation_joint, noisy_readings, paper_trial, procedure_config, readings, rerun_procedure,
+    run_procedure,
+};
+use sins_core::procedure::{ObservationModel, Procedure, TurnSource};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -26,25 +25,12 @@ fn main() {
     };
     let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
     let (cfg, fed) = if model == ObservationModel::Joint {
-        let sc = Scenario::paper(ImuErrors::navigation_grade(), PaperSchedule::default());
-        let base = {
-            let mut cfg = ProcedureConfig::default();
-            cfg.turns = if measured {
-                TurnSource::Measured
-            } else {
-                TurnSource::Commanded
-            };
-            cfg.turn_check_rtol = None;
-            cfg
-        };
-        let cfg = sc.procedure_config(base).expect("scenario");
-        let mut fed = Vec::new();
-        for_each_noisy_reading(&sc, |r| {
-            fed.push((r.tag, r.reading, r.turn));
-            Ok(())
-        })
-        .expect("readings");
-        (cfg, fed)
+        let (sc, cfg) = navigation_joint(if measured {
+            TurnSource::Measured
+        } else {
+            TurnSource::Commanded
+        });
+        (cfg, noisy_readings(&sc))
     } else {
         let (sc, _) = paper_trial(2018, 0);
         let cfg = procedure_config(&sc, model, measured).expect("paper site");
