@@ -96,11 +96,12 @@ fn standing_span(
     args: &AllanArgs,
 ) -> Result<(Vec<sins_core::sample::ImuSample>, Vec<String>), Box<dyn Error>> {
     let file = args.file.display();
-    if let Some(g) = args.max_gap_s {
-        if !(g.is_finite() && (0.0..=3600.0).contains(&g)) {
-            return Err(format!("--max-gap-s: expected 0 to 3600 s, got {g}").into());
-        }
+    // The range check of --max-gap-s is the other commands' (a standing record has no turns).
+    super::gap_args::GapArgs {
+        max_gap_s: args.max_gap_s,
+        max_turn_gap_deg: None,
     }
+    .limits()?;
     if let (Some(start), Some(end)) = (args.start, args.end) {
         if !(start < end) {
             return Err(
@@ -126,21 +127,23 @@ fn standing_span(
     };
     let read = read_span(&args.file, None, &request, &mut |_, _| {})?;
     let samples = read.record.samples;
-    let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+    let Some(last) = samples.last() else {
         return Err(format!("{file}: no IMU samples").into());
     };
-    let (t1, t_last) = (first.t_s - first.dt_s, last.t_s);
+    let t_last = last.t_s;
     let start = args.start.unwrap_or(t0);
     let end = args.end.unwrap_or(t_last);
+    // Read to its end, the record's last sample bounds the span; stopped early, the record
+    // goes on past `end`.
     if !(start < end) || start < t0 - 1e-9 || (read.read_to_end && end > t_last + 1e-9) {
+        let last = if read.read_to_end {
+            format!("{t_last}")
+        } else {
+            format!("beyond {end}")
+        };
         return Err(format!(
-            "{file}: the span {start}…{end} s is not inside the record ({t0}…{} s) with \
-             start < end",
-            if read.read_to_end {
-                t_last
-            } else {
-                end.max(t1)
-            }
+            "{file}: the span {start}…{end} s is not inside the record ({t0}…{last} s) with \
+             start < end"
         )
         .into());
     }
