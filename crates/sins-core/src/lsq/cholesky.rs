@@ -6,29 +6,72 @@
 //! workspace of the joint solve) is factored where it lies. Only the lower triangle is read and
 //! written; the strict upper triangle is left as it was.
 
-use super::LsqError;
-use crate::math;
+use core::ops::Mul;
 
-/// `Σ aᵢ bᵢ` over the shorter of the two slices, in four independent sums (the compiler keeps
+use super::LsqError;
+use crate::lanes::Lanes;
+
+/// `Σ bᵢ aᵢ` over the shorter of the two slices, in four independent sums (the compiler keeps
 /// them in vector registers; the order of the additions is fixed, so results are reproducible).
-#[inline]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+///
+/// Written once for one problem (`f64`) and for problems side by side in SIMD lanes
+/// ([`crate::lanes::F64s`], the joint model's batch): `b` holds the values of one problem or
+/// of the lanes, `a` the same or a row shared by every lane (`f64`). Each product is rounded
+/// once, so a lane gets the bits the `f64` call gets.
+#[inline(always)]
+pub(crate) fn dot<A: Copy, B: Lanes + Mul<A, Output = B>>(a: &[A], b: &[B]) -> B {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
+    let mut acc = [B::default(); 4];
     let mut ca = a.chunks_exact(4);
     let mut cb = b.chunks_exact(4);
     for (x, y) in (&mut ca).zip(&mut cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
+        acc[0] += y[0] * x[0];
+        acc[1] += y[1] * x[1];
+        acc[2] += y[2] * x[2];
+        acc[3] += y[3] * x[3];
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
-        s += x * y;
+        s += *y * *x;
     }
     s
+}
+
+/// The Cholesky–Crout factorisation in place of the leading k×k of row-major `a` with row
+/// stride `stride` ≥ k, row by row, each entry one [`dot`]: for one problem (`f64`) or for
+/// problems side by side in lanes, with the same operations in the same order.
+///
+/// `stop(d, j)` sees pivot `j` before its square root and says whether to stop there (one
+/// problem stops at its first bad pivot; lanes record theirs and go on, a bad lane with
+/// meaningless values). Returns whether it stopped.
+#[inline(always)]
+pub(crate) fn factor_in<T: Lanes>(
+    a: &mut [T],
+    k: usize,
+    stride: usize,
+    mut stop: impl FnMut(T, usize) -> bool,
+) -> bool {
+    debug_assert!(stride >= k && a.len() >= k * stride);
+    for j in 0..k {
+        let row_j = &mut a[j * stride..j * stride + k];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
+        if stop(d, j) {
+            return true;
+        }
+        let d = d.sqrt();
+        row_j[j] = d;
+        let inv = T::splat(1.0) / d;
+        // Column j below the diagonal: rows i > j use row j's first j entries.
+        let (upto, below) = a.split_at_mut((j + 1) * stride);
+        let row_j = &upto[j * stride..j * stride + j];
+        for i in 0..k - j - 1 {
+            let row_i = &mut below[i * stride..i * stride + k];
+            let s = row_i[j] - dot(&row_i[..j], row_j);
+            row_i[j] = s * inv;
+        }
+    }
+    false
 }
 
 /// Cholesky in place of the leading k×k of row-major `a` (stride k): its lower triangle becomes
@@ -41,32 +84,23 @@ pub(crate) fn cholesky(a: &mut [f64], k: usize, what: &'static str) -> Result<()
 }
 
 /// [`cholesky`] of the leading k×k of row-major `a` with row stride `stride` ≥ k (only the
-/// lower triangle is read; `a` holds at least k·stride values): the Cholesky–Crout order,
-/// row by row, each entry one [`dot`].
+/// lower triangle is read; `a` holds at least k·stride values): [`factor_in`] on one problem.
 pub(crate) fn cholesky_in(
     a: &mut [f64],
     k: usize,
     stride: usize,
     what: &'static str,
 ) -> Result<(), LsqError> {
-    debug_assert!(stride >= k && a.len() >= k * stride);
-    for j in 0..k {
-        let row_j = &mut a[j * stride..j * stride + k];
-        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(LsqError::NotPositiveDefinite { what, column: j });
+    let mut column = 0;
+    let stopped = factor_in(a, k, stride, |d, j| {
+        let bad = !(d > 0.0 && d.is_finite());
+        if bad {
+            column = j;
         }
-        let d = math::sqrt(d);
-        row_j[j] = d;
-        let inv = 1.0 / d;
-        // Column j below the diagonal: rows i > j use row j's first j entries.
-        let (upto, below) = a.split_at_mut((j + 1) * stride);
-        let row_j = &upto[j * stride..j * stride + j];
-        for i in 0..k - j - 1 {
-            let row_i = &mut below[i * stride..i * stride + k];
-            let s = row_i[j] - dot(&row_i[..j], row_j);
-            row_i[j] = s * inv;
-        }
+        bad
+    });
+    if stopped {
+        return Err(LsqError::NotPositiveDefinite { what, column });
     }
     Ok(())
 }
@@ -169,6 +203,6 @@ mod tests {
         let a: Vec<f64> = (1..=7).map(f64::from).collect();
         let b = [1.0; 9];
         assert_eq!(dot(&a, &b), 28.0);
-        assert_eq!(dot(&[], &b), 0.0);
+        assert_eq!(dot::<f64, f64>(&[], &b), 0.0);
     }
 }

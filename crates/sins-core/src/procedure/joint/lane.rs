@@ -14,6 +14,9 @@ use core::ops::{Add, Mul, MulAssign, Sub, SubAssign};
 use super::blocks::{Partition, LOCAL_STORE, MAX_LOCAL};
 use super::{Layout, MAX_UNKNOWNS};
 use crate::lanes::{F64s, Lanes, Mask};
+use crate::lsq::cholesky::factor_in;
+// The dot product of the blocks and solves, shared with the scalar kernels (same bits).
+pub(super) use crate::lsq::cholesky::dot;
 
 /// The most lanes of a [`Jl`] type.
 const MAX_LANES: usize = 8;
@@ -120,49 +123,6 @@ impl<const L: usize> Jl for F64s<L> {
     }
 }
 
-/// `Σ aᵢ bᵢ` over the shorter slice in four independent sums, in the order of
-/// [`crate::lsq::cholesky::dot`] (the same bits for `f64`).
-#[inline(always)]
-pub(super) fn dot<T: Jl>(a: &[T], b: &[T]) -> T {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [T::default(); 4];
-    let mut ca = a.chunks_exact(4);
-    let mut cb = b.chunks_exact(4);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
-        s += *x * *y;
-    }
-    s
-}
-
-/// [`dot`] of a shared `f64` row with lanes.
-#[inline(always)]
-fn dot_shared<T: Jl>(a: &[f64], b: &[T]) -> T {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [T::default(); 4];
-    let mut ca = a.chunks_exact(4);
-    let mut cb = b.chunks_exact(4);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        acc[0] += y[0] * x[0];
-        acc[1] += y[1] * x[1];
-        acc[2] += y[2] * x[2];
-        acc[3] += y[3] * x[3];
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
-        s += *y * *x;
-    }
-    s
-}
-
 /// Records in `fail` the pivot `column` of every lane of `d` that is not positive and finite
 /// (the first one per lane: later ones leave it). Returns whether the one problem of a scalar
 /// run failed (it stops there, as [`crate::lsq::cholesky::cholesky_in`] does).
@@ -177,10 +137,10 @@ fn check_pivot<T: Jl>(d: T, column: usize, fail: &mut [usize]) -> bool {
     T::N == 1 && fail[0] != OK
 }
 
-/// Cholesky in place of the leading k×k of row-major `a` with row stride `stride`, as
-/// [`crate::lsq::cholesky::cholesky_in`] (the same operations in the same order); a lane whose
-/// pivot `j` is not positive gets `base + j` in `fail` and goes on with meaningless values.
-/// Returns whether a scalar run failed.
+/// Cholesky in place of the leading k×k of row-major `a` with row stride `stride`:
+/// [`crate::lsq::cholesky::factor_in`], the kernel the scalar path runs; a lane whose pivot `j`
+/// is not positive gets `rename(j)` in `fail` and goes on with meaningless values. Returns
+/// whether a scalar run failed.
 #[inline(always)]
 pub(super) fn cholesky<T: Jl>(
     a: &mut [T],
@@ -189,24 +149,7 @@ pub(super) fn cholesky<T: Jl>(
     fail: &mut [usize],
     rename: impl Fn(usize) -> usize,
 ) -> bool {
-    for j in 0..k {
-        let row_j = &mut a[j * stride..j * stride + k];
-        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
-        if check_pivot(d, rename(j), fail) {
-            return true;
-        }
-        let d = d.sqrt();
-        row_j[j] = d;
-        let inv = T::splat(1.0) / d;
-        let (upto, below) = a.split_at_mut((j + 1) * stride);
-        let row_j = &upto[j * stride..j * stride + j];
-        for i in 0..k - j - 1 {
-            let row_i = &mut below[i * stride..i * stride + k];
-            let s = row_i[j] - dot(&row_i[..j], row_j);
-            row_i[j] = s * inv;
-        }
-    }
-    false
+    factor_in(a, k, stride, |d, j| check_pivot(d, rename(j), fail))
 }
 
 /// Zeros the lower triangle of the g × g row-major `m` (with the diagonal).
@@ -275,7 +218,7 @@ pub(super) fn whiten<T: Jl>(x: &mut [T], l: &[f64], np: usize, diagonal: bool) {
         // nonzero.
         let first = x.iter().position(|v| !v.all_zero()).unwrap_or(np);
         for j in first..np {
-            let s = x[j] - dot_shared(&l[j * np + first..j * np + j], &x[first..j]);
+            let s = x[j] - dot(&l[j * np + first..j * np + j], &x[first..j]);
             x[j] = s * (1.0 / l[j * np + j]);
         }
     }
