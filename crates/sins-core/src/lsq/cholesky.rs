@@ -105,20 +105,35 @@ pub(crate) fn cholesky_in(
     Ok(())
 }
 
-/// Solves `L Lᵀ x = b` in place (b becomes x) with the factor L of [`cholesky`] (stride k):
-/// forward then back substitution.
-pub(crate) fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
-    for i in 0..k {
-        let s = b[i] - dot(&l[i * k..i * k + i], &b[..i]);
-        b[i] = s / l[i * k + i];
+/// `x ← L⁻¹ x` (forward substitution) for the lower factor `l` of [`factor_in`] with row
+/// stride `stride`, n = x.len(): one problem or lanes, the same operations.
+#[inline(always)]
+pub(crate) fn lower_solve<T: Lanes>(l: &[T], stride: usize, x: &mut [T]) {
+    for i in 0..x.len() {
+        let s = x[i] - dot(&l[i * stride..i * stride + i], &x[..i]);
+        x[i] = s / l[i * stride + i];
     }
-    for i in (0..k).rev() {
-        let mut s = b[i];
-        for m in i + 1..k {
-            s -= l[m * k + i] * b[m];
+}
+
+/// `x ← L⁻ᵀ x` (back substitution) for the lower factor `l` with row stride `stride`,
+/// n = x.len(): one problem or lanes, the same operations.
+#[inline(always)]
+pub(crate) fn upper_solve<T: Lanes>(l: &[T], stride: usize, x: &mut [T]) {
+    for i in (0..x.len()).rev() {
+        let mut s = x[i];
+        for m in i + 1..x.len() {
+            s = s - l[m * stride + i] * x[m];
         }
-        b[i] = s / l[i * k + i];
+        x[i] = s / l[i * stride + i];
     }
+}
+
+/// Solves `L Lᵀ x = b` in place (b becomes x; its first k values) with the factor L of
+/// [`cholesky`] (stride k): forward then back substitution.
+pub(crate) fn cholesky_solve(l: &[f64], k: usize, b: &mut [f64]) {
+    let x = &mut b[..k];
+    lower_solve(l, k, x);
+    upper_solve(l, k, x);
 }
 
 #[cfg(test)]

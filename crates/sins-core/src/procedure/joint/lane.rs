@@ -14,7 +14,7 @@ use core::ops::{Add, Mul, MulAssign, Sub, SubAssign};
 use super::blocks::{Partition, LOCAL_STORE, MAX_LOCAL};
 use super::{Layout, MAX_UNKNOWNS};
 use crate::lanes::{F64s, Lanes, Mask};
-use crate::lsq::cholesky::factor_in;
+use crate::lsq::cholesky::{factor_in, lower_solve, upper_solve};
 // The dot product of the blocks and solves, shared with the scalar kernels (same bits).
 pub(super) use crate::lsq::cholesky::dot;
 
@@ -682,27 +682,6 @@ pub(super) fn solve<T: Jl>(
             *zi -= dot(wi, bg);
         }
         upper_solve(s, MAX_LOCAL, z);
-    }
-}
-
-/// `x ← L⁻¹ x` for the lower factor `l` (stride `stride`), n = x.len().
-#[inline(always)]
-fn lower_solve<T: Jl>(l: &[T], stride: usize, x: &mut [T]) {
-    for i in 0..x.len() {
-        let s = x[i] - dot(&l[i * stride..i * stride + i], &x[..i]);
-        x[i] = s / l[i * stride + i];
-    }
-}
-
-/// `x ← L⁻ᵀ x` for the lower factor `l` (stride `stride`), n = x.len().
-#[inline(always)]
-fn upper_solve<T: Jl>(l: &[T], stride: usize, x: &mut [T]) {
-    for i in (0..x.len()).rev() {
-        let mut s = x[i];
-        for m in i + 1..x.len() {
-            s -= l[m * stride + i] * x[m];
-        }
-        x[i] = s / l[i * stride + i];
     }
 }
 
