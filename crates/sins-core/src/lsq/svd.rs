@@ -193,6 +193,10 @@ pub(crate) fn jacobi<const M: usize, const N: usize>(
 
 /// `Σ x_i y_i` in four interleaved partial sums (a single running sum is bound by the latency
 /// of the additions).
+///
+/// Not [`super::cholesky::dot`]: that one adds the tail's products to the sum one by one, this
+/// one sums the tail first and adds it last. The rotations' results depend on the order, and
+/// the `Consistent` model's figures (the main job's printed numbers) are those of this order.
 #[inline]
 fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut s = [0.0f64; 4];
