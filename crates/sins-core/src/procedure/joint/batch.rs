@@ -65,7 +65,7 @@
 use nalgebra::Matrix3;
 
 use super::lane::{self, Jl, SensorLanes, M3, OK};
-use super::solve::{noise_factors, output, solution_from};
+use super::solve::{noise_factors, output, solution_from, tiny_step, within_prior, within_sigma};
 use super::*;
 use crate::lanes::{F64s, Simd};
 use crate::procedure::Calibration;
@@ -409,7 +409,8 @@ impl JointBatch {
         let mut nll = [F64s::<L>::default(); LOCAL_STORE];
         let mut rhs = [F64s::<L>::default(); MAX_UNKNOWNS];
         let mut chain = [[0.0f64; MAX_UNKNOWNS]; 3];
-        let mut dx = [0.0f64; MAX_UNKNOWNS];
+        let mut dx = [[0.0f64; MAX_UNKNOWNS]; L];
+        let mut tiny = [false; L];
         let (wn, gn) = (w_n.into(), g_n.into());
         let passes = cfg.iterations.max(1);
         for pass in 0..passes {
@@ -418,9 +419,13 @@ impl JointBatch {
             for x in &mut rhs[..k] {
                 *x = F64s::default();
             }
-            // The chain of every trial, with its Jacobian over the global unknowns.
+            // The chain of every trial, with its Jacobian over the global unknowns. A lane that
+            // has stopped keeps its point, so its chain is the one in the buffers already.
             let nom = &mut buf.nom;
             for (l, pb) in pbs.iter().enumerate() {
+                if !active[l] {
+                    continue;
+                }
                 let (cs, a_s) = (&mut buf.c, &mut buf.a);
                 pb.walk(&nom[l], &part, true, None, &mut chain, |j, c, a| {
                     for r in 0..3 {
@@ -463,10 +468,9 @@ impl JointBatch {
                 |c| F64s::from_fn(|l| nom[l].total[c]),
                 &mut fail,
             );
-            // The covariance's pieces in lanes when a lane finishes at this pass (the diagonal
-            // of N⁻¹ and L_g⁻¹, into the rows' storage: no longer needed by the pass).
-            let mut sdiag = [F64s::<L>::default(); MAX_UNKNOWNS];
-            let mut lanes_inverse = false;
+            // Each lane's step, and whether it may stop here (as `solve_problem`).
+            let last = pass + 1 == passes;
+            let mut check = [false; L];
             for l in 0..L {
                 if !active[l] {
                     continue;
@@ -477,45 +481,94 @@ impl JointBatch {
                     alone[l] = true;
                     continue;
                 }
+                let dx = &mut dx[l];
                 for c in 0..k {
                     dx[c] = rhs[part.sidx[c]].0[l];
                 }
                 apply_step(&pbs[l], &mut nom[l], &dx[..k]);
-                let converged = pass >= 1 && dx[..k].iter().all(|d| d.abs() < 1e-5);
-                if converged || pass + 1 == passes {
-                    // This trial's covariance (from every lane's factors at this pass: a lane
-                    // is the one-trial computation) and results.
-                    if !lanes_inverse {
-                        let (ngg, nlg) = buf.n[..g * k].split_at(g * g);
-                        super::blocks::inverse_diagonal::<F64s<L>>(
-                            &part,
-                            ngg,
-                            nlg,
-                            &nll,
-                            &mut buf.h[..g * g],
-                            &mut sdiag,
-                        );
-                        lanes_inverse = true;
-                    }
-                    // Index loops (a zip's `next` is not always inlined here).
-                    let mut sdiag_l = [0.0f64; MAX_UNKNOWNS];
-                    for i in 0..k {
-                        sdiag_l[i] = sdiag[i].0[l];
-                    }
-                    for i in 0..g * g {
-                        one_h[i] = buf.h[i].0[l];
-                    }
-                    let sol = solution_from(&pbs[l], &part, &nom[l], &sdiag_l, one_h, cond.0[l]);
-                    let (o, extra) = output(&procs[l], &sol);
-                    out[l] = procs[l].joint_alignment(o, extra);
-                    active[l] = false;
-                }
+                tiny[l] = tiny_step(pass, &dx[..k]);
+                // The lanes take commanded turns only: the σ rule applies (as `solve_problem`).
+                check[l] = last || tiny[l] || within_prior(pass, &layout, &dx[..k]);
+            }
+            if check.iter().any(|c| *c) {
+                self.stop_lanes::<L>(
+                    procs,
+                    &pbs,
+                    &part,
+                    buf,
+                    &nll,
+                    &cond,
+                    &dx,
+                    &tiny,
+                    &check,
+                    last,
+                    one_h,
+                    out,
+                    &mut active,
+                );
             }
             if !active.iter().any(|a| *a) {
                 break;
             }
         }
         true
+    }
+
+    /// The lanes of `check` that stop at this pass (the last, a tiny step, or a step within
+    /// [`super::solve::STOP_STEP_SIGMA`] of every σ): their covariance and results into `out`.
+    /// The diagonal of N⁻¹ and L_g⁻¹ run in lanes, into the rows' storage (the next pass
+    /// writes its rows whole).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn stop_lanes<const L: usize>(
+        &self,
+        procs: &[Procedure],
+        pbs: &[Problem<'_, '_>; L],
+        part: &Partition,
+        buf: &mut LaneBuffers<L>,
+        nll: &[F64s<L>; LOCAL_STORE],
+        cond: &F64s<L>,
+        dx: &[[f64; MAX_UNKNOWNS]; L],
+        tiny: &[bool; L],
+        check: &[bool; L],
+        last: bool,
+        one_h: &mut [f64],
+        out: &mut [Result<Calibration, ProcedureError>],
+        active: &mut [bool; L],
+    ) {
+        let (g, k) = (part.g, pbs[0].layout.k);
+        let mut sdiag = [F64s::<L>::default(); MAX_UNKNOWNS];
+        let (ngg, nlg) = buf.n[..g * k].split_at(g * g);
+        super::blocks::inverse_diagonal::<F64s<L>>(
+            part,
+            ngg,
+            nlg,
+            nll,
+            &mut buf.h[..g * g],
+            &mut sdiag,
+        );
+        for l in 0..L {
+            if !check[l] {
+                continue;
+            }
+            // Index loops (a zip's `next` is not always inlined here).
+            let mut sdiag_l = [0.0f64; MAX_UNKNOWNS];
+            for i in 0..k {
+                sdiag_l[i] = sdiag[i].0[l];
+            }
+            if !(last || tiny[l] || within_sigma(part, &dx[l][..k], &sdiag_l)) {
+                continue;
+            }
+            // This trial's covariance (from every lane's factors at this pass: a lane is
+            // the one-trial computation) and results.
+            for i in 0..g * g {
+                one_h[i] = buf.h[i].0[l];
+            }
+            let sol = solution_from(&pbs[l], part, &buf.nom[l], &sdiag_l, one_h, cond.0[l]);
+            let (o, extra) = output(&procs[l], &sol);
+            out[l] = procs[l].joint_alignment(o, extra);
+            active[l] = false;
+        }
     }
 }
 

@@ -48,10 +48,13 @@
 //!
 //! # Solution
 //! Gauss–Newton on the normal equations in scaled units, `N = Hᵀ R⁻¹ H + P₀⁻¹`, assembled and
-//! factored (Cholesky) at every pass's linearisation point; it stops after a pass whose step is
-//! below 10⁻⁵ of every unknown's unit (from the second pass on), or after
-//! `ProcedureConfig::iterations`. The covariance is `N⁻¹` at the last point: with the noise
-//! model of the data it is the Cramér–Rao bound of the linearised model.
+//! factored (Cholesky) at every pass's linearisation point; from the second pass on it stops
+//! after a pass whose step is below a tenth of every unknown's σ at that pass (without
+//! gyro-measured turns; `solve::STOP_STEP_SIGMA`: the next pass would move the estimate by
+//! ≤ 4·10⁻⁵ σ on the navigation grade) or below 10⁻⁵ of every unknown's unit, and after
+//! `ProcedureConfig::iterations` passes at the latest. The covariance is `N⁻¹` from the
+//! factors of the last pass (at the point its step starts from): with the noise model of the
+//! data it is the Cramér–Rao bound of the linearised model.
 //!
 //! The solve uses the problem's structure ([`blocks`]): a sensor axis's own parameters enter
 //! only that axis's readings, so N is block-arrowhead and their blocks are eliminated by a

@@ -83,6 +83,15 @@ pub(super) struct Linearised {
 }
 
 impl Problem<'_, '_> {
+    /// Whether a gyro-measured turn links two positions (its noise and the gyro parameters it
+    /// carries enter the attitude chain).
+    pub(super) fn has_measured_turns(&self) -> bool {
+        self.pos[..self.np]
+            .iter()
+            .flatten()
+            .any(|q| matches!(q.link, Link::Measured { .. }))
+    }
+
     pub(super) fn position(&self, j: usize) -> &Position<'_> {
         // Every index below `np` was filled by `build`.
         self.pos[j]

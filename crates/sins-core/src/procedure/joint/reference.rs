@@ -297,7 +297,11 @@ pub(super) fn solve_problem_fd(
         let dx = -chol.solve(&(j.transpose() * r));
         cov = chol.inverse();
         apply_step(pb, &mut nom, dx.as_slice());
-        if pass >= 1 && dx.iter().all(|d| d.abs() < 1e-5) {
+        // The solver's stopping rule: a step below 10⁻⁵ of every unit, or (without measured
+        // turns) below `STOP_STEP_SIGMA` of every σ at this pass.
+        let within = |c: usize| dx[c] * dx[c] < STOP_STEP_SIGMA * STOP_STEP_SIGMA * cov[(c, c)];
+        let sigma_rule = !pb.has_measured_turns() && (0..k).all(within);
+        if pass >= 1 && (dx.iter().all(|d| d.abs() < 1e-5) || sigma_rule) {
             break;
         }
     }

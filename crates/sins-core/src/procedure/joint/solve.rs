@@ -25,8 +25,10 @@ pub(crate) struct JointSolution {
     pub condition_number: f64,
 }
 
-/// Runs the joint solve (`iterations` Gauss–Newton passes) and the covariance, on the
-/// normal equations in blocks ([`blocks`]).
+/// Runs the joint solve (at most `iterations` Gauss–Newton passes: from the second on it stops
+/// after a step below [`STOP_STEP_SIGMA`] of every σ, or below 10⁻⁵ of every unit) and the
+/// covariance from the factors of its last pass, on the normal equations in blocks
+/// ([`blocks`]).
 pub(super) fn solve_problem(
     pb: &Problem<'_, '_>,
     part: &Partition,
@@ -68,9 +70,11 @@ pub(super) fn solve_problem(
     let mut nll = [0.0f64; LOCAL_STORE];
     // The chain's Jacobian, one storage for every walk.
     let mut chain = [[0.0f64; MAX_UNKNOWNS]; 3];
-    let mut cond = f64::NAN;
     let (w_n, g_n) = (pb.w_n.into(), pb.g_n.into());
-    for pass in 0..iterations.max(1) {
+    let mut sdiag = [0.0f64; MAX_UNKNOWNS];
+    let passes = iterations.max(1);
+    let sigma_rule = !pb.has_measured_turns();
+    for pass in 0..passes {
         // The sums of the pass start from zero: the global block's lower triangle (the upper
         // is never read) and the gradient; the local blocks and their couplings are written
         // whole by each pass (`lane::accumulate_triad`).
@@ -113,7 +117,7 @@ pub(super) fn solve_problem(
             nt,
         };
         let mut fail = [lane::OK];
-        cond = scalar_step(
+        let cond = scalar_step(
             pb, part, &sh, sc.h, sc.n, &mut nll, &mut rhs, &nom, &mut fail,
         );
         if fail[0] != lane::OK {
@@ -123,15 +127,68 @@ pub(super) fn solve_problem(
             dx[c] = rhs[part.sidx[c]];
         }
         apply_step(pb, &mut nom, &dx[..k]);
-        // Converged: Gauss–Newton squares the error each pass, so after a step below 10⁻⁵ of
-        // the parameters' units another would move them by ~10⁻¹⁰ (rounding on noise-free
-        // data): stop, the factor at this point gives the covariance.
-        if pass >= 1 && dx[..k].iter().all(|d| d.abs() < 1e-5) {
-            break;
+        let last = pass + 1 == passes;
+        let tiny = tiny_step(pass, &dx[..k]);
+        if last || tiny || (sigma_rule && within_prior(pass, l, &dx[..k])) {
+            // The diagonal of N⁻¹ and L_g⁻¹ from this pass's factors, into the rows' storage
+            // (the next pass writes its rows whole): the covariance if the solve stops here.
+            let (ngg, nlg) = sc.n[..g * k].split_at(g * g);
+            let linv = &mut *sc.h;
+            blocks::inverse_diagonal::<f64>(part, ngg, nlg, &nll, linv, &mut sdiag);
+            if last || tiny || within_sigma(part, &dx[..k], &sdiag) {
+                return Ok(solution_from(pb, part, &nom, &sdiag, linv, cond));
+            }
         }
     }
-    let (n, linv) = (&sc.n[..g * k], &mut *sc.h);
-    Ok(solution(pb, part, &nom, n, &nll, linv, cond))
+    unreachable_pass()
+}
+
+/// Below this fraction of every unknown's σ (at the pass's linearisation point) a pass's step
+/// ends the solve (from the second pass on), when no gyro-measured turn is in the chain. The
+/// next pass would move the estimate by far less (issue 28, 2000 seeded trials of the paper's
+/// scenario: pass 3 after such a pass 2 moves it by ≤ 4·10⁻⁵ σ on the navigation grade and
+/// ≤ 4·10⁻³ σ on the tactical grade, whose third pass itself still leaves up to 0.05 σ to
+/// later ones; on the reference test's 60 random designs the pass after such a step is ≤ 10⁻²
+/// of it). With measured turns Gauss–Newton can converge linearly (0.4 a pass on one of those
+/// random designs: a step of 0.09 σ left 0.05 σ), so they keep the 10⁻⁵ rule alone.
+pub(super) const STOP_STEP_SIGMA: f64 = 0.1;
+
+/// The old stopping rule, kept: after a step below 10⁻⁵ of every unknown's unit (from the
+/// second pass on) another would move it by ~10⁻¹⁰ (rounding on noise-free data), whatever σ is.
+#[inline(always)]
+pub(super) fn tiny_step(pass: usize, dx: &[f64]) -> bool {
+    pass >= 1 && dx.iter().all(|d| d.abs() < 1e-5)
+}
+
+/// Whether a step (from the second pass on) can be below [`STOP_STEP_SIGMA`] of every σ: σ
+/// never exceeds the prior's σ (1 in scaled units, 10³ for a flat prior: `N ≥ P₀⁻¹`), so a
+/// larger step needs no covariance to be refused.
+#[inline(always)]
+pub(super) fn within_prior(pass: usize, l: &Layout, dx: &[f64]) -> bool {
+    let flat_sd = 1.0 / math::sqrt(FLAT_INFO);
+    pass >= 1
+        && dx.iter().enumerate().all(|(c, d)| {
+            let sd = if l.flat[c] { flat_sd } else { 1.0 };
+            d.abs() < STOP_STEP_SIGMA * sd
+        })
+}
+
+/// Whether every unknown's step is below [`STOP_STEP_SIGMA`] of its σ (`sdiag`: the diagonal
+/// of N⁻¹ at the pass, scaled, solver order).
+#[inline(always)]
+pub(super) fn within_sigma(part: &Partition, dx: &[f64], sdiag: &[f64; MAX_UNKNOWNS]) -> bool {
+    dx.iter()
+        .enumerate()
+        .all(|(c, d)| d * d < STOP_STEP_SIGMA * STOP_STEP_SIGMA * sdiag[part.sidx[c]])
+}
+
+/// The pass loop always returns at its last pass (at least one pass runs).
+#[cold]
+fn unreachable_pass() -> Result<JointSolution, ProcedureError> {
+    Err(ProcedureError::InvalidConfig {
+        what: "iterations",
+        value: 0.0,
+    })
 }
 
 /// The error of a normal matrix that is not positive definite at layout column `column`.
@@ -259,27 +316,8 @@ pub(super) fn noise_factors(
     Ok((diagonal, shared))
 }
 
-/// The covariance and the estimates at the solution `nom` from the factors of its last pass
-/// (`n`: the global block and the couplings, `nll` the local blocks); `linv` ≥ g² scratch.
-pub(super) fn solution(
-    pb: &Problem<'_, '_>,
-    part: &Partition,
-    nom: &Nominal,
-    n: &[f64],
-    nll: &[f64; LOCAL_STORE],
-    linv: &mut [f64],
-    cond: f64,
-) -> JointSolution {
-    let g = part.g;
-    // The diagonal of N⁻¹ (scaled) and L_g⁻¹, into the rows' storage (no longer needed).
-    let (ngg, nlg) = n[..g * pb.layout.k].split_at(g * g);
-    let mut sdiag = [0.0f64; MAX_UNKNOWNS];
-    blocks::inverse_diagonal::<f64>(part, ngg, nlg, nll, linv, &mut sdiag);
-    solution_from(pb, part, nom, &sdiag, linv, cond)
-}
-
-/// [`solution`] from the diagonal of N⁻¹ (`sdiag`, scaled, solver order) and L_g⁻¹ (`linv`,
-/// g × g lower) at the solution `nom`.
+/// The covariance and the estimates at the solution `nom` from the diagonal of N⁻¹ (`sdiag`,
+/// scaled, solver order) and L_g⁻¹ (`linv`, g × g lower) of its last pass's factors.
 pub(super) fn solution_from(
     pb: &Problem<'_, '_>,
     part: &Partition,
@@ -440,11 +478,7 @@ pub(super) fn run_joint(
     iterations: usize,
 ) -> Result<JointSolution, ProcedureError> {
     with_problem(p, model_weights_only, |pb, c0, free_c| {
-        let gyro_local = !pb.pos[..pb.np]
-            .iter()
-            .flatten()
-            .any(|q| matches!(q.link, Link::Measured { .. }));
-        let part = Partition::new(pb.layout, gyro_local);
+        let part = Partition::new(pb.layout, !pb.has_measured_turns());
         match ws {
             Some(ws) => solve_problem(pb, &part, c0, free_c, iterations, &mut ws.scratch()),
             None if fits(SmallBuffers::SIZES, pb.np, &part) => {
