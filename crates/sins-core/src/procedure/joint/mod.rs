@@ -49,7 +49,7 @@
 //! # Solution
 //! Gauss–Newton on the normal equations in scaled units, `N = Hᵀ R⁻¹ H + P₀⁻¹`, assembled and
 //! factored (Cholesky) at every pass's linearisation point; from the second pass on it stops
-//! after a pass whose step is below a tenth of every unknown's σ at that pass (without
+//! after a pass whose step is below a quarter of every unknown's σ at that pass (without
 //! gyro-measured turns; `solve::STOP_STEP_SIGMA`: the next pass would move the estimate by
 //! ≤ 4·10⁻⁵ σ on the navigation grade) or below 10⁻⁵ of every unknown's unit, and after
 //! `ProcedureConfig::iterations` passes at the latest. The covariance is `N⁻¹` from the

@@ -146,12 +146,13 @@ pub(super) fn solve_problem(
 /// Below this fraction of every unknown's σ (at the pass's linearisation point) a pass's step
 /// ends the solve (from the second pass on), when no gyro-measured turn is in the chain. The
 /// next pass would move the estimate by far less (issue 28, 2000 seeded trials of the paper's
-/// scenario: pass 3 after such a pass 2 moves it by ≤ 4·10⁻⁵ σ on the navigation grade and
-/// ≤ 4·10⁻³ σ on the tactical grade, whose third pass itself still leaves up to 0.05 σ to
-/// later ones; on the reference test's 60 random designs the pass after such a step is ≤ 10⁻²
-/// of it). With measured turns Gauss–Newton can converge linearly (0.4 a pass on one of those
-/// random designs: a step of 0.09 σ left 0.05 σ), so they keep the 10⁻⁵ rule alone.
-pub(super) const STOP_STEP_SIGMA: f64 = 0.1;
+/// scenario: pass 3 after such a pass 2 moves it by ≤ 4.1·10⁻⁵ σ on the navigation grade,
+/// where 1980 of the 2000 stop there, and by ≤ 4.2·10⁻³ σ on the tactical grade, 79 of 2000,
+/// whose third pass itself still leaves up to 0.05 σ to later ones; on the reference test's
+/// random designs with commanded turns the pass after such a step is ≤ 2.3·10⁻³ of it). With
+/// measured turns Gauss–Newton can converge linearly (0.4 a pass on one of those random
+/// designs: a step of 0.09 σ left 0.05 σ), so they keep the 10⁻⁵ rule alone.
+pub(super) const STOP_STEP_SIGMA: f64 = 0.25;
 
 /// The old stopping rule, kept: after a step below 10⁻⁵ of every unknown's unit (from the
 /// second pass on) another would move it by ~10⁻¹⁰ (rounding on noise-free data), whatever σ is.
