@@ -719,9 +719,18 @@ mod tests {
     /// One trial: its own constant errors and white noise on exact mean readings of the
     /// schedule, 60 s dwells 5 s apart.
     fn trial(cfg: &ProcedureConfig, rng: &mut Normal) -> Procedure {
+        trial_with_gyro_bias(cfg, rng, 0.01 * DEG_PER_HOUR)
+    }
+
+    /// [`trial`] with gyro biases of σ `gyro_bias_rad_s`.
+    fn trial_with_gyro_bias(
+        cfg: &ProcedureConfig,
+        rng: &mut Normal,
+        gyro_bias_rad_s: f64,
+    ) -> Procedure {
         let g_n = cfg.site.specific_force(LocalFrame::Onhe);
         let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
-        let bw = rng.v3(0.01 * DEG_PER_HOUR);
+        let bw = rng.v3(gyro_bias_rad_s);
         let ba = rng.v3(25e-6 * G0);
         let ka = Matrix3::from_diagonal(&rng.v3(2e-5)) + rng.m3_off(1e-5);
         let kg = Matrix3::from_diagonal(&rng.v3(5e-6)) + rng.m3_off(1e-5);
@@ -826,6 +835,69 @@ mod tests {
         procs[3] = exact;
         let mut one = JointWorkspace::new();
         let want: Vec<_> = procs.iter().map(|p| p.finish_in(&mut one)).collect();
+        let mut ws = std::boxed::Box::new(JointBatchWorkspace::new());
+        for simd in [Simd::Lanes2, Simd::detect()] {
+            let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();
+            let mut out = placeholder(8);
+            assert_eq!(batch.finish(&procs, &mut ws, &mut out).unwrap(), 0);
+            assert_eq!(out, want, "{simd:?}");
+        }
+    }
+
+    /// The σ rule ends the default workload's solve after two passes: navigation-grade
+    /// datasheet terms (priors, a table prior, white and Gauss–Markov noise, quanta), the
+    /// default pass limit (3). Every trial stops there by the σ rule (not the 10⁻⁵ one), and
+    /// its result is the one of a two-pass limit bit for bit.
+    #[test]
+    fn the_sigma_rule_stops_the_default_workload_after_two_passes() {
+        let cfg = config(false);
+        assert_eq!(cfg.iterations, ProcedureConfig::default().iterations);
+        let mut two = cfg;
+        two.iterations = 2;
+        let mut ws = JointWorkspace::new();
+        for (t, p) in procedures(&cfg, 12, 0x5eed_0003).iter().enumerate() {
+            let sol = run_joint(p, None, false, cfg.iterations).unwrap();
+            assert_eq!((sol.passes, sol.sigma_stop), (2, true), "trial {t}");
+            let mut q = Procedure::new(two).unwrap();
+            while let Some(tag) = q.expected() {
+                q.feed(tag, p.reading(tag.series, tag.index)).unwrap();
+            }
+            assert_eq!(p.finish_in(&mut ws), q.finish_in(&mut ws), "trial {t}");
+        }
+    }
+
+    /// A lane the σ rule stops after two passes, in a chunk whose other lanes run on (gyro
+    /// biases of 2 deg/h: the two-vector heading is ~15° off and Gauss–Newton takes more
+    /// passes), keeps its point and is its scalar run bit for bit, as are the others.
+    #[test]
+    fn a_lane_the_sigma_rule_stops_is_its_scalar_run_beside_lanes_that_run_on() {
+        let mut cfg = config(false);
+        cfg.iterations = 8;
+        cfg.priors.gyro_bias_rad_s = Some(2.0 * DEG_PER_HOUR);
+        let mut rng = Normal(0x5eed_0004, None);
+        let procs: Vec<Procedure> = (0..8)
+            .map(|l| {
+                let bias = if l % 2 == 0 { 0.01 } else { 2.0 } * DEG_PER_HOUR;
+                trial_with_gyro_bias(&cfg, &mut rng, bias)
+            })
+            .collect();
+        let passes: Vec<_> = procs
+            .iter()
+            .map(|p| {
+                let sol = run_joint(p, None, false, cfg.iterations).unwrap();
+                (sol.passes, sol.sigma_stop)
+            })
+            .collect();
+        for (l, &(n, by_sigma)) in passes.iter().enumerate() {
+            if l % 2 == 0 {
+                assert_eq!((n, by_sigma), (2, true), "lane {l}: {passes:?}");
+            } else {
+                assert!((3..8).contains(&n), "lane {l}: {passes:?}");
+            }
+        }
+        let mut one = JointWorkspace::new();
+        let want: Vec<_> = procs.iter().map(|p| p.finish_in(&mut one)).collect();
+        assert!(want.iter().all(|w| w.is_ok()));
         let mut ws = std::boxed::Box::new(JointBatchWorkspace::new());
         for simd in [Simd::Lanes2, Simd::detect()] {
             let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();

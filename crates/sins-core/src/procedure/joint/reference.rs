@@ -356,6 +356,8 @@ pub(super) fn solve_problem_fd(
         residual_rms,
         unknowns: k,
         condition_number: cond,
+        passes: 0,
+        sigma_stop: false,
     })
 }
 

@@ -23,6 +23,10 @@ pub(crate) struct JointSolution {
     pub residual_rms: [(f64, f64); 3],
     pub unknowns: usize,
     pub condition_number: f64,
+    /// Gauss–Newton passes run, and whether the σ rule ([`STOP_STEP_SIGMA`]) ended them (not
+    /// the pass limit or the 10⁻⁵ rule).
+    pub passes: usize,
+    pub sigma_stop: bool,
 }
 
 /// Runs the joint solve (at most `iterations` Gauss–Newton passes: from the second on it stops
@@ -135,8 +139,12 @@ pub(super) fn solve_problem(
             let (ngg, nlg) = sc.n[..g * k].split_at(g * g);
             let linv = &mut *sc.h;
             blocks::inverse_diagonal::<f64>(part, ngg, nlg, &nll, linv, &mut sdiag);
-            if last || tiny || within_sigma(part, &dx[..k], &sdiag) {
-                return Ok(solution_from(pb, part, &nom, &sdiag, linv, cond));
+            let sigma_stop = !(last || tiny);
+            if !sigma_stop || within_sigma(part, &dx[..k], &sdiag) {
+                let mut sol = solution_from(pb, part, &nom, &sdiag, linv, cond);
+                sol.passes = pass + 1;
+                sol.sigma_stop = sigma_stop;
+                return Ok(sol);
             }
         }
     }
@@ -403,6 +411,8 @@ pub(super) fn solution_from(
         residual_rms,
         unknowns: k,
         condition_number: cond,
+        passes: 0,
+        sigma_stop: false,
     }
 }
 
