@@ -44,16 +44,21 @@ pub(crate) struct Flaws {
     pub(crate) jitter: f64,
     /// The scenario's seed; the jitter's generator is seeded by it too.
     pub(crate) seed: u64,
+    /// The host clock's rate against the true one: stamps are the true times × this, the rates
+    /// the increments over the intervals so stamped (the increments themselves unchanged).
+    pub(crate) clock_scale: f64,
 }
 
 impl Default for Flaws {
-    /// No dropped or repeated message, stamps jittering by ±2 % of the period, seed 301.
+    /// No dropped or repeated message, stamps jittering by ±2 % of the period, seed 301, a
+    /// true clock.
     fn default() -> Self {
         Flaws {
             drop_in_turn: 0,
             duplicate: None,
             jitter: 0.02,
             seed: 301,
+            clock_scale: 1.0,
         }
     }
 }
@@ -114,7 +119,8 @@ pub(crate) fn driver_log(path: &Path, flaws: &Flaws) {
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1_442_695_040_888_963_407);
         let u = (lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-        let stamp = s.t_s + 2.0 * flaws.jitter * u * s.dt_s;
+        let dt_s = s.dt_s * flaws.clock_scale;
+        let stamp = s.t_s * flaws.clock_scale + 2.0 * flaws.jitter * u * dt_s;
         let msg = ImuMsg {
             header: Header {
                 stamp: Time::from_secs(stamp),
@@ -127,9 +133,9 @@ pub(crate) fn driver_log(path: &Path, flaws: &Flaws) {
                 w: 1.0,
             },
             orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            angular_velocity: v3(s.dtheta_rad / s.dt_s),
+            angular_velocity: v3(s.dtheta_rad / dt_s),
             angular_velocity_covariance: [0.0; 9],
-            linear_acceleration: v3(s.dv_m_s / s.dt_s),
+            linear_acceleration: v3(s.dv_m_s / dt_s),
             linear_acceleration_covariance: [0.0; 9],
         };
         let data = msgs::encode(&msg).unwrap();

@@ -17,6 +17,7 @@ mod pipeline;
 mod plan_cli;
 mod plan_mc;
 mod plan_poses;
+mod quantized_sigma;
 mod run;
 mod stamp_jitter;
 mod text_records;

@@ -68,6 +68,8 @@ mod static_detector;
 mod turn_integrator;
 
 pub use averaging::{PositionAverager, PositionReading};
+// The batch length behind the readings' standard errors, for the procedure's weights.
+pub(crate) use averaging::BATCH_S;
 pub use static_detector::{StaticDetector, StaticDetectorConfig};
 pub use turn_integrator::{MeasuredTurn, TurnIntegrator};
 

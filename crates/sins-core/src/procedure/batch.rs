@@ -65,6 +65,7 @@ use super::{
 };
 use crate::attitude::Attitude;
 use crate::filters::PositionReading;
+use crate::filters::BATCH_S;
 use crate::frame::LocalFrame;
 pub use crate::lanes::Simd;
 use crate::lanes::{F64s, Mask};
@@ -516,18 +517,37 @@ impl PaperBatch {
     }
 
     /// Standard errors of a reading with the floors and the quantization of the means
-    /// (`Procedure::row_sigmas`).
+    /// (`Procedure::row_sigmas`, the same operations lane by lane).
     #[inline(always)]
     fn row_sigmas<const L: usize>(&self, r: &Lane<L>) -> ([F64s<L>; 3], [F64s<L>; 3]) {
         let cfg = &self.cfg;
-        let t = r.dur.max(F64s::splat(f64::MIN_POSITIVE)) * 2.449_489_742_783_178;
-        let qg = F64s::splat(cfg.gyro_quantization_rad) / t;
-        let qa = F64s::splat(cfg.accel_quantization_m_s) / t;
+        let dur = r.dur.max(F64s::splat(f64::MIN_POSITIVE));
+        let t = dur * 2.449_489_742_783_178;
+        let (gq, aq) = (cfg.gyro_quantization_rad, cfg.accel_quantization_m_s);
+        let qg = F64s::splat(gq) / t;
+        let qa = F64s::splat(aq) / t;
         let fg2 = qg * qg + cfg.gyro_floor_rad_s * cfg.gyro_floor_rad_s;
         let fa2 = qa * qa + cfg.accel_floor_m_s2 * cfg.accel_floor_m_s2;
+        let (ng, na) = (cfg.noise.gyro.white_density, cfg.noise.accel.white_density);
+        let root_t = dur.sqrt();
+        let batches = dur * BATCH_S;
+        let (bg2, ba2) = (
+            F64s::splat(gq * gq) / batches,
+            F64s::splat(aq * aq) / batches,
+        );
+        let (wg, wa) = (F64s::splat(ng) / root_t, F64s::splat(na) / root_t);
+        // `super::white_share` lane by lane.
+        let share = |s: F64s<L>, b2: F64s<L>, w: F64s<L>| {
+            let reduced = (s * s - b2).max(w * w).sqrt();
+            F64s::select(s.gt(w), reduced, w)
+        };
+        let sigma = |s: F64s<L>, on: bool, b2: F64s<L>, w: F64s<L>, f2: F64s<L>| {
+            let s = if on { share(s, b2, w) } else { s };
+            (s * s + f2).sqrt()
+        };
         (
-            arr3(|j| (r.we[j] * r.we[j] + fg2).sqrt()),
-            arr3(|j| (r.fe[j] * r.fe[j] + fa2).sqrt()),
+            arr3(|j| sigma(r.we[j], ng > 0.0, bg2, wg, fg2)),
+            arr3(|j| sigma(r.fe[j], na > 0.0, ba2, wa, fa2)),
         )
     }
 

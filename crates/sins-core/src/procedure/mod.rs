@@ -92,6 +92,7 @@ use nalgebra::{Matrix3, SMatrix, Vector3};
 use crate::attitude::{Attitude, AttitudeError, Euler};
 use crate::error::Error as AttitudeMathError;
 use crate::error::Num;
+use crate::filters::BATCH_S;
 use crate::filters::{MeasuredTurn, PositionReading};
 use crate::frame::{LocalFrame, Site};
 use crate::lsq::LsqError;
@@ -682,17 +683,47 @@ impl Procedure {
 
     /// Standard errors of a reading with the floors and the quantization of the means:
     /// (gyro, accel) per axis.
+    ///
+    /// `σ² = s_w² + floor² + (q/(√6 T))²`: the white noise's share `s_w` of the reading's
+    /// standard error `s`; the model's floor; the quantization of the mean over `T` (the
+    /// remainders at its two ends, each uniform over a quantum `q`).
+    ///
+    /// With a white-noise density `N` configured ([`ProcedureConfig::noise`], the datasheet's
+    /// or the record's), `s_w² = max(s² − q²/(T_b T), N²/T)` ([`white_share`]): the batch
+    /// means (`T_b` = [`BATCH_S`], `T/T_b` of them) of a quantized output scatter by the
+    /// quantization of every batch — the difference of the remainders at its ends, less than
+    /// a quantum, so less than `q/T_b` — although the carried remainders cancel in the mean
+    /// but for its ends (the last term of σ²); and their tick counts can lock to a batch of a
+    /// whole number of samples and leave `s` near 0 (a 1″ gyro at 100 Hz: 100 deg/h a tick
+    /// per sample, 1 deg/h per 1-s batch), whatever the white noise under the ticks. So the
+    /// batch scatter counts only where it exceeds both the most the quantization can put into
+    /// it and the white noise's `N/√T`. Without a density `s_w = s`.
     fn row_sigmas(&self, r: &PositionReading) -> (Vector3<f64>, Vector3<f64>) {
+        let dur = r.duration_s.max(f64::MIN_POSITIVE);
         // √6 = 2.449…
-        let t = r.duration_s.max(f64::MIN_POSITIVE) * 2.449_489_742_783_178;
-        let qg = self.cfg.gyro_quantization_rad / t;
-        let qa = self.cfg.accel_quantization_m_s / t;
+        let t = dur * 2.449_489_742_783_178;
+        let (gq, aq) = (
+            self.cfg.gyro_quantization_rad,
+            self.cfg.accel_quantization_m_s,
+        );
+        let (qg, qa) = (gq / t, aq / t);
         let fg2 = self.cfg.gyro_floor_rad_s * self.cfg.gyro_floor_rad_s + qg * qg;
         let fa2 = self.cfg.accel_floor_m_s2 * self.cfg.accel_floor_m_s2 + qa * qa;
+        let noise = &self.cfg.noise;
+        let (ng, na) = (noise.gyro.white_density, noise.accel.white_density);
+        let root_t = math::sqrt(dur);
+        let batches = dur * BATCH_S;
+        let (bg2, ba2) = (gq * gq / batches, aq * aq / batches);
+        let (wg, wa) = (ng / root_t, na / root_t);
         (
-            r.rate_std_err_rad_s.map(|s| math::sqrt(s * s + fg2)),
-            r.specific_force_std_err_m_s2
-                .map(|s| math::sqrt(s * s + fa2)),
+            r.rate_std_err_rad_s.map(|s| {
+                let s = if ng > 0.0 { white_share(s, bg2, wg) } else { s };
+                math::sqrt(s * s + fg2)
+            }),
+            r.specific_force_std_err_m_s2.map(|s| {
+                let s = if na > 0.0 { white_share(s, ba2, wa) } else { s };
+                math::sqrt(s * s + fa2)
+            }),
         )
     }
 
@@ -812,6 +843,20 @@ impl Procedure {
     }
 }
 
+/// The white noise's share of a reading's standard error `s` ([`Procedure::row_sigmas`]):
+/// `√max(s² − b², w²)` where `s > w`, else `w` (exactly: the σ of a reading whose standard
+/// error is the white noise's alone, as the readings-level simulation gives it, stays that
+/// bit for bit). `b²`: the most a quantum's batch-by-batch share can add to `s²`; `w`: the
+/// white noise's `N/√T`. Never below `w`, never above `max(s, w)`.
+#[inline]
+pub(crate) fn white_share(s: f64, b2: f64, w: f64) -> f64 {
+    if s > w {
+        math::sqrt((s * s - b2).max(w * w))
+    } else {
+        w
+    }
+}
+
 /// What a model hands to the final alignment.
 #[derive(Debug, Clone, Copy)]
 struct SolveOutput {
@@ -821,4 +866,97 @@ struct SolveOutput {
     /// Covariance of (Δω, Δa, d) \[SI²\] (entries of unobservable parameters meaningless).
     covariance: SMatrix<f64, 9, 9>,
     series: [Option<SeriesDiagnostics>; 3],
+}
+
+#[cfg(test)]
+mod row_sigma_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A reading of a 20 s dwell with the given standard errors.
+    fn reading(se_rad_s: f64, se_m_s2: f64) -> PositionReading {
+        PositionReading {
+            rate_std_err_rad_s: Vector3::repeat(se_rad_s),
+            specific_force_std_err_m_s2: Vector3::repeat(se_m_s2),
+            ..PositionReading::from_means(Vector3::zeros(), Vector3::new(0.0, 0.0, G0), 20.0)
+        }
+    }
+
+    /// The navigation grade's white noise and quanta (0.002 deg/√h, 5 µg/√Hz, 1″, 10 µm/s).
+    fn navigation(cfg: &mut ProcedureConfig) {
+        cfg.noise.gyro = TriadNoise::white(0.002 * crate::units::DEG_PER_SQRT_HOUR);
+        cfg.noise.accel = TriadNoise::white(5e-6 * G0);
+        cfg.gyro_quantization_rad = crate::units::ARCSEC;
+        cfg.accel_quantization_m_s = 1e-5;
+    }
+
+    /// A gyro whose batch tick counts locked (standard error 0) is weighted by its white noise
+    /// and quantum, as one whose batches showed the white noise alone: 0.0268 deg/h and
+    /// 0.0204 deg/h over 20 s, 0.0337 deg/h together. Before the floor it had the quantum's
+    /// 0.0204 deg/h alone.
+    #[test]
+    fn a_locked_reading_gets_the_white_noise() {
+        let mut cfg = ProcedureConfig::default();
+        navigation(&mut cfg);
+        let p = Procedure::new(cfg).unwrap();
+        let white = cfg.noise.gyro.white_density / 20f64.sqrt();
+        let (locked, _) = p.row_sigmas(&reading(0.0, 0.0));
+        let (clean, _) = p.row_sigmas(&reading(white, 0.0));
+        assert_eq!(locked, clean);
+        let sigma = locked.x / DEG_PER_HOUR;
+        assert!((sigma - 0.0337).abs() < 2e-4, "{sigma}");
+        // A batch scatter of the quantum's largest share over the white noise's is the white
+        // noise's: √(s² − q²/(T_b T)) = N/√T.
+        let b = cfg.gyro_quantization_rad / (BATCH_S * 20.0).sqrt();
+        let (worst, _) = p.row_sigmas(&reading((white * white + b * b).sqrt(), 0.0));
+        assert!((worst.x / clean.x - 1.0).abs() < 1e-12);
+        // Without a noise model a standard error is taken as it is (0 stays the quantum's).
+        let mut bare = cfg;
+        bare.noise = SensorNoise::default();
+        let (q_only, _) = Procedure::new(bare).unwrap().row_sigmas(&reading(0.0, 0.0));
+        let quantum = cfg.gyro_quantization_rad / (6f64.sqrt() * 20.0);
+        assert!((q_only.x / quantum - 1.0).abs() < 1e-6);
+    }
+
+    proptest! {
+        /// The white noise's share of a standard error is never below the white noise's
+        /// `N/√T`, never above the larger of the two, and the standard error itself when it
+        /// is at or below the white noise's or there is no quantum.
+        #[test]
+        fn white_share_lies_between_the_floor_and_the_standard_error(
+            s in 0.0f64..1e-3,
+            w in 0.0f64..1e-3,
+            b in 0.0f64..1e-3,
+        ) {
+            let v = white_share(s, b * b, w);
+            prop_assert!(v >= w);
+            prop_assert!(v <= s.max(w));
+            if s <= w {
+                prop_assert_eq!(v, w);
+            }
+            prop_assert_eq!(white_share(s, 0.0, w), s.max(w));
+        }
+
+        /// The reading's σ never falls below what it was without the noise model's floor less
+        /// the quantum's batch share, and never below the white noise's and the quantum's.
+        #[test]
+        fn row_sigmas_stay_above_the_white_noise_and_the_quantum(
+            se in 0.0f64..1e-6,
+            dur in 10.0f64..600.0,
+        ) {
+            let mut cfg = ProcedureConfig::default();
+            navigation(&mut cfg);
+            let p = Procedure::new(cfg).unwrap();
+            let mut r = reading(se, se);
+            r.duration_s = dur;
+            let (g, _) = p.row_sigmas(&r);
+            let white = cfg.noise.gyro.white_density / dur.sqrt();
+            let quantum = cfg.gyro_quantization_rad / (6f64.sqrt() * dur);
+            let least = (white * white + quantum * quantum).sqrt();
+            prop_assert!(g.x >= least * (1.0 - 1e-12));
+            let b2 = cfg.gyro_quantization_rad.powi(2) / (BATCH_S * dur);
+            let reduced = (se * se - b2).max(0.0).sqrt();
+            prop_assert!(g.x >= (reduced * reduced + quantum * quantum).sqrt() * (1.0 - 1e-12));
+        }
+    }
 }

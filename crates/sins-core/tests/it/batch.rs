@@ -116,6 +116,18 @@ fn configs() -> Vec<ProcedureConfig> {
             cfg
         },
         {
+            // A white-noise density and quanta: the standard errors' floor and the
+            // quantization's share (`Procedure::row_sigmas`) in every lane, some readings
+            // below the floor, some above it.
+            let mut cfg = paper;
+            let root_t = 60f64.sqrt();
+            cfg.noise.gyro = TriadNoise::white(1e-4 * DEG_PER_HOUR * root_t);
+            cfg.noise.accel = TriadNoise::white(1e-6 * G0 * root_t);
+            cfg.gyro_quantization_rad = 0.5e-4 * DEG_PER_HOUR * root_t;
+            cfg.accel_quantization_m_s = 0.5e-6 * G0 * root_t;
+            cfg
+        },
+        {
             let mut cfg = paper;
             cfg.n_turns = 16;
             cfg.delta_rad = core::f64::consts::PI / 17.0;
