@@ -64,6 +64,8 @@ def test_config_keywords_attributes_repr_pickle():
     ({"scales": {"gyro_bias_rad_s": -1.0}}, "scales.gyro_bias_rad_s"),
     ({"site": {"latitude_rad": 1.5700}}, "latitude"),
     ({"iterations": 0}, "iterations"),
+    ({"joint_max_passes": 0}, "joint_max_passes"),
+    ({"joint_max_passes": 101}, "joint_max_passes"),
     ({"delta_rad": "big"}, "delta_rad"),
 ])
 def test_bad_config_raises_config_error(kw, match):

@@ -316,6 +316,7 @@ class ProcedureConfig:
                  gyro_floor_rad_s: float = ..., accel_floor_m_s2: float = ...,
                  gyro_quantization_rad: float = 0.0, accel_quantization_m_s: float = 0.0,
                  paper_rank_rtol: float = 1e-8, observability_tol: float = 0.1, iterations: int = 3,
+                 joint_max_passes: int = 20,
                  turn_check_rtol: Optional[float] = 0.3, priors: Optional[dict[str, Any]] = None,
                  noise: Optional[dict[str, dict[str, float]]] = None,
                  reposition: Sequence[Optional[dict[str, Any]]] = ...,
@@ -358,6 +359,8 @@ class ProcedureConfig:
     def observability_tol(self) -> float: ...
     @property
     def iterations(self) -> int: ...
+    @property
+    def joint_max_passes(self) -> int: ...
     @property
     def turn_check_rtol(self) -> Optional[float]: ...
     @property

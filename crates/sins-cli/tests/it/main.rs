@@ -12,6 +12,7 @@ mod gaps_streaming_info;
 mod hand_calibration;
 mod log_roundtrip;
 mod mc_align;
+mod mems_joint;
 mod method_disagreement;
 mod pipeline;
 mod plan_cli;

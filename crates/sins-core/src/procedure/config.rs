@@ -219,6 +219,13 @@ pub struct ProcedureConfig {
     /// (|Φ| ≈ 10⁻³ rad) the second pass leaves ~10⁻⁹ deg/h in the gyro biases, the third
     /// reaches rounding level, so that the sample path and the readings level agree to it.
     pub iterations: usize,
+    /// `Joint` model (the default): the most Gauss–Newton passes. The solve stops earlier, after
+    /// a pass whose step is below a quarter of every unknown's σ (commanded turns) or below
+    /// 10⁻⁵ of every unknown's scale. Default 20: the navigation grade stops after two passes,
+    /// the tactical after three or four; the MEMS grades, whose large misalignments and scale
+    /// factors start far from the solution, need up to ten on the paper's schedule (with the
+    /// three passes this limit once was, their attitude was 40–200 σ off).
+    pub joint_max_passes: usize,
     /// Relative tolerance of the check that every turn happened: the turn angle measured from
     /// the readings (the rotation of the specific force, or of the horizontal Earth rate for a
     /// vertical turn axis) must be within this fraction of δ. `None` skips the check (for
@@ -269,6 +276,7 @@ impl Default for ProcedureConfig {
             paper_rank_rtol: 1e-8,
             observability_tol: 0.1,
             iterations: 3,
+            joint_max_passes: 20,
             turn_check_rtol: Some(0.3),
             priors: Priors::none(),
             noise: SensorNoise {
@@ -405,6 +413,9 @@ impl ProcedureConfig {
         }
         if cfg.iterations == 0 || cfg.iterations > 20 {
             return bad("iterations", cfg.iterations as f64);
+        }
+        if cfg.joint_max_passes == 0 || cfg.joint_max_passes > 100 {
+            return bad("joint_max_passes", cfg.joint_max_passes as f64);
         }
         let a = cfg.two_vector.min_angle_rad;
         if !(a.is_finite() && a > 0.0 && a < core::f64::consts::FRAC_PI_2) {

@@ -559,7 +559,7 @@ impl Procedure {
                 if self.cfg.report_crlb {
                     // The bound of the data model does not depend on the estimator.
                     let mut cfg = self.cfg;
-                    cfg.iterations = 1;
+                    cfg.joint_max_passes = 1;
                     let p = Procedure {
                         cfg,
                         ..self.clone()

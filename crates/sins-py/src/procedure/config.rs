@@ -258,6 +258,8 @@ fn site_arg(v: &Bound<'_, PyAny>) -> Result<sins_core::frame::Site> {
 ///     observability_tol: share of a parameter in the undetermined directions above which it
 ///         is reported unobservable.
 ///     iterations: Gauss–Newton relinearisations of the consistent model (1..20).
+///     joint_max_passes: the most Gauss–Newton passes of the joint model (1..100; it stops
+///         earlier once converged).
 ///     turn_check_rtol: relative tolerance of the check that every turn happened; None skips
 ///         the check.
 ///     priors: dict of the prior σ of every error term, SI names (missing keys keep the
@@ -347,6 +349,8 @@ procedure_config_methods! {
     observability_tol,
     /// Gauss–Newton relinearisations (consistent model).
     iterations,
+    /// The most Gauss–Newton passes of the joint model (it stops earlier once converged).
+    joint_max_passes,
     /// Relative tolerance of the turn check (None: off).
     turn_check_rtol;
     {

@@ -412,7 +412,7 @@ impl JointBatch {
         let mut dx = [[0.0f64; MAX_UNKNOWNS]; L];
         let mut tiny = [false; L];
         let (wn, gn) = (w_n.into(), g_n.into());
-        let passes = cfg.iterations.max(1);
+        let passes = cfg.joint_max_passes.max(1);
         for pass in 0..passes {
             // As `solve_problem`: the local blocks and couplings are written whole by the pass.
             lane::zero_lower(&mut buf.n[..g * g], g);
@@ -808,7 +808,7 @@ mod tests {
     #[test]
     fn lanes_stopping_at_different_passes_are_each_the_procedure() {
         let mut cfg = config(false);
-        cfg.iterations = 6;
+        cfg.joint_max_passes = 6;
         let mut procs = procedures(&cfg, 8, 77);
         // A noise-free, error-free trial converges in two passes.
         let mut exact = Procedure::new(cfg).unwrap();
@@ -846,17 +846,20 @@ mod tests {
 
     /// The σ rule ends the default workload's solve after two passes: navigation-grade
     /// datasheet terms (priors, a table prior, white and Gauss–Markov noise, quanta), the
-    /// default pass limit (3). Every trial stops there by the σ rule (not the 10⁻⁵ one), and
+    /// default pass limit (20). Every trial stops there by the σ rule (not the 10⁻⁵ one), and
     /// its result is the one of a two-pass limit bit for bit.
     #[test]
     fn the_sigma_rule_stops_the_default_workload_after_two_passes() {
         let cfg = config(false);
-        assert_eq!(cfg.iterations, ProcedureConfig::default().iterations);
+        assert_eq!(
+            cfg.joint_max_passes,
+            ProcedureConfig::default().joint_max_passes
+        );
         let mut two = cfg;
-        two.iterations = 2;
+        two.joint_max_passes = 2;
         let mut ws = JointWorkspace::new();
         for (t, p) in procedures(&cfg, 12, 0x5eed_0003).iter().enumerate() {
-            let sol = run_joint(p, None, false, cfg.iterations).unwrap();
+            let sol = run_joint(p, None, false, cfg.joint_max_passes).unwrap();
             assert_eq!((sol.passes, sol.sigma_stop), (2, true), "trial {t}");
             let mut q = Procedure::new(two).unwrap();
             while let Some(tag) = q.expected() {
@@ -872,7 +875,7 @@ mod tests {
     #[test]
     fn a_lane_the_sigma_rule_stops_is_its_scalar_run_beside_lanes_that_run_on() {
         let mut cfg = config(false);
-        cfg.iterations = 8;
+        cfg.joint_max_passes = 8;
         cfg.priors.gyro_bias_rad_s = Some(2.0 * DEG_PER_HOUR);
         let mut rng = Normal(0x5eed_0004, None);
         let procs: Vec<Procedure> = (0..8)
@@ -884,7 +887,7 @@ mod tests {
         let passes: Vec<_> = procs
             .iter()
             .map(|p| {
-                let sol = run_joint(p, None, false, cfg.iterations).unwrap();
+                let sol = run_joint(p, None, false, cfg.joint_max_passes).unwrap();
                 (sol.passes, sol.sigma_stop)
             })
             .collect();
@@ -920,7 +923,7 @@ mod tests {
         cases.push(incomplete);
         let mut other = base.clone();
         let mut c2 = cfg;
-        c2.iterations = 2;
+        c2.joint_max_passes = 2;
         let mut p = Procedure::new(c2).unwrap();
         while let Some(tag) = p.expected() {
             p.feed(tag, base[0].reading(tag.series, tag.index)).unwrap();

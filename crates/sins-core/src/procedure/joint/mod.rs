@@ -52,7 +52,7 @@
 //! after a pass whose step is below a quarter of every unknown's σ at that pass (without
 //! gyro-measured turns; `solve::STOP_STEP_SIGMA`: the next pass would move the estimate by
 //! ≤ 4·10⁻⁵ σ on the navigation grade) or below 10⁻⁵ of every unknown's unit, and after
-//! `ProcedureConfig::iterations` passes at the latest. The covariance is `N⁻¹` from the
+//! `ProcedureConfig::joint_max_passes` passes at the latest. The covariance is `N⁻¹` from the
 //! factors of the last pass (at the point its step starts from): with the noise model of the
 //! data it is the Cramér–Rao bound of the linearised model.
 //!

@@ -417,7 +417,7 @@ mod tests {
             series3: pick(3) == 0,
             gyro_quantization_rad: [0.0, 1e-6][pick(2)],
             accel_quantization_m_s: [0.0, 1e-5][pick(2)],
-            iterations: 1 + pick(3),
+            joint_max_passes: 1 + pick(3),
             turn_check_rtol: None,
             ..Default::default()
         };
@@ -562,7 +562,7 @@ mod tests {
             let weights_only = design % 5 == 4;
             let is_measured = p.cfg.turns == TurnSource::Measured;
             measured += usize::from(is_measured);
-            let it = p.cfg.iterations;
+            let it = p.cfg.joint_max_passes;
             let block = run_joint(&p, Some(&mut ws), weights_only, it).unwrap();
             let stack = run_joint(&p, None, weights_only, it).unwrap();
             // The stack's workspace runs the same arithmetic on other buffers: bit for bit.

@@ -195,7 +195,7 @@ pub(super) fn within_sigma(part: &Partition, dx: &[f64], sdiag: &[f64; MAX_UNKNO
 #[cold]
 fn unreachable_pass() -> Result<JointSolution, ProcedureError> {
     Err(ProcedureError::InvalidConfig {
-        what: "iterations",
+        what: "joint_max_passes",
         value: 0.0,
     })
 }
@@ -571,13 +571,13 @@ pub(crate) fn solve(
     p: &Procedure,
     ws: &mut JointWorkspace,
 ) -> Result<(SolveOutput, JointExtra), ProcedureError> {
-    let sol = run_joint(p, Some(ws), false, p.cfg.iterations)?;
+    let sol = run_joint(p, Some(ws), false, p.cfg.joint_max_passes)?;
     Ok(output(p, &sol))
 }
 
 /// [`solve`] with a workspace of its own on the stack.
 pub(crate) fn solve_on_stack(p: &Procedure) -> Result<(SolveOutput, JointExtra), ProcedureError> {
-    let sol = run_joint(p, None, false, p.cfg.iterations)?;
+    let sol = run_joint(p, None, false, p.cfg.joint_max_passes)?;
     Ok(output(p, &sol))
 }
 
