@@ -265,15 +265,20 @@ fn j_all(se: &nalgebra::Vector3<f64>, white: f64) -> bool {
     se.iter().any(|s| *s < 0.5 * white)
 }
 
-/// Measured (seeds 301–308, `quantized_sigma_table`): before the white-noise floor and the
-/// quantum's batch share came out of the standard errors, the consistent model's heading σ
-/// was 4.90–11.46′ on the exact clock and 13.37–15.77′ on a clock 10⁻⁶ slow (101-sample
-/// batches), the paper model's 10.63–18.69′ and 18.58–21.58′; one reading's gyro standard
+/// Measured (seeds 301–308, `quantized_sigma_table`). Before: the consistent model's heading
+/// σ was 4.90–11.46′ on the exact clock and 13.37–15.77′ on a clock 10⁻⁶ slow (101-sample
+/// batches), the paper model's 10.63–18.69′ and 18.58–21.58′; seed 303's consistent heading
+/// lay 6.98σ from the truth on the exact clock, seed 304's 2.39σ. One reading's gyro standard
 /// error was 0 where its batch tick counts locked, others 0.06–0.15 deg/h against errors of
-/// 0.038 deg/h RMS (`quantized_readings_table`). Now 6.08–6.09′ and 6.16′ (consistent),
-/// 7.54′ and 7.60′ (paper), the ±0.5 % jitter's 6.17–6.22′ and 7.64–7.70′.
+/// 0.038 deg/h RMS (`quantized_readings_table`); and the heading's σ left out the noise of the
+/// last reading itself, which the final alignment uses (0.038 deg/h east: 17′). With the
+/// standard errors floored at the white noise and less the quantum's batch share, σ was
+/// 6.08–6.09′ and 6.16′ (consistent), 7.54′ and 7.60′ (paper), and seed 303 5.36σ off. With
+/// the last reading's noise too: 16.59–16.60′ and 17.10–17.11′ (consistent), 17.66′ and
+/// 18.13′ (paper), the ±0.5 % jitter's 17.15–17.19′ and 18.20–18.23′; every heading within
+/// 1.97σ of the truth (RMS 0.85σ), every gyro bias within 2.45σ.
 #[test]
-fn the_sigma_does_not_depend_on_a_ppm_of_the_clock() {
+fn quantized_logs_have_an_honest_sigma_whatever_the_clock() {
     let dir = temp_dir("clock");
     for seed in [303u64, 304, 308] {
         let means = session_mean_biases(seed);
@@ -289,6 +294,12 @@ fn the_sigma_does_not_depend_on_a_ppm_of_the_clock() {
             for j in 0..3 {
                 let ratio = b.gyro_sigma_deg_h[j] / a.gyro_sigma_deg_h[j];
                 assert!((ratio - 1.0).abs() < 0.2, "gyro {j} σ ×{ratio}: {what}");
+            }
+            for o in [a, b] {
+                assert!(o.heading_z.abs() < 3.0, "heading beyond 3σ: {what}");
+                for j in 0..3 {
+                    assert!(o.gyro_z[j].abs() < 3.0, "gyro {j} beyond 3σ: {what}");
+                }
             }
         }
         std::fs::remove_file(&exact).ok();

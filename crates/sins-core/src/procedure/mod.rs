@@ -536,11 +536,52 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
-        let out = match self.cfg.model {
-            ObservationModel::Paper => paper::solve(self)?,
-            _ => consistent::solve(self)?,
-        };
-        self.final_alignment(out)
+        let out = self.solve_classic()?;
+        let noise = self.last_reading_noise(&out);
+        self.final_alignment(out, &noise)
+    }
+
+    /// The `Paper` or `Consistent` model's solve.
+    fn solve_classic(&self) -> Result<SolveOutput, ProcedureError> {
+        match self.cfg.model {
+            ObservationModel::Paper => paper::solve(self),
+            _ => consistent::solve(self),
+        }
+    }
+
+    /// The noise of the last position's reading, which the final alignment corrects and
+    /// uses: its σ (`row_sigmas`) and its covariance with the estimate's error (the
+    /// estimate contains the same reading).
+    ///
+    /// Both models are linear in the readings (`Paper` exactly, `Consistent` to first order
+    /// about the relinearised solution), so the estimate's response to the last reading
+    /// moved by its σ along one component is the column of the gain `G` times that σ, and
+    /// `Cov(x̂ − x, e_k) = G_k σ_k² = Δx̂_k σ_k`. A column whose solve fails is left 0.
+    fn last_reading_noise(&self, out: &SolveOutput) -> LastReadingNoise {
+        let last = self.series_run().last().unwrap_or(Series::Two);
+        let n_last = self.cfg.turns_in(last).n_turns;
+        let r = *self.reading(last, n_last);
+        let (sw, sa) = self.row_sigmas(&r);
+        let sigma = [sw.x, sw.y, sw.z, sa.x, sa.y, sa.z];
+        let base = out.corrections();
+        let mut cross = SMatrix::<f64, 9, 6>::zeros();
+        let mut moved = self.clone();
+        for (k, s) in sigma.iter().enumerate() {
+            let mut rk = r;
+            if k < 3 {
+                rk.rate_rad_s[k] += s;
+            } else {
+                rk.specific_force_m_s2[k - 3] += s;
+            }
+            moved.data[last.index()].readings[n_last] = rk;
+            if let Ok(o) = moved.solve_classic() {
+                let c = o.corrections();
+                for a in 0..9 {
+                    cross[(a, k)] = (c[a] - base[a]) * s;
+                }
+            }
+        }
+        LastReadingNoise { sigma, cross }
     }
 
     /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 150 kB:
@@ -727,7 +768,11 @@ impl Procedure {
         )
     }
 
-    fn final_alignment(&self, out: SolveOutput) -> Result<Calibration, ProcedureError> {
+    fn final_alignment(
+        &self,
+        out: SolveOutput,
+        noise: &LastReadingNoise,
+    ) -> Result<Calibration, ProcedureError> {
         let last = self.series_run().last().unwrap_or(Series::Two);
         let n_last = self.cfg.turns_in(last).n_turns;
         let tag = PositionTag::new(last, n_last);
@@ -753,7 +798,7 @@ impl Procedure {
                     source,
                 }
             })?;
-        let predicted_error_std = self.predicted_error(tag, &attitude, &out, &f)?;
+        let predicted_error_std = self.predicted_error(tag, &attitude, &out, noise, &f)?;
         Ok(Calibration {
             model: self.cfg.model,
             gyro_bias_rad_s: out.gyro_bias,
@@ -772,14 +817,19 @@ impl Procedure {
         })
     }
 
-    /// 1σ Euler errors of the final alignment: eq. (2) applied to the residual errors of the
-    /// corrected readings, `δω = Δω − Δω̂`, `δa = Δa − Δâ + diag(C g) (d − d̂)`. `tag` is the
-    /// position the final alignment uses (the last one), named by an error of the error model.
+    /// 1σ Euler errors of the final alignment: eq. (2) applied to the errors of the
+    /// corrected readings of the last position, `δω = e_ω − (Δω̂ − Δω)`,
+    /// `δa = e_a − (Δâ − Δa) − diag(C g) (d̂ − d)`, with `e` the noise of that reading itself
+    /// (one dwell's white noise and quanta: the two-vector method's own error, which the
+    /// calibration does not take out) and its covariance `C` with the estimate's error:
+    /// `Cov(δ) = L P Lᵀ + Σ − L C − (L C)ᵀ`. `tag` is the position the final alignment uses
+    /// (the last one), named by an error of the error model.
     fn predicted_error(
         &self,
         tag: PositionTag,
         att: &Attitude,
         out: &SolveOutput,
+        noise: &LastReadingNoise,
         f_s: &Vector3<f64>,
     ) -> Result<Euler, ProcedureError> {
         let s = &self.cfg.scales;
@@ -833,8 +883,12 @@ impl Procedure {
                 e.set_column(j, &m.euler.to_vector());
             }
         }
-        let el = e * l;
-        let pe = el * p * el.transpose();
+        let lc = l * noise.cross;
+        let mut cov = l * p * l.transpose() - lc - lc.transpose();
+        for (k, s) in noise.sigma.iter().enumerate() {
+            cov[(k, k)] += s * s;
+        }
+        let pe = e * cov * e.transpose();
         Ok(Euler::new(
             math::sqrt(pe[(0, 0)].max(0.0)),
             math::sqrt(pe[(1, 1)].max(0.0)),
@@ -857,6 +911,16 @@ pub(crate) fn white_share(s: f64, b2: f64, w: f64) -> f64 {
     }
 }
 
+/// The noise of the last position's reading ([`Procedure::last_reading_noise`]).
+#[derive(Debug, Clone, Copy)]
+struct LastReadingNoise {
+    /// Its σ: rate (3) \[rad/s\], specific force (3) \[m/s²\].
+    sigma: [f64; 6],
+    /// `Cov(x̂ − x, e)`: the estimate's error of (Δω, Δa, d) against the reading's noise
+    /// (rate, specific force) \[SI²\].
+    cross: SMatrix<f64, 9, 6>,
+}
+
 /// What a model hands to the final alignment.
 #[derive(Debug, Clone, Copy)]
 struct SolveOutput {
@@ -866,6 +930,19 @@ struct SolveOutput {
     /// Covariance of (Δω, Δa, d) \[SI²\] (entries of unobservable parameters meaningless).
     covariance: SMatrix<f64, 9, 9>,
     series: [Option<SeriesDiagnostics>; 3],
+}
+
+impl SolveOutput {
+    /// The corrections the final alignment applies: Δω̂, Δâ, d̂ (0 where not observable).
+    fn corrections(&self) -> [f64; 9] {
+        let mut c = [0.0; 9];
+        for j in 0..3 {
+            c[j] = self.gyro_bias[j].correction();
+            c[3 + j] = self.accel_bias[j].correction();
+            c[6 + j] = self.accel_scale[j].correction();
+        }
+        c
+    }
 }
 
 #[cfg(test)]
