@@ -87,7 +87,13 @@ fn solve_thresholded(
         })
 }
 
-pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
+/// The solve, and `Cov(x̂ − x, e)` of the estimate's (Δω, Δa, d) with the noise `e` of the
+/// last position's reading (rate, specific force) \[SI²\]: with the rows `A_l` of that
+/// reading and their weights `W_l = Σ_l⁻¹`, `x̂ = P Aᵀ W y` gives `P A_lᵀ W_l Σ_l = P A_lᵀ`
+/// (0 for a parameter the geometry does not determine: it corrects nothing).
+pub(super) fn solve(
+    p: &Procedure,
+) -> Result<(SolveOutput, nalgebra::SMatrix<f64, 9, 6>), ProcedureError> {
     let cfg = &p.cfg;
     let n = cfg.n_turns;
     let w_n = cfg.site.earth_rate(LocalFrame::Onhe);
@@ -255,11 +261,24 @@ pub(super) fn solve(p: &Procedure) -> Result<SolveOutput, ProcedureError> {
             max_turn_deviation_rad: p.data[s.index()].max_turn_deviation_rad,
         });
     }
-    Ok(SolveOutput {
-        gyro_bias,
-        accel_bias,
-        accel_scale,
-        covariance,
-        series,
-    })
+    let last = p.series_run().last().unwrap_or(Series::Two);
+    let (chain, earth) = p.predicted_chain(last, &c0[last.index()], &bias);
+    let (h, _, _) = position_rows(last, &chain[n], &earth[n], &d, &w_n, &g_n);
+    let ph = cov * h.transpose();
+    let mut cross = nalgebra::SMatrix::<f64, 9, 6>::zeros();
+    for a in (0..9).filter(|a| observable[*a]) {
+        for k in 0..6 {
+            cross[(a, k)] = ph[(a, k)] * d[a];
+        }
+    }
+    Ok((
+        SolveOutput {
+            gyro_bias,
+            accel_bias,
+            accel_scale,
+            covariance,
+            series,
+        },
+        cross,
+    ))
 }

@@ -536,33 +536,40 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
-        let out = self.solve_classic()?;
-        let noise = self.last_reading_noise(&out);
+        let (out, cross) = match self.cfg.model {
+            ObservationModel::Paper => {
+                let out = paper::solve(self)?;
+                let cross = self.paper_last_reading_cross(&out);
+                (out, cross)
+            }
+            _ => consistent::solve(self)?,
+        };
+        let noise = LastReadingNoise {
+            sigma: self.last_reading_sigma(),
+            cross,
+        };
         self.final_alignment(out, &noise)
     }
 
-    /// The `Paper` or `Consistent` model's solve.
-    fn solve_classic(&self) -> Result<SolveOutput, ProcedureError> {
-        match self.cfg.model {
-            ObservationModel::Paper => paper::solve(self),
-            _ => consistent::solve(self),
-        }
+    /// The σ of the last position's reading (`row_sigmas`): rate, specific force.
+    fn last_reading_sigma(&self) -> [f64; 6] {
+        let last = self.series_run().last().unwrap_or(Series::Two);
+        let (sw, sa) = self.row_sigmas(self.reading(last, self.cfg.turns_in(last).n_turns));
+        [sw.x, sw.y, sw.z, sa.x, sa.y, sa.z]
     }
 
-    /// The noise of the last position's reading, which the final alignment corrects and
-    /// uses: its σ (`row_sigmas`) and its covariance with the estimate's error (the
-    /// estimate contains the same reading).
+    /// The `Paper` model's `Cov(x̂ − x, e)` with the noise `e` of the last position's reading,
+    /// which the final alignment corrects and uses (the estimate contains the same reading).
     ///
-    /// Both models are linear in the readings (`Paper` exactly, `Consistent` to first order
-    /// about the relinearised solution), so the estimate's response to the last reading
+    /// The model is linear in the readings, so the estimate's response to the last reading
     /// moved by its σ along one component is the column of the gain `G` times that σ, and
-    /// `Cov(x̂ − x, e_k) = G_k σ_k² = Δx̂_k σ_k`. A column whose solve fails is left 0.
-    fn last_reading_noise(&self, out: &SolveOutput) -> LastReadingNoise {
+    /// `Cov(x̂ − x, e_k) = G_k σ_k² = Δx̂_k σ_k` (six more solves of the series; the
+    /// `Consistent` model has the product in closed form). A column whose solve fails is 0.
+    fn paper_last_reading_cross(&self, out: &SolveOutput) -> SMatrix<f64, 9, 6> {
         let last = self.series_run().last().unwrap_or(Series::Two);
         let n_last = self.cfg.turns_in(last).n_turns;
         let r = *self.reading(last, n_last);
-        let (sw, sa) = self.row_sigmas(&r);
-        let sigma = [sw.x, sw.y, sw.z, sa.x, sa.y, sa.z];
+        let sigma = self.last_reading_sigma();
         let base = out.corrections();
         let mut cross = SMatrix::<f64, 9, 6>::zeros();
         let mut moved = self.clone();
@@ -574,14 +581,14 @@ impl Procedure {
                 rk.specific_force_m_s2[k - 3] += s;
             }
             moved.data[last.index()].readings[n_last] = rk;
-            if let Ok(o) = moved.solve_classic() {
+            if let Ok(o) = paper::solve(&moved) {
                 let c = o.corrections();
                 for a in 0..9 {
                     cross[(a, k)] = (c[a] - base[a]) * s;
                 }
             }
         }
-        LastReadingNoise { sigma, cross }
+        cross
     }
 
     /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 150 kB:
@@ -911,7 +918,7 @@ pub(crate) fn white_share(s: f64, b2: f64, w: f64) -> f64 {
     }
 }
 
-/// The noise of the last position's reading ([`Procedure::last_reading_noise`]).
+/// The noise of the last position's reading, which the final alignment corrects and uses.
 #[derive(Debug, Clone, Copy)]
 struct LastReadingNoise {
     /// Its σ: rate (3) \[rad/s\], specific force (3) \[m/s²\].
