@@ -75,7 +75,9 @@ create_exception!(
     sins_py,
     ConvergenceError,
     SinsError,
-    "An iterative decomposition did not converge (not expected for finite input)."
+    "An iterative solve did not converge: a decomposition (not expected for finite input), or \
+     the joint model's Gauss–Newton, whose last step after joint_max_passes passes was at least \
+     three σ of an unknown (the message gives the passes and the step)."
 );
 create_exception!(
     sins_py,
@@ -156,6 +158,7 @@ pub fn procedure_err_in(e: &sins_core::procedure::ProcedureError, prefix: &str) 
         E::Alignment { .. } => DegenerateGeometryError::new_err(msg),
         // The class of the least-squares failure, the procedure's message (it names the series).
         E::LeastSquares { source, .. } => lsq_err_msg(source, msg),
+        E::NotConverged { .. } => ConvergenceError::new_err(msg),
         _ => ProcedureError::new_err(msg),
     }
 }
@@ -381,6 +384,7 @@ mod tests {
             PE::Alignment { position: TAG, source: C::ZeroVector { what: "f" } } => "DegenerateGeometryError",
             PE::TooManyUnknowns { needed: 40, max: 30 } => "ProcedureError",
             PE::UnknownName { what: "model" } => "ProcedureError",
+            PE::NotConverged { passes: 3, step_sigma: 40.0 } => "ConvergenceError",
             // The least-squares class, the procedure's message.
             PE::LeastSquares { series: None, source: L::NoObservations } => "RankDeficientError",
             PE::LeastSquares { series: Some(Series::Two), source: L::NoConvergence { what: "svd" } } => "ConvergenceError",

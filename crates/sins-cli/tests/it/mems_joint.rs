@@ -4,20 +4,31 @@
 //! roll were 40–200 σ off (`sins mc --imu industrial|consumer --model joint`). Now the solve
 //! runs until its step is small (`ProcedureConfig::joint_max_passes`, default 20).
 
-use sins_core::procedure::ProcedureConfig;
-use sins_lab::scenario_mc::{scenario_monte_carlo, McMode, McReport};
+use sins_core::procedure::batch::{JointBatch, JointBatchWorkspace, Simd};
+use sins_core::procedure::{Calibration, Procedure, ProcedureConfig, ProcedureError};
+use sins_lab::scenario_mc::{scenario_monte_carlo, McError, McMode, McReport};
 use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::PaperSchedule;
+use sins_rig::sim::level_noise::for_each_noisy_reading;
 use sins_rig::sim::Scenario;
 
-fn mc(imu: ImuErrors, trials: u64, max_passes: usize) -> McReport {
+fn scenario(imu: ImuErrors, max_passes: usize) -> (Scenario, ProcedureConfig) {
     let mut sc = Scenario::paper(imu, PaperSchedule::default());
     sc.seed = 5;
     let mut cfg = ProcedureConfig::default();
     cfg.turn_check_rtol = None;
     cfg.joint_max_passes = max_passes;
     let cfg = sc.procedure_config(cfg).unwrap();
-    scenario_monte_carlo(&sc, &cfg, trials, McMode::Readings, &|_| {}).unwrap()
+    (sc, cfg)
+}
+
+fn mc_result(imu: ImuErrors, trials: u64, max_passes: usize) -> Result<McReport, McError> {
+    let (sc, cfg) = scenario(imu, max_passes);
+    scenario_monte_carlo(&sc, &cfg, trials, McMode::Readings, &|_| {})
+}
+
+fn mc(imu: ImuErrors, trials: u64, max_passes: usize) -> McReport {
+    mc_result(imu, trials, max_passes).unwrap()
 }
 
 /// RMS error / mean σ of the attitude's pitch and roll, and of the accelerometer scale y.
@@ -47,11 +58,60 @@ fn the_joint_sigma_of_the_mems_grades_is_honest_on_the_paper_schedule() {
             eprintln!("{name} {q}: RMS/σ {x:.2}");
             assert!(*x < 1.7, "{name} {q}: RMS/σ {x:.2} (all: {r:?})");
         }
-        // The check can fail: three passes leave the attitude far off.
-        let three = ratios(&mc(imu, 120, 3));
-        assert!(
-            three.iter().any(|(_, x)| *x > 5.0),
-            "{name}: three passes were expected to stop short: {three:?}"
-        );
+        // Three passes stop short of the solution: refused, not a σ that claims too much.
+        match mc_result(imu, 120, 3) {
+            Err(McError::Procedure(ProcedureError::NotConverged { passes, step_sigma })) => {
+                assert_eq!(passes, 3, "{name}");
+                assert!(step_sigma >= 1.0, "{name}: {step_sigma}");
+            }
+            other => panic!("{name}: three passes were expected to be refused: {other:?}"),
+        }
+    }
+}
+
+/// A solve that runs out of passes far from the solution is refused with the same error one
+/// trial at a time and in SIMD lanes (the lanes are the scalar path: a lane that stops short
+/// beside lanes that converge gives its own error, the others their results).
+#[test]
+fn a_solve_that_runs_out_of_passes_is_refused_alone_and_in_lanes() {
+    let (sc, short) = scenario(ImuErrors::industrial_mems(), 2);
+    let (_, enough) = scenario(ImuErrors::industrial_mems(), 20);
+    let procs = |cfg: ProcedureConfig| -> Vec<Procedure> {
+        (0..8)
+            .map(|k| {
+                let mut p = Procedure::new(cfg).unwrap();
+                for_each_noisy_reading(&sc.with_trial(k), |r| {
+                    p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())
+                        .unwrap();
+                    Ok(())
+                })
+                .unwrap();
+                p
+            })
+            .collect()
+    };
+    for cfg in [short, enough] {
+        let ps = procs(cfg);
+        let alone: Vec<Result<Calibration, ProcedureError>> =
+            ps.iter().map(|p| p.finish()).collect();
+        if cfg.joint_max_passes == 2 {
+            for (k, r) in alone.iter().enumerate() {
+                assert!(
+                    matches!(r, Err(ProcedureError::NotConverged { passes: 2, .. })),
+                    "trial {k}: {r:?}"
+                );
+            }
+        } else {
+            assert!(alone.iter().all(|r| r.is_ok()), "{alone:?}");
+        }
+        for simd in Simd::ALL.into_iter().filter(|s| s.is_available()) {
+            let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();
+            let mut ws = Box::new(JointBatchWorkspace::new());
+            let mut out: Vec<Result<Calibration, ProcedureError>> = (0..8)
+                .map(|_| Err(ProcedureError::UnknownName { what: "-" }))
+                .collect();
+            batch.finish(&ps, &mut ws, &mut out).unwrap();
+            assert_eq!(out, alone, "{simd:?}, {} passes", cfg.joint_max_passes);
+        }
     }
 }

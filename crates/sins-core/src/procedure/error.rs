@@ -76,6 +76,15 @@ pub enum ProcedureError {
         /// What was being named.
         what: &'static str,
     },
+    /// The joint model's Gauss–Newton reached `ProcedureConfig::joint_max_passes` with a last
+    /// step of at least three σ of some unknown: the estimate is not a solution and its σ
+    /// would claim too much (the consumer MEMS grade with gyro-measured turns can diverge).
+    NotConverged {
+        /// The passes run.
+        passes: usize,
+        /// The last step's largest share of an unknown's σ.
+        step_sigma: f64,
+    },
     /// The least-squares solve failed.
     LeastSquares {
         /// The series (`None` for the joint solve of the consistent model).
@@ -132,6 +141,13 @@ impl fmt::Display for ProcedureError {
                 "the joint problem needs {needed} unknowns or positions, the fixed-size path holds {max}"
             ),
             ProcedureError::UnknownName { what } => write!(f, "unknown {what} name"),
+            ProcedureError::NotConverged { passes, step_sigma } => write!(
+                f,
+                "the joint solve did not converge in {passes} Gauss–Newton passes: its last step \
+                 was {} σ of an unknown (raise joint_max_passes, or the data do not determine \
+                 the model from its start)",
+                Num(*step_sigma)
+            ),
         }
     }
 }

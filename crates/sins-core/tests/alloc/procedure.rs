@@ -8,10 +8,15 @@ use sins_core::filters::{
 use sins_core::prelude::*;
 use sins_core::procedure::*;
 use sins_testkit::alloc::allocations_of;
-use sins_testkit::readings::{PaperReadings, SensorErrors};
+use sins_testkit::readings::{PaperReadings, Position, SensorErrors};
 
 /// Exact readings of the paper's schedule with constant biases (the testkit's generator).
 fn readings(cfg: &ProcedureConfig) -> Vec<(PositionTag, PositionReading)> {
+    positions(cfg).map(|p| (p.tag, p.reading)).collect()
+}
+
+/// The paper's schedule's exact positions from a fixed start and sensor errors.
+fn positions(cfg: &ProcedureConfig) -> impl Iterator<Item = Position> + '_ {
     let c0 = Attitude::from_euler(
         LocalFrame::Onhe,
         Euler::new(-90.0 * DEG, 0.1 * DEG, 0.2 * DEG),
@@ -23,8 +28,6 @@ fn readings(cfg: &ProcedureConfig) -> Vec<(PositionTag, PositionReading)> {
         Vector3::zeros(),
     );
     PaperReadings::new(cfg, c0, errors, 60.0, |_| 0.0)
-        .map(|p| (p.tag, p.reading))
-        .collect()
 }
 
 #[test]
@@ -91,20 +94,24 @@ fn datasheet_config(turns: TurnSource, gyro_random_walk: f64) -> ProcedureConfig
 fn joint_model_allocates_nothing() {
     for turns in [TurnSource::Commanded, TurnSource::Measured] {
         let cfg = datasheet_config(turns, 1e-9);
-        let input = readings(&cfg);
-        // Measured turns: the exact turns of the commanded chain (sensitivities included).
-        let turn = synthetic_turn(
-            &PlatformAxis::Z.turn_matrix(cfg.delta_rad),
-            3.0,
-            &Vector3::new(0.0, 0.0, 9.8),
-        );
+        // Measured turns: each position's exact turn of the commanded chain, its sensitivities
+        // included (a turn of 3 s about that turn's own axis; the Earth's rotation over it is
+        // in the data model, not in these readings, which the solve then fits as it can: it
+        // converges). One Z turn for every position, as this test once fed, made it diverge.
+        let input: Vec<_> = positions(&cfg)
+            .map(|p| {
+                let turn = p
+                    .turn
+                    .map(|t| synthetic_turn(&t.rotation, 3.0, &Vector3::new(0.0, 0.0, 9.8)));
+                (p.tag, p.reading, turn)
+            })
+            .collect();
         let mut p = Procedure::new(cfg).unwrap();
         let mut ws = JointWorkspace::new();
         let n = allocations_of(|| {
             p.reset();
-            for (k, (tag, r)) in input.iter().enumerate() {
-                let t = (k > 0).then_some(&turn);
-                p.feed_with_turn(*tag, r, t).unwrap();
+            for (tag, r, t) in &input {
+                p.feed_with_turn(*tag, r, t.as_ref()).unwrap();
             }
             p.finish_in(&mut ws).unwrap()
         });

@@ -65,7 +65,10 @@
 use nalgebra::Matrix3;
 
 use super::lane::{self, Jl, SensorLanes, M3, OK};
-use super::solve::{noise_factors, output, solution_from, tiny_step, within_prior, within_sigma};
+use super::solve::{
+    converged, noise_factors, output, solution_from, step_sigma, tiny_step, within_prior,
+    within_sigma,
+};
 use super::*;
 use crate::lanes::{F64s, Simd};
 use crate::procedure::Calibration;
@@ -501,6 +504,7 @@ impl JointBatch {
                     &dx,
                     &tiny,
                     &check,
+                    pass,
                     last,
                     one_h,
                     out,
@@ -531,6 +535,7 @@ impl JointBatch {
         dx: &[[f64; MAX_UNKNOWNS]; L],
         tiny: &[bool; L],
         check: &[bool; L],
+        pass: usize,
         last: bool,
         one_h: &mut [f64],
         out: &mut [Result<Calibration, ProcedureError>],
@@ -564,9 +569,15 @@ impl JointBatch {
             for i in 0..g * g {
                 one_h[i] = buf.h[i].0[l];
             }
-            let sol = solution_from(&pbs[l], part, &buf.nom[l], &sdiag_l, one_h, cond.0[l]);
-            let (o, extra) = output(&procs[l], &sol);
-            out[l] = procs[l].joint_alignment(o, extra);
+            let mut sol = solution_from(&pbs[l], part, &buf.nom[l], &sdiag_l, one_h, cond.0[l]);
+            sol.passes = pass + 1;
+            if last && !tiny[l] {
+                sol.out_of_passes_step_sigma = step_sigma(pass, part, &dx[l][..k], &sdiag_l);
+            }
+            out[l] = converged(&sol).and_then(|()| {
+                let (o, extra) = output(&procs[l], &sol);
+                procs[l].joint_alignment(o, extra)
+            });
             active[l] = false;
         }
     }

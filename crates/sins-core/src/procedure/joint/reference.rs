@@ -358,6 +358,7 @@ pub(super) fn solve_problem_fd(
         condition_number: cond,
         passes: 0,
         sigma_stop: false,
+        out_of_passes_step_sigma: 0.0,
     })
 }
 

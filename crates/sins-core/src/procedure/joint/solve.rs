@@ -27,6 +27,10 @@ pub(crate) struct JointSolution {
     /// the pass limit or the 10⁻⁵ rule).
     pub passes: usize,
     pub sigma_stop: bool,
+    /// When the pass limit ended the solve (from the second pass on, not a stopping rule):
+    /// the last step's largest share of an unknown's σ; 0 otherwise. The estimating paths
+    /// refuse a solution at or above [`NOT_CONVERGED_STEP_SIGMA`] ([`converged`]).
+    pub out_of_passes_step_sigma: f64,
 }
 
 /// Runs the joint solve (at most `iterations` Gauss–Newton passes: from the second on it stops
@@ -144,6 +148,9 @@ pub(super) fn solve_problem(
                 let mut sol = solution_from(pb, part, &nom, &sdiag, linv, cond);
                 sol.passes = pass + 1;
                 sol.sigma_stop = sigma_stop;
+                if last && !tiny {
+                    sol.out_of_passes_step_sigma = step_sigma(pass, part, &dx[..k], &sdiag);
+                }
                 return Ok(sol);
             }
         }
@@ -189,6 +196,59 @@ pub(super) fn within_sigma(part: &Partition, dx: &[f64], sdiag: &[f64; MAX_UNKNO
     dx.iter()
         .enumerate()
         .all(|(c, d)| d * d < STOP_STEP_SIGMA * STOP_STEP_SIGMA * sdiag[part.sidx[c]])
+}
+
+/// Below this share of every unknown's σ the last step of a solve that ran out of passes
+/// leaves a usable estimate; at or above it the solve has not converged and is refused
+/// ([`ProcedureError::NotConverged`]). Not 1: on the consumer grade's paper schedule (heading
+/// σ ≈ 30°, far from linear) a few trials in 400 swing by 1.4–1.8 σ from pass to pass for as
+/// many passes as they are given (20 or 50), while over the trials RMS/σ stays 0.97–1.08 in
+/// pitch and roll; a diverging solve steps by millions of σ (the same grade with gyro-measured
+/// turns), three passes on the MEMS grades by hundreds.
+pub(super) const NOT_CONVERGED_STEP_SIGMA: f64 = 3.0;
+
+/// The largest share of an unknown's σ in the step `dx` of pass `pass` (0 for the first pass:
+/// one pass is a linearised estimate by choice, as the classic models' bound takes it; `sdiag`:
+/// the diagonal of N⁻¹ at the pass, scaled, solver order). A NaN share counts as infinite.
+#[inline(always)]
+pub(super) fn step_sigma(
+    pass: usize,
+    part: &Partition,
+    dx: &[f64],
+    sdiag: &[f64; MAX_UNKNOWNS],
+) -> f64 {
+    if pass == 0 {
+        return 0.0;
+    }
+    let mut worst = 0.0f64;
+    for (c, d) in dx.iter().enumerate() {
+        let r = if *d == 0.0 {
+            0.0
+        } else {
+            d.abs() / math::sqrt(sdiag[part.sidx[c]])
+        };
+        if r.is_nan() {
+            worst = f64::INFINITY;
+        } else if r > worst {
+            worst = r;
+        }
+    }
+    worst
+}
+
+/// `Err(NotConverged)` for a solution the pass limit ended with a last step of at least
+/// [`NOT_CONVERGED_STEP_SIGMA`] of some unknown's σ: not a solution, and its σ would claim too
+/// much. The estimating paths (one trial, the lanes) check it; the classic models' bound and
+/// the tests of the algebra take the solution as it is.
+pub(super) fn converged(sol: &JointSolution) -> Result<(), ProcedureError> {
+    if sol.out_of_passes_step_sigma < NOT_CONVERGED_STEP_SIGMA {
+        Ok(())
+    } else {
+        Err(ProcedureError::NotConverged {
+            passes: sol.passes,
+            step_sigma: sol.out_of_passes_step_sigma,
+        })
+    }
 }
 
 /// The pass loop always returns at its last pass (at least one pass runs).
@@ -413,6 +473,7 @@ pub(super) fn solution_from(
         condition_number: cond,
         passes: 0,
         sigma_stop: false,
+        out_of_passes_step_sigma: 0.0,
     }
 }
 
@@ -572,12 +633,14 @@ pub(crate) fn solve(
     ws: &mut JointWorkspace,
 ) -> Result<(SolveOutput, JointExtra), ProcedureError> {
     let sol = run_joint(p, Some(ws), false, p.cfg.joint_max_passes)?;
+    converged(&sol)?;
     Ok(output(p, &sol))
 }
 
 /// [`solve`] with a workspace of its own on the stack.
 pub(crate) fn solve_on_stack(p: &Procedure) -> Result<(SolveOutput, JointExtra), ProcedureError> {
     let sol = run_joint(p, None, false, p.cfg.joint_max_passes)?;
+    converged(&sol)?;
     Ok(output(p, &sol))
 }
 
