@@ -3,12 +3,16 @@
 //! item 2): the input of the joint solve's convergence rule.
 //!
 //! `joint_convergence steps GRADE TURNS TRIALS [PASSES]`: for every trial the procedure is
-//! finished with `iterations` = 1, 2, …, PASSES (default 5); the step of pass p is the
+//! finished with `joint_max_passes` = 1, 2, …, PASSES (default 5); the step of pass p is the
 //! difference of the estimates after p and p − 1 passes (the very result a user gets with
-//! `iterations = p`), divided by the σ of the PASSES-pass result, maximised over the reported
-//! unknowns (biases, scale factors, misalignments, g-sensitivity; heading, pitch and roll with
-//! the Euler σ). Prints per pass the largest, the 99th percentile and the median over the
-//! trials, and the relative change of σ between the runs of p − 1 and p passes.
+//! `joint_max_passes = p`), divided by the σ of the PASSES-pass result, maximised over the
+//! reported unknowns (biases, scale factors, misalignments, g-sensitivity; heading, pitch and
+//! roll with the Euler σ). Prints per pass the largest, the 99th percentile and the median over
+//! the trials, and the relative change of σ between the runs of p − 1 and p passes. A trial
+//! whose solve fails at some limit is counted and left out: since a solve that runs out of
+//! passes with a step of ≥ 3 σ is refused (`ProcedureError::NotConverged`), that is every
+//! trial such a limit stops short, so on the MEMS grades the table now covers only the trials
+//! already converged at each limit (the issue-28 table was measured before the refusal).
 //!
 //! `joint_convergence dump GRADE TURNS TRIALS`: every trial's estimates and σ with the
 //! configuration's own pass limit, one line per trial (full precision): two dumps (before and
@@ -92,6 +96,22 @@ fn run(cfg: &ProcedureConfig, fed: &[sins_benches::Fed]) -> Option<Calibration> 
     p.finish().ok()
 }
 
+/// The estimates (value, σ) of one trial's readings solved with a pass limit of 1, 2, …,
+/// `passes` (None when a solve fails).
+fn runs_by_pass(
+    cfg: ProcedureConfig,
+    fed: &[sins_benches::Fed],
+    passes: usize,
+) -> Option<Vec<Vec<(f64, f64)>>> {
+    (1..=passes)
+        .map(|p| {
+            let mut c = cfg;
+            c.joint_max_passes = p;
+            run(&c, fed).map(|c| estimates(&c))
+        })
+        .collect()
+}
+
 fn steps(sc: &Scenario, cfg: ProcedureConfig, trials: u64, passes: usize) {
     // step[p][trial]: max over unknowns of |x_p − x_{p−1}| / σ_final (p = 2..=passes);
     // dsig[p][trial]: max over unknowns of |σ_p − σ_{p−1}| / σ_final.
@@ -100,14 +120,7 @@ fn steps(sc: &Scenario, cfg: ProcedureConfig, trials: u64, passes: usize) {
     let mut failed = 0;
     for k in 0..trials {
         let fed = noisy_readings(&sc.with_trial(k));
-        let Some(runs) = (1..=passes)
-            .map(|p| {
-                let mut c = cfg;
-                c.iterations = p;
-                run(&c, &fed).map(|c| estimates(&c))
-            })
-            .collect::<Option<Vec<Vec<(f64, f64)>>>>()
-        else {
+        let Some(runs) = runs_by_pass(cfg, &fed, passes) else {
             failed += 1;
             continue;
         };
@@ -177,14 +190,7 @@ fn rule(sc: &Scenario, cfg: ProcedureConfig, trials: u64, limit: usize) {
     let mut n = 0;
     for k in 0..trials {
         let fed = noisy_readings(&sc.with_trial(k));
-        let Some(runs) = (1..=reference)
-            .map(|p| {
-                let mut c = cfg;
-                c.iterations = p;
-                run(&c, &fed).map(|c| estimates(&c))
-            })
-            .collect::<Option<Vec<Vec<(f64, f64)>>>>()
-        else {
+        let Some(runs) = runs_by_pass(cfg, &fed, reference) else {
             continue;
         };
         n += 1;
