@@ -35,8 +35,12 @@ def ref():
             pytest.fail("cargo is needed for the Rust reference outputs")
         pytest.skip("cargo not available: no Rust reference outputs")
     path = _target_dir() / "tmp" / "sins-py-reference" / "core.json"
-    # A file written by an older version of the Rust test lacks the newer cases: rewrite it.
-    if not path.exists() or not {"procedure", "pipeline"} <= json.loads(path.read_text()).keys():
+    # Rewrite a file written by an older version of the Rust test (it lacks the newer cases) or
+    # before the extension under test was built (it may hold an older code's numbers).
+    extension = pathlib.Path(sp._sins_py.__file__)
+    if (not path.exists()
+            or path.stat().st_mtime < extension.stat().st_mtime
+            or not {"procedure", "pipeline"} <= json.loads(path.read_text()).keys()):
         subprocess.run(
             ["cargo", "test", "-p", "sins-py", "--test", "reference"],
             cwd=ROOT, check=True, capture_output=True,
