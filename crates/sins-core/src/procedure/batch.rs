@@ -530,19 +530,11 @@ impl PaperBatch {
         let fa2 = qa * qa + cfg.accel_floor_m_s2 * cfg.accel_floor_m_s2;
         let (ng, na) = (cfg.noise.gyro.white_density, cfg.noise.accel.white_density);
         let root_t = dur.sqrt();
-        let batches = dur * BATCH_S;
-        let (bg2, ba2) = (
-            F64s::splat(gq * gq) / batches,
-            F64s::splat(aq * aq) / batches,
-        );
+        let tb_t = dur * BATCH_S;
+        let (bg2, ba2) = (F64s::splat(gq * gq) / tb_t, F64s::splat(aq * aq) / tb_t);
         let (wg, wa) = (F64s::splat(ng) / root_t, F64s::splat(na) / root_t);
-        // `super::white_share` lane by lane.
-        let share = |s: F64s<L>, b2: F64s<L>, w: F64s<L>| {
-            let reduced = (s * s - b2).max(w * w).sqrt();
-            F64s::select(s.gt(w), reduced, w)
-        };
         let sigma = |s: F64s<L>, on: bool, b2: F64s<L>, w: F64s<L>, f2: F64s<L>| {
-            let s = if on { share(s, b2, w) } else { s };
+            let s = if on { super::white_share(s, b2, w) } else { s };
             (s * s + f2).sqrt()
         };
         (

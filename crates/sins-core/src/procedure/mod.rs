@@ -536,18 +536,16 @@ impl Procedure {
         if let Some(missing) = self.next {
             return Err(ProcedureError::Incomplete { missing });
         }
+        let sigma = self.last_reading_sigma();
         let (out, cross) = match self.cfg.model {
             ObservationModel::Paper => {
                 let out = paper::solve(self)?;
-                let cross = self.paper_last_reading_cross(&out);
+                let cross = self.paper_last_reading_cross(&out, &sigma);
                 (out, cross)
             }
             _ => consistent::solve(self)?,
         };
-        let noise = LastReadingNoise {
-            sigma: self.last_reading_sigma(),
-            cross,
-        };
+        let noise = LastReadingNoise { sigma, cross };
         self.final_alignment(out, &noise)
     }
 
@@ -565,11 +563,10 @@ impl Procedure {
     /// moved by its σ along one component is the column of the gain `G` times that σ, and
     /// `Cov(x̂ − x, e_k) = G_k σ_k² = Δx̂_k σ_k` (six more solves of the series; the
     /// `Consistent` model has the product in closed form). A column whose solve fails is 0.
-    fn paper_last_reading_cross(&self, out: &SolveOutput) -> SMatrix<f64, 9, 6> {
+    fn paper_last_reading_cross(&self, out: &SolveOutput, sigma: &[f64; 6]) -> SMatrix<f64, 9, 6> {
         let last = self.series_run().last().unwrap_or(Series::Two);
         let n_last = self.cfg.turns_in(last).n_turns;
         let r = *self.reading(last, n_last);
-        let sigma = self.last_reading_sigma();
         let base = out.corrections();
         let mut cross = SMatrix::<f64, 9, 6>::zeros();
         let mut moved = self.clone();
@@ -760,8 +757,8 @@ impl Procedure {
         let noise = &self.cfg.noise;
         let (ng, na) = (noise.gyro.white_density, noise.accel.white_density);
         let root_t = math::sqrt(dur);
-        let batches = dur * BATCH_S;
-        let (bg2, ba2) = (gq * gq / batches, aq * aq / batches);
+        let tb_t = dur * BATCH_S;
+        let (bg2, ba2) = (gq * gq / tb_t, aq * aq / tb_t);
         let (wg, wa) = (ng / root_t, na / root_t);
         (
             r.rate_std_err_rad_s.map(|s| {
@@ -909,13 +906,11 @@ impl Procedure {
 /// error is the white noise's alone, as the readings-level simulation gives it, stays that
 /// bit for bit). `b²`: the most a quantum's batch-by-batch share can add to `s²`; `w`: the
 /// white noise's `N/√T`. Never below `w`, never above `max(s, w)`.
-#[inline]
-pub(crate) fn white_share(s: f64, b2: f64, w: f64) -> f64 {
-    if s > w {
-        math::sqrt((s * s - b2).max(w * w))
-    } else {
-        w
-    }
+/// Written once over the lane type: one reading (`f64`) or the lanes of
+/// [`batch::PaperBatch`], the same operations.
+#[inline(always)]
+pub(crate) fn white_share<T: crate::lanes::Lanes>(s: T, b2: T, w: T) -> T {
+    T::choose(s.gt(w), || (s * s - b2).max(w * w).sqrt(), || w)
 }
 
 /// The noise of the last position's reading, which the final alignment corrects and uses.
