@@ -76,6 +76,18 @@ fn v3(v: nalgebra::Vector3<f64>) -> Vector3Msg {
 /// stamps jittering by up to ±`flaws.jitter` of the period about the true times, with the
 /// dropped and repeated messages of `flaws`; the scenario stored as the project's metadata,
 /// no table state.
+/// `sins calibrate LOG --json -q --model MODEL`: the report.
+pub(crate) fn calibrate_json(log: &Path, model: &str) -> serde_json::Value {
+    sins_json(&[
+        "calibrate",
+        log.to_str().unwrap(),
+        "--json",
+        "-q",
+        "--model",
+        model,
+    ])
+}
+
 pub(crate) fn driver_log(path: &Path, flaws: &Flaws) {
     let mut sc = Scenario::paper(
         ImuErrors::navigation_grade(),

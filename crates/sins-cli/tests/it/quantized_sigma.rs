@@ -13,8 +13,7 @@ use sins_rig::imu::ImuErrors;
 use sins_rig::schedule::PaperSchedule;
 use sins_rig::sim::{Scenario, Simulator};
 
-use crate::driver_logs::{driver_log, Flaws};
-use crate::sins_json;
+use crate::driver_logs::{calibrate_json, driver_log, Flaws};
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!(
@@ -94,14 +93,7 @@ struct Outcome {
 }
 
 fn calibrate(p: &Path, model: &str, means: &([f64; 3], [f64; 3])) -> Outcome {
-    let v = sins_json(&[
-        "calibrate",
-        p.to_str().unwrap(),
-        "--json",
-        "-q",
-        "--model",
-        model,
-    ]);
+    let v = calibrate_json(p, model);
     let param = |g: &str, j: usize, f: &str| v[g][j][f].as_f64().unwrap_or(f64::NAN);
     let z_mean = |g: &str, j: usize, m: f64| (param(g, j, "value") - m) / param(g, j, "std_dev");
     Outcome {

@@ -11,8 +11,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::driver_logs::{driver_log, Flaws};
-use crate::sins_json;
+use crate::driver_logs::{calibrate_json, driver_log, Flaws};
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sins-stamp-jitter-{name}-{}", std::process::id()));
@@ -46,14 +45,7 @@ struct Outcome {
 }
 
 fn calibrate(p: &Path, model: &str) -> Outcome {
-    let v = sins_json(&[
-        "calibrate",
-        p.to_str().unwrap(),
-        "--json",
-        "-q",
-        "--model",
-        model,
-    ]);
+    let v = calibrate_json(p, model);
     let sigma = v["predicted_error_std_arcmin"][0].as_f64().unwrap();
     let z = v["attitude_error_sigmas"][0].as_f64().unwrap();
     let chi2_over_limit = match &v["fit_check"] {

@@ -788,6 +788,21 @@ mod tests {
         ]
     }
 
+    /// The batch of the eight `procs` gives `want` at two lanes and at the detected width.
+    fn batch_is(
+        cfg: ProcedureConfig,
+        procs: &[Procedure],
+        want: &[Result<Calibration, ProcedureError>],
+    ) {
+        let mut ws = std::boxed::Box::new(JointBatchWorkspace::new());
+        for simd in [Simd::Lanes2, Simd::detect()] {
+            let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();
+            let mut out = placeholder(8);
+            assert_eq!(batch.finish(procs, &mut ws, &mut out).unwrap(), 0);
+            assert_eq!(out, want, "{simd:?}");
+        }
+    }
+
     /// Every lane width gives `Procedure::finish_in`'s results bit for bit (`==` on every
     /// estimate, σ, attitude and diagnostic), on two and three series, and the lanes run every
     /// full chunk (only the remainder is left to the procedure).
@@ -846,13 +861,7 @@ mod tests {
         procs[3] = exact;
         let mut one = JointWorkspace::new();
         let want: Vec<_> = procs.iter().map(|p| p.finish_in(&mut one)).collect();
-        let mut ws = std::boxed::Box::new(JointBatchWorkspace::new());
-        for simd in [Simd::Lanes2, Simd::detect()] {
-            let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();
-            let mut out = placeholder(8);
-            assert_eq!(batch.finish(&procs, &mut ws, &mut out).unwrap(), 0);
-            assert_eq!(out, want, "{simd:?}");
-        }
+        batch_is(cfg, &procs, &want);
     }
 
     /// The σ rule ends the default workload's solve after two passes: navigation-grade
@@ -912,13 +921,7 @@ mod tests {
         let mut one = JointWorkspace::new();
         let want: Vec<_> = procs.iter().map(|p| p.finish_in(&mut one)).collect();
         assert!(want.iter().all(|w| w.is_ok()));
-        let mut ws = std::boxed::Box::new(JointBatchWorkspace::new());
-        for simd in [Simd::Lanes2, Simd::detect()] {
-            let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();
-            let mut out = placeholder(8);
-            assert_eq!(batch.finish(&procs, &mut ws, &mut out).unwrap(), 0);
-            assert_eq!(out, want, "{simd:?}");
-        }
+        batch_is(cfg, &procs, &want);
     }
 
     /// A chunk with an incomplete procedure, one of another configuration, or one whose
