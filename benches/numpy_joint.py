@@ -11,13 +11,14 @@ two-vector attitude with the same stopping rule. An analyst who knows numpy writ
 * :func:`noise_covariance` — the (P, P) covariance of one axis's interval means, once per
   schedule (every trial shares it), and its Cholesky factor;
 * :func:`calibrate_joint_batched` — K trials at once: the chain's attitudes (K, P, 3, 3), the
-  whitened Jacobian (K, 6P, 27) and residuals, the normal matrices by stacked ``matmul``, one stacked
-  ``np.linalg.solve`` per pass and one ``np.linalg.inv`` for the covariance;
+  whitened Jacobian (K, 6P, 27) and residuals, the normal matrices by stacked ``matmul``, a
+  stacked ``np.linalg.solve`` for the first pass and ``np.linalg.inv`` from the second on (its
+  diagonal decides the stop, as the Rust solve's does, and is the covariance at the stop);
 * :func:`monte_carlo_joint_batched` — the readings-level trial: the IMU's constant errors drawn
   from the datasheet σ, the exact mean readings of the true attitudes, the noise drawn with the
   same covariance (``L z``), the estimator, the errors against the truth.
 
-``tests/test_batched_baseline.py`` checks it against ``sins_py.calibrate_readings`` on the same
+``tests/test_joint_baseline.py`` checks it against ``sins_py.calibrate_readings`` on the same
 readings; ``benches/compare.py`` times it beside sins.
 """
 
@@ -29,6 +30,9 @@ from numpy_batched import _turns, attitude_error, two_vector
 
 #: Columns of the unknowns: Φ₀, b_g, b_a, k_a (row-major), k_g (row-major).
 PHI, BG, BA, KA, KG, N_UNKNOWNS = 0, 3, 6, 9, 18, 27
+#: A step below this share of every unknown's σ ends a trial's solve from the second pass on
+#: (``STOP_STEP_SIGMA`` of ``crates/sins-core/src/procedure/joint/solve.rs``).
+STOP_STEP_SIGMA = 0.25
 
 
 def schedule_turns(n_turns: int, delta_rad: float, reposition_rad: float = np.pi):
@@ -145,21 +149,28 @@ def calibrate_joint_batched(readings: np.ndarray, cfg: dict, t_start_s: np.ndarr
     total = np.zeros((k, N_UNKNOWNS))
     eye = np.eye(3)
     wx, gx = _skew(w_n), _skew(g_n)
-    ninv = None
-    passes = max(int(cfg["iterations"]), 1)
-    # The Jacobian by (triad, position, trial, axis, unknown): each triad's block is one
-    # contiguous (P, K·3·27) matrix, whitened by one matrix product for every trial at once.
-    h = np.zeros((2, p, k, 3, N_UNKNOWNS))
-    h[0, ..., BG:BG + 3] = eye * unit[BG:BG + 3]
-    h[1, ..., BA:BA + 3] = eye * unit[BA:BA + 3]
+    # The Rust solve's passes and stopping rules (`procedure/joint/solve.rs`): at most
+    # `joint_max_passes`; from the second pass on a trial stops after a step below 10⁻⁵ of
+    # every unit, or below a quarter of every unknown's σ at that pass (commanded turns, as
+    # here), and keeps that pass's N⁻¹ as its covariance. The next pass runs on the trials
+    # still going only (`a`), as the Rust lanes skip a stopped lane's walk.
+    passes = max(int(cfg.get("joint_max_passes", cfg["iterations"])), 1)
+    ninv = np.zeros((k, N_UNKNOWNS, N_UNKNOWNS))
+    a = np.arange(k)
     factors = (linv["gyro"], linv["accel"])
     for it in range(passes):
-        c = turns[:, None] @ c0[None]                      # (P, K, 3, 3)
-        cw, cg = c @ w_n, c @ g_n                          # (P, K, 3)
-        kgi, kai = eye + kg, eye + ka
-        res = np.empty((2, p, k, 3))
-        res[0] = readings[:, :, 0].transpose(1, 0, 2) - ((kgi @ cw[..., None])[..., 0] + bg)
-        res[1] = readings[:, :, 1].transpose(1, 0, 2) - ((kai @ cg[..., None])[..., 0] + ba)
+        m = a.size
+        c = turns[:, None] @ c0[a][None]                   # (P, m, 3, 3)
+        cw, cg = c @ w_n, c @ g_n                          # (P, m, 3)
+        kgi, kai = eye + kg[a], eye + ka[a]
+        res = np.empty((2, p, m, 3))
+        res[0] = readings[a, :, 0].transpose(1, 0, 2) - ((kgi @ cw[..., None])[..., 0] + bg[a])
+        res[1] = readings[a, :, 1].transpose(1, 0, 2) - ((kai @ cg[..., None])[..., 0] + ba[a])
+        # The Jacobian by (triad, position, trial, axis, unknown): each triad's block is one
+        # contiguous (P, m·3·27) matrix, whitened by one matrix product for every trial at once.
+        h = np.zeros((2, p, m, 3, N_UNKNOWNS))
+        h[0, ..., BG:BG + 3] = eye * unit[BG:BG + 3]
+        h[1, ..., BA:BA + 3] = eye * unit[BA:BA + 3]
         h[0, ..., PHI:PHI + 3] = -(kgi @ (c @ wx)) * unit[PHI]
         h[1, ..., PHI:PHI + 3] = -(kai @ (c @ gx)) * unit[PHI]
         for i in range(3):
@@ -168,29 +179,35 @@ def calibrate_joint_batched(readings: np.ndarray, cfg: dict, t_start_s: np.ndarr
         # Whitened over the positions (one factor for the three axes of a triad).
         hw = np.stack([f @ h[j].reshape(p, -1) for j, f in enumerate(factors)])
         yw = np.stack([f @ res[j].reshape(p, -1) for j, f in enumerate(factors)])
-        # Per trial: (K, 6P, 27) rows and (K, 6P) residuals.
-        hk = hw.reshape(2, p, k, 3, N_UNKNOWNS).transpose(2, 0, 1, 3, 4).reshape(k, -1, N_UNKNOWNS)
-        yk = yw.reshape(2, p, k, 3).transpose(2, 0, 1, 3).reshape(k, -1)
+        # Per trial: (m, 6P, 27) rows and (m, 6P) residuals.
+        hk = hw.reshape(2, p, m, 3, N_UNKNOWNS).transpose(2, 0, 1, 3, 4).reshape(m, -1, N_UNKNOWNS)
+        yk = yw.reshape(2, p, m, 3).transpose(2, 0, 1, 3).reshape(m, -1)
         ht = hk.transpose(0, 2, 1)
         n = ht @ hk + np.diag(info)
-        b = (ht @ yk[..., None])[..., 0] - info * total
+        rhs = (ht @ yk[..., None])[..., 0] - info * total[a]
         last = it + 1 == passes
-        if last:
-            ninv = np.linalg.inv(n)
-            dx = (ninv @ b[..., None])[..., 0]
+        if it == 0 and not last:
+            dx = np.linalg.solve(n, rhs[..., None])[..., 0]
         else:
-            dx = np.linalg.solve(n, b[..., None])[..., 0]
-        total += dx
+            # From the second pass on N⁻¹ decides the stop and is the covariance if it does.
+            inv = np.linalg.inv(n)
+            dx = (inv @ rhs[..., None])[..., 0]
+        total[a] += dx
         step = dx * unit
-        c0 = c0 @ _exp_so3(step[:, PHI:PHI + 3])
-        bg = bg + step[:, BG:BG + 3]
-        ba = ba + step[:, BA:BA + 3]
-        ka = ka + step[:, KA:KA + 9].reshape(k, 3, 3)
-        kg = kg + step[:, KG:KG + 9].reshape(k, 3, 3)
-        if it >= 1 and np.all(np.abs(dx) < 1e-5):
-            if not last:
-                ninv = np.linalg.inv(n)
-            break
+        c0[a] = c0[a] @ _exp_so3(step[:, PHI:PHI + 3])
+        bg[a] += step[:, BG:BG + 3]
+        ba[a] += step[:, BA:BA + 3]
+        ka[a] += step[:, KA:KA + 9].reshape(m, 3, 3)
+        kg[a] += step[:, KG:KG + 9].reshape(m, 3, 3)
+        if it >= 1 or last:
+            sd = np.sqrt(np.maximum(np.diagonal(inv, axis1=1, axis2=2), 0.0))
+            tiny = np.all(np.abs(dx) < 1e-5, axis=1)
+            within = np.all(np.abs(dx) < STOP_STEP_SIGMA * sd, axis=1)
+            stop = tiny | within | last
+            ninv[a[stop]] = inv[stop]
+            a = a[~stop]
+            if a.size == 0:
+                break
     value = np.concatenate([np.zeros((k, 3)), bg, ba, ka.reshape(k, 9), kg.reshape(k, 9)], axis=1)
     std = np.sqrt(np.maximum(np.diagonal(ninv, axis1=1, axis2=2), 0.0)) * unit
     phi_cov = ninv[:, PHI:PHI + 3, PHI:PHI + 3] * unit[PHI] ** 2
