@@ -537,12 +537,10 @@ impl Procedure {
             return Err(ProcedureError::Incomplete { missing });
         }
         let sigma = self.last_reading_sigma();
+        // Both models return the cross with the last reading in closed form (the `Paper`
+        // model: its gain's columns, paper.rs; the `Consistent` model: P A_lᵀ).
         let (out, cross) = match self.cfg.model {
-            ObservationModel::Paper => {
-                let out = paper::solve(self)?;
-                let cross = self.paper_last_reading_cross(&out, &sigma);
-                (out, cross)
-            }
+            ObservationModel::Paper => paper::solve(self)?,
             _ => consistent::solve(self)?,
         };
         let noise = LastReadingNoise { sigma, cross };
@@ -554,38 +552,6 @@ impl Procedure {
         let last = self.series_run().last().unwrap_or(Series::Two);
         let (sw, sa) = self.row_sigmas(self.reading(last, self.cfg.turns_in(last).n_turns));
         [sw.x, sw.y, sw.z, sa.x, sa.y, sa.z]
-    }
-
-    /// The `Paper` model's `Cov(x̂ − x, e)` with the noise `e` of the last position's reading,
-    /// which the final alignment corrects and uses (the estimate contains the same reading).
-    ///
-    /// The model is linear in the readings, so the estimate's response to the last reading
-    /// moved by its σ along one component is the column of the gain `G` times that σ, and
-    /// `Cov(x̂ − x, e_k) = G_k σ_k² = Δx̂_k σ_k` (six more solves of the series; the
-    /// `Consistent` model has the product in closed form). A column whose solve fails is 0.
-    fn paper_last_reading_cross(&self, out: &SolveOutput, sigma: &[f64; 6]) -> SMatrix<f64, 9, 6> {
-        let last = self.series_run().last().unwrap_or(Series::Two);
-        let n_last = self.cfg.turns_in(last).n_turns;
-        let r = *self.reading(last, n_last);
-        let base = out.corrections();
-        let mut cross = SMatrix::<f64, 9, 6>::zeros();
-        let mut moved = self.clone();
-        for (k, s) in sigma.iter().enumerate() {
-            let mut rk = r;
-            if k < 3 {
-                rk.rate_rad_s[k] += s;
-            } else {
-                rk.specific_force_m_s2[k - 3] += s;
-            }
-            moved.data[last.index()].readings[n_last] = rk;
-            if let Ok(o) = paper::solve(&moved) {
-                let c = o.corrections();
-                for a in 0..9 {
-                    cross[(a, k)] = (c[a] - base[a]) * s;
-                }
-            }
-        }
-        cross
     }
 
     /// [`finish`](Self::finish) with a caller-owned workspace for the joint solve (about 150 kB:
@@ -932,19 +898,6 @@ struct SolveOutput {
     /// Covariance of (Δω, Δa, d) \[SI²\] (entries of unobservable parameters meaningless).
     covariance: SMatrix<f64, 9, 9>,
     series: [Option<SeriesDiagnostics>; 3],
-}
-
-impl SolveOutput {
-    /// The corrections the final alignment applies: Δω̂, Δâ, d̂ (0 where not observable).
-    fn corrections(&self) -> [f64; 9] {
-        let mut c = [0.0; 9];
-        for j in 0..3 {
-            c[j] = self.gyro_bias[j].correction();
-            c[3 + j] = self.accel_bias[j].correction();
-            c[6 + j] = self.accel_scale[j].correction();
-        }
-        c
-    }
 }
 
 #[cfg(test)]
