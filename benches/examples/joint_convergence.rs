@@ -18,6 +18,12 @@
 //! configuration's own pass limit, one line per trial (full precision): two dumps (before and
 //! after a change of the solve) compared give the change of the results in σ.
 //!
+//! `joint_convergence trace GRADE TURNS TRIAL [PASSES]`: one trial (`Scenario::with_trial`)
+//! finished with limits 1, 2, …, PASSES (default 12): per limit the largest step from the
+//! limit before in σ of the PASSES-limit result, or `refused` where that limit's solve is
+//! refused (a solve stopped by a rule gives the same result for every larger limit: a step of
+//! 0 says where the solve stops).
+//!
 //! GRADE: `navigation` | `tactical` | `industrial` | `consumer`; TURNS: `commanded` |
 //! `measured`. Trial k is `Scenario::with_trial(k)` of the grade's paper scenario (the noisy
 //! readings of `sins mc`'s readings level, seed 0).
@@ -28,7 +34,7 @@ use sins_rig::prelude::*;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "joint_convergence steps|dump GRADE commanded|measured TRIALS [PASSES]";
+    let usage = "joint_convergence steps|dump|rule|trace GRADE commanded|measured TRIALS [PASSES]";
     let mode = args.get(1).expect(usage).as_str();
     let imu = match args.get(2).map(String::as_str) {
         Some("navigation") => ImuErrors::navigation_grade(),
@@ -55,6 +61,7 @@ fn main() {
         "steps" => steps(&sc, cfg, trials, passes),
         "dump" => dump(&sc, cfg, trials),
         "rule" => rule(&sc, cfg, trials, passes),
+        "trace" => trace(&sc, cfg, trials, if args.len() > 5 { passes } else { 12 }),
         _ => panic!("{usage}"),
     }
 }
@@ -146,6 +153,9 @@ fn steps(sc: &Scenario, cfg: ProcedureConfig, trials: u64, passes: usize) {
     println!("{} trials ({failed} refused)", step[2].len());
     println!("pass | step/σ max | 99 % | median | Δσ/σ max (p−1 → p)");
     for p in 2..=passes {
+        if step[p].is_empty() {
+            break;
+        }
         let q = |v: &mut Vec<f64>, f: f64| {
             v.sort_by(f64::total_cmp);
             v[((v.len() - 1) as f64 * f).round() as usize]
@@ -158,6 +168,40 @@ fn steps(sc: &Scenario, cfg: ProcedureConfig, trials: u64, passes: usize) {
             q(s, 0.5),
             q(d, 1.0)
         );
+    }
+}
+
+fn trace(sc: &Scenario, cfg: ProcedureConfig, trial: u64, passes: usize) {
+    let fed = noisy_readings(&sc.with_trial(trial));
+    let runs: Vec<Option<Vec<(f64, f64)>>> = (1..=passes)
+        .map(|p| {
+            let mut c = cfg;
+            c.joint_max_passes = p;
+            run(&c, &fed).map(|c| estimates(&c))
+        })
+        .collect();
+    let Some(last) = runs[passes - 1].as_ref() else {
+        println!("trial {trial}: refused with {passes} passes");
+        return;
+    };
+    let n = last.len();
+    for p in 2..=passes {
+        match (&runs[p - 2], &runs[p - 1]) {
+            (Some(a), Some(b)) => {
+                let s = (0..n)
+                    .map(|i| {
+                        let dx = if i + 3 >= n {
+                            angle_diff(b[i].0, a[i].0)
+                        } else {
+                            b[i].0 - a[i].0
+                        };
+                        dx.abs() / last[i].1
+                    })
+                    .fold(0.0f64, f64::max);
+                println!("{p} {s:.3e}");
+            }
+            _ => println!("{p} refused"),
+        }
     }
 }
 

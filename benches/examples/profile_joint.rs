@@ -3,7 +3,7 @@
 //! `valgrind --tool=callgrind target/release/examples/profile_joint solve 200`.
 //!
 //! Arguments: `solve` (one reused `Procedure` fed with one trial's noisy readings of the
-//! navigation-grade paper scenario, commanded turns, finished with one reused
+//! navigation-grade paper scenario, commanded turns unless said, finished with one reused
 //! `JointWorkspace`) or an instruction set (`scalar` | `lanes2` | `avx2` | `avx512`: `JointBatch`
 //! on 64 such trials fed outside the loop), and the number of runs (default 1000). Prints the
 //! time per trial and a checksum of the headings (the same for every build that keeps the
@@ -22,9 +22,14 @@ use sins_rig::sim::level_noise::for_each_noisy_reading;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let runs: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
-    let (sc, cfg) = navigation_joint(TurnSource::Commanded);
     let mut acc = 0.0;
     if args.get(1).map(String::as_str) == Some("solve") {
+        let turns = match args.get(3).map(String::as_str) {
+            None | Some("commanded") => TurnSource::Commanded,
+            Some("measured") => TurnSource::Measured,
+            Some(other) => panic!("turns: commanded or measured, not {other}"),
+        };
+        let (sc, cfg) = navigation_joint(turns);
         let fed = noisy_readings(&sc);
         let mut p = Procedure::new(cfg).expect("procedure");
         let mut ws = JointWorkspace::new();
@@ -39,6 +44,7 @@ fn main() {
         report(t, runs, acc);
         return;
     }
+    let (sc, cfg) = navigation_joint(TurnSource::Commanded);
     let trials: u64 = 64;
     let simd = Simd::ALL
         .into_iter()

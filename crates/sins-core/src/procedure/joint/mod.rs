@@ -51,7 +51,9 @@
 //! factored (Cholesky) at every pass's linearisation point; from the second pass on it stops
 //! after a pass whose step is below a quarter of every unknown's σ at that pass (without
 //! gyro-measured turns; `solve::STOP_STEP_SIGMA`: the next pass would move the estimate by
-//! ≤ 4·10⁻⁵ σ on the navigation grade) or below 10⁻⁵ of every unknown's unit, and after
+//! ≤ 4·10⁻⁵ σ on the navigation grade), with gyro-measured turns from the third pass on after
+//! one whose step and the rate since the step before leave less than 10⁻⁴ σ to go
+//! (`solve::contracted`), or below 10⁻⁵ of every unknown's unit, and after
 //! `ProcedureConfig::joint_max_passes` passes at the latest. The covariance is `N⁻¹` from the
 //! factors of the last pass (at the point its step starts from): with the noise model of the
 //! data it is the Cramér–Rao bound of the linearised model.

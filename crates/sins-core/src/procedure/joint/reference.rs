@@ -287,6 +287,7 @@ pub(super) fn solve_problem_fd(
     };
     let mut cov = DMatrix::zeros(k, k);
     let mut cond = f64::NAN;
+    let mut prev = DVector::zeros(k);
     for pass in 0..iterations.max(1) {
         let w = Weights::at(pb, &nom)?;
         let (r, j) = w.linearise(pb, &nom);
@@ -298,12 +299,30 @@ pub(super) fn solve_problem_fd(
         cov = chol.inverse();
         apply_step(pb, &mut nom, dx.as_slice());
         // The solver's stopping rule: a step below 10⁻⁵ of every unit, or (without measured
-        // turns) below `STOP_STEP_SIGMA` of every σ at this pass.
+        // turns) below `STOP_STEP_SIGMA` of every σ at this pass, or (with them, from the
+        // third pass on) a step s and the one before it, s_prev, in σ at this pass, with
+        // s < STOP_STEP_SIGMA, s ≤ s_prev / 2 and s² / (s_prev − s) below
+        // `CONTRACTION_REMAINDER_SIGMA`.
         let within = |c: usize| dx[c] * dx[c] < STOP_STEP_SIGMA * STOP_STEP_SIGMA * cov[(c, c)];
-        let sigma_rule = !pb.has_measured_turns() && (0..k).all(within);
-        if pass >= 1 && (dx.iter().all(|d| d.abs() < 1e-5) || sigma_rule) {
+        let share = |v: &DVector<f64>| {
+            (0..k)
+                .map(|c| v[c].abs() / cov[(c, c)].sqrt())
+                .fold(0.0f64, f64::max)
+        };
+        let stop_rule = if pb.has_measured_turns() {
+            let (s, s_prev) = (share(&dx), share(&prev));
+            pass >= 2
+                && s < STOP_STEP_SIGMA
+                && s_prev.is_finite()
+                && 2.0 * s <= s_prev
+                && s * s < CONTRACTION_REMAINDER_SIGMA * (s_prev - s)
+        } else {
+            (0..k).all(within)
+        };
+        if pass >= 1 && (dx.iter().all(|d| d.abs() < 1e-5) || stop_rule) {
             break;
         }
+        prev = dx;
     }
     let a_last = last_attitude_jacobian(pb, &nom);
     let phi_cov_d = &a_last * &cov * a_last.transpose();
@@ -607,5 +626,67 @@ mod tests {
             unconverged <= 6,
             "{unconverged} of {designs} designs not converged"
         );
+    }
+
+    /// The contraction rule's algebra: a step that shows a slow rate does not stop the solve
+    /// however small it is (one random design converged at 0.4 a pass: 0.09 σ after 0.225 σ
+    /// leaves 0.06 σ), a fast rate stops it once `s² / (s_prev − s)` is below the remainder, a
+    /// step of a quarter σ or more never does, nor a NaN step.
+    #[test]
+    fn the_contraction_rule_asks_for_a_seen_rate() {
+        let mut l = [Link::First; 3];
+        let layout = layout::layout_for(&ProcedureConfig::default(), &mut l).unwrap();
+        let part = Partition::new(&layout, true);
+        let k = layout.k;
+        let sdiag = [4.0f64; MAX_UNKNOWNS]; // σ = 2 scaled units
+        let step = |share: f64| {
+            let mut v = vec![0.0; k];
+            v[k - 1] = 2.0 * share;
+            v
+        };
+        let stops = |s: f64, s_prev: f64| contracted(&part, &step(s), &step(s_prev), &sdiag);
+        assert!(!stops(0.09, 0.225));
+        assert!(!stops(1e-4, 2.5e-4));
+        assert!(stops(1e-4, 0.1));
+        // At the remainder's edge: s² / (s_prev − s) just below and just above it.
+        let r = CONTRACTION_REMAINDER_SIGMA;
+        assert!(stops(1e-3, 1e-3 + 1.01 * 1e-6 / r) && !stops(1e-3, 1e-3 + 0.99 * 1e-6 / r));
+        assert!(!stops(0.26, 100.0));
+        assert!(!stops(f64::NAN, 1.0) && !stops(1e-9, f64::NAN));
+    }
+
+    /// Gyro-measured turns on a navigation-grade design: the contraction rule ends the solve
+    /// after the third pass (where the 10⁻⁵ rule alone took a fourth), and the reference with
+    /// the same rule arrives at the same point (to the tolerance of measured turns).
+    #[test]
+    fn the_contraction_rule_stops_measured_turns_after_three_passes() {
+        let mut rng = Normal(0x0c0a_7ac7, None);
+        let cfg = ProcedureConfig {
+            priors: Priors {
+                gyro_bias_rad_s: Some(0.01 * DEG_PER_HOUR),
+                gyro_scale: Some(5e-6),
+                gyro_misalignment_rad: Some(1e-5),
+                gyro_g_sensitivity_rad_s_per_m_s2: Some(0.0),
+                accel_bias_m_s2: Some(25e-6 * G0),
+                accel_scale: Some(2e-5),
+                accel_misalignment_rad: Some(1e-5),
+                table: Some(TablePrior::new(2e-5, 5e-5, 1e-5)),
+            },
+            noise: SensorNoise {
+                gyro: TriadNoise::white(0.002 * DEG / 60.0),
+                accel: TriadNoise::white(5e-6 * G0),
+            },
+            turns: TurnSource::Measured,
+            turn_check_rtol: None,
+            ..Default::default()
+        };
+        assert_eq!(cfg.joint_max_passes, 20);
+        for trial in 0..4 {
+            let p = feed(Procedure::new(cfg).unwrap(), &mut rng, false);
+            let sol = run_joint(&p, None, false, cfg.joint_max_passes).unwrap();
+            assert_eq!((sol.passes, sol.sigma_stop), (3, true), "trial {trial}");
+            let e = discrepancy(&reference(&p, false, cfg.joint_max_passes), &sol);
+            assert!(e <= 3e-3, "trial {trial}: block vs reference {e:e}");
+        }
     }
 }

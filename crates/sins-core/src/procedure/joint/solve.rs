@@ -23,8 +23,9 @@ pub(crate) struct JointSolution {
     pub residual_rms: [(f64, f64); 3],
     pub unknowns: usize,
     pub condition_number: f64,
-    /// Gauss–Newton passes run, and whether the σ rule ([`STOP_STEP_SIGMA`]) ended them (not
-    /// the pass limit or the 10⁻⁵ rule).
+    /// Gauss–Newton passes run, and whether a σ rule ended them ([`STOP_STEP_SIGMA`] with
+    /// commanded turns, [`contracted`] with measured ones; not the pass limit or the 10⁻⁵
+    /// rule).
     pub passes: usize,
     pub sigma_stop: bool,
     /// When the pass limit ended the solve (from the second pass on, not a stopping rule):
@@ -34,7 +35,8 @@ pub(crate) struct JointSolution {
 }
 
 /// Runs the joint solve (at most `iterations` Gauss–Newton passes: from the second on it stops
-/// after a step below [`STOP_STEP_SIGMA`] of every σ, or below 10⁻⁵ of every unit) and the
+/// after a step below [`STOP_STEP_SIGMA`] of every σ — with gyro-measured turns, from the
+/// third on, after one that [`contracted`] — or below 10⁻⁵ of every unit) and the
 /// covariance from the factors of its last pass, on the normal equations in blocks
 /// ([`blocks`]).
 pub(super) fn solve_problem(
@@ -81,7 +83,10 @@ pub(super) fn solve_problem(
     let (w_n, g_n) = (pb.w_n.into(), pb.g_n.into());
     let mut sdiag = [0.0f64; MAX_UNKNOWNS];
     let passes = iterations.max(1);
+    // Commanded turns: the quarter-σ rule; gyro-measured turns: the contraction rule, which
+    // needs the previous pass's step.
     let sigma_rule = !pb.has_measured_turns();
+    let mut prev_dx = [0.0f64; MAX_UNKNOWNS];
     for pass in 0..passes {
         // The sums of the pass start from zero: the global block's lower triangle (the upper
         // is never read) and the gradient; the local blocks and their couplings are written
@@ -137,14 +142,24 @@ pub(super) fn solve_problem(
         apply_step(pb, &mut nom, &dx[..k]);
         let last = pass + 1 == passes;
         let tiny = tiny_step(pass, &dx[..k]);
-        if last || tiny || (sigma_rule && within_prior(pass, l, &dx[..k])) {
+        let may_stop = if sigma_rule {
+            within_prior(pass, l, &dx[..k])
+        } else {
+            pass >= 2 && within_prior(pass, l, &dx[..k])
+        };
+        if last || tiny || may_stop {
             // The diagonal of N⁻¹ and L_g⁻¹ from this pass's factors, into the rows' storage
             // (the next pass writes its rows whole): the covariance if the solve stops here.
             let (ngg, nlg) = sc.n[..g * k].split_at(g * g);
             let linv = &mut *sc.h;
             blocks::inverse_diagonal::<f64>(part, ngg, nlg, &nll, linv, &mut sdiag);
             let sigma_stop = !(last || tiny);
-            if !sigma_stop || within_sigma(part, &dx[..k], &sdiag) {
+            let rule = if sigma_rule {
+                within_sigma(part, &dx[..k], &sdiag)
+            } else {
+                contracted(part, &dx[..k], &prev_dx[..k], &sdiag)
+            };
+            if !sigma_stop || rule {
                 let mut sol = solution_from(pb, part, &nom, &sdiag, linv, cond);
                 sol.passes = pass + 1;
                 sol.sigma_stop = sigma_stop;
@@ -154,6 +169,7 @@ pub(super) fn solve_problem(
                 return Ok(sol);
             }
         }
+        prev_dx[..k].copy_from_slice(&dx[..k]);
     }
     unreachable_pass()
 }
@@ -166,8 +182,39 @@ pub(super) fn solve_problem(
 /// whose third pass itself still leaves up to 0.05 σ to later ones; on the reference test's
 /// random designs with commanded turns the pass after such a step is ≤ 2.3·10⁻³ of it). With
 /// measured turns Gauss–Newton can converge linearly (0.4 a pass on one of those random
-/// designs: a step of 0.09 σ left 0.05 σ), so they keep the 10⁻⁵ rule alone.
+/// designs: a step of 0.09 σ left 0.05 σ), so they take the rate into account
+/// ([`contracted`]).
 pub(super) const STOP_STEP_SIGMA: f64 = 0.25;
+
+/// With gyro-measured turns, below this estimate of the distance still to go, in σ of every
+/// unknown, a pass's step ends the solve (from the third pass on; [`contracted`]). Measured
+/// turns take the error rotations' `exp` as linear over a turn, so Gauss–Newton can converge
+/// linearly there and a small step alone does not say that the rest is small: the rate seen
+/// between the last two steps does.
+pub(super) const CONTRACTION_REMAINDER_SIGMA: f64 = 1e-6;
+
+/// Whether the step `dx` of a pass (the third or later), after the step `prev` of the pass
+/// before it, leaves less than [`CONTRACTION_REMAINDER_SIGMA`] to go: with `s` and `s_prev`
+/// the largest shares of an unknown's σ at this pass (`sdiag`, scaled, solver order) in the
+/// two steps and `r = s / s_prev` the contraction they show, a contraction by `r` a pass
+/// moves the estimate by at most `s r / (1 − r)` more. It asks for `r ≤ 1/2` (a rate that is
+/// seen, not one step that happens to be small: one random design of the reference test
+/// converged at 0.4 a pass, a step of 0.09 σ leaving 0.05 σ) and for `s` below
+/// [`STOP_STEP_SIGMA`], as the commanded turns' rule.
+pub(super) fn contracted(
+    part: &Partition,
+    dx: &[f64],
+    prev: &[f64],
+    sdiag: &[f64; MAX_UNKNOWNS],
+) -> bool {
+    let s = step_sigma(1, part, dx, sdiag);
+    let s_prev = step_sigma(1, part, prev, sdiag);
+    // s r / (1 − r) = s² / (s_prev − s); a NaN share is infinite and refuses.
+    s < STOP_STEP_SIGMA
+        && s_prev.is_finite()
+        && 2.0 * s <= s_prev
+        && s * s < CONTRACTION_REMAINDER_SIGMA * (s_prev - s)
+}
 
 /// The old stopping rule, kept: after a step below 10⁻⁵ of every unknown's unit (from the
 /// second pass on) another would move it by ~10⁻¹⁰ (rounding on noise-free data), whatever σ is.
