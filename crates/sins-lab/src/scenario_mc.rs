@@ -51,7 +51,7 @@ use sins_core::procedure::{Calibration, Estimate, Procedure, ProcedureConfig, Pr
 use sins_core::units::ARCMIN;
 use sins_rig::imu::ImuErrors;
 use sins_rig::sim::level::LevelError;
-use sins_rig::sim::level_noise::for_each_noisy_reading;
+use sins_rig::sim::level_noise::LevelPlan;
 use sins_rig::sim::{for_each_dwell, Scenario, Simulator, TrueMotion, DEFAULT_MAX_SAMPLES};
 use sins_rig::RigError;
 
@@ -279,31 +279,24 @@ impl Sums {
     }
 }
 
-/// One trial: the calibration, the realised IMU and the true attitude at the last position.
+/// One readings-level trial, trial `k` of the plan's scenario: the calibration, the realised
+/// IMU and the true attitude at the last position.
 fn trial(
-    sc: &Scenario,
+    plan: &LevelPlan,
     cfg: &ProcedureConfig,
-    mode: McMode,
     k: u64,
     proc: &mut Procedure,
-    motion: Option<&Arc<TrueMotion>>,
 ) -> Result<(Calibration, ImuErrors, Euler), McError> {
-    let t = sc.with_trial(k);
-    let (cal, imu, last) = match mode {
-        McMode::Readings => {
-            proc.reset();
-            let truth = for_each_noisy_reading(&t, |r| {
-                proc.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
-                Ok(())
-            })?;
-            (proc.finish()?, truth.imu, truth.last_attitude)
-        }
-        McMode::Samples => return sample_trial(sc, cfg, k, motion),
-    };
-    let truth = Attitude::from_dcm_unchecked(LocalFrame::Onhe, last)
+    proc.reset();
+    let truth = plan.for_each_noisy_reading(k, |r| {
+        proc.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+        Ok(())
+    })?;
+    let cal = proc.finish()?;
+    let truth_euler = Attitude::from_dcm_unchecked(LocalFrame::Onhe, truth.last_attitude)
         .in_frame(cfg.output_frame)
         .euler();
-    Ok((cal, imu, truth))
+    Ok((cal, truth.imu, truth_euler))
 }
 
 /// One sample-level trial ([`trial`] with [`McMode::Samples`]): the simulator's samples
@@ -388,7 +381,7 @@ const GROUP: usize = 16;
 /// The readings-level trials `range` of one chunk, their procedures finished a group at a time
 /// by `batch` (the same results as [`trial`] one by one, and the same first error).
 fn batched_chunk(
-    sc: &Scenario,
+    plan: &LevelPlan,
     batch: &JointBatch,
     ws: &mut JointBatchWorkspace,
     range: std::ops::Range<u64>,
@@ -420,7 +413,7 @@ fn batched_chunk(
                 break;
             }
             p.reset();
-            let fed = for_each_noisy_reading(&sc.with_trial(k + i as u64), |r| {
+            let fed = plan.for_each_noisy_reading(k + i as u64, |r| {
                 p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
                 Ok(())
             });
@@ -491,16 +484,21 @@ pub fn scenario_monte_carlo_until(
         McMode::Readings => JointBatch::new(*cfg).ok(),
         McMode::Samples => None,
     };
+    // What the readings-level trials share, computed once (the checks of the scenario, the
+    // laws of the slow noise terms, on a table without random errors the dwells and the
+    // synthetic turns): the readings of every trial bit for bit, without a copy of the
+    // scenario per trial. An error of the scenario is the one the first trial would give.
+    let plan = match mode {
+        McMode::Readings => Some(LevelPlan::new(sc)?),
+        McMode::Samples => None,
+    };
     let partial = (0..chunks)
         .into_par_iter()
         .map_init(
             || batch.as_ref().map(|_| Box::new(JointBatchWorkspace::new())),
             |bws, c| -> Result<Sums, McError> {
                 let range = c * CHUNK..((c + 1) * CHUNK).min(trials);
-                if let (Some(b), Some(ws)) = (&batch, bws.as_deref_mut()) {
-                    return batched_chunk(sc, b, ws, range, &done, progress, stop);
-                }
-                if mode == McMode::Samples {
+                let Some(plan) = &plan else {
                     // The true motion of the chunk's first trial's turns, integrated once: the
                     // chunk's trials whose table draws the same realisation (a table without
                     // random errors) take it instead of integrating their turns again (the
@@ -509,6 +507,9 @@ pub fn scenario_monte_carlo_until(
                         .ok()
                         .map(Arc::new);
                     return sample_chunk(sc, cfg, range, motion.as_ref(), &done, progress, stop);
+                };
+                if let (Some(b), Some(ws)) = (&batch, bws.as_deref_mut()) {
+                    return batched_chunk(plan, b, ws, range, &done, progress, stop);
                 }
                 let mut p = Procedure::new(*cfg)?;
                 let mut s = Sums::default();
@@ -516,7 +517,7 @@ pub fn scenario_monte_carlo_until(
                     if stop.load(Ordering::Relaxed) {
                         return Err(McError::Interrupted);
                     }
-                    let (cal, imu, truth) = trial(sc, cfg, mode, k, &mut p, None)?;
+                    let (cal, imu, truth) = trial(plan, cfg, k, &mut p)?;
                     s.add(&cal, &imu, &truth);
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     progress(d);
@@ -564,22 +565,52 @@ pub fn scenario_monte_carlo_until(
 mod tests {
     use super::*;
     use sins_core::units::{DEG_PER_HOUR, G0, MICRO_G};
+    use sins_rig::sim::level_noise::for_each_noisy_reading;
 
-    /// Readings-level trials of the joint model through the batch (SIMD lanes, groups of
-    /// trials) sum to what the trials one by one through `Procedure::finish` sum to, bit for
-    /// bit, for the navigation and tactical presets, on a range that is not a whole number of
-    /// groups; so the report `sins mc` prints is unchanged.
+    /// One readings-level trial without a plan: the scenario copied for the trial and its
+    /// readings drawn by `for_each_noisy_reading`, as before `LevelPlan`.
+    fn unplanned_trial(
+        sc: &Scenario,
+        cfg: &ProcedureConfig,
+        k: u64,
+        p: &mut Procedure,
+    ) -> (Calibration, ImuErrors, Euler) {
+        p.reset();
+        let truth = for_each_noisy_reading(&sc.with_trial(k), |r| {
+            p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+            Ok(())
+        })
+        .unwrap();
+        let cal = p.finish().unwrap();
+        let euler = Attitude::from_dcm_unchecked(LocalFrame::Onhe, truth.last_attitude)
+            .in_frame(cfg.output_frame)
+            .euler();
+        (cal, truth.imu, euler)
+    }
+
+    /// Readings-level trials of the joint model through the plan and the batch (SIMD lanes,
+    /// groups of trials) sum to what the trials one by one through `for_each_noisy_reading`
+    /// and `Procedure::finish` sum to, bit for bit, for the navigation and tactical presets and
+    /// a table with random turn errors (the plan's other path), on a range that is not a whole
+    /// number of groups; so the report `sins mc` prints is unchanged.
     #[test]
     fn batched_trials_sum_as_trial_by_trial() {
-        for imu in [ImuErrors::navigation_grade(), ImuErrors::tactical_grade()] {
-            let sc = Scenario::paper(imu, sins_rig::schedule::PaperSchedule::default());
+        let paper = |imu| Scenario::paper(imu, sins_rig::schedule::PaperSchedule::default());
+        let mut drawn_table = paper(ImuErrors::navigation_grade());
+        drawn_table.turntable.errors.per_turn_sigma_rad = 1e-4;
+        for sc in [
+            paper(ImuErrors::navigation_grade()),
+            paper(ImuErrors::tactical_grade()),
+            drawn_table,
+        ] {
             let cfg = sc.procedure_config(ProcedureConfig::default()).unwrap();
             let batch = JointBatch::new(cfg).unwrap();
+            let plan = LevelPlan::new(&sc).unwrap();
             let mut ws = Box::new(JointBatchWorkspace::new());
             let done = AtomicU64::new(0);
             let range = 3..40;
             let batched = batched_chunk(
-                &sc,
+                &plan,
                 &batch,
                 &mut ws,
                 range.clone(),
@@ -590,13 +621,15 @@ mod tests {
             .unwrap();
             assert_eq!(done.load(Ordering::Relaxed), 37);
             let mut p = Procedure::new(cfg).unwrap();
-            let mut one = Sums::default();
+            let (mut one, mut planned) = (Sums::default(), Sums::default());
             for k in range {
-                let (cal, imu, truth) =
-                    trial(&sc, &cfg, McMode::Readings, k, &mut p, None).unwrap();
+                let (cal, imu, truth) = unplanned_trial(&sc, &cfg, k, &mut p);
                 one.add(&cal, &imu, &truth);
+                let (cal, imu, truth) = trial(&plan, &cfg, k, &mut p).unwrap();
+                planned.add(&cal, &imu, &truth);
             }
             assert_eq!(format!("{batched:?}"), format!("{one:?}"));
+            assert_eq!(format!("{planned:?}"), format!("{one:?}"));
             assert_eq!(batched.n, 37);
             // The lanes ran: only a remainder of a group is left to the procedure.
             let procs: Vec<Procedure> = (0..GROUP as u64)

@@ -2,9 +2,10 @@
 //! calibration out) and the simulator's per-sample loop after construction. Its own test
 //! binary: the counting global allocator must see this binary's allocations only.
 
-use sins_core::procedure::{ObservationModel, ProcedureConfig};
+use sins_core::procedure::{ObservationModel, Procedure, ProcedureConfig};
 use sins_rig::prelude::*;
 use sins_rig::sim::level::{calibrate_readings_level, for_each_level_reading};
+use sins_rig::sim::level_noise::LevelPlan;
 use sins_testkit::alloc::{allocations, Counting};
 use sins_testkit::fixtures::all_turntable_errors;
 
@@ -44,6 +45,35 @@ fn readings_level_trial_allocates_nothing() {
             assert_eq!(allocations() - before, 0, "{model:?}, trial {trial}");
             assert_eq!(n, 10);
             assert!(cal.attitude.dcm()[(1, 1)].is_finite());
+        }
+    }
+}
+
+/// A noisy readings-level trial through a `LevelPlan` (what `sins mc` runs), fed to a reused
+/// procedure, allocates nothing once the plan is built: on a table with random errors (the
+/// plan walks the trial's dwells) and on a perfect one (it keeps them).
+#[test]
+fn planned_noisy_trial_allocates_nothing() {
+    for table in [all_turntable_errors(9), TurntableErrors::default()] {
+        let mut sc = trial_scenario();
+        sc.turntable.errors = table;
+        let cfg = sc.procedure_config(ProcedureConfig::default()).unwrap();
+        let plan = LevelPlan::new(&sc).unwrap();
+        let mut p = Procedure::new(cfg).unwrap();
+        for trial in 0..3 {
+            p.reset();
+            let before = allocations();
+            let mut n = 0;
+            let truth = plan
+                .for_each_noisy_reading(trial, |r| {
+                    p.feed_with_turn(r.tag, &r.reading, r.turn.as_ref())?;
+                    n += 1;
+                    Ok(())
+                })
+                .unwrap();
+            assert_eq!(allocations() - before, 0, "trial {trial}");
+            assert_eq!(n, 10);
+            assert!(truth.gyro_bias_mean_rad_s.norm().is_finite());
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use sins_core::attitude::Attitude;
-use sins_core::frame::LocalFrame;
+use sins_core::frame::{LocalFrame, Site};
 
 use super::kinematics::{turn_attitude, wobble_of, TurnFast, TurnSeg};
 use super::rng::{trial_rng, RngStream};
@@ -158,24 +158,60 @@ pub(super) fn build_timeline(
 /// single attitude, and the readings-level model assumes a fixed base: simulate samples).
 pub fn for_each_dwell<E: From<RigError>>(
     sc: &Scenario,
+    f: impl FnMut(&DwellTruth) -> Result<(), E>,
+) -> Result<(), E> {
+    let start = DwellStart::of(sc)?;
+    walk_dwells(sc, sc.trial, &start, f)
+}
+
+/// What [`for_each_dwell`] checks and computes before its walk, the same for every trial of a
+/// scenario: the site and the realised initial platform attitude.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct DwellStart {
+    site: Site,
+    p0: Matrix3<f64>,
+}
+
+impl DwellStart {
+    /// Checks the scenario ([`Scenario::validate`] and a fixed base).
+    pub(super) fn of(sc: &Scenario) -> Result<Self, RigError> {
+        let (site, p0) = sc.checked()?;
+        if sc.has_moving_base() {
+            return Err(RigError::Invalid {
+                what: "base".into(),
+                reason: "the dwell truth and the readings-level model need a fixed base; \
+                         simulate the samples (Simulator) for a moving one"
+                    .into(),
+            });
+        }
+        Ok(DwellStart { site, p0 })
+    }
+}
+
+/// Whether the dwells' attitudes differ from trial to trial: the table draws random turn
+/// errors ([`crate::turntable::TurntableErrors::turn_errors`] draws only then; every other
+/// table error is fixed). Without them [`for_each_dwell`] gives every trial of a scenario the
+/// same dwells, bit for bit.
+pub(super) fn table_draws(sc: &Scenario) -> bool {
+    let e = &sc.turntable.errors;
+    e.per_turn_sigma_rad != 0.0 || e.encoder_sigma_rad != 0.0
+}
+
+/// [`for_each_dwell`] for trial `trial` of `sc` after its checks (`start`, from the same
+/// scenario).
+pub(super) fn walk_dwells<E: From<RigError>>(
+    sc: &Scenario,
+    trial: u64,
+    start: &DwellStart,
     mut f: impl FnMut(&DwellTruth) -> Result<(), E>,
 ) -> Result<(), E> {
-    let (site, mut p) = sc.checked()?;
-    if sc.has_moving_base() {
-        return Err(RigError::Invalid {
-            what: "base".into(),
-            reason: "the dwell truth and the readings-level model need a fixed base; \
-                     simulate the samples (Simulator) for a moving one"
-                .into(),
-        }
-        .into());
-    }
+    let (site, mut p) = (start.site, start.p0);
     let w_n = site.earth_rate(LocalFrame::Onhe);
     let g_n = site.specific_force(LocalFrame::Onhe);
     let q = sc.turntable.q_sensor_from_platform;
     let errors = &sc.turntable.errors;
     let axes = errors.axes_platform();
-    let mut rng = trial_rng(sc.seed, sc.trial, RngStream::Turntable);
+    let mut rng = trial_rng(sc.seed, trial, RngStream::Turntable);
     let mut turn_errors = errors.turn_errors(&sc.schedule.steps, &mut rng);
     let mut t = 0.0f64;
     let mut act = Vector3::<f64>::zeros();
