@@ -154,7 +154,10 @@ pub(super) fn solve(p: &Procedure) -> Result<(SolveOutput, SMatrix<f64, 9, 6>), 
     }
 }
 
-/// [`solve`] with `R ≥ 3(n + 1)` rows in the fixed-size matrices.
+/// [`solve`] with `R ≥ 3(n + 1)` rows in the fixed-size matrices. In a frame of its own: the
+/// three sizes inlined into [`solve`] shared one frame of the largest's size and more (26 kB on
+/// the Cortex-M4F, `examples/embedded`), whatever the schedule.
+#[inline(never)]
 fn solve_rows<const R: usize>(
     p: &Procedure,
 ) -> Result<(SolveOutput, SMatrix<f64, 9, 6>), ProcedureError> {
