@@ -521,14 +521,31 @@ impl Procedure {
         // A joint workspace only where a joint solve runs (zeroing one would cost the `Paper`
         // model more than its own solve); the joint model's own is sized for its problem.
         if self.cfg.model == ObservationModel::Joint {
-            let (out, extra) = joint::solve_on_stack(self)?;
-            self.joint_alignment(out, extra)
+            self.finish_joint_on_stack()
         } else if self.cfg.report_crlb {
-            let mut ws = JointWorkspace::new();
-            self.finish_in(&mut ws)
+            self.finish_with_bound_on_stack()
         } else {
             self.finish_classic()
         }
+    }
+
+    /// The `Joint` model with a workspace on the stack. In a frame of its own, as
+    /// [`finish_with_bound_on_stack`](Self::finish_with_bound_on_stack): inlined into
+    /// [`finish`](Self::finish), the two made its frame 200 kB on the Cortex-M4F
+    /// (`examples/embedded`), which every model's finish then took (the stack pointer of the
+    /// `Paper` model went 200 kB down and back, untouched, before its 32 kB solve: an interrupt
+    /// there would have pushed its frame 200 kB down).
+    #[inline(never)]
+    fn finish_joint_on_stack(&self) -> Result<Calibration, ProcedureError> {
+        let (out, extra) = joint::solve_on_stack(self)?;
+        self.joint_alignment(out, extra)
+    }
+
+    /// The `Paper` or `Consistent` model with the bound, from a joint workspace on the stack.
+    #[inline(never)]
+    fn finish_with_bound_on_stack(&self) -> Result<Calibration, ProcedureError> {
+        let mut ws = JointWorkspace::new();
+        self.finish_in(&mut ws)
     }
 
     /// The `Paper` and `Consistent` models without the bound.
