@@ -162,12 +162,14 @@ pub(super) fn zero_lower<T: Jl>(m: &mut [T], g: usize) {
     }
 }
 
-/// `m` (rows × cols, row-major) into `out` by columns (cols × rows).
+/// `m` (rows × cols, row-major) into `out` by columns (cols × rows): each column of `out`
+/// written in order (the reads stride over `m`; no index is checked in the loop).
 #[inline(always)]
 pub(super) fn transpose<T: Jl>(m: &[T], rows: usize, cols: usize, out: &mut [T]) {
-    for (j, row) in m.chunks_exact(cols).take(rows).enumerate() {
-        for (q, &x) in row.iter().enumerate() {
-            out[q * rows + j] = x;
+    let m = &m[..rows * cols];
+    for (q, col) in out[..rows * cols].chunks_exact_mut(rows).enumerate() {
+        for (x, row) in col.iter_mut().zip(m.chunks_exact(cols)) {
+            *x = row[q];
         }
     }
 }
@@ -236,13 +238,13 @@ pub(super) fn accumulate_triad<T: Jl>(
     part: &Partition,
     t: usize,
     np: usize,
+    g: usize,
     region: &[T],
     ngg: &mut [T],
     nlg: &mut [T],
     nll: &mut [T; LOCAL_STORE],
     rhs: &mut [T; MAX_UNKNOWNS],
 ) {
-    let g = part.g;
     let n3 = 3 * np;
     let (globals, rest) = region.split_at(g * n3);
     let (yt, locals) = rest.split_at(n3);
@@ -474,6 +476,7 @@ pub(super) fn normal_step<T: Jl>(
     part: &Partition,
     l: &Layout,
     np: usize,
+    g: usize,
     sh: &Shared<'_>,
     h: &mut [T],
     n: &mut [T],
@@ -483,7 +486,7 @@ pub(super) fn normal_step<T: Jl>(
     fail: &mut [usize],
 ) -> T {
     let k = l.k;
-    let g = part.g;
+    debug_assert_eq!(g, part.g);
     let pp = np * np;
     let (rows, cols) = super::workspace::triad_layout(np, part);
     // Whitening by the axes' noise factors (forward substitution over the positions), then
@@ -514,7 +517,7 @@ pub(super) fn normal_step<T: Jl>(
                     whiten(&mut cm[q * np..(q + 1) * np], r, np, sh.diagonal[axis]);
                 }
             }
-            accumulate_triad(part, t, np, cm, ngg, nlg, nll, rhs);
+            accumulate_triad(part, t, np, g, cm, ngg, nlg, nll, rhs);
         }
         // Priors: the diagonal ones, the commanded turns' dense block; their gradient terms
         // −P₀⁻¹ x̂ act on the totals, not the increments.
@@ -566,10 +569,10 @@ pub(super) fn normal_step<T: Jl>(
         T::of(|i| crate::math::sqrt(hi[i] / lo[i]))
     };
     let (ngg, nlg) = n[..g * k].split_at_mut(g * g);
-    if factor(part, ngg, nlg, nll, fail) {
+    if factor(part, g, ngg, nlg, nll, fail) {
         return cond;
     }
-    solve(part, ngg, nlg, nll, &mut rhs[..k]);
+    solve(part, g, ngg, nlg, nll, &mut rhs[..k]);
     cond
 }
 
@@ -590,12 +593,12 @@ fn see_lanes<T: Jl>(d: T, lo: &mut [f64; MAX_LANES], hi: &mut [f64; MAX_LANES]) 
 #[inline(always)]
 pub(super) fn factor<T: Jl>(
     p: &Partition,
+    g: usize,
     ngg: &mut [T],
     nlg: &mut [T],
     nll: &mut [T; LOCAL_STORE],
     fail: &mut [usize],
 ) -> bool {
-    let g = p.g;
     for a in 0..6 {
         let la = p.len(a);
         if la == 0 {
@@ -652,12 +655,12 @@ pub(super) fn factor<T: Jl>(
 #[inline(always)]
 pub(super) fn solve<T: Jl>(
     p: &Partition,
+    g: usize,
     ngg: &[T],
     nlg: &[T],
     nll: &[T; LOCAL_STORE],
     b: &mut [T],
 ) {
-    let g = p.g;
     let (bg, bl) = b.split_at_mut(g);
     // Forward: z_a = L_a⁻¹ b_a, then b_g − Σ W_aᵀ z_a.
     for a in 0..6 {

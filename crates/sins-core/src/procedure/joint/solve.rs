@@ -59,14 +59,16 @@ pub(super) fn solve_problem(
     }
     let mut nom = Nominal::start(c0, free_c);
     let (diagonal, shared) = noise_factors(pb, sc.r, sc.key.as_deref_mut())?;
-    // The inverse of the commanded turns' prior block (once; a workspace keeps it).
-    let mut turn_own = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
+    // The inverse of the commanded turns' prior block (once; a workspace keeps it, and the
+    // storage of its own is zeroed only where there is none).
+    let mut turn_own;
     let (turn_inv, nt): (&[f64], usize) = match sc.turn.as_deref_mut() {
         Some(tc) => {
             let nt = tc.get(pb.cfg, l)?;
             (&tc.inv, nt)
         }
         None => {
+            turn_own = [0.0f64; MAX_TURN_COLS * MAX_TURN_COLS];
             let nt = turn_block_inverse(pb.cfg, l, &mut turn_own)?;
             (&turn_own, nt)
         }
@@ -80,7 +82,6 @@ pub(super) fn solve_problem(
     let mut nll = [0.0f64; LOCAL_STORE];
     // The chain's Jacobian, one storage for every walk.
     let mut chain = [[0.0f64; MAX_UNKNOWNS]; 3];
-    let (w_n, g_n) = (pb.w_n.into(), pb.g_n.into());
     let mut sdiag = [0.0f64; MAX_UNKNOWNS];
     let passes = iterations.max(1);
     // Commanded turns: the quarter-σ rule; gyro-measured turns: the contraction rule, which
@@ -104,6 +105,7 @@ pub(super) fn solve_problem(
                 assemble: true,
             };
             let sens = sensor_lanes(&nom);
+            let (w_n, g_n): ([f64; 3], [f64; 3]) = (pb.w_n.into(), pb.g_n.into());
             pb.walk(&nom, part, true, Some(&mut fu), &mut chain, |j, c, a| {
                 let rd = pb.position(j).reading;
                 lane::rows_at::<f64>(
@@ -349,18 +351,35 @@ fn scalar_step(
     nom: &Nominal,
     fail: &mut [usize; 1],
 ) -> f64 {
-    lane::normal_step::<f64>(
-        part,
-        pb.layout,
-        pb.np,
-        sh,
-        h,
-        n,
-        nll,
-        rhs,
-        |c| nom.total[c],
-        fail,
-    )
+    let step = |np: usize,
+                g: usize,
+                h: &mut [f64],
+                n: &mut [f64],
+                nll: &mut _,
+                rhs: &mut _,
+                fail: &mut _| {
+        lane::normal_step::<f64>(
+            part,
+            pb.layout,
+            np,
+            g,
+            sh,
+            h,
+            n,
+            nll,
+            rhs,
+            |c| nom.total[c],
+            fail,
+        )
+    };
+    // The paper's schedule (two series of five positions, or three) and an exact table (the
+    // attitude alone global) with these sizes constants: the loops and dot products are laid
+    // out for their lengths (the same operations in the same order).
+    match (pb.np, part.g) {
+        (10, 3) => step(10, 3, h, n, nll, rhs, fail),
+        (15, 3) => step(15, 3, h, n, nll, rhs, fail),
+        (np, g) => step(np, g, h, n, nll, rhs, fail),
+    }
 }
 
 /// The noise factors L_a of the six axes (independent of the linearisation) into `r`, and
