@@ -176,6 +176,33 @@ def _flat(report):
     return out
 
 
+def test_monte_carlo_counts_refused_trials_and_leaves_them_out():
+    # Four Gauss–Newton passes are too few for some of the industrial MEMS grade's trials:
+    # those are refused, counted and named, the figures are over the others; with two passes
+    # every trial is, and the run raises the first one's error.
+    sc = sp.Scenario.paper(sp.ImuErrors.industrial_mems())
+    cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None, joint_max_passes=4))
+    r = sp.monte_carlo_scenario(sc, 40, cfg, threads=2)
+    assert 0 < r["refused"] < 40
+    assert "did not converge" in r["first_refused_error"]
+    k = r["first_refused_trial"]
+    # The trials before it are kept; it is refused among the first k + 1 as among the 40 (alone,
+    # trial 0 is the run's error).
+    if k == 0:
+        with pytest.raises(sp.ConvergenceError):
+            sp.monte_carlo_scenario(sc, 1, cfg, threads=1)
+    else:
+        assert "refused" not in sp.monte_carlo_scenario(sc, k, cfg, threads=2)
+        first = sp.monte_carlo_scenario(sc, k + 1, cfg, threads=2)
+        assert (first["refused"], first["first_refused_trial"]) == (1, k)
+    assert all(math.isfinite(q["rms"]) for q in r["attitude"])
+    ok = sp.monte_carlo_scenario(_scenario(), 4, threads=1)
+    assert "refused" not in ok and "first_refused_trial" not in ok
+    short = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None, joint_max_passes=2))
+    with pytest.raises(sp.ConvergenceError, match="2 Gauss–Newton passes"):
+        sp.monte_carlo_scenario(sc, 40, short, threads=2)
+
+
 def test_monte_carlo_samples_mode_runs():
     sc = _scenario()
     r = sp.monte_carlo_scenario(sc, 2, mode="samples", threads=2)

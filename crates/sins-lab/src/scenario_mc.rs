@@ -182,6 +182,23 @@ pub struct McReport {
     pub two_vector_rms_arcmin: [f64; 3],
     /// Every sensor parameter the model estimates.
     pub parameters: Vec<QuantityStats>,
+    /// Trials whose data the procedure refused: its joint solve did not converge
+    /// ([`ProcedureError::NotConverged`]) or the two-vector alignment of a position was
+    /// degenerate ([`ProcedureError::Alignment`]). Counted here and left out of every
+    /// statistic above, which are over the `trials − refused` others. Absent from the JSON
+    /// when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub refused: u64,
+    /// The first refused trial's number (`sc.with_trial(k)` reproduces it), when one was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_refused_trial: Option<u64>,
+    /// Why the first refused trial was refused (the error's message), when one was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_refused_error: Option<String>,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// Running sums of one quantity.
@@ -227,6 +244,9 @@ fn param_values(cal: &Calibration, imu: &ImuErrors) -> [(Estimate, f64, f64); PA
 #[derive(Debug, Clone, Copy)]
 struct Sums {
     n: u64,
+    /// Trials refused as not converged, and the first of them (its number and error).
+    refused: u64,
+    first_refused: Option<(u64, ProcedureError)>,
     att: [Acc; 3],
     tv: [f64; 3],
     params: [Acc; PARAMS],
@@ -237,6 +257,8 @@ impl Default for Sums {
     fn default() -> Self {
         Sums {
             n: 0,
+            refused: 0,
+            first_refused: None,
             att: [Acc::default(); 3],
             tv: [0.0; 3],
             params: [Acc::default(); PARAMS],
@@ -248,6 +270,11 @@ impl Default for Sums {
 impl Sums {
     fn merge(mut self, o: Sums) -> Sums {
         self.n += o.n;
+        self.refused += o.refused;
+        self.first_refused = match (self.first_refused, o.first_refused) {
+            (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
+            (a, b) => a.or(b),
+        };
         for i in 0..3 {
             self.att[i].merge(&o.att[i]);
             self.tv[i] += o.tv[i];
@@ -257,6 +284,24 @@ impl Sums {
             self.estimated[i] |= o.estimated[i];
         }
         self
+    }
+
+    /// Counts trial `k` as refused when the procedure refused its data — a solve that did not
+    /// converge, a degenerate two-vector alignment: events of that trial's draws, not faults of
+    /// the run — and returns `Ok`; any other error is returned.
+    fn refuse(&mut self, k: u64, e: McError) -> Result<(), McError> {
+        match e {
+            McError::Procedure(
+                pe @ (ProcedureError::NotConverged { .. } | ProcedureError::Alignment { .. }),
+            ) => {
+                self.refused += 1;
+                if self.first_refused.is_none_or(|(j, _)| k < j) {
+                    self.first_refused = Some((k, pe));
+                }
+                Ok(())
+            }
+            e => Err(e),
+        }
     }
 
     fn add(&mut self, cal: &Calibration, imu: &ImuErrors, truth: &Euler) {
@@ -348,9 +393,11 @@ fn sample_chunk(
             if stop.load(Ordering::Relaxed) {
                 return Err(McError::Interrupted);
             }
-            let (cal, imu, truth) = sample_trial(sc, cfg, k, motion)?;
             let mut s = Sums::default();
-            s.add(&cal, &imu, &truth);
+            match sample_trial(sc, cfg, k, motion) {
+                Ok((cal, imu, truth)) => s.add(&cal, &imu, &truth),
+                Err(e) => s.refuse(k, e)?,
+            }
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(d);
             Ok(s)
@@ -427,8 +474,16 @@ fn batched_chunk(
         }
         let n = failed.as_ref().map_or(m, |(i, _)| *i);
         batch.finish(&procs[..n], ws, &mut out[..n])?;
-        for (cal, (imu, last)) in out[..n].iter().zip(&truths) {
-            let cal = cal.as_ref().map_err(|e| McError::Procedure(*e))?;
+        for (i, (cal, (imu, last))) in out[..n].iter().zip(&truths).enumerate() {
+            let cal = match cal {
+                Ok(cal) => cal,
+                Err(e) => {
+                    s.refuse(k + i as u64, McError::Procedure(*e))?;
+                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    progress(d);
+                    continue;
+                }
+            };
             let truth = Attitude::from_dcm_unchecked(LocalFrame::Onhe, *last)
                 .in_frame(cfg.output_frame)
                 .euler();
@@ -517,8 +572,10 @@ pub fn scenario_monte_carlo_until(
                     if stop.load(Ordering::Relaxed) {
                         return Err(McError::Interrupted);
                     }
-                    let (cal, imu, truth) = trial(plan, cfg, k, &mut p)?;
-                    s.add(&cal, &imu, &truth);
+                    match trial(plan, cfg, k, &mut p) {
+                        Ok((cal, imu, truth)) => s.add(&cal, &imu, &truth),
+                        Err(e) => s.refuse(k, e)?,
+                    }
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     progress(d);
                 }
@@ -527,6 +584,10 @@ pub fn scenario_monte_carlo_until(
         )
         .collect::<Result<Vec<Sums>, McError>>()?;
     let sums = partial.into_iter().fold(Sums::default(), |a, b| a.merge(b));
+    // Every trial refused: no statistics to give; the first trial's error says why.
+    if let (0, Some((_, e))) = (sums.n, sums.first_refused) {
+        return Err(McError::Procedure(e));
+    }
     let n = sums.n.max(1) as f64;
     let stats = |p: &Param, a: &Acc| QuantityStats {
         name: p.name.into(),
@@ -558,6 +619,9 @@ pub fn scenario_monte_carlo_until(
         attitude,
         two_vector_rms_arcmin: sums.tv.map(|e| (e / n).sqrt() / ARCMIN),
         parameters,
+        refused: sums.refused,
+        first_refused_trial: sums.first_refused.map(|(k, _)| k),
+        first_refused_error: sums.first_refused.map(|(_, e)| e.to_string()),
     })
 }
 
@@ -593,6 +657,68 @@ mod tests {
     /// and `Procedure::finish` sum to, bit for bit, for the navigation and tactical presets and
     /// a table with random turn errors (the plan's other path), on a range that is not a whole
     /// number of groups; so the report `sins mc` prints is unchanged.
+    /// A trial whose joint solve does not converge is counted, named and left out of the
+    /// statistics, in the lanes as trial by trial; a run of nothing but such trials is the
+    /// first one's error. Four passes are too few for some of the industrial MEMS grade's
+    /// trials (its scale factors and misalignments need up to seven here), two for all.
+    #[test]
+    fn trials_that_do_not_converge_are_counted_and_left_out() {
+        let sc = Scenario::paper(
+            ImuErrors::industrial_mems(),
+            sins_rig::schedule::PaperSchedule::default(),
+        );
+        let mut cfg = sc.procedure_config(ProcedureConfig::default()).unwrap();
+        // Four passes: 18 of these 40 trials refused (two: all; six: one; seven: none).
+        cfg.joint_max_passes = 4;
+        let trials = 40;
+        let r = scenario_monte_carlo(&sc, &cfg, trials, McMode::Readings, &|_| {}).unwrap();
+        assert!(0 < r.refused && r.refused < trials, "{} refused", r.refused);
+        let plan = LevelPlan::new(&sc).unwrap();
+        let mut p = Procedure::new(cfg).unwrap();
+        let (mut kept, mut refused, mut first) = (Sums::default(), 0, None);
+        for k in 0..trials {
+            match trial(&plan, &cfg, k, &mut p) {
+                Ok((cal, imu, truth)) => kept.add(&cal, &imu, &truth),
+                Err(McError::Procedure(ProcedureError::NotConverged { .. })) => {
+                    refused += 1;
+                    first = first.or(Some(k));
+                }
+                Err(e) => panic!("trial {k}: {e}"),
+            }
+        }
+        assert_eq!((r.refused, r.first_refused_trial), (refused, first));
+        // The statistics are those of the other trials alone.
+        let heading = &r.attitude[0];
+        let rms = (kept.att[0].e2 / kept.n as f64).sqrt() / ARCMIN;
+        assert_eq!(kept.n, trials - refused);
+        assert!(
+            (heading.rms - rms).abs() <= 1e-12 * rms,
+            "{} vs {rms}",
+            heading.rms
+        );
+        let json = serde_json::to_value(&r).unwrap();
+        assert_eq!(json["refused"], refused);
+        // Without a refused trial the report's JSON has neither field.
+        let nav = Scenario::paper(
+            ImuErrors::navigation_grade(),
+            sins_rig::schedule::PaperSchedule::default(),
+        );
+        let ncfg = nav.procedure_config(ProcedureConfig::default()).unwrap();
+        let ok = scenario_monte_carlo(&nav, &ncfg, 4, McMode::Readings, &|_| {}).unwrap();
+        let json = serde_json::to_value(&ok).unwrap();
+        assert!(json.get("refused").is_none() && json.get("first_refused_trial").is_none());
+        // Only refused trials (two passes: every one of the 40): the first one's error.
+        cfg.joint_max_passes = 2;
+        let e = scenario_monte_carlo(&sc, &cfg, trials, McMode::Readings, &|_| {}).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                McError::Procedure(ProcedureError::NotConverged { passes: 2, .. })
+            ),
+            "{e}"
+        );
+    }
+
     #[test]
     fn batched_trials_sum_as_trial_by_trial() {
         let paper = |imu| Scenario::paper(imu, sins_rig::schedule::PaperSchedule::default());

@@ -34,12 +34,18 @@ pub const MAX_TRIALS: u64 = crate::experiment::MAX_TRIALS;
 /// Returns:
 ///     dict of the ``sins.mc/1`` report: schema, trials, seed, mode, model, turns, bias_truth,
 ///     attitude and parameters (lists of dicts with name, unit, rms, mean_sigma, mean_crlb,
-///     observable_share, in the unit they name), two_vector_rms_arcmin (heading, pitch, roll).
+///     observable_share, in the unit they name), two_vector_rms_arcmin (heading, pitch, roll);
+///     when the procedure refused some trials' data (a joint solve that did not converge, a
+///     degenerate two-vector alignment), refused (their count: they are left out of every
+///     statistic), first_refused_trial (``scenario.with_trial(k)`` reproduces it) and
+///     first_refused_error (why).
 ///     Non-finite numbers are None, as in the JSON.
 ///
 /// Raises:
 ///     ConfigError: trials, threads or mode out of range, an invalid configuration or a
 ///         scenario whose schedule does not fit the procedure.
+///     ConvergenceError, DegenerateGeometryError: every trial was refused (the first one's
+///         error).
 ///     ProcedureError, DegenerateGeometryError, RankDeficientError: a trial failed.
 #[pyfunction]
 #[pyo3(signature = (scenario, trials, config = None, threads = None, mode = "readings"))]

@@ -347,6 +347,16 @@ pub fn to_text(r: &McReport) -> String {
         fmt_num(t[1]),
         fmt_num(t[2])
     );
+    if let (Some(k), Some(why)) = (r.first_refused_trial, &r.first_refused_error) {
+        let _ = writeln!(
+            s,
+            "! {} of {} trials refused: the procedure refused their data (the first, trial {k}: \
+             {why}); every figure above is over the other {}",
+            r.refused,
+            r.trials,
+            r.trials - r.refused
+        );
+    }
     s
 }
 

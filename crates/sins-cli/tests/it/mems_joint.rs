@@ -47,19 +47,25 @@ fn the_joint_sigma_of_the_mems_grades_is_honest_on_the_paper_schedule() {
         (ImuErrors::industrial_mems(), "industrial"),
         (ImuErrors::consumer_mems(), "consumer"),
     ] {
-        let r = ratios(&mc(
+        let rep = mc(
             imu.clone(),
             120,
             ProcedureConfig::default().joint_max_passes,
-        ));
+        );
+        // A trial whose solve does not settle is refused and left out of the figures: rare.
+        assert!(rep.refused <= 2, "{name}: {} of 120 refused", rep.refused);
+        let r = ratios(&rep);
         assert_eq!(r.len(), 3, "{name}: {r:?}");
         for (q, x) in &r {
             // 120 trials: the RMS of an honest σ is within ~15 % of it (2σ of its spread).
             eprintln!("{name} {q}: RMS/σ {x:.2}");
             assert!(*x < 1.7, "{name} {q}: RMS/σ {x:.2} (all: {r:?})");
         }
-        // Three passes stop short of the solution: refused, not a σ that claims too much.
+        // Three passes stop short of the solution for most trials: they are refused (counted
+        // and left out, or, when every trial is, the run's error), not given a σ that claims
+        // too much.
         match mc_result(imu, 120, 3) {
+            Ok(r) => assert!(r.refused >= 60, "{name}: {} of 120 refused", r.refused),
             Err(McError::Procedure(ProcedureError::NotConverged { passes, step_sigma })) => {
                 assert_eq!(passes, 3, "{name}");
                 assert!(step_sigma >= 1.0, "{name}: {step_sigma}");
