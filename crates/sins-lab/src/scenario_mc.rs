@@ -652,11 +652,6 @@ mod tests {
         (cal, truth.imu, euler)
     }
 
-    /// Readings-level trials of the joint model through the plan and the batch (SIMD lanes,
-    /// groups of trials) sum to what the trials one by one through `for_each_noisy_reading`
-    /// and `Procedure::finish` sum to, bit for bit, for the navigation and tactical presets and
-    /// a table with random turn errors (the plan's other path), on a range that is not a whole
-    /// number of groups; so the report `sins mc` prints is unchanged.
     /// A trial whose joint solve does not converge is counted, named and left out of the
     /// statistics, in the lanes as trial by trial; a run of nothing but such trials is the
     /// first one's error. Four passes are too few for some of the industrial MEMS grade's
@@ -719,6 +714,11 @@ mod tests {
         );
     }
 
+    /// Readings-level trials of the joint model through the plan and the batch (SIMD lanes,
+    /// groups of trials) sum to what the trials one by one through `for_each_noisy_reading`
+    /// and `Procedure::finish` sum to, bit for bit, for the navigation and tactical presets and
+    /// a table with random turn errors (the plan's other path), on a range that is not a whole
+    /// number of groups; so the report `sins mc` prints is unchanged.
     #[test]
     fn batched_trials_sum_as_trial_by_trial() {
         let paper = |imu| Scenario::paper(imu, sins_rig::schedule::PaperSchedule::default());
