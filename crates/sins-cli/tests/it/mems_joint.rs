@@ -121,3 +121,44 @@ fn a_solve_that_runs_out_of_passes_is_refused_alone_and_in_lanes() {
         }
     }
 }
+
+/// `sins mc` with a trial whose data the procedure refuses — on the industrial grade, one
+/// trial in 400 whose gyro bias leaves f and ω too close to parallel for the two-vector start
+/// at 60° N — reports the other trials and counts and names that one, in the JSON the schema
+/// describes and in the text.
+#[test]
+fn sins_mc_counts_a_refused_trial_and_names_it() {
+    let args = ["mc", "--imu", "industrial", "--trials", "400", "--quiet"];
+    let v = crate::sins_json(&[&args[..], &["--json"]].concat());
+    crate::check_keys(
+        &v,
+        &crate::schema("sins.mc-1.schema.json"),
+        "sins mc --json",
+    );
+    let refused = v["refused"].as_u64().expect("refused");
+    assert!((1..40).contains(&refused), "{refused} refused");
+    let k = v["first_refused_trial"]
+        .as_u64()
+        .expect("first_refused_trial");
+    assert!(k < 400);
+    let why = v["first_refused_error"]
+        .as_str()
+        .expect("first_refused_error");
+    assert!(why.contains("two-vector"), "{why}");
+    let out = crate::sins_output(&args);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(&format!("{refused} of 400 trials refused"))
+            && text.contains(&format!("trial {k}:")),
+        "{text}"
+    );
+    // Without a refused trial the fields are absent (the schema's other reports).
+    let ok = crate::sins_json(&["mc", "--trials", "4", "--json", "--quiet"]);
+    crate::check_keys(
+        &ok,
+        &crate::schema("sins.mc-1.schema.json"),
+        "sins mc --json",
+    );
+    assert!(ok.get("refused").is_none() && ok.get("first_refused_error").is_none());
+}
