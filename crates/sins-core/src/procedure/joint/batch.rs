@@ -459,31 +459,23 @@ impl JointBatch {
                     &mut buf.h,
                 );
             }
-            // The sizes of the paper's schedule with an exact table as constants, as
-            // `solve::scalar_step` (a macro, not a closure: a closure is not always inlined
-            // into the function compiled for the wider instruction set).
-            macro_rules! step {
-                ($np:expr, $g:expr) => {
-                    lane::normal_step::<F64s<L>>(
-                        &part,
-                        &layout,
-                        $np,
-                        $g,
-                        &sh,
-                        &mut buf.h,
-                        &mut buf.n,
-                        &mut nll,
-                        &mut rhs,
-                        |c| F64s::from_fn(|l| nom[l].total[c]),
-                        &mut fail,
-                    )
-                };
-            }
-            let cond = match (np, g) {
-                (10, 3) => step!(10, 3),
-                (15, 3) => step!(15, 3),
-                (np, g) => step!(np, g),
-            };
+            let cond = lane::with_paper_sizes!(
+                np,
+                g,
+                lane::normal_step::<F64s<L>>(
+                    &part,
+                    &layout,
+                    np,
+                    g,
+                    &sh,
+                    &mut buf.h,
+                    &mut buf.n,
+                    &mut nll,
+                    &mut rhs,
+                    |c| F64s::from_fn(|l| nom[l].total[c]),
+                    &mut fail,
+                )
+            );
             // Each lane's step, and whether it may stop here (as `solve_problem`).
             let last = pass + 1 == passes;
             let mut check = [false; L];

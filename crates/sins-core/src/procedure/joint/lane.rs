@@ -465,6 +465,29 @@ pub(super) struct Shared<'s> {
     pub(super) nt: usize,
 }
 
+/// `$body` with the sizes `$np` (positions) and `$g` (global unknowns) rebound to constants
+/// where they are the paper schedule's with an exact table — 10 or 15 positions, the attitude
+/// alone global — so a pass's loops and dot products (`normal_step`) are laid out for their
+/// lengths; the same operations in the same order. A macro, not a closure: a closure is not
+/// always inlined into the function compiled for a wider instruction set (the lanes' AVX2
+/// kernel then ran baseline code).
+macro_rules! with_paper_sizes {
+    ($np:ident, $g:ident, $body:expr) => {
+        match ($np, $g) {
+            (10, 3) => {
+                let ($np, $g) = (10usize, 3usize);
+                $body
+            }
+            (15, 3) => {
+                let ($np, $g) = (15usize, 3usize);
+                $body
+            }
+            _ => $body,
+        }
+    };
+}
+pub(super) use with_paper_sizes;
+
 /// The normal equations of one pass from the rows in `h` (filled by [`rows_at`] for every
 /// position), factored in blocks, and the step (solver order) in `rhs`; `total(c)`: the
 /// accumulated scaled value of layout column c in every lane (for the priors' gradient).

@@ -144,11 +144,8 @@ pub(super) fn solve_problem(
         apply_step(pb, &mut nom, &dx[..k]);
         let last = pass + 1 == passes;
         let tiny = tiny_step(pass, &dx[..k]);
-        let may_stop = if sigma_rule {
-            within_prior(pass, l, &dx[..k])
-        } else {
-            pass >= 2 && within_prior(pass, l, &dx[..k])
-        };
+        // The contraction rule needs two steps of the solve's own: from the third pass on.
+        let may_stop = (sigma_rule || pass >= 2) && within_prior(pass, l, &dx[..k]);
         if last || tiny || may_stop {
             // The diagonal of N⁻¹ and L_g⁻¹ from this pass's factors, into the rows' storage
             // (the next pass writes its rows whole): the covariance if the solve stops here.
@@ -351,13 +348,10 @@ fn scalar_step(
     nom: &Nominal,
     fail: &mut [usize; 1],
 ) -> f64 {
-    let step = |np: usize,
-                g: usize,
-                h: &mut [f64],
-                n: &mut [f64],
-                nll: &mut _,
-                rhs: &mut _,
-                fail: &mut _| {
+    let (np, g) = (pb.np, part.g);
+    lane::with_paper_sizes!(
+        np,
+        g,
         lane::normal_step::<f64>(
             part,
             pb.layout,
@@ -371,15 +365,7 @@ fn scalar_step(
             |c| nom.total[c],
             fail,
         )
-    };
-    // The paper's schedule (two series of five positions, or three) and an exact table (the
-    // attitude alone global) with these sizes constants: the loops and dot products are laid
-    // out for their lengths (the same operations in the same order).
-    match (pb.np, part.g) {
-        (10, 3) => step(10, 3, h, n, nll, rhs, fail),
-        (15, 3) => step(15, 3, h, n, nll, rhs, fail),
-        (np, g) => step(np, g, h, n, nll, rhs, fail),
-    }
+    )
 }
 
 /// The noise factors L_a of the six axes (independent of the linearisation) into `r`, and
