@@ -91,6 +91,11 @@ fn solve_thresholded(
 /// last position's reading (rate, specific force) \[SI²\]: with the rows `A_l` of that
 /// reading and their weights `W_l = Σ_l⁻¹`, `x̂ = P Aᵀ W y` gives `P A_lᵀ W_l Σ_l = P A_lᵀ`
 /// (0 for a parameter the geometry does not determine: it corrects nothing).
+///
+/// In a frame of its own: inlined into `Procedure::finish_classic`, its matrices made that
+/// frame 46 kB on the Cortex-M4F (`examples/embedded`), on the stack of the `Paper` model's
+/// solve as well.
+#[inline(never)]
 pub(super) fn solve(
     p: &Procedure,
 ) -> Result<(SolveOutput, nalgebra::SMatrix<f64, 9, 6>), ProcedureError> {

@@ -558,18 +558,10 @@ impl Procedure {
         // model: its gain's columns, paper.rs; the `Consistent` model: P A_lᵀ).
         let (out, cross) = match self.cfg.model {
             ObservationModel::Paper => paper::solve(self)?,
-            _ => self.consistent_solve()?,
+            _ => consistent::solve(self)?,
         };
         let noise = LastReadingNoise { sigma, cross };
         self.final_alignment(out, &noise)
-    }
-
-    /// [`consistent::solve`] in a frame of its own. Inlined into
-    /// [`finish_classic`](Self::finish_classic), its matrices made that frame 46 kB on the
-    /// Cortex-M4F (`examples/embedded`), on the stack of the `Paper` model's solve as well.
-    #[inline(never)]
-    fn consistent_solve(&self) -> Result<(SolveOutput, SMatrix<f64, 9, 6>), ProcedureError> {
-        consistent::solve(self)
     }
 
     /// The σ of the last position's reading (`row_sigmas`): rate, specific force.
