@@ -244,7 +244,8 @@ fn param_values(cal: &Calibration, imu: &ImuErrors) -> [(Estimate, f64, f64); PA
 #[derive(Debug, Clone, Copy)]
 struct Sums {
     n: u64,
-    /// Trials refused as not converged, and the first of them (its number and error).
+    /// Trials whose data the procedure refused ([`Sums::refuse`]), and the first of them (its
+    /// number and error).
     refused: u64,
     first_refused: Option<(u64, ProcedureError)>,
     att: [Acc; 3],
@@ -344,8 +345,9 @@ fn trial(
     Ok((cal, truth.imu, truth_euler))
 }
 
-/// One sample-level trial ([`trial`] with [`McMode::Samples`]): the simulator's samples
-/// through the filters and the procedure (its own, in [`calibrate_with_table`]).
+/// One sample-level trial ([`McMode::Samples`]; [`trial`] is the readings-level one): the
+/// simulator's samples through the filters and the procedure (its own, in
+/// [`calibrate_with_table`]).
 fn sample_trial(
     sc: &Scenario,
     cfg: &ProcedureConfig,
