@@ -1,9 +1,11 @@
 //! The options of the [`Controller`](super::Controller) and the session plan it derives from
 //! the procedure's options: which position comes after which, and the move between them.
 
-use crate::align::AlignConfig;
+use crate::align::{AlignConfig, AlignMethod};
+use crate::frame::LocalFrame;
 use crate::platform::PlatformAxis;
 use crate::procedure::{PositionTag, ProcedureConfig, Reposition, Series, MAX_POSITIONS};
+use crate::two_vector::TwoVectorConfig;
 use crate::units::DEG;
 
 use super::ControllerError;
@@ -91,6 +93,59 @@ impl Default for ControllerConfig {
     }
 }
 
+impl ControllerConfig {
+    /// The options of a controller that has not been configured
+    /// ([`Controller::unconfigured`](super::Controller::unconfigured)): placeholders that are
+    /// not valid options (every number 0), built in `const` context; never used to compute.
+    pub(crate) const UNCONFIGURED: ControllerConfig = ControllerConfig {
+        dwell_s: 0.0,
+        settle_s: 0.0,
+        motion_rate_rad_s: 0.0,
+        bump_force_m_s2: 0.0,
+        still_s: 0.0,
+        start_timeout_s: 0.0,
+        max_turn_s: 0.0,
+        settle_timeout_s: 0.0,
+        turn_tol_rad: 0.0,
+        turn_retries: 0,
+        max_restarts: 0,
+        max_gap_s: 0.0,
+        reposition: [NO_REPOSITION; 2],
+        solve_in_step: false,
+        fine_align_s: 0.0,
+        align: AlignConfig {
+            method: AlignMethod::TwoVector,
+            frame: LocalFrame::Onhe,
+            coarse_s: 0.0,
+            min_fine_s: 0.0,
+            min_two_vector_s: 0.0,
+            update_interval_s: 0.0,
+            gyro_arw_rad_sqrt_s: 0.0,
+            accel_vrw_m_s_sqrt_s: 0.0,
+            gyro_bias_sigma_rad_s: 0.0,
+            accel_bias_sigma_m_s2: 0.0,
+            gyro_bias_rw_rad_s_sqrt_s: 0.0,
+            accel_bias_rw_m_s2_sqrt_s: 0.0,
+            initial_tilt_sigma_rad: 0.0,
+            initial_heading_sigma_rad: 0.0,
+            zero_velocity_sigma_m_s: 0.0,
+            max_dt_s: 0.0,
+            max_rate_rad_s: 0.0,
+            max_specific_force_m_s2: 0.0,
+            max_gravity_deviation_m_s2: 0.0,
+            max_velocity_residual_m_s: 0.0,
+            max_velocity_m_s: 0.0,
+            two_vector: TwoVectorConfig { min_angle_rad: 0.0 },
+        },
+    };
+}
+
+/// No move (the placeholder of [`ControllerConfig::UNCONFIGURED`]).
+const NO_REPOSITION: Reposition = Reposition {
+    axis: PlatformAxis::X,
+    angle_rad: 0.0,
+};
+
 /// The paper's moves between the series: π about OZ (OX from south to north), then none.
 pub const PAPER_REPOSITION: [Reposition; 2] = [
     Reposition {
@@ -176,7 +231,10 @@ pub struct SessionPlan {
 
 impl SessionPlan {
     /// The plan of `proc` with the moves between series `reposition`.
-    pub fn new(proc: &ProcedureConfig, reposition: [Reposition; 2]) -> Self {
+    ///
+    /// `const` (the plan of [`Controller::unconfigured`](super::Controller::unconfigured) is
+    /// built in a `static` initialiser).
+    pub const fn new(proc: &ProcedureConfig, reposition: [Reposition; 2]) -> Self {
         SessionPlan {
             proc: *proc,
             reposition,

@@ -142,6 +142,10 @@ pub enum ControllerError {
     Align(AlignError),
     /// [`solve_in`](super::Controller::solve_in) was called before every position was in.
     NotReady,
+    /// The controller was built by [`Controller::unconfigured`](super::Controller::unconfigured)
+    /// and not yet given its options with [`configure`](super::Controller::configure): it
+    /// refuses every sample until then.
+    NotConfigured,
 }
 
 impl fmt::Display for ControllerError {
@@ -200,6 +204,9 @@ impl fmt::Display for ControllerError {
             ControllerError::Align(e) => write!(f, "fine alignment: {e}"),
             ControllerError::NotReady => {
                 write!(f, "solve asked for before every position was averaged")
+            }
+            ControllerError::NotConfigured => {
+                write!(f, "the controller has no options yet (configure it first)")
             }
         }
     }

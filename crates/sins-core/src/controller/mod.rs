@@ -93,6 +93,12 @@ use crate::sample::ImuSample;
 /// \[s\].
 const FORCE_MEAN_TAU_S: f64 = 1.0;
 
+/// No move: the placeholder moves of [`Controller::unconfigured`]'s plan.
+const NO_MOVE: crate::procedure::Reposition = crate::procedure::Reposition {
+    axis: crate::platform::PlatformAxis::X,
+    angle_rad: 0.0,
+};
+
 /// The state with its data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
@@ -169,27 +175,60 @@ impl Controller {
     /// A controller for the procedure `proc` with the options `cfg`, at the start of the
     /// session (settling before the first position).
     ///
+    /// The controller is returned by value (44 kB on a 32-bit target, most of it the
+    /// procedure's storage), and the compiler may build it, and the procedure inside it, on the
+    /// stack before moving it where it goes: on a Cortex-M4F that was a 90 kB frame, more than
+    /// the session itself needs. On a microcontroller build the controller in a `static` with
+    /// [`unconfigured`](Self::unconfigured) and give it its options with
+    /// [`configure`](Self::configure); `new` is that pair, so both give the same controller.
+    ///
     /// Errors: [`ControllerError::InvalidConfig`], [`ControllerError::Procedure`] (the
     /// procedure's options).
     pub fn new(proc: ProcedureConfig, cfg: ControllerConfig) -> Result<Self, ControllerError> {
-        let p = Procedure::new(proc)?;
-        cfg.validate(&proc)?;
-        Ok(Controller {
-            cfg,
-            plan: SessionPlan::new(&proc, cfg.reposition),
-            proc: p,
-            phase: Phase::Settling {
-                quiet_s: 0.0,
-                waited_s: 0.0,
-            },
+        let mut c = Controller::unconfigured();
+        c.configure(proc, cfg)?;
+        Ok(c)
+    }
+
+    /// A controller without options, in `const` context: for a `static` (in RAM from the
+    /// start, no copy of it ever on the stack), which [`configure`](Self::configure) then
+    /// makes the controller of a session, in place.
+    ///
+    /// Why: a microcontroller's RAM is the static data plus the deepest the stack goes, and
+    /// [`new`](Self::new) may put a controller-sized temporary (and a procedure-sized one) on
+    /// the stack; built this way the construction needs no more stack than a step. Until it is
+    /// configured the controller refuses every sample: its [`state`](Self::state) is
+    /// [`State::Failed`] with [`ControllerError::NotConfigured`], and its options
+    /// ([`config`](Self::config), [`procedure`](Self::procedure), [`plan`](Self::plan)) are
+    /// placeholders (every number 0), not valid options.
+    ///
+    /// ```
+    /// use sins_core::controller::{Controller, ControllerConfig, ControllerError, State};
+    /// use sins_core::procedure::ProcedureConfig;
+    ///
+    /// // `const`: on a microcontroller the initialiser of a `static` (e.g. a
+    /// // `static_cell::ConstStaticCell<Controller>`, taken once as `&'static mut`).
+    /// const IDLE: Controller = Controller::unconfigured();
+    /// let mut ctl = IDLE;
+    /// assert_eq!(ctl.error(), Some(ControllerError::NotConfigured));
+    /// ctl.configure(ProcedureConfig::default(), ControllerConfig::default())?;
+    /// assert_eq!(ctl.state(), State::Settling);
+    /// # Ok::<(), ControllerError>(())
+    /// ```
+    pub const fn unconfigured() -> Self {
+        Controller {
+            cfg: ControllerConfig::UNCONFIGURED,
+            plan: SessionPlan::new(&crate::procedure::UNCONFIGURED, [NO_MOVE; 2]),
+            proc: Procedure::unconfigured(),
+            phase: Phase::Failed(ControllerError::NotConfigured),
             k: 0,
             averager: PositionAverager::new(),
             turn: TurnIntegrator::new(),
             shadow: TurnIntegrator::new(),
-            captured: MeasuredTurn::exact(nalgebra::Matrix3::identity(), 0.0),
-            swept_p: Vector3::zeros(),
+            captured: MeasuredTurn::exact(crate::filters::IDENTITY_33, 0.0),
+            swept_p: crate::filters::ZERO_3,
             swept_s: 0.0,
-            last_rate_s: Vector3::zeros(),
+            last_rate_s: crate::filters::ZERO_3,
             force_mean: None,
             restarts: 0,
             segment: 0,
@@ -199,7 +238,51 @@ impl Controller {
             encoder_rad: None,
             calibration: None,
             fine: None,
-        })
+        }
+    }
+
+    /// Makes this controller the one [`new`](Self::new) returns for `proc` and `cfg`, in
+    /// place: at the start of a session (settling before the first position), every field
+    /// reset — whatever it was doing before (a session done, failed or cut off, or
+    /// [`unconfigured`](Self::unconfigured)), the session it runs next is the one a new
+    /// controller would run, bit for bit.
+    ///
+    /// Why: the controller and its procedure are written field by field where they are (a
+    /// `static` on a microcontroller), so that no copy of either is built on the stack; see
+    /// [`unconfigured`](Self::unconfigured).
+    ///
+    /// Errors (both options are checked before anything changes, and on an error the
+    /// controller is unchanged): [`ControllerError::Procedure`] (the procedure's options,
+    /// checked first, as by `new`), [`ControllerError::InvalidConfig`].
+    pub fn configure(
+        &mut self,
+        proc: ProcedureConfig,
+        cfg: ControllerConfig,
+    ) -> Result<(), ControllerError> {
+        proc.validate()?;
+        cfg.validate(&proc)?;
+        self.proc.install(proc);
+        self.cfg = cfg;
+        self.plan = SessionPlan::new(&proc, cfg.reposition);
+        self.phase = Self::settling();
+        self.k = 0;
+        self.averager.reset();
+        self.turn = TurnIntegrator::new();
+        self.shadow = TurnIntegrator::new();
+        self.captured = MeasuredTurn::exact(crate::filters::IDENTITY_33, 0.0);
+        self.swept_p = Vector3::zeros();
+        self.swept_s = 0.0;
+        self.last_rate_s = Vector3::zeros();
+        self.force_mean = None;
+        self.restarts = 0;
+        self.segment = 0;
+        self.samples = 0;
+        self.t_prev_s = None;
+        self.ack = None;
+        self.encoder_rad = None;
+        self.calibration = None;
+        self.fine = None;
+        Ok(())
     }
 
     /// The options.

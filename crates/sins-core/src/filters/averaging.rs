@@ -30,7 +30,10 @@ pub struct PositionReading {
 impl PositionReading {
     /// A reading from known mean values with no noise information (standard errors 0): for
     /// readings-level simulation and tests.
-    pub fn from_means(
+    ///
+    /// `const` (the procedure's empty storage is built from it in a `static` initialiser:
+    /// [`crate::controller::Controller::unconfigured`]).
+    pub const fn from_means(
         rate_rad_s: Vector3<f64>,
         specific_force_m_s2: Vector3<f64>,
         duration_s: f64,
@@ -38,8 +41,8 @@ impl PositionReading {
         PositionReading {
             rate_rad_s,
             specific_force_m_s2,
-            rate_std_err_rad_s: Vector3::zeros(),
-            specific_force_std_err_m_s2: Vector3::zeros(),
+            rate_std_err_rad_s: super::ZERO_3,
+            specific_force_std_err_m_s2: super::ZERO_3,
             duration_s,
             samples: 1,
             t_start_s: 0.0,
@@ -67,7 +70,7 @@ pub const BATCH_S: f64 = 1.0;
 pub const MIN_BATCHES: u64 = 10;
 
 /// Running mean and variance (Welford, merged by Chan's formula) of pairs of vectors.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Moments {
     pub(crate) n: u64,
     pub(crate) mean_w: Vector3<f64>,
@@ -76,7 +79,22 @@ pub(crate) struct Moments {
     pub(crate) m2_f: Vector3<f64>,
 }
 
+impl Default for Moments {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
 impl Moments {
+    /// No pairs (`const`: see [`PositionAverager::new`]).
+    const EMPTY: Moments = Moments {
+        n: 0,
+        mean_w: super::ZERO_3,
+        m2_w: super::ZERO_3,
+        mean_f: super::ZERO_3,
+        m2_f: super::ZERO_3,
+    };
+
     fn push(&mut self, w: &Vector3<f64>, f: &Vector3<f64>) {
         self.n += 1;
         let inv_n = 1.0 / self.n as f64;
@@ -128,7 +146,7 @@ impl Moments {
 /// per-sample spread, stay honest for quantized increments (whose per-sample spread is a whole
 /// LSB/dt although the carried remainder keeps the mean to LSB/T) and for noise correlated over
 /// less than a batch.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 // The fields are the crate's for the controller's byte snapshot (`controller::snapshot`).
 pub struct PositionAverager {
     pub(crate) sum_dtheta: Vector3<f64>,
@@ -145,10 +163,31 @@ pub struct PositionAverager {
     pub(crate) t_end_s: f64,
 }
 
+impl Default for PositionAverager {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl PositionAverager {
     /// An empty averager.
-    pub fn new() -> Self {
-        Self::default()
+    ///
+    /// `const`, so that a controller can be built in a `static` initialiser
+    /// ([`crate::controller::Controller::unconfigured`]) rather than on a microcontroller's
+    /// stack.
+    pub const fn new() -> Self {
+        PositionAverager {
+            sum_dtheta: super::ZERO_3,
+            sum_dv: super::ZERO_3,
+            sum_dt: 0.0,
+            samples: Moments::EMPTY,
+            batches: Moments::EMPTY,
+            batch_dtheta: super::ZERO_3,
+            batch_dv: super::ZERO_3,
+            batch_dt: 0.0,
+            t_start_s: 0.0,
+            t_end_s: 0.0,
+        }
     }
 
     /// Forgets everything.

@@ -75,6 +75,21 @@ pub use turn_integrator::{MeasuredTurn, TurnIntegrator};
 
 use core::fmt;
 
+use nalgebra::{ArrayStorage, Matrix3, Vector3};
+
+// nalgebra's `zeros()` and `identity()` are not `const fn`: these are, for the filters' `const`
+// constructors (a controller built in a `static`, not on a microcontroller's stack).
+/// The zero vector, in `const` context.
+pub(crate) const ZERO_3: Vector3<f64> = Vector3::from_array_storage(ArrayStorage([[0.0; 3]]));
+/// The zero matrix, in `const` context.
+pub(crate) const ZERO_33: Matrix3<f64> = Matrix3::from_array_storage(ArrayStorage([[0.0; 3]; 3]));
+/// The identity, in `const` context.
+pub(crate) const IDENTITY_33: Matrix3<f64> = Matrix3::from_array_storage(ArrayStorage([
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+]));
+
 /// What went wrong in a filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]

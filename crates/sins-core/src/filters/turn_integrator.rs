@@ -35,13 +35,15 @@ pub struct MeasuredTurn {
 
 impl MeasuredTurn {
     /// An exactly known turn (no bias sensitivity): rotation G over `duration_s`.
-    pub fn exact(rotation: Matrix3<f64>, duration_s: f64) -> Self {
+    ///
+    /// `const` (for [`crate::controller::Controller::unconfigured`], built in a `static`).
+    pub const fn exact(rotation: Matrix3<f64>, duration_s: f64) -> Self {
         MeasuredTurn {
             rotation,
             duration_s,
-            bias_sensitivity_s: Matrix3::zeros(),
-            scale_sensitivity_rad: [Matrix3::zeros(); 3],
-            g_sensitivity_m_s: [Matrix3::zeros(); 3],
+            bias_sensitivity_s: super::ZERO_33,
+            scale_sensitivity_rad: [super::ZERO_33; 3],
+            g_sensitivity_m_s: [super::ZERO_33; 3],
         }
     }
 
@@ -94,22 +96,26 @@ pub struct TurnIntegrator {
 
 impl Default for TurnIntegrator {
     fn default() -> Self {
-        TurnIntegrator {
-            g: Matrix3::identity(),
-            m: Matrix3::zeros(),
-            w: [Matrix3::zeros(); 3],
-            v: [Matrix3::zeros(); 3],
-            prev: Vector3::zeros(),
-            t_s: 0.0,
-            samples: 0,
-        }
+        Self::new()
     }
 }
 
 impl TurnIntegrator {
     /// Starts at identity.
-    pub fn new() -> Self {
-        Self::default()
+    ///
+    /// `const`, so that a controller can be built in a `static` initialiser
+    /// ([`crate::controller::Controller::unconfigured`]) rather than on a microcontroller's
+    /// stack.
+    pub const fn new() -> Self {
+        TurnIntegrator {
+            g: super::IDENTITY_33,
+            m: super::ZERO_33,
+            w: [super::ZERO_33; 3],
+            v: [super::ZERO_33; 3],
+            prev: super::ZERO_3,
+            t_s: 0.0,
+            samples: 0,
+        }
     }
 
     /// Starts again (the last increment is kept for the coning correction of the next one:

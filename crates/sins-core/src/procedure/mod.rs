@@ -236,18 +236,71 @@ struct SeriesData {
     max_turn_deviation_rad: f64,
 }
 
+/// What a stored reading is before it is fed (never read: see [`Procedure::reset`]).
+const NO_READING: PositionReading =
+    PositionReading::from_means(crate::filters::ZERO_3, crate::filters::ZERO_3, 0.0);
+
 impl SeriesData {
-    #[inline]
-    fn empty() -> Self {
-        SeriesData {
-            readings: [PositionReading::from_means(Vector3::zeros(), Vector3::zeros(), 0.0);
-                MAX_POSITIONS],
-            turns: [None; MAX_POSITIONS],
-            fed: 0,
-            max_turn_deviation_rad: 0.0,
-        }
+    /// No reading fed (`const`: [`Procedure::unconfigured`] is built in a `static`).
+    const EMPTY: SeriesData = SeriesData {
+        readings: [NO_READING; MAX_POSITIONS],
+        turns: [None; MAX_POSITIONS],
+        fed: 0,
+        max_turn_deviation_rad: 0.0,
+    };
+
+    /// Back to [`SeriesData::EMPTY`] in place: element by element, so that no copy of the
+    /// storage is built on the stack (what an assignment of `EMPTY` may do).
+    fn clear(&mut self) {
+        self.readings.fill(NO_READING);
+        self.turns.fill(None);
+        self.fed = 0;
+        self.max_turn_deviation_rad = 0.0;
     }
 }
+
+/// The options of a procedure (and a controller) that has not been configured: placeholders
+/// that are not valid options (every number 0, no turns), for the `const` constructors
+/// ([`Procedure::unconfigured`], [`crate::controller::Controller::unconfigured`]). Never used
+/// to compute: an unconfigured controller refuses every sample.
+pub(crate) const UNCONFIGURED: ProcedureConfig = ProcedureConfig {
+    site: Site {
+        latitude_rad: 0.0,
+        height_m: 0.0,
+        gravity_m_s2: 0.0,
+    },
+    model: ObservationModel::Paper,
+    delta_rad: 0.0,
+    n_turns: 0,
+    series_turns: [None; 3],
+    q_sensor_from_platform: crate::filters::ZERO_33,
+    series3: false,
+    turns: TurnSource::Commanded,
+    output_frame: LocalFrame::Onhe,
+    two_vector: TwoVectorConfig { min_angle_rad: 0.0 },
+    scales: ParameterScales {
+        gyro_bias_rad_s: 0.0,
+        accel_bias_m_s2: 0.0,
+        accel_scale: 0.0,
+        attitude_rad: 0.0,
+    },
+    gyro_floor_rad_s: 0.0,
+    accel_floor_m_s2: 0.0,
+    gyro_quantization_rad: 0.0,
+    accel_quantization_m_s: 0.0,
+    paper_rank_rtol: 0.0,
+    observability_tol: 0.0,
+    iterations: 0,
+    joint_max_passes: 0,
+    turn_check_rtol: None,
+    priors: Priors::none(),
+    noise: SensorNoise {
+        gyro: TriadNoise::white(0.0),
+        accel: TriadNoise::white(0.0),
+    },
+    reposition: [None; 2],
+    report_crlb: false,
+};
 
 /// The procedure: feed it the readings of every position in order, then [`finish`](Self::finish).
 ///
@@ -291,14 +344,54 @@ pub struct Procedure {
 
 impl Procedure {
     /// A procedure with the given options. Errors: [`ProcedureError::InvalidConfig`].
+    ///
+    /// The procedure is returned by value (its ~37 kB of fixed-size storage): where that must
+    /// not pass through the stack (a microcontroller's), [`configure`](Self::configure) one that
+    /// exists. The two give the same procedure.
     #[inline]
     pub fn new(cfg: ProcedureConfig) -> Result<Self, ProcedureError> {
         cfg.validate()?;
         Ok(Procedure {
             cfg,
-            data: [SeriesData::empty(); 3],
+            data: [SeriesData::EMPTY; 3],
             next: Some(PositionTag::new(Series::One, 0)),
         })
+    }
+
+    /// A procedure without options ([`UNCONFIGURED`]) that expects nothing
+    /// ([`expected`](Self::expected) is `None`): the storage of
+    /// [`crate::controller::Controller::unconfigured`], built in `const` context so that it can
+    /// live in a `static`; [`configure`](Self::configure) makes it a procedure.
+    pub(crate) const fn unconfigured() -> Self {
+        Procedure {
+            cfg: UNCONFIGURED,
+            data: [SeriesData::EMPTY; 3],
+            next: None,
+        }
+    }
+
+    /// Gives this procedure the options `cfg` and forgets every reading: it is then the
+    /// procedure [`new`](Self::new) returns for `cfg`, field for field (the stored readings
+    /// cleared too, not only their counts as by [`reset`](Self::reset)), built in place.
+    ///
+    /// Why: `new` returns the procedure by value, and the compiler may build that value on the
+    /// stack before moving it where it goes; a `Procedure` in a `static` on a microcontroller is
+    /// (re)configured here without a second copy of its storage on the stack.
+    ///
+    /// Errors: [`ProcedureError::InvalidConfig`] (as `new`); the procedure is then unchanged.
+    pub fn configure(&mut self, cfg: ProcedureConfig) -> Result<(), ProcedureError> {
+        cfg.validate()?;
+        self.install(cfg);
+        Ok(())
+    }
+
+    /// [`configure`](Self::configure) with options already validated.
+    pub(crate) fn install(&mut self, cfg: ProcedureConfig) {
+        self.cfg = cfg;
+        for d in &mut self.data {
+            d.clear();
+        }
+        self.next = Some(PositionTag::new(Series::One, 0));
     }
 
     /// The whole procedure in one call: a procedure with `cfg`, fed `readings` in order (each
@@ -340,7 +433,7 @@ impl Procedure {
     /// O(1): the stored readings past each series' count are never read (a position is only
     /// read after it has been fed again), so only the counts are cleared. Reusing one
     /// `Procedure` this way (e.g. per Monte Carlo trial, or per alignment in flight software)
-    /// avoids constructing and moving its ~15 kB of fixed-size storage.
+    /// avoids constructing and moving its fixed-size storage (37 kB on a 32-bit target).
     pub fn reset(&mut self) {
         for d in &mut self.data {
             d.fed = 0;
