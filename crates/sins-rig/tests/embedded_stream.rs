@@ -157,11 +157,9 @@ fn the_stream_in_the_repo_is_the_generated_one() {
 fn host_report(model: ObservationModel) -> String {
     let bytes = std::fs::read(stream_path()).unwrap();
     let stream = session::Stream::parse(&bytes).unwrap();
-    let mut ctl = Controller::new(
-        session::procedure_config(model, stream.config()),
-        session::controller_config(model),
-    )
-    .unwrap();
+    // Configured in place as on the target (`session::configure`), the same code.
+    let mut ctl = Box::new(Controller::unconfigured());
+    session::configure(&mut ctl, model, stream.config()).unwrap();
     let mut ws = Box::new(JointWorkspace::new());
     let ws = (model == ObservationModel::Joint).then_some(&mut *ws);
     let outcome = session::drive(&stream, &mut ctl, ws, |_| 0).unwrap();
@@ -222,6 +220,107 @@ fn compare(host: &str, firmware: &str) -> Result<f64, String> {
     Ok(worst)
 }
 
+/// The RAM of the part the `Paper` firmware must fit (issue 27: 128 kB of RAM and 512 kB of
+/// flash) \[bytes\].
+const PAPER_RAM_BYTES: u64 = 128 * 1024;
+
+/// The firmware's RAM as its report gives it (`# ram_bytes`, `# stack_peak_bytes`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RamUse {
+    /// The RAM of the memory layout it was linked with (the stack's top) \[bytes\].
+    ram: u64,
+    /// The static data below the stack (`.data`, `.bss`, `.uninit`) \[bytes\].
+    static_bytes: u64,
+    /// The stack between them \[bytes\].
+    stack_size: u64,
+    /// The largest painted peak of the run (configure, steps, solve) \[bytes\].
+    peak: u64,
+}
+
+impl RamUse {
+    /// The RAM the firmware needs: its static data and its deepest stack.
+    fn need(&self) -> u64 {
+        self.static_bytes + self.peak
+    }
+}
+
+/// The values of the `# {tag} name value …` line of a report.
+fn figures(report: &str, tag: &str) -> Result<Vec<(String, u64)>, String> {
+    let line = report
+        .lines()
+        .find_map(|l| l.strip_prefix("# ")?.strip_prefix(tag)?.strip_prefix(' '))
+        .ok_or_else(|| format!("no `# {tag}` line"))?;
+    let words: Vec<&str> = line.split_whitespace().collect();
+    if words.is_empty() || words.len() % 2 != 0 {
+        return Err(format!("`# {tag} {line}`: not name-value pairs"));
+    }
+    words
+        .chunks(2)
+        .map(|w| {
+            w[1].parse()
+                .map(|v| (w[0].to_string(), v))
+                .map_err(|_| format!("`# {tag} {line}`: {} is not a byte count", w[1]))
+        })
+        .collect()
+}
+
+fn ram_use(report: &str) -> Result<RamUse, String> {
+    let ram = figures(report, "ram_bytes")?;
+    let get = |name: &str| {
+        ram.iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .ok_or_else(|| format!("`# ram_bytes` has no {name}"))
+    };
+    let peaks = figures(report, "stack_peak_bytes")?;
+    Ok(RamUse {
+        ram: get("ram")?,
+        static_bytes: get("static")?,
+        stack_size: get("stack_size")?,
+        peak: peaks.iter().map(|(_, v)| *v).max().unwrap_or(0),
+    })
+}
+
+/// Whether the firmware's run fits `part_bytes` of RAM: its static data and deepest stack
+/// within it, and the stack's paint not used up (a peak of the whole stack is a stack that ran
+/// into the static data below it, whatever the sum says).
+fn fits(ram: &RamUse, part_bytes: u64) -> Result<(), String> {
+    if ram.peak >= ram.stack_size {
+        return Err(format!(
+            "the stack overflowed: peak {} of its {} bytes",
+            ram.peak, ram.stack_size
+        ));
+    }
+    if ram.need() > part_bytes {
+        return Err(format!(
+            "needs {} bytes of RAM ({} static + {} stack), over {part_bytes}",
+            ram.need(),
+            ram.static_bytes,
+            ram.peak
+        ));
+    }
+    Ok(())
+}
+
+/// The RAM the firmware needs, from its report: the `Paper` firmware must fit a part with
+/// 128 kB, and is linked with RAM limited to that (`examples/embedded/memory-128k.x`).
+fn check_ram(model: ObservationModel, firmware: &str) {
+    let ram = ram_use(firmware).unwrap_or_else(|e| panic!("{model:?}: {e}"));
+    println!(
+        "{model:?}: RAM {} bytes needed ({} static + {} stack peak), layout {}",
+        ram.need(),
+        ram.static_bytes,
+        ram.peak,
+        ram.ram
+    );
+    if model == ObservationModel::Paper {
+        assert_eq!(ram.ram, PAPER_RAM_BYTES, "the Paper firmware's layout");
+        fits(&ram, PAPER_RAM_BYTES).unwrap_or_else(|e| panic!("{model:?}: {e}"));
+    } else {
+        fits(&ram, ram.ram).unwrap_or_else(|e| panic!("{model:?}: {e}"));
+    }
+}
+
 fn check_against_firmware(model: ObservationModel, var: &str) {
     let host = host_report(model);
     println!("{host}");
@@ -235,6 +334,7 @@ fn check_against_firmware(model: ObservationModel, var: &str) {
             Ok(rel) => println!("{model:?}: largest relative difference {rel:e}"),
             Err(e) => panic!("{model:?}: the firmware's report differs from the host's: {e}"),
         }
+        check_ram(model, &firmware);
     }
 }
 
@@ -256,4 +356,26 @@ fn a_changed_number_is_caught() {
     assert!(compare(host, "a 1e0 2.1e0\nb none\n").is_err());
     assert!(compare(host, "a 1e0 2e0\n").is_err());
     assert!(compare(host, "a 1e0 2e0\nb 1e0\n").is_err());
+}
+
+#[test]
+fn a_firmware_over_128_kb_is_caught() {
+    // The figures of the Paper firmware before the controller was configured in place: the
+    // 92 kB construction frame on top of 44 kB of static data.
+    let before = "model Paper\n# stack_peak_bytes construction 92172 run_frame 648 steps 5360 \
+                  solve 32516\n# ram_bytes ram 4194304 static 43928 stack_size 4150376\n";
+    let ram = ram_use(before).unwrap();
+    assert_eq!(ram.need(), 43928 + 92172);
+    assert!(fits(&ram, PAPER_RAM_BYTES).is_err());
+    let after = "# stack_peak_bytes configure 3484 run_frame 656 steps 5368 solve 32524\n\
+                 # ram_bytes ram 131072 static 43928 stack_size 87144\n";
+    let ram = ram_use(after).unwrap();
+    assert_eq!(ram.need(), 43928 + 32524);
+    assert_eq!(fits(&ram, PAPER_RAM_BYTES), Ok(()));
+    // A stack that used all of its paint ran into the static data: refused whatever the sum.
+    let overflow = "# stack_peak_bytes configure 87144 steps 5368 solve 32524\n\
+                    # ram_bytes ram 131072 static 43928 stack_size 87144\n";
+    assert!(fits(&ram_use(overflow).unwrap(), PAPER_RAM_BYTES).is_err());
+    assert!(ram_use("# stack_peak_bytes solve 1\n").is_err());
+    assert!(ram_use("# ram_bytes ram x\n# stack_peak_bytes solve 1\n").is_err());
 }

@@ -3,10 +3,16 @@
 //! recording's acknowledgements handed over and every command checked against the recording;
 //! the calibration and the attitude are printed over semihosting (the same text as the host's
 //! check, `crates/sins-rig/tests/embedded_stream.rs`), then the measurements (lines starting
-//! with `#`): instructions per step and for the solve, peak stack. QEMU exits with status 0
-//! on success, 1 on any error.
+//! with `#`): instructions per step and for the solve, the stack's peaks, the RAM. QEMU exits
+//! with status 0 on success, 1 on any error.
 //!
-//! Peak stack: painted at the start of `main` and scanned at the end (`cortex-m-stack`).
+//! The controller is a `static` built `const` ([`Controller::unconfigured`]) and configured in
+//! place ([`Controller::configure`]): built by value, it was a 92 kB stack peak, more than the
+//! session's own, and the paper's model did not fit a part with 128 kB of RAM — the RAM this
+//! firmware is linked with (`memory-128k.x`; `memory-4m.x` with `joint`).
+//!
+//! Peak stack: painted at the start of `main`, again before the steps and before the solve,
+//! and scanned after each (`cortex-m-stack`).
 //! Instructions: QEMU runs with `-icount shift=0` (one instruction = 1 ns of virtual time) and
 //! the SysTick counts the 25 MHz system clock, so one tick is 40 instructions.
 
@@ -14,7 +20,6 @@
 #![no_main]
 
 use core::fmt::Write;
-use core::mem::MaybeUninit;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
@@ -22,7 +27,7 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hio};
 use panic_halt as _;
-use sins_core::controller::{Controller, ControllerError};
+use sins_core::controller::Controller;
 use sins_core::procedure::ObservationModel;
 
 // Its host-only items (the stream's encoder) are used by the host's check.
@@ -59,19 +64,13 @@ fn instructions() -> u64 {
     }
 }
 
-/// The session's controller (`Err` if its options are invalid).
-static CONTROLLER: static_cell::StaticCell<Result<Controller, ControllerError>> =
-    static_cell::StaticCell::new();
+/// The session's controller: built by the compiler (`const`, in `.data`), never on the
+/// stack, and given the stream's options in place (`session::configure`).
+static CONTROLLER: static_cell::ConstStaticCell<Controller> =
+    static_cell::ConstStaticCell::new(Controller::unconfigured());
 
-/// Builds the controller into `slot`; the temporaries of the construction live in this
-/// function's frame, which is gone when the session runs.
-#[inline(never)]
-fn build(
-    slot: &'static mut MaybeUninit<Result<Controller, ControllerError>>,
-    config: &[f64; session::CONFIG_VALUES],
-) -> &'static mut Result<Controller, ControllerError> {
-    slot.write(session::controller(MODEL, config))
-}
+/// The start of RAM in `memory-4m.x` and `memory-128k.x` (the board's data SSRAM).
+const RAM_ORIGIN: usize = 0x2000_0000;
 
 /// The deepest the stack has been since it was last painted \[bytes\].
 fn stack_peak() -> u32 {
@@ -97,18 +96,15 @@ fn run(out: &mut hio::HostStream) -> Result<(), core::fmt::Error> {
             return Err(core::fmt::Error);
         }
     };
-    // The controller in a static (`.bss`), written from a frame of its own (`build`), so that
-    // no copy of it stays in this one for the session.
-    let ctl = match build(CONTROLLER.uninit(), stream.config()) {
-        Ok(c) => c,
-        Err(e) => {
-            writeln!(out, "error: {e}")?;
-            return Err(core::fmt::Error);
-        }
-    };
-    // The stack's peak so far (the controller built), then of the steps, then of the solve:
-    // painted again below the current frame after each.
-    let stack_new = stack_peak();
+    // The controller in a static, configured in place from a frame of its own.
+    let ctl = CONTROLLER.take();
+    if let Err(e) = session::configure(ctl, MODEL, stream.config()) {
+        writeln!(out, "error: {e}")?;
+        return Err(core::fmt::Error);
+    }
+    // The stack's peak so far (the controller configured), then of the steps, then of the
+    // solve: painted again below the current frame after each.
+    let stack_configure = stack_peak();
     let in_use = cortex_m_stack::current_stack_in_use();
     cortex_m_stack::repaint_stack();
     let mut stack_steps = 0;
@@ -152,12 +148,24 @@ fn run(out: &mut hio::HostStream) -> Result<(), core::fmt::Error> {
         core::mem::size_of::<sins_core::procedure::Procedure>(),
         core::mem::size_of::<sins_core::procedure::Calibration>()
     )?;
-    // Each from the stack's top: the peak while the controller was built, the frame that holds
-    // it during the session, the peaks of the steps and of the solve (painted again before
-    // each).
+    // Each from the stack's top: the peak while the controller was configured, the frame
+    // that holds the reference during the session, the peaks of the steps and of the solve
+    // (painted again before each).
     writeln!(
         out,
-        "# stack_peak_bytes construction {stack_new} run_frame {in_use} steps {stack_steps} solve {stack_solve}"
+        "# stack_peak_bytes configure {stack_configure} run_frame {in_use} steps {stack_steps} solve {stack_solve}"
+    )?;
+    // The RAM of the memory layout (`ram`: the stack's top, from RAM's start), the static data
+    // below the stack (`.data`, `.bss`, `.uninit`: the stack's bottom) and the stack between
+    // them: the RAM the firmware needs is `static` + the largest peak (checked by the host,
+    // `crates/sins-rig/tests/embedded_stream.rs`).
+    let stack = cortex_m_stack::stack();
+    writeln!(
+        out,
+        "# ram_bytes ram {} static {} stack_size {}",
+        (stack.start as usize).wrapping_sub(RAM_ORIGIN),
+        (stack.end as usize).wrapping_sub(RAM_ORIGIN),
+        cortex_m_stack::stack_size()
     )?;
     Ok(())
 }

@@ -300,12 +300,17 @@ fn step(ctl: &mut Controller, s: &ImuSample) -> Result<StepOutput, ControllerErr
     ctl.step(s)
 }
 
-/// A controller for the session.
-pub fn controller(
+/// Makes `ctl` the session's controller, in place ([`Controller::configure`]: on the target
+/// `ctl` is a `static` built `const` by [`Controller::unconfigured`], so no copy of the
+/// controller or its procedure is built on the stack). Its own frame (not inlined), so that
+/// the stack's peak while configuring is measured apart from the caller's.
+#[inline(never)]
+pub fn configure(
+    ctl: &mut Controller,
     model: ObservationModel,
     config: &[f64; CONFIG_VALUES],
-) -> Result<Controller, ControllerError> {
-    Controller::new(procedure_config(model, config), controller_config(model))
+) -> Result<(), ControllerError> {
+    ctl.configure(procedure_config(model, config), controller_config(model))
 }
 
 /// What stopped a run of the stream.
