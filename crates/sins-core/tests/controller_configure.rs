@@ -5,7 +5,8 @@
 //! fine alignment), also when it is reconfigured after a session that ended, failed or was
 //! cut off in any state; bad options are the typed errors `new` gives and leave the
 //! controller as it was; an unconfigured controller refuses every sample. The same for
-//! `Procedure::configure` against `Procedure::new`.
+//! `Procedure::configure` against `Procedure::new`, and for `Controller::restore_snapshot`
+//! (the byte snapshot restored in place) against `Controller::from_snapshot`.
 
 use nalgebra::Vector3;
 use proptest::prelude::*;
@@ -17,6 +18,7 @@ use sins_core::prelude::*;
 use sins_core::procedure::{
     Calibration, ObservationModel, PositionTag, Procedure, ProcedureConfig, ProcedureError, Series,
 };
+use sins_core::sample::ImuSample;
 
 mod exact_rig;
 use exact_rig::Rig;
@@ -99,6 +101,36 @@ fn session(ctl: &mut Controller, pc: &ProcedureConfig, stop: Option<u64>) -> Opt
         attitude: ctl.attitude().unwrap(),
         samples: ctl.samples(),
     })
+}
+
+/// The reference session's inputs (each sample with the acknowledgement handed over before
+/// it) and outputs, recorded from `Controller::new`'s controller: to resume it anywhere.
+fn recorded() -> (Vec<(ImuSample, Option<Ack>)>, Vec<StepOutput>) {
+    let (pc, cc) = configs();
+    let mut ctl = Controller::new(pc, cc).unwrap();
+    let mut rig = Rig::new(&pc);
+    let (mut inputs, mut outputs) = (Vec::new(), Vec::new());
+    let mut turning = false;
+    while ctl.state() != State::Done {
+        let mut s = rig.sample();
+        if rig.k == BUMP_AT {
+            s.dv_m_s.x += 1.0 * s.dt_s;
+        }
+        let ack = (turning && rig.turn.is_none()).then_some(Ack::TurnDone {
+            encoder_angle_rad: Some(0.25),
+        });
+        turning = rig.turn.is_some();
+        if let Some(a) = ack {
+            ctl.ack(a);
+        }
+        let out = ctl.step(&s).unwrap();
+        if let Some(c) = out.command() {
+            rig.command(c);
+        }
+        inputs.push((s, ack));
+        outputs.push(out);
+    }
+    (inputs, outputs)
 }
 
 /// The reference: `Controller::new`'s session.
@@ -339,6 +371,101 @@ fn procedure_configure_is_new_and_refuses_bad_options_unchanged() {
     assert_eq!(p.configure(bad), Err(e));
     assert_eq!(format!("{p:?}"), before);
     assert_eq!(p.config(), &other);
+}
+
+/// FNV-1a 64, the snapshot's checksum (to forge a snapshot whose checksum holds).
+fn fnv(b: &[u8]) -> u64 {
+    b.iter().fold(0xcbf2_9ce4_8422_2325, |h, x| {
+        (h ^ u64::from(*x)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[test]
+fn a_snapshot_restored_in_place_is_from_snapshots_controller_and_ends_the_session() {
+    let (pc, cc) = configs();
+    let (inputs, outputs) = recorded();
+    let first = reference();
+    assert_eq!(outputs, first.steps);
+    // A controller busy with a session of other options, into which every snapshot goes.
+    let (opc, occ) = other_configs();
+    let mut ctl = Controller::new(opc, occ).unwrap();
+    assert!(session(&mut ctl, &opc, Some(700)).is_none());
+    let mut writer = Controller::new(pc, cc).unwrap();
+    let mut buf = vec![0u8; sins_core::controller::MAX_SNAPSHOT_BYTES];
+    let cuts: Vec<usize> = [
+        State::Averaging,
+        State::Commanded,
+        State::Turning,
+        State::Solving,
+    ]
+    .iter()
+    .map(|st| first.states.iter().position(|x| x == st).unwrap() + 1)
+    .chain([inputs.len() / 2])
+    .collect();
+    for (i, (s, ack)) in inputs.iter().enumerate() {
+        if cuts.contains(&i) {
+            let n = writer.write_snapshot(&mut buf).unwrap();
+            ctl.restore_snapshot(pc, cc, &buf[..n]).unwrap();
+            let by_value = Controller::from_snapshot(pc, cc, &buf[..n]).unwrap();
+            assert_eq!(fields(&ctl), fields(&by_value), "at {i}");
+            let mut rest = ctl.clone();
+            for (j, (s, ack)) in inputs.iter().enumerate().skip(i) {
+                if let Some(a) = ack {
+                    rest.ack(*a);
+                }
+                assert_eq!(rest.step(s).unwrap(), outputs[j], "resumed at {i}");
+            }
+            assert_eq!(rest.calibration(), Some(&first.calibration));
+        }
+        if let Some(a) = ack {
+            writer.ack(*a);
+        }
+        writer.step(s).unwrap();
+    }
+    // Corrupted bytes and other options: refused before anything changes.
+    let mut at = Controller::new(pc, cc).unwrap();
+    for (s, _) in &inputs[..cuts[2]] {
+        at.step(s).unwrap();
+    }
+    let n = at.write_snapshot(&mut buf).unwrap();
+    let before = fields(&ctl);
+    let mut flipped = buf[..n].to_vec();
+    flipped[40] ^= 1;
+    assert_eq!(
+        ctl.restore_snapshot(pc, cc, &flipped),
+        Err(SnapshotError::Checksum)
+    );
+    assert_eq!(
+        ctl.restore_snapshot(opc, occ, &buf[..n]),
+        Err(SnapshotError::ConfigMismatch)
+    );
+    assert_eq!(
+        ctl.restore_snapshot(pc, cc, &buf[..n - 1]),
+        Err(SnapshotError::Short {
+            needed: n,
+            got: n - 1
+        })
+    );
+    assert_eq!(fields(&ctl), before);
+    // A payload out of range under a checksum that holds (a snapshot of a bug): found while
+    // loading, and the controller is left unconfigured.
+    let mut forged = buf[..n].to_vec();
+    forged[17] = 9; // the state's tag
+    let sum = fnv(&forged[..n - 8]);
+    forged[n - 8..].copy_from_slice(&sum.to_le_bytes());
+    assert_eq!(
+        Controller::from_snapshot(pc, cc, &forged).unwrap_err(),
+        SnapshotError::Corrupt { what: "state" }
+    );
+    assert_eq!(
+        ctl.restore_snapshot(pc, cc, &forged),
+        Err(SnapshotError::Corrupt { what: "state" })
+    );
+    assert_eq!(ctl.error(), Some(ControllerError::NotConfigured));
+    assert_eq!(ctl.step(&inputs[0].0), Err(ControllerError::NotConfigured));
+    // Restored again, it runs on.
+    ctl.restore_snapshot(pc, cc, &buf[..n]).unwrap();
+    assert_eq!(fields(&ctl), fields(&at));
 }
 
 proptest! {

@@ -24,7 +24,7 @@ use core::fmt;
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Ack, Controller, ControllerConfig, Move, Phase, State};
+use super::{Ack, Controller, ControllerConfig, ControllerError, Move, Phase, State};
 use crate::filters::{MeasuredTurn, PositionAverager, PositionReading, TurnIntegrator};
 use crate::platform::PlatformAxis;
 use crate::procedure::ProcedureConfig;
@@ -421,6 +421,9 @@ impl Controller {
     /// [`write_snapshot`](Self::write_snapshot) with the same options): fed the samples that
     /// follow, it ends the session as the controller that wrote it would have, bit for bit.
     ///
+    /// The controller is returned by value (as by [`new`](Self::new)): on a microcontroller,
+    /// [`restore_snapshot`](Self::restore_snapshot) into one that exists.
+    ///
     /// Errors: [`SnapshotError::Short`] (cut off), [`SnapshotError::TooLong`],
     /// [`SnapshotError::NotASnapshot`], [`SnapshotError::Version`], [`SnapshotError::Checksum`]
     /// (corrupted), [`SnapshotError::ConfigMismatch`], [`SnapshotError::Corrupt`]; the
@@ -431,6 +434,28 @@ impl Controller {
         cfg: ControllerConfig,
         bytes: &[u8],
     ) -> Result<Self, SnapshotError> {
+        let mut ctl = Controller::unconfigured();
+        ctl.restore_snapshot(proc, cfg, bytes)?;
+        Ok(ctl)
+    }
+
+    /// [`from_snapshot`](Self::from_snapshot) in place: this controller becomes the one
+    /// `from_snapshot` returns, whatever it was doing, without a copy of it on the stack (the
+    /// restore after a power cut of a controller in a `static`; see
+    /// [`unconfigured`](Self::unconfigured)).
+    ///
+    /// Errors: those of `from_snapshot`. The bytes and the options are checked first (length,
+    /// magic, version, checksum, fingerprint, the options themselves), and on those errors
+    /// the controller is unchanged; a payload out of range ([`SnapshotError::Corrupt`], a
+    /// snapshot of a bug, whose checksum held) is found while it is loaded, and leaves the
+    /// controller unconfigured ([`ControllerError::NotConfigured`]: it refuses every sample
+    /// until it is configured or restored again).
+    pub fn restore_snapshot(
+        &mut self,
+        proc: ProcedureConfig,
+        cfg: ControllerConfig,
+        bytes: &[u8],
+    ) -> Result<(), SnapshotError> {
         if bytes.len() < HEADER_BYTES {
             // A cut in the header: the magic and the version are judged on what there is.
             if bytes.len() >= 4 && bytes[..4] != MAGIC {
@@ -484,19 +509,22 @@ impl Controller {
         if fp != fingerprint(&proc, &cfg) {
             return Err(SnapshotError::ConfigMismatch);
         }
-        let mut ctl =
-            Controller::new(proc, cfg).map_err(|_| SnapshotError::Corrupt { what: "options" })?;
+        self.configure(proc, cfg)
+            .map_err(|_| SnapshotError::Corrupt { what: "options" })?;
         let mut r = In {
             b: &bytes[HEADER_BYTES..HEADER_BYTES + payload],
             pos: 0,
         };
-        ctl.load(&mut r)?;
-        if r.pos != payload {
-            return Err(SnapshotError::Corrupt {
+        let mut loaded = self.load(&mut r);
+        if loaded.is_ok() && r.pos != payload {
+            loaded = Err(SnapshotError::Corrupt {
                 what: "payload length",
             });
         }
-        Ok(ctl)
+        if loaded.is_err() {
+            self.phase = Phase::Failed(ControllerError::NotConfigured);
+        }
+        loaded
     }
 
     fn payload(&self, o: &mut Out<'_>) -> Result<(), SnapshotError> {
