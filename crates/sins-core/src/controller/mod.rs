@@ -25,7 +25,10 @@
 //! one averager, two turn integrators); [`Controller`] is [`Clone`], and a clone taken at any
 //! sample is a snapshot from which the session resumes with the same result; for flash,
 //! [`Controller::write_snapshot`] writes it as bytes and [`Controller::from_snapshot`] reads it
-//! back (versioned, checksummed, no allocation).
+//! back (versioned, checksummed, no allocation). On a microcontroller the controller is a
+//! `static` built by the compiler ([`Controller::unconfigured`], a `const fn`) and configured
+//! in place ([`Controller::configure`], [`Controller::restore_snapshot`]): built by value it
+//! may pass through the stack.
 //!
 //! # Examples
 //!
@@ -200,7 +203,9 @@ impl Controller {
     /// configured the controller refuses every sample: its [`state`](Self::state) is
     /// [`State::Failed`] with [`ControllerError::NotConfigured`], and its options
     /// ([`config`](Self::config), [`procedure`](Self::procedure), [`plan`](Self::plan)) are
-    /// placeholders (every number 0), not valid options.
+    /// placeholders (every number 0), not valid options. Its bytes are not all zero (an
+    /// identity matrix, enum tags), so a `static` of it is in `.data`: its initialiser takes
+    /// as much flash as the controller takes RAM.
     ///
     /// ```
     /// use sins_core::controller::{Controller, ControllerConfig, ControllerError, State};
