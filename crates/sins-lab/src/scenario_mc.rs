@@ -656,17 +656,22 @@ mod tests {
 
     /// A trial whose joint solve does not converge is counted, named and left out of the
     /// statistics, in the lanes as trial by trial; a run of nothing but such trials is the
-    /// first one's error. Four passes are too few for some of the industrial MEMS grade's
-    /// trials (its scale factors and misalignments need up to seven here), two for all.
+    /// first one's error. Two Gauss–Newton passes, and the eight damped steps that then follow
+    /// (`ProcedureConfig::joint_max_passes`), are too few for some of the consumer MEMS grade's
+    /// trials (heading σ ≈ 30°, a two-vector start ~100° off); the industrial grade's, which
+    /// the damped solve now settles with two passes, no longer serve.
     #[test]
     fn trials_that_do_not_converge_are_counted_and_left_out() {
         let sc = Scenario::paper(
-            ImuErrors::industrial_mems(),
+            ImuErrors::consumer_mems(),
             sins_rig::schedule::PaperSchedule::default(),
         );
         let mut cfg = sc.procedure_config(ProcedureConfig::default()).unwrap();
-        // Four passes: 18 of these 40 trials refused (two: all; six: one; seven: none).
-        cfg.joint_max_passes = 4;
+        // The turn check judges δ against the noise: this grade's would refuse turns (as
+        // `sins mc`, without it).
+        cfg.turn_check_rtol = None;
+        // Two passes: 6 of these 40 trials refused, the first trial 3 (three: 4; one: none).
+        cfg.joint_max_passes = 2;
         let trials = 40;
         let r = scenario_monte_carlo(&sc, &cfg, trials, McMode::Readings, &|_| {}).unwrap();
         assert!(0 < r.refused && r.refused < trials, "{} refused", r.refused);
@@ -704,9 +709,10 @@ mod tests {
         let ok = scenario_monte_carlo(&nav, &ncfg, 4, McMode::Readings, &|_| {}).unwrap();
         let json = serde_json::to_value(&ok).unwrap();
         assert!(json.get("refused").is_none() && json.get("first_refused_trial").is_none());
-        // Only refused trials (two passes: every one of the 40): the first one's error.
-        cfg.joint_max_passes = 2;
-        let e = scenario_monte_carlo(&sc, &cfg, trials, McMode::Readings, &|_| {}).unwrap_err();
+        // Only refused trials (two passes, seed 1: its trial 0 is): the first one's error.
+        let mut one = sc.clone();
+        one.seed = 1;
+        let e = scenario_monte_carlo(&one, &cfg, 1, McMode::Readings, &|_| {}).unwrap_err();
         assert!(
             matches!(
                 e,

@@ -61,27 +61,33 @@ fn the_joint_sigma_of_the_mems_grades_is_honest_on_the_paper_schedule() {
             eprintln!("{name} {q}: RMS/σ {x:.2}");
             assert!(*x < 1.7, "{name} {q}: RMS/σ {x:.2} (all: {r:?})");
         }
-        // Three passes stop short of the solution for most trials: they are refused (counted
-        // and left out, or, when every trial is, the run's error), not given a σ that claims
-        // too much.
-        match mc_result(imu, 120, 3) {
-            Ok(r) => assert!(r.refused >= 60, "{name}: {} of 120 refused", r.refused),
-            Err(McError::Procedure(ProcedureError::NotConverged { passes, step_sigma })) => {
-                assert_eq!(passes, 3, "{name}");
-                assert!(step_sigma >= 1.0, "{name}: {step_sigma}");
-            }
-            other => panic!("{name}: three passes were expected to be refused: {other:?}"),
+        // Three passes stop short of the solution for most trials; the damped solve that then
+        // runs (twelve steps: four per pass allowed) settles them, or they are refused (counted
+        // and left out), never given a σ that claims too much: the figures are as honest as
+        // with twenty (industrial: none of the 120 refused; consumer: 6, RMS/σ 0.94–1.03).
+        let short = mc(imu, 120, 3);
+        let max_refused = if name == "consumer" { 12 } else { 2 };
+        assert!(
+            short.refused <= max_refused,
+            "{name}, 3 passes: {} of 120 refused",
+            short.refused
+        );
+        for (q, x) in &ratios(&short) {
+            assert!(*x < 1.7, "{name}, 3 passes, {q}: RMS/σ {x:.2}");
         }
     }
 }
 
 /// A solve that runs out of passes far from the solution is refused with the same error one
 /// trial at a time and in SIMD lanes (the lanes are the scalar path: a lane that stops short
-/// beside lanes that converge gives its own error, the others their results).
+/// beside lanes that converge gives its own error, the others their results). Two passes on
+/// the consumer grade: the damped solve that follows (eight steps) settles trials 0–4 and 6–7
+/// of these, not trial 5 (the industrial grade's, which two passes once left, it settles
+/// all).
 #[test]
 fn a_solve_that_runs_out_of_passes_is_refused_alone_and_in_lanes() {
-    let (sc, short) = scenario(ImuErrors::industrial_mems(), 2);
-    let (_, enough) = scenario(ImuErrors::industrial_mems(), 20);
+    let (sc, short) = scenario(ImuErrors::consumer_mems(), 2);
+    let (_, enough) = scenario(ImuErrors::consumer_mems(), 20);
     let procs = |cfg: ProcedureConfig| -> Vec<Procedure> {
         (0..8)
             .map(|k| {
@@ -102,10 +108,14 @@ fn a_solve_that_runs_out_of_passes_is_refused_alone_and_in_lanes() {
             ps.iter().map(|p| p.finish()).collect();
         if cfg.joint_max_passes == 2 {
             for (k, r) in alone.iter().enumerate() {
-                assert!(
-                    matches!(r, Err(ProcedureError::NotConverged { passes: 2, .. })),
-                    "trial {k}: {r:?}"
-                );
+                if k == 5 {
+                    assert!(
+                        matches!(r, Err(ProcedureError::NotConverged { passes: 2, .. })),
+                        "trial {k}: {r:?}"
+                    );
+                } else {
+                    assert!(r.is_ok(), "trial {k}: {r:?}");
+                }
             }
         } else {
             assert!(alone.iter().all(|r| r.is_ok()), "{alone:?}");

@@ -77,8 +77,9 @@ pub enum ProcedureError {
         what: &'static str,
     },
     /// The joint model's Gauss–Newton reached `ProcedureConfig::joint_max_passes` with a last
-    /// step of at least three σ of some unknown: the estimate is not a solution and its σ
-    /// would claim too much (the consumer MEMS grade with gyro-measured turns can diverge).
+    /// step of at least three σ of some unknown, and its damped (Levenberg–Marquardt) re-solve
+    /// from the same start did not converge within as many steps either: the estimate is not a
+    /// solution and its σ would claim too much. The fields are Gauss–Newton's.
     NotConverged {
         /// The passes run.
         passes: usize,
@@ -144,8 +145,9 @@ impl fmt::Display for ProcedureError {
             ProcedureError::NotConverged { passes, step_sigma } => write!(
                 f,
                 "the joint solve did not converge in {passes} Gauss–Newton passes: its last step \
-                 was {} σ of an unknown (raise joint_max_passes, or the data do not determine \
-                 the model from its start)",
+                 was {} σ of an unknown, and a damped (Levenberg–Marquardt) re-solve from the \
+                 same start did not converge either (raise joint_max_passes, or the data do not \
+                 determine the model from its start)",
                 Num(*step_sigma)
             ),
         }

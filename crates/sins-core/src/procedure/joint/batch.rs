@@ -16,7 +16,9 @@
 //! `==`).
 //!
 //! Trials that stop after different numbers of passes are finished each at its own pass; a
-//! trial whose normal matrix is not positive definite, a chunk whose trials do not share the
+//! trial whose normal matrix is not positive definite or whose passes run out without
+//! converging (the procedure then runs the damped solve, `super::damped`), a chunk whose
+//! trials do not share the
 //! schedule's averaging intervals, readings whose standard errors weight the solve (no white
 //! noise density in the model) or a problem too large for the lanes' buffers are left to
 //! [`Procedure::finish_in`] itself, so their results and errors are exactly its own.
@@ -514,6 +516,7 @@ impl JointBatch {
                     one_h,
                     out,
                     &mut active,
+                    alone,
                 );
             }
             if !active.iter().any(|a| *a) {
@@ -545,6 +548,7 @@ impl JointBatch {
         one_h: &mut [f64],
         out: &mut [Result<Calibration, ProcedureError>],
         active: &mut [bool; L],
+        alone: &mut [bool; L],
     ) {
         let (g, k) = (part.g, pbs[0].layout.k);
         let mut sdiag = [F64s::<L>::default(); MAX_UNKNOWNS];
@@ -579,11 +583,15 @@ impl JointBatch {
             if last && !tiny[l] {
                 sol.out_of_passes_step_sigma = step_sigma(pass, part, &dx[l][..k], &sdiag_l);
             }
-            out[l] = converged(&sol).and_then(|()| {
-                let (o, extra) = output(&procs[l], &sol);
-                procs[l].joint_alignment(o, extra)
-            });
             active[l] = false;
+            if converged(&sol).is_err() {
+                // The procedure runs the damped solve (`super::damped`) and returns its result
+                // or its refusal itself.
+                alone[l] = true;
+                continue;
+            }
+            let (o, extra) = output(&procs[l], &sol);
+            out[l] = procs[l].joint_alignment(o, extra);
         }
     }
 }
@@ -927,6 +935,57 @@ mod tests {
         let want: Vec<_> = procs.iter().map(|p| p.finish_in(&mut one)).collect();
         assert!(want.iter().all(|w| w.is_ok()));
         batch_is(cfg, &procs, &want);
+    }
+
+    /// A lane whose Gauss–Newton passes run out without converging (two passes for gyro
+    /// biases of 2 deg/h: the two-vector heading is ~15° off) is left to the procedure, which
+    /// runs the damped solve (`super::damped`) and converges it; beside it the lanes Gauss–Newton
+    /// settles give their results: every lane is `Procedure::finish_in` bit for bit, at every
+    /// lane width.
+    #[test]
+    fn a_lane_that_needs_the_damped_solve_is_the_procedure_beside_lanes_that_do_not() {
+        let mut cfg = config(false);
+        cfg.joint_max_passes = 2;
+        cfg.priors.gyro_bias_rad_s = Some(2.0 * DEG_PER_HOUR);
+        let mut rng = Normal(0x5eed_0005, None);
+        let procs: Vec<Procedure> = (0..8)
+            .map(|l| {
+                let bias = if l % 3 == 1 { 2.0 } else { 0.01 } * DEG_PER_HOUR;
+                trial_with_gyro_bias(&cfg, &mut rng, bias)
+            })
+            .collect();
+        // Which lanes Gauss–Newton leaves, and that the damped solve settles them.
+        let mut damped = 0;
+        for (l, p) in procs.iter().enumerate() {
+            let gn = run_joint(p, None, false, cfg.joint_max_passes).unwrap();
+            let est = run_method(p, None, false, cfg.joint_max_passes, Method::Estimate).unwrap();
+            if l % 3 == 1 {
+                assert!(
+                    converged(&gn).is_err(),
+                    "lane {l}: {}",
+                    gn.out_of_passes_step_sigma
+                );
+                assert!(est.damped_steps > 0 && est.sigma_stop, "lane {l}");
+                damped += 1;
+            } else {
+                assert!(converged(&gn).is_ok() && est.damped_steps == 0, "lane {l}");
+            }
+        }
+        assert_eq!(damped, 3);
+        let mut one = JointWorkspace::new();
+        let want: Vec<_> = procs.iter().map(|p| p.finish_in(&mut one)).collect();
+        assert!(want.iter().all(|w| w.is_ok()), "{want:?}");
+        let mut ws = std::boxed::Box::new(JointBatchWorkspace::new());
+        for simd in Simd::ALL.into_iter().filter(|s| s.is_available()) {
+            let batch = JointBatch::new(cfg).unwrap().with_simd(simd).unwrap();
+            let mut out = placeholder(8);
+            let alone = batch.finish(&procs, &mut ws, &mut out).unwrap();
+            assert_eq!(out, want, "{simd:?}");
+            // Only the lanes the damped solve settles were left to the procedure (every trial
+            // without lanes).
+            let expect = if simd == Simd::Scalar { 8 } else { damped };
+            assert_eq!(alone, expect, "{simd:?}");
+        }
     }
 
     /// A chunk with an incomplete procedure, one of another configuration, or one whose

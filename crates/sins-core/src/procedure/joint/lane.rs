@@ -509,6 +509,35 @@ pub(super) fn normal_step<T: Jl>(
     fail: &mut [usize],
 ) -> T {
     let k = l.k;
+    let cond = normal_equations(part, l, np, g, sh, h, n, nll, rhs, total);
+    let (ngg, nlg) = n[..g * k].split_at_mut(g * g);
+    if factor(part, g, ngg, nlg, nll, fail) {
+        return cond;
+    }
+    solve(part, g, ngg, nlg, nll, &mut rhs[..k]);
+    cond
+}
+
+/// The normal equations of one pass from the rows in `h` (whitened in place), unfactored: the
+/// blocks (`n`: the global block's lower triangle and the couplings; `nll`) and the gradient
+/// `rhs` (solver order), the priors included (see [`normal_step`]). Returns the conditioning
+/// figure of the normal matrix. The damped solve (`super::damped`) adds its λ to the diagonal
+/// before it factors them.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn normal_equations<T: Jl>(
+    part: &Partition,
+    l: &Layout,
+    np: usize,
+    g: usize,
+    sh: &Shared<'_>,
+    h: &mut [T],
+    n: &mut [T],
+    nll: &mut [T; LOCAL_STORE],
+    rhs: &mut [T; MAX_UNKNOWNS],
+    total: impl Fn(usize) -> T,
+) -> T {
+    let k = l.k;
     debug_assert_eq!(g, part.g);
     let pp = np * np;
     let (rows, cols) = super::workspace::triad_layout(np, part);
@@ -591,11 +620,6 @@ pub(super) fn normal_step<T: Jl>(
         }
         T::of(|i| crate::math::sqrt(hi[i] / lo[i]))
     };
-    let (ngg, nlg) = n[..g * k].split_at_mut(g * g);
-    if factor(part, g, ngg, nlg, nll, fail) {
-        return cond;
-    }
-    solve(part, g, ngg, nlg, nll, &mut rhs[..k]);
     cond
 }
 

@@ -72,6 +72,7 @@
 
 pub(crate) mod batch;
 mod blocks;
+mod damped;
 mod lane;
 mod layout;
 mod problem;

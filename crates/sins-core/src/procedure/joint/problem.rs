@@ -67,6 +67,9 @@ pub(crate) struct Fusion<'n> {
     pub(super) ngg: &'n mut [f64],
     pub(super) rhs: &'n mut [f64],
     pub(super) assemble: bool,
+    /// The sum of the whitened ties' squares (their share of the cost the damped solve
+    /// compares, `super::damped`).
+    pub(super) cost: f64,
 }
 
 /// The readings' linearisation at one position: `Ĉω_n`, `Ĉg_n` and the sensitivity of the
@@ -310,6 +313,7 @@ impl Problem<'_, '_> {
                     / sigma;
             }
             let y = -b.dot(&rho) / sigma;
+            fu.cost += y * y;
             for a in 0..g {
                 if h[a] == 0.0 {
                     continue;

@@ -378,6 +378,8 @@ pub(super) fn solve_problem_fd(
         passes: 0,
         sigma_stop: false,
         out_of_passes_step_sigma: 0.0,
+        damped_steps: 0,
+        nom: None,
     })
 }
 
@@ -688,5 +690,104 @@ mod tests {
             let e = discrepancy(&reference(&p, false, cfg.joint_max_passes), &sol);
             assert!(e <= 3e-3, "trial {trial}: block vs reference {e:e}");
         }
+    }
+
+    /// The cost the damped solve compares (`damped::cost_at`) is the squared norm of the
+    /// reference's whitened residual vector — readings, measured turns' ties, priors — written
+    /// from the model's definition alone, at the start and at Gauss–Newton's solution of
+    /// random designs (to 10⁻⁹ of it: rounding).
+    #[test]
+    fn the_damped_cost_is_the_reference_residuals_squared_norm() {
+        let mut rng = Normal(0x00c0_570f_da3b, None);
+        let mut ws = JointWorkspace::new();
+        for design in 0..40 {
+            let p = random_procedure(&mut rng);
+            let sol = run_joint(&p, None, false, p.cfg.joint_max_passes).unwrap();
+            with_problem(&p, false, |pb, c0, free_c| {
+                let part = Partition::new(pb.layout, !pb.has_measured_turns());
+                for nom in [Nominal::start(c0, free_c), sol.nom.unwrap()] {
+                    let mine = damped::cost_at(pb, &part, &nom, &mut ws.scratch())?;
+                    let r = Weights::at(pb, &nom)?.residuals(pb, &nom, &vec![0.0; pb.layout.k]);
+                    let want = r.norm_squared();
+                    assert!(
+                        (mine - want).abs() <= 1e-9 * want,
+                        "design {design} ({:?}): cost {mine:e} vs reference {want:e}",
+                        p.cfg.turns
+                    );
+                }
+                Ok(())
+            })
+            .unwrap();
+        }
+    }
+
+    /// The two methods on random designs Gauss–Newton settles by its own rules in 20 passes
+    /// (commanded and measured turns): the damped solve run alone from the same start arrives
+    /// where Gauss–Newton does, in every estimate (to its σ), σ, the attitude and its
+    /// covariance, the residuals. With commanded turns each stops after an undamped step below
+    /// a quarter σ, from different points, and what such a step leaves is quadratic in it:
+    /// the two meet to 1.8·10⁻³ here (3·10⁻³ allowed), not to 10⁻⁶; with measured turns both
+    /// end at Gauss–Newton's point by the contraction rule (a remainder of 10⁻⁶ σ): to
+    /// 1.8·10⁻⁶ (5·10⁻⁶ allowed).
+    #[test]
+    fn the_damped_solve_arrives_where_gauss_newton_does() {
+        let mut rng = Normal(0xda3b_ed50, None);
+        let mut worst = [0.0f64; 2];
+        let mut compared = [0usize; 2];
+        for _ in 0..60 {
+            let mut p = random_procedure(&mut rng);
+            p.cfg.joint_max_passes = 20;
+            let gn = run_joint(&p, None, false, 20).unwrap();
+            if !(gn.sigma_stop || gn.passes < 20) {
+                continue;
+            }
+            let damped = run_method(&p, None, false, 20, Method::Damped).unwrap();
+            assert!(damped.damped_steps > 0);
+            let m = usize::from(p.cfg.turns == TurnSource::Measured);
+            worst[m] = worst[m].max(discrepancy(&gn, &damped));
+            compared[m] += 1;
+        }
+        assert!(compared[0] >= 15 && compared[1] >= 15, "{compared:?}");
+        assert!(worst[0] <= 3e-3 && worst[1] <= 5e-6, "{worst:?}");
+    }
+
+    /// A design Gauss–Newton leaves unsettled in two passes (gyro-measured turns, a last step
+    /// of 5 σ): the estimating path's damped solve converges it within its steps, to a cost no
+    /// higher than Gauss–Newton's last iterate's, and to the point Gauss–Newton reaches with
+    /// 20 passes (within the measured turns' tolerance above).
+    #[test]
+    fn the_damped_solve_settles_a_design_gauss_newton_leaves() {
+        let mut rng = Normal(0x0fe3_0a55, None);
+        let mut p = random_procedure(&mut rng);
+        for _ in 0..30 {
+            p = random_procedure(&mut rng);
+        }
+        p.cfg.joint_max_passes = 2;
+        let gn = run_joint(&p, None, false, 2).unwrap();
+        assert_eq!(p.cfg.turns, TurnSource::Measured);
+        assert!(
+            matches!(converged(&gn), Err(ProcedureError::NotConverged { passes: 2, step_sigma }) if step_sigma > 4.0),
+            "{}",
+            gn.out_of_passes_step_sigma
+        );
+        let est = run_method(&p, None, false, 2, Method::Estimate).unwrap();
+        assert!(
+            est.sigma_stop && (1..=8).contains(&est.damped_steps),
+            "{}",
+            est.damped_steps
+        );
+        let mut ws = JointWorkspace::new();
+        let (c_gn, c_est) = with_problem(&p, false, |pb, _, _| {
+            let part = Partition::new(pb.layout, !pb.has_measured_turns());
+            let mut cost =
+                |s: &JointSolution| damped::cost_at(pb, &part, &s.nom.unwrap(), &mut ws.scratch());
+            Ok((cost(&gn)?, cost(&est)?))
+        })
+        .unwrap();
+        assert!(c_est <= c_gn, "{c_est} vs {c_gn}");
+        let settled = run_joint(&p, None, false, 20).unwrap();
+        assert!(settled.sigma_stop);
+        let e = discrepancy(&settled, &est);
+        assert!(e <= 5e-6, "{e:e}");
     }
 }

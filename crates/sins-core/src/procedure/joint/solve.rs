@@ -32,6 +32,13 @@ pub(crate) struct JointSolution {
     /// the last step's largest share of an unknown's σ; 0 otherwise. The estimating paths
     /// refuse a solution at or above [`NOT_CONVERGED_STEP_SIGMA`] ([`converged`]).
     pub out_of_passes_step_sigma: f64,
+    /// The damped solve's steps tried (accepted or not) when it gave this solution
+    /// ([`super::damped`]); 0 for Gauss–Newton's.
+    pub damped_steps: usize,
+    /// The linearisation point it was computed at (the tests' cost of it; None from the
+    /// reference).
+    #[cfg(test)]
+    pub nom: Option<Nominal>,
 }
 
 /// Runs the joint solve (at most `iterations` Gauss–Newton passes: from the second on it stops
@@ -103,6 +110,7 @@ pub(super) fn solve_problem(
                 ngg: &mut *ngg,
                 rhs: &mut rhs[..g],
                 assemble: true,
+                cost: 0.0,
             };
             let sens = sensor_lanes(&nom);
             let (w_n, g_n): ([f64; 3], [f64; 3]) = (pb.w_n.into(), pb.g_n.into());
@@ -250,7 +258,8 @@ pub(super) fn within_sigma(part: &Partition, dx: &[f64], sdiag: &[f64; MAX_UNKNO
 /// σ ≈ 30°, far from linear) a few trials in 400 swing by 1.4–1.8 σ from pass to pass for as
 /// many passes as they are given (20 or 50), while over the trials RMS/σ stays 0.97–1.08 in
 /// pitch and roll; a diverging solve steps by millions of σ (the same grade with gyro-measured
-/// turns), three passes on the MEMS grades by hundreds.
+/// turns), three passes on the MEMS grades by hundreds. Such a solve is re-solved by the
+/// damped method ([`super::damped`]) before it is refused.
 pub(super) const NOT_CONVERGED_STEP_SIGMA: f64 = 3.0;
 
 /// The largest share of an unknown's σ in the step `dx` of pass `pass` (0 for the first pass:
@@ -284,8 +293,9 @@ pub(super) fn step_sigma(
 
 /// `Err(NotConverged)` for a solution the pass limit ended with a last step of at least
 /// [`NOT_CONVERGED_STEP_SIGMA`] of some unknown's σ: not a solution, and its σ would claim too
-/// much. The estimating paths (one trial, the lanes) check it; the classic models' bound and
-/// the tests of the algebra take the solution as it is.
+/// much. The estimating paths check it (one trial: [`Method::Estimate`], which then runs the
+/// damped solve; the lanes, which leave such a trial to the one-trial path); the classic
+/// models' bound and the tests of the algebra take the solution as it is.
 pub(super) fn converged(sol: &JointSolution) -> Result<(), ProcedureError> {
     if sol.out_of_passes_step_sigma < NOT_CONVERGED_STEP_SIGMA {
         Ok(())
@@ -526,6 +536,9 @@ pub(super) fn solution_from(
         passes: 0,
         sigma_stop: false,
         out_of_passes_step_sigma: 0.0,
+        damped_steps: 0,
+        #[cfg(test)]
+        nom: Some(*nom),
     }
 }
 
@@ -591,8 +604,9 @@ pub(super) fn turn_block_inverse(
     Ok(t)
 }
 
-/// The joint problem of a procedure's readings solved with `iterations` passes; with
-/// `model_weights_only` the noise model alone weights the readings (the bound of the design).
+/// The joint problem of a procedure's readings solved with `iterations` Gauss–Newton passes
+/// (the solution as they leave it: [`converged`] is not checked); with `model_weights_only`
+/// the noise model alone weights the readings (the bound of the design).
 ///
 /// `ws`: the caller's workspace, or None for one on the stack (compact when the problem fits).
 pub(super) fn run_joint(
@@ -601,21 +615,87 @@ pub(super) fn run_joint(
     model_weights_only: bool,
     iterations: usize,
 ) -> Result<JointSolution, ProcedureError> {
+    run_method(p, ws, model_weights_only, iterations, Method::GaussNewton)
+}
+
+/// Which solve [`run_method`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Method {
+    /// Gauss–Newton alone ([`solve_problem`]), its solution as the passes leave it.
+    GaussNewton,
+    /// What the estimating paths run: Gauss–Newton, and when it runs out of passes without
+    /// converging ([`converged`]), the damped solve from the same start
+    /// ([`super::damped::solve_damped`], within the same number of steps); a solution only
+    /// when one of them converged, else Gauss–Newton's [`ProcedureError::NotConverged`].
+    Estimate,
+    /// The damped solve alone (the tests' cross-check of the two methods); `NotConverged` with
+    /// its own steps when it does not converge.
+    #[cfg(test)]
+    Damped,
+}
+
+/// The joint problem of a procedure's readings solved by `method` within `iterations` passes
+/// (see [`run_joint`] for the other arguments).
+pub(super) fn run_method(
+    p: &Procedure,
+    ws: Option<&mut JointWorkspace>,
+    model_weights_only: bool,
+    iterations: usize,
+    method: Method,
+) -> Result<JointSolution, ProcedureError> {
     with_problem(p, model_weights_only, |pb, c0, free_c| {
         let part = Partition::new(pb.layout, !pb.has_measured_turns());
+        let run = |sc: &mut Scratch<'_>| method_in(pb, &part, c0, free_c, iterations, method, sc);
         match ws {
-            Some(ws) => solve_problem(pb, &part, c0, free_c, iterations, &mut ws.scratch()),
+            Some(ws) => run(&mut ws.scratch()),
             None if fits(SmallBuffers::SIZES, pb.np, &part) => {
                 let mut b = SmallBuffers::new();
-                solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
+                run(&mut b.scratch())
             }
             None if fits(MediumBuffers::SIZES, pb.np, &part) => {
                 let mut b = MediumBuffers::new();
-                solve_problem(pb, &part, c0, free_c, iterations, &mut b.scratch())
+                run(&mut b.scratch())
             }
-            None => solve_in_full(pb, &part, c0, free_c, iterations),
+            None => solve_in_full(pb, &part, c0, free_c, iterations, method),
         }
     })
+}
+
+/// [`run_method`]'s solve in the scratch `sc` (inlined: the solution is not moved once more
+/// on the common path).
+#[inline(always)]
+fn method_in(
+    pb: &Problem<'_, '_>,
+    part: &Partition,
+    c0: Matrix3<f64>,
+    free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
+    iterations: usize,
+    method: Method,
+    sc: &mut Scratch<'_>,
+) -> Result<JointSolution, ProcedureError> {
+    match method {
+        Method::GaussNewton => solve_problem(pb, part, c0, free_c, iterations, sc),
+        Method::Estimate => {
+            // Returned as it is when it converged (not moved out and back: the common path).
+            let first = solve_problem(pb, part, c0, free_c, iterations, sc);
+            if let Some(Err(e)) = first.as_ref().ok().map(converged) {
+                // A damped solve that fails in any way leaves Gauss–Newton's refusal, which
+                // says why the estimate is not one.
+                return match super::damped::solve_damped(pb, part, c0, free_c, iterations, sc) {
+                    Ok(Some(damped)) => Ok(damped),
+                    _ => Err(e),
+                };
+            }
+            first
+        }
+        #[cfg(test)]
+        Method::Damped => super::damped::solve_damped(pb, part, c0, free_c, iterations, sc)?.ok_or(
+            ProcedureError::NotConverged {
+                passes: iterations,
+                step_sigma: f64::INFINITY,
+            },
+        ),
+    }
 }
 
 /// The problem of a procedure's readings and its starting point (the two-vector attitude at
@@ -665,8 +745,8 @@ pub(super) fn with_problem<R>(
     f(&pb, c0, &free_c)
 }
 
-/// [`solve_problem`] in a full workspace on the stack (out of line: the common path's frame
-/// stays small).
+/// [`method_in`] in a full workspace on the stack (out of line: the common path's frame stays
+/// small).
 #[inline(never)]
 pub(super) fn solve_in_full(
     pb: &Problem<'_, '_>,
@@ -674,25 +754,25 @@ pub(super) fn solve_in_full(
     c0: Matrix3<f64>,
     free_c: &[Matrix3<f64>; MAX_ALL_POSITIONS],
     iterations: usize,
+    method: Method,
 ) -> Result<JointSolution, ProcedureError> {
     let mut ws = JointWorkspace::new();
-    solve_problem(pb, part, c0, free_c, iterations, &mut ws.scratch())
+    method_in(pb, part, c0, free_c, iterations, method, &mut ws.scratch())
 }
 
-/// The `Joint` model on the readings of a procedure, written into the output of the models.
+/// The `Joint` model on the readings of a procedure, written into the output of the models:
+/// Gauss–Newton, with the damped solve when it does not converge ([`Method::Estimate`]).
 pub(crate) fn solve(
     p: &Procedure,
     ws: &mut JointWorkspace,
 ) -> Result<(SolveOutput, JointExtra), ProcedureError> {
-    let sol = run_joint(p, Some(ws), false, p.cfg.joint_max_passes)?;
-    converged(&sol)?;
+    let sol = run_method(p, Some(ws), false, p.cfg.joint_max_passes, Method::Estimate)?;
     Ok(output(p, &sol))
 }
 
 /// [`solve`] with a workspace of its own on the stack.
 pub(crate) fn solve_on_stack(p: &Procedure) -> Result<(SolveOutput, JointExtra), ProcedureError> {
-    let sol = run_joint(p, None, false, p.cfg.joint_max_passes)?;
-    converged(&sol)?;
+    let sol = run_method(p, None, false, p.cfg.joint_max_passes, Method::Estimate)?;
     Ok(output(p, &sol))
 }
 
