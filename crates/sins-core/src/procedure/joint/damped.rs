@@ -10,8 +10,9 @@
 //! the rows are whitened), of the measured turns' ties to the commanded ones and of the
 //! priors (`Σ P₀⁻¹ x̂²` and the commanded turns' block). Marquardt's scaling (`diag N`, not the
 //! identity): in the solver's scaled units a proper prior's unknown has information ≥ 1 and a
-//! flat one 10⁻⁶, and the data add up to 10¹² more to some, so one λ times the identity would
-//! either leave the weakly determined heading undamped or freeze the well determined biases;
+//! flat one 10⁻⁶, and the data add orders of magnitude more to some than to others, so one λ
+//! times the identity would either leave the weakly determined heading undamped or freeze the
+//! well determined biases;
 //! `diag N` damps each unknown in proportion to what determines it (what Ceres's
 //! Levenberg–Marquardt does with `diag JᵀJ`, as imu_tk and imucal run it). λ follows Nielsen's
 //! rule (Madsen, Nielsen & Tingleff, *Methods for non-linear least squares problems*, 2004,
@@ -21,12 +22,16 @@
 //!
 //! It stops as Gauss–Newton does, on the undamped step at the current point: at every accepted
 //! point it factors N alone, and when that step is below [`super::solve::STOP_STEP_SIGMA`] of
-//! every σ (commanded turns; with gyro-measured turns, once two such steps show the contraction
-//! of [`super::solve::contracted`]) or below 10⁻⁵ of every unit, it takes that step and
-//! returns — so the covariance is N⁻¹ undamped at the last linearisation point, as
-//! Gauss–Newton's, and σ keeps its meaning. It tries at most as many damped steps as
-//! Gauss–Newton has passes (`ProcedureConfig::joint_max_passes`): a configuration that asks for
-//! few passes is refused as before.
+//! every σ (or below 10⁻⁵ of every unit) it takes that step and returns — so the covariance is
+//! the undamped N⁻¹ at the last linearisation point, as Gauss–Newton's (the damped
+//! `(N + λ diag N)⁻¹` is smaller than what the data support), and σ keeps its meaning. With
+//! gyro-measured turns Gauss–Newton's Jacobian takes the error rotations' `exp` as linear, so
+//! its point is not quite the cost's minimum: within a quarter σ the damped solve hands over to
+//! Gauss–Newton's own passes until the contraction rule ([`super::solve::contracted`]) holds,
+//! and only if such a pass leaves the quarter σ (Gauss–Newton does not settle there) does the
+//! quarter-σ rule end the damped steps. It tries at most [`DAMPED_STEPS_PER_PASS`] steps per
+//! pass allowed (`ProcedureConfig::joint_max_passes`), the handed-over passes included, so a
+//! configuration that asks for few passes still refuses what they cannot settle.
 //!
 //! Cost: two linearisations (walks, rows, normal equations) per damped step — one at the
 //! trial point for its cost, whose normal equations serve the next undamped check when the
