@@ -177,14 +177,16 @@ def _flat(report):
 
 
 def test_monte_carlo_counts_refused_trials_and_leaves_them_out():
-    # Four Gauss–Newton passes are too few for some of the industrial MEMS grade's trials:
-    # those are refused, counted and named, the figures are over the others; with two passes
-    # every trial is, and the run raises the first one's error.
-    sc = sp.Scenario.paper(sp.ImuErrors.industrial_mems())
-    cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None, joint_max_passes=4))
+    # Two Gauss–Newton passes, and the eight damped (Levenberg–Marquardt) steps that then
+    # follow, are too few for some of the consumer MEMS grade's trials (6 of these 40, the
+    # first trial 3): those are refused, counted and named, the figures are over the others.
+    # (The industrial grade's trials, which four passes once left, the damped solve settles.)
+    sc = sp.Scenario.paper(sp.ImuErrors.consumer_mems())
+    cfg = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None, joint_max_passes=2))
     r = sp.monte_carlo_scenario(sc, 40, cfg, threads=2)
     assert 0 < r["refused"] < 40
     assert "did not converge" in r["first_refused_error"]
+    assert "Levenberg–Marquardt" in r["first_refused_error"]
     k = r["first_refused_trial"]
     # The trials before it are kept; it is refused among the first k + 1 as among the 40 (alone,
     # trial 0 is the run's error).
@@ -198,9 +200,10 @@ def test_monte_carlo_counts_refused_trials_and_leaves_them_out():
     assert all(math.isfinite(q["rms"]) for q in r["attitude"])
     ok = sp.monte_carlo_scenario(_scenario(), 4, threads=1)
     assert "refused" not in ok and "first_refused_trial" not in ok
-    short = sc.procedure_config(sp.ProcedureConfig(turn_check_rtol=None, joint_max_passes=2))
+    # A run of nothing but refused trials raises the first one's error: seed 1's trial 0 is
+    # refused with two passes.
     with pytest.raises(sp.ConvergenceError, match="2 Gauss–Newton passes"):
-        sp.monte_carlo_scenario(sc, 40, short, threads=2)
+        sp.monte_carlo_scenario(sc.with_seed(1), 1, cfg, threads=1)
 
 
 def test_monte_carlo_samples_mode_runs():
