@@ -153,7 +153,9 @@ def calibrate_joint_batched(readings: np.ndarray, cfg: dict, t_start_s: np.ndarr
     # `joint_max_passes`; from the second pass on a trial stops after a step below 10⁻⁵ of
     # every unit, or below a quarter of every unknown's σ at that pass (commanded turns, as
     # here), and keeps that pass's N⁻¹ as its covariance. The next pass runs on the trials
-    # still going only (`a`), as the Rust lanes skip a stopped lane's walk.
+    # still going only (`a`), as the Rust lanes skip a stopped lane's walk. Not mirrored: the
+    # Rust path's damped (Levenberg–Marquardt) re-solve of a trial whose passes run out with a
+    # step of 3 σ or more (`procedure/joint/damped.rs`); the navigation grade never needs it.
     passes = max(int(cfg.get("joint_max_passes", cfg["iterations"])), 1)
     ninv = np.zeros((k, N_UNKNOWNS, N_UNKNOWNS))
     a = np.arange(k)
