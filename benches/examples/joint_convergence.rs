@@ -9,10 +9,12 @@
 //! reported unknowns (biases, scale factors, misalignments, g-sensitivity; heading, pitch and
 //! roll with the Euler σ). Prints per pass the largest, the 99th percentile and the median over
 //! the trials, and the relative change of σ between the runs of p − 1 and p passes. A trial
-//! whose solve fails at some limit is counted and left out: since a solve that runs out of
-//! passes with a step of ≥ 3 σ is refused (`ProcedureError::NotConverged`), that is every
-//! trial such a limit stops short, so on the MEMS grades the table now covers only the trials
-//! already converged at each limit (the issue-28 table was measured before the refusal).
+//! whose solve fails at some limit is counted and left out. A solve that runs out of passes
+//! with a step of ≥ 3 σ is not Gauss–Newton's result at that limit: it is re-solved by the
+//! damped (Levenberg–Marquardt) fallback, within 4 × the limit's steps, and refused only if
+//! that does not converge either (`ProcedureError::NotConverged`). So on the MEMS grades a
+//! short limit's row mixes Gauss–Newton's steps with the fallback's results (the issue-28 table
+//! was measured before both the refusal and the fallback).
 //!
 //! `joint_convergence dump GRADE TURNS TRIALS`: every trial's estimates and σ with the
 //! configuration's own pass limit, one line per trial (full precision): two dumps (before and
@@ -22,7 +24,8 @@
 //! finished with limits 1, 2, …, PASSES (default 12): per limit the largest step from the
 //! limit before in σ of the PASSES-limit result, or `refused` where that limit's solve is
 //! refused (a solve stopped by a rule gives the same result for every larger limit: a step of
-//! 0 says where the solve stops).
+//! 0 says where the solve stops; a limit that Gauss–Newton runs out of at ≥ 3 σ gives the
+//! damped fallback's result).
 //!
 //! GRADE: `navigation` | `tactical` | `industrial` | `consumer`; TURNS: `commanded` |
 //! `measured`. Trial k is `Scenario::with_trial(k)` of the grade's paper scenario (the noisy
