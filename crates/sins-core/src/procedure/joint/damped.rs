@@ -40,7 +40,7 @@
 
 use super::lane::{self, Shared};
 use super::solve::{
-    contracted, noise_factors, sensor_lanes, solution_from, tiny_step, turn_block_inverse,
+    contracted, noise_factors, solution_from, tiny_step, turn_block_inverse, walk_rows,
     within_sigma, JointSolution, MAX_TURN_COLS,
 };
 use super::*;
@@ -272,33 +272,8 @@ impl Linearisation<'_, '_, '_> {
             assemble: true,
             cost: 0.0,
         };
-        let sens = sensor_lanes(nom);
-        let (w_n, g_n): ([f64; 3], [f64; 3]) = (pb.w_n.into(), pb.g_n.into());
         let h = &mut *self.h;
-        pb.walk(
-            nom,
-            part,
-            true,
-            Some(&mut fu),
-            &mut self.chain,
-            |j, c, a| {
-                let rd = pb.position(j).reading;
-                lane::rows_at::<f64>(
-                    part,
-                    np,
-                    &rows,
-                    &sens,
-                    &w_n,
-                    &g_n,
-                    &super::solve::m3(c),
-                    [&a[0][..g], &a[1][..g], &a[2][..g]],
-                    &rd.rate_rad_s.into(),
-                    &rd.specific_force_m_s2.into(),
-                    j,
-                    h,
-                );
-            },
-        );
+        walk_rows(pb, part, nom, &rows, &mut fu, &mut self.chain, h);
         let mut cost = fu.cost;
         // The readings' residuals (each row's after its unknowns) whitened axis by axis, as
         // the rows are (`lane::normal_equations` whitens them in place next).

@@ -112,25 +112,7 @@ pub(super) fn solve_problem(
                 assemble: true,
                 cost: 0.0,
             };
-            let sens = sensor_lanes(&nom);
-            let (w_n, g_n): ([f64; 3], [f64; 3]) = (pb.w_n.into(), pb.g_n.into());
-            pb.walk(&nom, part, true, Some(&mut fu), &mut chain, |j, c, a| {
-                let rd = pb.position(j).reading;
-                lane::rows_at::<f64>(
-                    part,
-                    np,
-                    &rows,
-                    &sens,
-                    &w_n,
-                    &g_n,
-                    &m3(c),
-                    [&a[0][..g], &a[1][..g], &a[2][..g]],
-                    &rd.rate_rad_s.into(),
-                    &rd.specific_force_m_s2.into(),
-                    j,
-                    h,
-                );
-            });
+            walk_rows(pb, part, &nom, &rows, &mut fu, &mut chain, h);
         }
         let sh = lane::Shared {
             r: sc.r,
@@ -179,6 +161,41 @@ pub(super) fn solve_problem(
         prev_dx[..k].copy_from_slice(&dx[..k]);
     }
     unreachable_pass()
+}
+
+/// One walk of the chain at `nom` (Gauss–Newton's passes and the damped solve's
+/// linearisations): every position's rows and residuals into `h` in the triads' layout `rows`
+/// ([`triad_layout`]), the measured turns' ties to the commanded ones into `fu`.
+#[inline(always)]
+pub(super) fn walk_rows(
+    pb: &Problem<'_, '_>,
+    part: &Partition,
+    nom: &Nominal,
+    rows: &[usize; 3],
+    fu: &mut Fusion<'_>,
+    chain: &mut [[f64; MAX_UNKNOWNS]; 3],
+    h: &mut [f64],
+) {
+    let (np, g) = (pb.np, part.g);
+    let sens = sensor_lanes(nom);
+    let (w_n, g_n): ([f64; 3], [f64; 3]) = (pb.w_n.into(), pb.g_n.into());
+    pb.walk(nom, part, true, Some(fu), chain, |j, c, a| {
+        let rd = pb.position(j).reading;
+        lane::rows_at::<f64>(
+            part,
+            np,
+            rows,
+            &sens,
+            &w_n,
+            &g_n,
+            &m3(c),
+            [&a[0][..g], &a[1][..g], &a[2][..g]],
+            &rd.rate_rad_s.into(),
+            &rd.specific_force_m_s2.into(),
+            j,
+            h,
+        );
+    });
 }
 
 /// Below this fraction of every unknown's σ (at the pass's linearisation point) a pass's step
