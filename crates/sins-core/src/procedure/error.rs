@@ -145,7 +145,7 @@ impl fmt::Display for ProcedureError {
             ProcedureError::NotConverged { passes, step_sigma } => write!(
                 f,
                 "the joint solve did not converge in {passes} Gauss–Newton passes: its last step \
-                 was {} σ of an unknown, and a damped (Levenberg–Marquardt) re-solve from the \
+                 was {:.1} σ of an unknown, and a damped (Levenberg–Marquardt) re-solve from the \
                  same start did not converge either (raise joint_max_passes, or the data do not \
                  determine the model from its start)",
                 Num(*step_sigma)
@@ -193,5 +193,24 @@ mod error_tests {
         assert!(ProcedureError::MissingTurn { position: tag }
             .source()
             .is_none());
+    }
+    /// The step of a solve that did not converge is a figure for a person: one decimal, not
+    /// the seventeen digits of an `f64` (and an exponent when it is huge).
+    #[test]
+    fn a_refused_solve_says_its_step_in_one_decimal() {
+        extern crate std;
+        use std::string::ToString;
+        let e = ProcedureError::NotConverged {
+            passes: 20,
+            step_sigma: 35.51705875004348,
+        };
+        let m = e.to_string();
+        assert!(m.contains("in 20 Gauss–Newton passes"), "{m}");
+        assert!(m.contains("was 35.5 σ of an unknown"), "{m}");
+        let huge = ProcedureError::NotConverged {
+            passes: 3,
+            step_sigma: 2.5e7,
+        };
+        assert!(huge.to_string().contains("was 2.5e7 σ"), "{huge}");
     }
 }
