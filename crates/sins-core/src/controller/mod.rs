@@ -96,12 +96,6 @@ use crate::sample::ImuSample;
 /// \[s\].
 const FORCE_MEAN_TAU_S: f64 = 1.0;
 
-/// No move: the placeholder moves of [`Controller::unconfigured`]'s plan.
-const NO_MOVE: crate::procedure::Reposition = crate::procedure::Reposition {
-    axis: crate::platform::PlatformAxis::X,
-    angle_rad: 0.0,
-};
-
 /// The state with its data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
@@ -223,7 +217,10 @@ impl Controller {
     pub const fn unconfigured() -> Self {
         Controller {
             cfg: ControllerConfig::UNCONFIGURED,
-            plan: SessionPlan::new(&crate::procedure::UNCONFIGURED, [NO_MOVE; 2]),
+            plan: SessionPlan::new(
+                &crate::procedure::UNCONFIGURED,
+                ControllerConfig::UNCONFIGURED.reposition,
+            ),
             proc: Procedure::unconfigured(),
             phase: Phase::Failed(ControllerError::NotConfigured),
             k: 0,
